@@ -1,0 +1,478 @@
+//! Typed configuration: the `[array]`, `[bearing]` and `[orientation]` tables of the
+//! config file (CONVENTIONS section 4), loaded with serde and validated with errors that
+//! name the offending key.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// The configuration shipped with sonorient; `Config::default()` parses it.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../config/default.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("config {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("config {origin}: key `{key}`: {message}")]
+    Invalid {
+        origin: String,
+        key: String,
+        message: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub array: ArrayConfig,
+    pub bearing: BearingConfig,
+    pub orientation: OrientationConfig,
+}
+
+/// CONVENTIONS section 4, exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArrayConfig {
+    /// WGS84 latitude of subarray sensor 0, degrees.
+    pub latitude_deg: f64,
+    /// WGS84 longitude of subarray sensor 0, degrees.
+    pub longitude_deg: f64,
+    /// Channels in each frame.
+    pub channels: usize,
+    /// 0-based frame channel of subarray sensor 0.
+    pub first_channel: usize,
+    /// M, subarray sensors (consecutive channels from `first_channel`).
+    pub sensors: usize,
+    /// d, sensor spacing in metres.
+    pub spacing_m: f64,
+    /// c, sound speed in m/s.
+    pub sound_speed_mps: f64,
+}
+
+/// Snapshot FFT length: derived from `snapshot_s` or given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FftLen {
+    /// The next power of two at or above the snapshot length in samples.
+    Auto,
+    /// A fixed length, at least the snapshot length (zero-padded).
+    Fixed(usize),
+}
+
+impl Serialize for FftLen {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            FftLen::Auto => s.serialize_str("auto"),
+            FftLen::Fixed(n) => s.serialize_u64(*n as u64),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for FftLen {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Text(String),
+            Number(i64),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Text(t) if t == "auto" => Ok(FftLen::Auto),
+            Raw::Text(t) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a positive integer, found \"{t}\""
+            ))),
+            Raw::Number(n) if n > 0 => Ok(FftLen::Fixed(n as usize)),
+            Raw::Number(n) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a positive integer, found {n}"
+            ))),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BearingConfig {
+    /// Tonal frequencies to process, Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// Update period: one bearing per frequency per update, seconds.
+    pub update_s: f64,
+    /// Snapshot duration, seconds; each update is cut into update_s / snapshot_s snapshots.
+    pub snapshot_s: f64,
+    /// FFT length per snapshot: "auto" or an integer >= the snapshot length.
+    pub fft_len: FftLen,
+    /// Remembering factor lambda: R_t = lambda R_{t-1} + (1 - lambda) Rhat_t.
+    pub remembering_factor: f64,
+    /// Forward-backward averaging of the covariance.
+    pub forward_backward: bool,
+    /// Spatial smoothing rank L (number of overlapping subarrays); 1 = none.
+    pub smoothing_subarrays: usize,
+    /// Number of sources (signal-subspace dimension) assumed by MUSIC.
+    pub sources: usize,
+    /// Step of the coarse MUSIC scan in xi over [-1, 1].
+    pub scan_step: f64,
+    /// Peak refinement tolerance in xi.
+    pub refine_tolerance: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    Right,
+    Left,
+    Auto,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrientationConfig {
+    /// Smallest lag searched, in update periods (the paper's k).
+    pub lag_min_updates: i64,
+    /// Largest lag searched, in update periods.
+    pub lag_max_updates: i64,
+    /// Lag step, in update periods.
+    pub lag_step_updates: i64,
+    /// Largest elevation factor eta = cos(psi) searched.
+    pub eta_max: f64,
+    /// Smallest eta searched.
+    pub eta_min: f64,
+    /// Step of the eta grid.
+    pub eta_step: f64,
+    /// Which side of the array the target is on: right, left or auto.
+    pub side: Side,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config::from_toml_str(DEFAULT_CONFIG_TOML, "built-in default")
+            .expect("the shipped config/default.toml is valid")
+    }
+}
+
+impl Config {
+    /// Reads, parses and validates a config file.
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Config::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates config text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        let config: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        config.validate(origin)?;
+        Ok(config)
+    }
+
+    /// Checks every value's range and the relations between keys.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &str, message: String| ConfigError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let a = &self.array;
+        if !(a.latitude_deg.is_finite() && a.latitude_deg.abs() <= 90.0) {
+            return Err(bad(
+                "array.latitude_deg",
+                format!("{} is not in [-90, 90]", a.latitude_deg),
+            ));
+        }
+        if !(a.longitude_deg.is_finite() && a.longitude_deg.abs() <= 180.0) {
+            return Err(bad(
+                "array.longitude_deg",
+                format!("{} is not in [-180, 180]", a.longitude_deg),
+            ));
+        }
+        if a.channels == 0 {
+            return Err(bad("array.channels", "must be at least 1".into()));
+        }
+        if a.sensors < 2 {
+            return Err(bad(
+                "array.sensors",
+                format!("{} is fewer than 2 sensors", a.sensors),
+            ));
+        }
+        if a.first_channel + a.sensors > a.channels {
+            return Err(bad(
+                "array.sensors",
+                format!(
+                    "first_channel {} + sensors {} exceeds channels {}",
+                    a.first_channel, a.sensors, a.channels
+                ),
+            ));
+        }
+        if !(a.spacing_m.is_finite() && a.spacing_m > 0.0) {
+            return Err(bad(
+                "array.spacing_m",
+                format!("{} is not a positive length", a.spacing_m),
+            ));
+        }
+        if !(a.sound_speed_mps.is_finite() && (1000.0..=2000.0).contains(&a.sound_speed_mps)) {
+            return Err(bad(
+                "array.sound_speed_mps",
+                format!(
+                    "{} m/s is not a sound speed in water (1000..2000)",
+                    a.sound_speed_mps
+                ),
+            ));
+        }
+
+        let b = &self.bearing;
+        if b.frequencies_hz.is_empty() {
+            return Err(bad("bearing.frequencies_hz", "lists no frequency".into()));
+        }
+        for (i, &f) in b.frequencies_hz.iter().enumerate() {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(bad(
+                    "bearing.frequencies_hz",
+                    format!("entry {i} ({f}) is not a positive frequency"),
+                ));
+            }
+            if b.frequencies_hz[..i].contains(&f) {
+                return Err(bad(
+                    "bearing.frequencies_hz",
+                    format!("{f} Hz is listed twice"),
+                ));
+            }
+        }
+        if !(b.snapshot_s.is_finite() && b.snapshot_s > 0.0) {
+            return Err(bad(
+                "bearing.snapshot_s",
+                format!("{} is not a positive duration", b.snapshot_s),
+            ));
+        }
+        if !(b.update_s.is_finite() && b.update_s >= b.snapshot_s) {
+            return Err(bad(
+                "bearing.update_s",
+                format!(
+                    "{} s is shorter than one snapshot ({} s)",
+                    b.update_s, b.snapshot_s
+                ),
+            ));
+        }
+        if let FftLen::Fixed(n) = b.fft_len {
+            if n < 8 {
+                return Err(bad("bearing.fft_len", format!("{n} is shorter than 8")));
+            }
+        }
+        if !(b.remembering_factor.is_finite() && (0.0..1.0).contains(&b.remembering_factor)) {
+            return Err(bad(
+                "bearing.remembering_factor",
+                format!("{} is not in [0, 1)", b.remembering_factor),
+            ));
+        }
+        if b.smoothing_subarrays == 0 || b.smoothing_subarrays >= a.sensors {
+            return Err(bad(
+                "bearing.smoothing_subarrays",
+                format!(
+                    "{} must be at least 1 and less than array.sensors ({})",
+                    b.smoothing_subarrays, a.sensors
+                ),
+            ));
+        }
+        let smoothed = a.sensors - b.smoothing_subarrays + 1;
+        if b.sources == 0 || b.sources >= smoothed {
+            return Err(bad(
+                "bearing.sources",
+                format!(
+                    "{} must be at least 1 and less than the smoothed size {smoothed}",
+                    b.sources
+                ),
+            ));
+        }
+        let rank = b.smoothing_subarrays * if b.forward_backward { 2 } else { 1 };
+        if b.sources > rank && b.sources > 1 {
+            return Err(bad(
+                "bearing.sources",
+                format!(
+                    "{} coherent sources need smoothing rank >= sources; smoothing gives {rank}",
+                    b.sources
+                ),
+            ));
+        }
+        if !(b.scan_step.is_finite() && b.scan_step > 0.0 && b.scan_step <= 0.1) {
+            return Err(bad(
+                "bearing.scan_step",
+                format!("{} is not in (0, 0.1]", b.scan_step),
+            ));
+        }
+        if !(b.refine_tolerance.is_finite()
+            && b.refine_tolerance > 0.0
+            && b.refine_tolerance <= b.scan_step)
+        {
+            return Err(bad(
+                "bearing.refine_tolerance",
+                format!("{} is not in (0, scan_step]", b.refine_tolerance),
+            ));
+        }
+
+        let o = &self.orientation;
+        if o.lag_step_updates <= 0 {
+            return Err(bad(
+                "orientation.lag_step_updates",
+                format!("{} is not positive", o.lag_step_updates),
+            ));
+        }
+        if o.lag_max_updates < o.lag_min_updates {
+            return Err(bad(
+                "orientation.lag_max_updates",
+                format!(
+                    "{} is below lag_min_updates {}",
+                    o.lag_max_updates, o.lag_min_updates
+                ),
+            ));
+        }
+        if (o.lag_max_updates - o.lag_min_updates) / o.lag_step_updates > 1000 {
+            return Err(bad(
+                "orientation.lag_max_updates",
+                "more than 1000 lags in the grid".into(),
+            ));
+        }
+        if !(o.eta_step.is_finite() && o.eta_step > 0.0) {
+            return Err(bad(
+                "orientation.eta_step",
+                format!("{} is not positive", o.eta_step),
+            ));
+        }
+        if !(o.eta_min.is_finite() && o.eta_min > 0.0) {
+            return Err(bad(
+                "orientation.eta_min",
+                format!("{} is not positive", o.eta_min),
+            ));
+        }
+        if !(o.eta_max.is_finite() && o.eta_max >= o.eta_min && o.eta_max <= 2.0) {
+            return Err(bad(
+                "orientation.eta_max",
+                format!("{} is not in [eta_min, 2]", o.eta_max),
+            ));
+        }
+        if (o.eta_max - o.eta_min) / o.eta_step > 100_000.0 {
+            return Err(bad(
+                "orientation.eta_step",
+                "more than 100000 eta values in the grid".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl BearingConfig {
+    /// Samples in one update window at `sample_rate_hz`.
+    pub fn update_samples(&self, sample_rate_hz: f64) -> usize {
+        (self.update_s * sample_rate_hz).round().max(1.0) as usize
+    }
+
+    /// Snapshots per update window.
+    pub fn snapshots_per_update(&self) -> usize {
+        (self.update_s / self.snapshot_s).round().max(1.0) as usize
+    }
+
+    /// Samples in one snapshot: the update window divided evenly; the remainder (fewer
+    /// samples than there are snapshots) at the end of each window is not used, so that
+    /// updates stay exactly `update_s` apart.
+    pub fn snapshot_samples(&self, sample_rate_hz: f64) -> usize {
+        self.update_samples(sample_rate_hz) / self.snapshots_per_update()
+    }
+
+    /// FFT length at `sample_rate_hz`.
+    pub fn fft_samples(&self, sample_rate_hz: f64) -> usize {
+        let snap = self.snapshot_samples(sample_rate_hz);
+        match self.fft_len {
+            FftLen::Auto => snap.next_power_of_two(),
+            FftLen::Fixed(n) => n.max(snap),
+        }
+    }
+}
+
+impl OrientationConfig {
+    /// The lags of the grid, in update periods.
+    pub fn lags_updates(&self) -> Vec<i64> {
+        (self.lag_min_updates..=self.lag_max_updates)
+            .step_by(self.lag_step_updates as usize)
+            .collect()
+    }
+
+    /// The eta values of the grid, from eta_max down to eta_min as in the paper.
+    pub fn etas(&self) -> Vec<f64> {
+        let n = ((self.eta_max - self.eta_min) / self.eta_step + 1e-9).floor() as usize + 1;
+        (0..n)
+            .map(|i| self.eta_max - i as f64 * self.eta_step)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_default_parses_and_matches_the_paper() {
+        let c = Config::default();
+        assert_eq!(c.array.sensors, 23);
+        assert_eq!(c.bearing.smoothing_subarrays, 5);
+        assert_eq!(c.bearing.remembering_factor, 0.4);
+        assert!(c.bearing.forward_backward);
+        assert_eq!(c.bearing.frequencies_hz, vec![444.0, 666.0, 702.0]);
+        assert_eq!(c.orientation.lags_updates(), vec![0, 1, 2, 3, 4, 5, 6]);
+        let etas = c.orientation.etas();
+        assert_eq!(etas.len(), 201);
+        assert!((etas[0] - 1.05).abs() < 1e-12 && (etas[200] - 0.85).abs() < 1e-9);
+    }
+
+    #[test]
+    fn snapshot_sizes_stay_sensible_from_2_to_48_khz() {
+        let c = Config::default();
+        for fs in [2000.0, 4096.0, 8192.0, 44100.0, 48000.0] {
+            let snap = c.bearing.snapshot_samples(fs);
+            let fft = c.bearing.fft_samples(fs);
+            let bin_hz = fs / fft as f64;
+            assert!(fft >= snap && fft.is_power_of_two());
+            assert!(bin_hz <= 8.0 && bin_hz >= 4.0, "bin {bin_hz} Hz at {fs}");
+            assert!(*c.bearing.frequencies_hz.last().unwrap() < fs / 2.0);
+            assert_eq!(c.bearing.snapshots_per_update(), 16);
+        }
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let text = DEFAULT_CONFIG_TOML.replace("[bearing]", "[bearing]\nupdate_sec = 3.0");
+        let err = Config::from_toml_str(&text, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("update_sec"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_key_is_named() {
+        let text =
+            DEFAULT_CONFIG_TOML.replace("remembering_factor = 0.4", "remembering_factor = 1.5");
+        let err = Config::from_toml_str(&text, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("bearing.remembering_factor"), "{err}");
+        let text = DEFAULT_CONFIG_TOML.replace("sensors = 23", "sensors = 40");
+        let err = Config::from_toml_str(&text, "t.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("array.sensors"), "{err}");
+    }
+
+    #[test]
+    fn fft_len_accepts_auto_or_integer_only() {
+        let text = DEFAULT_CONFIG_TOML.replace("fft_len = \"auto\"", "fft_len = 1024");
+        let c = Config::from_toml_str(&text, "t").unwrap();
+        assert_eq!(c.bearing.fft_len, FftLen::Fixed(1024));
+        let text = DEFAULT_CONFIG_TOML.replace("fft_len = \"auto\"", "fft_len = \"big\"");
+        let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+        assert!(err.contains("fft_len"), "{err}");
+    }
+}

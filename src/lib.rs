@@ -1,0 +1,25 @@
+//! sonorient: the orientation of a fixed linear hydrophone array from MUSIC bearings of a
+//! GPS-tracked ship (Henclik, "Fixed passive array orientation estimation by bearing
+//! analysis of moving acoustic source"). Angles, signs and formats: CONVENTIONS.md.
+//!
+//! Module map:
+//! - [`config`]: the typed, validated config file.
+//! - [`frame`]: a borrowed block of channel-major samples.
+//! - [`wav`]: WAV recordings read as frames.
+//! - [`track`]: GPS fixes from NMEA 0183 and back; [`geo`]: WGS84 ECEF/ENU.
+//! - [`dsp`]: pure DSP stages (snapshot spectra, covariance, MUSIC).
+//! - [`bearing`]: frames to bearings, one per update window and frequency.
+//! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
+//! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
+//! - [`replay`]: the whole chain on a recording.
+
+pub mod bearing;
+pub mod config;
+pub mod dsp;
+pub mod frame;
+pub mod geo;
+pub mod orientation;
+pub mod replay;
+pub mod simulate;
+pub mod track;
+pub mod wav;
