@@ -1,6 +1,8 @@
 //! The ship's track: GPS fixes from NMEA 0183 logs (CONVENTIONS section 5), written back
 //! as NMEA by the simulator, and placed in the array's local East-North frame.
 
+pub mod nmea_out;
+
 /// A GPS fix in geodetic coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fix {
