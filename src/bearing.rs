@@ -16,3 +16,372 @@ pub struct Bearing {
     /// Snapshots in the update window.
     pub snapshots: u32,
 }
+
+use serde::Serialize;
+
+use crate::config::{ArrayConfig, BearingConfig};
+use crate::dsp::covariance::{CovarianceError, CovarianceStage};
+use crate::dsp::music::{MusicError, MusicScanner};
+use crate::dsp::spectrum::{SnapshotSpectrum, SpectrumError};
+use crate::dsp::C64;
+use crate::frame::FrameView;
+
+/// A frame whose timestamp differs from the one continuity predicts by more than this
+/// starts a new stream: the partial window is dropped and the covariance memory reset.
+pub const DISCONTINUITY_TOLERANCE_NS: i64 = 1_000_000;
+
+/// The bearing chain cannot be built with this configuration at this sample rate; names
+/// the key to change. Fatal for the stream.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BearingError {
+    #[error("config key `{key}`: {source}")]
+    Spectrum {
+        key: &'static str,
+        source: SpectrumError,
+    },
+    #[error("config key `{key}`: {source}")]
+    Covariance {
+        key: &'static str,
+        source: CovarianceError,
+    },
+    #[error("config key `{key}`: {source}")]
+    Music { key: &'static str, source: MusicError },
+    #[error("config key `array.channels`: subarray channels {first}..{end} exceed the {channels} channels")]
+    Subarray {
+        first: usize,
+        end: usize,
+        channels: usize,
+    },
+}
+
+/// A frame that cannot be used; drop it (the stream's continuity logic copes).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrameError {
+    #[error("frame has {found} channels, the array has {expected} (array.channels)")]
+    Channels { expected: usize, found: usize },
+    #[error("frame sample rate {found} Hz differs from the stream's {expected} Hz")]
+    SampleRate { expected: f64, found: f64 },
+    #[error(
+        "frame declares {channels} x {samples_per_channel} samples but carries {found}"
+    )]
+    Length {
+        channels: usize,
+        samples_per_channel: usize,
+        found: usize,
+    },
+    #[error("frame sample {sample} of channel {channel} is not finite")]
+    NonFinite { channel: usize, sample: usize },
+}
+
+/// Counters of the bearing chain, for status and the replay report.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct BearingStats {
+    /// Frames accepted.
+    pub frames: u64,
+    /// Samples per channel accepted.
+    pub samples: u64,
+    /// Frames refused (FrameError), not counted in `frames`.
+    pub frames_dropped: u64,
+    /// Update windows completed.
+    pub updates: u64,
+    /// Bearings produced (updates times frequencies, less failures).
+    pub bearings: u64,
+    /// Frequency updates that gave no bearing (silent or non-finite covariance).
+    pub bearings_failed: u64,
+    /// Timestamp jumps that restarted the window and reset the covariance memory.
+    pub discontinuities: u64,
+    /// Samples per channel of partial windows dropped at discontinuities.
+    pub samples_discarded: u64,
+}
+
+/// Frames to bearings (paper sections 3-4): frames of any length are cut into update
+/// windows of `update_s`, each window into snapshots; per frequency, the snapshot spectra
+/// feed a covariance stage and a MUSIC scanner. Every buffer is sized here; `process`
+/// allocates only inside nalgebra's eigendecomposition.
+pub struct BearingProcessor {
+    sample_rate_hz: f64,
+    channels: usize,
+    first_channel: usize,
+    sensors: usize,
+    frequencies_hz: Vec<f64>,
+    update_samples: usize,
+    snapshot_samples: usize,
+    snapshots: usize,
+    spectrum: SnapshotSpectrum,
+    covariances: Vec<CovarianceStage>,
+    scanners: Vec<MusicScanner>,
+    /// The current window, sensor-major: sensor m's samples at m * update_samples.
+    window: Vec<f64>,
+    filled: usize,
+    /// Time of the window's first sample.
+    window_start_ns: i64,
+    /// Continuity anchor: the time of a sample and the samples accepted since.
+    anchor_ns: i64,
+    since_anchor: u64,
+    started: bool,
+    snapshot: Vec<f64>,
+    amplitudes: Vec<C64>,
+    stats: BearingStats,
+}
+
+impl BearingProcessor {
+    pub fn new(
+        array: &ArrayConfig,
+        bearing: &BearingConfig,
+        sample_rate_hz: f64,
+    ) -> Result<Self, BearingError> {
+        let sensors = array.sensors;
+        if array.first_channel + sensors > array.channels {
+            return Err(BearingError::Subarray {
+                first: array.first_channel,
+                end: array.first_channel + sensors,
+                channels: array.channels,
+            });
+        }
+        let update_samples = bearing.update_samples(sample_rate_hz);
+        let snapshots = bearing.snapshots_per_update();
+        let snapshot_samples = bearing.snapshot_samples(sample_rate_hz);
+        let spectrum = SnapshotSpectrum::new(
+            snapshot_samples,
+            bearing.fft_samples(sample_rate_hz),
+            sample_rate_hz,
+            &bearing.frequencies_hz,
+            sensors,
+        )
+        .map_err(|source| BearingError::Spectrum {
+            key: match source {
+                SpectrumError::FrequencyOutOfBand { .. } => "bearing.frequencies_hz",
+                SpectrumError::NoSensors => "array.sensors",
+                SpectrumError::FftTooShort { .. } => "bearing.fft_len",
+                _ => "bearing.snapshot_s",
+            },
+            source,
+        })?;
+        let mut covariances = Vec::new();
+        let mut scanners = Vec::new();
+        for &f in &bearing.frequencies_hz {
+            let stage = CovarianceStage::new(
+                sensors,
+                bearing.remembering_factor,
+                bearing.smoothing_subarrays,
+                bearing.forward_backward,
+            )
+            .map_err(|source| BearingError::Covariance {
+                key: match source {
+                    CovarianceError::RememberingFactor(_) => "bearing.remembering_factor",
+                    CovarianceError::Sensors(_) => "array.sensors",
+                    _ => "bearing.smoothing_subarrays",
+                },
+                source,
+            })?;
+            let scanner = MusicScanner::new(
+                stage.smoothed_size(),
+                bearing.sources,
+                f,
+                array.spacing_m,
+                array.sound_speed_mps,
+                bearing.scan_step,
+                bearing.refine_tolerance,
+            )
+            .map_err(|source| BearingError::Music {
+                key: match source {
+                    MusicError::ScanStep(_) => "bearing.scan_step",
+                    MusicError::RefineTolerance(_) => "bearing.refine_tolerance",
+                    MusicError::Sources { .. } => "bearing.sources",
+                    _ => "bearing.frequencies_hz",
+                },
+                source,
+            })?;
+            covariances.push(stage);
+            scanners.push(scanner);
+        }
+        Ok(BearingProcessor {
+            sample_rate_hz,
+            channels: array.channels,
+            first_channel: array.first_channel,
+            sensors,
+            frequencies_hz: bearing.frequencies_hz.clone(),
+            update_samples,
+            snapshot_samples,
+            snapshots,
+            spectrum,
+            covariances,
+            scanners,
+            window: vec![0.0; sensors * update_samples],
+            filled: 0,
+            window_start_ns: 0,
+            anchor_ns: 0,
+            since_anchor: 0,
+            started: false,
+            snapshot: vec![0.0; sensors * snapshot_samples],
+            amplitudes: vec![C64::new(0.0, 0.0); bearing.frequencies_hz.len() * sensors],
+            stats: BearingStats::default(),
+        })
+    }
+
+    pub fn stats(&self) -> &BearingStats {
+        &self.stats
+    }
+
+    /// Samples per channel in one update window.
+    pub fn update_samples(&self) -> usize {
+        self.update_samples
+    }
+
+    /// Forgets the partial window and the covariance memory (a new stream).
+    pub fn reset(&mut self) {
+        self.stats.samples_discarded += self.filled as u64;
+        self.filled = 0;
+        self.started = false;
+        for c in &mut self.covariances {
+            c.reset();
+        }
+    }
+
+    /// Takes one frame; appends to `out` a bearing per frequency for every update window
+    /// the frame completes, in time order. A refused frame changes nothing but the
+    /// `frames_dropped` count.
+    pub fn process(&mut self, frame: &FrameView, out: &mut Vec<Bearing>) -> Result<(), FrameError> {
+        if let Err(e) = self.check(frame) {
+            self.stats.frames_dropped += 1;
+            return Err(e);
+        }
+        let n = frame.samples_per_channel;
+        if self.started {
+            let expected = self.anchor_ns + self.offset_ns(self.since_anchor);
+            if (frame.timestamp_ns - expected).abs() > DISCONTINUITY_TOLERANCE_NS {
+                self.stats.discontinuities += 1;
+                tracing::warn!(
+                    event = "frame_discontinuity",
+                    expected_ns = expected,
+                    found_ns = frame.timestamp_ns,
+                    discarded_samples = self.filled,
+                    "frame timestamp jumps; restarting the update window and covariance memory"
+                );
+                self.reset();
+            }
+        }
+        if !self.started {
+            self.started = true;
+            self.anchor_ns = frame.timestamp_ns;
+            self.since_anchor = 0;
+            self.window_start_ns = frame.timestamp_ns;
+            self.filled = 0;
+        }
+        let mut taken = 0;
+        while taken < n {
+            if self.filled == 0 {
+                self.window_start_ns = self.anchor_ns + self.offset_ns(self.since_anchor);
+            }
+            let count = (self.update_samples - self.filled).min(n - taken);
+            for m in 0..self.sensors {
+                let src = frame.channel(self.first_channel + m);
+                let dst = &mut self.window[m * self.update_samples..][self.filled..][..count];
+                for (d, &s) in dst.iter_mut().zip(&src[taken..taken + count]) {
+                    *d = f64::from(s);
+                }
+            }
+            self.filled += count;
+            taken += count;
+            self.since_anchor += count as u64;
+            if self.filled == self.update_samples {
+                self.finish_window(out);
+                self.filled = 0;
+            }
+        }
+        self.stats.frames += 1;
+        self.stats.samples += n as u64;
+        Ok(())
+    }
+
+    fn offset_ns(&self, samples: u64) -> i64 {
+        (samples as f64 * 1e9 / self.sample_rate_hz).round() as i64
+    }
+
+    fn check(&self, frame: &FrameView) -> Result<(), FrameError> {
+        if frame.channels != self.channels {
+            return Err(FrameError::Channels {
+                expected: self.channels,
+                found: frame.channels,
+            });
+        }
+        if frame.sample_rate_hz != self.sample_rate_hz {
+            return Err(FrameError::SampleRate {
+                expected: self.sample_rate_hz,
+                found: frame.sample_rate_hz,
+            });
+        }
+        if frame.samples.len() != frame.channels * frame.samples_per_channel {
+            return Err(FrameError::Length {
+                channels: frame.channels,
+                samples_per_channel: frame.samples_per_channel,
+                found: frame.samples.len(),
+            });
+        }
+        // Only the subarray's channels are used, so only they must be finite.
+        for m in 0..self.sensors {
+            let channel = self.first_channel + m;
+            if let Some(sample) = frame.channel(channel).iter().position(|s| !s.is_finite()) {
+                return Err(FrameError::NonFinite { channel, sample });
+            }
+        }
+        Ok(())
+    }
+
+    fn finish_window(&mut self, out: &mut Vec<Bearing>) {
+        let (snap, upd, sensors) = (self.snapshot_samples, self.update_samples, self.sensors);
+        for s in 0..self.snapshots {
+            for m in 0..sensors {
+                self.snapshot[m * snap..(m + 1) * snap]
+                    .copy_from_slice(&self.window[m * upd + s * snap..][..snap]);
+            }
+            // Sizes were fixed at construction, so this cannot refuse.
+            if !self.spectrum.process(&self.snapshot, &mut self.amplitudes) {
+                continue;
+            }
+            for (f, stage) in self.covariances.iter_mut().enumerate() {
+                stage.add_snapshot(&self.amplitudes[f * sensors..(f + 1) * sensors]);
+            }
+        }
+        self.stats.updates += 1;
+        // The window centre (CONVENTIONS section 3).
+        let timestamp_ns = self.window_start_ns + self.offset_ns(upd as u64) / 2;
+        for (f, (stage, scanner)) in self
+            .covariances
+            .iter_mut()
+            .zip(&mut self.scanners)
+            .enumerate()
+        {
+            if !stage.finish_update() {
+                continue;
+            }
+            match scanner.estimate(stage.smoothed()) {
+                Ok(e) => {
+                    self.stats.bearings += 1;
+                    out.push(Bearing {
+                        timestamp_ns,
+                        frequency_hz: self.frequencies_hz[f],
+                        xi: e.xi,
+                        peak_over_floor_db: e.peak_over_floor_db,
+                        eigen_ratio_db: e.eigen_ratio_db,
+                        snapshots: self.snapshots as u32,
+                    });
+                }
+                Err(error) => {
+                    self.stats.bearings_failed += 1;
+                    tracing::warn!(
+                        event = "bearing_failed",
+                        frequency_hz = self.frequencies_hz[f],
+                        timestamp_ns,
+                        %error,
+                        "no bearing for this update"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "bearing_tests.rs"]
+mod tests;

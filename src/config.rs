@@ -331,7 +331,11 @@ impl Config {
                 ),
             ));
         }
-        if (o.lag_max_updates - o.lag_min_updates) / o.lag_step_updates > 1000 {
+        // i128: extreme values must give this error, not an overflow.
+        if (i128::from(o.lag_max_updates) - i128::from(o.lag_min_updates))
+            / i128::from(o.lag_step_updates)
+            > 1000
+        {
             return Err(bad(
                 "orientation.lag_max_updates",
                 "more than 1000 lags in the grid".into(),

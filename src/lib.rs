@@ -11,15 +11,18 @@
 //! - [`bearing`]: frames to bearings, one per update window and frequency.
 //! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
-//! - [`replay`]: the whole chain on a recording.
+//! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
+//! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
 
 pub mod bearing;
 pub mod config;
+pub mod demo;
 pub mod dsp;
 pub mod frame;
 pub mod geo;
 pub mod orientation;
 pub mod replay;
 pub mod simulate;
+pub mod time;
 pub mod track;
 pub mod wav;

@@ -1,1 +1,213 @@
-fn main() {}
+//! The `sonorient` command line: parses arguments, loads config, starts tracing and calls
+//! into the library.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use sonorient::config::Config;
+use sonorient::simulate::Scenario;
+
+#[derive(Parser)]
+#[command(name = "sonorient", version, about = "Acoustic orientation of a fixed linear hydrophone array")]
+struct Cli {
+    /// Log filter (tracing EnvFilter syntax, e.g. "info" or "sonorient=debug"); RUST_LOG wins.
+    #[arg(long, global = true, default_value = "warn")]
+    log: String,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check a config file: parse it, validate every key, print the result.
+    Validate {
+        #[arg(long)]
+        config: PathBuf,
+    },
+    /// Write a simulated calibration run: frames.wav, track.nmea and truth.json.
+    Simulate {
+        /// Directory to write into (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Scenario TOML (default: config/scenarios/default.toml, built in).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Config whose [array] and [bearing] the run is made for (default: built in).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Estimate the orientation from a recording: a WAV of frames and an NMEA track.
+    Replay {
+        /// Config file (default: the built-in config/default.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// WAV recording, one channel per hydrophone.
+        #[arg(long)]
+        wav: PathBuf,
+        /// UTC time of the WAV's first sample, RFC 3339 (e.g. 2026-06-01T10:00:00Z).
+        #[arg(long)]
+        start: String,
+        /// NMEA 0183 log of the ship (RMC and GGA).
+        #[arg(long)]
+        gps: PathBuf,
+        /// Print exactly one JSON object on stdout instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Simulate the default calibration run, replay it and print the estimate beside the truth.
+    Demo {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Keep the simulated recording in this directory instead of a temporary one.
+        #[arg(long)]
+        keep: Option<PathBuf>,
+    },
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    init_tracing(&cli.log)?;
+    match cli.command {
+        Command::Validate { config } => {
+            let c = Config::load(&config)?;
+            println!(
+                "{}: valid ({} sensors of {} channels, {} frequencies, {} x {} orientation grid)",
+                config.display(),
+                c.array.sensors,
+                c.array.channels,
+                c.bearing.frequencies_hz.len(),
+                c.orientation.lags_updates().len(),
+                c.orientation.etas().len()
+            );
+        }
+        Command::Simulate {
+            out,
+            scenario,
+            config,
+        } => {
+            let config = load_config(config.as_deref())?;
+            let scenario = load_scenario(scenario.as_deref())?;
+            let bar = progress_bar("simulate");
+            let summary = sonorient::simulate::simulate_with_progress(
+                &config,
+                &scenario,
+                &out,
+                &mut |d, t| tick(&bar, d, t),
+            )?;
+            bar.finish_and_clear();
+            let t = &summary.truth;
+            println!(
+                "wrote {}, {} and {}: {:.0} s at {} Hz, {} channels, {} fixes; \
+                 truth: orientation {:+.2} deg, eta {:.4}, clock offset {:.2} s; \
+                 replay with --start {}",
+                summary.frames_path.display(),
+                summary.track_path.display(),
+                summary.truth_path.display(),
+                t.duration_s,
+                t.sample_rate_hz,
+                t.channels,
+                t.fixes,
+                t.orientation_deg,
+                t.eta,
+                t.clock_offset_s,
+                t.start_utc
+            );
+        }
+        Command::Replay {
+            config,
+            wav,
+            start,
+            gps,
+            json,
+        } => {
+            let config = load_config(config.as_deref())?;
+            let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
+            let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
+            let bar = progress_bar("replay");
+            let report =
+                sonorient::replay::replay(&config, &input, &mut |d, t| tick(&bar, d, t))?;
+            bar.finish_and_clear();
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", sonorient::replay::summary(&report));
+            }
+        }
+        Command::Demo {
+            config,
+            scenario,
+            keep,
+        } => {
+            let config = load_config(config.as_deref())?;
+            let scenario = load_scenario(scenario.as_deref())?;
+            let temp;
+            let dir = match keep {
+                Some(dir) => dir,
+                None => {
+                    temp = tempfile::tempdir().context("creating a temporary directory")?;
+                    temp.path().to_path_buf()
+                }
+            };
+            eprintln!("simulating the default calibration run into {}", dir.display());
+            let bar = progress_bar("demo");
+            let report = sonorient::demo::run(&config, &scenario, &dir, &mut |stage, d, t| {
+                bar.set_message(stage.to_string());
+                tick(&bar, d, t)
+            })?;
+            bar.finish_and_clear();
+            print!("{}", sonorient::demo::summary(&report));
+        }
+    }
+    Ok(())
+}
+
+fn load_config(path: Option<&Path>) -> Result<Config> {
+    Ok(match path {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    })
+}
+
+fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
+    Ok(match path {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default(),
+    })
+}
+
+fn init_tracing(filter: &str) -> Result<()> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .or_else(|_| tracing_subscriber::EnvFilter::try_new(filter))
+        .with_context(|| format!("--log {filter}"))?;
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    Ok(())
+}
+
+/// A bar on stderr when it is a terminal; hidden otherwise.
+fn progress_bar(label: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>9} [{bar:40}] {percent:>3}% {elapsed}/{duration}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(label.to_string());
+    bar
+}
+
+fn tick(bar: &ProgressBar, done: u64, total: u64) {
+    bar.set_length(total.max(1));
+    bar.set_position(done);
+}

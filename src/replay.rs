@@ -1,1 +1,299 @@
-//! (to be written)
+//! Replay: the whole chain on a recording made elsewhere (a WAV of frames, its start time
+//! and an NMEA log of the ship): frames to bearings, fixes to the local frame, pairs, and
+//! the orientation estimate, exactly as the live daemon would compute them.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::bearing::{Bearing, BearingProcessor, BearingStats};
+use crate::config::Config;
+use crate::frame::FrameView;
+use crate::geo::EnuFrame;
+use crate::orientation::{Estimate, OrientationEstimator, PairingStats};
+use crate::time::{format_rfc3339_ns, sample_time_ns};
+use crate::track::nmea_in::{read_nmea_file, NmeaStats};
+use crate::track::LocalFix;
+use crate::wav::WavFrames;
+
+/// Samples per channel read at a time: a quarter second at 4096 Hz. Frames of any length
+/// give the same bearings, so this only trades memory against call overhead.
+const READ_BLOCK: usize = 1024;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Wav(#[from] crate::wav::WavError),
+    #[error(transparent)]
+    Track(#[from] crate::track::nmea_in::TrackError),
+    #[error(
+        "{wav}: {found} channels, but the config's array.channels is {expected}; \
+         set array.channels to the recording's channel count"
+    )]
+    ChannelCount {
+        wav: PathBuf,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{wav}: cannot compute bearings at {sample_rate_hz} Hz: {source}")]
+    Bearing {
+        wav: PathBuf,
+        sample_rate_hz: f64,
+        source: crate::bearing::BearingError,
+    },
+    #[error("{wav}: frame at sample {sample}: {source}")]
+    Frame {
+        wav: PathBuf,
+        sample: u64,
+        source: crate::bearing::FrameError,
+    },
+    #[error(transparent)]
+    Orientation(#[from] crate::orientation::OrientationError),
+    #[error(
+        "{gps}: the track ({track_start} .. {track_end}) never overlaps the recording \
+         ({rec_start} .. {rec_end}) allowing for lags of {lag_min_s} .. {lag_max_s} s; \
+         check --start and the clocks"
+    )]
+    NoOverlap {
+        gps: PathBuf,
+        track_start: String,
+        track_end: String,
+        rec_start: String,
+        rec_end: String,
+        lag_min_s: f64,
+        lag_max_s: f64,
+    },
+    #[error(
+        "no fix could be paired with a bearing ({bearings} bearings, {fixes} fixes): \
+         the recording is shorter than one update or the track misses it"
+    )]
+    NoPairs { bearings: u64, fixes: usize },
+}
+
+/// What to replay.
+#[derive(Debug, Clone)]
+pub struct ReplayInput {
+    pub wav: PathBuf,
+    /// UTC ns of the WAV's first sample.
+    pub start_ns: i64,
+    pub gps: PathBuf,
+}
+
+/// The outcome of a replay: the final estimate and how the data flowed.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayReport {
+    #[serde(flatten)]
+    pub estimate: Estimate,
+    pub bearings: u64,
+    pub frames: u64,
+    pub fixes: usize,
+    pub recording: RecordingInfo,
+    pub nmea: NmeaStats,
+    pub bearing_stats: BearingStats,
+    pub pairing: PairingStats,
+    /// Every bearing, in the order computed (for inspection and comparison).
+    #[serde(skip)]
+    pub bearing_track: Vec<Bearing>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingInfo {
+    pub wav: PathBuf,
+    pub format: String,
+    pub channels: usize,
+    pub sample_rate_hz: f64,
+    pub samples_per_channel: u64,
+    pub start_utc: String,
+    pub duration_s: f64,
+}
+
+/// Replays a recording; `progress(done, total)` is called with samples per channel.
+pub fn replay(
+    config: &Config,
+    input: &ReplayInput,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<ReplayReport, ReplayError> {
+    let mut wav = WavFrames::open(&input.wav)?;
+    if wav.channels() != config.array.channels {
+        return Err(ReplayError::ChannelCount {
+            wav: input.wav.clone(),
+            expected: config.array.channels,
+            found: wav.channels(),
+        });
+    }
+    let fs = wav.sample_rate_hz();
+    let total = wav.samples_per_channel();
+    let rec_end_ns = sample_time_ns(input.start_ns, total, fs);
+
+    let log = read_nmea_file(&input.gps)?;
+    let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+    let fixes: Vec<LocalFix> = log
+        .fixes
+        .iter()
+        .map(|f| {
+            let [x_m, y_m, _] = origin.to_enu(f.latitude_deg, f.longitude_deg, 0.0);
+            LocalFix {
+                timestamp_ns: f.timestamp_ns,
+                x_m,
+                y_m,
+            }
+        })
+        .collect();
+    check_overlap(config, input, &fixes, rec_end_ns)?;
+
+    let mut processor =
+        BearingProcessor::new(&config.array, &config.bearing, fs).map_err(|source| {
+            ReplayError::Bearing {
+                wav: input.wav.clone(),
+                sample_rate_hz: fs,
+                source,
+            }
+        })?;
+    let mut estimator = OrientationEstimator::new(&config.orientation, &config.bearing)?;
+
+    let mut block = Vec::with_capacity(READ_BLOCK * wav.channels());
+    let mut new_bearings = Vec::with_capacity(config.bearing.frequencies_hz.len() * 2);
+    let mut bearing_track = Vec::new();
+    let mut next_fix = 0;
+    let mut done: u64 = 0;
+    let mut frames: u64 = 0;
+    loop {
+        let n = wav.read_frame(READ_BLOCK, &mut block)?;
+        if n == 0 {
+            break;
+        }
+        let timestamp_ns = sample_time_ns(input.start_ns, done, fs);
+        // Fixes enter in time order up to the end of this frame, as they would live.
+        let frame_end_ns = sample_time_ns(input.start_ns, done + n as u64, fs);
+        while next_fix < fixes.len() && fixes[next_fix].timestamp_ns <= frame_end_ns {
+            estimator.add_fix(fixes[next_fix]);
+            next_fix += 1;
+        }
+        let frame = FrameView {
+            timestamp_ns,
+            sample_rate_hz: fs,
+            channels: wav.channels(),
+            samples_per_channel: n,
+            samples: &block,
+        };
+        new_bearings.clear();
+        processor
+            .process(&frame, &mut new_bearings)
+            .map_err(|source| ReplayError::Frame {
+                wav: input.wav.clone(),
+                sample: done,
+                source,
+            })?;
+        for b in &new_bearings {
+            estimator.add_bearing(b);
+        }
+        bearing_track.extend_from_slice(&new_bearings);
+        done += n as u64;
+        frames += 1;
+        progress(done, total);
+    }
+    for fix in &fixes[next_fix..] {
+        estimator.add_fix(*fix);
+    }
+
+    let bearings = processor.stats().bearings;
+    let estimate = estimator.estimate().ok_or(ReplayError::NoPairs {
+        bearings,
+        fixes: fixes.len(),
+    })?;
+    Ok(ReplayReport {
+        estimate,
+        bearings,
+        frames,
+        fixes: fixes.len(),
+        recording: RecordingInfo {
+            wav: input.wav.clone(),
+            format: wav.format().to_string(),
+            channels: wav.channels(),
+            sample_rate_hz: fs,
+            samples_per_channel: total,
+            start_utc: format_rfc3339_ns(input.start_ns),
+            duration_s: total as f64 / fs,
+        },
+        nmea: log.stats,
+        bearing_stats: processor.stats().clone(),
+        pairing: estimator.stats().clone(),
+        bearing_track,
+    })
+}
+
+/// A track that cannot meet any bearing, whatever the lag, is a clock or file mistake:
+/// say so instead of returning an empty estimate.
+fn check_overlap(
+    config: &Config,
+    input: &ReplayInput,
+    fixes: &[LocalFix],
+    rec_end_ns: i64,
+) -> Result<(), ReplayError> {
+    let (Some(first), Some(last)) = (fixes.first(), fixes.last()) else {
+        return Ok(()); // read_nmea_file already refuses a log without fixes
+    };
+    let u = config.bearing.update_s;
+    let lag_min_s = config.orientation.lag_min_updates as f64 * u;
+    let lag_max_s = config.orientation.lag_max_updates as f64 * u;
+    // A fix at t meets bearings stamped t + lag; bearings lie within the recording.
+    let s_to_ns = |s: f64| (s * 1e9) as i64;
+    let earliest = input.start_ns - s_to_ns(lag_max_s + u);
+    let latest = rec_end_ns - s_to_ns(lag_min_s - u);
+    let track_start = fixes.iter().map(|f| f.timestamp_ns).min().unwrap_or(first.timestamp_ns);
+    let track_end = fixes.iter().map(|f| f.timestamp_ns).max().unwrap_or(last.timestamp_ns);
+    if track_end < earliest || track_start > latest {
+        return Err(ReplayError::NoOverlap {
+            gps: input.gps.clone(),
+            track_start: format_rfc3339_ns(track_start),
+            track_end: format_rfc3339_ns(track_end),
+            rec_start: format_rfc3339_ns(input.start_ns),
+            rec_end: format_rfc3339_ns(rec_end_ns),
+            lag_min_s,
+            lag_max_s,
+        });
+    }
+    Ok(())
+}
+
+/// A summary a person reads.
+pub fn summary(report: &ReplayReport) -> String {
+    use std::fmt::Write;
+    let e = &report.estimate;
+    let r = &report.recording;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "recording  {} ({}, {} ch, {} Hz, {:.1} s from {})",
+        r.wav.display(),
+        r.format,
+        r.channels,
+        r.sample_rate_hz,
+        r.duration_s,
+        r.start_utc
+    );
+    let _ = writeln!(
+        s,
+        "data       {} frames, {} bearings, {} fixes ({} NMEA lines), {} pairs",
+        report.frames, report.bearings, report.fixes, report.nmea.lines, e.pairs
+    );
+    let _ = writeln!(
+        s,
+        "orientation {:+.2} deg (u = {:+.4}, v = {:+.4}), {}",
+        e.orientation_deg, e.u, e.v, e.combination
+    );
+    let _ = writeln!(
+        s,
+        "            mean lag {:.2} s, mean eta {:.3}, mean Delta {:.3} deg",
+        e.lag_s, e.eta, e.delta_deg
+    );
+    let _ = writeln!(s, "per frequency:");
+    for f in &e.per_frequency {
+        let _ = writeln!(
+            s,
+            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
+            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
+        );
+    }
+    s
+}

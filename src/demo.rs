@@ -1,0 +1,80 @@
+//! The demo: simulate the default calibration run, replay it, and set the estimate beside
+//! the truth.
+
+use std::path::Path;
+
+use crate::config::Config;
+use crate::replay::{replay, ReplayError, ReplayInput, ReplayReport};
+use crate::simulate::{simulate_with_progress, Scenario, SimulateError, Truth};
+
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error("simulating the calibration run: {0}")]
+    Simulate(#[from] SimulateError),
+    #[error("replaying the simulated run: {0}")]
+    Replay(#[from] ReplayError),
+}
+
+pub struct DemoReport {
+    pub truth: Truth,
+    pub replay: ReplayReport,
+}
+
+/// Simulates `scenario` into `dir` and replays it with `config`.
+pub fn run(
+    config: &Config,
+    scenario: &Scenario,
+    dir: &Path,
+    progress: &mut dyn FnMut(&str, u64, u64),
+) -> Result<DemoReport, DemoError> {
+    let summary = simulate_with_progress(config, scenario, dir, &mut |done, total| {
+        progress("simulate", done, total)
+    })?;
+    let input = ReplayInput {
+        wav: summary.frames_path.clone(),
+        start_ns: summary.truth.start_ns,
+        gps: summary.track_path.clone(),
+    };
+    let replay = replay(config, &input, &mut |done, total| progress("replay", done, total))?;
+    Ok(DemoReport {
+        truth: summary.truth,
+        replay,
+    })
+}
+
+/// The estimate beside the truth, for a person.
+pub fn summary(report: &DemoReport) -> String {
+    use std::fmt::Write;
+    let e = &report.replay.estimate;
+    let t = &report.truth;
+    let mut s = crate::replay::summary(&report.replay);
+    let err = wrap_deg(e.orientation_deg - t.orientation_deg);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "                 estimate      truth");
+    let _ = writeln!(
+        s,
+        "orientation   {:+9.2} deg  {:+9.2} deg   (error {:+.3} deg)",
+        e.orientation_deg, t.orientation_deg, err
+    );
+    let _ = writeln!(
+        s,
+        "eta           {:9.3}      {:9.3}       (elevation {:.1} deg)",
+        e.eta, t.eta, t.elevation_deg
+    );
+    let _ = writeln!(
+        s,
+        "lag           {:9.2} s    clock offset {:.2} s + travel {:.2} s + covariance memory",
+        e.lag_s, t.clock_offset_s, t.travel_time_mean_s
+    );
+    s
+}
+
+/// An angle difference in (-180, 180].
+pub fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
+}

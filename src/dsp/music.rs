@@ -1,0 +1,320 @@
+//! MUSIC bearing estimation on a (smoothed) covariance: Hermitian eigendecomposition,
+//! coarse scan of the pseudospectrum over xi in [-1, 1], golden-section refinement of
+//! the highest peak (paper section 3, Stoica & Nehorai).
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use super::{steering_vector, C64};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MusicError {
+    #[error("covariance size {size} must exceed the {sources} sources, which must be >= 1")]
+    Sources { size: usize, sources: usize },
+    #[error("scan step {0} is not in (0, 1]")]
+    ScanStep(f64),
+    #[error("refine tolerance {0} is not positive")]
+    RefineTolerance(f64),
+    #[error("{name} {value} is not a positive finite number")]
+    Parameter { name: &'static str, value: f64 },
+    #[error("covariance is {rows} x {cols}, the scanner expects {size} x {size}")]
+    Shape {
+        rows: usize,
+        cols: usize,
+        size: usize,
+    },
+    #[error("covariance has non-finite entries")]
+    NonFinite,
+    #[error("covariance has no positive eigenvalue (no signal or silent channels)")]
+    Degenerate,
+    #[error("eigendecomposition did not converge")]
+    NoConvergence,
+}
+
+/// One MUSIC estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MusicEstimate {
+    /// The refined bearing, in [-1, 1].
+    pub xi: f64,
+    /// 10 log10(P(xi) / median of P over the coarse scan).
+    pub peak_over_floor_db: f64,
+    /// 10 log10(largest eigenvalue / mean of the noise eigenvalues).
+    pub eigen_ratio_db: f64,
+}
+
+/// The MUSIC scanner of one frequency, built once: the coarse grid's steering vectors are
+/// precomputed and every buffer sized, so that an update allocates only inside nalgebra's
+/// eigendecomposition.
+pub struct MusicScanner {
+    size: usize,
+    sources: usize,
+    frequency_hz: f64,
+    spacing_m: f64,
+    sound_speed_mps: f64,
+    refine_tolerance: f64,
+    /// Coarse grid over [-1, 1], both ends included.
+    grid: Vec<f64>,
+    /// Column g: the steering vector of size `size` at grid[g].
+    grid_steering: DMatrix<C64>,
+    /// Pseudospectrum over the grid, and a copy for the median.
+    scan: Vec<f64>,
+    scan_sorted: Vec<f64>,
+    /// Eigenvectors of the `sources` largest eigenvalues, as columns.
+    signal: DMatrix<C64>,
+    order: Vec<usize>,
+    trial: Vec<C64>,
+}
+
+impl MusicScanner {
+    /// A scanner for `size` x `size` covariances (the smoothed size) of a uniform line of
+    /// spacing `spacing_m` at `frequency_hz`.
+    pub fn new(
+        size: usize,
+        sources: usize,
+        frequency_hz: f64,
+        spacing_m: f64,
+        sound_speed_mps: f64,
+        scan_step: f64,
+        refine_tolerance: f64,
+    ) -> Result<Self, MusicError> {
+        if sources == 0 || sources >= size {
+            return Err(MusicError::Sources { size, sources });
+        }
+        for (name, value) in [
+            ("frequency_hz", frequency_hz),
+            ("spacing_m", spacing_m),
+            ("sound_speed_mps", sound_speed_mps),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(MusicError::Parameter { name, value });
+            }
+        }
+        if !(scan_step.is_finite() && scan_step > 0.0 && scan_step <= 1.0) {
+            return Err(MusicError::ScanStep(scan_step));
+        }
+        if !(refine_tolerance.is_finite() && refine_tolerance > 0.0) {
+            return Err(MusicError::RefineTolerance(refine_tolerance));
+        }
+        // An even grid of at most `scan_step` spacing with both ends exactly on +-1.
+        let intervals = (2.0 / scan_step - 1e-9).ceil().max(1.0) as usize;
+        let grid: Vec<f64> = (0..=intervals)
+            .map(|g| (-1.0 + 2.0 * g as f64 / intervals as f64).clamp(-1.0, 1.0))
+            .collect();
+        let mut grid_steering = DMatrix::zeros(size, grid.len());
+        for (g, &xi) in grid.iter().enumerate() {
+            let mut column = grid_steering.column_mut(g);
+            steering_vector(
+                xi,
+                frequency_hz,
+                spacing_m,
+                sound_speed_mps,
+                column.as_mut_slice(),
+            );
+        }
+        Ok(MusicScanner {
+            size,
+            sources,
+            frequency_hz,
+            spacing_m,
+            sound_speed_mps,
+            refine_tolerance,
+            scan: vec![0.0; grid.len()],
+            scan_sorted: vec![0.0; grid.len()],
+            grid,
+            grid_steering,
+            signal: DMatrix::zeros(size, sources),
+            order: (0..size).collect(),
+            trial: vec![C64::new(0.0, 0.0); size],
+        })
+    }
+
+    /// The coarse grid.
+    pub fn grid(&self) -> &[f64] {
+        &self.grid
+    }
+
+    /// The pseudospectrum over the grid from the last estimate.
+    pub fn scan(&self) -> &[f64] {
+        &self.scan
+    }
+
+    /// The signal subspace (eigenvectors of the largest eigenvalues) of the last estimate.
+    pub fn signal_subspace(&self) -> &DMatrix<C64> {
+        &self.signal
+    }
+
+    /// Estimates the bearing of the strongest peak of `covariance` (Hermitian,
+    /// `size` x `size`).
+    pub fn estimate(&mut self, covariance: &DMatrix<C64>) -> Result<MusicEstimate, MusicError> {
+        let k = self.size;
+        if covariance.nrows() != k || covariance.ncols() != k {
+            return Err(MusicError::Shape {
+                rows: covariance.nrows(),
+                cols: covariance.ncols(),
+                size: k,
+            });
+        }
+        if covariance.iter().any(|x| !(x.re.is_finite() && x.im.is_finite())) {
+            return Err(MusicError::NonFinite);
+        }
+        // nalgebra consumes its input and allocates its workspace: accepted for now.
+        let eigen = SymmetricEigen::try_new(covariance.clone(), f64::EPSILON, 100 * k * k)
+            .ok_or(MusicError::NoConvergence)?;
+        // The eigenvalues come back unsorted: order them largest first.
+        let values = &eigen.eigenvalues;
+        for (i, o) in self.order.iter_mut().enumerate() {
+            *o = i;
+        }
+        self.order
+            .sort_unstable_by(|&a, &b| values[b].total_cmp(&values[a]));
+        let largest = values[self.order[0]];
+        if !(largest > 0.0) {
+            return Err(MusicError::Degenerate);
+        }
+        for (s, &i) in self.order[..self.sources].iter().enumerate() {
+            self.signal
+                .column_mut(s)
+                .copy_from(&eigen.eigenvectors.column(i));
+        }
+        let noise_mean = self.order[self.sources..]
+            .iter()
+            .map(|&i| values[i])
+            .sum::<f64>()
+            / (k - self.sources) as f64;
+        // Noise eigenvalues of a rank-deficient matrix may round to <= 0.
+        let noise_floor = noise_mean.max(largest * f64::EPSILON);
+        let eigen_ratio_db = 10.0 * (largest / noise_floor).log10();
+
+        let mut best = 0;
+        for g in 0..self.grid.len() {
+            let a = self.grid_steering.column(g);
+            let p = pseudospectrum(&self.signal, a.as_slice());
+            self.scan[g] = p;
+            if p > self.scan[best] {
+                best = g;
+            }
+        }
+        self.scan_sorted.copy_from_slice(&self.scan);
+        let mid = self.scan_sorted.len() / 2;
+        let (_, &mut median, _) = self.scan_sorted.select_nth_unstable_by(mid, f64::total_cmp);
+
+        // The highest coarse point's neighbours bracket the peak.
+        let lo = self.grid[best.saturating_sub(1)];
+        let hi = self.grid[(best + 1).min(self.grid.len() - 1)];
+        let (xi, peak) = self.refine(lo, hi);
+        let xi = xi.clamp(-1.0, 1.0);
+        Ok(MusicEstimate {
+            xi,
+            peak_over_floor_db: 10.0 * (peak / median).log10(),
+            eigen_ratio_db,
+        })
+    }
+
+    /// P at `xi` with the steering vector computed exactly there, at the configured
+    /// frequency.
+    fn pseudospectrum_at(&mut self, xi: f64) -> f64 {
+        steering_vector(
+            xi,
+            self.frequency_hz,
+            self.spacing_m,
+            self.sound_speed_mps,
+            &mut self.trial,
+        );
+        pseudospectrum(&self.signal, &self.trial)
+    }
+
+    /// Golden-section search for the maximum of P on [lo, hi], to the refine tolerance.
+    /// Returns the best xi seen and P there.
+    fn refine(&mut self, mut lo: f64, mut hi: f64) -> (f64, f64) {
+        const INV_PHI: f64 = 0.618_033_988_749_894_8;
+        let mut x1 = hi - INV_PHI * (hi - lo);
+        let mut x2 = lo + INV_PHI * (hi - lo);
+        let mut p1 = self.pseudospectrum_at(x1);
+        let mut p2 = self.pseudospectrum_at(x2);
+        // Bounded even if the tolerance is below what f64 can resolve.
+        for _ in 0..200 {
+            if hi - lo <= self.refine_tolerance {
+                break;
+            }
+            if p1 >= p2 {
+                hi = x2;
+                x2 = x1;
+                p2 = p1;
+                x1 = hi - INV_PHI * (hi - lo);
+                p1 = self.pseudospectrum_at(x1);
+            } else {
+                lo = x1;
+                x1 = x2;
+                p1 = p2;
+                x2 = lo + INV_PHI * (hi - lo);
+                p2 = self.pseudospectrum_at(x2);
+            }
+        }
+        let centre = 0.5 * (lo + hi);
+        let pc = self.pseudospectrum_at(centre);
+        [(x1, p1), (x2, p2), (centre, pc)]
+            .into_iter()
+            .fold((centre, pc), |acc, c| if c.1 > acc.1 { c } else { acc })
+    }
+}
+
+/// P = 1 / (a^H a - ||Es^H a||^2) = 1 / (a^H En En^H a) for orthonormal eigenvectors,
+/// guarded against a denominator that rounds to <= 0 at an exact peak.
+fn pseudospectrum(signal: &DMatrix<C64>, a: &[C64]) -> f64 {
+    let norm2: f64 = a.iter().map(|x| x.norm_sqr()).sum();
+    let mut projected = 0.0;
+    for s in 0..signal.ncols() {
+        let e = signal.column(s);
+        let mut dot = C64::new(0.0, 0.0);
+        for (ei, ai) in e.iter().zip(a) {
+            dot += ei.conj() * ai;
+        }
+        projected += dot.norm_sqr();
+    }
+    let denominator = (norm2 - projected).max(norm2 * 1e-15);
+    1.0 / denominator
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_covers_minus_one_to_one() {
+        let s = MusicScanner::new(5, 1, 444.0, 1.0, 1480.0, 0.002, 1e-6).unwrap();
+        assert_eq!(s.grid().len(), 1001);
+        assert_eq!(s.grid()[0], -1.0);
+        assert_eq!(s.grid()[1000], 1.0);
+        assert!((s.grid()[650] - 0.3).abs() < 1e-12);
+        let s = MusicScanner::new(5, 1, 444.0, 1.0, 1480.0, 0.03, 1e-6).unwrap();
+        // 2 / 0.03 = 66.7 -> 67 intervals of 0.02985.
+        assert_eq!(s.grid().len(), 68);
+        assert!(s.grid().windows(2).all(|w| w[1] - w[0] <= 0.03));
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        assert!(matches!(
+            MusicScanner::new(5, 5, 444.0, 1.0, 1480.0, 0.002, 1e-6),
+            Err(MusicError::Sources { .. })
+        ));
+        assert!(matches!(
+            MusicScanner::new(5, 1, f64::NAN, 1.0, 1480.0, 0.002, 1e-6),
+            Err(MusicError::Parameter {
+                name: "frequency_hz",
+                ..
+            })
+        ));
+        let mut s = MusicScanner::new(5, 1, 444.0, 1.0, 1480.0, 0.002, 1e-6).unwrap();
+        assert!(matches!(
+            s.estimate(&DMatrix::zeros(4, 4)),
+            Err(MusicError::Shape { .. })
+        ));
+        assert_eq!(
+            s.estimate(&DMatrix::zeros(5, 5)),
+            Err(MusicError::Degenerate)
+        );
+        let mut bad = DMatrix::<C64>::identity(5, 5);
+        bad[(1, 1)] = C64::new(f64::NAN, 0.0);
+        assert_eq!(s.estimate(&bad), Err(MusicError::NonFinite));
+    }
+}

@@ -1,0 +1,373 @@
+//! `OrientationEstimator`: pairing, per-frequency surfaces, side handling and the
+//! combination over frequencies (paper sections 1, 4 and 5).
+
+use serde::{Deserialize, Serialize};
+
+use super::closed_form::orientation_deg;
+use super::fit::FrequencyRecord;
+use super::pairing::{FrequencyPairing, FrequencyPairingStats};
+use super::surface::DeltaSurface;
+use super::OrientationError;
+use crate::bearing::Bearing;
+use crate::config::{BearingConfig, OrientationConfig, Side};
+use crate::track::LocalFix;
+
+/// How the per-frequency orientations are combined.
+pub const COMBINATION: &str = "circular mean of per-frequency orientations (paper section 5)";
+
+/// Bearings are kept this long behind the newest one, beyond the lag span, so that a fix
+/// arriving somewhat after its bearings (live) still finds them.
+const RETENTION_SLACK_NS: i64 = 30_000_000_000;
+
+/// One formed pair: the calibration record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pair {
+    pub fix_time_ns: i64,
+    pub bearing_time_ns: i64,
+    /// k, update periods.
+    pub lag_updates: i64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub xi: f64,
+    /// eps used in the reported surface: +1 right of n, -1 left.
+    pub side: i8,
+}
+
+/// The best cell of one frequency.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrequencyEstimate {
+    pub frequency_hz: f64,
+    /// alpha, degrees clockwise from North in (-180, 180].
+    pub orientation_deg: f64,
+    pub u: f64,
+    pub v: f64,
+    pub lag_updates: i64,
+    pub lag_s: f64,
+    pub eta: f64,
+    /// 2 asin(Delta / 2) of the best cell, degrees.
+    pub delta_deg: f64,
+    /// Pairs included in the best cell.
+    pub pairs: u64,
+    /// Pairs of that lag excluded from the best cell (|xi / eta| > 1).
+    pub excluded: u64,
+    /// Right or Left as configured; for auto, Right or Left when every pair of the best
+    /// lag was labelled so, Auto when they are mixed.
+    pub side: Side,
+}
+
+/// The combined estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Circular mean of the per-frequency orientations, degrees in (-180, 180].
+    pub orientation_deg: f64,
+    pub u: f64,
+    pub v: f64,
+    /// Plain means over the frequencies with an estimate.
+    pub lag_s: f64,
+    pub eta: f64,
+    pub delta_deg: f64,
+    /// Sum of the per-frequency best-cell pairs.
+    pub pairs: u64,
+    pub combination: String,
+    pub per_frequency: Vec<FrequencyEstimate>,
+}
+
+/// Counts of everything received, skipped or lost.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairingStats {
+    /// Fixes accepted.
+    pub fixes: u64,
+    /// Fixes skipped: older than the previous fix.
+    pub fixes_out_of_order: u64,
+    /// Fixes skipped: same timestamp as the previous fix.
+    pub fixes_duplicate: u64,
+    /// Fixes skipped: non-finite position.
+    pub fixes_invalid: u64,
+    /// Fixes that came after some of the bearings they needed had left the buffer (the
+    /// lost cells are counted per frequency in `cells_too_late`).
+    pub fixes_too_late: u64,
+    /// Bearings of a frequency that is not configured.
+    pub bearings_unknown_frequency: u64,
+    /// In config order.
+    pub per_frequency: Vec<FrequencyPairingStats>,
+}
+
+/// The estimator over all configured frequencies (config order).
+#[derive(Debug, Clone)]
+pub struct OrientationEstimator {
+    lags: Vec<i64>,
+    etas: Vec<f64>,
+    update_s: f64,
+    frequencies_hz: Vec<f64>,
+    pairing: Vec<FrequencyPairing>,
+    records: Vec<FrequencyRecord>,
+    last_fix_ns: Option<i64>,
+    stats: PairingStats,
+}
+
+fn invalid(key: &'static str, message: String) -> OrientationError {
+    OrientationError::Invalid { key, message }
+}
+
+impl OrientationEstimator {
+    pub fn new(
+        orientation: &OrientationConfig,
+        bearing: &BearingConfig,
+    ) -> Result<Self, OrientationError> {
+        let o = orientation;
+        // Checked before lags_updates()/etas() are called: they assume a valid grid.
+        if o.lag_step_updates <= 0 || o.lag_max_updates < o.lag_min_updates {
+            return Err(invalid(
+                "orientation.lag_step_updates",
+                format!(
+                    "lags {}..={} by {} is not a grid",
+                    o.lag_min_updates, o.lag_max_updates, o.lag_step_updates
+                ),
+            ));
+        }
+        // unsigned_abs: i64::MIN.abs() would overflow; the subtraction below is then safe.
+        if o.lag_min_updates.unsigned_abs() > 1_000_000
+            || o.lag_max_updates.unsigned_abs() > 1_000_000
+            || (o.lag_max_updates - o.lag_min_updates) / o.lag_step_updates > 1000
+        {
+            return Err(invalid(
+                "orientation.lag_max_updates",
+                "more than 1000 lags in the grid, or lags beyond 1e6 updates".into(),
+            ));
+        }
+        let eta_ok = o.eta_step.is_finite()
+            && o.eta_step > 0.0
+            && o.eta_min.is_finite()
+            && o.eta_min > 0.0
+            && o.eta_max.is_finite()
+            && o.eta_max >= o.eta_min
+            && (o.eta_max - o.eta_min) / o.eta_step <= 100_000.0;
+        if !eta_ok {
+            return Err(invalid(
+                "orientation.eta_step",
+                format!(
+                    "etas {} down to {} by {} is not a grid of positive values (<= 100000)",
+                    o.eta_max, o.eta_min, o.eta_step
+                ),
+            ));
+        }
+        if !(bearing.update_s.is_finite() && bearing.update_s > 0.0 && bearing.update_s <= 1e6) {
+            return Err(invalid(
+                "bearing.update_s",
+                format!("{} is not a positive duration (<= 1e6 s)", bearing.update_s),
+            ));
+        }
+        if bearing.frequencies_hz.is_empty() {
+            return Err(invalid(
+                "bearing.frequencies_hz",
+                "lists no frequency".into(),
+            ));
+        }
+        for (i, &f) in bearing.frequencies_hz.iter().enumerate() {
+            if !(f.is_finite() && f > 0.0) || bearing.frequencies_hz[..i].contains(&f) {
+                return Err(invalid(
+                    "bearing.frequencies_hz",
+                    format!("entry {i} ({f}) is not a distinct positive frequency"),
+                ));
+            }
+        }
+        let lags = o.lags_updates();
+        let etas = o.etas();
+        // update_ns <= 1e15 fits, but k U need not (1e6 updates of 1e6 s is 1e21 ns).
+        let update_ns = (bearing.update_s * 1e9).round() as i64;
+        let too_long = || {
+            invalid(
+                "orientation.lag_max_updates",
+                format!(
+                    "lags {}..={} of {} s do not fit in i64 nanoseconds",
+                    o.lag_min_updates, o.lag_max_updates, bearing.update_s
+                ),
+            )
+        };
+        let lag_offsets_ns = lags
+            .iter()
+            .map(|&k| k.checked_mul(update_ns))
+            .collect::<Option<Vec<i64>>>()
+            .ok_or_else(too_long)?;
+        // Bearings are kept only as long as a fix could still need them.
+        let retention_ns = (o.lag_max_updates - o.lag_min_updates + 2)
+            .checked_mul(update_ns)
+            .and_then(|span| span.checked_add(RETENTION_SLACK_NS))
+            .ok_or_else(too_long)?;
+        let frequencies_hz = bearing.frequencies_hz.clone();
+        let pairing: Vec<_> = frequencies_hz
+            .iter()
+            .map(|&f| FrequencyPairing::new(f, lag_offsets_ns.clone(), update_ns / 2, retention_ns))
+            .collect();
+        let records = frequencies_hz
+            .iter()
+            .map(|_| FrequencyRecord::new(&lags, &etas, o.side))
+            .collect();
+        let stats = PairingStats {
+            per_frequency: pairing.iter().map(|p| *p.stats()).collect(),
+            ..Default::default()
+        };
+        Ok(OrientationEstimator {
+            lags,
+            etas,
+            update_s: bearing.update_s,
+            frequencies_hz,
+            pairing,
+            records,
+            last_fix_ns: None,
+            stats,
+        })
+    }
+
+    /// Adds a fix (fixes in time order; an older or repeated one is skipped and counted).
+    /// Returns the number of pairs it completed over all frequencies.
+    pub fn add_fix(&mut self, fix: LocalFix) -> usize {
+        if !(fix.x_m.is_finite() && fix.y_m.is_finite()) {
+            self.stats.fixes_invalid += 1;
+            return 0;
+        }
+        match self.last_fix_ns {
+            Some(last) if fix.timestamp_ns < last => {
+                self.stats.fixes_out_of_order += 1;
+                return 0;
+            }
+            Some(last) if fix.timestamp_ns == last => {
+                self.stats.fixes_duplicate += 1;
+                return 0;
+            }
+            _ => {}
+        }
+        self.last_fix_ns = Some(fix.timestamp_ns);
+        self.stats.fixes += 1;
+        let mut formed = 0;
+        let mut too_late = false;
+        for i in 0..self.pairing.len() {
+            let (Some(pairing), Some(record)) = (self.pairing.get_mut(i), self.records.get_mut(i))
+            else {
+                continue;
+            };
+            let outcome =
+                pairing.add_fix(fix.timestamp_ns, fix.x_m, fix.y_m, &mut |m| record.add(m));
+            formed += outcome.pairs;
+            too_late |= outcome.cells_too_late > 0;
+            self.refresh_stats(i);
+        }
+        if too_late {
+            self.stats.fixes_too_late += 1;
+        }
+        formed
+    }
+
+    /// Adds a bearing (each frequency's bearings in time order). Returns the number of
+    /// pairs it completed; a bearing of an unconfigured frequency is counted and ignored.
+    pub fn add_bearing(&mut self, bearing: &Bearing) -> usize {
+        let f = bearing.frequency_hz;
+        let Some(i) = self
+            .frequencies_hz
+            .iter()
+            .position(|&c| (c - f).abs() <= 1e-9 * c)
+        else {
+            self.stats.bearings_unknown_frequency += 1;
+            return 0;
+        };
+        let (Some(pairing), Some(record)) = (self.pairing.get_mut(i), self.records.get_mut(i))
+        else {
+            return 0;
+        };
+        let formed = pairing.add_bearing(bearing.timestamp_ns, bearing.xi, &mut |m| record.add(m));
+        self.refresh_stats(i);
+        formed
+    }
+
+    fn refresh_stats(&mut self, i: usize) {
+        if let (Some(slot), Some(p), Some(r)) = (
+            self.stats.per_frequency.get_mut(i),
+            self.pairing.get(i),
+            self.records.get(i),
+        ) {
+            *slot = *p.stats();
+            slot.side_rebuilds = r.side_rebuilds();
+        }
+    }
+
+    /// The configured frequencies, Hz, in config order (the index of the accessors).
+    pub fn frequencies_hz(&self) -> &[f64] {
+        &self.frequencies_hz
+    }
+
+    /// The best cell of frequency `i` (config order), once a cell holds >= 2 pairs.
+    pub fn frequency_estimate(&self, i: usize) -> Option<FrequencyEstimate> {
+        let record = self.records.get(i)?;
+        let surface = record.surface();
+        let (li, ei) = surface.best()?;
+        let sol = surface.solution(li, ei)?;
+        let lag_updates = *self.lags.get(li)?;
+        Some(FrequencyEstimate {
+            frequency_hz: *self.frequencies_hz.get(i)?,
+            orientation_deg: sol.orientation_deg,
+            u: sol.u,
+            v: sol.v,
+            lag_updates,
+            lag_s: lag_updates as f64 * self.update_s,
+            eta: *self.etas.get(ei)?,
+            delta_deg: sol.delta_deg,
+            pairs: sol.pairs,
+            excluded: surface.excluded(li, ei),
+            side: record.reported_side(li),
+        })
+    }
+
+    /// All frequencies with an estimate, combined (paper section 5).
+    pub fn estimate(&self) -> Option<Estimate> {
+        let per_frequency: Vec<FrequencyEstimate> = (0..self.records.len())
+            .filter_map(|i| self.frequency_estimate(i))
+            .collect();
+        if per_frequency.is_empty() {
+            return None;
+        }
+        let n = per_frequency.len() as f64;
+        let orientation_deg = circular_mean_deg(per_frequency.iter().map(|e| e.orientation_deg));
+        let (u, v) = orientation_deg.to_radians().sin_cos();
+        let mean = |f: fn(&FrequencyEstimate) -> f64| per_frequency.iter().map(f).sum::<f64>() / n;
+        Some(Estimate {
+            orientation_deg,
+            u,
+            v,
+            lag_s: mean(|e| e.lag_s),
+            eta: mean(|e| e.eta),
+            delta_deg: mean(|e| e.delta_deg),
+            pairs: per_frequency.iter().map(|e| e.pairs).sum(),
+            combination: COMBINATION.to_string(),
+            per_frequency,
+        })
+    }
+
+    /// The reported Delta(k, eta) surface of frequency `i` (A for side = auto).
+    ///
+    /// # Panics
+    /// If `i` is not below the number of configured frequencies (a caller error).
+    pub fn surface(&self, i: usize) -> &DeltaSurface {
+        self.records[i].surface()
+    }
+
+    /// The calibration record of frequency `i`: every pair formed, in formation order.
+    ///
+    /// # Panics
+    /// If `i` is not below the number of configured frequencies (a caller error).
+    pub fn pairs(&self, i: usize) -> &[Pair] {
+        self.records[i].pairs()
+    }
+
+    pub fn stats(&self) -> &PairingStats {
+        &self.stats
+    }
+}
+
+/// atan2(sum sin, sum cos) of angles in degrees, in (-180, 180]; 0 for no angles.
+pub fn circular_mean_deg(angles_deg: impl IntoIterator<Item = f64>) -> f64 {
+    let (s, c) = angles_deg.into_iter().fold((0.0, 0.0), |(s, c), a: f64| {
+        let (sa, ca) = a.to_radians().sin_cos();
+        (s + sa, c + ca)
+    });
+    orientation_deg(s, c)
+}

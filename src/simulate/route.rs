@@ -1,0 +1,109 @@
+//! The ship's route: a polyline in the local East-North frame travelled at constant speed,
+//! starting at the first waypoint at GPS time 0 (start_utc) and held at both ends.
+
+pub struct Route {
+    points: Vec<[f64; 2]>,
+    /// Distance along the route to each waypoint; `cumulative[0] = 0`.
+    cumulative: Vec<f64>,
+    speed_mps: f64,
+}
+
+impl Route {
+    /// `points` must not be empty (the scenario is validated before).
+    pub fn new(points: &[[f64; 2]], speed_mps: f64) -> Route {
+        let mut cumulative = Vec::with_capacity(points.len());
+        let mut total = 0.0;
+        cumulative.push(0.0);
+        for w in points.windows(2) {
+            total += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            cumulative.push(total);
+        }
+        let points = if points.is_empty() {
+            vec![[0.0, 0.0]]
+        } else {
+            points.to_vec()
+        };
+        cumulative.truncate(points.len());
+        Route {
+            points,
+            cumulative,
+            speed_mps,
+        }
+    }
+
+    fn length(&self) -> f64 {
+        self.cumulative.last().copied().unwrap_or(0.0)
+    }
+
+    /// The segment `(i - 1, i)` that holds distance `s` in (0, length], if any.
+    fn segment(&self, s: f64) -> Option<usize> {
+        if !(s > 0.0 && s <= self.length()) {
+            return None;
+        }
+        // First waypoint at or beyond s: i >= 1 since cumulative[0] = 0 < s, and
+        // i < len since cumulative[len - 1] = length >= s.
+        let i = self.cumulative.partition_point(|&c| c < s);
+        (i >= 1 && i < self.points.len()).then_some(i)
+    }
+
+    /// East, North metres at GPS time `t_s` (seconds from start_utc).
+    pub fn position(&self, t_s: f64) -> [f64; 2] {
+        let s = (self.speed_mps * t_s).clamp(0.0, self.length());
+        match self.segment(s) {
+            None if s > 0.0 => self.points[self.points.len() - 1],
+            None => self.points[0],
+            Some(i) => {
+                let (a, b) = (self.points[i - 1], self.points[i]);
+                // cumulative[i] >= s > cumulative[i - 1]: the segment has positive length.
+                let f = (s - self.cumulative[i - 1]) / (self.cumulative[i] - self.cumulative[i - 1]);
+                [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+            }
+        }
+    }
+
+    /// Velocity [East, North] m/s at GPS time `t_s`; zero while held at an end.
+    pub fn velocity(&self, t_s: f64) -> [f64; 2] {
+        let s = self.speed_mps * t_s;
+        match self.segment(s) {
+            Some(i) if s < self.length() => {
+                let (a, b) = (self.points[i - 1], self.points[i]);
+                let len = self.cumulative[i] - self.cumulative[i - 1];
+                [
+                    self.speed_mps * (b[0] - a[0]) / len,
+                    self.speed_mps * (b[1] - a[1]) / len,
+                ]
+            }
+            _ => [0.0, 0.0],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn positions_along_a_right_angle_route() {
+        let r = Route::new(&[[0.0, 0.0], [30.0, 40.0], [30.0, 0.0]], 5.0);
+        assert_eq!(r.position(-3.0), [0.0, 0.0]);
+        let p = r.position(5.0); // 25 m along the 50 m first leg
+        assert!((p[0] - 15.0).abs() < 1e-12 && (p[1] - 20.0).abs() < 1e-12);
+        let p = r.position(12.0); // 60 m: 10 m down the second leg
+        assert!((p[0] - 30.0).abs() < 1e-12 && (p[1] - 30.0).abs() < 1e-12);
+        assert_eq!(r.position(100.0), [30.0, 0.0]);
+        assert_eq!(r.velocity(1.0), [3.0, 4.0]);
+        assert_eq!(r.velocity(12.0), [0.0, -5.0]);
+        assert_eq!(r.velocity(-1.0), [0.0, 0.0]);
+        assert_eq!(r.velocity(100.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn single_waypoint_and_repeated_waypoints_hold() {
+        let r = Route::new(&[[7.0, 8.0]], 5.0);
+        assert_eq!(r.position(10.0), [7.0, 8.0]);
+        assert_eq!(r.velocity(10.0), [0.0, 0.0]);
+        let r = Route::new(&[[0.0, 0.0], [0.0, 0.0], [0.0, 10.0]], 1.0);
+        let p = r.position(4.0);
+        assert!(p[0].abs() < 1e-12 && (p[1] - 4.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,185 @@
+//! The scenario of a simulated calibration run: the truth the estimator should recover
+//! (orientation, elevation, clock offset) and the ship, its route and tonals.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// The scenario shipped with sonorient; `Scenario::default()` parses it.
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../config/scenarios/default.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("scenario {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("scenario {origin}: key `{key}`: {message}")]
+    Invalid {
+        origin: String,
+        key: String,
+        message: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Seed of the random generator (phases, sensor noise, GPS noise).
+    pub seed: u64,
+    /// Acquisition-clock time of the first sample, RFC 3339 UTC; also the GPS time at which
+    /// the ship is at `route_m[0]`.
+    pub start_utc: String,
+    /// Length of the recording, seconds.
+    pub duration_s: f64,
+    /// Samples per second per channel.
+    pub sample_rate_hz: f64,
+    /// True orientation alpha of the array axis n, degrees clockwise from North.
+    pub orientation_deg: f64,
+    /// Elevation psi of the arriving wave, degrees (eta = cos psi).
+    pub elevation_deg: f64,
+    /// Acquisition clock minus GPS time, seconds.
+    pub clock_offset_s: f64,
+    /// RMS of the white Gaussian noise of each channel.
+    pub noise_rms: f64,
+    /// GPS time between fixes, seconds.
+    pub fix_interval_s: f64,
+    /// Standard deviation of the GPS error on East and on North, metres.
+    pub gps_noise_m: f64,
+    pub ship: Ship,
+    pub tonals: Vec<Tonal>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ship {
+    /// Speed along the route, m/s.
+    pub speed_mps: f64,
+    /// Waypoints [East, North], metres from subarray sensor 0.
+    pub route_m: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tonal {
+    pub frequency_hz: f64,
+    /// Tonal power over noise power per channel at 1 km range, dB.
+    pub snr_db_at_1km: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "built-in default")
+            .expect("the shipped config/scenarios/default.toml is valid")
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Scenario::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates scenario text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        scenario.validate(origin)?;
+        Ok(scenario)
+    }
+
+    /// `start_utc` as UTC ns since the Unix epoch, if it parses.
+    pub fn start_ns(&self) -> Option<i64> {
+        chrono::DateTime::parse_from_rfc3339(&self.start_utc)
+            .ok()?
+            .timestamp_nanos_opt()
+    }
+
+    /// Samples per channel in the recording.
+    pub fn samples(&self) -> u64 {
+        (self.duration_s * self.sample_rate_hz).round() as u64
+    }
+
+    /// Checks every value's range and the relations between keys.
+    pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
+        let bad = |key: &str, message: String| ScenarioError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let in_range = |key: &str, x: f64, lo: f64, hi: f64| {
+            if x.is_finite() && (lo..=hi).contains(&x) {
+                Ok(())
+            } else {
+                Err(bad(key, format!("{x} is not in [{lo}, {hi}]")))
+            }
+        };
+        if self.start_ns().is_none() {
+            return Err(bad(
+                "start_utc",
+                format!(
+                    "\"{}\" is not an RFC 3339 time such as 2026-06-01T10:00:00Z",
+                    self.start_utc
+                ),
+            ));
+        }
+        in_range("sample_rate_hz", self.sample_rate_hz, 100.0, 1.0e6)?;
+        in_range("duration_s", self.duration_s, 0.0, 86_400.0)?;
+        if self.samples() == 0 {
+            return Err(bad("duration_s", "gives no sample".into()));
+        }
+        if self.samples() as f64 > 1.0e10 {
+            return Err(bad("duration_s", "more than 1e10 samples per channel".into()));
+        }
+        in_range("orientation_deg", self.orientation_deg, -180.0, 180.0)?;
+        in_range("elevation_deg", self.elevation_deg, -89.0, 89.0)?;
+        in_range("clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)?;
+        in_range("noise_rms", self.noise_rms, 0.0, 1.0e6)?;
+        in_range("fix_interval_s", self.fix_interval_s, 1.0e-3, 3600.0)?;
+        in_range("gps_noise_m", self.gps_noise_m, 0.0, 1.0e4)?;
+        in_range("ship.speed_mps", self.ship.speed_mps, 0.0, 100.0)?;
+        if self.ship.route_m.is_empty() {
+            return Err(bad("ship.route_m", "has no waypoint".into()));
+        }
+        for (i, p) in self.ship.route_m.iter().enumerate() {
+            if !(p[0].is_finite() && p[1].is_finite() && p[0].hypot(p[1]) <= 1.0e6) {
+                return Err(bad(
+                    "ship.route_m",
+                    format!("waypoint {i} {p:?} is not within 1000 km"),
+                ));
+            }
+        }
+        if self.tonals.is_empty() {
+            return Err(bad("tonals", "lists no tonal".into()));
+        }
+        let nyquist = self.sample_rate_hz / 2.0;
+        for (i, t) in self.tonals.iter().enumerate() {
+            if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0 && t.frequency_hz < nyquist)
+            {
+                return Err(bad(
+                    &format!("tonals[{i}].frequency_hz"),
+                    format!(
+                        "{} Hz is not in (0, {nyquist}) (half the sample rate)",
+                        t.frequency_hz
+                    ),
+                ));
+            }
+            in_range(
+                &format!("tonals[{i}].snr_db_at_1km"),
+                t.snr_db_at_1km,
+                -100.0,
+                100.0,
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,236 @@
+//! End-to-end tests of the real `sonorient` binary: simulate, replay, validate, demo, and
+//! the bad inputs a user will feed it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use serde_json::Value;
+
+fn sonorient(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sonorient"))
+        .args(args)
+        .output()
+        .expect("the sonorient binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The default scenario, simulated once for every test here.
+struct Run {
+    _dir: tempfile::TempDir,
+    path: PathBuf,
+    truth: Value,
+}
+
+fn default_run() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run");
+        let o = sonorient(&["simulate", "--out", path.to_str().unwrap()]);
+        assert!(o.status.success(), "simulate failed: {}", stderr(&o));
+        let truth = serde_json::from_str(&std::fs::read_to_string(path.join("truth.json")).unwrap())
+            .unwrap();
+        Run {
+            _dir: dir,
+            path,
+            truth,
+        }
+    })
+}
+
+fn replay_json(run: &Path, start: &str, extra: &[&str]) -> Output {
+    let wav = run.join("frames.wav");
+    let gps = run.join("track.nmea");
+    let mut args = vec![
+        "replay",
+        "--wav",
+        wav.to_str().unwrap(),
+        "--start",
+        start,
+        "--gps",
+        gps.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    sonorient(&args)
+}
+
+fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
+}
+
+#[test]
+fn simulate_then_replay_recovers_the_truth() {
+    let run = default_run();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let o = replay_json(&run.path, start, &[]);
+    assert!(o.status.success(), "replay failed: {}", stderr(&o));
+    // stdout is exactly one JSON object
+    let v: Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    assert!(v.is_object());
+    for key in [
+        "orientation_deg",
+        "u",
+        "v",
+        "lag_s",
+        "eta",
+        "delta_deg",
+        "pairs",
+        "bearings",
+        "frames",
+        "per_frequency",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    let alpha = v["orientation_deg"].as_f64().unwrap();
+    let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
+    let eta = v["eta"].as_f64().unwrap();
+    let eta_true = run.truth["eta"].as_f64().unwrap();
+    assert!(
+        wrap_deg(alpha - alpha_true).abs() < 0.2,
+        "alpha {alpha} vs truth {alpha_true}"
+    );
+    assert!((eta - eta_true).abs() < 0.01, "eta {eta} vs truth {eta_true}");
+    let u = v["u"].as_f64().unwrap();
+    let vv = v["v"].as_f64().unwrap();
+    assert!((u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9);
+    let per = v["per_frequency"].as_array().unwrap();
+    assert_eq!(per.len(), 3);
+    let duration = run.truth["duration_s"].as_f64().unwrap();
+    // one bearing per frequency per 2 s update
+    assert_eq!(v["bearings"].as_u64().unwrap(), 3 * (duration / 2.0).floor() as u64);
+    for f in per {
+        for key in ["frequency_hz", "orientation_deg", "lag_s", "eta", "delta_deg", "pairs"] {
+            assert!(f.get(key).is_some(), "missing {key} in {f}");
+        }
+        let a = f["orientation_deg"].as_f64().unwrap();
+        assert!(wrap_deg(a - alpha_true).abs() < 0.5, "{f}");
+    }
+}
+
+#[test]
+fn replay_summary_is_for_people() {
+    let run = default_run();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let wav = run.path.join("frames.wav");
+    let gps = run.path.join("track.nmea");
+    let o = sonorient(&[
+        "replay",
+        "--wav",
+        wav.to_str().unwrap(),
+        "--start",
+        start,
+        "--gps",
+        gps.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("orientation") && text.contains("circular mean"), "{text}");
+}
+
+#[test]
+fn a_track_that_never_overlaps_is_refused() {
+    let run = default_run();
+    let o = replay_json(&run.path, "2026-06-02T10:00:00Z", &[]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("never overlaps") && e.contains("track.nmea"), "{e}");
+}
+
+#[test]
+fn a_channel_count_mismatch_names_the_file_and_key() {
+    let run = default_run();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.toml");
+    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("channels = 32", "channels = 24");
+    std::fs::write(&cfg, text).unwrap();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let o = replay_json(&run.path, start, &["--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("frames.wav") && e.contains("array.channels"), "{e}");
+}
+
+#[test]
+fn truncated_and_foreign_files_are_refused_by_name() {
+    let run = default_run();
+    let dir = tempfile::tempdir().unwrap();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    // a WAV cut short in its data chunk
+    let bytes = std::fs::read(run.path.join("frames.wav")).unwrap();
+    std::fs::write(dir.path().join("frames.wav"), &bytes[..bytes.len() / 3]).unwrap();
+    std::fs::copy(run.path.join("track.nmea"), dir.path().join("track.nmea")).unwrap();
+    let o = replay_json(dir.path(), start, &[]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("frames.wav") && e.contains("truncated"), "{e}");
+    // not a WAV at all
+    std::fs::write(dir.path().join("frames.wav"), "this is not a recording\n").unwrap();
+    let o = replay_json(dir.path(), start, &[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("frames.wav"), "{}", stderr(&o));
+    // an empty NMEA log
+    std::fs::copy(run.path.join("frames.wav"), dir.path().join("frames.wav")).unwrap();
+    std::fs::write(dir.path().join("track.nmea"), "").unwrap();
+    let o = replay_json(dir.path(), start, &[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("track.nmea"), "{}", stderr(&o));
+    // a bad start time
+    let o = replay_json(&run.path, "noon", &[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--start"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_nmea_sentences_are_counted_not_fatal() {
+    let run = default_run();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(run.path.join("frames.wav"), dir.path().join("frames.wav")).unwrap();
+    let text = std::fs::read_to_string(run.path.join("track.nmea")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let good = lines.len();
+    // corrupt every 10th line's checksum and add garbage
+    for l in lines.iter_mut().step_by(10) {
+        let n = l.len();
+        l.replace_range(n - 2.., if l.ends_with("00") { "11" } else { "00" });
+    }
+    lines.push("garbage line".into());
+    std::fs::write(dir.path().join("track.nmea"), lines.join("\r\n")).unwrap();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let o = replay_json(dir.path(), start, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["nmea"]["lines"].as_u64().unwrap() as usize, good + 1);
+    assert_eq!(v["nmea"]["bad_checksum"].as_u64().unwrap() as usize, good.div_ceil(10));
+}
+
+#[test]
+fn validate_accepts_the_shipped_config_and_names_bad_keys() {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml");
+    let o = sonorient(&["validate", "--config", shipped]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("[orientation]", "[orientation]\nlag_max = 3");
+    std::fs::write(&cfg, text).unwrap();
+    let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("lag_max") && stderr(&o).contains("bad.toml"), "{}", stderr(&o));
+    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("eta_step = 0.001", "eta_step = -0.001");
+    std::fs::write(&cfg, text).unwrap();
+    let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("orientation.eta_step"), "{}", stderr(&o));
+    let o = sonorient(&["validate", "--config", "/nonexistent/sonorient.toml"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent/sonorient.toml"), "{}", stderr(&o));
+}
