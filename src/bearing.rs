@@ -45,7 +45,10 @@ pub enum BearingError {
         source: CovarianceError,
     },
     #[error("config key `{key}`: {source}")]
-    Music { key: &'static str, source: MusicError },
+    Music {
+        key: &'static str,
+        source: MusicError,
+    },
     #[error("config key `array.channels`: subarray channels {first}..{end} exceed the {channels} channels")]
     Subarray {
         first: usize,
@@ -61,9 +64,7 @@ pub enum FrameError {
     Channels { expected: usize, found: usize },
     #[error("frame sample rate {found} Hz differs from the stream's {expected} Hz")]
     SampleRate { expected: f64, found: f64 },
-    #[error(
-        "frame declares {channels} x {samples_per_channel} samples but carries {found}"
-    )]
+    #[error("frame declares {channels} x {samples_per_channel} samples but carries {found}")]
     Length {
         channels: usize,
         samples_per_channel: usize,

@@ -38,7 +38,13 @@ fn plane_wave(
 const T0: i64 = 1_780_308_000_000_000_000;
 
 /// Feeds `samples` in frames of `frame_len` samples per channel, contiguous from T0.
-fn run(p: &mut BearingProcessor, config: &Config, fs: f64, data: &[f32], frame_len: usize) -> Vec<Bearing> {
+fn run(
+    p: &mut BearingProcessor,
+    config: &Config,
+    fs: f64,
+    data: &[f32],
+    frame_len: usize,
+) -> Vec<Bearing> {
     let ch = config.array.channels;
     let total = data.len() / ch;
     let mut out = Vec::new();
@@ -82,12 +88,24 @@ fn plane_waves_give_their_bearings_and_the_sign_convention() {
     assert_eq!(bearings.len(), 9);
     for b in &bearings {
         let &(_, xi) = tones.iter().find(|t| t.0 == b.frequency_hz).unwrap();
-        assert!((b.xi - xi).abs() < 2e-3, "{} Hz: xi {} vs {xi}", b.frequency_hz, b.xi);
-        assert!(b.eigen_ratio_db > 20.0 && b.peak_over_floor_db > 20.0, "{b:?}");
+        assert!(
+            (b.xi - xi).abs() < 2e-3,
+            "{} Hz: xi {} vs {xi}",
+            b.frequency_hz,
+            b.xi
+        );
+        assert!(
+            b.eigen_ratio_db > 20.0 && b.peak_over_floor_db > 20.0,
+            "{b:?}"
+        );
         assert_eq!(b.snapshots, 16);
     }
     // Window centres: 1 s, 3 s, 5 s after the first sample.
-    let times: Vec<i64> = bearings.iter().step_by(3).map(|b| b.timestamp_ns - T0).collect();
+    let times: Vec<i64> = bearings
+        .iter()
+        .step_by(3)
+        .map(|b| b.timestamp_ns - T0)
+        .collect();
     assert_eq!(times, vec![1_000_000_000, 3_000_000_000, 5_000_000_000]);
     assert_eq!(p.stats().bearings, 9);
     assert_eq!(p.stats().updates, 3);
@@ -108,7 +126,8 @@ fn the_estimate_sits_within_the_cramer_rao_bound_of_the_bin_snapshots() {
     let (m, n) = (23.0f64, 16.0f64);
     let kappa = 2.0 * std::f64::consts::PI * 448.0 / 1480.0;
     let (p, s2) = (10.0, 1.0);
-    let crb = s2 / (2.0 * n) / (p * p * m / (s2 + m * p) * kappa * kappa * m * (m * m - 1.0) / 12.0);
+    let crb =
+        s2 / (2.0 * n) / (p * p * m / (s2 + m * p) * kappa * kappa * m * (m * m - 1.0) / 12.0);
     let mut processor = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
     let mut sum_sq = 0.0;
     for trial in 0..trials {
@@ -128,7 +147,11 @@ fn the_estimate_sits_within_the_cramer_rao_bound_of_the_bin_snapshots() {
         sum_sq += (out[0].xi - xi0).powi(2);
     }
     let rmse = (sum_sq / trials as f64).sqrt();
-    assert!(rmse < 3.0 * crb.sqrt(), "RMSE {rmse}, sqrt CRB {}", crb.sqrt());
+    assert!(
+        rmse < 3.0 * crb.sqrt(),
+        "RMSE {rmse}, sqrt CRB {}",
+        crb.sqrt()
+    );
 }
 
 #[test]
@@ -143,7 +166,11 @@ fn frame_lengths_do_not_change_the_bearings() {
     assert_eq!(reference.len(), 6);
     for frame_len in [1, 7, 333, 8192, 8193] {
         let mut p = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
-        assert_eq!(run(&mut p, &config, fs, &data, frame_len), reference, "frames of {frame_len}");
+        assert_eq!(
+            run(&mut p, &config, fs, &data, frame_len),
+            reference,
+            "frames of {frame_len}"
+        );
         assert_eq!(p.stats().samples, 2 * 8192 + 777);
     }
 }
@@ -155,7 +182,14 @@ fn defaults_work_from_2_to_48_khz() {
     for fs in [2000.0, 8000.0, 44100.0, 48000.0] {
         let mut p = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
         let samples = p.update_samples();
-        let data = plane_wave(&config, fs, samples, &[(444.0, 0.45), (702.0, -0.1)], 0.5, 3);
+        let data = plane_wave(
+            &config,
+            fs,
+            samples,
+            &[(444.0, 0.45), (702.0, -0.1)],
+            0.5,
+            3,
+        );
         let b = run(&mut p, &config, fs, &data, 4096);
         assert_eq!(b.len(), 2, "{fs} Hz");
         assert!((b[0].xi - 0.45).abs() < 3e-3, "{fs} Hz: {}", b[0].xi);
@@ -180,16 +214,59 @@ fn bad_frames_are_refused_and_counted() {
         };
         assert_eq!(p.process(&v, &mut out), Err(expected));
     };
-    check(25, 10, &good[..250], fs, FrameError::Channels { expected: 26, found: 25 });
-    check(26, 11, &good, fs, FrameError::Length { channels: 26, samples_per_channel: 11, found: 260 });
-    check(26, 10, &good, 8000.0, FrameError::SampleRate { expected: fs, found: 8000.0 });
+    check(
+        25,
+        10,
+        &good[..250],
+        fs,
+        FrameError::Channels {
+            expected: 26,
+            found: 25,
+        },
+    );
+    check(
+        26,
+        11,
+        &good,
+        fs,
+        FrameError::Length {
+            channels: 26,
+            samples_per_channel: 11,
+            found: 260,
+        },
+    );
+    check(
+        26,
+        10,
+        &good,
+        8000.0,
+        FrameError::SampleRate {
+            expected: fs,
+            found: 8000.0,
+        },
+    );
     let mut nan = good.clone();
     nan[5 * 10 + 3] = f32::NAN; // channel 5 is subarray sensor 3
-    check(26, 10, &nan, fs, FrameError::NonFinite { channel: 5, sample: 3 });
+    check(
+        26,
+        10,
+        &nan,
+        fs,
+        FrameError::NonFinite {
+            channel: 5,
+            sample: 3,
+        },
+    );
     // Channels 0 and 1 are outside the subarray: their content does not matter.
     let mut outside = good.clone();
     outside[4] = f32::INFINITY;
-    let v = FrameView { timestamp_ns: T0, sample_rate_hz: fs, channels: 26, samples_per_channel: 10, samples: &outside };
+    let v = FrameView {
+        timestamp_ns: T0,
+        sample_rate_hz: fs,
+        channels: 26,
+        samples_per_channel: 10,
+        samples: &outside,
+    };
     assert_eq!(p.process(&v, &mut out), Ok(()));
     assert_eq!(p.stats().frames_dropped, 4);
     assert_eq!(p.stats().frames, 1);
@@ -213,7 +290,13 @@ fn a_timestamp_jump_restarts_the_window() {
     let (a, b) = (half(true), half(false));
     let mut out = Vec::new();
     let send = |ts: i64, samples: &[f32], p: &mut BearingProcessor, out: &mut Vec<Bearing>| {
-        let v = FrameView { timestamp_ns: ts, sample_rate_hz: fs, channels: 26, samples_per_channel: 4096, samples };
+        let v = FrameView {
+            timestamp_ns: ts,
+            sample_rate_hz: fs,
+            channels: 26,
+            samples_per_channel: 4096,
+            samples,
+        };
         p.process(&v, out).unwrap();
     };
     // Within the 1 ms tolerance: one window.
@@ -239,6 +322,8 @@ fn a_timestamp_jump_restarts_the_window() {
 fn a_subarray_beyond_the_channels_is_a_config_error() {
     let mut config = small_config();
     config.array.first_channel = 4;
-    let err = BearingProcessor::new(&config.array, &config.bearing, 4096.0).err().unwrap();
+    let err = BearingProcessor::new(&config.array, &config.bearing, 4096.0)
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("array.channels"), "{err}");
 }

@@ -143,6 +143,10 @@ pub struct OrientationConfig {
     pub eta_step: f64,
     /// Which side of the array the target is on: right, left or auto.
     pub side: Side,
+    /// Refer each bearing to subarray sensor 0 (the local origin) before the fit: MUSIC
+    /// measures the direction at the subarray's centre, (sensors - 1) spacing / 2 along n.
+    /// False: the paper's point-array fit with bearings as measured.
+    pub bearings_from_subarray_centre: bool,
 }
 
 impl Default for Config {

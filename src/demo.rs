@@ -35,7 +35,9 @@ pub fn run(
         start_ns: summary.truth.start_ns,
         gps: summary.track_path.clone(),
     };
-    let replay = replay(config, &input, &mut |done, total| progress("replay", done, total))?;
+    let replay = replay(config, &input, &mut |done, total| {
+        progress("replay", done, total)
+    })?;
     Ok(DemoReport {
         truth: summary.truth,
         replay,

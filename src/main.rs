@@ -12,7 +12,11 @@ use sonorient::config::Config;
 use sonorient::simulate::Scenario;
 
 #[derive(Parser)]
-#[command(name = "sonorient", version, about = "Acoustic orientation of a fixed linear hydrophone array")]
+#[command(
+    name = "sonorient",
+    version,
+    about = "Acoustic orientation of a fixed linear hydrophone array"
+)]
 struct Cli {
     /// Log filter (tracing EnvFilter syntax, e.g. "info" or "sonorient=debug"); RUST_LOG wins.
     #[arg(long, global = true, default_value = "warn")]
@@ -130,8 +134,7 @@ fn main() -> Result<()> {
             let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
             let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
             let bar = progress_bar("replay");
-            let report =
-                sonorient::replay::replay(&config, &input, &mut |d, t| tick(&bar, d, t))?;
+            let report = sonorient::replay::replay(&config, &input, &mut |d, t| tick(&bar, d, t))?;
             bar.finish_and_clear();
             if json {
                 println!("{}", serde_json::to_string(&report)?);
@@ -154,7 +157,10 @@ fn main() -> Result<()> {
                     temp.path().to_path_buf()
                 }
             };
-            eprintln!("simulating the default calibration run into {}", dir.display());
+            eprintln!(
+                "simulating the default calibration run into {}",
+                dir.display()
+            );
             let bar = progress_bar("demo");
             let report = sonorient::demo::run(&config, &scenario, &dir, &mut |stage, d, t| {
                 bar.set_message(stage.to_string());

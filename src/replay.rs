@@ -149,7 +149,7 @@ pub fn replay(
                 source,
             }
         })?;
-    let mut estimator = OrientationEstimator::new(&config.orientation, &config.bearing)?;
+    let mut estimator = OrientationEstimator::from_config(config)?;
 
     let mut block = Vec::with_capacity(READ_BLOCK * wav.channels());
     let mut new_bearings = Vec::with_capacity(config.bearing.frequencies_hz.len() * 2);
@@ -240,8 +240,16 @@ fn check_overlap(
     let s_to_ns = |s: f64| (s * 1e9) as i64;
     let earliest = input.start_ns - s_to_ns(lag_max_s + u);
     let latest = rec_end_ns - s_to_ns(lag_min_s - u);
-    let track_start = fixes.iter().map(|f| f.timestamp_ns).min().unwrap_or(first.timestamp_ns);
-    let track_end = fixes.iter().map(|f| f.timestamp_ns).max().unwrap_or(last.timestamp_ns);
+    let track_start = fixes
+        .iter()
+        .map(|f| f.timestamp_ns)
+        .min()
+        .unwrap_or(first.timestamp_ns);
+    let track_end = fixes
+        .iter()
+        .map(|f| f.timestamp_ns)
+        .max()
+        .unwrap_or(last.timestamp_ns);
     if track_end < earliest || track_start > latest {
         return Err(ReplayError::NoOverlap {
             gps: input.gps.clone(),

@@ -32,8 +32,9 @@ fn default_run() -> &'static Run {
         let path = dir.path().join("run");
         let o = sonorient(&["simulate", "--out", path.to_str().unwrap()]);
         assert!(o.status.success(), "simulate failed: {}", stderr(&o));
-        let truth = serde_json::from_str(&std::fs::read_to_string(path.join("truth.json")).unwrap())
-            .unwrap();
+        let truth =
+            serde_json::from_str(&std::fs::read_to_string(path.join("truth.json")).unwrap())
+                .unwrap();
         Run {
             _dir: dir,
             path,
@@ -99,17 +100,32 @@ fn simulate_then_replay_recovers_the_truth() {
         wrap_deg(alpha - alpha_true).abs() < 0.2,
         "alpha {alpha} vs truth {alpha_true}"
     );
-    assert!((eta - eta_true).abs() < 0.01, "eta {eta} vs truth {eta_true}");
+    assert!(
+        (eta - eta_true).abs() < 0.01,
+        "eta {eta} vs truth {eta_true}"
+    );
     let u = v["u"].as_f64().unwrap();
     let vv = v["v"].as_f64().unwrap();
-    assert!((u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9);
+    assert!(
+        (u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9
+    );
     let per = v["per_frequency"].as_array().unwrap();
     assert_eq!(per.len(), 3);
     let duration = run.truth["duration_s"].as_f64().unwrap();
     // one bearing per frequency per 2 s update
-    assert_eq!(v["bearings"].as_u64().unwrap(), 3 * (duration / 2.0).floor() as u64);
+    assert_eq!(
+        v["bearings"].as_u64().unwrap(),
+        3 * (duration / 2.0).floor() as u64
+    );
     for f in per {
-        for key in ["frequency_hz", "orientation_deg", "lag_s", "eta", "delta_deg", "pairs"] {
+        for key in [
+            "frequency_hz",
+            "orientation_deg",
+            "lag_s",
+            "eta",
+            "delta_deg",
+            "pairs",
+        ] {
             assert!(f.get(key).is_some(), "missing {key} in {f}");
         }
         let a = f["orientation_deg"].as_f64().unwrap();
@@ -134,7 +150,10 @@ fn replay_summary_is_for_people() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("orientation") && text.contains("circular mean"), "{text}");
+    assert!(
+        text.contains("orientation") && text.contains("circular mean"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -143,7 +162,10 @@ fn a_track_that_never_overlaps_is_refused() {
     let o = replay_json(&run.path, "2026-06-02T10:00:00Z", &[]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("never overlaps") && e.contains("track.nmea"), "{e}");
+    assert!(
+        e.contains("never overlaps") && e.contains("track.nmea"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -157,7 +179,10 @@ fn a_channel_count_mismatch_names_the_file_and_key() {
     let o = replay_json(&run.path, start, &["--config", cfg.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("frames.wav") && e.contains("array.channels"), "{e}");
+    assert!(
+        e.contains("frames.wav") && e.contains("array.channels"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -210,7 +235,10 @@ fn bad_nmea_sentences_are_counted_not_fatal() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["nmea"]["lines"].as_u64().unwrap() as usize, good + 1);
-    assert_eq!(v["nmea"]["bad_checksum"].as_u64().unwrap() as usize, good.div_ceil(10));
+    assert_eq!(
+        v["nmea"]["bad_checksum"].as_u64().unwrap() as usize,
+        good.div_ceil(10)
+    );
 }
 
 #[test]
@@ -220,17 +248,31 @@ fn validate_accepts_the_shipped_config_and_names_bad_keys() {
     assert!(o.status.success(), "{}", stderr(&o));
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("bad.toml");
-    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("[orientation]", "[orientation]\nlag_max = 3");
+    let text = sonorient::config::DEFAULT_CONFIG_TOML
+        .replace("[orientation]", "[orientation]\nlag_max = 3");
     std::fs::write(&cfg, text).unwrap();
     let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("lag_max") && stderr(&o).contains("bad.toml"), "{}", stderr(&o));
-    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("eta_step = 0.001", "eta_step = -0.001");
+    assert!(
+        stderr(&o).contains("lag_max") && stderr(&o).contains("bad.toml"),
+        "{}",
+        stderr(&o)
+    );
+    let text =
+        sonorient::config::DEFAULT_CONFIG_TOML.replace("eta_step = 0.001", "eta_step = -0.001");
     std::fs::write(&cfg, text).unwrap();
     let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("orientation.eta_step"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("orientation.eta_step"),
+        "{}",
+        stderr(&o)
+    );
     let o = sonorient(&["validate", "--config", "/nonexistent/sonorient.toml"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("/nonexistent/sonorient.toml"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent/sonorient.toml"),
+        "{}",
+        stderr(&o)
+    );
 }

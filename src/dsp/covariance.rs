@@ -406,7 +406,10 @@ mod tests {
                 assert!((stage.remembered()[(i, j)] - r2[i][j]).norm() < 1e-14);
             }
         }
-        assert!(!stage.finish_update(), "an update without snapshots is refused");
+        assert!(
+            !stage.finish_update(),
+            "an update without snapshots is refused"
+        );
         assert!(!stage.add_snapshot(&[C64::new(0.0, 0.0); 3]));
     }
 }

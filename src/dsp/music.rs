@@ -153,7 +153,10 @@ impl MusicScanner {
                 size: k,
             });
         }
-        if covariance.iter().any(|x| !(x.re.is_finite() && x.im.is_finite())) {
+        if covariance
+            .iter()
+            .any(|x| !(x.re.is_finite() && x.im.is_finite()))
+        {
             return Err(MusicError::NonFinite);
         }
         // nalgebra consumes its input and allocates its workspace: accepted for now.

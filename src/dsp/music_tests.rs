@@ -35,7 +35,12 @@ fn exact_rank_one_plus_noise_gives_the_true_bearing() {
         // R = P a a^H + sigma^2 I.
         let a = steering(xi0, k);
         let r = DMatrix::from_fn(k, k, |i, j| {
-            a[i] * a[j].conj() * power + if i == j { C64::new(sigma2, 0.0) } else { C64::new(0.0, 0.0) }
+            a[i] * a[j].conj() * power
+                + if i == j {
+                    C64::new(sigma2, 0.0)
+                } else {
+                    C64::new(0.0, 0.0)
+                }
         });
         let est = scanner.estimate(&r).unwrap();
         assert!((est.xi - xi0).abs() < 1e-6, "xi {} vs {xi0}", est.xi);
@@ -43,7 +48,11 @@ fn exact_rank_one_plus_noise_gives_the_true_bearing() {
         // |e^H a|^2 = a^H a = K.
         let e = scanner.signal_subspace().column(0);
         let dot: C64 = e.iter().zip(&a).map(|(e, a)| e.conj() * a).sum();
-        assert!((dot.norm_sqr() - k as f64).abs() < 1e-9, "{}", dot.norm_sqr());
+        assert!(
+            (dot.norm_sqr() - k as f64).abs() < 1e-9,
+            "{}",
+            dot.norm_sqr()
+        );
         // Eigenvalues K P + sigma^2 and sigma^2 (K - 1 times): both ends of the sort.
         let expected_db = 10.0 * ((k as f64 * power + sigma2) / sigma2).log10();
         assert!((est.eigen_ratio_db - expected_db).abs() < 1e-9);
@@ -60,7 +69,11 @@ fn two_sources_give_the_stronger_peak() {
     let r = DMatrix::from_fn(k, k, |i, j| {
         a[i] * a[j].conj() * 3.0
             + b[i] * b[j].conj() * 1.0
-            + if i == j { C64::new(0.1, 0.0) } else { C64::new(0.0, 0.0) }
+            + if i == j {
+                C64::new(0.1, 0.0)
+            } else {
+                C64::new(0.0, 0.0)
+            }
     });
     let mut scanner = MusicScanner::new(k, 2, F, D, C, 0.002, 1e-6).unwrap();
     let est = scanner.estimate(&r).unwrap();
@@ -95,7 +108,8 @@ fn monte_carlo_rmse_is_near_the_cramer_rao_bound() {
     let (sigma2, power, xi0) = (1.0, 10.0, 0.3);
     let kappa = 2.0 * std::f64::consts::PI * F * D / C;
     let mf = m as f64;
-    let crb = sigma2 / (2.0 * n as f64)
+    let crb = sigma2
+        / (2.0 * n as f64)
         / (power * power * mf / (sigma2 + mf * power) * kappa * kappa * mf * (mf * mf - 1.0)
             / 12.0);
 

@@ -91,8 +91,7 @@ impl SnapshotSpectrum {
         let fft = RealFftPlanner::<f64>::new().plan_fft_forward(fft_len);
         let window = (0..snapshot_len)
             .map(|t| {
-                0.5 * (1.0
-                    - (2.0 * std::f64::consts::PI * t as f64 / snapshot_len as f64).cos())
+                0.5 * (1.0 - (2.0 * std::f64::consts::PI * t as f64 / snapshot_len as f64).cos())
             })
             .collect();
         Ok(SnapshotSpectrum {
@@ -220,7 +219,11 @@ mod tests {
         assert!(stage.process(&x, &mut out));
         // Periodic Hann sums to n / 2.
         let expected = C64::from_polar(n as f64 / 4.0, phi);
-        assert!((out[0] - expected).norm() < 1e-9, "{} vs {expected}", out[0]);
+        assert!(
+            (out[0] - expected).norm() < 1e-9,
+            "{} vs {expected}",
+            out[0]
+        );
     }
 
     #[test]

@@ -59,11 +59,30 @@ impl CellSums {
     /// Adds one pair at elevation factor `eta`, or counts it as excluded when |xi / eta| > 1
     /// (no clamping: such a bearing cannot be a horizontal direction at this eta).
     pub fn add_at_eta(&mut self, x: f64, y: f64, xi: f64, eta: f64, eps: f64) {
+        self.add_at_eta_from(x, y, xi, eta, eps, 0.0);
+    }
+
+    /// As [`add_at_eta`](Self::add_at_eta) for a bearing measured at the point
+    /// `bearing_origin_m` along n from the origin (the subarray centre): xi / eta is first
+    /// referred to the origin with the fix's range. A fix too close to the array for that
+    /// (the measured direction cannot reach it) is counted as excluded.
+    pub fn add_at_eta_from(
+        &mut self,
+        x: f64,
+        y: f64,
+        xi: f64,
+        eta: f64,
+        eps: f64,
+        bearing_origin_m: f64,
+    ) {
         let xi_prime = xi / eta;
         if xi_prime.abs() > 1.0 {
             self.excluded += 1;
-        } else {
-            self.add(x, y, xi_prime, eps);
+            return;
+        }
+        match refer_to_origin(xi_prime, x.hypot(y), bearing_origin_m) {
+            Some(xi_origin) => self.add(x, y, xi_origin, eps),
+            None => self.excluded += 1,
         }
     }
 
@@ -96,6 +115,26 @@ impl CellSums {
             delta_deg: chord_to_deg(delta),
         })
     }
+}
+
+/// The horizontal bearing (cosine from n) of a target at range `range_m` from the origin,
+/// given its bearing `xi_c` seen from the point C at `s_m` along n. With q = |CT|, the
+/// triangle O-C-T gives OT = s n + q e_c, so range^2 = s^2 + q^2 + 2 s q xi_c, hence
+/// q = -s xi_c + sqrt(range^2 - s^2 (1 - xi_c^2)) and xi_o = n.OT / range = (s + q xi_c) /
+/// range. None when no such q >= 0 exists (the target inside the offset).
+pub fn refer_to_origin(xi_c: f64, range_m: f64, s_m: f64) -> Option<f64> {
+    if s_m == 0.0 {
+        return Some(xi_c);
+    }
+    let disc = range_m * range_m - s_m * s_m * (1.0 - xi_c * xi_c);
+    if !(disc >= 0.0 && range_m > 0.0) {
+        return None;
+    }
+    let q = -s_m * xi_c + disc.sqrt();
+    if q < 0.0 {
+        return None;
+    }
+    Some(((s_m + q * xi_c) / range_m).clamp(-1.0, 1.0))
 }
 
 /// Angle in degrees of a chord of length `chord` between two unit vectors.

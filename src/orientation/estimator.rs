@@ -9,7 +9,7 @@ use super::pairing::{FrequencyPairing, FrequencyPairingStats};
 use super::surface::DeltaSurface;
 use super::OrientationError;
 use crate::bearing::Bearing;
-use crate::config::{BearingConfig, OrientationConfig, Side};
+use crate::config::{BearingConfig, Config, OrientationConfig, Side};
 use crate::track::LocalFix;
 
 /// How the per-frequency orientations are combined.
@@ -110,11 +110,40 @@ fn invalid(key: &'static str, message: String) -> OrientationError {
 }
 
 impl OrientationEstimator {
+    /// An estimator for bearings measured at the origin of the fixes (the paper's point
+    /// array).
     pub fn new(
         orientation: &OrientationConfig,
         bearing: &BearingConfig,
     ) -> Result<Self, OrientationError> {
+        Self::with_bearing_origin(orientation, bearing, 0.0)
+    }
+
+    /// The estimator of a config: bearings referred from the subarray centre to sensor 0
+    /// when `orientation.bearings_from_subarray_centre` is set.
+    pub fn from_config(config: &Config) -> Result<Self, OrientationError> {
+        let origin_m = if config.orientation.bearings_from_subarray_centre {
+            config.array.sensors.saturating_sub(1) as f64 * config.array.spacing_m / 2.0
+        } else {
+            0.0
+        };
+        Self::with_bearing_origin(&config.orientation, &config.bearing, origin_m)
+    }
+
+    /// An estimator for bearings measured `bearing_origin_m` along n from the origin of
+    /// the fixes.
+    pub fn with_bearing_origin(
+        orientation: &OrientationConfig,
+        bearing: &BearingConfig,
+        bearing_origin_m: f64,
+    ) -> Result<Self, OrientationError> {
         let o = orientation;
+        if !(bearing_origin_m.is_finite() && bearing_origin_m >= 0.0) {
+            return Err(invalid(
+                "array.spacing_m",
+                format!("bearing origin {bearing_origin_m} m is not a finite distance"),
+            ));
+        }
         // Checked before lags_updates()/etas() are called: they assume a valid grid.
         if o.lag_step_updates <= 0 || o.lag_max_updates < o.lag_min_updates {
             return Err(invalid(
@@ -201,7 +230,7 @@ impl OrientationEstimator {
             .collect();
         let records = frequencies_hz
             .iter()
-            .map(|_| FrequencyRecord::new(&lags, &etas, o.side))
+            .map(|_| FrequencyRecord::new(&lags, &etas, o.side, bearing_origin_m))
             .collect();
         let stats = PairingStats {
             per_frequency: pairing.iter().map(|p| *p.stats()).collect(),

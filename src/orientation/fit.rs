@@ -52,8 +52,8 @@ fn best_solution(surface: &DeltaSurface) -> Option<CellSolution> {
 }
 
 impl FrequencyRecord {
-    pub fn new(lags: &[i64], etas: &[f64], side: Side) -> Self {
-        let surface = || DeltaSurface::new(lags, etas);
+    pub fn new(lags: &[i64], etas: &[f64], side: Side, bearing_origin_m: f64) -> Self {
+        let surface = || DeltaSurface::with_bearing_origin(lags, etas, bearing_origin_m);
         let fit = match side {
             Side::Right => SideFit::Fixed {
                 eps: 1,

@@ -12,6 +12,8 @@ pub mod pairing;
 pub mod surface;
 
 #[cfg(test)]
+mod origin_tests;
+#[cfg(test)]
 mod tests;
 
 pub use closed_form::{chord_to_deg, orientation_deg, wrap_deg, CellSolution, CellSums};

@@ -10,13 +10,22 @@ pub struct DeltaSurface {
     lags: Vec<i64>,
     etas: Vec<f64>,
     cells: Vec<CellSums>,
+    /// Where along n, from the origin, the bearings were measured (0: at the origin).
+    bearing_origin_m: f64,
     /// Per lag row: the first eta column with the smallest Delta among cells with >= 2 pairs.
     row_best: Vec<Option<(usize, f64)>>,
 }
 
 impl DeltaSurface {
     pub fn new(lags: &[i64], etas: &[f64]) -> Self {
+        Self::with_bearing_origin(lags, etas, 0.0)
+    }
+
+    /// A surface for bearings measured `bearing_origin_m` along n from the origin of the
+    /// fixes (see [`CellSums::add_at_eta_from`]).
+    pub fn with_bearing_origin(lags: &[i64], etas: &[f64], bearing_origin_m: f64) -> Self {
         DeltaSurface {
+            bearing_origin_m,
             lags: lags.to_vec(),
             etas: etas.to_vec(),
             cells: vec![CellSums::default(); lags.len() * etas.len()],
@@ -48,7 +57,7 @@ impl DeltaSurface {
         };
         let mut best: Option<(usize, f64)> = None;
         for (j, (cell, &eta)) in row.iter_mut().zip(&self.etas).enumerate() {
-            cell.add_at_eta(x, y, xi, eta, eps);
+            cell.add_at_eta_from(x, y, xi, eta, eps, self.bearing_origin_m);
             if cell.pairs >= 2 {
                 if let Some(sol) = cell.solve() {
                     if best.is_none_or(|(_, d)| sol.delta < d) {

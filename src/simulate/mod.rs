@@ -76,13 +76,14 @@ pub struct Truth {
     pub samples_per_channel: u64,
     pub channels: usize,
     /// Mean, smallest and largest acoustic travel time from the ship to sensor 0 over the
-    /// recording, seconds.
+    /// recording, seconds (slant range: horizontal range / cos(elevation), over c).
     pub travel_time_mean_s: f64,
     pub travel_time_min_s: f64,
     pub travel_time_max_s: f64,
     /// Fixes in track.nmea.
     pub fixes: usize,
-    /// The random phase of each tonal, radians, in scenario order.
+    /// The random phase of each tonal, radians, in scenario order: a tonal emitted at GPS
+    /// time t_e (seconds from start_utc) is A cos(2 pi f t_e + phase).
     pub tonal_phases_rad: Vec<f64>,
     pub scenario: Scenario,
 }
@@ -130,6 +131,19 @@ pub fn simulate_with_progress(
         }
         .into());
     }
+    // The source is held at elevation psi above the array, so it moves at up to
+    // v / cos(psi); at a tenth of c the emission-time iteration still converges fast.
+    let source_speed = scenario.ship.speed_mps / scenario.elevation_deg.to_radians().cos();
+    if source_speed > 0.1 * array.sound_speed_mps {
+        return Err(SimulateError::Unsupported {
+            key: "ship.speed_mps".into(),
+            message: format!(
+                "{} m/s at elevation {} deg moves the source at {source_speed:.1} m/s, \
+                 more than a tenth of the sound speed {} m/s",
+                scenario.ship.speed_mps, scenario.elevation_deg, array.sound_speed_mps
+            ),
+        });
+    }
     // Validated above: start_ns parses.
     let start_ns = scenario.start_ns().unwrap_or_default();
     std::fs::create_dir_all(out_dir).map_err(|source| SimulateError::CreateDir {
@@ -157,7 +171,7 @@ pub fn simulate_with_progress(
     let alpha = scenario.orientation_deg.to_radians();
     let geometry = Geometry {
         axis: [alpha.sin(), alpha.cos()],
-        cos_elevation: scenario.elevation_deg.to_radians().cos(),
+        elevation_rad: scenario.elevation_deg.to_radians(),
         spacing_m: array.spacing_m,
         sound_speed_mps: array.sound_speed_mps,
         channels: array.channels,
@@ -176,10 +190,25 @@ pub fn simulate_with_progress(
 
     let frames_path = out_dir.join("frames.wav");
     let total = scenario.samples();
-    write_frames(&frames_path, &mut generator, channels, sample_rate as u32, total, progress)?;
+    write_frames(
+        &frames_path,
+        &mut generator,
+        channels,
+        sample_rate as u32,
+        total,
+        progress,
+    )?;
 
     let track_path = out_dir.join("track.nmea");
-    let fixes = write_track(&track_path, config, scenario, &route(), start_ns, total, gps_rng)?;
+    let fixes = write_track(
+        &track_path,
+        config,
+        scenario,
+        &route(),
+        start_ns,
+        total,
+        gps_rng,
+    )?;
 
     let travel = generator.travel;
     let truth = Truth {
@@ -264,7 +293,8 @@ fn write_track(
     let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
     // GPS seconds (from start_utc) of the first and the last sample.
     let first_s = -scenario.clock_offset_s;
-    let last_s = samples.saturating_sub(1) as f64 / scenario.sample_rate_hz - scenario.clock_offset_s;
+    let last_s =
+        samples.saturating_sub(1) as f64 / scenario.sample_rate_hz - scenario.clock_offset_s;
     let interval = scenario.fix_interval_s;
     // The small margins keep fixes that fall exactly on the span's ends.
     let i_first = (first_s / interval - 1e-9).ceil() as i64;

@@ -55,7 +55,8 @@ impl Route {
             Some(i) => {
                 let (a, b) = (self.points[i - 1], self.points[i]);
                 // cumulative[i] >= s > cumulative[i - 1]: the segment has positive length.
-                let f = (s - self.cumulative[i - 1]) / (self.cumulative[i] - self.cumulative[i - 1]);
+                let f =
+                    (s - self.cumulative[i - 1]) / (self.cumulative[i] - self.cumulative[i - 1]);
                 [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
             }
         }

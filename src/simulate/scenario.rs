@@ -43,7 +43,8 @@ pub struct Scenario {
     pub elevation_deg: f64,
     /// Acquisition clock minus GPS time, seconds.
     pub clock_offset_s: f64,
-    /// RMS of the white Gaussian noise of each channel.
+    /// RMS of the white Gaussian noise of each channel; positive, as the tonals' SNR is
+    /// relative to it.
     pub noise_rms: f64,
     /// GPS time between fixes, seconds.
     pub fix_interval_s: f64,
@@ -66,7 +67,8 @@ pub struct Ship {
 #[serde(deny_unknown_fields)]
 pub struct Tonal {
     pub frequency_hz: f64,
-    /// Tonal power over noise power per channel at 1 km range, dB.
+    /// Tonal power over noise power per channel at 1 km (slant) range, dB, in
+    /// [-100, 200]: up to 200 so that a run can be noise-free to f32 precision.
     pub snr_db_at_1km: f64,
 }
 
@@ -138,12 +140,25 @@ impl Scenario {
             return Err(bad("duration_s", "gives no sample".into()));
         }
         if self.samples() as f64 > 1.0e10 {
-            return Err(bad("duration_s", "more than 1e10 samples per channel".into()));
+            return Err(bad(
+                "duration_s",
+                "more than 1e10 samples per channel".into(),
+            ));
         }
         in_range("orientation_deg", self.orientation_deg, -180.0, 180.0)?;
         in_range("elevation_deg", self.elevation_deg, -89.0, 89.0)?;
         in_range("clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)?;
-        in_range("noise_rms", self.noise_rms, 0.0, 1.0e6)?;
+        // The tonal amplitudes are set relative to the noise (snr_db_at_1km): zero noise
+        // would silence them. A near noise-free run takes a small noise and a high SNR.
+        if !(self.noise_rms.is_finite() && self.noise_rms > 0.0 && self.noise_rms <= 1.0e6) {
+            return Err(bad(
+                "noise_rms",
+                format!(
+                    "{} is not in (0, 1e6] (the tonals' SNR is relative to it)",
+                    self.noise_rms
+                ),
+            ));
+        }
         in_range("fix_interval_s", self.fix_interval_s, 1.0e-3, 3600.0)?;
         in_range("gps_noise_m", self.gps_noise_m, 0.0, 1.0e4)?;
         in_range("ship.speed_mps", self.ship.speed_mps, 0.0, 100.0)?;
@@ -163,8 +178,7 @@ impl Scenario {
         }
         let nyquist = self.sample_rate_hz / 2.0;
         for (i, t) in self.tonals.iter().enumerate() {
-            if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0 && t.frequency_hz < nyquist)
-            {
+            if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0 && t.frequency_hz < nyquist) {
                 return Err(bad(
                     &format!("tonals[{i}].frequency_hz"),
                     format!(
@@ -177,7 +191,7 @@ impl Scenario {
                 &format!("tonals[{i}].snr_db_at_1km"),
                 t.snr_db_at_1km,
                 -100.0,
-                100.0,
+                200.0,
             )?;
         }
         Ok(())

@@ -255,7 +255,8 @@ impl LogParser {
     /// time; otherwise the pending epoch is complete.
     fn add(&mut self, epoch: Epoch) {
         if let Some(pending) = &mut self.pending {
-            let other_kind = (epoch.has_gga && !pending.has_gga) || (epoch.has_rmc && !pending.has_rmc);
+            let other_kind =
+                (epoch.has_gga && !pending.has_gga) || (epoch.has_rmc && !pending.has_rmc);
             if pending.timestamp_ns == epoch.timestamp_ns && other_kind {
                 self.stats.merged += 1;
                 if epoch.has_gga {
@@ -374,7 +375,8 @@ mod tests {
     const GGA_1994: &str = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47";
     const RMC_2011: &str = "$GPRMC,092750.000,A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A*43";
     const GGA_2011: &str = "$GPGGA,092750.000,5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,*76";
-    const GNRMC_2020: &str = "$GNRMC,103309.000,A,4935.780351,N,00700.812390,E,0.01,58.03,271020,,,D*41";
+    const GNRMC_2020: &str =
+        "$GNRMC,103309.000,A,4935.780351,N,00700.812390,E,0.01,58.03,271020,,,D*41";
     const GNGGA_2020: &str =
         "$GNGGA,103309.000,4935.780351,N,00700.812390,E,2,17,0.72,465.352,M,47.791,M,,*70";
     const GNGGA_NO_FIX: &str = "$GNGGA,,,,,,0,00,25.5,,,,,,*64";
@@ -405,8 +407,16 @@ mod tests {
 
     fn assert_fix(fix: &Fix, timestamp_ns: i64, lat: f64, lon: f64, quality: u32) {
         assert_eq!(fix.timestamp_ns, timestamp_ns);
-        assert!((fix.latitude_deg - lat).abs() < 1e-9, "{} vs {lat}", fix.latitude_deg);
-        assert!((fix.longitude_deg - lon).abs() < 1e-9, "{} vs {lon}", fix.longitude_deg);
+        assert!(
+            (fix.latitude_deg - lat).abs() < 1e-9,
+            "{} vs {lat}",
+            fix.latitude_deg
+        );
+        assert!(
+            (fix.longitude_deg - lon).abs() < 1e-9,
+            "{} vs {lon}",
+            fix.longitude_deg
+        );
         assert_eq!(fix.quality, quality);
     }
 
@@ -415,8 +425,18 @@ mod tests {
     #[test]
     fn known_sentences_checksums() {
         for s in [
-            RMC_1994, GGA_1994, RMC_2011, GGA_2011, GNRMC_2020, GNGGA_2020, GNGGA_NO_FIX,
-            GNRMC_NO_FIX, GSV, PGRME, GSA, VTG,
+            RMC_1994,
+            GGA_1994,
+            RMC_2011,
+            GGA_2011,
+            GNRMC_2020,
+            GNGGA_2020,
+            GNGGA_NO_FIX,
+            GNRMC_NO_FIX,
+            GSV,
+            PGRME,
+            GSA,
+            VTG,
         ] {
             let given = u8::from_str_radix(&s[s.len() - 2..], 16).unwrap();
             assert_eq!(xor_checksum(s), given, "{s}");
@@ -428,15 +448,25 @@ mod tests {
         let log = parse_nmea_log(&[RMC_1994, GSA, GGA_1994].join("\n"));
         assert_eq!(log.fixes.len(), 1);
         // 1994-03-23T12:35:19Z = 764426119 s (calendar.timegm).
-        assert_fix(&log.fixes[0], 764_426_119 * S, deg(48.0, 7.038), deg(11.0, 31.0), 1);
+        assert_fix(
+            &log.fixes[0],
+            764_426_119 * S,
+            deg(48.0, 7.038),
+            deg(11.0, 31.0),
+            1,
+        );
         assert_eq!(log.fixes[0].hdop, 0.9);
         let st = log.stats;
-        assert_eq!((st.lines, st.rmc, st.gga, st.merged, st.ignored), (3, 1, 1, 1, 1));
+        assert_eq!(
+            (st.lines, st.rmc, st.gga, st.merged, st.ignored),
+            (3, 1, 1, 1, 1)
+        );
     }
 
     #[test]
     fn west_longitude_and_fractional_seconds() {
-        let rmc = with_checksum("GPRMC,092750.250,A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
+        let rmc =
+            with_checksum("GPRMC,092750.250,A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
         let log = parse_nmea_log(&[RMC_2011, GGA_2011, &rmc].join("\n"));
         assert_eq!(log.fixes.len(), 2);
         // 2011-05-28T09:27:50Z = 1306574870 s.
@@ -449,7 +479,8 @@ mod tests {
 
     #[test]
     fn gn_and_gl_talkers() {
-        let glrmc = with_checksum("GLRMC,103310.000,A,4935.780351,N,00700.812390,E,0.01,58.03,271020,,,A");
+        let glrmc =
+            with_checksum("GLRMC,103310.000,A,4935.780351,N,00700.812390,E,0.01,58.03,271020,,,A");
         let log = parse_nmea_log(&[GNRMC_2020, GNGGA_2020, &glrmc].join("\n"));
         assert_eq!(log.fixes.len(), 2);
         // 2020-10-27T10:33:09Z = 1603794789 s; GGA quality 2 and hdop win the merge.
@@ -476,19 +507,32 @@ mod tests {
         assert!(!rmc.contains('*') && !gga.contains('*'));
         let log = parse_nmea_log(&[rmc, gga].join("\n"));
         assert_eq!(log.fixes.len(), 1);
-        assert_fix(&log.fixes[0], 764_426_119 * S, deg(48.0, 7.038), deg(11.0, 31.0), 1);
+        assert_fix(
+            &log.fixes[0],
+            764_426_119 * S,
+            deg(48.0, 7.038),
+            deg(11.0, 31.0),
+            1,
+        );
         assert_eq!(log.fixes[0].hdop, 0.9);
         assert_eq!(log.stats.merged, 1);
     }
 
     #[test]
     fn gga_before_any_rmc_has_no_date() {
-        let gga_next = with_checksum("GPGGA,123520,4807.038,N,01131.000,E,1,08,1.5,545.4,M,46.9,M,,");
+        let gga_next =
+            with_checksum("GPGGA,123520,4807.038,N,01131.000,E,1,08,1.5,545.4,M,46.9,M,,");
         let log = parse_nmea_log(&[GGA_1994, RMC_1994, &gga_next].join("\n"));
         assert_eq!(log.stats.no_date, 1);
         assert_eq!((log.stats.rmc, log.stats.gga, log.stats.merged), (1, 1, 0));
         assert_eq!(log.fixes.len(), 2);
-        assert_fix(&log.fixes[0], 764_426_119 * S, deg(48.0, 7.038), deg(11.0, 31.0), 1);
+        assert_fix(
+            &log.fixes[0],
+            764_426_119 * S,
+            deg(48.0, 7.038),
+            deg(11.0, 31.0),
+            1,
+        );
         assert!(log.fixes[0].hdop.is_nan());
         assert_eq!(log.fixes[1].timestamp_ns, 764_426_120 * S);
         assert_eq!(log.fixes[1].hdop, 1.5);
@@ -509,7 +553,11 @@ mod tests {
         let times: Vec<i64> = log.fixes.iter().map(|f| f.timestamp_ns).collect();
         assert_eq!(
             times,
-            [764_467_199 * S, 764_467_200 * S + 500_000_000, 764_467_201 * S]
+            [
+                764_467_199 * S,
+                764_467_200 * S + 500_000_000,
+                764_467_201 * S
+            ]
         );
         assert_eq!(log.stats.merged, 2);
     }
@@ -520,11 +568,11 @@ mod tests {
             "hello world",
             "$",
             "$GPRMC",
-            "$GPRMC,123519,A,4807.0",              // cut mid-field, no checksum
-            &RMC_1994[..RMC_1994.len() - 1],       // cut inside the checksum
+            "$GPRMC,123519,A,4807.0",        // cut mid-field, no checksum
+            &RMC_1994[..RMC_1994.len() - 1], // cut inside the checksum
             "*6A",
             "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9", // cut before altitude
-            "$GP\u{e9}MC,1*00",                    // not ASCII
+            "$GP\u{e9}MC,1*00",                              // not ASCII
             "$GPRMC,123519,A,9907.038,N,01131.000,E,022.4,084.4,230394,003.1,W", // lat 99
             GSV,
             PGRME,
@@ -552,9 +600,12 @@ mod tests {
 
     #[test]
     fn no_fix_reports_are_dropped_as_invalid() {
-        let rmc_void = with_checksum("GPRMC,123520,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W");
+        let rmc_void =
+            with_checksum("GPRMC,123520,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W");
         let gga_zero = with_checksum("GPGGA,123520,,,,,0,00,99.9,,,,,,");
-        let log = parse_nmea_log(&[GNGGA_NO_FIX, GNRMC_NO_FIX, RMC_1994, &rmc_void, &gga_zero].join("\n"));
+        let log = parse_nmea_log(
+            &[GNGGA_NO_FIX, GNRMC_NO_FIX, RMC_1994, &rmc_void, &gga_zero].join("\n"),
+        );
         // Two untimed no-fix reports, and one merged epoch of quality 0.
         assert_eq!(log.stats.invalid_quality, 3);
         assert_eq!(log.stats.merged, 1);
@@ -572,26 +623,38 @@ mod tests {
         let garbage = dir.path().join("garbage.nmea");
         std::fs::write(&garbage, "no\nfixes\nhere\n").unwrap();
         let err = read_nmea_file(&garbage).unwrap_err().to_string();
-        assert!(err.contains("garbage.nmea") && err.contains("3 lines") && err.contains("3 unparsable"), "{err}");
+        assert!(
+            err.contains("garbage.nmea") && err.contains("3 lines") && err.contains("3 unparsable"),
+            "{err}"
+        );
 
         let binary = dir.path().join("binary.nmea");
         std::fs::write(&binary, [0u8, 1, 2, 3, b'$', 0, 0, 0]).unwrap();
         let err = read_nmea_file(&binary).unwrap_err();
-        assert!(matches!(err, TrackError::NotText { .. }) && err.to_string().contains("binary.nmea"));
+        assert!(
+            matches!(err, TrackError::NotText { .. }) && err.to_string().contains("binary.nmea")
+        );
 
         let missing = dir.path().join("missing.nmea");
         let err = read_nmea_file(&missing).unwrap_err();
-        assert!(matches!(err, TrackError::Unreadable { .. }) && err.to_string().contains("missing.nmea"));
+        assert!(
+            matches!(err, TrackError::Unreadable { .. })
+                && err.to_string().contains("missing.nmea")
+        );
     }
 
     fn pool() -> Vec<String> {
-        let mut pool: Vec<String> = [RMC_1994, GGA_1994, RMC_2011, GGA_2011, GNRMC_2020, GNGGA_2020, GSV, VTG]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let mut pool: Vec<String> = [
+            RMC_1994, GGA_1994, RMC_2011, GGA_2011, GNRMC_2020, GNGGA_2020, GSV, VTG,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         pool.push(RMC_1994.replace("*6A", "*00"));
         pool.push("garbage".into());
-        pool.push(with_checksum("GPRMC,123520,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W"));
+        pool.push(with_checksum(
+            "GPRMC,123520,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
+        ));
         pool
     }
 
