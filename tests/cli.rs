@@ -109,6 +109,17 @@ fn simulate_then_replay_recovers_the_truth() {
     assert!(
         (u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9
     );
+    // The lag is the clock offset, the travel time and the covariance memory's mean delay
+    // (lambda / (1 - lambda) updates), to the nearest update.
+    let expected_lag = run.truth["clock_offset_s"].as_f64().unwrap()
+        + run.truth["travel_time_mean_s"].as_f64().unwrap()
+        + 2.0 * 0.4 / 0.6;
+    let lag = v["lag_s"].as_f64().unwrap();
+    assert!(
+        (lag - expected_lag).abs() <= 1.0,
+        "lag {lag} vs {expected_lag}"
+    );
+    assert_eq!(lag, 4.0);
     let per = v["per_frequency"].as_array().unwrap();
     assert_eq!(per.len(), 3);
     let duration = run.truth["duration_s"].as_f64().unwrap();
@@ -275,4 +286,23 @@ fn validate_accepts_the_shipped_config_and_names_bad_keys() {
         "{}",
         stderr(&o)
     );
+}
+
+#[test]
+fn demo_prints_the_estimate_beside_the_truth() {
+    let o = sonorient(&["demo"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("orientation ") && l.contains("error"))
+        .unwrap_or_else(|| panic!("no estimate line in {text}"));
+    // "orientation   -35.02 deg  -35.20 deg   (error +0.179 deg)"
+    let error: f64 = line
+        .split("(error ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|e| e.parse().ok())
+        .unwrap_or_else(|| panic!("no error in {line}"));
+    assert!(error.abs() < 0.2, "{line}");
 }

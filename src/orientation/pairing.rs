@@ -1,8 +1,11 @@
 //! Pairing of fixes with the bearings of one frequency (paper section 4, r_t <-> xi_{t+k}).
 //!
 //! A fix at time t pairs, for each lag k of the grid, with the bearing stamped nearest
-//! T = t + k U (U the update period) if that bearing lies within U/2 of T (ties go to the
-//! earlier bearing). Bearings arrive in time order, so the nearest bearing to T is certain
+//! T = t + k U (U the update period) if that bearing lies within U/2 of T. A fix exactly
+//! between two bearings has no nearest one and makes no pair (counted): giving ties to
+//! either side would shift every such pair's time by U/2 the same way, and with GPS fixes
+//! on whole seconds and bearings on a 2 s grid that is half the pairs, a bias of
+//! U/2 times the bearing rate. Bearings arrive in time order, so the nearest bearing to T is certain
 //! as soon as any bearing at or after T has arrived: a later one can only be farther. That
 //! also covers a gap in the bearings (the first bearing after T may lie beyond T + U/2; the
 //! pair is then made with an earlier bearing within U/2, or none). The cell is formed
@@ -51,6 +54,8 @@ pub struct FrequencyPairingStats {
     pub pairs: u64,
     /// (fix, lag) cells final with no bearing within half an update of t + k U.
     pub cells_without_bearing: u64,
+    /// (fix, lag) cells exactly between two bearings: no nearest one, no pair.
+    pub cells_tied: u64,
     /// (fix, lag) cells that could not be decided because the fix came after the bearings
     /// it needed had left the buffer.
     pub cells_too_late: u64,
@@ -216,7 +221,8 @@ impl FrequencyPairing {
                 break;
             }
             match self.nearest(target) {
-                Some((bearing_time_ns, xi)) => {
+                Nearest::Tied => self.stats.cells_tied += 1,
+                Nearest::One(bearing_time_ns, xi) => {
                     sink(Matched {
                         fix_time_ns: fix.time_ns,
                         bearing_time_ns,
@@ -228,34 +234,46 @@ impl FrequencyPairing {
                     formed += 1;
                     self.stats.pairs += 1;
                 }
-                None => self.stats.cells_without_bearing += 1,
+                Nearest::None => self.stats.cells_without_bearing += 1,
             }
             fix.next_lag += 1;
         }
         formed
     }
 
-    /// The retained bearing nearest `target` within half an update (earlier on ties).
-    fn nearest(&self, target: i64) -> Option<(i64, f64)> {
+    /// The retained bearing nearest `target` within half an update.
+    fn nearest(&self, target: i64) -> Nearest {
         let after = self.bearings.partition_point(|&(t, _)| t < target);
         let before = after.checked_sub(1).and_then(|i| self.bearings.get(i));
         let at_or_after = self.bearings.get(after);
         // Distances in i128: timestamps are data and may be far apart (no i64 overflow).
         let distance = |t: i64| (i128::from(t) - i128::from(target)).abs();
         let best = match (before, at_or_after) {
-            (Some(&b), Some(&a)) => {
-                if distance(b.0) <= distance(a.0) {
-                    b
-                } else {
-                    a
+            (Some(&b), Some(&a)) => match distance(b.0).cmp(&distance(a.0)) {
+                std::cmp::Ordering::Less => b,
+                std::cmp::Ordering::Greater => a,
+                std::cmp::Ordering::Equal if distance(b.0) <= i128::from(self.half_update_ns) => {
+                    return Nearest::Tied;
                 }
-            }
+                std::cmp::Ordering::Equal => return Nearest::None,
+            },
             (Some(&b), None) => b,
             (None, Some(&a)) => a,
-            (None, None) => return None,
+            (None, None) => return Nearest::None,
         };
-        (distance(best.0) <= i128::from(self.half_update_ns)).then_some(best)
+        if distance(best.0) <= i128::from(self.half_update_ns) {
+            Nearest::One(best.0, best.1)
+        } else {
+            Nearest::None
+        }
     }
+}
+
+/// The outcome of looking up the bearing nearest a target time.
+enum Nearest {
+    One(i64, f64),
+    Tied,
+    None,
 }
 
 #[cfg(test)]
@@ -317,13 +335,27 @@ mod tests {
         // 10.1 s is nearer (0.1 s) and is at/after the target: lag 0 final.
         assert_eq!(got.len(), 1);
         assert_eq!(got[0].bearing_time_ns, 10_100_000_000);
-        // Lag 1 (12 s): bearings at 11.5 and 12.5 s are equally near; the earlier wins.
+        // Lag 1 (12 s): bearings at 11.5 and 12.5 s are equally near: no nearest, no pair.
         got = collect(
             &mut p,
             &[(false, 11_500_000_000, 0.3), (false, 12_500_000_000, 0.4)],
         );
-        assert_eq!(got.len(), 1);
-        assert_eq!((got[0].lag_index, got[0].xi), (1, 0.3));
+        assert!(got.is_empty());
+        assert_eq!(p.stats().cells_tied, 1);
+        // Exactly U/2 from the nearest bearing (9 s for 10 s; 11 s is absent) still pairs.
+        let mut q = pairing();
+        let got = collect(
+            &mut q,
+            &[
+                (false, 9 * S, 0.5),
+                (true, 10 * S, 1.0),
+                (false, 12 * S, 0.6),
+            ],
+        );
+        assert_eq!(
+            got.iter().map(|m| (m.lag_index, m.xi)).collect::<Vec<_>>(),
+            vec![(0, 0.5), (1, 0.6)]
+        );
     }
 
     #[test]

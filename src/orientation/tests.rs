@@ -805,11 +805,8 @@ fn expected_pairs() -> Vec<(i64, i64, i64, u64)> {
         // A, lag 1 (2 s): 2.9 s is 0.9 away, 0.6 s 1.4. Lag 2 (4 s): 2.9 s is 1.1 and
         // 5.5 s 1.5 away, both beyond U/2: no pair.
         (ms(0), 1, ms(2_900), 0.12f64.to_bits()),
-        // B (8 s): every target has bearings exactly U/2 either side; within U/2 counts,
-        // and the tie goes to the earlier.
-        (ms(8_000), 0, ms(7_000), 0.14f64.to_bits()),
-        (ms(8_000), 1, ms(9_000), 0.15f64.to_bits()),
-        (ms(8_000), 2, ms(11_000), 0.16f64.to_bits()),
+        // B (8 s): every target has bearings exactly U/2 either side: no nearest one,
+        // no pair (cells_tied).
         // C (18 s): targets 18, 20, 22 s, nearest bearings 16.5 and 23.5 s: no pair at all.
     ]
 }
@@ -847,18 +844,23 @@ fn pairing_takes_the_nearest_bearing_within_half_an_update() {
     assert_eq!(made_by_c, Some(0));
     assert!(est.pairs(0).iter().all(|p| p.fix_time_ns != ms(18_000)));
     let s = &est.stats().per_frequency[0];
-    // A lag 2 and C's three lags were decided without a bearing.
+    // A lag 2 and C's three lags were decided without a bearing, B's three were tied.
     assert_eq!(
-        (s.pairs, s.cells_without_bearing, s.cells_too_late),
-        (5, 4, 0)
+        (
+            s.pairs,
+            s.cells_without_bearing,
+            s.cells_tied,
+            s.cells_too_late
+        ),
+        (2, 4, 3, 0)
     );
     // The pair carries its fix position.
     let p = est
         .pairs(0)
         .iter()
-        .find(|p| p.fix_time_ns == ms(8_000))
+        .find(|p| p.fix_time_ns == ms(0))
         .unwrap();
-    assert_eq!((p.x_m, p.y_m), (820.0, 300.0));
+    assert_eq!((p.x_m, p.y_m), (800.0, 300.0));
 }
 
 #[test]
@@ -886,7 +888,10 @@ proptest! {
         let est = feed_merged(&fixes, &bearings, &order);
         prop_assert_eq!(pair_keys(&est), expected_pairs());
         let s = &est.stats().per_frequency[0];
-        prop_assert_eq!((s.pairs, s.cells_without_bearing, s.cells_too_late), (5, 4, 0));
+        prop_assert_eq!(
+            (s.pairs, s.cells_without_bearing, s.cells_tied, s.cells_too_late),
+            (2, 4, 3, 0)
+        );
     }
 }
 

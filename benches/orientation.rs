@@ -1,0 +1,55 @@
+//! Cost of one pair in the orientation estimator: a fix meets its bearings and updates
+//! one lag row of the Delta(k, eta) surface (201 eta cells on the default grid; three
+//! surfaces with side = auto). The paper's incremental promise: O(grid cells) per pair,
+//! whatever the number of pairs already taken.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use sonorient::bearing::Bearing;
+use sonorient::config::{Config, Side};
+use sonorient::orientation::OrientationEstimator;
+use sonorient::track::LocalFix;
+
+const U_NS: i64 = 2_000_000_000;
+
+fn pair_update(c: &mut Criterion) {
+    let mut group = c.benchmark_group("orientation_pair");
+    for side in [Side::Right, Side::Auto] {
+        let mut config = Config::default();
+        config.bearing.frequencies_hz = vec![444.0];
+        config.orientation.side = side;
+        let mut estimator = OrientationEstimator::from_config(&config).expect("default config");
+        let alpha = (-35.2f64).to_radians();
+        let mut i: i64 = 0;
+        group.bench_with_input(
+            BenchmarkId::from_parameter(format!("{side:?}")),
+            &side,
+            |b, _| {
+                b.iter(|| {
+                    // A ship crossing 600 m off; one fix and one bearing per update.
+                    let t = i * U_NS;
+                    let x = -500.0 + 0.5 * (i % 2000) as f64;
+                    let y = 600.0;
+                    let xi = (alpha.sin() * x + alpha.cos() * y) / x.hypot(y);
+                    let formed = estimator.add_bearing(&Bearing {
+                        timestamp_ns: t,
+                        frequency_hz: 444.0,
+                        xi,
+                        peak_over_floor_db: 30.0,
+                        eigen_ratio_db: 30.0,
+                        snapshots: 16,
+                    }) + estimator.add_fix(LocalFix {
+                        timestamp_ns: t,
+                        x_m: x,
+                        y_m: y,
+                    });
+                    i += 1;
+                    formed
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, pair_update);
+criterion_main!(benches);
