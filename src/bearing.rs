@@ -30,6 +30,9 @@ use crate::frame::FrameView;
 /// starts a new stream: the partial window is dropped and the covariance memory reset.
 pub const DISCONTINUITY_TOLERANCE_NS: i64 = 1_000_000;
 
+/// Samples (all sensors) of the largest update window held: 2 GiB of f64.
+pub const MAX_WINDOW_SAMPLES: usize = 1 << 28;
+
 /// The bearing chain cannot be built with this configuration at this sample rate; names
 /// the key to change. Fatal for the stream.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -49,6 +52,11 @@ pub enum BearingError {
         key: &'static str,
         source: MusicError,
     },
+    #[error(
+        "config key `bearing.update_s`: an update window of {samples} samples (all sensors) \
+         at {sample_rate_hz} Hz exceeds {MAX_WINDOW_SAMPLES}"
+    )]
+    WindowTooLarge { samples: usize, sample_rate_hz: f64 },
     #[error("config key `array.channels`: subarray channels {first}..{end} exceed the {channels} channels")]
     Subarray {
         first: usize,
@@ -132,14 +140,31 @@ impl BearingProcessor {
         sample_rate_hz: f64,
     ) -> Result<Self, BearingError> {
         let sensors = array.sensors;
-        if array.first_channel + sensors > array.channels {
+        if array
+            .first_channel
+            .checked_add(sensors)
+            .is_none_or(|end| end > array.channels)
+        {
             return Err(BearingError::Subarray {
                 first: array.first_channel,
-                end: array.first_channel + sensors,
+                end: array.first_channel.saturating_add(sensors),
                 channels: array.channels,
             });
         }
+        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+            return Err(BearingError::Spectrum {
+                key: "bearing.snapshot_s",
+                source: SpectrumError::SampleRate(sample_rate_hz),
+            });
+        }
         let update_samples = bearing.update_samples(sample_rate_hz);
+        // The window buffer is allocated whole: refuse what cannot sensibly be held.
+        if update_samples.saturating_mul(sensors) > MAX_WINDOW_SAMPLES {
+            return Err(BearingError::WindowTooLarge {
+                samples: update_samples.saturating_mul(sensors),
+                sample_rate_hz,
+            });
+        }
         let snapshots = bearing.snapshots_per_update();
         let snapshot_samples = bearing.snapshot_samples(sample_rate_hz);
         let spectrum = SnapshotSpectrum::new(
@@ -227,6 +252,12 @@ impl BearingProcessor {
     /// Samples per channel in one update window.
     pub fn update_samples(&self) -> usize {
         self.update_samples
+    }
+
+    /// Ends the stream: the partial window (shorter than an update, so no bearing) is
+    /// counted in `samples_discarded`.
+    pub fn finish(&mut self) {
+        self.reset();
     }
 
     /// Forgets the partial window and the covariance memory (a new stream).

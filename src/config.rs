@@ -205,9 +205,17 @@ impl Config {
                 format!("{} is fewer than 2 sensors", a.sensors),
             ));
         }
-        if a.first_channel + a.sensors > a.channels {
+        if a.first_channel
+            .checked_add(a.sensors)
+            .is_none_or(|end| end > a.channels)
+        {
+            let key = if a.first_channel >= a.channels {
+                "array.first_channel"
+            } else {
+                "array.sensors"
+            };
             return Err(bad(
-                "array.sensors",
+                key,
                 format!(
                     "first_channel {} + sensors {} exceeds channels {}",
                     a.first_channel, a.sensors, a.channels
@@ -241,6 +249,18 @@ impl Config {
                     format!("entry {i} ({f}) is not a positive frequency"),
                 ));
             }
+            // d <= c / (2 f): beyond it the scan over xi in [-1, 1] sees grating lobes.
+            if a.spacing_m.is_finite() && a.spacing_m > a.sound_speed_mps / (2.0 * f) {
+                return Err(bad(
+                    "bearing.frequencies_hz",
+                    format!(
+                        "{f} Hz: half a wavelength ({:.3} m) is shorter than array.spacing_m \
+                         ({} m), so bearings would alias",
+                        a.sound_speed_mps / (2.0 * f),
+                        a.spacing_m
+                    ),
+                ));
+            }
             if b.frequencies_hz[..i].contains(&f) {
                 return Err(bad(
                     "bearing.frequencies_hz",
@@ -248,24 +268,37 @@ impl Config {
                 ));
             }
         }
-        if !(b.snapshot_s.is_finite() && b.snapshot_s > 0.0) {
+        if !(b.snapshot_s.is_finite() && (1e-3..=60.0).contains(&b.snapshot_s)) {
             return Err(bad(
                 "bearing.snapshot_s",
-                format!("{} is not a positive duration", b.snapshot_s),
+                format!("{} s is not in [0.001, 60]", b.snapshot_s),
             ));
         }
-        if !(b.update_s.is_finite() && b.update_s >= b.snapshot_s) {
+        // One hour bounds the window buffer (sensors x update_s x rate) and k U in ns.
+        if !(b.update_s.is_finite() && b.update_s >= b.snapshot_s && b.update_s <= 3600.0) {
             return Err(bad(
                 "bearing.update_s",
                 format!(
-                    "{} s is shorter than one snapshot ({} s)",
+                    "{} s is not between one snapshot ({} s) and 3600 s",
                     b.update_s, b.snapshot_s
                 ),
             ));
         }
+        if b.update_s / b.snapshot_s > 4096.0 {
+            return Err(bad(
+                "bearing.snapshot_s",
+                format!(
+                    "{} snapshots per update (update_s / snapshot_s) exceed 4096",
+                    (b.update_s / b.snapshot_s).round()
+                ),
+            ));
+        }
         if let FftLen::Fixed(n) = b.fft_len {
-            if n < 8 {
-                return Err(bad("bearing.fft_len", format!("{n} is shorter than 8")));
+            if !(8..=1 << 22).contains(&n) {
+                return Err(bad(
+                    "bearing.fft_len",
+                    format!("{n} is not between 8 and 4194304"),
+                ));
             }
         }
         if !(b.remembering_factor.is_finite() && (0.0..1.0).contains(&b.remembering_factor)) {
@@ -332,6 +365,16 @@ impl Config {
                 format!(
                     "{} is below lag_min_updates {}",
                     o.lag_max_updates, o.lag_min_updates
+                ),
+            ));
+        }
+        if o.lag_min_updates.unsigned_abs() > 100_000 || o.lag_max_updates.unsigned_abs() > 100_000
+        {
+            return Err(bad(
+                "orientation.lag_max_updates",
+                format!(
+                    "lags {}..={} reach beyond 100000 updates",
+                    o.lag_min_updates, o.lag_max_updates
                 ),
             ));
         }
@@ -472,6 +515,50 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("array.sensors"), "{err}");
+    }
+
+    #[test]
+    fn extreme_values_are_named_not_overflowed() {
+        for (from, to, key) in [
+            (
+                "first_channel = 0",
+                "first_channel = 18446744073709551615",
+                "array.first_channel",
+            ),
+            ("update_s = 2.0", "update_s = 1e9", "bearing.update_s"),
+            (
+                "snapshot_s = 0.125",
+                "snapshot_s = 1e-12",
+                "bearing.snapshot_s",
+            ),
+            (
+                "fft_len = \"auto\"",
+                "fft_len = 100000000000000",
+                "bearing.fft_len",
+            ),
+            (
+                "lag_min_updates = 0",
+                "lag_min_updates = -1000000000000",
+                "orientation.lag_max_updates",
+            ),
+            (
+                "lag_max_updates = 6",
+                "lag_max_updates = 9223372036854775807",
+                "orientation.lag_max_updates",
+            ),
+            (
+                "frequencies_hz = [444.0, 666.0, 702.0]",
+                "frequencies_hz = [444.0, 30000.0]",
+                "bearing.frequencies_hz",
+            ),
+        ] {
+            let text = DEFAULT_CONFIG_TOML.replace(from, to);
+            assert_ne!(text, DEFAULT_CONFIG_TOML, "{from}");
+            let err = Config::from_toml_str(&text, "t.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(key), "{to}: {err}");
+        }
     }
 
     #[test]

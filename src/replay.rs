@@ -41,12 +41,6 @@ pub enum ReplayError {
         sample_rate_hz: f64,
         source: crate::bearing::BearingError,
     },
-    #[error("{wav}: frame at sample {sample}: {source}")]
-    Frame {
-        wav: PathBuf,
-        sample: u64,
-        source: crate::bearing::FrameError,
-    },
     #[error(transparent)]
     Orientation(#[from] crate::orientation::OrientationError),
     #[error(
@@ -64,10 +58,22 @@ pub enum ReplayError {
         lag_max_s: f64,
     },
     #[error(
-        "no fix could be paired with a bearing ({bearings} bearings, {fixes} fixes): \
-         the recording is shorter than one update or the track misses it"
+        "{wav} with {gps}: no frequency has the two pairs an estimate needs ({bearings} \
+         bearings, {fixes} fixes, {pairs} pairs): the recording is shorter than a few \
+         updates or the track misses it"
     )]
-    NoPairs { bearings: u64, fixes: usize },
+    NoPairs {
+        wav: PathBuf,
+        gps: PathBuf,
+        bearings: u64,
+        fixes: usize,
+        pairs: u64,
+    },
+    #[error(
+        "--start {start}: a recording of {duration_s} s with the lags config allows comes \
+         too close to the ends of the i64 nanosecond time base (years 1677..2262)"
+    )]
+    StartOutOfRange { start: String, duration_s: f64 },
 }
 
 /// What to replay.
@@ -123,11 +129,25 @@ pub fn replay(
     }
     let fs = wav.sample_rate_hz();
     let total = wav.samples_per_channel();
+    // The span, with the widest lag margin config allows (1e5 updates of 1 h), must fit.
+    let margin_ns: i64 = 400_000_000_000_000_000;
+    let duration_ns = (total as f64 / fs * 1e9).round() as i64;
+    if input
+        .start_ns
+        .checked_add(duration_ns.saturating_add(margin_ns))
+        .and_then(|_| input.start_ns.checked_sub(margin_ns))
+        .is_none()
+    {
+        return Err(ReplayError::StartOutOfRange {
+            start: format_rfc3339_ns(input.start_ns),
+            duration_s: total as f64 / fs,
+        });
+    }
     let rec_end_ns = sample_time_ns(input.start_ns, total, fs);
 
     let log = read_nmea_file(&input.gps)?;
     let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
-    let fixes: Vec<LocalFix> = log
+    let mut fixes: Vec<LocalFix> = log
         .fixes
         .iter()
         .map(|f| {
@@ -139,6 +159,10 @@ pub fn replay(
             }
         })
         .collect();
+    // A recording has its whole log: feed the fixes in time order, so that one glitch
+    // (a fix stamped a day late, say) cannot hold back the rest. Stable: duplicates stay
+    // together and are counted as such by the estimator.
+    fixes.sort_by_key(|f| f.timestamp_ns);
     check_overlap(config, input, &fixes, rec_end_ns)?;
 
     let mut processor =
@@ -177,13 +201,17 @@ pub fn replay(
             samples: &block,
         };
         new_bearings.clear();
-        processor
-            .process(&frame, &mut new_bearings)
-            .map_err(|source| ReplayError::Frame {
-                wav: input.wav.clone(),
-                sample: done,
-                source,
-            })?;
+        if let Err(error) = processor.process(&frame, &mut new_bearings) {
+            // A bad block (a NaN, say) is skipped and counted; the window it broke is
+            // restarted by the processor's continuity check.
+            tracing::warn!(
+                event = "frame_dropped",
+                wav = %input.wav.display(),
+                sample = done,
+                %error,
+                "skipping a block of the recording"
+            );
+        }
         for b in &new_bearings {
             estimator.add_bearing(b);
         }
@@ -195,11 +223,21 @@ pub fn replay(
     for fix in &fixes[next_fix..] {
         estimator.add_fix(*fix);
     }
+    // The tail shorter than an update gives no bearing; count it.
+    processor.finish();
 
     let bearings = processor.stats().bearings;
-    let estimate = estimator.estimate().ok_or(ReplayError::NoPairs {
+    let estimate = estimator.estimate().ok_or_else(|| ReplayError::NoPairs {
+        wav: input.wav.clone(),
+        gps: input.gps.clone(),
         bearings,
         fixes: fixes.len(),
+        pairs: estimator
+            .stats()
+            .per_frequency
+            .iter()
+            .map(|f| f.pairs)
+            .sum(),
     })?;
     Ok(ReplayReport {
         estimate,
@@ -238,8 +276,8 @@ fn check_overlap(
     let lag_max_s = config.orientation.lag_max_updates as f64 * u;
     // A fix at t meets bearings stamped t + lag; bearings lie within the recording.
     let s_to_ns = |s: f64| (s * 1e9) as i64;
-    let earliest = input.start_ns - s_to_ns(lag_max_s + u);
-    let latest = rec_end_ns - s_to_ns(lag_min_s - u);
+    let earliest = input.start_ns.saturating_sub(s_to_ns(lag_max_s + u));
+    let latest = rec_end_ns.saturating_sub(s_to_ns(lag_min_s - u));
     let track_start = fixes
         .iter()
         .map(|f| f.timestamp_ns)
@@ -294,6 +332,26 @@ pub fn summary(report: &ReplayReport) -> String {
         s,
         "            mean lag {:.2} s, mean eta {:.3}, mean Delta {:.3} deg",
         e.lag_s, e.eta, e.delta_deg
+    );
+    let p = &report.pairing;
+    let tied: u64 = p.per_frequency.iter().map(|f| f.cells_tied).sum();
+    let without: u64 = p
+        .per_frequency
+        .iter()
+        .map(|f| f.cells_without_bearing)
+        .sum();
+    let n = &report.nmea;
+    let _ = writeln!(
+        s,
+        "skipped    {} NMEA lines (bad checksum {}, unparsable {}), {} fixes out of order or \
+         duplicate, {} frames; {} cells tied between two bearings, {} without a bearing",
+        n.bad_checksum + n.unparsable + n.no_date + n.invalid_quality,
+        n.bad_checksum,
+        n.unparsable,
+        p.fixes_out_of_order + p.fixes_duplicate + p.fixes_invalid,
+        report.bearing_stats.frames_dropped,
+        tied,
+        without
     );
     let _ = writeln!(s, "per frequency:");
     for f in &e.per_frequency {

@@ -27,8 +27,10 @@ pub fn format_rfc3339_ns(ns: i64) -> String {
 
 /// The time of sample `index` of a stream whose sample 0 is at `start_ns`, exact to the
 /// nanosecond however long the stream (no accumulated rounding).
+/// Saturates at the ends of the i64 range (callers check that their span fits).
 pub fn sample_time_ns(start_ns: i64, index: u64, sample_rate_hz: f64) -> i64 {
-    start_ns + (index as f64 / sample_rate_hz * 1e9).round() as i64
+    // `as` saturates for floats out of range, and the add saturates too.
+    start_ns.saturating_add((index as f64 / sample_rate_hz * 1e9).round() as i64)
 }
 
 #[cfg(test)]

@@ -306,3 +306,41 @@ fn demo_prints_the_estimate_beside_the_truth() {
         .unwrap_or_else(|| panic!("no error in {line}"));
     assert!(error.abs() < 0.2, "{line}");
 }
+
+#[test]
+fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
+    let run = default_run();
+    let dir = tempfile::tempdir().unwrap();
+    // One NaN in channel 3 of the float WAV, 100 s in.
+    let mut wav = std::fs::read(run.path.join("frames.wav")).unwrap();
+    let data = wav.windows(4).position(|w| w == b"data").unwrap() + 8;
+    let at = data + (100 * 4096 * 32 + 3) * 4;
+    wav[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(dir.path().join("frames.wav"), &wav).unwrap();
+    // A fix stamped a day late at the top of the log.
+    let track = std::fs::read_to_string(run.path.join("track.nmea")).unwrap();
+    let first_rmc = track.lines().next().unwrap();
+    let fields: Vec<&str> = first_rmc.split('*').next().unwrap().split(',').collect();
+    let mut late = fields.clone();
+    late[9] = "020626";
+    let body = late.join(",");
+    let sum = body[1..].bytes().fold(0u8, |a, b| a ^ b);
+    std::fs::write(
+        dir.path().join("track.nmea"),
+        format!("{body}*{sum:02X}\r\n{track}"),
+    )
+    .unwrap();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let o = replay_json(dir.path(), start, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["bearing_stats"]["frames_dropped"], 1, "{v}");
+    // The dropped block broke its window: one restart, its partial window discarded.
+    assert_eq!(v["bearing_stats"]["discontinuities"], 1, "{v}");
+    assert!(v["bearing_stats"]["samples_discarded"].as_u64().unwrap() > 0);
+    assert_eq!(v["pairing"]["fixes_out_of_order"], 0, "{v}");
+    assert_eq!(v["fixes"], 201);
+    let alpha = v["orientation_deg"].as_f64().unwrap();
+    let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
+    assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "{alpha}");
+}
