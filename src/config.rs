@@ -32,6 +32,32 @@ pub struct Config {
     pub array: ArrayConfig,
     pub bearing: BearingConfig,
     pub orientation: OrientationConfig,
+    pub live: LiveConfig,
+}
+
+/// The live daemon (`sonorient run`) and its iceoryx2 services.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiveConfig {
+    /// Services are `{service_root}/frames`, `/gps`, `/bearings`, `/orientation`.
+    pub service_root: String,
+    /// Directory of the pair journal (created if missing).
+    pub state_dir: PathBuf,
+    /// Frames the frame subscriber buffers, when the daemon creates the service.
+    pub frame_buffer: usize,
+    /// Fixes the GPS subscriber buffers, when the daemon creates the service.
+    pub fix_buffer: usize,
+    /// Seconds without a frame before the acquisition is reported silent.
+    pub frame_deadline_s: f64,
+    /// Fixes implying a faster ship than this, m/s, are rejected as glitches.
+    pub max_ship_speed_mps: f64,
+}
+
+impl LiveConfig {
+    /// The iceoryx2 service name of `leaf` (frames, gps, bearings, orientation).
+    pub fn service(&self, leaf: &str) -> String {
+        format!("{}/{leaf}", self.service_root)
+    }
 }
 
 /// CONVENTIONS section 4, exactly.
@@ -242,6 +268,16 @@ impl Config {
         if b.frequencies_hz.is_empty() {
             return Err(bad("bearing.frequencies_hz", "lists no frequency".into()));
         }
+        if b.frequencies_hz.len() > crate::wire::MAX_FREQUENCIES {
+            return Err(bad(
+                "bearing.frequencies_hz",
+                format!(
+                    "{} frequencies; the orientation message carries at most {}",
+                    b.frequencies_hz.len(),
+                    crate::wire::MAX_FREQUENCIES
+                ),
+            ));
+        }
         for (i, &f) in b.frequencies_hz.iter().enumerate() {
             if !(f.is_finite() && f > 0.0) {
                 return Err(bad(
@@ -349,6 +385,41 @@ impl Config {
             return Err(bad(
                 "bearing.refine_tolerance",
                 format!("{} is not in (0, scan_step]", b.refine_tolerance),
+            ));
+        }
+
+        let l = &self.live;
+        if l.service_root.is_empty() || l.service_root.len() > 200 {
+            return Err(bad(
+                "live.service_root",
+                "must be 1 to 200 characters".into(),
+            ));
+        }
+        if l.state_dir.as_os_str().is_empty() {
+            return Err(bad("live.state_dir", "is empty".into()));
+        }
+        if !(1..=1_000_000).contains(&l.frame_buffer) {
+            return Err(bad(
+                "live.frame_buffer",
+                format!("{} is not in 1..=1000000", l.frame_buffer),
+            ));
+        }
+        if !(1..=1_000_000).contains(&l.fix_buffer) {
+            return Err(bad(
+                "live.fix_buffer",
+                format!("{} is not in 1..=1000000", l.fix_buffer),
+            ));
+        }
+        if !(l.frame_deadline_s.is_finite() && l.frame_deadline_s > 0.0) {
+            return Err(bad(
+                "live.frame_deadline_s",
+                format!("{} is not a positive duration", l.frame_deadline_s),
+            ));
+        }
+        if !(l.max_ship_speed_mps.is_finite() && l.max_ship_speed_mps > 0.0) {
+            return Err(bad(
+                "live.max_ship_speed_mps",
+                format!("{} is not a positive speed", l.max_ship_speed_mps),
             ));
         }
 

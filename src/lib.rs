@@ -10,6 +10,7 @@
 //! - [`dsp`]: pure DSP stages (snapshot spectra, covariance, MUSIC).
 //! - [`bearing`]: frames to bearings, one per update window and frequency.
 //! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
+//! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
 //! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
@@ -26,3 +27,4 @@ pub mod simulate;
 pub mod time;
 pub mod track;
 pub mod wav;
+pub mod wire;

@@ -1,0 +1,208 @@
+//! The iceoryx2 message types (CONVENTIONS section 6), the one home of every layout that
+//! crosses a process boundary. `deploy/include/sonorient.h` declares the same types for C
+//! and C++ clients; `tests/wire_header.rs` checks the two against each other.
+//!
+//! All `#[repr(C)]`, little-endian host order, no padding (fields ordered so that none is
+//! needed), each with its iceoryx2 type name. Inputs (frames, fixes) are fixed by the
+//! conventions; outputs (bearings, orientation) are sonorient's own.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::bearing::Bearing;
+use crate::orientation::Estimate;
+use crate::track::Fix;
+
+/// `layout_version` of every message type here.
+pub const LAYOUT_VERSION: u32 = 1;
+/// Per-frequency slots in [`SonorientOrientation`]; `bearing.frequencies_hz` may list no
+/// more for the live daemon.
+pub const MAX_FREQUENCIES: usize = 16;
+
+/// User header of a frame on `sonorient/frames`; the payload is `[f32]`, channel-major
+/// (sample s of channel c at c * samples_per_channel + s).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientFrameHeader")]
+pub struct SonorientFrameHeader {
+    pub layout_version: u32,
+    pub channels: u32,
+    pub samples_per_channel: u32,
+    /// 0; reserved.
+    pub flags: u32,
+    /// +1 per frame from one publisher; a restarted publisher may start anywhere.
+    pub sequence: u64,
+    /// UTC ns of the first sample.
+    pub timestamp_ns: i64,
+    pub sample_rate_hz: f64,
+}
+
+impl Default for SonorientFrameHeader {
+    fn default() -> Self {
+        SonorientFrameHeader {
+            layout_version: LAYOUT_VERSION,
+            channels: 0,
+            samples_per_channel: 0,
+            flags: 0,
+            sequence: 0,
+            timestamp_ns: 0,
+            sample_rate_hz: 0.0,
+        }
+    }
+}
+
+/// A GPS fix on `sonorient/gps`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientGpsFix")]
+pub struct SonorientGpsFix {
+    pub layout_version: u32,
+    /// GGA fix quality (0 = invalid).
+    pub quality: u32,
+    pub timestamp_ns: i64,
+    pub latitude_deg: f64,
+    pub longitude_deg: f64,
+    /// NaN when unknown.
+    pub hdop: f32,
+    /// Which ship; 0 where there is one.
+    pub source_id: u32,
+}
+
+impl From<&Fix> for SonorientGpsFix {
+    fn from(f: &Fix) -> Self {
+        SonorientGpsFix {
+            layout_version: LAYOUT_VERSION,
+            quality: f.quality,
+            timestamp_ns: f.timestamp_ns,
+            latitude_deg: f.latitude_deg,
+            longitude_deg: f.longitude_deg,
+            hdop: f.hdop,
+            source_id: f.source_id,
+        }
+    }
+}
+
+impl From<&SonorientGpsFix> for Fix {
+    fn from(w: &SonorientGpsFix) -> Self {
+        Fix {
+            timestamp_ns: w.timestamp_ns,
+            latitude_deg: w.latitude_deg,
+            longitude_deg: w.longitude_deg,
+            quality: w.quality,
+            hdop: w.hdop,
+            source_id: w.source_id,
+        }
+    }
+}
+
+/// A bearing on `sonorient/bearings`: one per update window and frequency.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientBearing")]
+pub struct SonorientBearing {
+    pub layout_version: u32,
+    /// Index of the frequency in `bearing.frequencies_hz`.
+    pub frequency_index: u32,
+    /// UTC ns of the centre of the update window.
+    pub timestamp_ns: i64,
+    pub frequency_hz: f64,
+    /// Sine of the arrival azimuth from broadside; > 0 towards higher sensor numbers.
+    pub xi: f64,
+    /// MUSIC peak over the pseudospectrum's median, dB.
+    pub peak_over_floor_db: f32,
+    /// Largest covariance eigenvalue over the noise eigenvalues' mean, dB.
+    pub eigen_ratio_db: f32,
+    pub snapshots: u32,
+    /// 0; reserved.
+    pub flags: u32,
+}
+
+impl SonorientBearing {
+    pub fn new(frequency_index: u32, b: &Bearing) -> Self {
+        SonorientBearing {
+            layout_version: LAYOUT_VERSION,
+            frequency_index,
+            timestamp_ns: b.timestamp_ns,
+            frequency_hz: b.frequency_hz,
+            xi: b.xi,
+            peak_over_floor_db: b.peak_over_floor_db as f32,
+            eigen_ratio_db: b.eigen_ratio_db as f32,
+            snapshots: b.snapshots,
+            flags: 0,
+        }
+    }
+}
+
+/// The best cell of one frequency, inside [`SonorientOrientation`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("SonorientFrequencyEstimate")]
+pub struct SonorientFrequencyEstimate {
+    pub frequency_hz: f64,
+    /// Degrees clockwise from North of the array axis n, in (-180, 180].
+    pub orientation_deg: f64,
+    pub lag_s: f64,
+    pub eta: f64,
+    /// 2 asin(Delta / 2), degrees.
+    pub delta_deg: f64,
+    pub pairs: u64,
+}
+
+/// The current estimate on `sonorient/orientation` (history 1: a late subscriber gets it).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientOrientation")]
+pub struct SonorientOrientation {
+    pub layout_version: u32,
+    /// Valid entries at the front of `per_frequency`.
+    pub frequencies: u32,
+    /// UTC ns of the newest bearing or fix the estimate has seen.
+    pub timestamp_ns: i64,
+    /// The circular mean of the per-frequency orientations, degrees (-180, 180].
+    pub orientation_deg: f64,
+    pub u: f64,
+    pub v: f64,
+    pub lag_s: f64,
+    pub eta: f64,
+    pub delta_deg: f64,
+    pub pairs: u64,
+    /// +1 per estimate published by one daemon run.
+    pub sequence: u64,
+    pub per_frequency: [SonorientFrequencyEstimate; MAX_FREQUENCIES],
+}
+
+impl SonorientOrientation {
+    /// The wire form of `e`; frequencies beyond [`MAX_FREQUENCIES`] are left out (the
+    /// daemon refuses such configs).
+    pub fn new(e: &Estimate, timestamp_ns: i64, sequence: u64) -> Self {
+        let mut per_frequency = [SonorientFrequencyEstimate::default(); MAX_FREQUENCIES];
+        for (slot, f) in per_frequency.iter_mut().zip(&e.per_frequency) {
+            *slot = SonorientFrequencyEstimate {
+                frequency_hz: f.frequency_hz,
+                orientation_deg: f.orientation_deg,
+                lag_s: f.lag_s,
+                eta: f.eta,
+                delta_deg: f.delta_deg,
+                pairs: f.pairs,
+            };
+        }
+        SonorientOrientation {
+            layout_version: LAYOUT_VERSION,
+            frequencies: e.per_frequency.len().min(MAX_FREQUENCIES) as u32,
+            timestamp_ns,
+            orientation_deg: e.orientation_deg,
+            u: e.u,
+            v: e.v,
+            lag_s: e.lag_s,
+            eta: e.eta,
+            delta_deg: e.delta_deg,
+            pairs: e.pairs,
+            sequence,
+            per_frequency,
+        }
+    }
+
+    /// The valid per-frequency entries.
+    pub fn frequencies(&self) -> &[SonorientFrequencyEstimate] {
+        &self.per_frequency[..(self.frequencies as usize).min(MAX_FREQUENCIES)]
+    }
+}
