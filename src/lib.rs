@@ -10,6 +10,7 @@
 //! - [`dsp`]: pure DSP stages (snapshot spectra, covariance, MUSIC).
 //! - [`bearing`]: frames to bearings, one per update window and frequency.
 //! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
+//! - [`live`]: the daemon, the live player and the readout around the engine (iceoryx2, tokio).
 //! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
@@ -21,6 +22,7 @@ pub mod demo;
 pub mod dsp;
 pub mod frame;
 pub mod geo;
+pub mod live;
 pub mod orientation;
 pub mod replay;
 pub mod simulate;

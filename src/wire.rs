@@ -206,3 +206,43 @@ impl SonorientOrientation {
         &self.per_frequency[..(self.frequencies as usize).min(MAX_FREQUENCIES)]
     }
 }
+
+/// Ingest health on `{service_root}/status`, published by the daemon about once a second
+/// (history 1) for `sonorient watch` and monitoring.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("SonorientStatus")]
+pub struct SonorientStatus {
+    pub layout_version: u32,
+    /// 0 running, 1 stopping.
+    pub state: u32,
+    /// UTC ns when this status was made.
+    pub timestamp_ns: i64,
+    /// UTC ns of the last frame's first sample and of the last fix accepted; 0 if none.
+    pub last_frame_ns: i64,
+    pub last_fix_ns: i64,
+    /// Frames per second received over the last status interval.
+    pub frame_rate_hz: f64,
+    pub frames: u64,
+    /// Frames lost between sequence numbers of one publisher.
+    pub sequence_gaps: u64,
+    /// Frames rejected, by reason.
+    pub frames_rejected_channels: u64,
+    pub frames_rejected_sample_rate: u64,
+    pub frames_rejected_non_finite: u64,
+    pub frames_rejected_empty: u64,
+    /// Header and payload disagree, or a layout_version the daemon does not know.
+    pub frames_rejected_malformed: u64,
+    pub fixes: u64,
+    /// Fixes rejected, by reason.
+    pub fixes_rejected_quality: u64,
+    pub fixes_rejected_range: u64,
+    pub fixes_rejected_backwards: u64,
+    pub fixes_rejected_speed: u64,
+    pub fixes_rejected_malformed: u64,
+    pub bearings: u64,
+    /// Pairs joined in this calibration run, including those reloaded from the journal.
+    pub pairs: u64,
+    /// Times the frame stream restarted (timestamp jump or a new publisher).
+    pub stream_restarts: u64,
+}

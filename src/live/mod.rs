@@ -1,0 +1,12 @@
+//! The live service around the pure engine: iceoryx2 ingest on its own thread, tokio for
+//! signals, publishing and status (`daemon`, `ingest`, `publish`), GPS glitch rejection
+//! (`fix_filter`), the pair journal (`journal`), the acquisition/GPS player of `simulate
+//! --live` (`player`) and the live readout (`watch`).
+
+pub mod daemon;
+pub mod fix_filter;
+pub mod ingest;
+pub mod journal;
+pub mod player;
+pub mod publish;
+pub mod watch;
