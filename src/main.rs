@@ -33,11 +33,21 @@ enum Command {
         #[arg(long)]
         config: PathBuf,
     },
-    /// Write a simulated calibration run: frames.wav, track.nmea and truth.json.
+    /// Write a simulated calibration run: frames.wav, track.nmea and truth.json; with
+    /// --live, play it as the acquisition process and GPS forwarder over iceoryx2.
     Simulate {
-        /// Directory to write into (created if missing).
+        /// Directory to write into (created if missing); with --live, truth.json only.
+        #[arg(long, required_unless_present = "live")]
+        out: Option<PathBuf>,
+        /// Publish frames on {service_root}/frames and fixes on {service_root}/gps, paced.
         #[arg(long)]
-        out: PathBuf,
+        live: bool,
+        /// With --live: 1 = real time, 30 = thirty times faster, 0 = as fast as possible.
+        #[arg(long, default_value_t = 1.0, requires = "live")]
+        speed: f64,
+        /// With --live: samples per channel in each frame.
+        #[arg(long, default_value_t = 1024, requires = "live")]
+        frame_samples: usize,
         /// Scenario TOML (default: config/scenarios/default.toml, built in).
         #[arg(long)]
         scenario: Option<PathBuf>,
@@ -62,6 +72,21 @@ enum Command {
         /// Print exactly one JSON object on stdout instead of a summary.
         #[arg(long)]
         json: bool,
+    },
+    /// The live readout of a running daemon: orientation, bearings and ingest health.
+    Watch {
+        /// Config whose [live] service_root names the services (default: built in).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// One JSON object per new estimate per line on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Exit 0 after the first estimate with at least N pairs.
+        #[arg(long, value_name = "N")]
+        until_pairs: Option<u64>,
+        /// Stop after S seconds; an error if --until-pairs was not met by then.
+        #[arg(long, value_name = "S")]
+        timeout: Option<f64>,
     },
     /// Simulate the default calibration run, replay it and print the estimate beside the truth.
     Demo {
@@ -119,9 +144,49 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Simulate {
             out,
+            live: true,
+            speed,
+            frame_samples,
             scenario,
             config,
         } => {
+            let config = load_config(config.as_deref())?;
+            let scenario = load_scenario(scenario.as_deref())?;
+            let options = sonorient::live::player::PlayOptions {
+                speed,
+                frame_samples,
+            };
+            let bar = progress_bar("live");
+            let report = sonorient::live::player::play_with_progress(
+                &config,
+                &scenario,
+                &options,
+                &mut |d, t| tick(&bar, d, t),
+            )?;
+            bar.finish_and_clear();
+            let truth_path = match &out {
+                Some(dir) => Some(sonorient::live::player::write_truth(dir, &report.truth)?),
+                None => None,
+            };
+            println!(
+                "played {} frames ({} samples per channel) on {} and {} fixes on {}{}",
+                report.frames,
+                report.samples_per_channel,
+                config.live.service("frames"),
+                report.fixes,
+                config.live.service("gps"),
+                truth_path
+                    .map(|p| format!("; wrote {}", p.display()))
+                    .unwrap_or_default()
+            );
+        }
+        Command::Simulate {
+            out,
+            scenario,
+            config,
+            ..
+        } => {
+            let out = out.context("--out is required without --live")?;
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
             let bar = progress_bar("simulate");
@@ -168,6 +233,20 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 print!("{}", sonorient::replay::summary(&report));
             }
+        }
+        Command::Watch {
+            config,
+            json,
+            until_pairs,
+            timeout,
+        } => {
+            let config = load_config(config.as_deref())?;
+            let options = sonorient::live::watch::WatchOptions {
+                json,
+                until_pairs,
+                timeout_s: timeout,
+            };
+            sonorient::live::watch::watch(&config, &options)?;
         }
         Command::Demo {
             config,

@@ -1,1 +1,637 @@
-//! (to be written)
+//! `sonorient watch`: the live readout of a running daemon. Subscribes to
+//! `{root}/orientation`, `{root}/bearings` and `{root}/status`, wakes on their events or
+//! every 50 ms, and either redraws a screen in place (a terminal), prints a line per new
+//! estimate (a pipe), or prints one JSON object per new estimate (`--json`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write as _};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use iceoryx2::waitset::WaitSetRunResult;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::time::format_rfc3339_ns;
+use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
+
+/// The longest the readout sleeps without looking (CONVENTIONS section 6).
+const POLL: Duration = Duration::from_millis(50);
+/// A terminal screen is redrawn at least this often, so that ages move.
+const REDRAW: Duration = Duration::from_millis(250);
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WatchOptions {
+    /// One JSON object per new estimate per line on stdout.
+    pub json: bool,
+    /// Exit (successfully) after the first estimate with at least this many pairs.
+    pub until_pairs: Option<u64>,
+    /// Give up after this many seconds: an error when `until_pairs` is not met by then.
+    pub timeout_s: Option<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum WatchError {
+    #[error("--timeout: {0} is not a positive number of seconds")]
+    Timeout(f64),
+    #[error("iceoryx2 service {service}: cannot {action}: {message}")]
+    Ipc {
+        service: String,
+        action: &'static str,
+        message: String,
+    },
+    #[error("no estimate with {until_pairs} pairs or more within {timeout_s} s; seen: {seen}")]
+    NotMet {
+        until_pairs: u64,
+        timeout_s: f64,
+        seen: String,
+    },
+    #[error("interrupted before an estimate with {until_pairs} pairs or more; seen: {seen}")]
+    Interrupted { until_pairs: u64, seen: String },
+    #[error("cannot write to stdout: {0}")]
+    Output(#[from] std::io::Error),
+}
+
+/// One line of `--json`: replay's JSON fields and the wire message's stamps.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EstimateLine {
+    /// UTC ns of the newest bearing or fix the estimate has seen, and as RFC 3339.
+    pub timestamp_ns: i64,
+    pub timestamp_utc: String,
+    /// +1 per estimate published by one daemon run.
+    pub sequence: u64,
+    pub orientation_deg: f64,
+    pub u: f64,
+    pub v: f64,
+    pub lag_s: f64,
+    pub eta: f64,
+    pub delta_deg: f64,
+    pub pairs: u64,
+    /// Bearings computed by the daemon (its status) or, before a status arrives, received.
+    pub bearings: u64,
+    /// Bearings this readout received.
+    pub bearings_seen: u64,
+    /// Frames and fixes the daemon accepted, from its latest status (null before one).
+    pub frames: Option<u64>,
+    pub fixes: Option<u64>,
+    pub per_frequency: Vec<FrequencyLine>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrequencyLine {
+    pub frequency_hz: f64,
+    pub orientation_deg: f64,
+    pub lag_s: f64,
+    pub eta: f64,
+    pub delta_deg: f64,
+    pub pairs: u64,
+}
+
+/// Everything received so far.
+#[derive(Debug, Default)]
+struct Readout {
+    orientation: Option<SonorientOrientation>,
+    estimates: u64,
+    best_pairs: u64,
+    /// The latest bearing per frequency index, with when it arrived.
+    bearings: BTreeMap<u32, (SonorientBearing, Instant)>,
+    bearings_seen: u64,
+    status: Option<(SonorientStatus, Instant)>,
+    statuses: u64,
+}
+
+impl Readout {
+    fn line(&self, o: &SonorientOrientation) -> EstimateLine {
+        let status = self.status.as_ref().map(|(s, _)| s);
+        EstimateLine {
+            timestamp_ns: o.timestamp_ns,
+            timestamp_utc: format_rfc3339_ns(o.timestamp_ns),
+            sequence: o.sequence,
+            orientation_deg: o.orientation_deg,
+            u: o.u,
+            v: o.v,
+            lag_s: o.lag_s,
+            eta: o.eta,
+            delta_deg: o.delta_deg,
+            pairs: o.pairs,
+            bearings: status.map_or(self.bearings_seen, |s| s.bearings),
+            bearings_seen: self.bearings_seen,
+            frames: status.map(|s| s.frames),
+            fixes: status.map(|s| s.fixes),
+            per_frequency: o
+                .frequencies()
+                .iter()
+                .map(|f| FrequencyLine {
+                    frequency_hz: f.frequency_hz,
+                    orientation_deg: f.orientation_deg,
+                    lag_s: f.lag_s,
+                    eta: f.eta,
+                    delta_deg: f.delta_deg,
+                    pairs: f.pairs,
+                })
+                .collect(),
+        }
+    }
+
+    /// What was seen, for the messages of a watch that did not get what it waited for.
+    fn seen(&self) -> String {
+        let mut s = format!(
+            "{} estimates (most pairs {}), {} bearings, {} status messages",
+            self.estimates, self.best_pairs, self.bearings_seen, self.statuses
+        );
+        if let Some((st, _)) = &self.status {
+            let _ = write!(
+                s,
+                " (daemon: {} frames, {} fixes, {} bearings, {} pairs)",
+                st.frames, st.fixes, st.bearings, st.pairs
+            );
+        }
+        s
+    }
+
+    /// A one-line summary of an estimate, for a pipe.
+    fn summary(&self, o: &SonorientOrientation) -> String {
+        format!(
+            "{} orientation {:+.2} deg  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
+            format_rfc3339_ns(o.timestamp_ns),
+            o.orientation_deg,
+            o.delta_deg,
+            o.lag_s,
+            o.eta,
+            o.pairs
+        )
+    }
+
+    /// The terminal screen, each line ending in "clear to end of line".
+    fn screen(&self, root: &str, now: Instant) -> String {
+        let mut s = String::new();
+        let mut line = |text: String| {
+            s.push_str(&text);
+            s.push_str("\x1b[K\n");
+        };
+        line(format!("sonorient watch  {root}  (Ctrl-C to quit)"));
+        line(String::new());
+        match &self.orientation {
+            None => line("orientation  waiting for the first estimate".into()),
+            Some(o) => {
+                line(format!(
+                    "orientation  {:+.2} deg  (u {:+.4}, v {:+.4})  estimate #{} at {}",
+                    o.orientation_deg,
+                    o.u,
+                    o.v,
+                    o.sequence,
+                    format_rfc3339_ns(o.timestamp_ns)
+                ));
+                line(format!(
+                    "             Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
+                    o.delta_deg, o.lag_s, o.eta, o.pairs
+                ));
+                for f in o.frequencies() {
+                    line(format!(
+                        "  {:>7.1} Hz  alpha {:+8.2} deg  Delta {:.3} deg  lag {:>5.1} s  eta {:.3}  {} pairs",
+                        f.frequency_hz, f.orientation_deg, f.delta_deg, f.lag_s, f.eta, f.pairs
+                    ));
+                }
+            }
+        }
+        line(String::new());
+        if self.bearings.is_empty() {
+            line("bearings     none yet".into());
+        } else {
+            line(format!(
+                "bearings     {} received; latest:",
+                self.bearings_seen
+            ));
+            for (b, at) in self.bearings.values() {
+                line(format!(
+                    "  {:>7.1} Hz  xi {:+.4}  peak {:.1} dB  at {}  ({:.1} s ago)",
+                    b.frequency_hz,
+                    b.xi,
+                    b.peak_over_floor_db,
+                    format_rfc3339_ns(b.timestamp_ns),
+                    now.duration_since(*at).as_secs_f64()
+                ));
+            }
+        }
+        line(String::new());
+        match &self.status {
+            None => line("ingest       no status from the daemon yet".into()),
+            Some((st, at)) => {
+                line(format!(
+                    "ingest       {:.1} frames/s  {} frames  {} sequence gaps  {} stream restarts  ({:.1} s ago{})",
+                    st.frame_rate_hz,
+                    st.frames,
+                    st.sequence_gaps,
+                    st.stream_restarts,
+                    now.duration_since(*at).as_secs_f64(),
+                    if st.state == 1 { ", stopping" } else { "" }
+                ));
+                line(format!(
+                    "  frames rejected: channels {}, sample rate {}, non-finite {}, empty {}, malformed {}",
+                    st.frames_rejected_channels,
+                    st.frames_rejected_sample_rate,
+                    st.frames_rejected_non_finite,
+                    st.frames_rejected_empty,
+                    st.frames_rejected_malformed
+                ));
+                line(format!(
+                    "  fixes {}  rejected: quality {}, range {}, backwards {}, speed {}, malformed {}",
+                    st.fixes,
+                    st.fixes_rejected_quality,
+                    st.fixes_rejected_range,
+                    st.fixes_rejected_backwards,
+                    st.fixes_rejected_speed,
+                    st.fixes_rejected_malformed
+                ));
+                let last_fix = if st.last_fix_ns == 0 {
+                    "none".to_string()
+                } else if st.last_frame_ns == 0 {
+                    format_rfc3339_ns(st.last_fix_ns)
+                } else {
+                    format!(
+                        "{} ({:.1} s before the last frame)",
+                        format_rfc3339_ns(st.last_fix_ns),
+                        (st.last_frame_ns - st.last_fix_ns) as f64 / 1e9
+                    )
+                };
+                line(format!(
+                    "  last fix {last_fix}; {} bearings, {} pairs",
+                    st.bearings, st.pairs
+                ));
+            }
+        }
+        s
+    }
+}
+
+/// Watches until `options` are met, the timeout passes, or SIGINT/SIGTERM.
+pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> {
+    if let Some(t) = options.timeout_s {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(WatchError::Timeout(t));
+        }
+    }
+    let live = &config.live;
+    let err = |leaf: &str, action: &'static str| {
+        let service = live.service(leaf);
+        move |e: &dyn std::fmt::Display| WatchError::Ipc {
+            service: service.clone(),
+            action,
+            message: e.to_string(),
+        }
+    };
+    let node = NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| err("", "create a node")(&e))?;
+
+    let orientation_service =
+        open_with_history::<SonorientOrientation>(&node, live, "orientation")?;
+    let status_service = open_with_history::<SonorientStatus>(&node, live, "status")?;
+    let bearings_service = node
+        .service_builder(&service_name(live, "bearings")?)
+        .publish_subscribe::<SonorientBearing>()
+        .open_or_create()
+        .map_err(|e| err("bearings", "open or create")(&e))?;
+    let orientation = subscriber(
+        &orientation_service,
+        Some(1),
+        &err("orientation", "subscribe"),
+    )?;
+    let status = subscriber(&status_service, Some(1), &err("status", "subscribe"))?;
+    let bearings = subscriber(&bearings_service, None, &err("bearings", "subscribe"))?;
+    let listeners = [
+        listener(&node, live, "orientation")?,
+        listener(&node, live, "bearings")?,
+        listener(&node, live, "status")?,
+    ];
+
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| err("", "create a waitset")(&e))?;
+    let mut guards = Vec::with_capacity(listeners.len());
+    for l in &listeners {
+        guards.push(
+            waitset
+                .attach_notification(l)
+                .map_err(|e| err("", "attach a listener")(&e))?,
+        );
+    }
+    let tick = waitset
+        .attach_interval(POLL)
+        .map_err(|e| err("", "attach an interval")(&e))?;
+
+    let terminal = !options.json && std::io::stdout().is_terminal();
+    let start = Instant::now();
+    let mut readout = Readout::default();
+    let mut last_draw: Option<Instant> = None;
+    let mut stdout = std::io::stdout().lock();
+    if terminal {
+        write!(stdout, "\x1b[?25l")?; // hide the cursor while redrawing
+    }
+    let result = (|| -> Result<(), WatchError> {
+        loop {
+            let run = waitset
+                .wait_and_process_once(|_| CallbackProgression::Continue)
+                .map_err(|e| err("", "wait")(&e))?;
+            for l in &listeners {
+                // Consume the wake-ups; the samples are read below whatever woke us.
+                l.try_wait(|_| {}).map_err(|e| err("", "read events")(&e))?;
+            }
+            let now = Instant::now();
+            let mut changed = false;
+            while let Some(s) = status.receive().map_err(|e| err("status", "receive")(&e))? {
+                readout.status = Some((*s.payload(), now));
+                readout.statuses += 1;
+                changed = true;
+            }
+            while let Some(b) = bearings
+                .receive()
+                .map_err(|e| err("bearings", "receive")(&e))?
+            {
+                let b = *b.payload();
+                readout.bearings.insert(b.frequency_index, (b, now));
+                readout.bearings_seen += 1;
+                changed = true;
+            }
+            while let Some(o) = orientation
+                .receive()
+                .map_err(|e| err("orientation", "receive")(&e))?
+            {
+                let o = *o.payload();
+                readout.orientation = Some(o);
+                readout.estimates += 1;
+                readout.best_pairs = readout.best_pairs.max(o.pairs);
+                changed = true;
+                if options.json {
+                    let line =
+                        serde_json::to_string(&readout.line(&o)).map_err(std::io::Error::from)?;
+                    writeln!(stdout, "{line}")?;
+                } else if !terminal {
+                    writeln!(stdout, "{}", readout.summary(&o))?;
+                }
+                stdout.flush()?;
+                if options.until_pairs.is_some_and(|n| o.pairs >= n) {
+                    if terminal {
+                        draw(&mut stdout, &readout, &live.service_root, now)?;
+                    }
+                    return Ok(());
+                }
+            }
+            if terminal && (changed || last_draw.is_none_or(|t| now - t >= REDRAW)) {
+                draw(&mut stdout, &readout, &live.service_root, now)?;
+                last_draw = Some(now);
+            }
+            match run {
+                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
+                    return match options.until_pairs {
+                        Some(until_pairs) => Err(WatchError::Interrupted {
+                            until_pairs,
+                            seen: readout.seen(),
+                        }),
+                        None => Ok(()),
+                    };
+                }
+                _ => {}
+            }
+            if let Some(timeout_s) = options.timeout_s {
+                if now.duration_since(start).as_secs_f64() >= timeout_s {
+                    return match options.until_pairs {
+                        Some(until_pairs) => Err(WatchError::NotMet {
+                            until_pairs,
+                            timeout_s,
+                            seen: readout.seen(),
+                        }),
+                        None => Ok(()),
+                    };
+                }
+            }
+        }
+    })();
+    if terminal {
+        write!(stdout, "\x1b[?25h")?;
+        stdout.flush()?;
+    }
+    drop((tick, guards));
+    result
+}
+
+fn draw(
+    out: &mut impl std::io::Write,
+    readout: &Readout,
+    root: &str,
+    now: Instant,
+) -> std::io::Result<()> {
+    // Home, the screen over the old one, then clear what is left below.
+    write!(out, "\x1b[H{}\x1b[J", readout.screen(root, now))?;
+    out.flush()
+}
+
+fn service_name(live: &crate::config::LiveConfig, leaf: &str) -> Result<ServiceName, WatchError> {
+    let name = live.service(leaf);
+    ServiceName::new(&name).map_err(|e| WatchError::Ipc {
+        service: name.clone(),
+        action: "use the name",
+        message: format!("{e:?}"),
+    })
+}
+
+/// The orientation and status services keep their last message (history 1) for late
+/// subscribers: created so if this side creates them. A service some other client made
+/// without history is still opened, with the types only.
+fn open_with_history<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    live: &crate::config::LiveConfig,
+    leaf: &str,
+) -> Result<PortFactory<ipc::Service, T, ()>, WatchError> {
+    let name = service_name(live, leaf)?;
+    let with_history = node
+        .service_builder(&name)
+        .publish_subscribe::<T>()
+        .history_size(1)
+        .open_or_create();
+    match with_history {
+        Ok(service) => Ok(service),
+        Err(first) => node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .open_or_create()
+            .map_err(|e| WatchError::Ipc {
+                service: live.service(leaf),
+                action: "open or create",
+                message: format!("{e} (with history 1: {first})"),
+            }),
+    }
+}
+
+fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static, E>(
+    service: &PortFactory<ipc::Service, T, ()>,
+    history: Option<usize>,
+    err: &E,
+) -> Result<Subscriber<ipc::Service, T, ()>, WatchError>
+where
+    E: Fn(&dyn std::fmt::Display) -> WatchError,
+{
+    let builder = service.subscriber_builder();
+    let builder = match history {
+        Some(n) => builder.history_request(n),
+        None => builder,
+    };
+    builder.create().map_err(|e| err(&e))
+}
+
+fn listener(
+    node: &Node<ipc::Service>,
+    live: &crate::config::LiveConfig,
+    leaf: &str,
+) -> Result<Listener<ipc::Service>, WatchError> {
+    let fail = |action: &'static str, message: String| WatchError::Ipc {
+        service: live.service(leaf),
+        action,
+        message,
+    };
+    node.service_builder(&service_name(live, leaf)?)
+        .event()
+        .open_or_create()
+        .map_err(|e| fail("open or create the event service", e.to_string()))?
+        .listener_builder()
+        .create()
+        .map_err(|e| fail("create a listener", e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::SonorientFrequencyEstimate;
+
+    fn orientation() -> SonorientOrientation {
+        let mut per_frequency =
+            [SonorientFrequencyEstimate::default(); crate::wire::MAX_FREQUENCIES];
+        per_frequency[0] = SonorientFrequencyEstimate {
+            frequency_hz: 444.0,
+            orientation_deg: -35.25,
+            lag_s: 2.0,
+            eta: 0.976,
+            delta_deg: 0.125,
+            pairs: 7,
+        };
+        per_frequency[1] = SonorientFrequencyEstimate {
+            frequency_hz: 666.0,
+            orientation_deg: -35.5,
+            lag_s: 4.0,
+            eta: 0.98,
+            delta_deg: 0.25,
+            pairs: 5,
+        };
+        SonorientOrientation {
+            layout_version: 1,
+            frequencies: 2,
+            timestamp_ns: 1_780_308_000_000_000_000,
+            orientation_deg: -35.375,
+            u: -0.5787,
+            v: 0.8155,
+            lag_s: 3.0,
+            eta: 0.978,
+            delta_deg: 0.1875,
+            pairs: 12,
+            sequence: 9,
+            per_frequency,
+        }
+    }
+
+    #[test]
+    fn json_line_carries_the_message_and_the_status_counts() {
+        let mut r = Readout {
+            bearings_seen: 4,
+            ..Readout::default()
+        };
+        let o = orientation();
+        let before = serde_json::to_value(r.line(&o)).unwrap();
+        // No status yet: bearings are those seen, frames unknown.
+        assert_eq!(before["bearings"], 4);
+        assert!(before["frames"].is_null());
+        r.status = Some((
+            SonorientStatus {
+                frames: 321,
+                fixes: 17,
+                bearings: 30,
+                ..SonorientStatus::default()
+            },
+            Instant::now(),
+        ));
+        let v = serde_json::to_value(r.line(&o)).unwrap();
+        assert_eq!(v["orientation_deg"], -35.375);
+        assert_eq!(v["u"], -0.5787);
+        assert_eq!(v["v"], 0.8155);
+        assert_eq!(v["lag_s"], 3.0);
+        assert_eq!(v["eta"], 0.978);
+        assert_eq!(v["delta_deg"], 0.1875);
+        assert_eq!(v["pairs"], 12);
+        assert_eq!(v["sequence"], 9);
+        assert_eq!(v["timestamp_ns"], 1_780_308_000_000_000_000i64);
+        // 1_780_308_000 s = 20605 days + 36000 s: 2026-06-01T10:00:00Z.
+        assert_eq!(v["timestamp_utc"], "2026-06-01T10:00:00Z");
+        assert_eq!(v["bearings"], 30);
+        assert_eq!(v["bearings_seen"], 4);
+        assert_eq!(v["frames"], 321);
+        assert_eq!(v["fixes"], 17);
+        let per = v["per_frequency"].as_array().unwrap();
+        assert_eq!(per.len(), 2, "only the valid entries");
+        assert_eq!(per[1]["frequency_hz"], 666.0);
+        assert_eq!(per[1]["orientation_deg"], -35.5);
+        assert_eq!(per[1]["lag_s"], 4.0);
+        assert_eq!(per[1]["pairs"], 5);
+        assert_eq!(per[0]["delta_deg"], 0.125);
+    }
+
+    #[test]
+    fn screen_shows_estimate_bearings_and_health() {
+        let now = Instant::now();
+        let mut r = Readout {
+            orientation: Some(orientation()),
+            ..Readout::default()
+        };
+        let b = SonorientBearing {
+            layout_version: 1,
+            frequency_index: 1,
+            timestamp_ns: 1_780_308_000_000_000_000,
+            frequency_hz: 666.0,
+            xi: 0.25,
+            peak_over_floor_db: 20.0,
+            eigen_ratio_db: 15.0,
+            snapshots: 16,
+            flags: 0,
+        };
+        r.bearings.insert(1, (b, now));
+        r.bearings_seen = 1;
+        r.status = Some((
+            SonorientStatus {
+                frames: 50,
+                frame_rate_hz: 4.0,
+                sequence_gaps: 2,
+                frames_rejected_non_finite: 3,
+                last_frame_ns: 10_000_000_000,
+                last_fix_ns: 7_500_000_000,
+                ..SonorientStatus::default()
+            },
+            now,
+        ));
+        let s = r.screen("root", now);
+        assert!(s.contains("-35.38 deg"), "{s}");
+        assert!(
+            s.contains("Delta 0.188 deg  lag 3.0 s  eta 0.978  12 pairs"),
+            "{s}"
+        );
+        assert!(s.contains("666.0 Hz  xi +0.2500"), "{s}");
+        assert!(
+            s.contains("4.0 frames/s  50 frames  2 sequence gaps"),
+            "{s}"
+        );
+        assert!(s.contains("non-finite 3"), "{s}");
+        assert!(s.contains("(2.5 s before the last frame)"), "{s}");
+        assert!(s.lines().all(|l| l.ends_with("\x1b[K")));
+    }
+}

@@ -7,6 +7,7 @@
 //! The ship is at `route_m[0]` at GPS time `start_utc`.
 
 mod route;
+mod run;
 mod scenario;
 mod signal;
 #[cfg(test)]
@@ -15,18 +16,15 @@ mod tests;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 pub use scenario::{Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
 
+pub(crate) use run::{ScenarioRun, TrackFix};
+
 use crate::config::{Config, ConfigError};
-use crate::geo::EnuFrame;
-use crate::track::{nmea_out, Fix};
-use route::Route;
-use signal::{Geometry, SignalGenerator, ToneSource};
+use crate::track::nmea_out;
+use signal::SignalGenerator;
 
 /// Samples per channel generated and written at a time.
 const BLOCK_SAMPLES: usize = 4096;
@@ -131,104 +129,26 @@ pub fn simulate_with_progress(
         }
         .into());
     }
-    // The source is held at elevation psi above the array, so it moves at up to
-    // v / cos(psi); at a tenth of c the emission-time iteration still converges fast.
-    let source_speed = scenario.ship.speed_mps / scenario.elevation_deg.to_radians().cos();
-    if source_speed > 0.1 * array.sound_speed_mps {
-        return Err(SimulateError::Unsupported {
-            key: "ship.speed_mps".into(),
-            message: format!(
-                "{} m/s at elevation {} deg moves the source at {source_speed:.1} m/s, \
-                 more than a tenth of the sound speed {} m/s",
-                scenario.ship.speed_mps, scenario.elevation_deg, array.sound_speed_mps
-            ),
-        });
-    }
-    // Validated above: start_ns parses.
-    let start_ns = scenario.start_ns().unwrap_or_default();
+    let mut run = ScenarioRun::new(config, scenario)?;
     std::fs::create_dir_all(out_dir).map_err(|source| SimulateError::CreateDir {
         path: out_dir.to_path_buf(),
         source,
     })?;
 
-    // Independent streams per purpose, so that e.g. the fix count does not change the noise.
-    let mut phase_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed);
-    let noise_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(1));
-    let gps_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(2));
-
-    let tones: Vec<ToneSource> = scenario
-        .tonals
-        .iter()
-        .map(|t| ToneSource {
-            frequency_hz: t.frequency_hz,
-            amplitude_at_1km: std::f64::consts::SQRT_2
-                * scenario.noise_rms
-                * 10f64.powf(t.snr_db_at_1km / 20.0),
-            phase_rad: phase_rng.random_range(0.0..std::f64::consts::TAU),
-        })
-        .collect();
-    let tonal_phases_rad = tones.iter().map(|t| t.phase_rad).collect();
-    let alpha = scenario.orientation_deg.to_radians();
-    let geometry = Geometry {
-        axis: [alpha.sin(), alpha.cos()],
-        elevation_rad: scenario.elevation_deg.to_radians(),
-        spacing_m: array.spacing_m,
-        sound_speed_mps: array.sound_speed_mps,
-        channels: array.channels,
-        first_channel: array.first_channel,
-    };
-    let route = || Route::new(&scenario.ship.route_m, scenario.ship.speed_mps);
-    let mut generator = SignalGenerator::new(
-        route(),
-        geometry,
-        tones,
-        sample_rate,
-        scenario.clock_offset_s,
-        scenario.noise_rms,
-        noise_rng,
-    );
-
     let frames_path = out_dir.join("frames.wav");
-    let total = scenario.samples();
     write_frames(
         &frames_path,
-        &mut generator,
+        &mut run.generator,
         channels,
         sample_rate as u32,
-        total,
+        run.samples,
         progress,
     )?;
 
     let track_path = out_dir.join("track.nmea");
-    let fixes = write_track(
-        &track_path,
-        config,
-        scenario,
-        &route(),
-        start_ns,
-        total,
-        gps_rng,
-    )?;
+    write_track(&track_path, &run.fixes)?;
 
-    let travel = generator.travel;
-    let truth = Truth {
-        orientation_deg: scenario.orientation_deg,
-        elevation_deg: scenario.elevation_deg,
-        eta: scenario.elevation_deg.to_radians().cos(),
-        clock_offset_s: scenario.clock_offset_s,
-        start_utc: scenario.start_utc.clone(),
-        start_ns,
-        sample_rate_hz: sample_rate,
-        duration_s: scenario.duration_s,
-        samples_per_channel: total,
-        channels: array.channels,
-        travel_time_mean_s: travel.sum_s / travel.count.max(1) as f64,
-        travel_time_min_s: travel.min_s,
-        travel_time_max_s: travel.max_s,
-        fixes,
-        tonal_phases_rad,
-        scenario: scenario.clone(),
-    };
+    let truth = run.truth();
     let truth_path = out_dir.join("truth.json");
     let write_err = |source| SimulateError::Write {
         path: truth_path.clone(),
@@ -279,61 +199,22 @@ fn write_frames(
     writer.finalize().map_err(wav_err)
 }
 
-/// RMC then GGA per fix, CRLF, at GPS times start_utc + i * fix_interval_s within the GPS
-/// span of the recording. Returns the number of fixes.
-fn write_track(
-    path: &Path,
-    config: &Config,
-    scenario: &Scenario,
-    route: &Route,
-    start_ns: i64,
-    samples: u64,
-    mut rng: Xoshiro256PlusPlus,
-) -> Result<usize, SimulateError> {
-    let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
-    // GPS seconds (from start_utc) of the first and the last sample.
-    let first_s = -scenario.clock_offset_s;
-    let last_s =
-        samples.saturating_sub(1) as f64 / scenario.sample_rate_hz - scenario.clock_offset_s;
-    let interval = scenario.fix_interval_s;
-    // The small margins keep fixes that fall exactly on the span's ends.
-    let i_first = (first_s / interval - 1e-9).ceil() as i64;
-    let i_last = (last_s / interval + 1e-9).floor() as i64;
-
+/// RMC then GGA per fix, CRLF.
+fn write_track(path: &Path, fixes: &[TrackFix]) -> Result<(), SimulateError> {
     let write_err = |source| SimulateError::Write {
         path: path.to_path_buf(),
         source,
     };
     let file = std::fs::File::create(path).map_err(write_err)?;
     let mut out = std::io::BufWriter::new(file);
-    let mut fixes = 0;
-    for i in i_first..=i_last {
-        let t = i as f64 * interval;
-        let p = route.position(t);
-        let east_err: f64 = rng.sample(StandardNormal);
-        let north_err: f64 = rng.sample(StandardNormal);
-        let (lat, lon, _) = frame.to_geodetic(
-            p[0] + scenario.gps_noise_m * east_err,
-            p[1] + scenario.gps_noise_m * north_err,
-            0.0,
+    for f in fixes {
+        let rmc = nmea_out::rmc_sentence_with_motion(
+            &f.fix,
+            Some(f.speed_mps / MPS_PER_KNOT),
+            f.course_deg,
         );
-        let fix = Fix {
-            timestamp_ns: start_ns + (t * 1e9).round() as i64,
-            latitude_deg: lat,
-            longitude_deg: lon,
-            quality: 1,
-            hdop: SIMULATED_HDOP,
-            source_id: 0,
-        };
-        let v = route.velocity(t);
-        let speed = v[0].hypot(v[1]);
-        // Course over ground, degrees clockwise from North; none while stopped.
-        let course = (speed > 0.0).then(|| v[0].atan2(v[1]).to_degrees());
-        let rmc = nmea_out::rmc_sentence_with_motion(&fix, Some(speed / MPS_PER_KNOT), course);
-        let gga = nmea_out::gga_sentence(&fix);
+        let gga = nmea_out::gga_sentence(&f.fix);
         write!(out, "{rmc}\r\n{gga}\r\n").map_err(write_err)?;
-        fixes += 1;
     }
-    out.flush().map_err(write_err)?;
-    Ok(fixes)
+    out.flush().map_err(write_err)
 }

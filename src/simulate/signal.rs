@@ -169,9 +169,42 @@ impl SignalGenerator {
     /// sample number `first_sample` on.
     pub fn fill(&mut self, first_sample: u64, out: &mut [f32]) {
         let channels = self.accumulator.len();
+        let mut frames = out.chunks_exact_mut(channels);
+        let n = frames.len();
+        self.generate(first_sample, n, |_, sample| {
+            if let Some(frame) = frames.next() {
+                for (o, a) in frame.iter_mut().zip(sample) {
+                    *o = *a as f32;
+                }
+            }
+        });
+    }
+
+    /// Fills `out` channel-major (sample s of channel c at c * n + s, n = `out.len() /
+    /// channels`) with the same samples `fill` gives from `first_sample` on, writing each
+    /// element once; returns n. Every element is written when `out.len()` is a multiple of
+    /// the channel count (the caller's loan is sized so).
+    pub fn fill_channel_major(
+        &mut self,
+        first_sample: u64,
+        out: &mut [std::mem::MaybeUninit<f32>],
+    ) -> usize {
+        let channels = self.accumulator.len();
+        let n = out.len() / channels;
+        self.generate(first_sample, n, |k, sample| {
+            for (c, a) in sample.iter().enumerate() {
+                out[c * n + k].write(*a as f32);
+            }
+        });
+        n
+    }
+
+    /// Computes `samples` samples from `first_sample` on, handing each sample's channels
+    /// (f64, before the one rounding to f32) to `put` in order.
+    fn generate(&mut self, first_sample: u64, samples: usize, mut put: impl FnMut(usize, &[f64])) {
         let prop = &self.propagation;
         let c = prop.sound_speed_mps;
-        for (k, frame) in out.chunks_exact_mut(channels).enumerate() {
+        for k in 0..samples {
             let t_acquisition = (first_sample + k as u64) as f64 / self.sample_rate_hz;
             // The acquisition clock runs clock_offset_s ahead of GPS time.
             let arrival = t_acquisition - self.clock_offset_s;
@@ -196,9 +229,7 @@ impl SignalGenerator {
                     *a += tone.amplitude_at_1km * spreading * phase.cos();
                 }
             }
-            for (o, a) in frame.iter_mut().zip(&self.accumulator) {
-                *o = *a as f32;
-            }
+            put(k, &self.accumulator);
         }
     }
 }
