@@ -22,12 +22,31 @@ struct Cli {
     /// Log filter (tracing EnvFilter syntax, e.g. "info" or "sonorient=debug"); RUST_LOG wins.
     #[arg(long, global = true, default_value = "warn")]
     log: String,
+    /// Log lines for people (human) or one JSON object per line (json).
+    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Human)]
+    log_format: LogFormat,
     #[command(subcommand)]
     command: Command,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum LogFormat {
+    Human,
+    Json,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// The live daemon: ingest frames and GPS fixes over iceoryx2, publish bearings, the
+    /// refined orientation and status, journal the pairs; stops cleanly on SIGINT/SIGTERM.
+    Run {
+        /// Config file (default: the built-in config/default.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Start a fresh calibration run: the old journal is renamed with a timestamp.
+        #[arg(long)]
+        reset: bool,
+    },
     /// Check a config file: parse it, validate every key, print the result.
     Validate {
         #[arg(long)]
@@ -128,8 +147,20 @@ fn describe(error: &anyhow::Error) -> String {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    init_tracing(&cli.log)?;
+    init_tracing(&cli.log, cli.log_format)?;
     match cli.command {
+        Command::Run { config, reset } => {
+            let config = load_config(config.as_deref())?;
+            let options = sonorient::live::daemon::DaemonOptions { reset };
+            let report = sonorient::live::daemon::run(&config, &options)?;
+            eprintln!(
+                "sonorient run: stopped by {}: {} pairs ({} reloaded) in {}",
+                report.stopped_by,
+                report.pairs,
+                report.pairs_reloaded,
+                report.journal.display()
+            );
+        }
         Command::Validate { config } => {
             let c = Config::load(&config)?;
             println!(
@@ -293,14 +324,18 @@ fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     })
 }
 
-fn init_tracing(filter: &str) -> Result<()> {
+fn init_tracing(filter: &str, format: LogFormat) -> Result<()> {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .or_else(|_| tracing_subscriber::EnvFilter::try_new(filter))
         .with_context(|| format!("--log {filter}"))?;
-    tracing_subscriber::fmt()
+    let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
-        .init();
+        .with_ansi(std::io::stderr().is_terminal());
+    match format {
+        LogFormat::Human => builder.init(),
+        LogFormat::Json => builder.json().init(),
+    }
     Ok(())
 }
 

@@ -1,1 +1,224 @@
-//! (to be written)
+//! `sonorient run`: the live daemon. The journal is opened and the run reloaded first (so
+//! that a config mismatch stops it before anything starts); then the ingest thread (the
+//! iceoryx2 input ports and the engine, see `ingest`) and a tokio runtime carrying the
+//! signals, the publishing of bearings and estimates, and the status once a second.
+//!
+//! Threads: iceoryx2 `ipc` ports are not `Send`, so the inputs live on their own thread
+//! for good; the outputs are `ipc_threadsafe` ports owned by one tokio task, fed by a
+//! bounded channel from the ingest thread (it blocks when publishing falls behind, so
+//! nothing is dropped between the two).
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use super::ingest::{self, Engine, IngestError, Output, Shared};
+use super::journal::{Journal, JournalError};
+use super::publish::{IpcError, Outputs};
+use crate::config::Config;
+use crate::orientation::OrientationError;
+use crate::wire::SonorientStatus;
+
+/// Outputs queued between the ingest thread and the publishing task.
+const OUTPUT_QUEUE: usize = 4096;
+/// Status period.
+pub const STATUS_EVERY: Duration = Duration::from_secs(1);
+
+#[derive(Debug, Clone, Default)]
+pub struct DaemonOptions {
+    /// Start a fresh calibration run (the old journal is renamed, not deleted).
+    pub reset: bool,
+}
+
+/// How the run ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct DaemonReport {
+    pub journal: PathBuf,
+    /// Pairs reloaded from the journal at start.
+    pub pairs_reloaded: u64,
+    /// Pairs at the end, reloaded ones included.
+    pub pairs: u64,
+    pub frames: u64,
+    pub fixes: u64,
+    pub bearings: u64,
+    pub stream_restarts: u64,
+    pub sequence_gaps: u64,
+    pub dead_nodes_cleaned: u64,
+    /// The signal that stopped the daemon.
+    pub stopped_by: String,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Journal(#[from] JournalError),
+    #[error(transparent)]
+    Orientation(#[from] OrientationError),
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error(transparent)]
+    Ingest(#[from] IngestError),
+    #[error("ingest thread: {0}")]
+    Thread(String),
+    #[error("tokio runtime: {0}")]
+    Runtime(std::io::Error),
+}
+
+/// Runs the daemon until SIGINT or SIGTERM; then stops cleanly (journal synced, a last
+/// status with state 1) and returns.
+pub fn run(config: &Config, options: &DaemonOptions) -> Result<DaemonReport, DaemonError> {
+    // iceoryx2 logs on its own to stderr (which would break `--log-format json`); only
+    // its errors, unless IOX2_LOG_LEVEL asks for more.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
+    let journal_path = journal.path().to_path_buf();
+    let pairs_reloaded = load.records.len() as u64;
+    let engine = Engine::new(config, journal, &load)?;
+    tracing::info!(
+        event = "run_start",
+        journal = %journal_path.display(),
+        pairs_reloaded,
+        service_root = %config.live.service_root,
+        "calibration run {}",
+        if pairs_reloaded > 0 { "continues" } else { "starts" }
+    );
+
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(DaemonError::Runtime)?;
+    let outputs = Outputs::open(&config.live)?;
+
+    let shared = Arc::new(Shared::default());
+    // The first status already carries the reloaded run.
+    if let Ok(mut s) = shared.status.lock() {
+        *s = engine.status();
+    }
+    let (tx, rx) = tokio::sync::mpsc::channel::<Output>(OUTPUT_QUEUE);
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel();
+    let thread_config = config.clone();
+    let thread_shared = Arc::clone(&shared);
+    let ingest_thread = std::thread::Builder::new()
+        .name("sonorient-ingest".into())
+        .spawn(move || {
+            let mut send = |o: Output| {
+                // The publishing task is gone only when stopping: nothing to do.
+                let _ = tx.blocking_send(o);
+            };
+            let result = ingest::run(&thread_config, engine, &thread_shared, ready_tx, &mut send);
+            let _ = done_tx.send(());
+            result
+        })
+        .map_err(|e| DaemonError::Thread(e.to_string()))?;
+    if let Ok(Err(e)) = ready_rx.recv() {
+        return Err(match ingest_thread.join() {
+            Ok(Err(error)) => error.into(),
+            _ => DaemonError::Thread(e),
+        });
+    }
+
+    let stopped_by = runtime.block_on(async {
+        let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
+        let stopped_by = wait_for_stop(done_rx).await;
+        shared.stop.store(true, Ordering::Relaxed);
+        // The ingest thread ends within one WaitSet interval and drops its sender; the
+        // publishing task then drains the queue and sends the final status.
+        let _ = publishing.await;
+        stopped_by
+    });
+    let report = ingest_thread
+        .join()
+        .map_err(|_| DaemonError::Thread("panicked".into()))??;
+    let s = report.status;
+    tracing::info!(
+        event = "run_stop",
+        pairs = s.pairs,
+        frames = s.frames,
+        fixes = s.fixes,
+        stopped_by = %stopped_by,
+        "stopped; journal synced"
+    );
+    Ok(DaemonReport {
+        journal: journal_path,
+        pairs_reloaded,
+        pairs: s.pairs,
+        frames: s.frames,
+        fixes: s.fixes,
+        bearings: s.bearings,
+        stream_restarts: s.stream_restarts,
+        sequence_gaps: s.sequence_gaps,
+        dead_nodes_cleaned: report.dead_nodes_cleaned,
+        stopped_by,
+    })
+}
+
+/// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
+async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>) -> String {
+    use tokio::signal::unix::{signal, SignalKind};
+    let (Ok(mut term), Ok(mut int)) = (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) else {
+        tracing::error!(
+            event = "signals_unavailable",
+            "cannot install signal handlers"
+        );
+        let _ = done.await;
+        return "ingest end".into();
+    };
+    tokio::select! {
+        _ = term.recv() => "SIGTERM".into(),
+        _ = int.recv() => "SIGINT".into(),
+        _ = done => "ingest end".into(),
+    }
+}
+
+/// The publishing task: outputs as they come, the status every [`STATUS_EVERY`].
+async fn publish(
+    mut outputs: Outputs,
+    mut rx: tokio::sync::mpsc::Receiver<Output>,
+    shared: Arc<Shared>,
+) {
+    let mut tick = tokio::time::interval(STATUS_EVERY);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut rate = FrameRate::default();
+    loop {
+        tokio::select! {
+            output = rx.recv() => match output {
+                Some(Output::Bearing(b)) => outputs.bearing(b),
+                Some(Output::Orientation(o)) => outputs.orientation(o),
+                None => break,
+            },
+            _ = tick.tick() => {
+                let s = status(&shared, &mut rate, 0);
+                outputs.status(s);
+            }
+        }
+    }
+    outputs.status(status(&shared, &mut rate, 1));
+}
+
+#[derive(Debug, Default)]
+struct FrameRate {
+    last: Option<(Instant, u64)>,
+}
+
+fn status(shared: &Shared, rate: &mut FrameRate, state: u32) -> SonorientStatus {
+    let mut s = shared.status.lock().map(|s| *s).unwrap_or_default();
+    let now = Instant::now();
+    s.frame_rate_hz = match rate.last {
+        Some((t, frames)) if now > t => {
+            s.frames.saturating_sub(frames) as f64 / now.duration_since(t).as_secs_f64()
+        }
+        _ => 0.0,
+    };
+    rate.last = Some((now, s.frames));
+    s.state = state;
+    s.timestamp_ns = chrono::Utc::now().timestamp_nanos_opt().unwrap_or(0);
+    s
+}

@@ -1,1 +1,284 @@
-//! (to be written)
+//! GPS glitch rejection for the live daemon: a fix reaches the estimator only if it is
+//! valid, in range, newer than the last accepted one and reachable from it at a ship's
+//! speed (issue 3 item 6). Each refusal is counted by reason.
+
+use serde::Serialize;
+
+use crate::geo::EnuFrame;
+use crate::track::LocalFix;
+use crate::wire::{SonorientGpsFix, LAYOUT_VERSION};
+
+/// After this many fixes in a row refused for speed, two of which agree with each other,
+/// the accepted reference was the glitch (or the ship really jumped, e.g. a GPS restarted
+/// elsewhere): the newest fix becomes the reference.
+pub const REANCHOR_AFTER: u32 = 5;
+
+/// Why a fix was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum FixRejection {
+    /// A layout_version the daemon does not know.
+    Malformed,
+    /// GGA quality 0.
+    Quality,
+    /// Latitude or longitude non-finite or out of range.
+    Range,
+    /// Not newer than the last accepted fix (older or the same time).
+    Backwards,
+    /// Implies a speed over `max_ship_speed_mps` since the last accepted fix.
+    Speed,
+}
+
+/// Counts of [`FixFilter`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct FixFilterStats {
+    pub accepted: u64,
+    pub malformed: u64,
+    pub quality: u64,
+    pub range: u64,
+    pub backwards: u64,
+    pub speed: u64,
+    /// Times the reference moved to a fix after [`REANCHOR_AFTER`] speed refusals.
+    pub reanchored: u64,
+}
+
+/// A fix as a local point.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    timestamp_ns: i64,
+    x_m: f64,
+    y_m: f64,
+}
+
+impl Point {
+    /// Speed from `self` to `later`, m/s (infinite for no time between).
+    fn speed_to(&self, later: &Point) -> f64 {
+        let dt_s = (later.timestamp_ns - self.timestamp_ns) as f64 * 1e-9;
+        (later.x_m - self.x_m).hypot(later.y_m - self.y_m) / dt_s
+    }
+}
+
+/// The filter: holds the last accepted fix.
+#[derive(Debug, Clone)]
+pub struct FixFilter {
+    origin: EnuFrame,
+    max_speed_mps: f64,
+    last: Option<Point>,
+    /// Speed refusals since the last accepted fix, and the newest of them.
+    refused_in_a_row: u32,
+    last_refused: Option<Point>,
+    stats: FixFilterStats,
+}
+
+impl FixFilter {
+    /// Fixes are placed in the local frame of `origin` (the array's reference point).
+    pub fn new(origin: EnuFrame, max_speed_mps: f64) -> Self {
+        FixFilter {
+            origin,
+            max_speed_mps,
+            last: None,
+            refused_in_a_row: 0,
+            last_refused: None,
+            stats: FixFilterStats::default(),
+        }
+    }
+
+    pub fn stats(&self) -> &FixFilterStats {
+        &self.stats
+    }
+
+    /// The fix in the local frame if it passes; otherwise why not (counted).
+    pub fn check(&mut self, fix: &SonorientGpsFix) -> Result<LocalFix, FixRejection> {
+        let verdict = self.judge(fix);
+        match verdict {
+            Ok(_) => self.stats.accepted += 1,
+            Err(FixRejection::Malformed) => self.stats.malformed += 1,
+            Err(FixRejection::Quality) => self.stats.quality += 1,
+            Err(FixRejection::Range) => self.stats.range += 1,
+            Err(FixRejection::Backwards) => self.stats.backwards += 1,
+            Err(FixRejection::Speed) => self.stats.speed += 1,
+        }
+        verdict
+    }
+
+    fn judge(&mut self, fix: &SonorientGpsFix) -> Result<LocalFix, FixRejection> {
+        if fix.layout_version != LAYOUT_VERSION {
+            return Err(FixRejection::Malformed);
+        }
+        if fix.quality == 0 {
+            return Err(FixRejection::Quality);
+        }
+        let (lat, lon) = (fix.latitude_deg, fix.longitude_deg);
+        if !(lat.is_finite() && lon.is_finite() && lat.abs() <= 90.0 && lon.abs() <= 180.0) {
+            return Err(FixRejection::Range);
+        }
+        if self
+            .last
+            .is_some_and(|l| fix.timestamp_ns <= l.timestamp_ns)
+        {
+            return Err(FixRejection::Backwards);
+        }
+        let [x_m, y_m, _] = self.origin.to_enu(lat, lon, 0.0);
+        if !(x_m.is_finite() && y_m.is_finite()) {
+            return Err(FixRejection::Range);
+        }
+        let point = Point {
+            timestamp_ns: fix.timestamp_ns,
+            x_m,
+            y_m,
+        };
+        if let Some(last) = self.last {
+            if last.speed_to(&point) > self.max_speed_mps {
+                let agrees_with_previous_refusal = self
+                    .last_refused
+                    .is_some_and(|r| r.speed_to(&point) <= self.max_speed_mps);
+                self.refused_in_a_row += 1;
+                self.last_refused = Some(point);
+                if !(self.refused_in_a_row >= REANCHOR_AFTER && agrees_with_previous_refusal) {
+                    return Err(FixRejection::Speed);
+                }
+                self.stats.reanchored += 1;
+                tracing::warn!(
+                    event = "fix_reanchored",
+                    refused = self.refused_in_a_row,
+                    timestamp_ns = fix.timestamp_ns,
+                    "GPS fixes consistently far from the last accepted one; following them"
+                );
+            }
+        }
+        self.last = Some(point);
+        self.refused_in_a_row = 0;
+        self.last_refused = None;
+        Ok(LocalFix {
+            timestamp_ns: fix.timestamp_ns,
+            x_m,
+            y_m,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: i64 = 1_000_000_000;
+    const T0: i64 = 1_700_000_000 * S;
+    const LAT: f64 = 54.6;
+    const LON: f64 = 18.8;
+
+    fn filter() -> FixFilter {
+        FixFilter::new(EnuFrame::new(LAT, LON, 0.0), 30.0)
+    }
+
+    /// A fix `north_m` north of the origin at T0 + `t_s` (1 deg of latitude is about
+    /// 111.4 km here, so 1 m is 1 / 111_400 deg; the filter's own ENU decides).
+    fn fix(t_s: f64, north_m: f64) -> SonorientGpsFix {
+        SonorientGpsFix {
+            layout_version: 1,
+            quality: 1,
+            timestamp_ns: T0 + (t_s * 1e9) as i64,
+            latitude_deg: LAT + north_m / 111_400.0,
+            longitude_deg: LON,
+            hdop: f32::NAN,
+            source_id: 0,
+        }
+    }
+
+    #[test]
+    fn each_reason_is_refused_and_counted() {
+        let mut f = filter();
+        let first = f.check(&fix(0.0, 0.0)).unwrap();
+        assert_eq!(first.timestamp_ns, T0);
+        assert!(first.x_m.abs() < 1e-6 && first.y_m.abs() < 1e-6);
+        // 10 m in 1 s: fine, and placed about 10 m north.
+        let second = f.check(&fix(1.0, 10.0)).unwrap();
+        assert!((second.y_m - 10.0).abs() < 0.05, "{}", second.y_m);
+        assert_eq!(
+            f.check(&SonorientGpsFix {
+                quality: 0,
+                ..fix(2.0, 20.0)
+            }),
+            Err(FixRejection::Quality)
+        );
+        assert_eq!(
+            f.check(&SonorientGpsFix {
+                latitude_deg: 95.0,
+                ..fix(2.0, 20.0)
+            }),
+            Err(FixRejection::Range)
+        );
+        assert_eq!(
+            f.check(&SonorientGpsFix {
+                longitude_deg: f64::NAN,
+                ..fix(2.0, 20.0)
+            }),
+            Err(FixRejection::Range)
+        );
+        assert_eq!(
+            f.check(&SonorientGpsFix {
+                layout_version: 2,
+                ..fix(2.0, 20.0)
+            }),
+            Err(FixRejection::Malformed)
+        );
+        // Older and same-time fixes.
+        assert_eq!(f.check(&fix(0.5, 5.0)), Err(FixRejection::Backwards));
+        assert_eq!(f.check(&fix(1.0, 10.0)), Err(FixRejection::Backwards));
+        // 100 m in 1 s from the last accepted (10 m at 1 s).
+        assert_eq!(f.check(&fix(2.0, 110.0)), Err(FixRejection::Speed));
+        // The track goes on: 20 m at 2 s is 10 m/s from the last accepted fix.
+        f.check(&fix(2.0, 20.0)).unwrap();
+        assert_eq!(
+            *f.stats(),
+            FixFilterStats {
+                accepted: 3,
+                malformed: 1,
+                quality: 1,
+                range: 2,
+                backwards: 2,
+                speed: 1,
+                reanchored: 0,
+            }
+        );
+    }
+
+    #[test]
+    fn speed_is_judged_against_the_threshold() {
+        // 29 m in 1 s passes, 31 m in 1 s does not (30 m/s limit; ENU vs. the 111.4 km
+        // per degree approximation differ by < 0.2 %).
+        let mut f = filter();
+        f.check(&fix(0.0, 0.0)).unwrap();
+        f.check(&fix(1.0, 29.0)).unwrap();
+        assert_eq!(f.check(&fix(2.0, 29.0 + 31.0)), Err(FixRejection::Speed));
+        // 2 s later the same 31 m is 15.5 m/s.
+        f.check(&fix(3.0, 29.0 + 31.0)).unwrap();
+    }
+
+    #[test]
+    fn a_glitched_reference_is_left_after_consistent_refusals() {
+        let mut f = filter();
+        // The first fix is a glitch 5 km away; the real track starts at 0 m, 10 m/s.
+        f.check(&fix(0.0, 5000.0)).unwrap();
+        for i in 1..REANCHOR_AFTER {
+            assert_eq!(
+                f.check(&fix(i as f64, 10.0 * i as f64)),
+                Err(FixRejection::Speed),
+                "{i}"
+            );
+        }
+        let n = REANCHOR_AFTER as f64;
+        let back = f.check(&fix(n, 10.0 * n)).unwrap();
+        assert!((back.y_m - 10.0 * n).abs() < 0.1);
+        f.check(&fix(n + 1.0, 10.0 * (n + 1.0))).unwrap();
+        assert_eq!(f.stats().reanchored, 1);
+        assert_eq!(f.stats().speed, u64::from(REANCHOR_AFTER) - 1);
+
+        // Scattered glitches never agree with each other: no re-anchoring on them.
+        let mut g = filter();
+        g.check(&fix(0.0, 0.0)).unwrap();
+        for i in 1..20 {
+            let glitch = if i % 2 == 0 { 3000.0 } else { -3000.0 };
+            assert_eq!(g.check(&fix(i as f64, glitch)), Err(FixRejection::Speed));
+        }
+        assert_eq!(g.stats().reanchored, 0);
+    }
+}

@@ -1,1 +1,546 @@
-//! (to be written)
+//! The pair journal: every joined pair appended to `{state_dir}/pairs.journal`, so that a
+//! restarted daemon continues the same calibration run (issue 3 item 7).
+//!
+//! Text, one record a line, each with the CRC-32 of its text so that a torn or damaged line
+//! is recognised. The first line holds the config fingerprint (the keys that decide what a
+//! pair means); a daemon with a different config refuses the journal.
+//!
+//! ```text
+//! sonorient-journal v1 {"array":{...},"frequencies_hz":[...],...} 1a2b3c4d
+//! P <freq index> <lag index> <lag updates> <fix ns> <bearing ns> <x m> <y m> <xi> <side> 89abcdef
+//! ```
+//! Floats are written in Rust's shortest round-trip form, so a reload is exact.
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::config::{ArrayConfig, Config, Side};
+use crate::orientation::Pair;
+
+/// The journal's file name under `live.state_dir`.
+pub const JOURNAL_FILE: &str = "pairs.journal";
+const MAGIC: &str = "sonorient-journal v1 ";
+
+#[derive(Debug, thiserror::Error)]
+pub enum JournalError {
+    #[error("journal {path}: {action}: {source}")]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        source: std::io::Error,
+    },
+    #[error(
+        "journal {path} belongs to a calibration run with a different configuration \
+         (`{key}` differs: journal {journal}, config {config}); run `sonorient run --reset` \
+         to start a fresh run (the old journal is kept, renamed)"
+    )]
+    ConfigMismatch {
+        path: PathBuf,
+        key: String,
+        journal: String,
+        config: String,
+    },
+    #[error(
+        "journal {path}: the header line is unreadable ({reason}); run `sonorient run \
+         --reset` to start a fresh run (the old journal is kept, renamed)"
+    )]
+    BadHeader { path: PathBuf, reason: String },
+}
+
+/// The keys of the config that decide what a pair means.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+struct Fingerprint<'a> {
+    array: &'a ArrayConfig,
+    frequencies_hz: &'a [f64],
+    update_s: f64,
+    lags_updates: Vec<i64>,
+    eta_max: f64,
+    eta_min: f64,
+    eta_step: f64,
+    side: Side,
+    bearings_from_subarray_centre: bool,
+}
+
+fn fingerprint(config: &Config) -> serde_json::Value {
+    let o = &config.orientation;
+    serde_json::to_value(Fingerprint {
+        array: &config.array,
+        frequencies_hz: &config.bearing.frequencies_hz,
+        update_s: config.bearing.update_s,
+        lags_updates: o.lags_updates(),
+        eta_max: o.eta_max,
+        eta_min: o.eta_min,
+        eta_step: o.eta_step,
+        side: o.side,
+        bearings_from_subarray_centre: o.bearings_from_subarray_centre,
+    })
+    .unwrap_or(serde_json::Value::Null)
+}
+
+/// One journaled pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JournalRecord {
+    pub frequency_index: usize,
+    pub lag_index: usize,
+    pub pair: Pair,
+}
+
+/// What [`Journal::open`] found.
+#[derive(Debug, Clone, Default)]
+pub struct JournalLoad {
+    /// The pairs, in the order written.
+    pub records: Vec<JournalRecord>,
+    /// A torn or damaged last record, cut away.
+    pub truncated: u64,
+    /// Damaged records before the last one, skipped (left in the file).
+    pub skipped: u64,
+    /// Where an old journal went (`--reset`).
+    pub renamed_to: Option<PathBuf>,
+}
+
+/// The open journal, appending.
+#[derive(Debug)]
+pub struct Journal {
+    path: PathBuf,
+    file: File,
+    pending: String,
+    written: u64,
+}
+
+/// CRC-32 (IEEE 802.3, reflected, as zlib's crc32).
+pub fn crc32(data: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in data {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = (crc >> 1) ^ (0xEDB8_8320 & (crc & 1).wrapping_neg());
+        }
+    }
+    !crc
+}
+
+fn with_crc(text: &str) -> String {
+    format!("{text} {:08x}\n", crc32(text.as_bytes()))
+}
+
+/// The text of a line without its CRC, if the CRC (8 hex digits) matches.
+fn checked(line: &str) -> Option<&str> {
+    let (text, crc) = line.rsplit_once(' ')?;
+    if crc.len() != 8 {
+        return None;
+    }
+    let crc = u32::from_str_radix(crc, 16).ok()?;
+    (crc == crc32(text.as_bytes())).then_some(text)
+}
+
+fn record_text(r: &JournalRecord) -> String {
+    let p = &r.pair;
+    format!(
+        "P {} {} {} {} {} {} {} {} {}",
+        r.frequency_index,
+        r.lag_index,
+        p.lag_updates,
+        p.fix_time_ns,
+        p.bearing_time_ns,
+        p.x_m,
+        p.y_m,
+        p.xi,
+        p.side
+    )
+}
+
+fn parse_record(text: &str) -> Option<JournalRecord> {
+    let mut f = text.split(' ');
+    if f.next()? != "P" {
+        return None;
+    }
+    let mut next = || f.next();
+    let frequency_index = next()?.parse().ok()?;
+    let lag_index = next()?.parse().ok()?;
+    let lag_updates = next()?.parse().ok()?;
+    let fix_time_ns = next()?.parse().ok()?;
+    let bearing_time_ns = next()?.parse().ok()?;
+    let x_m = next()?.parse().ok()?;
+    let y_m = next()?.parse().ok()?;
+    let xi = next()?.parse().ok()?;
+    let side = next()?.parse().ok()?;
+    if next().is_some() {
+        return None;
+    }
+    Some(JournalRecord {
+        frequency_index,
+        lag_index,
+        pair: Pair {
+            fix_time_ns,
+            bearing_time_ns,
+            lag_updates,
+            x_m,
+            y_m,
+            xi,
+            side,
+        },
+    })
+}
+
+/// The first key (dotted path) where two JSON values differ, with both values.
+fn first_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+) -> Option<(String, String, String)> {
+    use serde_json::Value::Object;
+    match (a, b) {
+        (Object(x), Object(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let null = serde_json::Value::Null;
+                let sub = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                first_difference(x.get(k).unwrap_or(&null), y.get(k).unwrap_or(&null), &sub)
+            })
+        }
+        _ if a == b => None,
+        _ => Some((path.to_string(), a.to_string(), b.to_string())),
+    }
+}
+
+/// The config key a fingerprint field comes from.
+fn config_key(field: &str) -> String {
+    match field {
+        "frequencies_hz" | "update_s" => format!("bearing.{field}"),
+        f if f.starts_with("array.") => f.to_string(),
+        "lags_updates" => "orientation.lag_*_updates".to_string(),
+        f => format!("orientation.{f}"),
+    }
+}
+
+impl Journal {
+    /// Opens (or starts) the journal of `config` under `state_dir`, creating the directory.
+    /// `reset`: an existing journal is renamed with a timestamp and a fresh one started.
+    pub fn open(
+        state_dir: &Path,
+        config: &Config,
+        reset: bool,
+    ) -> Result<(Journal, JournalLoad), JournalError> {
+        let path = state_dir.join(JOURNAL_FILE);
+        let io = |action: &'static str| {
+            let path = path.clone();
+            move |source| JournalError::Io {
+                path,
+                action,
+                source,
+            }
+        };
+        std::fs::create_dir_all(state_dir).map_err(io("creating its directory"))?;
+        let mut load = JournalLoad::default();
+        if reset && path.exists() {
+            let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S%.3fZ");
+            let renamed = state_dir.join(format!("{JOURNAL_FILE}.{stamp}"));
+            std::fs::rename(&path, &renamed).map_err(io("renaming it for --reset"))?;
+            tracing::info!(
+                event = "journal_reset",
+                old = %renamed.display(),
+                "previous calibration run kept"
+            );
+            load.renamed_to = Some(renamed);
+        }
+        let mut file = OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(&path)
+            .map_err(io("opening"))?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).map_err(io("reading"))?;
+        let expected = fingerprint(config);
+
+        // Complete lines only; a tail without its newline is a torn write.
+        let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let mut keep = complete;
+        if complete < bytes.len() {
+            load.truncated += 1;
+        }
+        let text = String::from_utf8_lossy(&bytes[..complete]);
+        let mut lines: Vec<&str> = text.split_terminator('\n').collect();
+        // A damaged last complete record is torn too (written partly, then a newline of a
+        // later write): cut it, so that the file ends on a good record.
+        if lines.len() > 1 && lines.last().and_then(|l| checked(l)).is_none() {
+            let last = lines.pop().unwrap_or_default();
+            keep -= last.len() + 1;
+            load.truncated += 1;
+        }
+        let header_ok = match lines.first() {
+            None => false,
+            Some(first) => {
+                let text = checked(first).ok_or_else(|| JournalError::BadHeader {
+                    path: path.clone(),
+                    reason: "checksum mismatch".into(),
+                })?;
+                let json = text
+                    .strip_prefix(MAGIC)
+                    .ok_or_else(|| JournalError::BadHeader {
+                        path: path.clone(),
+                        reason: "not a sonorient journal v1".into(),
+                    })?;
+                let found: serde_json::Value =
+                    serde_json::from_str(json).map_err(|e| JournalError::BadHeader {
+                        path: path.clone(),
+                        reason: e.to_string(),
+                    })?;
+                if let Some((field, journal, config)) = first_difference(&found, &expected, "") {
+                    return Err(JournalError::ConfigMismatch {
+                        path,
+                        key: config_key(&field),
+                        journal,
+                        config,
+                    });
+                }
+                true
+            }
+        };
+        for line in lines.iter().skip(1) {
+            match checked(line).and_then(parse_record) {
+                Some(r) => load.records.push(r),
+                None => load.skipped += 1,
+            }
+        }
+        if keep < bytes.len() || !header_ok {
+            let keep = if header_ok { keep } else { 0 };
+            file.set_len(keep as u64)
+                .map_err(io("truncating a torn record"))?;
+            file.seek(SeekFrom::End(0)).map_err(io("seeking"))?;
+        }
+        if load.truncated > 0 || load.skipped > 0 {
+            tracing::warn!(
+                event = "journal_damaged",
+                journal = %path.display(),
+                truncated = load.truncated,
+                skipped = load.skipped,
+                kept = load.records.len(),
+                "journal had torn or damaged records; they were dropped"
+            );
+        }
+        let mut journal = Journal {
+            path,
+            file,
+            pending: String::new(),
+            written: load.records.len() as u64,
+        };
+        if !header_ok {
+            journal.pending = with_crc(&format!("{MAGIC}{expected}"));
+            journal.flush()?;
+        }
+        Ok((journal, load))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Records in the journal, including those appended but not yet flushed.
+    pub fn records(&self) -> u64 {
+        self.written
+    }
+
+    /// Queues a record; [`Self::flush`] writes it.
+    pub fn append(&mut self, record: &JournalRecord) {
+        self.pending.push_str(&with_crc(&record_text(record)));
+        self.written += 1;
+    }
+
+    /// Writes the queued records in one write (into the kernel: they survive the process).
+    pub fn flush(&mut self) -> Result<(), JournalError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let result = self.file.write_all(self.pending.as_bytes());
+        self.pending.clear();
+        result.map_err(|source| JournalError::Io {
+            path: self.path.clone(),
+            action: "appending",
+            source,
+        })
+    }
+
+    /// Flushes and asks the disk to keep it (power loss).
+    pub fn sync(&mut self) -> Result<(), JournalError> {
+        self.flush()?;
+        self.file.sync_data().map_err(|source| JournalError::Io {
+            path: self.path.clone(),
+            action: "syncing",
+            source,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(i: u32) -> JournalRecord {
+        JournalRecord {
+            frequency_index: (i % 3) as usize,
+            lag_index: (i % 7) as usize,
+            pair: Pair {
+                fix_time_ns: 1_700_000_000_000_000_000 + i64::from(i) * 1_000_000_000,
+                bearing_time_ns: 1_700_000_000_000_000_000 + i64::from(i) * 2_000_000_000,
+                lag_updates: i64::from(i % 7),
+                x_m: 0.1 + f64::from(i) / 3.0,
+                y_m: -1234.567_890_123 * f64::from(i),
+                xi: (f64::from(i) * 0.37).sin(),
+                side: if i % 2 == 0 { 1 } else { -1 },
+            },
+        }
+    }
+
+    fn write(dir: &Path, config: &Config, n: u32) {
+        let (mut j, load) = Journal::open(dir, config, false).unwrap();
+        assert!(load.records.is_empty());
+        for i in 0..n {
+            j.append(&record(i));
+        }
+        j.sync().unwrap();
+    }
+
+    #[test]
+    fn crc32_matches_the_standard_check_value() {
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32(b""), 0);
+    }
+
+    #[test]
+    fn records_reload_exactly_and_appends_continue() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 10);
+        let (mut j, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records, (0..10).map(record).collect::<Vec<_>>());
+        assert_eq!((load.truncated, load.skipped), (0, 0));
+        assert_eq!(j.records(), 10);
+        j.append(&record(10));
+        j.flush().unwrap();
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), 11);
+        assert_eq!(load.records[10], record(10));
+    }
+
+    #[test]
+    fn a_torn_last_record_is_cut_and_counted() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 5);
+        let path = dir.path().join(JOURNAL_FILE);
+        let full = std::fs::read(&path).unwrap();
+        // Half of the last line: no newline.
+        let last_start = full[..full.len() - 1]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .unwrap()
+            + 1;
+        let cut = last_start + (full.len() - last_start) / 2;
+        std::fs::write(&path, &full[..cut]).unwrap();
+        let (j, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records, (0..4).map(record).collect::<Vec<_>>());
+        assert_eq!(load.truncated, 1);
+        drop(j);
+        assert_eq!(std::fs::read(&path).unwrap(), &full[..last_start]);
+
+        // A damaged (bit-flipped) last complete line is cut as well.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let n = bytes.len();
+        bytes[n - 5] ^= 0x01;
+        std::fs::write(&path, &bytes).unwrap();
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), 3);
+        assert_eq!(load.truncated, 1);
+
+        // A damaged line in the middle is skipped, the rest kept.
+        let bytes = std::fs::read(&path).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        let damaged = text.replacen("P 1 1 1", "P 1 1 2", 1);
+        assert_ne!(damaged, text);
+        std::fs::write(&path, damaged).unwrap();
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records, vec![record(0), record(2)]);
+        assert_eq!((load.truncated, load.skipped), (0, 1));
+    }
+
+    #[test]
+    fn a_different_config_is_refused_naming_the_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 3);
+        let mut other = config.clone();
+        other.bearing.frequencies_hz = vec![444.0, 666.0];
+        let err = Journal::open(dir.path(), &other, false).unwrap_err();
+        let text = err.to_string();
+        assert!(text.contains("bearing.frequencies_hz"), "{text}");
+        assert!(
+            text.contains(JOURNAL_FILE) && text.contains("--reset"),
+            "{text}"
+        );
+        let mut other = config.clone();
+        other.array.spacing_m = 0.9;
+        let text = Journal::open(dir.path(), &other, false)
+            .unwrap_err()
+            .to_string();
+        assert!(text.contains("array.spacing_m"), "{text}");
+        // Keys that do not change what a pair means are not in the fingerprint.
+        let mut other = config.clone();
+        other.live.frame_buffer = 7;
+        other.bearing.scan_step = 0.001;
+        assert_eq!(
+            Journal::open(dir.path(), &other, false)
+                .unwrap()
+                .1
+                .records
+                .len(),
+            3
+        );
+    }
+
+    #[test]
+    fn reset_keeps_the_old_journal_renamed() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 4);
+        let old = std::fs::read(dir.path().join(JOURNAL_FILE)).unwrap();
+        let mut other = config.clone();
+        other.orientation.side = Side::Right;
+        let (j, load) = Journal::open(dir.path(), &other, true).unwrap();
+        assert!(load.records.is_empty());
+        assert_eq!(j.records(), 0);
+        let renamed = load.renamed_to.unwrap();
+        assert_eq!(std::fs::read(&renamed).unwrap(), old);
+        assert!(renamed
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("pairs.journal.20"));
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &other, false).unwrap();
+        assert!(load.records.is_empty());
+    }
+
+    #[test]
+    fn a_damaged_header_is_an_error_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join(JOURNAL_FILE), "garbage\nP 1\n").unwrap();
+        let text = Journal::open(dir.path(), &Config::default(), false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            text.contains(JOURNAL_FILE) && text.contains("--reset"),
+            "{text}"
+        );
+    }
+}

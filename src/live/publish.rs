@@ -1,1 +1,224 @@
-//! (to be written)
+//! The daemon's outputs: every bearing on `{root}/bearings`, every refined estimate on
+//! `{root}/orientation` (history 1) and the ingest health on `{root}/status` (history 1),
+//! each followed by a notification on the event service of the same name.
+//!
+//! Threading: these ports are of the `ipc_threadsafe` service type, so that they are `Send`
+//! and one tokio task owns them (the ingest ports stay `ipc`, on the ingest thread). Both
+//! service types share the same shared-memory layout, so any client (`ipc` in Rust, C,
+//! C++, Python) talks to them.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+
+use crate::config::LiveConfig;
+use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
+
+/// Subscriber buffer of `bearings` when the daemon creates it: bursts at 30x real time.
+const BEARING_BUFFER: usize = 256;
+
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    #[error("iceoryx2 service name `{name}`: {detail}")]
+    Name { name: String, detail: String },
+    #[error("iceoryx2 service `{name}`: cannot {action}: {detail}")]
+    Service {
+        name: String,
+        action: &'static str,
+        detail: String,
+    },
+    #[error("iceoryx2 node: {0}")]
+    Node(String),
+}
+
+pub(crate) fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| IpcError::Name {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })
+}
+
+/// Creates a service with the daemon's sizing, or opens the existing one asking for nothing
+/// beyond the types: iceoryx2 treats creation settings as minimum requirements on open, so
+/// an `open_or_create` with them would refuse a service someone else created with the
+/// defaults. Retries briefly while another process is half-way through creating it.
+pub(crate) fn create_or_open<T, CreateError: Debug, OpenError: Debug>(
+    name: &str,
+    create: impl Fn() -> Result<T, CreateError>,
+    open: impl Fn() -> Result<T, OpenError>,
+) -> Result<T, IpcError> {
+    let mut last = String::new();
+    for _ in 0..50 {
+        let created = match create() {
+            Ok(factory) => return Ok(factory),
+            Err(e) => e,
+        };
+        match open() {
+            Ok(factory) => return Ok(factory),
+            Err(opened) => last = format!("create: {created:?}, open: {opened:?}"),
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Err(IpcError::Service {
+        name: name.to_string(),
+        action: "create or open it",
+        detail: last,
+    })
+}
+
+type Node = iceoryx2::node::Node<ipc_threadsafe::Service>;
+type Out<T> = Publisher<ipc_threadsafe::Service, T, ()>;
+
+/// The output ports.
+pub struct Outputs {
+    bearings: Out<SonorientBearing>,
+    bearings_event: Notifier<ipc_threadsafe::Service>,
+    orientation: Out<SonorientOrientation>,
+    orientation_event: Notifier<ipc_threadsafe::Service>,
+    status: Out<SonorientStatus>,
+    status_event: Notifier<ipc_threadsafe::Service>,
+    send_failures: u64,
+    // Last: ports are dropped before their node.
+    _node: Node,
+}
+
+fn notifier(node: &Node, name: &str) -> Result<Notifier<ipc_threadsafe::Service>, IpcError> {
+    let sn = service_name(name)?;
+    let event = node
+        .service_builder(&sn)
+        .event()
+        .open_or_create()
+        .map_err(|e| IpcError::Service {
+            name: name.to_string(),
+            action: "open its event service",
+            detail: format!("{e:?}"),
+        })?;
+    event
+        .notifier_builder()
+        .create()
+        .map_err(|e| IpcError::Service {
+            name: name.to_string(),
+            action: "create a notifier",
+            detail: format!("{e:?}"),
+        })
+}
+
+fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(
+    node: &Node,
+    name: &str,
+    history: usize,
+    buffer: usize,
+) -> Result<Out<T>, IpcError> {
+    let sn = service_name(name)?;
+    let factory = create_or_open(
+        name,
+        || {
+            node.service_builder(&sn)
+                .publish_subscribe::<T>()
+                .history_size(history)
+                .subscriber_max_buffer_size(buffer.max(history))
+                .create()
+        },
+        || node.service_builder(&sn).publish_subscribe::<T>().open(),
+    )?;
+    if factory.static_config().history_size() < history {
+        tracing::warn!(
+            event = "service_without_history",
+            service = name,
+            "service was created elsewhere without history; late subscribers miss the current value"
+        );
+    }
+    factory
+        .publisher_builder()
+        .create()
+        .map_err(|e| IpcError::Service {
+            name: name.to_string(),
+            action: "create a publisher",
+            detail: format!("{e:?}"),
+        })
+}
+
+impl Outputs {
+    pub fn open(live: &LiveConfig) -> Result<Outputs, IpcError> {
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc_threadsafe::Service>()
+            .map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        // A daemon killed before still holds ports in the services: free them first.
+        let cleaned = node.try_cleanup_dead_nodes();
+        if cleaned.cleanups > 0 {
+            tracing::info!(event = "dead_nodes_cleaned", cleaned = cleaned.cleanups);
+        }
+        let bearings_name = live.service("bearings");
+        let orientation_name = live.service("orientation");
+        let status_name = live.service("status");
+        Ok(Outputs {
+            bearings: publisher(&node, &bearings_name, 0, BEARING_BUFFER)?,
+            bearings_event: notifier(&node, &bearings_name)?,
+            orientation: publisher(&node, &orientation_name, 1, 2)?,
+            orientation_event: notifier(&node, &orientation_name)?,
+            status: publisher(&node, &status_name, 1, 2)?,
+            status_event: notifier(&node, &status_name)?,
+            send_failures: 0,
+            _node: node,
+        })
+    }
+
+    /// Sends that failed (logged the first time and then every 100th).
+    pub fn send_failures(&self) -> u64 {
+        self.send_failures
+    }
+
+    fn report(&mut self, what: &'static str, outcome: Result<usize, String>) {
+        if let Err(error) = outcome {
+            if self.send_failures % 100 == 0 {
+                tracing::warn!(
+                    event = "publish_failed",
+                    output = what,
+                    %error,
+                    failures = self.send_failures + 1
+                );
+            }
+            self.send_failures += 1;
+        }
+    }
+
+    pub fn bearing(&mut self, b: SonorientBearing) {
+        let outcome = send_and_notify(&self.bearings, &self.bearings_event, b);
+        self.report("bearings", outcome);
+    }
+
+    pub fn orientation(&mut self, o: SonorientOrientation) {
+        let outcome = send_and_notify(&self.orientation, &self.orientation_event, o);
+        self.report("orientation", outcome);
+    }
+
+    pub fn status(&mut self, s: SonorientStatus) {
+        let outcome = send_and_notify(&self.status, &self.status_event, s);
+        self.report("status", outcome);
+        // History reaches a new subscriber only when the publisher looks at its
+        // connections (at a send): the estimate may not change for a long while, so look
+        // at each status, and a late subscriber gets it within a second.
+        let updated = self
+            .orientation
+            .update_connections()
+            .map(|_| 0)
+            .map_err(|e| format!("update connections: {e:?}"));
+        self.report("orientation", updated);
+    }
+}
+
+fn send_and_notify<T: Debug + Copy + ZeroCopySend + 'static>(
+    publisher: &Out<T>,
+    notifier: &Notifier<ipc_threadsafe::Service>,
+    value: T,
+) -> Result<usize, String> {
+    publisher
+        .send_copy(value)
+        .map_err(|e| format!("send: {e:?}"))?;
+    notifier.notify().map_err(|e| format!("notify: {e:?}"))
+}

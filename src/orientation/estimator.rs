@@ -92,6 +92,17 @@ pub struct PairingStats {
     pub per_frequency: Vec<FrequencyPairingStats>,
 }
 
+/// A ready pair [`OrientationEstimator::add_pair`] cannot take.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PairError {
+    #[error("frequency index {index} is not below the {frequencies} configured frequencies")]
+    Frequency { index: usize, frequencies: usize },
+    #[error("lag {lag_updates} updates is not in the configured lag grid")]
+    Lag { lag_updates: i64 },
+    #[error("the pair's position or bearing is not finite")]
+    NonFinite,
+}
+
 /// The estimator over all configured frequencies (config order).
 #[derive(Debug, Clone)]
 pub struct OrientationEstimator {
@@ -319,6 +330,54 @@ impl OrientationEstimator {
         }
     }
 
+    /// Adds a pair formed earlier, by this configuration (a journal being reloaded): it
+    /// enters frequency `frequency_index`'s record and surfaces as when it was formed. The
+    /// pairing state (bearing buffer, waiting fixes) and its counts are untouched, and the
+    /// side is decided again (the configured one, or the auto labelling), so pairs re-added
+    /// in their formation order rebuild the same surfaces and the same estimate.
+    pub fn add_pair(&mut self, frequency_index: usize, pair: &Pair) -> Result<(), PairError> {
+        let frequencies = self.records.len();
+        let record = self
+            .records
+            .get_mut(frequency_index)
+            .ok_or(PairError::Frequency {
+                index: frequency_index,
+                frequencies,
+            })?;
+        let lag_index = self
+            .lags
+            .iter()
+            .position(|&k| k == pair.lag_updates)
+            .ok_or(PairError::Lag {
+                lag_updates: pair.lag_updates,
+            })?;
+        if !(pair.x_m.is_finite() && pair.y_m.is_finite() && pair.xi.is_finite()) {
+            return Err(PairError::NonFinite);
+        }
+        record.add(super::pairing::Matched {
+            fix_time_ns: pair.fix_time_ns,
+            bearing_time_ns: pair.bearing_time_ns,
+            lag_index,
+            x_m: pair.x_m,
+            y_m: pair.y_m,
+            xi: pair.xi,
+        });
+        if let Some(slot) = self.stats.per_frequency.get_mut(frequency_index) {
+            slot.side_rebuilds = record.side_rebuilds();
+        }
+        Ok(())
+    }
+
+    /// Pairs held over all frequencies: formed here or added with [`Self::add_pair`].
+    pub fn pair_count(&self) -> u64 {
+        self.records.iter().map(|r| r.pairs().len() as u64).sum()
+    }
+
+    /// The index of `lag_updates` in the lag grid.
+    pub fn lag_index(&self, lag_updates: i64) -> Option<usize> {
+        self.lags.iter().position(|&k| k == lag_updates)
+    }
+
     /// The configured frequencies, Hz, in config order (the index of the accessors).
     pub fn frequencies_hz(&self) -> &[f64] {
         &self.frequencies_hz
@@ -399,4 +458,105 @@ pub fn circular_mean_deg(angles_deg: impl IntoIterator<Item = f64>) -> f64 {
         (s + sa, c + ca)
     });
     orientation_deg(s, c)
+}
+
+#[cfg(test)]
+mod add_pair_tests {
+    use super::*;
+
+    const S: i64 = 1_000_000_000;
+    const T0: i64 = 1_700_000_000 * S;
+
+    /// A noiseless run: alpha 40 deg, the ship on a straight line right of n, fixes on the
+    /// bearings' times (lag 0), bearings every update (2 s).
+    fn fed(config: &Config) -> OrientationEstimator {
+        let mut e = OrientationEstimator::from_config(config).unwrap();
+        let (u, v) = 40f64.to_radians().sin_cos();
+        for i in 0..60i64 {
+            let t = T0 + i * 2 * S;
+            // Along n from -900 m to +870 m, 700 m to the right (v x - u y > 0).
+            let along = -900.0 + 30.0 * i as f64;
+            let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
+            let xi = (x * u + y * v) / x.hypot(y);
+            for &f in &config.bearing.frequencies_hz {
+                e.add_bearing(&Bearing {
+                    timestamp_ns: t,
+                    frequency_hz: f,
+                    xi,
+                    peak_over_floor_db: 30.0,
+                    eigen_ratio_db: 30.0,
+                    snapshots: 16,
+                });
+            }
+            e.add_fix(LocalFix {
+                timestamp_ns: t,
+                x_m: x,
+                y_m: y,
+            });
+        }
+        e
+    }
+
+    #[test]
+    fn reloaded_pairs_rebuild_the_same_estimate() {
+        for side in [Side::Auto, Side::Right] {
+            let mut config = Config::default();
+            config.orientation.side = side;
+            config.orientation.bearings_from_subarray_centre = false;
+            let a = fed(&config);
+            let before = a.estimate().unwrap();
+            assert!((before.orientation_deg - 40.0).abs() < 1e-6, "{side:?}");
+            let mut b = OrientationEstimator::from_config(&config).unwrap();
+            for i in 0..config.bearing.frequencies_hz.len() {
+                for p in a.pairs(i) {
+                    b.add_pair(i, p).unwrap();
+                }
+            }
+            // 60 fixes x 3 frequencies, lags 0..6: fix i pairs with lags up to 59 - i.
+            let expected: u64 = 3 * (0..60u64).map(|i| (60 - i).min(7)).sum::<u64>();
+            assert_eq!(a.pair_count(), expected);
+            assert_eq!(b.pair_count(), expected);
+            assert_eq!(b.estimate().unwrap(), before, "{side:?}");
+            for i in 0..3 {
+                assert_eq!(b.pairs(i), a.pairs(i));
+            }
+            // Pairing counts stay those of pairing done here (none in b).
+            assert_eq!(b.stats().per_frequency[0].pairs, 0);
+        }
+    }
+
+    #[test]
+    fn a_pair_outside_the_config_is_refused() {
+        let config = Config::default();
+        let mut e = OrientationEstimator::from_config(&config).unwrap();
+        let p = Pair {
+            fix_time_ns: T0,
+            bearing_time_ns: T0,
+            lag_updates: 0,
+            x_m: 100.0,
+            y_m: 200.0,
+            xi: 0.3,
+            side: 1,
+        };
+        assert_eq!(
+            e.add_pair(3, &p),
+            Err(PairError::Frequency {
+                index: 3,
+                frequencies: 3
+            })
+        );
+        let late = Pair {
+            lag_updates: 7,
+            ..p
+        };
+        assert_eq!(e.add_pair(0, &late), Err(PairError::Lag { lag_updates: 7 }));
+        let nan = Pair { xi: f64::NAN, ..p };
+        assert_eq!(e.add_pair(0, &nan), Err(PairError::NonFinite));
+        assert_eq!(e.pair_count(), 0);
+        e.add_pair(1, &p).unwrap();
+        assert_eq!(e.pair_count(), 1);
+        assert_eq!(e.pairs(1), &[p]);
+        assert_eq!(e.lag_index(6), Some(6));
+        assert_eq!(e.lag_index(-1), None);
+    }
 }

@@ -18,8 +18,8 @@ mod tests;
 
 pub use closed_form::{chord_to_deg, orientation_deg, wrap_deg, CellSolution, CellSums};
 pub use estimator::{
-    circular_mean_deg, Estimate, FrequencyEstimate, OrientationEstimator, Pair, PairingStats,
-    COMBINATION,
+    circular_mean_deg, Estimate, FrequencyEstimate, OrientationEstimator, Pair, PairError,
+    PairingStats, COMBINATION,
 };
 pub use pairing::FrequencyPairingStats;
 pub use surface::DeltaSurface;
