@@ -44,12 +44,15 @@ pub fn run(
     })
 }
 
-/// The estimate beside the truth, for a person.
+/// The replayed estimate beside the truth, for a person.
 pub fn summary(report: &DemoReport) -> String {
+    crate::replay::summary(&report.replay) + &beside_truth(&report.replay.estimate, &report.truth)
+}
+
+/// The table of estimate and truth that every demo ends with.
+pub fn beside_truth(e: &crate::orientation::Estimate, t: &Truth) -> String {
     use std::fmt::Write;
-    let e = &report.replay.estimate;
-    let t = &report.truth;
-    let mut s = crate::replay::summary(&report.replay);
+    let mut s = String::new();
     let err = wrap_deg(e.orientation_deg - t.orientation_deg);
     let _ = writeln!(s);
     let _ = writeln!(s, "                 estimate      truth");

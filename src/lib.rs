@@ -14,11 +14,13 @@
 //! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
+//! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
 
 pub mod bearing;
 pub mod config;
 pub mod demo;
+pub mod demo_live;
 pub mod dsp;
 pub mod frame;
 pub mod geo;

@@ -113,9 +113,17 @@ enum Command {
         config: Option<PathBuf>,
         #[arg(long)]
         scenario: Option<PathBuf>,
-        /// Keep the simulated recording in this directory instead of a temporary one.
+        /// Keep the simulated recording (or the live run's journal) in this directory
+        /// instead of a temporary one.
         #[arg(long)]
         keep: Option<PathBuf>,
+        /// Simulate into a WAV and an NMEA log and replay them, instead of the live
+        /// pipeline over iceoryx2.
+        #[arg(long)]
+        offline: bool,
+        /// Live pipeline speed, times real time.
+        #[arg(long, default_value_t = 20.0)]
+        speed: f64,
     },
 }
 
@@ -283,6 +291,8 @@ fn run(cli: Cli) -> Result<()> {
             config,
             scenario,
             keep,
+            offline,
+            speed,
         } => {
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
@@ -294,17 +304,30 @@ fn run(cli: Cli) -> Result<()> {
                     temp.path().to_path_buf()
                 }
             };
-            eprintln!(
-                "simulating the default calibration run into {}",
-                dir.display()
-            );
+            if offline {
+                eprintln!("simulating the calibration run into {}", dir.display());
+            } else {
+                eprintln!(
+                    "playing the calibration run live at {speed}x into the daemon (journal in {})",
+                    dir.display()
+                );
+            }
             let bar = progress_bar("demo");
-            let report = sonorient::demo::run(&config, &scenario, &dir, &mut |stage, d, t| {
-                bar.set_message(stage.to_string());
-                tick(&bar, d, t)
-            })?;
-            bar.finish_and_clear();
-            print!("{}", sonorient::demo::summary(&report));
+            if offline {
+                let report = sonorient::demo::run(&config, &scenario, &dir, &mut |stage, d, t| {
+                    bar.set_message(stage.to_string());
+                    tick(&bar, d, t)
+                })?;
+                bar.finish_and_clear();
+                print!("{}", sonorient::demo::summary(&report));
+            } else {
+                let report =
+                    sonorient::demo_live::run(&config, &scenario, &dir, speed, &mut |d, t| {
+                        tick(&bar, d, t)
+                    })?;
+                bar.finish_and_clear();
+                print!("{}", sonorient::demo_live::summary(&report));
+            }
         }
     }
     Ok(())

@@ -290,7 +290,14 @@ fn validate_accepts_the_shipped_config_and_names_bad_keys() {
 
 #[test]
 fn demo_prints_the_estimate_beside_the_truth() {
-    let o = sonorient(&["demo"]);
+    // The live pipeline (daemon, player, iceoryx2), and the offline replay of files.
+    for args in [&["demo", "--speed", "40"][..], &["demo", "--offline"][..]] {
+        demo_within_0_2_deg(args);
+    }
+}
+
+fn demo_within_0_2_deg(args: &[&str]) {
+    let o = sonorient(args);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     let line = text

@@ -22,7 +22,10 @@ impl Drop for Guard {
 
 fn write_config(dir: &Path, root: &str) -> std::path::PathBuf {
     let text = sonorient::config::DEFAULT_CONFIG_TOML
-        .replace("service_root = \"sonorient\"", &format!("service_root = \"{root}\""))
+        .replace(
+            "service_root = \"sonorient\"",
+            &format!("service_root = \"{root}\""),
+        )
         .replace(
             "state_dir = \"/var/lib/sonorient\"",
             &format!("state_dir = \"{}\"", dir.join("state").display()),
@@ -47,25 +50,48 @@ fn simulator_to_daemon_to_estimate_within_0_2_deg() {
     let root = format!("sonorient-e2e-{}", std::process::id());
     let config = write_config(dir.path(), &root);
     let cfg = config.to_str().unwrap();
-    let daemon = Guard(bin().args(["run", "--config", cfg]).stderr(Stdio::piped()).spawn().unwrap());
+    let daemon = Guard(
+        bin()
+            .args(["run", "--config", cfg])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     // The player waits for nobody: give the daemon a moment to open its services.
     std::thread::sleep(Duration::from_millis(500));
     let play = bin()
         .args(["simulate", "--live", "--speed", "0", "--config", cfg])
         .output()
         .unwrap();
-    assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
+    assert!(
+        play.status.success(),
+        "{}",
+        String::from_utf8_lossy(&play.stderr)
+    );
     let truth = sonorient::simulate::Scenario::default();
     // The daemon may still be working through its buffer: wait for the final pair count.
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut last: Option<Value> = None;
     while Instant::now() < deadline {
         let o = bin()
-            .args(["watch", "--config", cfg, "--json", "--until-pairs", "1", "--timeout", "10"])
+            .args([
+                "watch",
+                "--config",
+                cfg,
+                "--json",
+                "--until-pairs",
+                "1",
+                "--timeout",
+                "10",
+            ])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let line = String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string();
+        let line = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .last()
+            .unwrap()
+            .to_string();
         let v: Value = serde_json::from_str(&line).unwrap();
         let settled = last.as_ref().is_some_and(|l| l["pairs"] == v["pairs"]);
         last = Some(v);
@@ -77,7 +103,11 @@ fn simulator_to_daemon_to_estimate_within_0_2_deg() {
     let v = last.expect("an estimate");
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let err = (alpha - truth.orientation_deg + 540.0).rem_euclid(360.0) - 180.0;
-    assert!(err.abs() < 0.2, "alpha {alpha} vs {}", truth.orientation_deg);
+    assert!(
+        err.abs() < 0.2,
+        "alpha {alpha} vs {}",
+        truth.orientation_deg
+    );
     assert!((v["eta"].as_f64().unwrap() - truth.elevation_deg.to_radians().cos()).abs() < 0.01);
     assert!(v["pairs"].as_u64().unwrap() >= 250, "{v}");
     signal(&daemon.0, "-TERM");

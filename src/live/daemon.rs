@@ -70,6 +70,16 @@ pub enum DaemonError {
 /// Runs the daemon until SIGINT or SIGTERM; then stops cleanly (journal synced, a last
 /// status with state 1) and returns.
 pub fn run(config: &Config, options: &DaemonOptions) -> Result<DaemonReport, DaemonError> {
+    run_with(config, options, Arc::new(Shared::default()))
+}
+
+/// As [`run`], also stopping when `shared.stop` is set, and keeping `shared` current
+/// (readiness, status, estimate) for an in-process caller such as the demo.
+pub fn run_with(
+    config: &Config,
+    options: &DaemonOptions,
+    shared: Arc<Shared>,
+) -> Result<DaemonReport, DaemonError> {
     // iceoryx2 logs on its own to stderr (which would break `--log-format json`); only
     // its errors, unless IOX2_LOG_LEVEL asks for more.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
@@ -93,7 +103,6 @@ pub fn run(config: &Config, options: &DaemonOptions) -> Result<DaemonReport, Dae
         .map_err(DaemonError::Runtime)?;
     let outputs = Outputs::open(&config.live)?;
 
-    let shared = Arc::new(Shared::default());
     // The first status already carries the reloaded run.
     if let Ok(mut s) = shared.status.lock() {
         *s = engine.status();
@@ -124,7 +133,7 @@ pub fn run(config: &Config, options: &DaemonOptions) -> Result<DaemonReport, Dae
 
     let stopped_by = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
-        let stopped_by = wait_for_stop(done_rx).await;
+        let stopped_by = wait_for_stop(done_rx, &shared).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.
@@ -158,7 +167,12 @@ pub fn run(config: &Config, options: &DaemonOptions) -> Result<DaemonReport, Dae
 }
 
 /// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
-async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>) -> String {
+async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>, shared: &Shared) -> String {
+    let requested = async {
+        while !shared.stop.load(Ordering::Relaxed) {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    };
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut term), Ok(mut int)) = (
         signal(SignalKind::terminate()),
@@ -168,13 +182,16 @@ async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>) -> String {
             event = "signals_unavailable",
             "cannot install signal handlers"
         );
-        let _ = done.await;
-        return "ingest end".into();
+        tokio::select! {
+            _ = done => return "ingest end".into(),
+            _ = requested => return "stop request".into(),
+        }
     };
     tokio::select! {
         _ = term.recv() => "SIGTERM".into(),
         _ = int.recv() => "SIGINT".into(),
         _ = done => "ingest end".into(),
+        _ = requested => "stop request".into(),
     }
 }
 

@@ -248,6 +248,11 @@ impl Engine {
         self.status
     }
 
+    /// The current estimate, if any.
+    pub fn estimate(&self) -> Option<crate::orientation::Estimate> {
+        self.estimator.estimate()
+    }
+
     /// The current estimate, if any, as published.
     pub fn orientation(&mut self) -> Option<SonorientOrientation> {
         let e = self.estimator.estimate()?;
@@ -463,6 +468,10 @@ impl Engine {
 pub struct Shared {
     pub stop: AtomicBool,
     pub status: Mutex<SonorientStatus>,
+    /// Set once the input services are open and the daemon listens.
+    pub ready: AtomicBool,
+    /// The current estimate, for an in-process caller (the demo).
+    pub estimate: Mutex<Option<crate::orientation::Estimate>>,
 }
 
 /// What the ingest thread leaves behind.
@@ -501,6 +510,7 @@ pub fn run(
     let ports = match Ports::open(config) {
         Ok(p) => {
             let _ = ready.send(Ok(()));
+            shared.ready.store(true, Ordering::Relaxed);
             p
         }
         Err(e) => {
@@ -530,6 +540,7 @@ pub fn run(
     let mut dead_nodes_cleaned = 0;
     let mut receive_warning = Throttle::default();
     let mut out = Vec::new();
+    let mut estimate_pairs = u64::MAX;
 
     // A continued run has an estimate already: publish it for late subscribers.
     if let Some(o) = engine.orientation() {
@@ -630,6 +641,13 @@ pub fn run(
         }
         if let Ok(mut s) = shared.status.lock() {
             *s = engine.status();
+        }
+        let pairs = engine.status().pairs;
+        if pairs != estimate_pairs {
+            estimate_pairs = pairs;
+            if let Ok(mut e) = shared.estimate.lock() {
+                *e = engine.estimate();
+            }
         }
     }
     engine.sync_journal()?;

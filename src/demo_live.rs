@@ -1,0 +1,168 @@
+//! The demo as the live pipeline: the daemon (`sonorient run`) on its own thread, the
+//! acquisition and GPS player (`simulate --live`) feeding it over iceoryx2 faster than real
+//! time, and the daemon's final estimate beside the truth. Services get a root of their
+//! own, so a demo never meets a running daemon.
+
+use std::path::Path;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::config::Config;
+use crate::live::daemon::{self, DaemonError, DaemonOptions, DaemonReport};
+use crate::live::ingest::Shared;
+use crate::live::player::{self, PlayError, PlayOptions, PlayReport};
+use crate::orientation::Estimate;
+use crate::simulate::{Scenario, Truth};
+
+/// How long the daemon may take to open its services, and to work through what the
+/// player sent, before the demo gives up.
+const READY_TIMEOUT: Duration = Duration::from_secs(20);
+const DRAIN_TIMEOUT: Duration = Duration::from_secs(60);
+
+#[derive(Debug, thiserror::Error)]
+pub enum LiveDemoError {
+    #[error("the daemon: {0}")]
+    Daemon(#[from] DaemonError),
+    #[error("the player: {0}")]
+    Play(#[from] PlayError),
+    #[error("the daemon {0}")]
+    Stalled(String),
+}
+
+pub struct LiveDemoReport {
+    pub truth: Truth,
+    pub play: PlayReport,
+    pub daemon: DaemonReport,
+    pub estimate: Estimate,
+    pub speed: f64,
+}
+
+/// Runs the live pipeline on `scenario` at `speed` times real time; the daemon's journal
+/// goes under `dir`.
+pub fn run(
+    config: &Config,
+    scenario: &Scenario,
+    dir: &Path,
+    speed: f64,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<LiveDemoReport, LiveDemoError> {
+    let mut config = config.clone();
+    config.live.service_root = format!("sonorient-demo-{}", std::process::id());
+    config.live.state_dir = dir.join("state");
+    let shared = Arc::new(Shared::default());
+    let daemon_config = config.clone();
+    let daemon_shared = Arc::clone(&shared);
+    let daemon = std::thread::Builder::new()
+        .name("sonorient-daemon".into())
+        .spawn(move || {
+            daemon::run_with(
+                &daemon_config,
+                &DaemonOptions { reset: true },
+                daemon_shared,
+            )
+        })
+        .map_err(|e| LiveDemoError::Stalled(format!("thread did not start: {e}")))?;
+    let stop_and_join =
+        |shared: &Shared, daemon: std::thread::JoinHandle<Result<DaemonReport, DaemonError>>| {
+            shared.stop.store(true, Ordering::Relaxed);
+            match daemon.join() {
+                Ok(result) => result.map_err(LiveDemoError::from),
+                Err(_) => Err(LiveDemoError::Stalled("thread panicked".into())),
+            }
+        };
+
+    // The daemon creates the services with its burst buffers: it must be first.
+    let started = Instant::now();
+    while !shared.ready.load(Ordering::Relaxed) {
+        if daemon.is_finished() || started.elapsed() > READY_TIMEOUT {
+            return Err(stop_and_join(&shared, daemon)
+                .err()
+                .unwrap_or_else(|| LiveDemoError::Stalled("did not open its services".into())));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+
+    let options = PlayOptions {
+        speed,
+        ..PlayOptions::default()
+    };
+    let play = match player::play_with_progress(&config, scenario, &options, progress) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = stop_and_join(&shared, daemon);
+            return Err(e.into());
+        }
+    };
+
+    // Wait until every frame and fix sent has been taken (accepted or rejected).
+    let started = Instant::now();
+    loop {
+        let s = shared.status.lock().map(|s| *s).unwrap_or_default();
+        let frames_taken = s.frames
+            + s.frames_rejected_channels
+            + s.frames_rejected_sample_rate
+            + s.frames_rejected_non_finite
+            + s.frames_rejected_empty
+            + s.frames_rejected_malformed;
+        let fixes_taken = s.fixes
+            + s.fixes_rejected_quality
+            + s.fixes_rejected_range
+            + s.fixes_rejected_backwards
+            + s.fixes_rejected_speed
+            + s.fixes_rejected_malformed;
+        if frames_taken >= play.frames && fixes_taken >= play.fixes {
+            break;
+        }
+        if daemon.is_finished() || started.elapsed() > DRAIN_TIMEOUT {
+            let report = stop_and_join(&shared, daemon);
+            return Err(report.err().unwrap_or_else(|| {
+                LiveDemoError::Stalled(format!(
+                    "took {frames_taken} of {} frames and {fixes_taken} of {} fixes",
+                    play.frames, play.fixes
+                ))
+            }));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The status is copied after the estimate in each ingest round: one more round.
+    std::thread::sleep(Duration::from_millis(120));
+    let estimate = shared.estimate.lock().ok().and_then(|e| e.clone());
+    let daemon = stop_and_join(&shared, daemon)?;
+    let estimate = estimate.ok_or_else(|| {
+        LiveDemoError::Stalled(format!("made no estimate ({} pairs)", daemon.pairs))
+    })?;
+    Ok(LiveDemoReport {
+        truth: play.truth.clone(),
+        play,
+        daemon,
+        estimate,
+        speed,
+    })
+}
+
+/// The daemon's estimate beside the truth, for a person.
+pub fn summary(report: &LiveDemoReport) -> String {
+    use std::fmt::Write;
+    let (e, t, d) = (&report.estimate, &report.truth, &report.daemon);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "live       {} frames and {} fixes over iceoryx2 at {}x real time ({:.0} s of data)",
+        report.play.frames, report.play.fixes, report.speed, t.duration_s
+    );
+    let _ = writeln!(
+        s,
+        "daemon     {} bearings, {} pairs over all lags, {} sequence gaps, {} stream restarts",
+        d.bearings, d.pairs, d.sequence_gaps, d.stream_restarts
+    );
+    let _ = writeln!(s, "            {}", e.combination);
+    for f in &e.per_frequency {
+        let _ = writeln!(
+            s,
+            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
+            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
+        );
+    }
+    s + &crate::demo::beside_truth(e, t)
+}
