@@ -511,6 +511,12 @@ pub fn run(
         Ok(p) => {
             let _ = ready.send(Ok(()));
             shared.ready.store(true, Ordering::Relaxed);
+            tracing::info!(
+                event = "listening",
+                frames = %config.live.service("frames"),
+                gps = %config.live.service("gps"),
+                "input services open"
+            );
             p
         }
         Err(e) => {
