@@ -566,10 +566,11 @@ pub fn run(
             })
             .map_err(|e| runtime("waitset wait")(&e))?;
 
-        // Fixes first: a fix ahead of its bearings waits for them, while bearings far
-        // ahead of their fixes would leave the pairing's buffer.
         let mut frames = 0;
-        for _ in 0..2 {
+        // Fixes first, and again before every frame: a fix ahead of its bearings waits
+        // for them, while bearings far ahead of their fixes (a burst of frames drained
+        // at once) would leave the pairing's buffer before their fixes arrive.
+        loop {
             loop {
                 match ports.fixes.receive() {
                     Ok(Some(sample)) => engine.on_fix(sample.payload(), &mut out),
@@ -582,27 +583,22 @@ pub fn run(
                     }
                 }
             }
-            loop {
-                match ports.frames.receive() {
-                    Ok(Some(sample)) => {
-                        frames += 1;
-                        engine.on_frame(
-                            sample.user_header(),
-                            sample.payload(),
-                            sample.origin().value(),
-                            &mut out,
-                        );
-                    }
-                    Ok(None) => break,
-                    Err(e) => {
-                        if receive_warning.hit(Instant::now()).is_some() {
-                            tracing::warn!(event = "receive_failed", service = "frames", error = ?e);
-                        }
-                        break;
-                    }
+            match ports.frames.receive() {
+                Ok(Some(sample)) => {
+                    frames += 1;
+                    engine.on_frame(
+                        sample.user_header(),
+                        sample.payload(),
+                        sample.origin().value(),
+                        &mut out,
+                    );
                 }
-                for o in out.drain(..) {
-                    send(o);
+                Ok(None) => break,
+                Err(e) => {
+                    if receive_warning.hit(Instant::now()).is_some() {
+                        tracing::warn!(event = "receive_failed", service = "frames", error = ?e);
+                    }
+                    break;
                 }
             }
             for o in out.drain(..) {
@@ -724,6 +720,9 @@ impl Ports {
                     .publish_subscribe::<[f32]>()
                     .user_header::<SonorientFrameHeader>()
                     .subscriber_max_buffer_size(live.frame_buffer)
+                    // Each admitted subscriber reserves frame_buffer frames in every
+                    // publisher's segment (deploy/README.md): the daemon and one more.
+                    .max_subscribers(2)
                     .create()
             },
             || {
