@@ -280,8 +280,13 @@ impl BearingProcessor {
         }
         let n = frame.samples_per_channel;
         if self.started {
-            let expected = self.anchor_ns + self.offset_ns(self.since_anchor);
-            if (frame.timestamp_ns - expected).abs() > DISCONTINUITY_TOLERANCE_NS {
+            // Saturating and i128: timestamps are data and may sit at the ends of i64.
+            let expected = self
+                .anchor_ns
+                .saturating_add(self.offset_ns(self.since_anchor));
+            if (i128::from(frame.timestamp_ns) - i128::from(expected)).abs()
+                > i128::from(DISCONTINUITY_TOLERANCE_NS)
+            {
                 self.stats.discontinuities += 1;
                 tracing::warn!(
                     event = "frame_discontinuity",
@@ -303,7 +308,9 @@ impl BearingProcessor {
         let mut taken = 0;
         while taken < n {
             if self.filled == 0 {
-                self.window_start_ns = self.anchor_ns + self.offset_ns(self.since_anchor);
+                self.window_start_ns = self
+                    .anchor_ns
+                    .saturating_add(self.offset_ns(self.since_anchor));
             }
             let count = (self.update_samples - self.filled).min(n - taken);
             for m in 0..self.sensors {
@@ -377,7 +384,9 @@ impl BearingProcessor {
         }
         self.stats.updates += 1;
         // The window centre (CONVENTIONS section 3).
-        let timestamp_ns = self.window_start_ns + self.offset_ns(upd as u64) / 2;
+        let timestamp_ns = self
+            .window_start_ns
+            .saturating_add(self.offset_ns(upd as u64) / 2);
         for (f, (stage, scanner)) in self
             .covariances
             .iter_mut()

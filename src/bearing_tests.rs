@@ -327,3 +327,28 @@ fn a_subarray_beyond_the_channels_is_a_config_error() {
         .unwrap();
     assert!(err.to_string().contains("array.channels"), "{err}");
 }
+
+#[test]
+fn timestamps_at_the_ends_of_i64_do_not_overflow() {
+    let config = small_config();
+    let fs = 4096.0;
+    let data = plane_wave(&config, fs, 8192, &[(444.0, 0.1)], 0.5, 5);
+    let mut p = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
+    let mut out = Vec::new();
+    for ts in [i64::MIN, i64::MAX, i64::MAX - 100] {
+        let v = FrameView {
+            timestamp_ns: ts,
+            sample_rate_hz: fs,
+            channels: 26,
+            samples_per_channel: 8192,
+            samples: &data,
+        };
+        p.process(&v, &mut out).unwrap();
+    }
+    // The jump from MIN to MAX restarts the stream; past MAX the expected time saturates,
+    // so MAX - 100 counts as contiguous, and stamps saturate instead of wrapping.
+    assert_eq!(p.stats().discontinuities, 1);
+    assert_eq!(out.len(), 9);
+    assert_eq!(out[0].timestamp_ns, i64::MIN + 1_000_000_000);
+    assert_eq!(out.last().unwrap().timestamp_ns, i64::MAX);
+}

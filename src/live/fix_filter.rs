@@ -12,6 +12,9 @@ use crate::wire::{SonorientGpsFix, LAYOUT_VERSION};
 /// the accepted reference was the glitch (or the ship really jumped, e.g. a GPS restarted
 /// elsewhere): the newest fix becomes the reference.
 pub const REANCHOR_AFTER: u32 = 5;
+/// A fix stamped further than this ahead of the acquisition's newest frame is a GPS time
+/// glitch (rejected as out of range): accepted, it would make every later fix "backwards".
+pub const MAX_AHEAD_OF_FRAMES_NS: i64 = 3_600_000_000_000;
 
 /// Why a fix was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -52,7 +55,8 @@ struct Point {
 impl Point {
     /// Speed from `self` to `later`, m/s (infinite for no time between).
     fn speed_to(&self, later: &Point) -> f64 {
-        let dt_s = (later.timestamp_ns - self.timestamp_ns) as f64 * 1e-9;
+        // i128: timestamps are data and may sit at the ends of i64.
+        let dt_s = (i128::from(later.timestamp_ns) - i128::from(self.timestamp_ns)) as f64 * 1e-9;
         (later.x_m - self.x_m).hypot(later.y_m - self.y_m) / dt_s
     }
 }
@@ -66,6 +70,8 @@ pub struct FixFilter {
     /// Speed refusals since the last accepted fix, and the newest of them.
     refused_in_a_row: u32,
     last_refused: Option<Point>,
+    /// UTC ns of the newest frame seen, once frames flow.
+    frame_clock_ns: Option<i64>,
     stats: FixFilterStats,
 }
 
@@ -78,8 +84,17 @@ impl FixFilter {
             last: None,
             refused_in_a_row: 0,
             last_refused: None,
+            frame_clock_ns: None,
             stats: FixFilterStats::default(),
         }
+    }
+
+    /// The acquisition clock: the timestamp of an accepted frame.
+    pub fn observe_frame_time(&mut self, timestamp_ns: i64) {
+        self.frame_clock_ns = Some(
+            self.frame_clock_ns
+                .map_or(timestamp_ns, |t| t.max(timestamp_ns)),
+        );
     }
 
     pub fn stats(&self) -> &FixFilterStats {
@@ -109,6 +124,12 @@ impl FixFilter {
         }
         let (lat, lon) = (fix.latitude_deg, fix.longitude_deg);
         if !(lat.is_finite() && lon.is_finite() && lat.abs() <= 90.0 && lon.abs() <= 180.0) {
+            return Err(FixRejection::Range);
+        }
+        if self
+            .frame_clock_ns
+            .is_some_and(|t| fix.timestamp_ns > t.saturating_add(MAX_AHEAD_OF_FRAMES_NS))
+        {
             return Err(FixRejection::Range);
         }
         if self
@@ -280,5 +301,37 @@ mod tests {
             assert_eq!(g.check(&fix(i as f64, glitch)), Err(FixRejection::Speed));
         }
         assert_eq!(g.stats().reanchored, 0);
+    }
+
+    #[test]
+    fn a_fix_far_ahead_of_the_frames_is_out_of_range_and_does_not_block_the_track() {
+        let mut f = filter();
+        f.observe_frame_time(T0);
+        assert!(f.check(&fix(0.0, 500.0)).is_ok());
+        // 31 years ahead of the acquisition: a GPS time glitch.
+        let mut glitch = fix(0.0, 500.0);
+        glitch.timestamp_ns = T0 + 31 * 365 * 86_400 * S;
+        assert_eq!(f.check(&glitch).unwrap_err(), FixRejection::Range);
+        for k in 1..20 {
+            f.observe_frame_time(T0 + k * S);
+            assert!(
+                f.check(&fix(k as f64, 500.0 + 5.0 * k as f64)).is_ok(),
+                "fix {k}"
+            );
+        }
+        assert_eq!(
+            (f.stats().accepted, f.stats().range, f.stats().backwards),
+            (20, 1, 0)
+        );
+        // Timestamps at the ends of i64 do not overflow: 11 km in 292 years is slow, and
+        // 11 km in 1 ns after that is not.
+        let mut g = filter();
+        let mut early = fix(0.0, 0.0);
+        early.timestamp_ns = i64::MIN;
+        assert!(g.check(&early).is_ok());
+        assert!(g.check(&fix(0.0, 11_000.0)).is_ok());
+        let mut next = fix(0.0, 0.0);
+        next.timestamp_ns = T0 + 1;
+        assert_eq!(g.check(&next).unwrap_err(), FixRejection::Speed);
     }
 }

@@ -365,6 +365,7 @@ impl Engine {
         if processor.stats().discontinuities > discontinuities && !restarted {
             self.status.stream_restarts += 1;
         }
+        self.fixes.observe_frame_time(header.timestamp_ns);
         self.status.frames += 1;
         self.status.last_frame_ns = header.timestamp_ns;
         let mut formed = 0;
@@ -569,8 +570,9 @@ pub fn run(
         let mut frames = 0;
         // Fixes first, and again before every frame: a fix ahead of its bearings waits
         // for them, while bearings far ahead of their fixes (a burst of frames drained
-        // at once) would leave the pairing's buffer before their fixes arrive.
-        loop {
+        // at once) would leave the pairing's buffer before their fixes arrive. A stop
+        // request ends the round at once, even while a publisher floods.
+        while !shared.stop.load(Ordering::Relaxed) {
             loop {
                 match ports.fixes.receive() {
                     Ok(Some(sample)) => engine.on_fix(sample.payload(), &mut out),

@@ -26,6 +26,10 @@ const MAGIC: &str = "sonorient-journal v1 ";
 
 #[derive(Debug, thiserror::Error)]
 pub enum JournalError {
+    #[error(
+        "{path}: in use by another sonorient daemon ({reason}); one daemon per live.state_dir"
+    )]
+    Locked { path: PathBuf, reason: String },
     #[error("journal {path}: {action}: {source}")]
     Io {
         path: PathBuf,
@@ -258,6 +262,13 @@ impl Journal {
             .create(true)
             .open(&path)
             .map_err(io("opening"))?;
+        // One daemon per journal: a second one would append the same pairs twice.
+        if let Err(e) = file.try_lock() {
+            return Err(JournalError::Locked {
+                path,
+                reason: e.to_string(),
+            });
+        }
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(io("reading"))?;
         let expected = fingerprint(config);
@@ -272,10 +283,21 @@ impl Journal {
         let mut lines: Vec<&str> = text.split_terminator('\n').collect();
         // A damaged last complete record is torn too (written partly, then a newline of a
         // later write): cut it, so that the file ends on a good record.
+        // Offsets in the raw bytes, not the lossy text (an invalid byte there is 3 bytes).
         if lines.len() > 1 && lines.last().and_then(|l| checked(l)).is_none() {
-            let last = lines.pop().unwrap_or_default();
-            keep -= last.len() + 1;
+            lines.pop();
+            keep = bytes[..complete - 1]
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |i| i + 1);
             load.truncated += 1;
+        }
+        if lines.is_empty() && !bytes.is_empty() {
+            // Never wipe what cannot be read: the operator decides (--reset keeps it).
+            return Err(JournalError::BadHeader {
+                path,
+                reason: format!("{} bytes without a complete header line", bytes.len()),
+            });
         }
         let header_ok = match lines.first() {
             None => false,
@@ -472,6 +494,39 @@ mod tests {
         let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
         assert_eq!(load.records, vec![record(0), record(2)]);
         assert_eq!((load.truncated, load.skipped), (0, 1));
+    }
+
+    #[test]
+    fn a_non_utf8_tail_cuts_only_itself_and_a_second_daemon_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 20);
+        let path = dir.path().join(JOURNAL_FILE);
+        let good = std::fs::read(&path).unwrap();
+        // 2000 invalid bytes and a newline: 6000 bytes in the lossy text, 2001 in the file.
+        let mut bytes = good.clone();
+        bytes.extend(std::iter::repeat_n(0xff, 2000));
+        bytes.push(b'\n');
+        std::fs::write(&path, &bytes).unwrap();
+        let (j, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), 20);
+        assert_eq!(load.truncated, 1);
+        assert_eq!(std::fs::read(&path).unwrap(), good);
+        // The journal is locked while open.
+        let err = Journal::open(dir.path(), &config, false).err().unwrap();
+        assert!(
+            err.to_string().contains("another sonorient daemon"),
+            "{err}"
+        );
+        drop(j);
+        // A file of garbage without a single complete line is refused, not wiped.
+        std::fs::write(&path, vec![0xffu8; 5000]).unwrap();
+        let err = Journal::open(dir.path(), &config, false).err().unwrap();
+        assert!(
+            err.to_string().contains("without a complete header line"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read(&path).unwrap().len(), 5000);
     }
 
     #[test]

@@ -255,7 +255,7 @@ impl Readout {
                     format!(
                         "{} ({:.1} s before the last frame)",
                         format_rfc3339_ns(st.last_fix_ns),
-                        (st.last_frame_ns - st.last_fix_ns) as f64 / 1e9
+                        (i128::from(st.last_frame_ns) - i128::from(st.last_fix_ns)) as f64 / 1e9
                     )
                 };
                 line(format!(
