@@ -134,7 +134,7 @@ impl SonorientBearing {
 
 /// The best cell of one frequency, inside [`SonorientOrientation`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, serde::Serialize)]
 #[type_name("SonorientFrequencyEstimate")]
 pub struct SonorientFrequencyEstimate {
     pub frequency_hz: f64,

@@ -17,7 +17,9 @@ use serde::Serialize;
 
 use crate::config::Config;
 use crate::time::format_rfc3339_ns;
-use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
+use crate::wire::{
+    SonorientBearing, SonorientFrequencyEstimate, SonorientOrientation, SonorientStatus,
+};
 
 /// The longest the readout sleeps without looking (CONVENTIONS section 6).
 const POLL: Duration = Duration::from_millis(50);
@@ -78,17 +80,8 @@ pub struct EstimateLine {
     /// Frames and fixes the daemon accepted, from its latest status (null before one).
     pub frames: Option<u64>,
     pub fixes: Option<u64>,
-    pub per_frequency: Vec<FrequencyLine>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrequencyLine {
-    pub frequency_hz: f64,
-    pub orientation_deg: f64,
-    pub lag_s: f64,
-    pub eta: f64,
-    pub delta_deg: f64,
-    pub pairs: u64,
+    /// As on the wire: frequency_hz, orientation_deg, lag_s, eta, delta_deg, pairs.
+    pub per_frequency: Vec<SonorientFrequencyEstimate>,
 }
 
 /// Everything received so far.
@@ -122,18 +115,7 @@ impl Readout {
             bearings_seen: self.bearings_seen,
             frames: status.map(|s| s.frames),
             fixes: status.map(|s| s.fixes),
-            per_frequency: o
-                .frequencies()
-                .iter()
-                .map(|f| FrequencyLine {
-                    frequency_hz: f.frequency_hz,
-                    orientation_deg: f.orientation_deg,
-                    lag_s: f.lag_s,
-                    eta: f.eta,
-                    delta_deg: f.delta_deg,
-                    pairs: f.pairs,
-                })
-                .collect(),
+            per_frequency: o.frequencies().to_vec(),
         }
     }
 
