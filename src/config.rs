@@ -175,6 +175,12 @@ pub struct OrientationConfig {
     pub bearings_from_subarray_centre: bool,
 }
 
+/// Parses TOML text into `T` (which denies unknown fields); the error is toml's message,
+/// naming the key and line. Shared by the config and the simulator's scenarios.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+}
+
 impl Default for Config {
     fn default() -> Self {
         Config::from_toml_str(DEFAULT_CONFIG_TOML, "built-in default")
@@ -194,9 +200,9 @@ impl Config {
 
     /// Parses and validates config text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let config: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let config: Config = parse_toml(text).map_err(|message| ConfigError::Parse {
             origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message,
         })?;
         config.validate(origin)?;
         Ok(config)

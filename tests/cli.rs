@@ -60,6 +60,20 @@ fn replay_json(run: &Path, start: &str, extra: &[&str]) -> Output {
     sonorient(&args)
 }
 
+/// The command failed, and its message says every one of `needles` (a file, a key...).
+fn assert_refused(o: &Output, needles: &[&str]) {
+    assert!(
+        !o.status.success(),
+        "accepted: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let e = stderr(o);
+    assert!(
+        needles.iter().all(|n| e.contains(n)),
+        "{needles:?} not all in: {e}"
+    );
+}
+
 fn wrap_deg(d: f64) -> f64 {
     let w = d.rem_euclid(360.0);
     if w > 180.0 {
@@ -171,12 +185,7 @@ fn replay_summary_is_for_people() {
 fn a_track_that_never_overlaps_is_refused() {
     let run = default_run();
     let o = replay_json(&run.path, "2026-06-02T10:00:00Z", &[]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(
-        e.contains("never overlaps") && e.contains("track.nmea"),
-        "{e}"
-    );
+    assert_refused(&o, &["never overlaps", "track.nmea"]);
 }
 
 #[test]
@@ -188,12 +197,7 @@ fn a_channel_count_mismatch_names_the_file_and_key() {
     std::fs::write(&cfg, text).unwrap();
     let start = run.truth["start_utc"].as_str().unwrap();
     let o = replay_json(&run.path, start, &["--config", cfg.to_str().unwrap()]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(
-        e.contains("frames.wav") && e.contains("array.channels"),
-        "{e}"
-    );
+    assert_refused(&o, &["frames.wav", "array.channels"]);
 }
 
 #[test]
@@ -205,25 +209,19 @@ fn truncated_and_foreign_files_are_refused_by_name() {
     let bytes = std::fs::read(run.path.join("frames.wav")).unwrap();
     std::fs::write(dir.path().join("frames.wav"), &bytes[..bytes.len() / 3]).unwrap();
     std::fs::copy(run.path.join("track.nmea"), dir.path().join("track.nmea")).unwrap();
-    let o = replay_json(dir.path(), start, &[]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(e.contains("frames.wav") && e.contains("truncated"), "{e}");
+    assert_refused(
+        &replay_json(dir.path(), start, &[]),
+        &["frames.wav", "truncated"],
+    );
     // not a WAV at all
     std::fs::write(dir.path().join("frames.wav"), "this is not a recording\n").unwrap();
-    let o = replay_json(dir.path(), start, &[]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("frames.wav"), "{}", stderr(&o));
+    assert_refused(&replay_json(dir.path(), start, &[]), &["frames.wav"]);
     // an empty NMEA log
     std::fs::copy(run.path.join("frames.wav"), dir.path().join("frames.wav")).unwrap();
     std::fs::write(dir.path().join("track.nmea"), "").unwrap();
-    let o = replay_json(dir.path(), start, &[]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("track.nmea"), "{}", stderr(&o));
+    assert_refused(&replay_json(dir.path(), start, &[]), &["track.nmea"]);
     // a bad start time
-    let o = replay_json(&run.path, "noon", &[]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("--start"), "{}", stderr(&o));
+    assert_refused(&replay_json(&run.path, "noon", &[]), &["--start"]);
 }
 
 #[test]
@@ -263,29 +261,14 @@ fn validate_accepts_the_shipped_config_and_names_bad_keys() {
         .replace("[orientation]", "[orientation]\nlag_max = 3");
     std::fs::write(&cfg, text).unwrap();
     let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("lag_max") && stderr(&o).contains("bad.toml"),
-        "{}",
-        stderr(&o)
-    );
+    assert_refused(&o, &["lag_max", "bad.toml"]);
     let text =
         sonorient::config::DEFAULT_CONFIG_TOML.replace("eta_step = 0.001", "eta_step = -0.001");
     std::fs::write(&cfg, text).unwrap();
     let o = sonorient(&["validate", "--config", cfg.to_str().unwrap()]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("orientation.eta_step"),
-        "{}",
-        stderr(&o)
-    );
+    assert_refused(&o, &["orientation.eta_step"]);
     let o = sonorient(&["validate", "--config", "/nonexistent/sonorient.toml"]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("/nonexistent/sonorient.toml"),
-        "{}",
-        stderr(&o)
-    );
+    assert_refused(&o, &["/nonexistent/sonorient.toml"]);
 }
 
 #[test]

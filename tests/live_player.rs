@@ -298,6 +298,26 @@ fn live_play_is_paced_by_the_speed_factor() {
     assert_eq!(truth["fixes"], 4);
 }
 
+/// `sonorient watch --json --until-pairs N --timeout S`, its output captured.
+fn watch_json(config: &std::path::Path, until_pairs: &str, timeout_s: &str) -> ChildGuard {
+    ChildGuard(
+        sonorient(&[
+            "watch",
+            "--config",
+            config.to_str().unwrap(),
+            "--json",
+            "--until-pairs",
+            until_pairs,
+            "--timeout",
+            timeout_s,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap(),
+    )
+}
+
 #[test]
 fn watch_json_prints_the_published_estimate() {
     let s = setup(1.0);
@@ -375,22 +395,7 @@ fn watch_json_prints_the_published_estimate() {
     orientation_pub.send_copy(early).unwrap();
     status_pub.send_copy(st).unwrap();
 
-    let child = ChildGuard(
-        sonorient(&[
-            "watch",
-            "--config",
-            s.config.to_str().unwrap(),
-            "--json",
-            "--until-pairs",
-            "30",
-            "--timeout",
-            "20",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
-    );
+    let child = watch_json(&s.config, "30", "20");
     let start = Instant::now();
     while orientation.dynamic_config().number_of_subscribers() == 0
         || status.dynamic_config().number_of_subscribers() == 0
@@ -446,22 +451,7 @@ fn watch_json_prints_the_published_estimate() {
 #[test]
 fn watch_times_out_saying_what_it_saw() {
     let s = setup(1.0);
-    let child = ChildGuard(
-        sonorient(&[
-            "watch",
-            "--config",
-            s.config.to_str().unwrap(),
-            "--json",
-            "--until-pairs",
-            "1",
-            "--timeout",
-            "0.5",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
-    );
+    let child = watch_json(&s.config, "1", "0.5");
     let (exit, stdout, stderr) = finish(child, Duration::from_secs(20));
     assert!(!exit.success());
     assert!(stdout.is_empty(), "{stdout}");

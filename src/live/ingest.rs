@@ -179,6 +179,8 @@ pub struct Engine {
     /// The sample rate `processor` was built for.
     stream_rate_hz: f64,
     estimator: OrientationEstimator,
+    /// The estimate of the last [`Engine::orientation`].
+    latest: Option<crate::orientation::Estimate>,
     fixes: FixFilter,
     journal: Journal,
     /// Pairs of each frequency already journaled.
@@ -229,6 +231,7 @@ impl Engine {
             processor: None,
             stream_rate_hz: 0.0,
             estimator,
+            latest: None,
             fixes: FixFilter::new(origin, config.live.max_ship_speed_mps),
             journal,
             journaled,
@@ -248,17 +251,18 @@ impl Engine {
         self.status
     }
 
-    /// The current estimate, if any.
-    pub fn estimate(&self) -> Option<crate::orientation::Estimate> {
-        self.estimator.estimate()
+    /// The estimate last published (computed once per refinement, not again here).
+    pub fn estimate(&self) -> Option<&crate::orientation::Estimate> {
+        self.latest.as_ref()
     }
 
     /// The current estimate, if any, as published.
     pub fn orientation(&mut self) -> Option<SonorientOrientation> {
-        let e = self.estimator.estimate()?;
+        self.latest = self.estimator.estimate();
+        let e = self.latest.as_ref()?;
         self.orientation_sequence += 1;
         Some(SonorientOrientation::new(
-            &e,
+            e,
             self.newest_ns,
             self.orientation_sequence,
         ))
@@ -650,7 +654,7 @@ pub fn run(
         if pairs != estimate_pairs {
             estimate_pairs = pairs;
             if let Ok(mut e) = shared.estimate.lock() {
-                *e = engine.estimate();
+                *e = engine.estimate().cloned();
             }
         }
     }

@@ -91,10 +91,11 @@ impl Scenario {
 
     /// Parses and validates scenario text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let scenario: Scenario =
+            crate::config::parse_toml(text).map_err(|message| ScenarioError::Parse {
+                origin: origin.to_string(),
+                message,
+            })?;
         scenario.validate(origin)?;
         Ok(scenario)
     }
