@@ -30,8 +30,8 @@ use crate::frame::FrameView;
 /// starts a new stream: the partial window is dropped and the covariance memory reset.
 pub const DISCONTINUITY_TOLERANCE_NS: i64 = 1_000_000;
 
-/// Samples (all sensors) of the largest update window held: 2 GiB of f64.
-pub const MAX_WINDOW_SAMPLES: usize = 1 << 28;
+/// Samples (all sensors) of the largest snapshot held: 2 GiB of f64.
+pub const MAX_SNAPSHOT_SAMPLES: usize = 1 << 28;
 
 /// The bearing chain cannot be built with this configuration at this sample rate; names
 /// the key to change. Fatal for the stream.
@@ -53,10 +53,10 @@ pub enum BearingError {
         source: MusicError,
     },
     #[error(
-        "config key `bearing.update_s`: an update window of {samples} samples (all sensors) \
-         at {sample_rate_hz} Hz exceeds {MAX_WINDOW_SAMPLES}"
+        "config key `bearing.snapshot_s`: a snapshot of {samples} samples (all sensors) \
+         at {sample_rate_hz} Hz exceeds {MAX_SNAPSHOT_SAMPLES}"
     )]
-    WindowTooLarge { samples: usize, sample_rate_hz: f64 },
+    SnapshotTooLarge { samples: usize, sample_rate_hz: f64 },
     #[error("config key `array.channels`: subarray channels {first}..{end} exceed the {channels} channels")]
     Subarray {
         first: usize,
@@ -105,8 +105,9 @@ pub struct BearingStats {
 
 /// Frames to bearings (paper sections 3-4): frames of any length are cut into update
 /// windows of `update_s`, each window into snapshots; per frequency, the snapshot spectra
-/// feed a covariance stage and a MUSIC scanner. Every buffer is sized here; `process`
-/// allocates only inside nalgebra's eigendecomposition.
+/// feed a covariance stage and a MUSIC scanner. Samples stream into one snapshot buffer
+/// (a window is never held whole: memory is one snapshot, whatever `update_s`). Every
+/// buffer is sized here; `process` does not allocate.
 pub struct BearingProcessor {
     sample_rate_hz: f64,
     channels: usize,
@@ -119,8 +120,7 @@ pub struct BearingProcessor {
     spectrum: SnapshotSpectrum,
     covariances: Vec<CovarianceStage>,
     scanners: Vec<MusicScanner>,
-    /// The current window, sensor-major: sensor m's samples at m * update_samples.
-    window: Vec<f64>,
+    /// Samples per channel of the current update window taken so far.
     filled: usize,
     /// Time of the window's first sample.
     window_start_ns: i64,
@@ -128,7 +128,8 @@ pub struct BearingProcessor {
     anchor_ns: i64,
     since_anchor: u64,
     started: bool,
-    snapshot: Vec<f64>,
+    /// The current snapshot, sensor-major, as received (f32).
+    snapshot: Vec<f32>,
     amplitudes: Vec<C64>,
     stats: BearingStats,
 }
@@ -158,15 +159,15 @@ impl BearingProcessor {
             });
         }
         let update_samples = bearing.update_samples(sample_rate_hz);
-        // The window buffer is allocated whole: refuse what cannot sensibly be held.
-        if update_samples.saturating_mul(sensors) > MAX_WINDOW_SAMPLES {
-            return Err(BearingError::WindowTooLarge {
-                samples: update_samples.saturating_mul(sensors),
+        let snapshots = bearing.snapshots_per_update();
+        let snapshot_samples = bearing.snapshot_samples(sample_rate_hz);
+        // The snapshot buffer is allocated whole: refuse what cannot sensibly be held.
+        if snapshot_samples.saturating_mul(sensors) > MAX_SNAPSHOT_SAMPLES {
+            return Err(BearingError::SnapshotTooLarge {
+                samples: snapshot_samples.saturating_mul(sensors),
                 sample_rate_hz,
             });
         }
-        let snapshots = bearing.snapshots_per_update();
-        let snapshot_samples = bearing.snapshot_samples(sample_rate_hz);
         let spectrum = SnapshotSpectrum::new(
             snapshot_samples,
             bearing.fft_samples(sample_rate_hz),
@@ -233,13 +234,12 @@ impl BearingProcessor {
             spectrum,
             covariances,
             scanners,
-            window: vec![0.0; sensors * update_samples],
             filled: 0,
             window_start_ns: 0,
             anchor_ns: 0,
             since_anchor: 0,
             started: false,
-            snapshot: vec![0.0; sensors * snapshot_samples],
+            snapshot: vec![0.0f32; sensors * snapshot_samples],
             amplitudes: vec![C64::new(0.0, 0.0); bearing.frequencies_hz.len() * sensors],
             stats: BearingStats::default(),
         })
@@ -305,6 +305,12 @@ impl BearingProcessor {
             self.window_start_ns = frame.timestamp_ns;
             self.filled = 0;
         }
+        // Snapshots tile the start of the window; samples after the last one are skipped
+        // (update_s need not be a multiple of snapshot_s).
+        let (snap, used) = (
+            self.snapshot_samples,
+            self.snapshots * self.snapshot_samples,
+        );
         let mut taken = 0;
         while taken < n {
             if self.filled == 0 {
@@ -312,14 +318,21 @@ impl BearingProcessor {
                     .anchor_ns
                     .saturating_add(self.offset_ns(self.since_anchor));
             }
-            let count = (self.update_samples - self.filled).min(n - taken);
-            for m in 0..self.sensors {
-                let src = frame.channel(self.first_channel + m);
-                let dst = &mut self.window[m * self.update_samples..][self.filled..][..count];
-                for (d, &s) in dst.iter_mut().zip(&src[taken..taken + count]) {
-                    *d = f64::from(s);
+            let count = if self.filled < used {
+                let at = self.filled % snap;
+                let count = (snap - at).min(n - taken);
+                for m in 0..self.sensors {
+                    let src = &frame.channel(self.first_channel + m)[taken..taken + count];
+                    let dst = &mut self.snapshot[m * snap + at..][..count];
+                    dst.copy_from_slice(src);
                 }
-            }
+                if at + count == snap {
+                    self.finish_snapshot();
+                }
+                count
+            } else {
+                (self.update_samples - self.filled).min(n - taken)
+            };
             self.filled += count;
             taken += count;
             self.since_anchor += count as u64;
@@ -360,28 +373,29 @@ impl BearingProcessor {
         // Only the subarray's channels are used, so only they must be finite.
         for m in 0..self.sensors {
             let channel = self.first_channel + m;
-            if let Some(sample) = frame.channel(channel).iter().position(|s| !s.is_finite()) {
+            let samples = frame.channel(channel);
+            if !all_finite(samples) {
+                let sample = samples.iter().position(|s| !s.is_finite()).unwrap_or(0);
                 return Err(FrameError::NonFinite { channel, sample });
             }
         }
         Ok(())
     }
 
-    fn finish_window(&mut self, out: &mut Vec<Bearing>) {
-        let (snap, upd, sensors) = (self.snapshot_samples, self.update_samples, self.sensors);
-        for s in 0..self.snapshots {
-            for m in 0..sensors {
-                self.snapshot[m * snap..(m + 1) * snap]
-                    .copy_from_slice(&self.window[m * upd + s * snap..][..snap]);
-            }
-            // Sizes were fixed at construction, so this cannot refuse.
-            if !self.spectrum.process(&self.snapshot, &mut self.amplitudes) {
-                continue;
-            }
-            for (f, stage) in self.covariances.iter_mut().enumerate() {
-                stage.add_snapshot(&self.amplitudes[f * sensors..(f + 1) * sensors]);
-            }
+    /// A full snapshot: its spectra into every frequency's covariance.
+    fn finish_snapshot(&mut self) {
+        let sensors = self.sensors;
+        // Sizes were fixed at construction, so this cannot refuse.
+        if !self.spectrum.process(&self.snapshot, &mut self.amplitudes) {
+            return;
         }
+        for (f, stage) in self.covariances.iter_mut().enumerate() {
+            stage.add_snapshot(&self.amplitudes[f * sensors..(f + 1) * sensors]);
+        }
+    }
+
+    fn finish_window(&mut self, out: &mut Vec<Bearing>) {
+        let upd = self.update_samples;
         self.stats.updates += 1;
         // The window centre (CONVENTIONS section 3).
         let timestamp_ns = self
@@ -421,6 +435,20 @@ impl BearingProcessor {
             }
         }
     }
+}
+
+/// Whether every sample is finite, without an early exit so that the check vectorises
+/// (a search that stops at the first bad sample runs one sample at a time, and this runs
+/// on every sample of every frame).
+fn all_finite(samples: &[f32]) -> bool {
+    const EXPONENT: u32 = 0x7f80_0000;
+    let chunks = samples.chunks_exact(16);
+    let tail = chunks.remainder().iter().all(|s| s.is_finite());
+    tail && chunks.fold(true, |ok, c| {
+        ok & c
+            .iter()
+            .fold(true, |ok, s| ok & (s.to_bits() & EXPONENT != EXPONENT))
+    })
 }
 
 #[cfg(test)]

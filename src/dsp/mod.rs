@@ -4,6 +4,8 @@
 //! scan ([`music`]).
 
 pub mod covariance;
+pub mod eigen;
+pub mod kernels;
 pub mod music;
 pub mod spectrum;
 

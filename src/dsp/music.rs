@@ -2,8 +2,10 @@
 //! coarse scan of the pseudospectrum over xi in [-1, 1], golden-section refinement of
 //! the highest peak (paper section 3, Stoica & Nehorai).
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 
+use super::eigen::{EigenError, HermitianEigen};
+use super::kernels::accumulate_conj_product;
 use super::{steering_vector, C64};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -42,8 +44,8 @@ pub struct MusicEstimate {
 }
 
 /// The MUSIC scanner of one frequency, built once: the coarse grid's steering vectors are
-/// precomputed and every buffer sized, so that an update allocates only inside nalgebra's
-/// eigendecomposition.
+/// precomputed and every buffer sized (the eigendecomposition's too), so that an update
+/// allocates nothing.
 pub struct MusicScanner {
     size: usize,
     sources: usize,
@@ -53,14 +55,21 @@ pub struct MusicScanner {
     refine_tolerance: f64,
     /// Coarse grid over [-1, 1], both ends included.
     grid: Vec<f64>,
-    /// Column g: the steering vector of size `size` at grid[g].
-    grid_steering: DMatrix<C64>,
+    /// The grid's steering vectors split by sensor: element m of grid point g's vector is
+    /// grid_re[m * G + g] + j grid_im[m * G + g], so the scan runs along g (vectorised).
+    grid_re: Vec<f64>,
+    grid_im: Vec<f64>,
+    /// a^H a per grid point.
+    grid_norm2: Vec<f64>,
+    /// e_s^H a(xi_g) for the signal vector being projected, real and imaginary parts.
+    projection_re: Vec<f64>,
+    projection_im: Vec<f64>,
     /// Pseudospectrum over the grid, and a copy for the median.
     scan: Vec<f64>,
     scan_sorted: Vec<f64>,
     /// Eigenvectors of the `sources` largest eigenvalues, as columns.
     signal: DMatrix<C64>,
-    order: Vec<usize>,
+    eigen: HermitianEigen,
     trial: Vec<C64>,
 }
 
@@ -99,16 +108,17 @@ impl MusicScanner {
         let grid: Vec<f64> = (0..=intervals)
             .map(|g| (-1.0 + 2.0 * g as f64 / intervals as f64).clamp(-1.0, 1.0))
             .collect();
-        let mut grid_steering = DMatrix::zeros(size, grid.len());
+        let points = grid.len();
+        let (mut grid_re, mut grid_im) = (vec![0.0; size * points], vec![0.0; size * points]);
+        let mut grid_norm2 = vec![0.0; points];
+        let mut a = vec![C64::new(0.0, 0.0); size];
         for (g, &xi) in grid.iter().enumerate() {
-            let mut column = grid_steering.column_mut(g);
-            steering_vector(
-                xi,
-                frequency_hz,
-                spacing_m,
-                sound_speed_mps,
-                column.as_mut_slice(),
-            );
+            steering_vector(xi, frequency_hz, spacing_m, sound_speed_mps, &mut a);
+            for (m, am) in a.iter().enumerate() {
+                grid_re[m * points + g] = am.re;
+                grid_im[m * points + g] = am.im;
+            }
+            grid_norm2[g] = a.iter().map(|x| x.norm_sqr()).sum();
         }
         Ok(MusicScanner {
             size,
@@ -117,12 +127,16 @@ impl MusicScanner {
             spacing_m,
             sound_speed_mps,
             refine_tolerance,
-            scan: vec![0.0; grid.len()],
-            scan_sorted: vec![0.0; grid.len()],
+            scan: vec![0.0; points],
+            scan_sorted: vec![0.0; points],
             grid,
-            grid_steering,
+            grid_re,
+            grid_im,
+            grid_norm2,
+            projection_re: vec![0.0; points],
+            projection_im: vec![0.0; points],
             signal: DMatrix::zeros(size, sources),
-            order: (0..size).collect(),
+            eigen: HermitianEigen::new(size),
             trial: vec![C64::new(0.0, 0.0); size],
         })
     }
@@ -159,39 +173,59 @@ impl MusicScanner {
         {
             return Err(MusicError::NonFinite);
         }
-        // nalgebra consumes its input and allocates its workspace: accepted for now.
-        let eigen = SymmetricEigen::try_new(covariance.clone(), f64::EPSILON, 100 * k * k)
-            .ok_or(MusicError::NoConvergence)?;
-        // The eigenvalues come back unsorted: order them largest first.
-        let values = &eigen.eigenvalues;
-        for (i, o) in self.order.iter_mut().enumerate() {
-            *o = i;
-        }
-        self.order
-            .sort_unstable_by(|&a, &b| values[b].total_cmp(&values[a]));
-        let largest = values[self.order[0]];
+        self.eigen
+            .decompose(covariance, self.sources)
+            .map_err(|e| match e {
+                EigenError::NonFinite => MusicError::NonFinite,
+                _ => MusicError::NoConvergence,
+            })?;
+        let values = self.eigen.values();
+        let largest = values[0];
         if !(largest > 0.0) {
             return Err(MusicError::Degenerate);
         }
-        for (s, &i) in self.order[..self.sources].iter().enumerate() {
-            self.signal
-                .column_mut(s)
-                .copy_from(&eigen.eigenvectors.column(i));
+        for s in 0..self.sources {
+            if let Some(v) = self.eigen.vector(s) {
+                self.signal.column_mut(s).copy_from_slice(v);
+            }
         }
-        let noise_mean = self.order[self.sources..]
-            .iter()
-            .map(|&i| values[i])
-            .sum::<f64>()
-            / (k - self.sources) as f64;
+        let noise_mean = values[self.sources..].iter().sum::<f64>() / (k - self.sources) as f64;
         // Noise eigenvalues of a rank-deficient matrix may round to <= 0.
         let noise_floor = noise_mean.max(largest * f64::EPSILON);
         let eigen_ratio_db = 10.0 * (largest / noise_floor).log10();
 
+        // ||Es^H a||^2 over the grid, one signal vector and one sensor at a time.
+        let points = self.grid.len();
+        self.scan.fill(0.0);
+        for s in 0..self.sources {
+            self.projection_re.fill(0.0);
+            self.projection_im.fill(0.0);
+            for m in 0..k {
+                let e = self.signal[(m, s)];
+                accumulate_conj_product(
+                    e.re,
+                    e.im,
+                    &self.grid_re[m * points..(m + 1) * points],
+                    &self.grid_im[m * points..(m + 1) * points],
+                    &mut self.projection_re,
+                    &mut self.projection_im,
+                );
+            }
+            for ((p, re), im) in self
+                .scan
+                .iter_mut()
+                .zip(&self.projection_re)
+                .zip(&self.projection_im)
+            {
+                *p += re * re + im * im;
+            }
+        }
+        for (p, &norm2) in self.scan.iter_mut().zip(&self.grid_norm2) {
+            // Guarded against a denominator that rounds to <= 0 at an exact peak.
+            *p = 1.0 / (norm2 - *p).max(norm2 * 1e-15);
+        }
         let mut best = 0;
-        for g in 0..self.grid.len() {
-            let a = self.grid_steering.column(g);
-            let p = pseudospectrum(&self.signal, a.as_slice());
-            self.scan[g] = p;
+        for (g, &p) in self.scan.iter().enumerate() {
             if p > self.scan[best] {
                 best = g;
             }
@@ -215,13 +249,16 @@ impl MusicScanner {
     /// P at `xi` with the steering vector computed exactly there, at the configured
     /// frequency.
     fn pseudospectrum_at(&mut self, xi: f64) -> f64 {
-        steering_vector(
-            xi,
-            self.frequency_hz,
-            self.spacing_m,
-            self.sound_speed_mps,
-            &mut self.trial,
-        );
+        // a_m = step^m by repeated multiplication: one sincos instead of one per sensor;
+        // the rounding grows to ~size ulps, far below the refine tolerance.
+        let phase = 2.0 * std::f64::consts::PI * self.frequency_hz * self.spacing_m * xi
+            / self.sound_speed_mps;
+        let step = C64::from_polar(1.0, phase);
+        let mut a = C64::new(1.0, 0.0);
+        for x in self.trial.iter_mut() {
+            *x = a;
+            a *= step;
+        }
         pseudospectrum(&self.signal, &self.trial)
     }
 

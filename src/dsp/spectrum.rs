@@ -1,11 +1,18 @@
-//! Snapshot spectra: one Hann-windowed, zero-padded real FFT per sensor and snapshot,
-//! read at the bin nearest each configured frequency (CONVENTIONS section 2:
+//! Snapshot spectra: per sensor and snapshot, the Hann-windowed, zero-padded DFT at the bin
+//! nearest each configured frequency (CONVENTIONS section 2:
 //! X[k] = sum_t x[t] exp(-j 2 pi k t / N), rustfft's forward sign).
+//!
+//! Two ways to the same numbers, chosen when the stage is built: a direct DFT of the few
+//! bins needed (tables of w[t] exp(-j 2 pi k t / N) per bin, two dot products per bin and
+//! sensor: snapshot_len * bins multiply-adds) or one real FFT per sensor
+//! (about fft_len * log2(fft_len) operations, whatever the number of bins). The paper's
+//! three tonals on a 1024-point snapshot cost a third of an FFT the direct way.
 
 use std::sync::Arc;
 
 use realfft::{RealFftPlanner, RealToComplex};
 
+use super::kernels::dft_rows;
 use super::C64;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -31,15 +38,48 @@ pub enum SpectrumError {
     },
 }
 
-/// The snapshot spectrum stage, built once: plans the FFT, computes the window and sizes
-/// every buffer, so that [`SnapshotSpectrum::process`] does not allocate.
-pub struct SnapshotSpectrum {
+/// How the bins are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpectrumMethod {
+    Direct,
+    Fft,
+}
+
+impl SpectrumMethod {
+    /// The cheaper method: direct while its snapshot_len * bins multiply-add pairs stay
+    /// below the FFT's ~fft_len * log2(fft_len) / 2 (measured crossover near 4 bins at
+    /// 1024 points; see benches/stages.rs).
+    pub fn cheaper(snapshot_len: usize, fft_len: usize, bins: usize) -> Self {
+        let log2 = (usize::BITS - fft_len.max(2).leading_zeros()) as usize;
+        if snapshot_len.saturating_mul(bins).saturating_mul(2) <= fft_len.saturating_mul(log2) {
+            SpectrumMethod::Direct
+        } else {
+            SpectrumMethod::Fft
+        }
+    }
+}
+
+/// The FFT path's plan and buffers.
+struct FftPath {
     fft: Arc<dyn RealToComplex<f64>>,
-    /// Periodic Hann window of `snapshot_len` samples: w[t] = (1 - cos(2 pi t / n)) / 2.
-    window: Vec<f64>,
     input: Vec<f64>,
     output: Vec<C64>,
     scratch: Vec<C64>,
+}
+
+/// The snapshot spectrum stage, built once: plans the FFT or tabulates the windowed DFT
+/// kernels and sizes every buffer, so that [`SnapshotSpectrum::process`] does not allocate.
+pub struct SnapshotSpectrum {
+    /// Periodic Hann window of `snapshot_len` samples: w[t] = (1 - cos(2 pi t / n)) / 2.
+    window: Vec<f64>,
+    fft_len: usize,
+    fft: Option<FftPath>,
+    /// Direct path: per bin, w[t] cos(2 pi k t / N) then -w[t] sin(2 pi k t / N), t in
+    /// 0..snapshot_len, bins in config order.
+    kernels: Vec<f64>,
+    /// Direct path: sensors x kernel rows of dot products.
+    sums: Vec<f64>,
     /// FFT bin read for each configured frequency, in config order.
     bins: Vec<usize>,
     sensors: usize,
@@ -47,13 +87,34 @@ pub struct SnapshotSpectrum {
 
 impl SnapshotSpectrum {
     /// A stage for snapshots of `snapshot_len` samples of each of `sensors` sensors,
-    /// zero-padded to `fft_len`, reading the bins nearest `frequencies_hz`.
+    /// zero-padded to `fft_len`, reading the bins nearest `frequencies_hz`, by the cheaper
+    /// method.
     pub fn new(
         snapshot_len: usize,
         fft_len: usize,
         sample_rate_hz: f64,
         frequencies_hz: &[f64],
         sensors: usize,
+    ) -> Result<Self, SpectrumError> {
+        let method = SpectrumMethod::cheaper(snapshot_len, fft_len, frequencies_hz.len());
+        Self::with_method(
+            snapshot_len,
+            fft_len,
+            sample_rate_hz,
+            frequencies_hz,
+            sensors,
+            method,
+        )
+    }
+
+    /// As [`new`](Self::new), by `method`.
+    pub fn with_method(
+        snapshot_len: usize,
+        fft_len: usize,
+        sample_rate_hz: f64,
+        frequencies_hz: &[f64],
+        sensors: usize,
+        method: SpectrumMethod,
     ) -> Result<Self, SpectrumError> {
         if snapshot_len < 4 {
             return Err(SpectrumError::SnapshotTooShort { snapshot_len });
@@ -88,21 +149,57 @@ impl SnapshotSpectrum {
             }
             bins.push(bin);
         }
-        let fft = RealFftPlanner::<f64>::new().plan_fft_forward(fft_len);
-        let window = (0..snapshot_len)
+        let window: Vec<f64> = (0..snapshot_len)
             .map(|t| {
                 0.5 * (1.0 - (2.0 * std::f64::consts::PI * t as f64 / snapshot_len as f64).cos())
             })
             .collect();
+        let mut kernels = Vec::new();
+        let mut fft = None;
+        match method {
+            SpectrumMethod::Direct => {
+                kernels.reserve_exact(2 * snapshot_len * bins.len());
+                for &bin in &bins {
+                    // The phase from k t mod N in integers: no rounding grows with t.
+                    let phase = |t: usize| {
+                        -2.0 * std::f64::consts::PI * ((bin * t) % fft_len) as f64 / fft_len as f64
+                    };
+                    kernels.extend((0..snapshot_len).map(|t| window[t] * phase(t).cos()));
+                    kernels.extend((0..snapshot_len).map(|t| window[t] * phase(t).sin()));
+                }
+            }
+            SpectrumMethod::Fft => {
+                let plan = RealFftPlanner::<f64>::new().plan_fft_forward(fft_len);
+                fft = Some(FftPath {
+                    input: plan.make_input_vec(),
+                    output: plan.make_output_vec(),
+                    scratch: plan.make_scratch_vec(),
+                    fft: plan,
+                });
+            }
+        }
         Ok(SnapshotSpectrum {
-            input: fft.make_input_vec(),
-            output: fft.make_output_vec(),
-            scratch: fft.make_scratch_vec(),
-            fft,
             window,
+            fft_len,
+            fft,
+            sums: if kernels.is_empty() {
+                Vec::new()
+            } else {
+                vec![0.0; sensors * 2 * bins.len()]
+            },
+            kernels,
             bins,
             sensors,
         })
+    }
+
+    /// The method chosen.
+    pub fn method(&self) -> SpectrumMethod {
+        if self.fft.is_some() {
+            SpectrumMethod::Fft
+        } else {
+            SpectrumMethod::Direct
+        }
     }
 
     /// Samples per sensor in one snapshot.
@@ -110,9 +207,9 @@ impl SnapshotSpectrum {
         self.window.len()
     }
 
-    /// The FFT length.
+    /// The FFT length (the DFT length of the direct path).
     pub fn fft_len(&self) -> usize {
-        self.input.len()
+        self.fft_len
     }
 
     /// The bin read for each configured frequency, in config order.
@@ -132,29 +229,39 @@ impl SnapshotSpectrum {
     ///
     /// Returns false, writing nothing, when the slice lengths are not
     /// `sensors * snapshot_len` and `frequencies * sensors`.
-    pub fn process(&mut self, snapshot: &[f64], out: &mut [C64]) -> bool {
+    pub fn process(&mut self, snapshot: &[f32], out: &mut [C64]) -> bool {
         let n = self.window.len();
         let sensors = self.sensors;
         if snapshot.len() != sensors * n || out.len() != self.bins.len() * sensors {
             return false;
         }
-        for (m, samples) in snapshot.chunks_exact(n).enumerate() {
-            let (head, tail) = self.input.split_at_mut(n);
-            for ((x, &s), &w) in head.iter_mut().zip(samples).zip(&self.window) {
-                *x = s * w;
+        if let Some(path) = self.fft.as_mut() {
+            for (m, samples) in snapshot.chunks_exact(n).enumerate() {
+                let (head, tail) = path.input.split_at_mut(n);
+                for ((x, &s), &w) in head.iter_mut().zip(samples).zip(&self.window) {
+                    *x = f64::from(s) * w;
+                }
+                // The FFT uses its input as scratch: the zero padding is rewritten each time.
+                tail.fill(0.0);
+                if path
+                    .fft
+                    .process_with_scratch(&mut path.input, &mut path.output, &mut path.scratch)
+                    .is_err()
+                {
+                    // Unreachable: every buffer was made by the plan itself.
+                    return false;
+                }
+                for (f, &bin) in self.bins.iter().enumerate() {
+                    out[f * sensors + m] = path.output[bin];
+                }
             }
-            // The FFT uses its input as scratch: the zero padding is rewritten each time.
-            tail.fill(0.0);
-            if self
-                .fft
-                .process_with_scratch(&mut self.input, &mut self.output, &mut self.scratch)
-                .is_err()
-            {
-                // Unreachable: every buffer was made by the plan itself.
-                return false;
-            }
-            for (f, &bin) in self.bins.iter().enumerate() {
-                out[f * sensors + m] = self.output[bin];
+        } else {
+            dft_rows(snapshot, &self.kernels, n, &mut self.sums);
+            let rows = 2 * self.bins.len();
+            for (m, sums) in self.sums.chunks_exact(rows).enumerate() {
+                for (f, part) in sums.chunks_exact(2).enumerate() {
+                    out[f * sensors + m] = C64::new(part[0], part[1]);
+                }
             }
         }
         true
@@ -167,10 +274,11 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     /// The windowed DFT at bin k written out: sum_t w[t] x[t] exp(-j 2 pi k t / N).
-    fn naive_dft_bin(x: &[f64], fft_len: usize, bin: usize) -> C64 {
+    fn naive_dft_bin(x: &[f32], fft_len: usize, bin: usize) -> C64 {
         let n = x.len();
         let mut sum = C64::new(0.0, 0.0);
         for (t, &v) in x.iter().enumerate() {
+            let v = f64::from(v);
             let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n as f64).cos();
             let phase = -2.0 * std::f64::consts::PI * (bin * t) as f64 / fft_len as f64;
             sum += C64::from_polar(w * v, phase);
@@ -183,47 +291,69 @@ mod tests {
         let (snap, fft_len, fs, sensors) = (300, 512, 4096.0, 3);
         // 444 Hz -> bin 55.5 -> 56; 1000 Hz -> 125; 7.9 Hz -> 0.99 -> 1.
         let freqs = [444.0, 1000.0, 7.9];
-        let mut stage = SnapshotSpectrum::new(snap, fft_len, fs, &freqs, sensors).unwrap();
-        assert_eq!(stage.bins(), &[56, 125, 1]);
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        let snapshot: Vec<f64> = (0..snap * sensors)
-            .map(|_| rng.random::<f64>() - 0.5)
-            .collect();
-        let mut out = vec![C64::new(0.0, 0.0); freqs.len() * sensors];
-        assert!(stage.process(&snapshot, &mut out));
-        for (f, &bin) in [56usize, 125, 1].iter().enumerate() {
-            for m in 0..sensors {
-                let reference = naive_dft_bin(&snapshot[m * snap..(m + 1) * snap], fft_len, bin);
-                let got = out[f * sensors + m];
-                assert!(
-                    (got - reference).norm() < 1e-10 * (1.0 + reference.norm()),
-                    "f {f} m {m}: {got} vs {reference}"
-                );
+        for method in [SpectrumMethod::Direct, SpectrumMethod::Fft] {
+            let mut stage =
+                SnapshotSpectrum::with_method(snap, fft_len, fs, &freqs, sensors, method).unwrap();
+            assert_eq!(stage.method(), method);
+            assert_eq!(stage.bins(), &[56, 125, 1]);
+            let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+            let snapshot: Vec<f32> = (0..snap * sensors)
+                .map(|_| rng.random::<f32>() - 0.5)
+                .collect();
+            let mut out = vec![C64::new(0.0, 0.0); freqs.len() * sensors];
+            assert!(stage.process(&snapshot, &mut out));
+            for (f, &bin) in [56usize, 125, 1].iter().enumerate() {
+                for m in 0..sensors {
+                    let reference =
+                        naive_dft_bin(&snapshot[m * snap..(m + 1) * snap], fft_len, bin);
+                    let got = out[f * sensors + m];
+                    assert!(
+                        (got - reference).norm() < 1e-10 * (1.0 + reference.norm()),
+                        "f {f} m {m}: {got} vs {reference}"
+                    );
+                }
             }
+            // A second snapshot through the same buffers gives the same answer again.
+            let mut again = vec![C64::new(0.0, 0.0); out.len()];
+            assert!(stage.process(&snapshot, &mut again));
+            assert_eq!(out, again);
         }
-        // A second snapshot through the same buffers gives the same answer again.
-        let mut again = vec![C64::new(0.0, 0.0); out.len()];
-        assert!(stage.process(&snapshot, &mut again));
-        assert_eq!(out, again);
+    }
+
+    #[test]
+    fn few_bins_go_direct_many_bins_go_through_the_fft() {
+        assert_eq!(
+            SpectrumMethod::cheaper(1024, 1024, 3),
+            SpectrumMethod::Direct
+        );
+        assert_eq!(SpectrumMethod::cheaper(1024, 1024, 16), SpectrumMethod::Fft);
+        let stage = SnapshotSpectrum::new(1024, 1024, 8192.0, &[444.0, 666.0, 702.0], 23);
+        assert_eq!(stage.unwrap().method(), SpectrumMethod::Direct);
     }
 
     #[test]
     fn tone_phase_follows_the_forward_sign() {
         // x[t] = cos(2 pi k0 t / N + phi) on an exact bin: X[k0] = (sum w / 2) exp(+j phi).
         let (n, k0, phi) = (256usize, 20usize, 0.7);
-        let mut stage = SnapshotSpectrum::new(n, n, n as f64, &[k0 as f64], 1).unwrap();
-        let x: Vec<f64> = (0..n)
-            .map(|t| (2.0 * std::f64::consts::PI * (k0 * t) as f64 / n as f64 + phi).cos())
-            .collect();
-        let mut out = [C64::new(0.0, 0.0)];
-        assert!(stage.process(&x, &mut out));
-        // Periodic Hann sums to n / 2.
-        let expected = C64::from_polar(n as f64 / 4.0, phi);
-        assert!(
-            (out[0] - expected).norm() < 1e-9,
-            "{} vs {expected}",
-            out[0]
-        );
+        for method in [SpectrumMethod::Direct, SpectrumMethod::Fft] {
+            let mut stage =
+                SnapshotSpectrum::with_method(n, n, n as f64, &[k0 as f64], 1, method).unwrap();
+            let x: Vec<f32> = (0..n)
+                .map(|t| {
+                    (2.0 * std::f64::consts::PI * (k0 * t) as f64 / n as f64 + phi).cos() as f32
+                })
+                .collect();
+            let mut out = [C64::new(0.0, 0.0)];
+            assert!(stage.process(&x, &mut out));
+            // Periodic Hann sums to n / 2.
+            let expected = C64::from_polar(n as f64 / 4.0, phi);
+            // The f32 samples carry up to 6e-8 rounding each: ~1e-6 on |X| = 64.
+            assert!(
+                (out[0] - expected).norm() < 1e-5,
+                "{} vs {expected}",
+                out[0]
+            );
+        }
     }
 
     #[test]

@@ -47,7 +47,12 @@ impl CellSums {
     /// Adds one pair: fix at (x, y), bearing already divided by eta (|xi_prime| <= 1) and the
     /// side eps (+1 right of n, -1 left).
     pub fn add(&mut self, x: f64, y: f64, xi_prime: f64, eps: f64) {
-        let r = x.hypot(y);
+        self.add_with_range(x, y, x.hypot(y), xi_prime, eps);
+    }
+
+    /// [`add`](Self::add) with r = hypot(x, y) already computed (a surface row adds one pair
+    /// to every eta cell: the range is the same for all).
+    fn add_with_range(&mut self, x: f64, y: f64, r: f64, xi_prime: f64, eps: f64) {
         // |xi_prime| <= 1 is the caller's job; the max only guards rounding at exactly 1.
         let tau = eps * (1.0 - xi_prime * xi_prime).max(0.0).sqrt();
         self.pairs += 1;
@@ -75,15 +80,43 @@ impl CellSums {
         eps: f64,
         bearing_origin_m: f64,
     ) {
+        self.add_at_eta_with_range(x, y, x.hypot(y), xi, eta, eps, bearing_origin_m);
+    }
+
+    /// [`add_at_eta_from`](Self::add_at_eta_from) with r = hypot(x, y) given.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn add_at_eta_with_range(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        xi: f64,
+        eta: f64,
+        eps: f64,
+        bearing_origin_m: f64,
+    ) {
         let xi_prime = xi / eta;
         if xi_prime.abs() > 1.0 {
             self.excluded += 1;
             return;
         }
-        match refer_to_origin(xi_prime, x.hypot(y), bearing_origin_m) {
-            Some(xi_origin) => self.add(x, y, xi_origin, eps),
+        match refer_to_origin(xi_prime, r, bearing_origin_m) {
+            Some(xi_origin) => self.add_with_range(x, y, r, xi_origin, eps),
             None => self.excluded += 1,
         }
+    }
+
+    /// Delta of [`solve`](Self::solve) alone (no angles): what the best-cell search needs.
+    pub fn delta(&self) -> Option<f64> {
+        if self.pairs == 0 {
+            return None;
+        }
+        let k = self.pairs as f64;
+        let (r, c) = (self.sum_r2 / k, (self.sum_a / k).hypot(self.sum_b / k));
+        if !(r > 0.0 && c > 0.0) {
+            return None;
+        }
+        Some((2.0 * (1.0 - c / r)).max(0.0).sqrt())
     }
 
     /// The fit, or None without pairs or when the sums give no direction (R = 0 or C = 0).

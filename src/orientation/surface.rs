@@ -56,12 +56,13 @@ impl DeltaSurface {
             return;
         };
         let mut best: Option<(usize, f64)> = None;
+        let r = x.hypot(y);
         for (j, (cell, &eta)) in row.iter_mut().zip(&self.etas).enumerate() {
-            cell.add_at_eta_from(x, y, xi, eta, eps, self.bearing_origin_m);
+            cell.add_at_eta_with_range(x, y, r, xi, eta, eps, self.bearing_origin_m);
             if cell.pairs >= 2 {
-                if let Some(sol) = cell.solve() {
-                    if best.is_none_or(|(_, d)| sol.delta < d) {
-                        best = Some((j, sol.delta));
+                if let Some(delta) = cell.delta() {
+                    if best.is_none_or(|(_, d)| delta < d) {
+                        best = Some((j, delta));
                     }
                 }
             }

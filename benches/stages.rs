@@ -1,0 +1,152 @@
+//! The bearing chain stage by stage, and whole, on the reference workload: 64
+//! channels at 8192 Hz, 2 s updates, a 23-sensor subarray, rank-5 smoothing with
+//! forward-backward averaging, three frequencies (444, 666, 702 Hz). Inputs are seeded, so
+//! every run measures the same numbers. Sizes are in the benchmark names.
+//!
+//! `cargo bench --bench stages`; the README's Performance section quotes the results.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use rand::{RngExt, SeedableRng};
+use sonorient::bearing::BearingProcessor;
+use sonorient::config::Config;
+use sonorient::dsp::covariance::CovarianceStage;
+use sonorient::dsp::eigen::HermitianEigen;
+use sonorient::dsp::music::MusicScanner;
+use sonorient::dsp::spectrum::{SnapshotSpectrum, SpectrumMethod};
+use sonorient::dsp::C64;
+use sonorient::frame::FrameView;
+
+const FS: f64 = 8192.0;
+const CHANNELS: usize = 64;
+const FREQUENCIES: [f64; 3] = [444.0, 666.0, 702.0];
+
+/// The reference config: the shipped defaults (M = 23, L = 5, fb, lambda = 0.4, three
+/// frequencies, 2 s updates, 0.125 s snapshots) on a 64-channel array.
+fn reference_config() -> Config {
+    let mut config = Config::default();
+    config.array.channels = CHANNELS;
+    config
+}
+
+/// `samples` per channel of `channels`, channel-major: the three tonals as a plane wave
+/// from xi = 0.3 plus seeded white noise, as f32 like the wire.
+fn frames(channels: usize, samples: usize, seed: u64) -> Vec<f32> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut out = vec![0f32; channels * samples];
+    for c in 0..channels {
+        let lead = c as f64 * 0.3 / 1480.0;
+        for s in 0..samples {
+            let t = s as f64 / FS + lead;
+            let tones: f64 = FREQUENCIES
+                .iter()
+                .map(|f| (2.0 * std::f64::consts::PI * f * t).cos())
+                .sum();
+            out[c * samples + s] = (0.1 * tones + rng.random::<f64>() - 0.5) as f32;
+        }
+    }
+    out
+}
+
+fn spectrum(c: &mut Criterion) {
+    let mut group = c.benchmark_group("spectrum_snapshot");
+    let (snap, sensors) = (1024, 23);
+    let data = frames(sensors, snap, 1);
+    for bins in [3usize, 8, 16] {
+        let freqs: Vec<f64> = (0..bins).map(|i| 400.0 + 40.0 * i as f64).collect();
+        for method in [SpectrumMethod::Direct, SpectrumMethod::Fft] {
+            let mut stage =
+                SnapshotSpectrum::with_method(snap, snap, FS, &freqs, sensors, method).unwrap();
+            let mut out = vec![C64::new(0.0, 0.0); bins * sensors];
+            let name = format!("{method:?}/23ch_1024pt_{bins}bins");
+            group.bench_function(BenchmarkId::from_parameter(name), |b| {
+                b.iter(|| assert!(stage.process(&data, &mut out)))
+            });
+        }
+    }
+    group.finish();
+}
+
+/// One update's covariance work for one frequency: 16 snapshots of 23 sensors into the
+/// sample covariance, remembering factor, forward-backward and rank-5 smoothing to 19 x 19.
+fn covariance(c: &mut Criterion) {
+    let mut stage = CovarianceStage::new(23, 0.4, 5, true).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(2);
+    let snapshots: Vec<C64> = (0..16 * 23)
+        .map(|_| C64::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5))
+        .collect();
+    c.bench_function("covariance_update/23ch_16snap_fb_L5", |b| {
+        b.iter(|| {
+            for x in snapshots.chunks_exact(23) {
+                stage.add_snapshot(x);
+            }
+            assert!(stage.finish_update());
+        })
+    });
+}
+
+/// A smoothed 19 x 19 covariance of a plane wave in noise, as the MUSIC stage sees it.
+fn smoothed_covariance() -> nalgebra::DMatrix<C64> {
+    let mut stage = CovarianceStage::new(23, 0.4, 5, true).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let mut a = vec![C64::new(0.0, 0.0); 23];
+    sonorient::dsp::steering_vector(0.3, 444.0, 1.0, 1480.0, &mut a);
+    let mut x = vec![C64::new(0.0, 0.0); 23];
+    for _ in 0..16 {
+        let s = C64::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * 4.0;
+        for (xi, ai) in x.iter_mut().zip(&a) {
+            *xi = ai * s + C64::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
+        }
+        stage.add_snapshot(&x);
+    }
+    assert!(stage.finish_update());
+    stage.smoothed().clone()
+}
+
+/// Per frequency: the eigendecomposition alone, then eigendecomposition plus the
+/// 1001-point scan and refinement (the whole MUSIC estimate).
+fn music(c: &mut Criterion) {
+    let r = smoothed_covariance();
+    let mut eigen = HermitianEigen::new(19);
+    c.bench_function("eigen/19x19_hermitian_1vector", |b| {
+        b.iter(|| eigen.decompose(&r, 1).unwrap())
+    });
+    let mut scanner = MusicScanner::new(19, 1, 444.0, 1.0, 1480.0, 0.002, 1e-6).unwrap();
+    c.bench_function("music_estimate/19x19_1001pt_scan", |b| {
+        b.iter(|| scanner.estimate(&r).unwrap())
+    });
+}
+
+/// Frames to bearings: one 2 s update window per iteration, as one frame.
+fn whole_update(c: &mut Criterion) {
+    let mut group = c.benchmark_group("whole_update");
+    for (channels, fs) in [(CHANNELS, FS), (32, 4096.0), (32, 48000.0)] {
+        let mut config = reference_config();
+        config.array.channels = channels;
+        let mut processor = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
+        let samples = processor.update_samples();
+        let data = frames(channels, samples, 4);
+        let mut out = Vec::with_capacity(8);
+        let mut t = 0i64;
+        group.throughput(Throughput::Bytes((data.len() * 4) as u64));
+        let name = format!("{channels}ch_{fs}Hz_2s_M23_L5_3freq");
+        group.bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| {
+                out.clear();
+                let frame = FrameView {
+                    timestamp_ns: t,
+                    sample_rate_hz: fs,
+                    channels,
+                    samples_per_channel: samples,
+                    samples: &data,
+                };
+                processor.process(&frame, &mut out).unwrap();
+                t += 2_000_000_000;
+                assert_eq!(out.len(), 3);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, spectrum, covariance, music, whole_update);
+criterion_main!(benches);

@@ -1,0 +1,219 @@
+//! The two inner loops the bearing chain spends its time in, written so the compiler can
+//! vectorise them (independent partial sums, no loop-carried reduction), and compiled
+//! twice on x86-64: once for the baseline target, once with AVX2 and FMA, chosen at run
+//! time. The FMA build rounds differently in the last bits (a fused multiply-add rounds
+//! once); on one machine the choice never changes, so results stay reproducible there.
+
+/// out[m][r] = sum_t x[m][t] kernel[r][t] for every sensor row m of `x` and kernel row r:
+/// the windowed DFT bins of a snapshot, `x` sensor-major with rows of `n` samples,
+/// `kernels` with rows of `n`, `out` row-major (sensors x kernel rows). Rows are taken
+/// two sensors by up to six kernels at a time, so each loaded sample and kernel value
+/// feeds several multiply-adds (the loop is bound by arithmetic, not loads).
+pub fn dft_rows(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features the function is compiled for.
+        return unsafe { dft_rows_avx2_fma(x, kernels, n, out) };
+    }
+    dft_rows_body::<false>(x, kernels, n, out)
+}
+
+/// For every g: re[g] += cr ar[g] + ci ai[g] and im[g] += cr ai[g] - ci ar[g], i.e. the
+/// real and imaginary parts of (cr - j ci) (ar[g] + j ai[g]) accumulated over calls.
+pub fn accumulate_conj_product(
+    cr: f64,
+    ci: f64,
+    ar: &[f64],
+    ai: &[f64],
+    re: &mut [f64],
+    im: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features the function is compiled for.
+        return unsafe { accumulate_avx2_fma(cr, ci, ar, ai, re, im) };
+    }
+    accumulate_body::<false>(cr, ci, ar, ai, re, im)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dft_rows_avx2_fma(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
+    dft_rows_body::<true>(x, kernels, n, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn accumulate_avx2_fma(
+    cr: f64,
+    ci: f64,
+    ar: &[f64],
+    ai: &[f64],
+    re: &mut [f64],
+    im: &mut [f64],
+) {
+    accumulate_body::<true>(cr, ci, ar, ai, re, im)
+}
+
+/// x y + acc, fused where the build has FMA (`mul_add` without hardware FMA would call a
+/// slow library routine).
+#[inline(always)]
+fn madd<const FUSED: bool>(x: f64, y: f64, acc: f64) -> f64 {
+    if FUSED {
+        x.mul_add(y, acc)
+    } else {
+        x * y + acc
+    }
+}
+
+/// Sums `acc` pairwise in a fixed order: the same inputs always give the same bits.
+#[inline(always)]
+fn fold<const LANES: usize>(mut acc: [f64; LANES]) -> f64 {
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for i in 0..width {
+            acc[i] += acc[i + width];
+        }
+    }
+    acc[0]
+}
+
+#[inline(always)]
+fn dft_rows_body<const FUSED: bool>(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
+    if n == 0 {
+        return;
+    }
+    let (sensors, rows) = (x.len() / n, kernels.len() / n);
+    if out.len() < sensors * rows {
+        return;
+    }
+    let mut m = 0;
+    while m < sensors {
+        let s = if m + 2 <= sensors { 2 } else { 1 };
+        let mut r = 0;
+        while r < rows {
+            let k = (rows - r).min(6);
+            let xs = &x[m * n..(m + s) * n];
+            let ks = &kernels[r * n..(r + k) * n];
+            macro_rules! run {
+                ($s:literal, $k:literal) => {{
+                    let sums = block::<$s, $k, FUSED>(xs, ks, n);
+                    for i in 0..$s {
+                        out[(m + i) * rows + r..][..$k].copy_from_slice(&sums[i]);
+                    }
+                }};
+            }
+            match (s, k) {
+                (2, 6) => run!(2, 6),
+                (2, 5) => run!(2, 5),
+                (2, 4) => run!(2, 4),
+                (2, 3) => run!(2, 3),
+                (2, 2) => run!(2, 2),
+                (2, _) => run!(2, 1),
+                (_, 6) => run!(1, 6),
+                (_, 5) => run!(1, 5),
+                (_, 4) => run!(1, 4),
+                (_, 3) => run!(1, 3),
+                (_, 2) => run!(1, 2),
+                _ => run!(1, 1),
+            }
+            r += k;
+        }
+        m += s;
+    }
+}
+
+/// S sensor rows against K kernel rows, four samples per step in S x K independent
+/// 4-lane partial sums, then the remainder; every sum is folded in a fixed order.
+#[inline(always)]
+fn block<const S: usize, const K: usize, const FUSED: bool>(
+    x: &[f32],
+    k: &[f64],
+    n: usize,
+) -> [[f64; K]; S] {
+    const LANES: usize = 4;
+    let mut acc = [[[0.0f64; LANES]; K]; S];
+    let steps = n / LANES;
+    for step in 0..steps {
+        let t = step * LANES;
+        let mut xv = [[0.0f64; LANES]; S];
+        for (i, row) in xv.iter_mut().enumerate() {
+            let src = &x[i * n + t..i * n + t + LANES];
+            for l in 0..LANES {
+                row[l] = f64::from(src[l]);
+            }
+        }
+        for j in 0..K {
+            let kv = &k[j * n + t..j * n + t + LANES];
+            for i in 0..S {
+                for l in 0..LANES {
+                    acc[i][j][l] = madd::<FUSED>(xv[i][l], kv[l], acc[i][j][l]);
+                }
+            }
+        }
+    }
+    let mut sums = [[0.0f64; K]; S];
+    for i in 0..S {
+        for j in 0..K {
+            let mut tail = 0.0;
+            for t in steps * LANES..n {
+                tail = madd::<FUSED>(f64::from(x[i * n + t]), k[j * n + t], tail);
+            }
+            sums[i][j] = fold(acc[i][j]) + tail;
+        }
+    }
+    sums
+}
+
+#[inline(always)]
+fn accumulate_body<const FUSED: bool>(
+    cr: f64,
+    ci: f64,
+    ar: &[f64],
+    ai: &[f64],
+    re: &mut [f64],
+    im: &mut [f64],
+) {
+    for (((r, i), &x), &y) in re.iter_mut().zip(im.iter_mut()).zip(ar).zip(ai) {
+        *r = madd::<FUSED>(ci, y, madd::<FUSED>(cr, x, *r));
+        *i = madd::<FUSED>(-ci, x, madd::<FUSED>(cr, y, *i));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dft_rows_is_every_row_dot_every_kernel() {
+        for (sensors, rows, n) in [(1, 1, 3), (3, 6, 17), (5, 7, 64), (23, 6, 1024), (2, 13, 5)] {
+            let x: Vec<f32> = (0..sensors * n).map(|i| (i as f32 * 0.3).sin()).collect();
+            let k: Vec<f64> = (0..rows * n).map(|i| (i as f64 * 0.2).cos()).collect();
+            let mut out = vec![f64::NAN; sensors * rows];
+            dft_rows(&x, &k, n, &mut out);
+            for m in 0..sensors {
+                for r in 0..rows {
+                    let want: f64 = (0..n).map(|t| f64::from(x[m * n + t]) * k[r * n + t]).sum();
+                    let got = out[m * rows + r];
+                    assert!(
+                        (got - want).abs() < 1e-10,
+                        "{sensors}x{rows}x{n} m {m} r {r}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn accumulation_is_the_conjugate_product() {
+        let (ar, ai) = ([0.5, -1.0, 2.0], [0.25, 3.0, -0.5]);
+        let (mut re, mut im) = ([1.0; 3], [0.0; 3]);
+        let c = num_complex::Complex::new(0.7, -0.2);
+        accumulate_conj_product(c.re, c.im, &ar, &ai, &mut re, &mut im);
+        for g in 0..3 {
+            let want = c.conj() * num_complex::Complex::new(ar[g], ai[g]) + 1.0;
+            assert!((re[g] - want.re).abs() < 1e-15 && (im[g] - want.im).abs() < 1e-15);
+        }
+    }
+}
