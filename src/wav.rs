@@ -1,15 +1,15 @@
 //! WAV recordings read as channel-major frames (CONVENTIONS section 5).
 //!
-//! `hound` parses the fmt chunk and decodes the samples. The RIFF chunks are walked here
-//! first, because the data chunk's offset is needed to tell a truncated file at `open`,
-//! and because hound neither skips the pad byte after an odd-sized chunk nor skips a
-//! `fact` chunk longer than 4 bytes. Hound is then handed a rebuilt RIFF header (the
-//! original fmt chunk followed by the data chunk header) chained with the file positioned
-//! at the first data byte.
+//! The RIFF chunks are walked here, because the data chunk's offset is needed to tell a
+//! truncated file at `open`, and because hound neither skips the pad byte after an
+//! odd-sized chunk nor skips a `fact` chunk longer than 4 bytes. The samples are then read
+//! in whole blocks and decoded from little-endian bytes here too: hound's per-sample
+//! iterator ran at under 400 MB/s, a third of what replay on a 64-channel recording needs
+//! (issue 4: 500x real time). Writing stays with hound (the simulator, the recorder).
 
 use std::fmt;
 use std::fs::File;
-use std::io::{self, BufReader, Chain, Cursor, Read, Seek, SeekFrom};
+use std::io::{self, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 /// Longer fmt chunks than this are not a format hound reads (its largest is 40 bytes);
@@ -54,7 +54,7 @@ pub enum WavError {
         path: PathBuf,
         sample: u64,
         channel: usize,
-        source: hound::Error,
+        source: io::Error,
     },
 }
 
@@ -90,12 +90,14 @@ impl fmt::Display for WavFormat {
     }
 }
 
-type Source = Chain<Cursor<Vec<u8>>, BufReader<File>>;
-
 /// A WAV recording read as channel-major frames.
 pub struct WavFrames {
     path: PathBuf,
-    reader: hound::WavReader<Source>,
+    /// Positioned at the next undelivered data byte.
+    file: File,
+    /// One block's bytes, reused.
+    bytes: Vec<u8>,
+    block_align: usize,
     format: WavFormat,
     channels: usize,
     sample_rate_hz: f64,
@@ -176,13 +178,12 @@ impl WavFrames {
 
         file.seek(SeekFrom::Start(layout.data_offset))
             .map_err(io_err)?;
-        let header = rebuilt_header(&layout.fmt_chunk, layout.data_len);
-        let reader = hound::WavReader::new(Cursor::new(header).chain(BufReader::new(file)))
-            .map_err(|e| malformed(hound_reason(&e)))?;
 
         Ok(WavFrames {
             path: path.to_path_buf(),
-            reader,
+            file,
+            bytes: Vec::new(),
+            block_align: usize::from(fields.block_align),
             format,
             channels: usize::from(fields.channels),
             sample_rate_hz: f64::from(fields.sample_rate),
@@ -208,6 +209,18 @@ impl WavFrames {
         self.format
     }
 
+    /// The error for a read that stopped `got` bytes into the block (out cleared).
+    fn read_error(&self, got: usize, source: io::Error, out: &mut Vec<f32>) -> WavError {
+        out.clear();
+        let bytes_per_sample = self.block_align / self.channels.max(1);
+        WavError::Read {
+            path: self.path.clone(),
+            sample: self.position + (got / self.block_align) as u64,
+            channel: (got % self.block_align) / bytes_per_sample.max(1),
+            source,
+        }
+    }
+
     /// Reads up to `max_samples_per_channel` samples of every channel into `out`
     /// (cleared, then filled channel-major: sample s of channel c at c*n + s),
     /// returns n (0 at the end of data, or when 0 samples are asked for).
@@ -228,58 +241,75 @@ impl WavFrames {
             return Ok(0);
         }
         out.resize(n * self.channels, 0.0);
-
-        let channels = self.channels;
-        let filled = match self.format.encoding {
-            SampleEncoding::Pcm => {
-                // A power of two, so 16- and 24-bit values scale exactly.
-                let scale = 1.0 / (1u64 << (self.format.bits_per_sample - 1)) as f32;
-                let samples = self.reader.samples::<i32>();
-                deinterleave(samples, n, channels, out, |x| x as f32 * scale)
+        let need = n * self.block_align;
+        self.bytes.resize(need, 0);
+        let mut got = 0;
+        while got < need {
+            match self.file.read(&mut self.bytes[got..need]) {
+                Ok(0) => break,
+                Ok(k) => got += k,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(source) => return Err(self.read_error(got, source, out)),
             }
-            SampleEncoding::Float => {
-                let samples = self.reader.samples::<f32>();
-                deinterleave(samples, n, channels, out, |x| x)
+        }
+        if got < need {
+            // The file shrank after open: name the first sample missing.
+            let source = io::Error::new(io::ErrorKind::UnexpectedEof, "data ended early");
+            return Err(self.read_error(got, source, out));
+        }
+        let (channels, bytes) = (self.channels, &self.bytes[..need]);
+        match (self.format.encoding, self.format.bits_per_sample) {
+            (SampleEncoding::Float, _) => {
+                deinterleave::<4>(bytes, n, channels, out, |b| f32::from_le_bytes(b))
             }
-        };
-        if let Err((s, channel, source)) = filled {
-            out.clear();
-            return Err(WavError::Read {
-                path: self.path.clone(),
-                sample: self.position + s as u64,
-                channel,
-                source,
-            });
+            (SampleEncoding::Pcm, 16) => deinterleave::<2>(bytes, n, channels, out, |b| {
+                f32::from(i16::from_le_bytes(b)) * (1.0 / 32768.0)
+            }),
+            (SampleEncoding::Pcm, 24) => deinterleave::<3>(bytes, n, channels, out, |b| {
+                // Sign-extend from the top byte; 2^-23 is exact in f32.
+                let v = i32::from_le_bytes([0, b[0], b[1], b[2]]) >> 8;
+                v as f32 * (1.0 / 8_388_608.0)
+            }),
+            (SampleEncoding::Pcm, _) => deinterleave::<4>(bytes, n, channels, out, |b| {
+                i32::from_le_bytes(b) as f32 * (1.0 / 2_147_483_648.0)
+            }),
         }
         self.position += n as u64;
         Ok(n)
     }
 }
 
-/// Writes `n` interleaved frames from `samples` channel-major into `out` (length n*channels).
-/// On failure returns (frame index in this block, channel, error).
-fn deinterleave<S, I, F>(
-    mut samples: I,
+/// Writes `n` interleaved frames of `B`-byte samples channel-major into `out`
+/// (length n * channels). Sixteen frames at a time: each channel's 16 outputs fill whole
+/// cache lines, where a frame at a time would write `channels` lines n * 4 bytes apart
+/// (a multiple of 4 KiB for n = 1024, which all fall in the same cache set).
+fn deinterleave<const B: usize>(
+    bytes: &[u8],
     n: usize,
     channels: usize,
     out: &mut [f32],
-    convert: F,
-) -> Result<(), (usize, usize, hound::Error)>
-where
-    I: Iterator<Item = hound::Result<S>>,
-    F: Fn(S) -> f32,
-{
-    for s in 0..n {
+    convert: impl Fn([u8; B]) -> f32,
+) {
+    const FRAMES: usize = 16;
+    let stride = B * channels;
+    if bytes.len() < n * stride || out.len() < n * channels {
+        return;
+    }
+    let mut s0 = 0;
+    while s0 < n {
+        let count = FRAMES.min(n - s0);
+        let block = &bytes[s0 * stride..(s0 + count) * stride];
         for c in 0..channels {
-            match samples.next() {
-                Some(Ok(x)) => out[c * n + s] = convert(x),
-                Some(Err(e)) => return Err((s, c, e)),
-                // Cannot happen: n is bounded by the samples left in the data chunk.
-                None => return Err((s, c, hound::Error::FormatError("data ended early"))),
+            let dst = &mut out[c * n + s0..c * n + s0 + count];
+            for (k, d) in dst.iter_mut().enumerate() {
+                let at = k * stride + c * B;
+                let mut b = [0u8; B];
+                b.copy_from_slice(&block[at..at + B]);
+                *d = convert(b);
             }
         }
+        s0 += count;
     }
-    Ok(())
 }
 
 /// Walks the RIFF chunks up to the data chunk, skipping unknown ones (with pad bytes).
@@ -438,29 +468,6 @@ fn describe_format(f: &FmtFields) -> String {
         s += " (extensible)";
     }
     s
-}
-
-/// RIFF header, the fmt chunk as found and the data chunk header: what hound reads before
-/// the first data byte.
-fn rebuilt_header(fmt_chunk: &[u8], data_len: u32) -> Vec<u8> {
-    let fmt_len = fmt_chunk.len() as u32;
-    let riff_len = (4 + 8 + fmt_len + 8).saturating_add(data_len);
-    let mut h = Vec::with_capacity(28 + fmt_chunk.len());
-    h.extend_from_slice(b"RIFF");
-    h.extend_from_slice(&riff_len.to_le_bytes());
-    h.extend_from_slice(b"WAVEfmt ");
-    h.extend_from_slice(&fmt_len.to_le_bytes());
-    h.extend_from_slice(fmt_chunk);
-    h.extend_from_slice(b"data");
-    h.extend_from_slice(&data_len.to_le_bytes());
-    h
-}
-
-fn hound_reason(e: &hound::Error) -> String {
-    match e {
-        hound::Error::FormatError(reason) => (*reason).to_string(),
-        other => other.to_string(),
-    }
 }
 
 #[cfg(test)]
