@@ -1,7 +1,8 @@
-//! Cost of one pair in the orientation estimator: a fix meets its bearings and updates
-//! one lag row of the Delta(k, eta) surface (201 eta cells on the default grid; three
-//! surfaces with side = auto). The paper's incremental promise: O(grid cells) per pair,
-//! whatever the number of pairs already taken.
+//! Cost of one estimator update on the paper's grid (7 lags x 201 etas): per update
+//! period one bearing and one fix arrive (the paper's r_t <-> xi_(t+k) with a fix per
+//! update), completing one pair per lag, each updating its lag row of the Delta(k, eta)
+//! surface (three surfaces with side = auto). The paper's incremental promise: O(grid
+//! cells) per update, whatever the number of pairs already taken.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sonorient::bearing::Bearing;
@@ -12,7 +13,7 @@ use sonorient::track::LocalFix;
 const U_NS: i64 = 2_000_000_000;
 
 fn pair_update(c: &mut Criterion) {
-    let mut group = c.benchmark_group("orientation_pair");
+    let mut group = c.benchmark_group("estimator_update");
     for side in [Side::Right, Side::Auto] {
         let mut config = Config::default();
         config.bearing.frequencies_hz = vec![444.0];
@@ -21,7 +22,7 @@ fn pair_update(c: &mut Criterion) {
         let alpha = (-35.2f64).to_radians();
         let mut i: i64 = 0;
         group.bench_with_input(
-            BenchmarkId::from_parameter(format!("{side:?}")),
+            BenchmarkId::from_parameter(format!("paper_grid_7x201/{side:?}")),
             &side,
             |b, _| {
                 b.iter(|| {

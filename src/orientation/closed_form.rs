@@ -21,6 +21,34 @@ pub struct CellSums {
     pub sum_b: f64,
 }
 
+/// One pair as a surface row sees it: the same for every eta column.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RowPair {
+    pub x: f64,
+    pub y: f64,
+    pub xi: f64,
+    pub eps: f64,
+    /// hypot(x, y), its square and reciprocal.
+    pub r: f64,
+    pub r2: f64,
+    pub inv_r: f64,
+}
+
+impl RowPair {
+    pub fn new(x: f64, y: f64, xi: f64, eps: f64) -> Self {
+        let r = x.hypot(y);
+        RowPair {
+            x,
+            y,
+            xi,
+            eps,
+            r,
+            r2: r * r,
+            inv_r: 1.0 / r,
+        }
+    }
+}
+
 /// The fit of one cell (eqs. 9-13).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellSolution {
@@ -80,43 +108,54 @@ impl CellSums {
         eps: f64,
         bearing_origin_m: f64,
     ) {
-        self.add_at_eta_with_range(x, y, x.hypot(y), xi, eta, eps, bearing_origin_m);
-    }
-
-    /// [`add_at_eta_from`](Self::add_at_eta_from) with r = hypot(x, y) given.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn add_at_eta_with_range(
-        &mut self,
-        x: f64,
-        y: f64,
-        r: f64,
-        xi: f64,
-        eta: f64,
-        eps: f64,
-        bearing_origin_m: f64,
-    ) {
         let xi_prime = xi / eta;
         if xi_prime.abs() > 1.0 {
             self.excluded += 1;
             return;
         }
-        match refer_to_origin(xi_prime, r, bearing_origin_m) {
-            Some(xi_origin) => self.add_with_range(x, y, r, xi_origin, eps),
+        match refer_to_origin(xi_prime, x.hypot(y), bearing_origin_m) {
+            Some(xi_origin) => self.add(x, y, xi_origin, eps),
             None => self.excluded += 1,
         }
     }
 
-    /// Delta of [`solve`](Self::solve) alone (no angles): what the best-cell search needs.
-    pub fn delta(&self) -> Option<f64> {
-        if self.pairs == 0 {
+    /// [`add_at_eta_from`](Self::add_at_eta_from) for a surface row: the pair's geometry
+    /// is computed once for the row and `inv_eta` = 1 / eta per column.
+    pub(crate) fn add_row_pair(&mut self, pair: &RowPair, inv_eta: f64, bearing_origin_m: f64) {
+        let xi_prime = pair.xi * inv_eta;
+        if xi_prime.abs() > 1.0 {
+            self.excluded += 1;
+            return;
+        }
+        let xi_origin = if bearing_origin_m == 0.0 {
+            xi_prime
+        } else {
+            // refer_to_origin with the row's range and its reciprocal.
+            let s = bearing_origin_m;
+            let disc = pair.r2 - s * s * (1.0 - xi_prime * xi_prime);
+            if !(disc >= 0.0 && pair.r > 0.0) {
+                self.excluded += 1;
+                return;
+            }
+            let q = -s * xi_prime + disc.sqrt();
+            if q < 0.0 {
+                self.excluded += 1;
+                return;
+            }
+            ((s + q * xi_prime) * pair.inv_r).clamp(-1.0, 1.0)
+        };
+        self.add_with_range(pair.x, pair.y, pair.r, xi_origin, pair.eps);
+    }
+
+    /// C^2 / R^2 = (1 - Delta^2 / 2)^2 without the divisions by K (they cancel), the
+    /// square root or the angles: the best cell of a surface is the one where this is
+    /// largest. None where [`solve`](Self::solve) gives none.
+    pub fn fit_quality(&self) -> Option<f64> {
+        let c2 = self.sum_a * self.sum_a + self.sum_b * self.sum_b;
+        if self.pairs == 0 || !(self.sum_r2 > 0.0 && c2 > 0.0) {
             return None;
         }
-        let k = self.pairs as f64;
-        let (r, c) = (self.sum_r2 / k, (self.sum_a / k).hypot(self.sum_b / k));
-        if !(r > 0.0 && c > 0.0) {
-            return None;
-        }
-        Some((2.0 * (1.0 - c / r)).max(0.0).sqrt())
+        Some(c2 / (self.sum_r2 * self.sum_r2))
     }
 
     /// The fit, or None without pairs or when the sums give no direction (R = 0 or C = 0).

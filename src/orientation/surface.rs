@@ -1,7 +1,7 @@
 //! The Delta(k, eta) surface of one frequency (paper section 4, eq. 19): one `CellSums` per
 //! grid cell, updated row by row as pairs arrive, with the best cell kept current.
 
-use super::closed_form::{CellSolution, CellSums};
+use super::closed_form::{CellSolution, CellSums, RowPair};
 
 /// Cells of a lag x eta grid, row-major by lag (rows in `lags` order, columns in `etas`
 /// order, i.e. eta from eta_max down as in the paper).
@@ -9,10 +9,13 @@ use super::closed_form::{CellSolution, CellSums};
 pub struct DeltaSurface {
     lags: Vec<i64>,
     etas: Vec<f64>,
+    /// 1 / eta per column.
+    inv_etas: Vec<f64>,
     cells: Vec<CellSums>,
     /// Where along n, from the origin, the bearings were measured (0: at the origin).
     bearing_origin_m: f64,
-    /// Per lag row: the first eta column with the smallest Delta among cells with >= 2 pairs.
+    /// Per lag row: the first eta column with the smallest Delta (largest
+    /// [`CellSums::fit_quality`]) among cells with >= 2 pairs, and that quality.
     row_best: Vec<Option<(usize, f64)>>,
 }
 
@@ -28,6 +31,7 @@ impl DeltaSurface {
             bearing_origin_m,
             lags: lags.to_vec(),
             etas: etas.to_vec(),
+            inv_etas: etas.iter().map(|e| 1.0 / e).collect(),
             cells: vec![CellSums::default(); lags.len() * etas.len()],
             row_best: vec![None; lags.len()],
         }
@@ -56,13 +60,13 @@ impl DeltaSurface {
             return;
         };
         let mut best: Option<(usize, f64)> = None;
-        let r = x.hypot(y);
-        for (j, (cell, &eta)) in row.iter_mut().zip(&self.etas).enumerate() {
-            cell.add_at_eta_with_range(x, y, r, xi, eta, eps, self.bearing_origin_m);
+        let pair = RowPair::new(x, y, xi, eps);
+        for (j, (cell, &inv_eta)) in row.iter_mut().zip(&self.inv_etas).enumerate() {
+            cell.add_row_pair(&pair, inv_eta, self.bearing_origin_m);
             if cell.pairs >= 2 {
-                if let Some(delta) = cell.delta() {
-                    if best.is_none_or(|(_, d)| delta < d) {
-                        best = Some((j, delta));
+                if let Some(quality) = cell.fit_quality() {
+                    if best.is_none_or(|(_, q)| quality > q) {
+                        best = Some((j, quality));
                     }
                 }
             }
@@ -105,9 +109,9 @@ impl DeltaSurface {
     pub fn best(&self) -> Option<(usize, usize)> {
         let mut best: Option<(usize, usize, f64)> = None;
         for (i, row) in self.row_best.iter().enumerate() {
-            if let Some((j, d)) = *row {
-                if best.is_none_or(|(_, _, bd)| d < bd) {
-                    best = Some((i, j, d));
+            if let Some((j, q)) = *row {
+                if best.is_none_or(|(_, _, bq)| q > bq) {
+                    best = Some((i, j, q));
                 }
             }
         }
