@@ -17,6 +17,8 @@ pub struct Bearing {
     pub snapshots: u32,
 }
 
+use std::time::Instant;
+
 use serde::Serialize;
 
 use crate::config::{ArrayConfig, BearingConfig};
@@ -103,6 +105,22 @@ pub struct BearingStats {
     pub samples_discarded: u64,
 }
 
+/// Time spent in each stage of the chain, for `sonorient bench` and the replay report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    /// Snapshot spectra (DFT or FFT of every sensor).
+    pub spectrum_ns: u64,
+    /// Sample covariance, remembering factor, forward-backward averaging and smoothing.
+    pub covariance_ns: u64,
+    /// Eigendecomposition, scan and refinement.
+    pub music_ns: u64,
+}
+
+/// Nanoseconds from `start` to `end`, saturating.
+fn ns_between(start: Instant, end: Instant) -> u64 {
+    u64::try_from(end.duration_since(start).as_nanos()).unwrap_or(u64::MAX)
+}
+
 /// Frames to bearings (paper sections 3-4): frames of any length are cut into update
 /// windows of `update_s`, each window into snapshots; per frequency, the snapshot spectra
 /// feed a covariance stage and a MUSIC scanner. Samples stream into one snapshot buffer
@@ -132,6 +150,7 @@ pub struct BearingProcessor {
     snapshot: Vec<f32>,
     amplitudes: Vec<C64>,
     stats: BearingStats,
+    times: StageTimes,
 }
 
 impl BearingProcessor {
@@ -242,11 +261,17 @@ impl BearingProcessor {
             snapshot: vec![0.0f32; sensors * snapshot_samples],
             amplitudes: vec![C64::new(0.0, 0.0); bearing.frequencies_hz.len() * sensors],
             stats: BearingStats::default(),
+            times: StageTimes::default(),
         })
     }
 
     pub fn stats(&self) -> &BearingStats {
         &self.stats
+    }
+
+    /// Time spent per stage so far (a clock read costs ~25 ns; a few per snapshot).
+    pub fn stage_times(&self) -> &StageTimes {
+        &self.times
     }
 
     /// Samples per channel in one update window.
@@ -385,13 +410,18 @@ impl BearingProcessor {
     /// A full snapshot: its spectra into every frequency's covariance.
     fn finish_snapshot(&mut self) {
         let sensors = self.sensors;
+        let start = Instant::now();
         // Sizes were fixed at construction, so this cannot refuse.
-        if !self.spectrum.process(&self.snapshot, &mut self.amplitudes) {
+        let transformed = self.spectrum.process(&self.snapshot, &mut self.amplitudes);
+        let transformed_at = Instant::now();
+        self.times.spectrum_ns += ns_between(start, transformed_at);
+        if !transformed {
             return;
         }
         for (f, stage) in self.covariances.iter_mut().enumerate() {
             stage.add_snapshot(&self.amplitudes[f * sensors..(f + 1) * sensors]);
         }
+        self.times.covariance_ns += ns_between(transformed_at, Instant::now());
     }
 
     fn finish_window(&mut self, out: &mut Vec<Bearing>) {
@@ -407,10 +437,16 @@ impl BearingProcessor {
             .zip(&mut self.scanners)
             .enumerate()
         {
-            if !stage.finish_update() {
+            let start = Instant::now();
+            let updated = stage.finish_update();
+            let updated_at = Instant::now();
+            self.times.covariance_ns += ns_between(start, updated_at);
+            if !updated {
                 continue;
             }
-            match scanner.estimate(stage.smoothed()) {
+            let estimate = scanner.estimate(stage.smoothed());
+            self.times.music_ns += ns_between(updated_at, Instant::now());
+            match estimate {
                 Ok(e) => {
                     self.stats.bearings += 1;
                     out.push(Bearing {

@@ -173,6 +173,9 @@ pub struct OrientationConfig {
     /// measures the direction at the subarray's centre, (sensors - 1) spacing / 2 along n.
     /// False: the paper's point-array fit with bearings as measured.
     pub bearings_from_subarray_centre: bool,
+    /// Pairs of each frequency kept in memory (for re-deciding the side with side = auto,
+    /// and for inspection); allocated up front. Later pairs still refine the estimate.
+    pub pairs_kept: usize,
 }
 
 /// Parses TOML text into `T` (which denies unknown fields); the error is toml's message,
@@ -391,6 +394,16 @@ impl Config {
             return Err(bad(
                 "bearing.refine_tolerance",
                 format!("{} is not in (0, scan_step]", b.refine_tolerance),
+            ));
+        }
+
+        if self.orientation.pairs_kept > 10_000_000 {
+            return Err(bad(
+                "orientation.pairs_kept",
+                format!(
+                    "{} exceeds 10000000 (560 MB per frequency)",
+                    self.orientation.pairs_kept
+                ),
             ));
         }
 

@@ -15,9 +15,11 @@
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
+//! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
 //! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
 
 pub mod bearing;
+pub mod benchmark;
 pub mod config;
 pub mod demo;
 pub mod demo_live;

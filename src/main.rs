@@ -92,6 +92,35 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the chain as fast as it goes and print throughput (x real time, MB/s), time per
+    /// stage and peak memory: on the generated reference workload (64 ch, 8192 Hz, the
+    /// paper's processing), or on a WAV recording with --wav --start --gps.
+    Bench {
+        /// Config (default: the built-in one with 64 channels, the reference workload).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Scenario of the generated workload (default: the built-in one at 8192 Hz).
+        #[arg(long, conflicts_with = "wav")]
+        scenario: Option<PathBuf>,
+        /// Seconds of generated data to process.
+        #[arg(long, default_value_t = 600.0, conflicts_with = "wav")]
+        duration: f64,
+        /// Seconds of the scenario simulated once and repeated.
+        #[arg(long, default_value_t = 10.0, conflicts_with = "wav")]
+        block: f64,
+        /// Benchmark a replay of this WAV recording instead (with --start and --gps).
+        #[arg(long, requires_all = ["start", "gps"])]
+        wav: Option<PathBuf>,
+        /// UTC time of the WAV's first sample, RFC 3339.
+        #[arg(long, requires = "wav")]
+        start: Option<String>,
+        /// NMEA 0183 log of the ship.
+        #[arg(long, requires = "wav")]
+        gps: Option<PathBuf>,
+        /// Print exactly one JSON object on stdout instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
     /// The live readout of a running daemon: orientation, bearings and ingest health.
     Watch {
         /// Config whose [live] service_root names the services (default: built in).
@@ -271,6 +300,41 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
                 print!("{}", sonorient::replay::summary(&report));
+            }
+        }
+        Command::Bench {
+            config,
+            scenario,
+            duration,
+            block,
+            wav,
+            start,
+            gps,
+            json,
+        } => {
+            let config = match config {
+                Some(p) => Config::load(&p)?,
+                None => sonorient::benchmark::reference_config(),
+            };
+            let report = match (wav, start, gps) {
+                (Some(wav), Some(start), Some(gps)) => {
+                    let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
+                    let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
+                    let replay = sonorient::replay::replay(&config, &input, &mut |_, _| {})?;
+                    sonorient::benchmark::from_replay(&config, &replay)
+                }
+                _ => {
+                    let scenario = match scenario {
+                        Some(p) => Scenario::load(&p)?,
+                        None => sonorient::benchmark::reference_scenario(),
+                    };
+                    sonorient::benchmark::run_generated(&config, &scenario, duration, block)?
+                }
+            };
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", sonorient::benchmark::summary(&report));
             }
         }
         Command::Watch {

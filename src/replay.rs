@@ -3,10 +3,12 @@
 //! the orientation estimate, exactly as the live daemon would compute them.
 
 use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::bearing::{Bearing, BearingProcessor, BearingStats};
+use crate::bearing::{BearingProcessor, BearingStats, StageTimes};
 use crate::config::Config;
 use crate::frame::FrameView;
 use crate::geo::EnuFrame;
@@ -19,6 +21,8 @@ use crate::wav::WavFrames;
 /// Samples per channel read at a time: a quarter second at 4096 Hz. Frames of any length
 /// give the same bearings, so this only trades memory against call overhead.
 const READ_BLOCK: usize = 1024;
+/// Blocks in flight between the reading thread and the chain.
+const BUFFERS: usize = 4;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
@@ -97,9 +101,18 @@ pub struct ReplayReport {
     pub nmea: NmeaStats,
     pub bearing_stats: BearingStats,
     pub pairing: PairingStats,
-    /// Every bearing, in the order computed (for inspection and comparison).
-    #[serde(skip)]
-    pub bearing_track: Vec<Bearing>,
+    pub timing: ReplayTiming,
+}
+
+/// Where the replay's time went (`sonorient bench`).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct ReplayTiming {
+    /// Reading and decoding the WAV (on its own thread, overlapping the rest).
+    pub read_ns: u64,
+    pub stages: StageTimes,
+    /// Fixes and bearings into the estimator, and the estimate.
+    pub estimator_ns: u64,
+    pub wall_ns: u64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -175,59 +188,92 @@ pub fn replay(
         })?;
     let mut estimator = OrientationEstimator::from_config(config)?;
 
-    let mut block = Vec::with_capacity(READ_BLOCK * wav.channels());
+    let (channels, format) = (wav.channels(), wav.format());
     let mut new_bearings = Vec::with_capacity(config.bearing.frequencies_hz.len() * 2);
-    let mut bearing_track = Vec::new();
     let mut next_fix = 0;
     let mut done: u64 = 0;
     let mut frames: u64 = 0;
-    loop {
-        let n = wav.read_frame(READ_BLOCK, &mut block)?;
-        if n == 0 {
-            break;
+    let mut timing = ReplayTiming::default();
+    let started = Instant::now();
+    std::thread::scope(|scope| -> Result<(), ReplayError> {
+        // Reading and decoding run ahead on a second core, in recycled buffers: the WAV
+        // is about half the work of a replay, and the blocks arrive in order.
+        let (full_tx, full_rx) = mpsc::sync_channel::<Result<(usize, Vec<f32>, u64), _>>(BUFFERS);
+        let (empty_tx, empty_rx) = mpsc::sync_channel::<Vec<f32>>(BUFFERS);
+        for _ in 0..BUFFERS {
+            let _ = empty_tx.send(Vec::with_capacity(READ_BLOCK * channels));
         }
-        let timestamp_ns = sample_time_ns(input.start_ns, done, fs);
-        // Fixes enter in time order up to the end of this frame, as they would live.
-        let frame_end_ns = sample_time_ns(input.start_ns, done + n as u64, fs);
-        while next_fix < fixes.len() && fixes[next_fix].timestamp_ns <= frame_end_ns {
-            estimator.add_fix(fixes[next_fix]);
-            next_fix += 1;
+        scope.spawn(move || {
+            while let Ok(mut block) = empty_rx.recv() {
+                let t0 = Instant::now();
+                let read = wav.read_frame(READ_BLOCK, &mut block);
+                let read_ns = ns_since(t0);
+                let more = matches!(read, Ok(n) if n > 0);
+                // A closed channel means the replay stopped (an error): stop too.
+                if full_tx.send(read.map(|n| (n, block, read_ns))).is_err() || !more {
+                    break;
+                }
+            }
+        });
+        while let Ok(read) = full_rx.recv() {
+            let (n, block, read_ns) = read?;
+            timing.read_ns += read_ns;
+            if n == 0 {
+                break;
+            }
+            let timestamp_ns = sample_time_ns(input.start_ns, done, fs);
+            // Fixes enter in time order up to the end of this frame, as they would live.
+            let frame_end_ns = sample_time_ns(input.start_ns, done + n as u64, fs);
+            let t1 = Instant::now();
+            while next_fix < fixes.len() && fixes[next_fix].timestamp_ns <= frame_end_ns {
+                estimator.add_fix(fixes[next_fix]);
+                next_fix += 1;
+            }
+            timing.estimator_ns += ns_since(t1);
+            let frame = FrameView {
+                timestamp_ns,
+                sample_rate_hz: fs,
+                channels,
+                samples_per_channel: n,
+                samples: &block,
+            };
+            new_bearings.clear();
+            if let Err(error) = processor.process(&frame, &mut new_bearings) {
+                // A bad block (a NaN, say) is skipped and counted; the window it broke is
+                // restarted by the processor's continuity check.
+                tracing::warn!(
+                    event = "frame_dropped",
+                    wav = %input.wav.display(),
+                    sample = done,
+                    %error,
+                    "skipping a block of the recording"
+                );
+            }
+            let t2 = Instant::now();
+            for b in &new_bearings {
+                estimator.add_bearing(b);
+            }
+            timing.estimator_ns += ns_since(t2);
+            done += n as u64;
+            frames += 1;
+            progress(done, total);
+            let _ = empty_tx.send(block);
         }
-        let frame = FrameView {
-            timestamp_ns,
-            sample_rate_hz: fs,
-            channels: wav.channels(),
-            samples_per_channel: n,
-            samples: &block,
-        };
-        new_bearings.clear();
-        if let Err(error) = processor.process(&frame, &mut new_bearings) {
-            // A bad block (a NaN, say) is skipped and counted; the window it broke is
-            // restarted by the processor's continuity check.
-            tracing::warn!(
-                event = "frame_dropped",
-                wav = %input.wav.display(),
-                sample = done,
-                %error,
-                "skipping a block of the recording"
-            );
-        }
-        for b in &new_bearings {
-            estimator.add_bearing(b);
-        }
-        bearing_track.extend_from_slice(&new_bearings);
-        done += n as u64;
-        frames += 1;
-        progress(done, total);
-    }
+        Ok(())
+    })?;
     for fix in &fixes[next_fix..] {
         estimator.add_fix(*fix);
     }
     // The tail shorter than an update gives no bearing; count it.
     processor.finish();
+    timing.stages = *processor.stage_times();
 
     let bearings = processor.stats().bearings;
-    let estimate = estimator.estimate().ok_or_else(|| ReplayError::NoPairs {
+    let t3 = Instant::now();
+    let estimate = estimator.estimate();
+    timing.estimator_ns += ns_since(t3);
+    timing.wall_ns = ns_since(started);
+    let estimate = estimate.ok_or_else(|| ReplayError::NoPairs {
         wav: input.wav.clone(),
         gps: input.gps.clone(),
         bearings,
@@ -246,8 +292,8 @@ pub fn replay(
         fixes: fixes.len(),
         recording: RecordingInfo {
             wav: input.wav.clone(),
-            format: wav.format().to_string(),
-            channels: wav.channels(),
+            format: format.to_string(),
+            channels,
             sample_rate_hz: fs,
             samples_per_channel: total,
             start_utc: format_rfc3339_ns(input.start_ns),
@@ -256,8 +302,12 @@ pub fn replay(
         nmea: log.stats,
         bearing_stats: processor.stats().clone(),
         pairing: estimator.stats().clone(),
-        bearing_track,
+        timing,
     })
+}
+
+fn ns_since(start: Instant) -> u64 {
+    u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// A track that cannot meet any bearing, whatever the lag, is a clock or file mistake:

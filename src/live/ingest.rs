@@ -183,8 +183,6 @@ pub struct Engine {
     latest: Option<crate::orientation::Estimate>,
     fixes: FixFilter,
     journal: Journal,
-    /// Pairs of each frequency already journaled.
-    journaled: Vec<usize>,
     sequences: SequenceTracker,
     status: SonorientStatus,
     newest_ns: i64,
@@ -217,9 +215,8 @@ impl Engine {
                 "journal pairs outside the config were skipped"
             );
         }
-        let journaled = (0..config.bearing.frequencies_hz.len())
-            .map(|i| estimator.pairs(i).len())
-            .collect();
+        // Pairs formed from here on go to the journal.
+        estimator.collect_new_pairs();
         let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
         let status = SonorientStatus {
             layout_version: LAYOUT_VERSION,
@@ -234,7 +231,6 @@ impl Engine {
             latest: None,
             fixes: FixFilter::new(origin, config.live.max_ship_speed_mps),
             journal,
-            journaled,
             sequences: SequenceTracker::default(),
             status,
             newest_ns: 0,
@@ -258,7 +254,7 @@ impl Engine {
 
     /// The current estimate, if any, as published.
     pub fn orientation(&mut self) -> Option<SonorientOrientation> {
-        self.latest = self.estimator.estimate();
+        self.estimator.estimate_into(&mut self.latest);
         let e = self.latest.as_ref()?;
         self.orientation_sequence += 1;
         Some(SonorientOrientation::new(
@@ -429,17 +425,12 @@ impl Engine {
 
     /// New pairs: journal them, publish the refined estimate.
     fn refined(&mut self, out: &mut Vec<Output>) {
-        for i in 0..self.journaled.len() {
-            let pairs = self.estimator.pairs(i);
-            for p in &pairs[self.journaled[i]..] {
-                let lag_index = self.estimator.lag_index(p.lag_updates).unwrap_or(0);
-                self.journal.append(&JournalRecord {
-                    frequency_index: i,
-                    lag_index,
-                    pair: *p,
-                });
-            }
-            self.journaled[i] = pairs.len();
+        for new in self.estimator.drain_new_pairs() {
+            self.journal.append(&JournalRecord {
+                frequency_index: new.frequency_index,
+                lag_index: new.lag_index,
+                pair: new.pair,
+            });
         }
         self.status.pairs = self.estimator.pair_count();
         // Into the kernel at once: a daemon killed with -9 keeps them.

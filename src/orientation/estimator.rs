@@ -68,7 +68,8 @@ pub struct Estimate {
     pub delta_deg: f64,
     /// Sum of the per-frequency best-cell pairs.
     pub pairs: u64,
-    pub combination: String,
+    /// How the frequencies were combined (a constant: borrowed, never allocated).
+    pub combination: std::borrow::Cow<'static, str>,
     pub per_frequency: Vec<FrequencyEstimate>,
 }
 
@@ -103,6 +104,14 @@ pub enum PairError {
     NonFinite,
 }
 
+/// A pair just formed, for a caller that records them (the daemon's journal).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewPair {
+    pub frequency_index: usize,
+    pub lag_index: usize,
+    pub pair: Pair,
+}
+
 /// The estimator over all configured frequencies (config order).
 #[derive(Debug, Clone)]
 pub struct OrientationEstimator {
@@ -114,6 +123,9 @@ pub struct OrientationEstimator {
     records: Vec<FrequencyRecord>,
     last_fix_ns: Option<i64>,
     stats: PairingStats,
+    /// Pairs formed since the last [`Self::drain_new_pairs`], when collected.
+    new_pairs: Vec<NewPair>,
+    collect_new_pairs: bool,
 }
 
 fn invalid(key: &'static str, message: String) -> OrientationError {
@@ -241,7 +253,7 @@ impl OrientationEstimator {
             .collect();
         let records = frequencies_hz
             .iter()
-            .map(|_| FrequencyRecord::new(&lags, &etas, o.side, bearing_origin_m))
+            .map(|_| FrequencyRecord::new(&lags, &etas, o.side, bearing_origin_m, o.pairs_kept))
             .collect();
         let stats = PairingStats {
             per_frequency: pairing.iter().map(|p| *p.stats()).collect(),
@@ -256,7 +268,24 @@ impl OrientationEstimator {
             records,
             last_fix_ns: None,
             stats,
+            new_pairs: Vec::new(),
+            collect_new_pairs: false,
         })
+    }
+
+    /// From now on keep every pair formed until [`Self::drain_new_pairs`] takes it.
+    pub fn collect_new_pairs(&mut self) {
+        self.collect_new_pairs = true;
+        // One call forms at most one pair per lag for each fix it completes; this covers
+        // the usual case without growing.
+        self.new_pairs
+            .reserve(4 * self.lags.len() * self.frequencies_hz.len());
+    }
+
+    /// The pairs formed since the last call, in formation order (none unless
+    /// [`Self::collect_new_pairs`] was called).
+    pub fn drain_new_pairs(&mut self) -> std::vec::Drain<'_, NewPair> {
+        self.new_pairs.drain(..)
     }
 
     /// Adds a fix (fixes in time order; an older or repeated one is skipped and counted).
@@ -286,8 +315,10 @@ impl OrientationEstimator {
             else {
                 continue;
             };
-            let outcome =
-                pairing.add_fix(fix.timestamp_ns, fix.x_m, fix.y_m, &mut |m| record.add(m));
+            let (collect, new_pairs) = (self.collect_new_pairs, &mut self.new_pairs);
+            let outcome = pairing.add_fix(fix.timestamp_ns, fix.x_m, fix.y_m, &mut |m| {
+                keep(record, m, i, collect, new_pairs)
+            });
             formed += outcome.pairs;
             too_late |= outcome.cells_too_late > 0;
             self.refresh_stats(i);
@@ -314,7 +345,10 @@ impl OrientationEstimator {
         else {
             return 0;
         };
-        let formed = pairing.add_bearing(bearing.timestamp_ns, bearing.xi, &mut |m| record.add(m));
+        let (collect, new_pairs) = (self.collect_new_pairs, &mut self.new_pairs);
+        let formed = pairing.add_bearing(bearing.timestamp_ns, bearing.xi, &mut |m| {
+            keep(record, m, i, collect, new_pairs)
+        });
         self.refresh_stats(i);
         formed
     }
@@ -368,9 +402,10 @@ impl OrientationEstimator {
         Ok(())
     }
 
-    /// Pairs held over all frequencies: formed here or added with [`Self::add_pair`].
+    /// Pairs over all frequencies: formed here or added with [`Self::add_pair`] (kept in
+    /// memory or not).
     pub fn pair_count(&self) -> u64 {
-        self.records.iter().map(|r| r.pairs().len() as u64).sum()
+        self.records.iter().map(|r| r.pairs_formed()).sum()
     }
 
     /// The index of `lag_updates` in the lag grid.
@@ -407,27 +442,48 @@ impl OrientationEstimator {
 
     /// All frequencies with an estimate, combined (paper section 5).
     pub fn estimate(&self) -> Option<Estimate> {
-        let per_frequency: Vec<FrequencyEstimate> = (0..self.records.len())
-            .filter_map(|i| self.frequency_estimate(i))
-            .collect();
-        if per_frequency.is_empty() {
-            return None;
+        let mut out = None;
+        self.estimate_into(&mut out);
+        out
+    }
+
+    /// [`Self::estimate`] into `out`, reusing its per-frequency list: once `out` has held
+    /// an estimate of every frequency, refreshing it allocates nothing (the daemon does
+    /// this after every refinement).
+    pub fn estimate_into(&self, out: &mut Option<Estimate>) {
+        let mut e = out.take().unwrap_or_else(|| Estimate {
+            orientation_deg: 0.0,
+            u: 0.0,
+            v: 1.0,
+            lag_s: 0.0,
+            eta: 0.0,
+            delta_deg: 0.0,
+            pairs: 0,
+            combination: std::borrow::Cow::Borrowed(COMBINATION),
+            per_frequency: Vec::with_capacity(self.records.len()),
+        });
+        e.per_frequency.clear();
+        e.per_frequency
+            .extend((0..self.records.len()).filter_map(|i| self.frequency_estimate(i)));
+        if e.per_frequency.is_empty() {
+            // No frequency has an estimate yet.
+            *out = None;
+            return;
         }
+        let per_frequency = &e.per_frequency;
         let n = per_frequency.len() as f64;
-        let orientation_deg = circular_mean_deg(per_frequency.iter().map(|e| e.orientation_deg));
+        let orientation_deg = circular_mean_deg(per_frequency.iter().map(|f| f.orientation_deg));
         let (u, v) = orientation_deg.to_radians().sin_cos();
         let mean = |f: fn(&FrequencyEstimate) -> f64| per_frequency.iter().map(f).sum::<f64>() / n;
-        Some(Estimate {
-            orientation_deg,
-            u,
-            v,
-            lag_s: mean(|e| e.lag_s),
-            eta: mean(|e| e.eta),
-            delta_deg: mean(|e| e.delta_deg),
-            pairs: per_frequency.iter().map(|e| e.pairs).sum(),
-            combination: COMBINATION.to_string(),
-            per_frequency,
-        })
+        e.lag_s = mean(|f| f.lag_s);
+        e.eta = mean(|f| f.eta);
+        e.delta_deg = mean(|f| f.delta_deg);
+        e.pairs = per_frequency.iter().map(|f| f.pairs).sum();
+        e.orientation_deg = orientation_deg;
+        e.u = u;
+        e.v = v;
+        e.combination = std::borrow::Cow::Borrowed(COMBINATION);
+        *out = Some(e);
     }
 
     /// The reported Delta(k, eta) surface of frequency `i` (A for side = auto).
@@ -438,7 +494,8 @@ impl OrientationEstimator {
         self.records[i].surface()
     }
 
-    /// The calibration record of frequency `i`: every pair formed, in formation order.
+    /// The calibration record of frequency `i`: the first `orientation.pairs_kept` pairs
+    /// formed, in formation order.
     ///
     /// # Panics
     /// If `i` is not below the number of configured frequencies (a caller error).
@@ -448,6 +505,26 @@ impl OrientationEstimator {
 
     pub fn stats(&self) -> &PairingStats {
         &self.stats
+    }
+}
+
+/// Adds a matched cell to its record and, when collecting, to the new pairs.
+fn keep(
+    record: &mut FrequencyRecord,
+    m: super::pairing::Matched,
+    frequency_index: usize,
+    collect: bool,
+    new_pairs: &mut Vec<NewPair>,
+) {
+    let lag_index = m.lag_index;
+    if let Some(pair) = record.add(m) {
+        if collect {
+            new_pairs.push(NewPair {
+                frequency_index,
+                lag_index,
+                pair,
+            });
+        }
     }
 }
 
@@ -522,6 +599,56 @@ mod add_pair_tests {
             }
             // Pairing counts stay those of pairing done here (none in b).
             assert_eq!(b.stats().per_frequency[0].pairs, 0);
+        }
+    }
+
+    #[test]
+    fn pairs_beyond_those_kept_still_refine_and_are_collected() {
+        for side in [Side::Auto, Side::Right] {
+            let mut config = Config::default();
+            config.orientation.side = side;
+            config.orientation.bearings_from_subarray_centre = false;
+            let all = fed(&config);
+            config.orientation.pairs_kept = 50;
+            let mut bounded = OrientationEstimator::from_config(&config).unwrap();
+            bounded.collect_new_pairs();
+            let capacity = bounded.pairs(0).as_ptr();
+            // The same run, draining the new pairs after every call as the daemon does.
+            let mut drained = vec![Vec::new(); 3];
+            let (u, v) = 40f64.to_radians().sin_cos();
+            for i in 0..60i64 {
+                let t = T0 + i * 2 * S;
+                let along = -900.0 + 30.0 * i as f64;
+                let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
+                let xi = (x * u + y * v) / x.hypot(y);
+                for &f in &config.bearing.frequencies_hz {
+                    bounded.add_bearing(&Bearing {
+                        timestamp_ns: t,
+                        frequency_hz: f,
+                        xi,
+                        peak_over_floor_db: 30.0,
+                        eigen_ratio_db: 30.0,
+                        snapshots: 16,
+                    });
+                }
+                bounded.add_fix(LocalFix {
+                    timestamp_ns: t,
+                    x_m: x,
+                    y_m: y,
+                });
+                for new in bounded.drain_new_pairs() {
+                    drained[new.frequency_index].push(new.pair);
+                }
+            }
+            assert_eq!(bounded.pair_count(), all.pair_count(), "{side:?}");
+            assert_eq!(bounded.estimate(), all.estimate(), "{side:?}");
+            for (i, d) in drained.iter().enumerate() {
+                assert_eq!(bounded.pairs(i).len(), 50);
+                assert_eq!(&d[..50], bounded.pairs(i));
+                assert_eq!(d.len() as u64, all.pair_count() / 3);
+            }
+            // Kept pairs live in the buffer reserved at construction.
+            assert_eq!(bounded.pairs(0).as_ptr(), capacity);
         }
     }
 

@@ -31,7 +31,11 @@ enum SideFit {
 #[derive(Debug, Clone)]
 pub struct FrequencyRecord {
     lags: Vec<i64>,
+    /// The first `pairs_kept` pairs (capacity reserved at construction).
     pairs: Vec<Pair>,
+    pairs_kept: usize,
+    /// Every pair added, kept or not.
+    pairs_formed: u64,
     fit: SideFit,
     /// Per lag row: pairs labelled right and left in the reported surface.
     row_labels: Vec<(u64, u64)>,
@@ -52,7 +56,13 @@ fn best_solution(surface: &DeltaSurface) -> Option<CellSolution> {
 }
 
 impl FrequencyRecord {
-    pub fn new(lags: &[i64], etas: &[f64], side: Side, bearing_origin_m: f64) -> Self {
+    pub fn new(
+        lags: &[i64],
+        etas: &[f64],
+        side: Side,
+        bearing_origin_m: f64,
+        pairs_kept: usize,
+    ) -> Self {
         let surface = || DeltaSurface::with_bearing_origin(lags, etas, bearing_origin_m);
         let fit = match side {
             Side::Right => SideFit::Fixed {
@@ -73,15 +83,28 @@ impl FrequencyRecord {
         };
         FrequencyRecord {
             lags: lags.to_vec(),
-            pairs: Vec::new(),
+            pairs: Vec::with_capacity(pairs_kept),
+            pairs_kept,
+            pairs_formed: 0,
             fit,
             row_labels: vec![(0, 0); lags.len()],
             side_rebuilds: 0,
         }
     }
 
+    /// The pairs kept: the first `pairs_kept` formed.
     pub fn pairs(&self) -> &[Pair] {
         &self.pairs
+    }
+
+    /// Pairs added in all, kept or not.
+    pub fn pairs_formed(&self) -> u64 {
+        self.pairs_formed
+    }
+
+    /// Whether the record is full: with side = auto the labels are then final.
+    pub fn is_full(&self) -> bool {
+        self.pairs.len() >= self.pairs_kept
     }
 
     pub fn side_rebuilds(&self) -> u64 {
@@ -108,12 +131,11 @@ impl FrequencyRecord {
         }
     }
 
-    /// Stores a matched cell as a pair and adds it to the surfaces of its lag row.
-    pub fn add(&mut self, m: Matched) {
-        let Some(&lag_updates) = self.lags.get(m.lag_index) else {
-            return;
-        };
-        let held = self.pairs.len();
+    /// Stores a matched cell as a pair (while the record has room) and adds it to the
+    /// surfaces of its lag row; returns the pair with its side.
+    pub fn add(&mut self, m: Matched) -> Option<Pair> {
+        let &lag_updates = self.lags.get(m.lag_index)?;
+        let held = self.pairs_formed;
         let eps = match &mut self.fit {
             SideFit::Fixed { eps, surface } => {
                 surface.add(m.lag_index, m.x_m, m.y_m, m.xi, f64::from(*eps));
@@ -145,7 +167,7 @@ impl FrequencyRecord {
             }
         };
         self.count_label(m.lag_index, eps);
-        self.pairs.push(Pair {
+        let pair = Pair {
             fix_time_ns: m.fix_time_ns,
             bearing_time_ns: m.bearing_time_ns,
             lag_updates,
@@ -153,8 +175,13 @@ impl FrequencyRecord {
             y_m: m.y_m,
             xi: m.xi,
             side: eps,
-        });
-        self.follow_guide();
+        };
+        self.pairs_formed += 1;
+        if !self.is_full() {
+            self.pairs.push(pair);
+            self.follow_guide();
+        }
+        Some(pair)
     }
 
     fn count_label(&mut self, lag_index: usize, eps: i8) {
@@ -170,7 +197,8 @@ impl FrequencyRecord {
     /// G is the better (lower best Delta; P on ties) of P and N. When it changes, the
     /// labels of A were drawn from the wrong side's estimate, so A is rebuilt from the
     /// stored pairs with labels from G's new estimate. This is rare (early, while few
-    /// pairs make both sides fit), and costs O(pairs x etas) once.
+    /// pairs make both sides fit), and costs O(pairs x etas) once. It is only done while
+    /// the record holds every pair (a rebuild from part of them would drop the rest).
     fn follow_guide(&mut self) {
         let SideFit::Auto {
             positive,

@@ -18,7 +18,7 @@ mod tests;
 
 pub use closed_form::{chord_to_deg, orientation_deg, wrap_deg, CellSolution, CellSums};
 pub use estimator::{
-    circular_mean_deg, Estimate, FrequencyEstimate, OrientationEstimator, Pair, PairError,
+    circular_mean_deg, Estimate, FrequencyEstimate, NewPair, OrientationEstimator, Pair, PairError,
     PairingStats, COMBINATION,
 };
 pub use pairing::FrequencyPairingStats;

@@ -122,6 +122,12 @@ impl ScenarioRun {
         self.generator.fill_channel_major(first_sample, out)
     }
 
+    /// Writes interleaved samples from `first_sample` on into `out` (`out.len() /
+    /// channels` of each channel); same blocking rule as `fill_channel_major`.
+    pub fn fill(&mut self, first_sample: u64, out: &mut [f32]) {
+        self.generator.fill(first_sample, out)
+    }
+
     /// The truth; its travel-time statistics cover the samples generated so far.
     pub fn truth(&self) -> Truth {
         let scenario = &self.scenario;
