@@ -1,0 +1,252 @@
+//! Issue 4's memory targets, measured with a counting global allocator: no heap
+//! allocation per update once running, and heap use bounded by the configuration, not by
+//! the length of the run. Counts are per thread (a test's own work), so the harness and
+//! other tests in this binary cannot disturb them.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use sonorient::bearing::{Bearing, BearingProcessor};
+use sonorient::config::{Config, Side};
+use sonorient::frame::FrameView;
+use sonorient::orientation::{Estimate, OrientationEstimator};
+use sonorient::track::LocalFix;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static LIVE_BYTES: Cell<i64> = const { Cell::new(0) };
+    static PEAK_BYTES: Cell<i64> = const { Cell::new(0) };
+}
+
+fn count(bytes: i64, is_new: bool) {
+    // try_with: the allocator also runs while thread locals are torn down.
+    let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + u64::from(is_new)));
+    let _ = LIVE_BYTES.try_with(|live| {
+        let now = live.get() + bytes;
+        live.set(now);
+        let _ = PEAK_BYTES.try_with(|peak| peak.set(peak.get().max(now)));
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count(layout.size() as i64, true);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        count(-(layout.size() as i64), false);
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count(new_size as i64 - layout.size() as i64, true);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn peak_bytes() -> i64 {
+    PEAK_BYTES.with(Cell::get)
+}
+
+const FS: f64 = 8192.0;
+const CHANNELS: usize = 64;
+const FRAME: usize = 1024;
+const U_NS: i64 = 2_000_000_000;
+
+/// The reference workload's frames: a plane wave (xi = 0.3) of the three tonals plus
+/// deterministic pseudo-noise, 64 channels; `frames` frames of 1024 samples.
+fn frames(frames: usize) -> Vec<Vec<f32>> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    (0..frames)
+        .map(|k| {
+            let mut frame = vec![0f32; CHANNELS * FRAME];
+            for c in 0..CHANNELS {
+                for s in 0..FRAME {
+                    let t = (k * FRAME + s) as f64 / FS + c as f64 * 0.3 / 1480.0;
+                    let tones: f64 = [444.0, 666.0, 702.0]
+                        .iter()
+                        .map(|f| (std::f64::consts::TAU * f * t).cos())
+                        .sum();
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    let noise = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    frame[c * FRAME + s] = (0.2 * tones + noise) as f32;
+                }
+            }
+            frame
+        })
+        .collect()
+}
+
+/// The reference config: 64 channels, the paper's processing.
+fn reference() -> Config {
+    let mut config = Config::default();
+    config.array.channels = CHANNELS;
+    config
+}
+
+/// One bearing and one fix per update for the three frequencies: the paper's pairing, a
+/// ship passing 700 m off an array pointing 40 deg.
+fn feed_update(estimator: &mut OrientationEstimator, i: i64, frequencies: &[f64]) -> usize {
+    let (u, v) = 40f64.to_radians().sin_cos();
+    let along = -900.0 + 3.0 * (i % 600) as f64;
+    let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
+    let xi = (x * u + y * v) / x.hypot(y);
+    let t = 1_700_000_000_000_000_000 + i * U_NS;
+    let mut formed = 0;
+    for &f in frequencies {
+        formed += estimator.add_bearing(&Bearing {
+            timestamp_ns: t,
+            frequency_hz: f,
+            xi,
+            peak_over_floor_db: 30.0,
+            eigen_ratio_db: 30.0,
+            snapshots: 16,
+        });
+    }
+    formed
+        + estimator.add_fix(LocalFix {
+            timestamp_ns: t,
+            x_m: x,
+            y_m: y,
+        })
+}
+
+#[test]
+fn the_bearing_chain_allocates_nothing_per_update() {
+    let config = reference();
+    let mut processor = BearingProcessor::new(&config.array, &config.bearing, FS).unwrap();
+    // 16 frames of 1024 samples are one 2 s update.
+    let block = frames(48);
+    let mut out = Vec::with_capacity(16);
+    let mut t = 1_700_000_000_000_000_000i64;
+    let mut run = |processor: &mut BearingProcessor, out: &mut Vec<Bearing>| {
+        for frame in &block {
+            out.clear();
+            let view = FrameView {
+                timestamp_ns: t,
+                sample_rate_hz: FS,
+                channels: CHANNELS,
+                samples_per_channel: FRAME,
+                samples: frame,
+            };
+            processor.process(&view, out).unwrap();
+            t += 125_000_000;
+        }
+    };
+    // Warm up: the first updates (no remembered covariance yet), lazy CPU detection.
+    run(&mut processor, &mut out);
+    let before = allocations();
+    for _ in 0..5 {
+        run(&mut processor, &mut out);
+    }
+    let during = allocations() - before;
+    assert_eq!(processor.stats().updates, 18);
+    assert_eq!(processor.stats().bearings, 54);
+    assert_eq!(during, 0, "{during} heap allocations in 15 updates");
+}
+
+#[test]
+fn the_estimator_allocates_nothing_per_update_once_running() {
+    for side in [Side::Right, Side::Auto] {
+        let mut config = reference();
+        config.orientation.side = side;
+        let frequencies = config.bearing.frequencies_hz.clone();
+        let mut estimator = OrientationEstimator::from_config(&config).unwrap();
+        let mut latest: Option<Estimate> = None;
+        // Warm up past the lag span and the bearing retention (buffers at full size).
+        for i in 0..200 {
+            if feed_update(&mut estimator, i, &frequencies) > 0 {
+                estimator.estimate_into(&mut latest);
+            }
+        }
+        let before = allocations();
+        let mut formed = 0;
+        for i in 200..1200 {
+            let f = feed_update(&mut estimator, i, &frequencies);
+            if f > 0 {
+                estimator.estimate_into(&mut latest);
+            }
+            formed += f;
+        }
+        let during = allocations() - before;
+        // 1000 updates x 7 lags x 3 frequencies.
+        assert_eq!(formed, 21_000, "{side:?}");
+        assert!(latest.is_some());
+        assert_eq!(
+            during, 0,
+            "{side:?}: {during} heap allocations in 1000 updates"
+        );
+    }
+}
+
+#[test]
+fn heap_use_is_bounded_by_the_configuration_not_the_run() {
+    // Pairs kept: 2000 per frequency, reached after ~290 updates of 7 pairs.
+    let mut config = reference();
+    config.orientation.pairs_kept = 2000;
+    let frequencies = config.bearing.frequencies_hz.clone();
+    let mut processor = BearingProcessor::new(&config.array, &config.bearing, FS).unwrap();
+    let mut estimator = OrientationEstimator::from_config(&config).unwrap();
+    estimator.collect_new_pairs();
+    let mut latest: Option<Estimate> = None;
+    let block = frames(16);
+    let mut out = Vec::with_capacity(16);
+    let mut t = 1_700_000_000_000_000_000i64;
+    let mut peak_after = Vec::with_capacity(2);
+    let mut trace = Vec::with_capacity(400);
+    for i in 0..3000i64 {
+        // The frames of one update; every 50th update also goes through the DSP so the
+        // chain's buffers are part of the picture (all of it would take a minute).
+        if i % 50 == 0 {
+            for frame in &block {
+                out.clear();
+                let view = FrameView {
+                    timestamp_ns: t,
+                    sample_rate_hz: FS,
+                    channels: CHANNELS,
+                    samples_per_channel: FRAME,
+                    samples: frame,
+                };
+                processor.process(&view, &mut out).unwrap();
+                t += 125_000_000;
+            }
+        }
+        if feed_update(&mut estimator, i, &frequencies) > 0 {
+            estimator.estimate_into(&mut latest);
+        }
+        // The daemon journals and forgets the new pairs after every call.
+        let journaled = estimator.drain_new_pairs().count();
+        assert!(journaled <= 7 * frequencies.len());
+        // Both vectors were sized above: recording does not allocate.
+        if i == 500 || i == 2999 {
+            peak_after.push(peak_bytes());
+        }
+        if i % 10 == 0 {
+            trace.push((i, peak_bytes()));
+        }
+    }
+    assert_eq!(estimator.pair_count(), 3 * (7 * 3000 - 21));
+    assert_eq!(estimator.pairs(0).len(), 2000);
+    // Peak heap after 1000 s of data and after 6000 s: the same bytes, and no growth at
+    // any point in between once the buffers are at size (200 s in).
+    assert_eq!(
+        peak_after[0], peak_after[1],
+        "peak heap grew from {} to {} bytes",
+        peak_after[0], peak_after[1]
+    );
+    let grown: Vec<_> = trace
+        .iter()
+        .filter(|&&(i, p)| i >= 100 && p != peak_after[1])
+        .collect();
+    assert!(grown.is_empty(), "peak heap moved at updates {grown:?}");
+}

@@ -1,0 +1,76 @@
+//! `sonorient bench`, the real binary: the report's counts, and peak memory that does not
+//! grow with the length of the run (issue 4: memory bounded by configuration).
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn bench(args: &[&str]) -> Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+        .arg("bench")
+        .args(args)
+        .arg("--json")
+        .output()
+        .expect("the sonorient binary runs");
+    assert!(
+        o.status.success(),
+        "bench {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+#[test]
+fn peak_memory_does_not_grow_with_the_run() {
+    // The reference workload (64 ch, 8192 Hz) for 1 hour and for 3 hours of data. At 3.5
+    // pairs a second per frequency (1 Hz fixes on 7 lags, half of them tied between two
+    // bearings) the record (orientation.pairs_kept = 10000, reserved at start but touched
+    // as it fills) is full after 48 minutes; after that nothing may grow.
+    let short = bench(&["--duration", "3600", "--block", "4"]);
+    let long = bench(&["--duration", "10800", "--block", "4"]);
+    for (r, seconds) in [(&short, 3600u64), (&long, 10800)] {
+        assert_eq!(r["updates"], seconds / 2, "{r}");
+        assert_eq!(r["bearings"], 3 * seconds / 2, "{r}");
+        assert_eq!(r["channels"], 64);
+        assert!(
+            r["estimate"].is_null(),
+            "a generated run reports no estimate"
+        );
+        let stages: Vec<&str> = r["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["stage"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            stages,
+            [
+                "frame supply",
+                "spectrum",
+                "covariance",
+                "music",
+                "estimator"
+            ]
+        );
+    }
+    let peak = |r: &Value| r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM");
+    // Three times the data; the same resident memory within 0.25 MiB (allocator noise;
+    // the pair record alone would add 0.6 MiB had it not been full).
+    assert!(
+        (peak(&long) - peak(&short)).abs() < 0.25,
+        "peak resident {:.2} MiB after 3600 s, {:.2} MiB after 10800 s",
+        peak(&short),
+        peak(&long)
+    );
+}
+
+#[test]
+fn bad_flags_are_named() {
+    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+        .args(["bench", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--duration"), "{err}");
+}
