@@ -245,4 +245,10 @@ pub struct SonorientStatus {
     pub pairs: u64,
     /// Times the frame stream restarted (timestamp jump or a new publisher).
     pub stream_restarts: u64,
+    /// Frame arrival (received by the ingest thread) to bearing published, over the last
+    /// `latency_bearings` bearings (at most 1024): median and 99th percentile,
+    /// microseconds; both 0 while `latency_bearings` is 0.
+    pub latency_median_us: f64,
+    pub latency_p99_us: f64,
+    pub latency_bearings: u64,
 }

@@ -31,7 +31,7 @@ fn the_c_header_has_the_rust_layouts() {
         SonorientBearing { layout_version, frequency_index, timestamp_ns, frequency_hz, xi, peak_over_floor_db, eigen_ratio_db, snapshots, flags }
         SonorientFrequencyEstimate { frequency_hz, orientation_deg, lag_s, eta, delta_deg, pairs }
         SonorientOrientation { layout_version, frequencies, timestamp_ns, orientation_deg, u, v, lag_s, eta, delta_deg, pairs, sequence, per_frequency }
-        SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts }
+        SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts, latency_median_us, latency_p99_us, latency_bearings }
     };
     // CONVENTIONS section 6 fixes the inputs at 40 bytes each.
     assert_eq!(size_of::<SonorientFrameHeader>(), 40);

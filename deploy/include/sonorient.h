@@ -86,7 +86,7 @@ typedef struct SonorientOrientation {
     SonorientFrequencyEstimate per_frequency[SONORIENT_MAX_FREQUENCIES];
 } SonorientOrientation;
 
-/* iceoryx2 type name: "SonorientStatus"; 176 bytes. Ingest health on sonorient/status,
+/* iceoryx2 type name: "SonorientStatus"; 200 bytes. Ingest health on sonorient/status,
  * about once a second, history 1. */
 typedef struct SonorientStatus {
     uint32_t layout_version; /* 1 */
@@ -111,6 +111,11 @@ typedef struct SonorientStatus {
     uint64_t bearings;
     uint64_t pairs; /* pairs of this calibration run, journal included */
     uint64_t stream_restarts;
+    /* Frame arrival at the daemon to bearing published, over the last latency_bearings
+     * bearings (at most 1024), microseconds; both 0 while latency_bearings is 0. */
+    double latency_median_us;
+    double latency_p99_us;
+    uint64_t latency_bearings;
 } SonorientStatus;
 
 #endif /* SONORIENT_H */

@@ -7,6 +7,7 @@ pub mod daemon;
 pub mod fix_filter;
 pub mod ingest;
 pub mod journal;
+pub mod latency;
 pub mod player;
 pub mod publish;
 pub mod watch;

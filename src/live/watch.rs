@@ -212,6 +212,16 @@ impl Readout {
                     now.duration_since(*at).as_secs_f64(),
                     if st.state == 1 { ", stopping" } else { "" }
                 ));
+                line(if st.latency_bearings == 0 {
+                    "  latency      frame arrival to bearing published: no bearing yet".into()
+                } else {
+                    format!(
+                        "  latency      frame arrival to bearing published: median {:.2} ms, p99 {:.2} ms (last {} bearings)",
+                        st.latency_median_us / 1e3,
+                        st.latency_p99_us / 1e3,
+                        st.latency_bearings
+                    )
+                });
                 line(format!(
                     "  frames rejected: channels {}, sample rate {}, non-finite {}, empty {}, malformed {}",
                     st.frames_rejected_channels,
@@ -597,11 +607,18 @@ mod tests {
                 frames_rejected_non_finite: 3,
                 last_frame_ns: 10_000_000_000,
                 last_fix_ns: 7_500_000_000,
+                latency_median_us: 640.0,
+                latency_p99_us: 2150.0,
+                latency_bearings: 300,
                 ..SonorientStatus::default()
             },
             now,
         ));
         let s = r.screen("root", now);
+        assert!(
+            s.contains("median 0.64 ms, p99 2.15 ms (last 300 bearings)"),
+            "{s}"
+        );
         assert!(s.contains("-35.38 deg"), "{s}");
         assert!(
             s.contains("Delta 0.188 deg  lag 3.0 s  eta 0.978  12 pairs"),
