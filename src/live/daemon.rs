@@ -86,7 +86,7 @@ pub fn run_with(
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;
-    let engine = Engine::new(config, journal, &load)?;
+    let engine = Engine::with_journal(config, journal, &load)?;
     tracing::info!(
         event = "run_start",
         journal = %journal_path.display(),
@@ -167,7 +167,10 @@ pub fn run_with(
 }
 
 /// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
-async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>, shared: &Shared) -> String {
+pub(crate) async fn wait_for_stop(
+    done: tokio::sync::oneshot::Receiver<()>,
+    shared: &Shared,
+) -> String {
     let requested = async {
         while !shared.stop.load(Ordering::Relaxed) {
             tokio::time::sleep(Duration::from_millis(20)).await;
