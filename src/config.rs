@@ -1,6 +1,6 @@
-//! Typed configuration: the `[array]`, `[bearing]` and `[orientation]` tables of the
-//! config file (CONVENTIONS section 4), loaded with serde and validated with errors that
-//! name the offending key.
+//! Typed configuration: the `[array]` (CONVENTIONS section 4), `[bearing]`,
+//! `[orientation]`, `[live]` and `[record]` tables of the config file, loaded with serde
+//! and validated with errors that name the offending key.
 
 use std::path::{Path, PathBuf};
 
@@ -33,6 +33,16 @@ pub struct Config {
     pub bearing: BearingConfig,
     pub orientation: OrientationConfig,
     pub live: LiveConfig,
+    pub record: RecordConfig,
+}
+
+/// `sonorient record`: how the recording is cut into WAV chunks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordConfig {
+    /// Seconds of samples per WAV chunk (a chunk ends at the first frame boundary at or
+    /// after it; a discontinuity or the 4 GiB WAV limit ends one sooner).
+    pub chunk_s: f64,
 }
 
 /// The live daemon (`sonorient run`) and its iceoryx2 services.
@@ -429,6 +439,14 @@ impl Config {
             ));
         }
 
+        let r = &self.record;
+        if !(r.chunk_s.is_finite() && (1.0..=86_400.0).contains(&r.chunk_s)) {
+            return Err(bad(
+                "record.chunk_s",
+                format!("{} s is not in [1, 86400]", r.chunk_s),
+            ));
+        }
+
         let o = &self.orientation;
         if o.lag_step_updates <= 0 {
             return Err(bad(
@@ -636,6 +654,20 @@ mod tests {
                 .to_string();
             assert!(err.contains(key), "{to}: {err}");
         }
+    }
+
+    #[test]
+    fn record_chunk_length_is_checked_by_name() {
+        assert_eq!(Config::default().record.chunk_s, 60.0);
+        for bad in ["chunk_s = 0.5", "chunk_s = nan", "chunk_s = 1e9"] {
+            let text = DEFAULT_CONFIG_TOML.replace("chunk_s = 60.0", bad);
+            assert_ne!(text, DEFAULT_CONFIG_TOML);
+            let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+            assert!(err.contains("record.chunk_s"), "{bad}: {err}");
+        }
+        let text = DEFAULT_CONFIG_TOML.replace("chunk_s = 60.0", "chunk_s = 60.0\nchunk = 1");
+        let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+        assert!(err.contains("chunk"), "{err}");
     }
 
     #[test]
