@@ -14,6 +14,7 @@
 //! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
+//! - [`record`]: recordings of the live inputs, replayed bit-exactly through the daemon's engine.
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
 
@@ -26,6 +27,7 @@ pub mod frame;
 pub mod geo;
 pub mod live;
 pub mod orientation;
+pub mod record;
 pub mod replay;
 pub mod simulate;
 pub mod time;

@@ -74,23 +74,48 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
-    /// Estimate the orientation from a recording: a WAV of frames and an NMEA track.
+    /// Estimate the orientation from a recording: a WAV of frames and an NMEA track
+    /// (--wav --start --gps), or a directory written by `sonorient record` (--recording),
+    /// replayed through the daemon's own engine.
+    #[command(group(clap::ArgGroup::new("input").required(true).args(["wav", "recording"])))]
     Replay {
         /// Config file (default: the built-in config/default.toml).
         #[arg(long)]
         config: Option<PathBuf>,
         /// WAV recording, one channel per hydrophone.
-        #[arg(long)]
-        wav: PathBuf,
+        #[arg(long, requires_all = ["start", "gps"])]
+        wav: Option<PathBuf>,
         /// UTC time of the WAV's first sample, RFC 3339 (e.g. 2026-06-01T10:00:00Z).
-        #[arg(long)]
-        start: String,
+        #[arg(long, requires = "wav", conflicts_with = "recording")]
+        start: Option<String>,
         /// NMEA 0183 log of the ship (RMC and GGA).
-        #[arg(long)]
-        gps: PathBuf,
+        #[arg(long, requires = "wav", conflicts_with = "recording")]
+        gps: Option<PathBuf>,
+        /// A recording directory made by `sonorient record`.
+        #[arg(long, value_name = "DIR")]
+        recording: Option<PathBuf>,
+        /// With --recording: write every bearing to FILE, one JSON object a line.
+        #[arg(
+            long,
+            value_name = "FILE",
+            requires = "recording",
+            conflicts_with = "wav"
+        )]
+        bearings: Option<PathBuf>,
         /// Print exactly one JSON object on stdout instead of a summary.
         #[arg(long)]
         json: bool,
+    },
+    /// Record the live inputs ({service_root}/frames and /gps) into a directory: WAV
+    /// chunks, frame index, exact and NMEA fix logs, manifest; stops cleanly on
+    /// SIGINT/SIGTERM.
+    Record {
+        /// Directory to record into (created if missing; refused if it holds a recording).
+        #[arg(long)]
+        out: PathBuf,
+        /// Config file (default: the built-in config/default.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
     },
     /// The live readout of a running daemon: orientation, bearings and ingest health.
     Watch {
@@ -256,11 +281,36 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Replay {
             config,
+            recording: Some(dir),
+            bearings,
+            json,
+            ..
+        } => {
+            let config = load_config(config.as_deref())?;
+            let options = sonorient::record::replay::RecordingReplayOptions { bearings };
+            let bar = progress_bar("replay");
+            let report =
+                sonorient::record::replay_recording(&config, &dir, &options, &mut |d, t| {
+                    tick(&bar, d, t)
+                })?;
+            bar.finish_and_clear();
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", sonorient::record::replay::summary(&report));
+            }
+        }
+        Command::Replay {
+            config,
             wav,
             start,
             gps,
             json,
+            ..
         } => {
+            let (Some(wav), Some(start), Some(gps)) = (wav, start, gps) else {
+                anyhow::bail!("replay needs --wav, --start and --gps, or --recording");
+            };
             let config = load_config(config.as_deref())?;
             let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
             let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
@@ -272,6 +322,22 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 print!("{}", sonorient::replay::summary(&report));
             }
+        }
+        Command::Record { out, config } => {
+            let config = load_config(config.as_deref())?;
+            let report = sonorient::record::record(&config, &out)?;
+            let c = &report.manifest.counts;
+            eprintln!(
+                "sonorient record: stopped by {}: {} frames ({} lost, {} skipped) in {} chunks, \
+                 {} fixes in {}",
+                report.stopped_by,
+                c.frames_received,
+                c.frames_lost,
+                c.frames_skipped,
+                report.manifest.chunks.len(),
+                c.fixes_received,
+                report.dir.display()
+            );
         }
         Command::Watch {
             config,

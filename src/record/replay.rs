@@ -1,0 +1,643 @@
+//! `sonorient replay --recording DIR`: a recording fed to the daemon's own [`Engine`], so
+//! that the bearings and the estimate are the daemon's to the bit. Every frame is rebuilt
+//! as it arrived: its header from `frames.csv` (publisher id, sequence, timestamp, rate),
+//! its payload read back from its WAV chunk at the recorded boundaries (float samples
+//! exactly as received); a frame the recorder could not put into a WAV is fed with its
+//! header and a zero payload of the received length, which the engine refuses for the
+//! same reason the daemon did. The fixes come from `fixes.csv` in arrival order, each
+//! before the frame it preceded.
+//!
+//! Everything is checked before the engine starts, and a disagreement names the file:
+//! a missing chunk, a manifest key, a row of the index, a chunk shorter than the index.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::index::{
+    read_rows, FixRow, FrameRow, Placement, FIXES_FILE, FIXES_HEADER, FRAMES_FILE, FRAMES_HEADER,
+    NMEA_FILE,
+};
+use super::manifest::Manifest;
+use super::RecordingError;
+use crate::bearing::BearingStats;
+use crate::config::Config;
+use crate::live::engine::{Engine, Output};
+use crate::orientation::{Estimate, PairingStats};
+use crate::time::sample_time_ns;
+use crate::track::nmea_in::{read_nmea_file, NmeaStats};
+use crate::wav::{SampleEncoding, WavFrames};
+use crate::wire::{SonorientBearing, SonorientGpsFix, SonorientStatus};
+
+/// The largest payload rebuilt for a skipped frame (f32 elements): more is no frame any
+/// transport delivered, but a corrupt index.
+const MAX_SKIPPED_PAYLOAD: u64 = 1 << 28;
+
+#[derive(Debug, Clone, Default)]
+pub struct RecordingReplayOptions {
+    /// Write every bearing here, one JSON object a line, as the daemon published it.
+    pub bearings: Option<PathBuf>,
+}
+
+/// The outcome: the fields of the file replay's report where they apply.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingReplayReport {
+    #[serde(flatten)]
+    pub estimate: Estimate,
+    pub bearings: u64,
+    /// Frames fed to the engine (every row of frames.csv, skipped ones included).
+    pub frames: u64,
+    /// Fixes fed to the engine.
+    pub fixes: u64,
+    pub recording: RecordingSummary,
+    /// The engine's counters, as the daemon's status carries them.
+    pub ingest: IngestCounts,
+    pub bearing_stats: Option<BearingStats>,
+    pub pairing: PairingStats,
+    /// Only when the fixes came from fixes.nmea.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nmea: Option<NmeaStats>,
+    /// Every bearing, in the order computed.
+    #[serde(skip)]
+    pub bearing_track: Vec<SonorientBearing>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingSummary {
+    pub dir: PathBuf,
+    pub format: String,
+    pub complete: bool,
+    pub chunks: usize,
+    pub channels: Vec<u32>,
+    pub sample_rates_hz: Vec<f64>,
+    pub samples_per_channel: u64,
+    pub start_utc: String,
+    pub duration_s: f64,
+    pub frames_lost: u64,
+    pub frames_skipped: u64,
+    /// `fixes.csv` (exact), or `fixes.nmea` (rounded, arrival order rebuilt from times).
+    pub fixes_from: String,
+}
+
+/// The daemon's status counters after the replay.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct IngestCounts {
+    pub frames: u64,
+    pub frames_rejected_channels: u64,
+    pub frames_rejected_sample_rate: u64,
+    pub frames_rejected_non_finite: u64,
+    pub frames_rejected_empty: u64,
+    pub frames_rejected_malformed: u64,
+    pub fixes: u64,
+    pub fixes_rejected_quality: u64,
+    pub fixes_rejected_range: u64,
+    pub fixes_rejected_backwards: u64,
+    pub fixes_rejected_speed: u64,
+    pub fixes_rejected_malformed: u64,
+    pub sequence_gaps: u64,
+    pub stream_restarts: u64,
+    pub bearings: u64,
+    pub pairs: u64,
+}
+
+impl From<&SonorientStatus> for IngestCounts {
+    fn from(s: &SonorientStatus) -> Self {
+        IngestCounts {
+            frames: s.frames,
+            frames_rejected_channels: s.frames_rejected_channels,
+            frames_rejected_sample_rate: s.frames_rejected_sample_rate,
+            frames_rejected_non_finite: s.frames_rejected_non_finite,
+            frames_rejected_empty: s.frames_rejected_empty,
+            frames_rejected_malformed: s.frames_rejected_malformed,
+            fixes: s.fixes,
+            fixes_rejected_quality: s.fixes_rejected_quality,
+            fixes_rejected_range: s.fixes_rejected_range,
+            fixes_rejected_backwards: s.fixes_rejected_backwards,
+            fixes_rejected_speed: s.fixes_rejected_speed,
+            fixes_rejected_malformed: s.fixes_rejected_malformed,
+            sequence_gaps: s.sequence_gaps,
+            stream_restarts: s.stream_restarts,
+            bearings: s.bearings,
+            pairs: s.pairs,
+        }
+    }
+}
+
+/// A line of the `--bearings` file: the published bearing (serde_json prints floats
+/// shortest round-trip, so `xi` parses back to the same bits).
+#[derive(Debug, Serialize)]
+struct BearingLine {
+    timestamp_ns: i64,
+    frequency_index: u32,
+    frequency_hz: f64,
+    xi: f64,
+    peak_over_floor_db: f32,
+    eigen_ratio_db: f32,
+    snapshots: u32,
+}
+
+impl From<&SonorientBearing> for BearingLine {
+    fn from(b: &SonorientBearing) -> Self {
+        BearingLine {
+            timestamp_ns: b.timestamp_ns,
+            frequency_index: b.frequency_index,
+            frequency_hz: b.frequency_hz,
+            xi: b.xi,
+            peak_over_floor_db: b.peak_over_floor_db,
+            eigen_ratio_db: b.eigen_ratio_db,
+            snapshots: b.snapshots,
+        }
+    }
+}
+
+/// What the checks leave for the feed.
+struct Checked {
+    manifest: Manifest,
+    rows: Vec<FrameRow>,
+    fixes: Vec<FixRow>,
+    fixes_from: String,
+    nmea: Option<NmeaStats>,
+}
+
+/// Replays the recording in `dir`; `progress(frames_done, frames_total)`.
+pub fn replay_recording(
+    config: &Config,
+    dir: &Path,
+    options: &RecordingReplayOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RecordingReplayReport, RecordingError> {
+    let checked = check(config, dir)?;
+    let mut bearings_out = match &options.bearings {
+        Some(path) => Some((
+            path.clone(),
+            BufWriter::new(
+                std::fs::File::create(path).map_err(RecordingError::io(path, "create it"))?,
+            ),
+        )),
+        None => None,
+    };
+    let Checked {
+        manifest,
+        rows,
+        fixes,
+        fixes_from,
+        nmea,
+    } = checked;
+
+    let mut engine = Engine::new(config)?;
+    let mut out = Vec::new();
+    let mut track = Vec::new();
+    let mut sink = |out: &mut Vec<Output>| -> Result<(), RecordingError> {
+        for o in out.drain(..) {
+            if let Output::Bearing(b) = o {
+                if let Some((path, file)) = bearings_out.as_mut() {
+                    let line = serde_json::to_string(&BearingLine::from(&b))
+                        .map_err(|e| RecordingError::io(path, "write it")(e.into()))?;
+                    writeln!(file, "{line}").map_err(RecordingError::io(path, "write it"))?;
+                }
+                track.push(b);
+            }
+        }
+        Ok(())
+    };
+    let total = rows.len() as u64;
+    let mut next_fix = 0;
+    let mut chunk: Option<(usize, WavFrames)> = None;
+    let mut block = Vec::new();
+    let mut zeros = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        while next_fix < fixes.len() && fixes[next_fix].after_frames <= i as u64 {
+            engine.on_fix(&fixes[next_fix].fix, &mut out);
+            sink(&mut out)?;
+            next_fix += 1;
+        }
+        let spc = row.header.samples_per_channel as usize;
+        match row.placement {
+            Placement::Chunk(k) => {
+                if chunk.as_ref().is_none_or(|(open, _)| *open != k) {
+                    chunk = Some((k, WavFrames::open(&dir.join(&manifest.chunks[k].file))?));
+                }
+                let Some((_, wav)) = chunk.as_mut() else {
+                    continue;
+                };
+                let got = wav.read_frame(spc, &mut block)?;
+                if got != spc {
+                    return Err(RecordingError::Inconsistent {
+                        path: dir.join(&manifest.chunks[k].file),
+                        message: format!(
+                            "ends inside the frame of {FRAMES_FILE} line {}: {got} of its {spc} \
+                             samples per channel are there",
+                            i + 2
+                        ),
+                    });
+                }
+                engine.on_frame(&row.header, &block, row.publisher, &mut out);
+            }
+            Placement::Skipped(_) => {
+                zeros.clear();
+                zeros.resize(row.payload_len as usize, 0.0f32);
+                engine.on_frame(&row.header, &zeros, row.publisher, &mut out);
+            }
+        }
+        sink(&mut out)?;
+        progress(i as u64 + 1, total);
+    }
+    for f in &fixes[next_fix..] {
+        engine.on_fix(&f.fix, &mut out);
+        sink(&mut out)?;
+    }
+    if let Some((path, file)) = bearings_out.as_mut() {
+        file.flush().map_err(RecordingError::io(path, "write it"))?;
+    }
+    engine.finish();
+
+    let status = engine.status();
+    let estimate = engine
+        .estimate()
+        .cloned()
+        .ok_or_else(|| RecordingError::NoPairs {
+            dir: dir.to_path_buf(),
+            frames: status.frames,
+            bearings: status.bearings,
+            fixes: status.fixes,
+            pairs: status.pairs,
+        })?;
+    let summary = summarise(dir, &manifest, fixes_from);
+    Ok(RecordingReplayReport {
+        estimate,
+        bearings: status.bearings,
+        frames: total,
+        fixes: fixes.len() as u64,
+        recording: summary,
+        ingest: IngestCounts::from(&status),
+        bearing_stats: engine.bearing_stats().cloned(),
+        pairing: engine.pairing_stats().clone(),
+        nmea,
+        bearing_track: track,
+    })
+}
+
+fn summarise(dir: &Path, m: &Manifest, fixes_from: String) -> RecordingSummary {
+    let mut channels: Vec<u32> = m.chunks.iter().map(|c| c.channels).collect();
+    channels.dedup();
+    let mut sample_rates_hz: Vec<f64> = m.chunks.iter().map(|c| c.sample_rate_hz).collect();
+    sample_rates_hz.dedup();
+    let duration_s = m
+        .chunks
+        .iter()
+        .map(|c| c.samples as f64 / c.sample_rate_hz)
+        .sum();
+    RecordingSummary {
+        dir: dir.to_path_buf(),
+        format: "32-bit float WAV chunks".into(),
+        complete: m.complete,
+        chunks: m.chunks.len(),
+        channels,
+        sample_rates_hz,
+        samples_per_channel: m.samples(),
+        start_utc: m
+            .chunks
+            .first()
+            .map(|c| c.first_sample_utc.clone())
+            .unwrap_or_default(),
+        duration_s,
+        frames_lost: m.counts.frames_lost,
+        frames_skipped: m.counts.frames_skipped,
+        fixes_from,
+    }
+}
+
+/// Reads the manifest, the index and the fixes and checks them against each other and
+/// against every chunk's header, before anything is fed.
+fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingError> {
+    let manifest = Manifest::load(dir)?;
+    let manifest_path = Manifest::path(dir);
+    if !manifest.complete {
+        tracing::warn!(
+            event = "recording_incomplete",
+            dir = %dir.display(),
+            updated_utc = %manifest.updated_utc,
+            "the recording was not finalised (recorder killed?): replaying up to its last \
+             checkpoint"
+        );
+    }
+    if !manifest.chunks.is_empty()
+        && !manifest
+            .chunks
+            .iter()
+            .any(|c| c.channels as usize == config.array.channels)
+    {
+        let mut found: Vec<String> = manifest
+            .chunks
+            .iter()
+            .map(|c| c.channels.to_string())
+            .collect();
+        found.dedup();
+        return Err(RecordingError::ChannelCount {
+            dir: dir.to_path_buf(),
+            expected: config.array.channels,
+            found: found.join(", "),
+        });
+    }
+
+    let frames_path = dir.join(FRAMES_FILE);
+    let received = manifest.counts.frames_received;
+    let read = read_rows(
+        &frames_path,
+        FRAMES_HEADER,
+        received as usize,
+        FrameRow::parse,
+    )?;
+    if (read.rows.len() as u64) < received {
+        return Err(RecordingError::Inconsistent {
+            path: frames_path,
+            message: format!(
+                "{} rows, but {} counts {received} frames received: the index is truncated",
+                read.rows.len(),
+                manifest_path.display()
+            ),
+        });
+    }
+    if manifest.complete && read.beyond > 0 {
+        return Err(RecordingError::Inconsistent {
+            path: frames_path,
+            message: format!(
+                "{} rows more than the {received} frames {} counts",
+                read.beyond,
+                manifest_path.display()
+            ),
+        });
+    }
+    check_index(&manifest, &read.rows, &frames_path)?;
+    for c in &manifest.chunks {
+        check_chunk(dir, c, manifest.complete)?;
+    }
+
+    let fixes_path = dir.join(FIXES_FILE);
+    let (fixes, fixes_from, nmea) = if fixes_path.exists() {
+        let n = manifest.counts.fixes_received;
+        let read = read_rows(&fixes_path, FIXES_HEADER, n as usize, FixRow::parse)?;
+        if (read.rows.len() as u64) < n || (manifest.complete && read.beyond > 0) {
+            return Err(RecordingError::Inconsistent {
+                path: fixes_path,
+                message: format!(
+                    "{} rows (and {} more), but {} counts {n} fixes received",
+                    read.rows.len(),
+                    read.beyond,
+                    manifest_path.display()
+                ),
+            });
+        }
+        let mut last = 0;
+        for (i, f) in read.rows.iter().enumerate() {
+            if f.after_frames < last || f.after_frames > received {
+                return Err(RecordingError::Index {
+                    path: fixes_path,
+                    line: i + 2,
+                    column: "after_frames".into(),
+                    message: format!(
+                        "{} is not between the previous row's {last} and the {received} \
+                         frames received",
+                        f.after_frames
+                    ),
+                });
+            }
+            last = f.after_frames;
+        }
+        (read.rows, FIXES_FILE.to_string(), None)
+    } else {
+        let nmea_path = dir.join(NMEA_FILE);
+        if !nmea_path.exists() {
+            return Err(RecordingError::Io {
+                path: fixes_path,
+                action: "read it (and there is no fixes.nmea either)",
+                source: std::io::ErrorKind::NotFound.into(),
+            });
+        }
+        tracing::warn!(
+            event = "fixes_from_nmea",
+            path = %nmea_path.display(),
+            "fixes.csv is missing: using fixes.nmea (positions and times rounded, arrival \
+             order rebuilt from the times), so the result may differ from the daemon's"
+        );
+        let log = read_nmea_file(&nmea_path)?;
+        let fixes = arrivals_from_times(&read.rows, &log.fixes);
+        (
+            fixes,
+            format!("{NMEA_FILE} (rounded; arrival order from times)"),
+            Some(log.stats),
+        )
+    };
+    Ok(Checked {
+        manifest,
+        rows: read.rows,
+        fixes,
+        fixes_from,
+        nmea,
+    })
+}
+
+/// Without the exact log, a fix is placed before the first frame whose end is at or
+/// after its time (as the file replay feeds them); the fixes in time order.
+fn arrivals_from_times(rows: &[FrameRow], fixes: &[crate::track::Fix]) -> Vec<FixRow> {
+    let mut sorted: Vec<&crate::track::Fix> = fixes.iter().collect();
+    sorted.sort_by_key(|f| f.timestamp_ns);
+    let mut out = Vec::with_capacity(sorted.len());
+    let mut next = 0;
+    for (i, row) in rows.iter().enumerate() {
+        let h = &row.header;
+        let end = sample_time_ns(
+            h.timestamp_ns,
+            u64::from(h.samples_per_channel),
+            h.sample_rate_hz,
+        );
+        while next < sorted.len() && sorted[next].timestamp_ns <= end {
+            out.push(FixRow {
+                after_frames: i as u64,
+                fix: SonorientGpsFix::from(sorted[next]),
+            });
+            next += 1;
+        }
+    }
+    out.extend(sorted[next..].iter().map(|f| FixRow {
+        after_frames: rows.len() as u64,
+        fix: SonorientGpsFix::from(*f),
+    }));
+    out
+}
+
+/// Every written row names a chunk of the manifest, in order, with the chunk's format;
+/// each chunk's rows add up to its frames and samples.
+fn check_index(m: &Manifest, rows: &[FrameRow], path: &Path) -> Result<(), RecordingError> {
+    let mut held = vec![(0u64, 0u64); m.chunks.len()];
+    let mut last = 0;
+    for (i, row) in rows.iter().enumerate() {
+        let Placement::Chunk(k) = row.placement else {
+            continue;
+        };
+        let line = i + 2;
+        let bad = |column: &str, message: String| RecordingError::Index {
+            path: path.to_path_buf(),
+            line,
+            column: column.into(),
+            message,
+        };
+        let Some(c) = m.chunks.get(k) else {
+            return Err(bad(
+                "chunk",
+                format!(
+                    "chunk {k}, but the manifest lists {} chunks",
+                    m.chunks.len()
+                ),
+            ));
+        };
+        if k < last {
+            return Err(bad("chunk", format!("chunk {k} after chunk {last}")));
+        }
+        last = k;
+        let h = &row.header;
+        if h.channels != c.channels || h.sample_rate_hz.to_bits() != c.sample_rate_hz.to_bits() {
+            return Err(bad(
+                "channels",
+                format!(
+                    "{} channels at {} Hz, but chunk {k} ({}) is {} channels at {} Hz",
+                    h.channels, h.sample_rate_hz, c.file, c.channels, c.sample_rate_hz
+                ),
+            ));
+        }
+        if row.payload_len != u64::from(h.channels) * u64::from(h.samples_per_channel) {
+            return Err(bad(
+                "payload_len",
+                format!(
+                    "{} is not channels x samples_per_channel of a written frame",
+                    row.payload_len
+                ),
+            ));
+        }
+        held[k].0 += 1;
+        held[k].1 += u64::from(h.samples_per_channel);
+    }
+    for (i, row) in rows.iter().enumerate() {
+        if matches!(row.placement, Placement::Skipped(_)) && row.payload_len > MAX_SKIPPED_PAYLOAD {
+            return Err(RecordingError::Index {
+                path: path.to_path_buf(),
+                line: i + 2,
+                column: "payload_len".into(),
+                message: format!("{} exceeds {MAX_SKIPPED_PAYLOAD}", row.payload_len),
+            });
+        }
+    }
+    for (c, &(frames, samples)) in m.chunks.iter().zip(&held) {
+        if (frames, samples) != (c.frames, c.samples) {
+            return Err(RecordingError::Inconsistent {
+                path: path.to_path_buf(),
+                message: format!(
+                    "lists {frames} frames of {samples} samples per channel in {}, the \
+                     manifest {} frames of {}",
+                    c.file, c.frames, c.samples
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The chunk file exists, is the chunk's format and holds its samples (exactly, once the
+/// recording is complete; at least, after a kill, when it may hold more than the last
+/// checkpoint described).
+fn check_chunk(
+    dir: &Path,
+    c: &super::manifest::Chunk,
+    complete: bool,
+) -> Result<(), RecordingError> {
+    let path = dir.join(&c.file);
+    let wav = WavFrames::open(&path)?;
+    let bad = |message: String| RecordingError::Inconsistent {
+        path: path.clone(),
+        message,
+    };
+    let format = wav.format();
+    if format.encoding != SampleEncoding::Float || format.bits_per_sample != 32 {
+        return Err(bad(format!("{format}, a recording holds 32-bit float")));
+    }
+    if wav.channels() != c.channels as usize || wav.sample_rate_hz() != c.sample_rate_hz.round() {
+        return Err(bad(format!(
+            "{} channels at {} Hz, the manifest says {} channels at {} Hz",
+            wav.channels(),
+            wav.sample_rate_hz(),
+            c.channels,
+            c.sample_rate_hz
+        )));
+    }
+    let held = wav.samples_per_channel();
+    if held < c.samples || (complete && held != c.samples) {
+        return Err(bad(format!(
+            "holds {held} samples per channel, the manifest and {FRAMES_FILE} {}{}",
+            c.samples,
+            if held < c.samples { " (truncated)" } else { "" }
+        )));
+    }
+    Ok(())
+}
+
+/// A summary a person reads.
+pub fn summary(r: &RecordingReplayReport) -> String {
+    use std::fmt::Write;
+    let e = &r.estimate;
+    let rec = &r.recording;
+    let i = &r.ingest;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "recording  {} ({} chunks, {:?} ch, {:?} Hz, {:.1} s from {}{})",
+        rec.dir.display(),
+        rec.chunks,
+        rec.channels,
+        rec.sample_rates_hz,
+        rec.duration_s,
+        rec.start_utc,
+        if rec.complete { "" } else { ", not finalised" }
+    );
+    let _ = writeln!(
+        s,
+        "data       {} frames ({} lost, {} skipped by the recorder), {} bearings, {} fixes \
+         from {}, {} pairs",
+        r.frames, rec.frames_lost, rec.frames_skipped, r.bearings, r.fixes, rec.fixes_from, e.pairs
+    );
+    let _ = writeln!(
+        s,
+        "orientation {:+.2} deg (u = {:+.4}, v = {:+.4}), {}",
+        e.orientation_deg, e.u, e.v, e.combination
+    );
+    let _ = writeln!(
+        s,
+        "            mean lag {:.2} s, mean eta {:.3}, mean Delta {:.3} deg",
+        e.lag_s, e.eta, e.delta_deg
+    );
+    let rejected_frames = i.frames_rejected_channels
+        + i.frames_rejected_sample_rate
+        + i.frames_rejected_non_finite
+        + i.frames_rejected_empty
+        + i.frames_rejected_malformed;
+    let rejected_fixes = i.fixes_rejected_quality
+        + i.fixes_rejected_range
+        + i.fixes_rejected_backwards
+        + i.fixes_rejected_speed
+        + i.fixes_rejected_malformed;
+    let _ = writeln!(
+        s,
+        "engine     {} frames and {} fixes accepted, {rejected_frames} frames and \
+         {rejected_fixes} fixes rejected, {} sequence gaps, {} stream restarts",
+        i.frames, i.fixes, i.sequence_gaps, i.stream_restarts
+    );
+    let _ = writeln!(s, "per frequency:");
+    for f in &e.per_frequency {
+        let _ = writeln!(
+            s,
+            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
+            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
+        );
+    }
+    s
+}
