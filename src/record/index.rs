@@ -82,7 +82,7 @@ impl SkipReason {
             return Some(SkipReason::Channels);
         }
         let fs = header.sample_rate_hz;
-        if !(fs.is_finite() && fs >= 1.0 && fs < 4_294_967_295.5) {
+        if !(1.0..4_294_967_295.5).contains(&fs) {
             return Some(SkipReason::SampleRate);
         }
         if payload_len as u64 * 4 > super::writer::MAX_CHUNK_DATA_BYTES {
