@@ -321,8 +321,8 @@ fn replay_gives_the_live_engine_bearings_and_estimate_bit_for_bit() {
     assert_eq!(e, live);
     // The same counters as the engine fed live: one malformed, one non-finite frame.
     let s = &rec.status;
-    assert_eq!(r.ingest.frames, s.frames, "{:?} {s:?}", r.ingest);
-    assert_eq!(r.ingest.frames_rejected_malformed, 1, "{:?} {s:?}", r.ingest);
+    assert_eq!(r.ingest.frames, s.frames);
+    assert_eq!(r.ingest.frames_rejected_malformed, 1);
     assert_eq!(r.ingest.frames_rejected_non_finite, 1);
     assert_eq!(
         (r.ingest.sequence_gaps, r.ingest.stream_restarts),
