@@ -82,14 +82,11 @@ impl Inputs for Queue<'_> {
 /// Records into `dir` until SIGINT or SIGTERM; see the module documentation.
 pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingError> {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    // First, so that a directory holding a recording is refused before anything starts.
-    let writer = RecordingWriter::create(dir, config)?;
+    // A directory holding a recording is refused before anything starts; the files are
+    // made once the services are open, so a failure there leaves nothing behind.
+    RecordingWriter::check_dir(dir)?;
     let shared = Arc::new(Shared::default());
     let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
-    let writer_thread = std::thread::Builder::new()
-        .name("sonorient-record-writer".into())
-        .spawn(move || write_loop(writer, rx))
-        .map_err(|e| RecordingError::Thread(e.to_string()))?;
 
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let (done_tx, done_rx) = tokio::sync::oneshot::channel();
@@ -111,13 +108,25 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         })
         .map_err(|e| RecordingError::Thread(e.to_string()))?;
     if let Ok(Err(e)) = ready_rx.recv() {
-        let error = match receive_thread.join() {
+        return Err(match receive_thread.join() {
             Ok(Err(error)) => error.into(),
             _ => RecordingError::Thread(e),
-        };
-        let _ = writer_thread.join();
-        return Err(error);
+        });
     }
+    // Inputs received meanwhile wait in the queue.
+    let writer = match RecordingWriter::create(dir, config) {
+        Ok(w) => w,
+        Err(e) => {
+            shared.stop.store(true, Ordering::Relaxed);
+            drop(rx);
+            let _ = receive_thread.join();
+            return Err(e);
+        }
+    };
+    let writer_thread = std::thread::Builder::new()
+        .name("sonorient-record-writer".into())
+        .spawn(move || write_loop(writer, rx))
+        .map_err(|e| RecordingError::Thread(e.to_string()))?;
     tracing::info!(
         event = "record_start",
         dir = %dir.display(),

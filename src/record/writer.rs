@@ -108,11 +108,13 @@ fn now_utc() -> String {
 }
 
 impl RecordingWriter {
-    /// Starts a recording in `dir` (created if missing); refuses a directory that already
-    /// holds one.
-    pub fn create(dir: &Path, config: &Config) -> Result<RecordingWriter, RecordingError> {
-        std::fs::create_dir_all(dir).map_err(RecordingError::io(dir, "create the directory"))?;
-        let entries = std::fs::read_dir(dir).map_err(RecordingError::io(dir, "list it"))?;
+    /// Refuses a directory that already holds a recording (a missing one is fine).
+    pub fn check_dir(dir: &Path) -> Result<(), RecordingError> {
+        let entries = match std::fs::read_dir(dir) {
+            Ok(entries) => entries,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => return Err(RecordingError::io(dir, "list it")(e)),
+        };
         for entry in entries {
             let entry = entry.map_err(RecordingError::io(dir, "list it"))?;
             let name = entry.file_name().to_string_lossy().into_owned();
@@ -123,6 +125,14 @@ impl RecordingWriter {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// Starts a recording in `dir` (created if missing); refuses a directory that already
+    /// holds one.
+    pub fn create(dir: &Path, config: &Config) -> Result<RecordingWriter, RecordingError> {
+        RecordingWriter::check_dir(dir)?;
+        std::fs::create_dir_all(dir).map_err(RecordingError::io(dir, "create the directory"))?;
         let started = now_utc();
         let manifest = Manifest {
             format: FORMAT.into(),
