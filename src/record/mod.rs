@@ -20,8 +20,10 @@
 //!   recording (`complete: false`, replayed up to its last checkpoint).
 //!
 //! Modules: [`manifest`] (the manifest), [`index`] (the two CSV logs), [`writer`] (the
-//! chunking and the files), [`recorder`] (the iceoryx2 side), [`replay`] (the replay).
+//! chunking and the files), [`recorder`] (the iceoryx2 side), [`replay`] (the replay, after
+//! the checks of `check`).
 
+mod check;
 pub mod index;
 pub mod manifest;
 pub mod recorder;

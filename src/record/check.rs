@@ -1,0 +1,300 @@
+//! The checks `replay --recording` makes before the engine starts: the manifest, the frame
+//! index and the fixes read and checked against each other and against every chunk's
+//! header, so that a disagreement is an error naming the file (a missing or truncated
+//! chunk, a manifest key, an index row), never a surprise half-way through.
+
+use std::path::Path;
+
+use super::index::{
+    read_rows, FixRow, FrameRow, Placement, FIXES_FILE, FIXES_HEADER, FRAMES_FILE, FRAMES_HEADER,
+    NMEA_FILE,
+};
+use super::manifest::{Chunk, Manifest};
+use super::RecordingError;
+use crate::config::Config;
+use crate::time::sample_time_ns;
+use crate::track::nmea_in::{read_nmea_file, NmeaStats};
+use crate::wav::{SampleEncoding, WavFrames};
+use crate::wire::SonorientGpsFix;
+
+/// The largest payload rebuilt for a skipped frame (f32 elements): more is no frame any
+/// transport delivered, but a corrupt index.
+const MAX_SKIPPED_PAYLOAD: u64 = 1 << 28;
+
+/// What the checks leave for the feed.
+pub(crate) struct Checked {
+    pub manifest: Manifest,
+    pub rows: Vec<FrameRow>,
+    pub fixes: Vec<FixRow>,
+    pub fixes_from: String,
+    pub nmea: Option<NmeaStats>,
+}
+
+/// Reads the manifest, the index and the fixes and checks them against each other and
+/// against every chunk's header, before anything is fed.
+pub(crate) fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingError> {
+    let manifest = Manifest::load(dir)?;
+    let manifest_path = Manifest::path(dir);
+    if !manifest.complete {
+        tracing::warn!(
+            event = "recording_incomplete",
+            dir = %dir.display(),
+            updated_utc = %manifest.updated_utc,
+            "the recording was not finalised (recorder killed?): replaying up to its last \
+             checkpoint"
+        );
+    }
+    if !manifest.chunks.is_empty()
+        && !manifest
+            .chunks
+            .iter()
+            .any(|c| c.channels as usize == config.array.channels)
+    {
+        let mut found: Vec<String> = manifest
+            .chunks
+            .iter()
+            .map(|c| c.channels.to_string())
+            .collect();
+        found.dedup();
+        return Err(RecordingError::ChannelCount {
+            dir: dir.to_path_buf(),
+            expected: config.array.channels,
+            found: found.join(", "),
+        });
+    }
+
+    let frames_path = dir.join(FRAMES_FILE);
+    let received = manifest.counts.frames_received;
+    let read = read_rows(
+        &frames_path,
+        FRAMES_HEADER,
+        received as usize,
+        FrameRow::parse,
+    )?;
+    if (read.rows.len() as u64) < received {
+        return Err(RecordingError::Inconsistent {
+            path: frames_path,
+            message: format!(
+                "{} rows, but {} counts {received} frames received: the index is truncated",
+                read.rows.len(),
+                manifest_path.display()
+            ),
+        });
+    }
+    if manifest.complete && read.beyond > 0 {
+        return Err(RecordingError::Inconsistent {
+            path: frames_path,
+            message: format!(
+                "{} rows more than the {received} frames {} counts",
+                read.beyond,
+                manifest_path.display()
+            ),
+        });
+    }
+    check_index(&manifest, &read.rows, &frames_path)?;
+    for c in &manifest.chunks {
+        check_chunk(dir, c, manifest.complete)?;
+    }
+
+    let fixes_path = dir.join(FIXES_FILE);
+    let (fixes, fixes_from, nmea) = if fixes_path.exists() {
+        let n = manifest.counts.fixes_received;
+        let read = read_rows(&fixes_path, FIXES_HEADER, n as usize, FixRow::parse)?;
+        if (read.rows.len() as u64) < n || (manifest.complete && read.beyond > 0) {
+            return Err(RecordingError::Inconsistent {
+                path: fixes_path,
+                message: format!(
+                    "{} rows (and {} more), but {} counts {n} fixes received",
+                    read.rows.len(),
+                    read.beyond,
+                    manifest_path.display()
+                ),
+            });
+        }
+        let mut last = 0;
+        for (i, f) in read.rows.iter().enumerate() {
+            if f.after_frames < last || f.after_frames > received {
+                return Err(RecordingError::Index {
+                    path: fixes_path,
+                    line: i + 2,
+                    column: "after_frames".into(),
+                    message: format!(
+                        "{} is not between the previous row's {last} and the {received} \
+                         frames received",
+                        f.after_frames
+                    ),
+                });
+            }
+            last = f.after_frames;
+        }
+        (read.rows, FIXES_FILE.to_string(), None)
+    } else {
+        let nmea_path = dir.join(NMEA_FILE);
+        if !nmea_path.exists() {
+            return Err(RecordingError::Io {
+                path: fixes_path,
+                action: "read it (and there is no fixes.nmea either)",
+                source: std::io::ErrorKind::NotFound.into(),
+            });
+        }
+        tracing::warn!(
+            event = "fixes_from_nmea",
+            path = %nmea_path.display(),
+            "fixes.csv is missing: using fixes.nmea (positions and times rounded, arrival \
+             order rebuilt from the times), so the result may differ from the daemon's"
+        );
+        let log = read_nmea_file(&nmea_path)?;
+        let fixes = arrivals_from_times(&read.rows, &log.fixes);
+        (
+            fixes,
+            format!("{NMEA_FILE} (rounded; arrival order from times)"),
+            Some(log.stats),
+        )
+    };
+    Ok(Checked {
+        manifest,
+        rows: read.rows,
+        fixes,
+        fixes_from,
+        nmea,
+    })
+}
+
+/// Without the exact log, a fix is placed before the first frame whose end is at or
+/// after its time (as the file replay feeds them); the fixes in time order.
+fn arrivals_from_times(rows: &[FrameRow], fixes: &[crate::track::Fix]) -> Vec<FixRow> {
+    let mut sorted: Vec<&crate::track::Fix> = fixes.iter().collect();
+    sorted.sort_by_key(|f| f.timestamp_ns);
+    let mut out = Vec::with_capacity(sorted.len());
+    let mut next = 0;
+    for (i, row) in rows.iter().enumerate() {
+        let h = &row.header;
+        let end = sample_time_ns(
+            h.timestamp_ns,
+            u64::from(h.samples_per_channel),
+            h.sample_rate_hz,
+        );
+        while next < sorted.len() && sorted[next].timestamp_ns <= end {
+            out.push(FixRow {
+                after_frames: i as u64,
+                fix: SonorientGpsFix::from(sorted[next]),
+            });
+            next += 1;
+        }
+    }
+    out.extend(sorted[next..].iter().map(|f| FixRow {
+        after_frames: rows.len() as u64,
+        fix: SonorientGpsFix::from(*f),
+    }));
+    out
+}
+
+/// Every written row names a chunk of the manifest, in order, with the chunk's format;
+/// each chunk's rows add up to its frames and samples.
+fn check_index(m: &Manifest, rows: &[FrameRow], path: &Path) -> Result<(), RecordingError> {
+    let mut held = vec![(0u64, 0u64); m.chunks.len()];
+    let mut last = 0;
+    for (i, row) in rows.iter().enumerate() {
+        let Placement::Chunk(k) = row.placement else {
+            continue;
+        };
+        let line = i + 2;
+        let bad = |column: &str, message: String| RecordingError::Index {
+            path: path.to_path_buf(),
+            line,
+            column: column.into(),
+            message,
+        };
+        let Some(c) = m.chunks.get(k) else {
+            return Err(bad(
+                "chunk",
+                format!(
+                    "chunk {k}, but the manifest lists {} chunks",
+                    m.chunks.len()
+                ),
+            ));
+        };
+        if k < last {
+            return Err(bad("chunk", format!("chunk {k} after chunk {last}")));
+        }
+        last = k;
+        let h = &row.header;
+        if h.channels != c.channels || h.sample_rate_hz.to_bits() != c.sample_rate_hz.to_bits() {
+            return Err(bad(
+                "channels",
+                format!(
+                    "{} channels at {} Hz, but chunk {k} ({}) is {} channels at {} Hz",
+                    h.channels, h.sample_rate_hz, c.file, c.channels, c.sample_rate_hz
+                ),
+            ));
+        }
+        if row.payload_len != u64::from(h.channels) * u64::from(h.samples_per_channel) {
+            return Err(bad(
+                "payload_len",
+                format!(
+                    "{} is not channels x samples_per_channel of a written frame",
+                    row.payload_len
+                ),
+            ));
+        }
+        held[k].0 += 1;
+        held[k].1 += u64::from(h.samples_per_channel);
+    }
+    for (i, row) in rows.iter().enumerate() {
+        if matches!(row.placement, Placement::Skipped(_)) && row.payload_len > MAX_SKIPPED_PAYLOAD {
+            return Err(RecordingError::Index {
+                path: path.to_path_buf(),
+                line: i + 2,
+                column: "payload_len".into(),
+                message: format!("{} exceeds {MAX_SKIPPED_PAYLOAD}", row.payload_len),
+            });
+        }
+    }
+    for (c, &(frames, samples)) in m.chunks.iter().zip(&held) {
+        if (frames, samples) != (c.frames, c.samples) {
+            return Err(RecordingError::Inconsistent {
+                path: path.to_path_buf(),
+                message: format!(
+                    "lists {frames} frames of {samples} samples per channel in {}, the \
+                     manifest {} frames of {}",
+                    c.file, c.frames, c.samples
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The chunk file exists, is the chunk's format and holds its samples (exactly, once the
+/// recording is complete; at least, after a kill, when it may hold more than the last
+/// checkpoint described).
+fn check_chunk(dir: &Path, c: &Chunk, complete: bool) -> Result<(), RecordingError> {
+    let path = dir.join(&c.file);
+    let wav = WavFrames::open(&path)?;
+    let bad = |message: String| RecordingError::Inconsistent {
+        path: path.clone(),
+        message,
+    };
+    let format = wav.format();
+    if format.encoding != SampleEncoding::Float || format.bits_per_sample != 32 {
+        return Err(bad(format!("{format}, a recording holds 32-bit float")));
+    }
+    if wav.channels() != c.channels as usize || wav.sample_rate_hz() != c.sample_rate_hz.round() {
+        return Err(bad(format!(
+            "{} channels at {} Hz, the manifest says {} channels at {} Hz",
+            wav.channels(),
+            wav.sample_rate_hz(),
+            c.channels,
+            c.sample_rate_hz
+        )));
+    }
+    let held = wav.samples_per_channel();
+    if held < c.samples || (complete && held != c.samples) {
+        return Err(bad(format!(
+            "holds {held} samples per channel, the manifest and {FRAMES_FILE} {}{}",
+            c.samples,
+            if held < c.samples { " (truncated)" } else { "" }
+        )));
+    }
+    Ok(())
+}
