@@ -350,6 +350,38 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
     )
 }
 
+/// The report of a replay of a recording made by `sonorient record`, as a benchmark (the
+/// daemon's engine, frame by frame as recorded).
+pub fn from_recording(
+    config: &Config,
+    report: &crate::record::replay::RecordingReplayReport,
+) -> BenchReport {
+    let t = &report.timing;
+    let r = &report.recording;
+    let sample_rate_hz = r.sample_rates_hz.first().copied().unwrap_or(0.0);
+    BenchReport::new(
+        format!("recording {} ({} chunks)", r.dir.display(), r.chunks),
+        config,
+        sample_rate_hz,
+        r.samples_per_channel,
+        t.wall_ns as f64 * 1e-9,
+        [
+            report.frames,
+            report.bearing_stats.as_ref().map_or(0, |b| b.updates),
+            report.bearings,
+            report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
+        ],
+        &[
+            ("WAV read", t.read_ns),
+            ("spectrum", t.stages.spectrum_ns),
+            ("covariance", t.stages.covariance_ns),
+            ("music", t.stages.music_ns),
+            ("checks+estimator", t.estimator_ns),
+        ],
+        Some(report.estimate.clone()),
+    )
+}
+
 /// VmHWM (peak resident set) of this process, MiB.
 pub fn peak_rss_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

@@ -108,7 +108,8 @@ enum Command {
     },
     /// Run the chain as fast as it goes and print throughput (x real time, MB/s), time per
     /// stage and peak memory: on the generated reference workload (64 ch, 8192 Hz, the
-    /// paper's processing), or on a WAV recording with --wav --start --gps.
+    /// paper's processing), on a recording made by `sonorient record` (--recording), or on
+    /// a WAV recording made elsewhere (--wav --start --gps).
     Bench {
         /// Config (default: the built-in one with 64 channels, the reference workload).
         #[arg(long)]
@@ -122,6 +123,9 @@ enum Command {
         /// Seconds of the scenario simulated once and repeated.
         #[arg(long, default_value_t = 10.0, conflicts_with = "wav")]
         block: f64,
+        /// Benchmark a replay of this recording directory (made by `sonorient record`).
+        #[arg(long, conflicts_with_all = ["wav", "scenario", "duration", "block"])]
+        recording: Option<PathBuf>,
         /// Benchmark a replay of this WAV recording instead (with --start and --gps).
         #[arg(long, requires_all = ["start", "gps"])]
         wav: Option<PathBuf>,
@@ -357,6 +361,7 @@ fn run(cli: Cli) -> Result<()> {
             scenario,
             duration,
             block,
+            recording,
             wav,
             start,
             gps,
@@ -366,8 +371,18 @@ fn run(cli: Cli) -> Result<()> {
                 Some(p) => Config::load(&p)?,
                 None => sonorient::benchmark::reference_config(),
             };
-            let report = match (wav, start, gps) {
-                (Some(wav), Some(start), Some(gps)) => {
+            let report = match (recording, wav, start, gps) {
+                (Some(dir), ..) => {
+                    let options = sonorient::record::replay::RecordingReplayOptions::default();
+                    let replay = sonorient::record::replay::replay_recording(
+                        &config,
+                        &dir,
+                        &options,
+                        &mut |_, _| {},
+                    )?;
+                    sonorient::benchmark::from_recording(&config, &replay)
+                }
+                (None, Some(wav), Some(start), Some(gps)) => {
                     let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
                     let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
                     let replay = sonorient::replay::replay(&config, &input, &mut |_, _| {})?;

@@ -443,8 +443,9 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
     let half = readout.status_until(&daemon, "pairs in the first half", |s| s.pairs > 50);
     source.play(PASS_S / 2, PASS_S);
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
+    // Every frame in, and every bearing published (the latency is taken at publication).
     let end = readout.status_until(&daemon, "all frames", |s| {
-        s.frames == (PASS_S * FS as usize / FRAME) as u64
+        s.frames == (PASS_S * FS as usize / FRAME) as u64 && s.latency_bearings == s.bearings
     });
     assert!(end.pairs > half.pairs, "{} then {}", half.pairs, end.pairs);
     // 120 fixes, lags 0..2: at most 3 pairs each, fewer at the end of the pass.
@@ -456,6 +457,14 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
     assert_eq!(end.bearings, PASS_S as u64);
     assert_eq!(end.sequence_gaps, 0);
     assert_eq!(end.stream_restarts, 0);
+    // Frame arrival to bearing published, measured by the daemon over every bearing so
+    // far (fewer than the 1024 it keeps): positive, ordered, and well inside an update.
+    assert!(
+        end.latency_median_us > 0.0
+            && end.latency_p99_us >= end.latency_median_us
+            && end.latency_p99_us < 1e6,
+        "{end:?}"
+    );
     let err = angle_error_deg(o.orientation_deg, ALPHA_DEG);
     assert!(
         err < 0.5,

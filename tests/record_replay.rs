@@ -342,6 +342,22 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
         assert_eq!(r["pairs"].as_u64(), Some(f.pairs));
     }
     assert!(o.pairs >= 60, "{o:?}");
+
+    // `sonorient bench --recording`: the same replay, timed; the same estimate.
+    let b = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+        .args(["bench", "--recording", rec_arg, "--json", "--config", cfg])
+        .output()
+        .unwrap();
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let bench: Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(bench["frames"].as_u64(), Some(frames));
+    assert_eq!(bench["bearings"].as_u64(), Some(live.len() as u64));
+    assert_eq!(
+        bits(&bench["estimate"]["orientation_deg"]),
+        o.orientation_deg.to_bits()
+    );
+    assert!(bench["realtime_factor"].as_f64().unwrap() > 1.0, "{bench}");
+    assert!((bench["data_s"].as_f64().unwrap() - DURATION_S).abs() < 1e-9);
     eprintln!(
         "record/replay: {frames} frames, {fixes} fixes, {} bearings, {} pairs, {:.1} s",
         live.len(),

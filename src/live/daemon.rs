@@ -17,6 +17,7 @@ use serde::Serialize;
 
 use super::ingest::{self, Engine, IngestError, Output, Shared};
 use super::journal::{Journal, JournalError};
+use super::latency::LatencyWindow;
 use super::publish::{IpcError, Outputs};
 use crate::config::Config;
 use crate::orientation::OrientationError;
@@ -107,7 +108,7 @@ pub fn run_with(
     if let Ok(mut s) = shared.status.lock() {
         *s = engine.status();
     }
-    let (tx, rx) = tokio::sync::mpsc::channel::<Output>(OUTPUT_QUEUE);
+    let (tx, rx) = tokio::sync::mpsc::channel::<(Output, Instant)>(OUTPUT_QUEUE);
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let (done_tx, done_rx) = tokio::sync::oneshot::channel();
     let thread_config = config.clone();
@@ -115,9 +116,9 @@ pub fn run_with(
     let ingest_thread = std::thread::Builder::new()
         .name("sonorient-ingest".into())
         .spawn(move || {
-            let mut send = |o: Output| {
+            let mut send = |o: Output, arrived: Instant| {
                 // The publishing task is gone only when stopping: nothing to do.
-                let _ = tx.blocking_send(o);
+                let _ = tx.blocking_send((o, arrived));
             };
             let result = ingest::run(&thread_config, engine, &thread_shared, ready_tx, &mut send);
             let _ = done_tx.send(());
@@ -201,26 +202,30 @@ pub(crate) async fn wait_for_stop(
 /// The publishing task: outputs as they come, the status every [`STATUS_EVERY`].
 async fn publish(
     mut outputs: Outputs,
-    mut rx: tokio::sync::mpsc::Receiver<Output>,
+    mut rx: tokio::sync::mpsc::Receiver<(Output, Instant)>,
     shared: Arc<Shared>,
 ) {
     let mut tick = tokio::time::interval(STATUS_EVERY);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut rate = FrameRate::default();
+    let mut latency = LatencyWindow::default();
     loop {
         tokio::select! {
             output = rx.recv() => match output {
-                Some(Output::Bearing(b)) => outputs.bearing(b),
-                Some(Output::Orientation(o)) => outputs.orientation(o),
+                Some((Output::Bearing(b), arrived)) => {
+                    outputs.bearing(b);
+                    latency.record(arrived.elapsed());
+                }
+                Some((Output::Orientation(o), _)) => outputs.orientation(o),
                 None => break,
             },
             _ = tick.tick() => {
-                let s = status(&shared, &mut rate, 0);
+                let s = status(&shared, &mut rate, &mut latency, 0);
                 outputs.status(s);
             }
         }
     }
-    outputs.status(status(&shared, &mut rate, 1));
+    outputs.status(status(&shared, &mut rate, &mut latency, 1));
 }
 
 #[derive(Debug, Default)]
@@ -228,8 +233,17 @@ struct FrameRate {
     last: Option<(Instant, u64)>,
 }
 
-fn status(shared: &Shared, rate: &mut FrameRate, state: u32) -> SonorientStatus {
+fn status(
+    shared: &Shared,
+    rate: &mut FrameRate,
+    latency: &mut LatencyWindow,
+    state: u32,
+) -> SonorientStatus {
     let mut s = shared.status.lock().map(|s| *s).unwrap_or_default();
+    let l = latency.summary();
+    s.latency_median_us = l.median_us;
+    s.latency_p99_us = l.p99_us;
+    s.latency_bearings = l.bearings;
     let now = Instant::now();
     s.frame_rate_hz = match rate.last {
         Some((t, frames)) if now > t => {

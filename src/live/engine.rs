@@ -479,6 +479,14 @@ impl Engine {
         }
     }
 
+    /// Time per stage of the bearing chain so far (zero before the first frame).
+    pub fn stage_times(&self) -> crate::bearing::StageTimes {
+        self.processor
+            .as_ref()
+            .map(|p| *p.stage_times())
+            .unwrap_or_default()
+    }
+
     /// The bearing chain's counters (of the current stream's sample rate), once a frame
     /// set it up.
     pub fn bearing_stats(&self) -> Option<&BearingStats> {

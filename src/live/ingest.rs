@@ -219,30 +219,34 @@ fn drain(
 struct DaemonInputs<'a> {
     engine: Engine,
     out: Vec<Output>,
-    send: &'a mut dyn FnMut(Output),
+    send: &'a mut dyn FnMut(Output, Instant),
     shared: &'a Shared,
     last_sync: Instant,
     estimate_pairs: u64,
 }
 
 impl DaemonInputs<'_> {
-    fn flush(&mut self) {
+    /// Sends the outputs of the input that arrived at `arrived` (its latency clock).
+    fn flush(&mut self, arrived: Instant) {
         for o in self.out.drain(..) {
-            (self.send)(o);
+            (self.send)(o, arrived);
         }
     }
 }
 
 impl Inputs for DaemonInputs<'_> {
     fn fix(&mut self, fix: &SonorientGpsFix) {
+        let arrived = Instant::now();
         self.engine.on_fix(fix, &mut self.out);
-        self.flush();
+        self.flush(arrived);
     }
 
     fn frame(&mut self, header: &SonorientFrameHeader, payload: &[f32], publisher: u128) {
+        // The sample is in hand: from here to its bearings' publication is the latency.
+        let arrived = Instant::now();
         self.engine
             .on_frame(header, payload, publisher, &mut self.out);
-        self.flush();
+        self.flush(arrived);
     }
 
     fn round(&mut self) {
@@ -267,13 +271,14 @@ impl Inputs for DaemonInputs<'_> {
 }
 
 /// Runs the daemon's ingest on the calling thread until `shared.stop` is set. `ready` is
-/// told once the ports exist (or why they could not be made). Outputs go to `send`.
+/// told once the ports exist (or why they could not be made). Outputs go to `send` with
+/// the arrival time of the input that produced them.
 pub fn run(
     config: &Config,
     mut engine: Engine,
     shared: &Shared,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
-    send: &mut dyn FnMut(Output),
+    send: &mut dyn FnMut(Output, Instant),
 ) -> Result<IngestReport, IngestError> {
     let ports = match Ports::open(config) {
         Ok(p) => {
@@ -294,7 +299,7 @@ pub fn run(
     };
     // A continued run has an estimate already: publish it for late subscribers.
     if let Some(o) = engine.orientation() {
-        send(Output::Orientation(o));
+        send(Output::Orientation(o), Instant::now());
     }
     let mut inputs = DaemonInputs {
         engine,

@@ -12,6 +12,7 @@
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use serde::Serialize;
 
@@ -54,6 +55,9 @@ pub struct RecordingReplayReport {
     /// Every bearing, in the order computed.
     #[serde(skip)]
     pub bearing_track: Vec<SonorientBearing>,
+    /// Where the time went (`sonorient bench --recording`); `estimator_ns` is everything
+    /// the engine did besides the bearing chain (checks, fix filter, estimator).
+    pub timing: crate::replay::ReplayTiming,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -186,13 +190,17 @@ pub fn replay_recording(
         Ok(())
     };
     let total = rows.len() as u64;
+    let mut timing = crate::replay::ReplayTiming::default();
+    let (started, mut engine_ns) = (Instant::now(), 0u64);
     let mut next_fix = 0;
     let mut chunk: Option<(usize, WavFrames)> = None;
     let mut block = Vec::new();
     let mut zeros = Vec::new();
     for (i, row) in rows.iter().enumerate() {
         while next_fix < fixes.len() && fixes[next_fix].after_frames <= i as u64 {
+            let t = Instant::now();
             engine.on_fix(&fixes[next_fix].fix, &mut out);
+            engine_ns += t.elapsed().as_nanos() as u64;
             sink(&mut out)?;
             next_fix += 1;
         }
@@ -205,7 +213,9 @@ pub fn replay_recording(
                 let Some((_, wav)) = chunk.as_mut() else {
                     continue;
                 };
+                let t = Instant::now();
                 let got = wav.read_frame(spc, &mut block)?;
+                timing.read_ns += t.elapsed().as_nanos() as u64;
                 if got != spc {
                     return Err(RecordingError::Inconsistent {
                         path: dir.join(&manifest.chunks[k].file),
@@ -216,7 +226,9 @@ pub fn replay_recording(
                         ),
                     });
                 }
+                let t = Instant::now();
                 engine.on_frame(&row.header, &block, row.publisher, &mut out);
+                engine_ns += t.elapsed().as_nanos() as u64;
             }
             Placement::Skipped(_) => {
                 zeros.clear();
@@ -235,6 +247,10 @@ pub fn replay_recording(
         file.flush().map_err(RecordingError::io(path, "write it"))?;
     }
     engine.finish();
+    timing.stages = engine.stage_times();
+    let chain = timing.stages.spectrum_ns + timing.stages.covariance_ns + timing.stages.music_ns;
+    timing.estimator_ns = engine_ns.saturating_sub(chain);
+    timing.wall_ns = started.elapsed().as_nanos() as u64;
 
     let status = engine.status();
     let estimate = engine
@@ -256,6 +272,7 @@ pub fn replay_recording(
         recording: summary,
         ingest: IngestCounts::from(&status),
         bearing_stats: engine.bearing_stats().cloned(),
+        timing,
         pairing: engine.pairing_stats().clone(),
         nmea,
         bearing_track: track,
