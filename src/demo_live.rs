@@ -156,6 +156,15 @@ pub fn summary(report: &LiveDemoReport) -> String {
         "daemon     {} bearings, {} pairs over all lags, {} sequence gaps, {} stream restarts",
         d.bearings, d.pairs, d.sequence_gaps, d.stream_restarts
     );
+    if d.latency_bearings > 0 {
+        let _ = writeln!(
+            s,
+            "            frame arrival to bearing published: median {:.2} ms, p99 {:.2} ms (last {} bearings)",
+            d.latency_median_us / 1e3,
+            d.latency_p99_us / 1e3,
+            d.latency_bearings
+        );
+    }
     let _ = writeln!(s, "            {}", e.combination);
     for f in &e.per_frequency {
         let _ = writeln!(

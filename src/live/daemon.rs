@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use super::ingest::{self, Engine, IngestError, Output, Shared};
 use super::journal::{Journal, JournalError};
-use super::latency::LatencyWindow;
+use super::latency::{LatencySummary, LatencyWindow};
 use super::publish::{IpcError, Outputs};
 use crate::config::Config;
 use crate::orientation::OrientationError;
@@ -48,6 +48,10 @@ pub struct DaemonReport {
     pub stream_restarts: u64,
     pub sequence_gaps: u64,
     pub dead_nodes_cleaned: u64,
+    /// Frame arrival to bearing published over the last bearings (as in the status).
+    pub latency_median_us: f64,
+    pub latency_p99_us: f64,
+    pub latency_bearings: u64,
     /// The signal that stopped the daemon.
     pub stopped_by: String,
 }
@@ -132,14 +136,14 @@ pub fn run_with(
         });
     }
 
-    let stopped_by = runtime.block_on(async {
+    let (stopped_by, latency) = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
         let stopped_by = wait_for_stop(done_rx, &shared).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.
-        let _ = publishing.await;
-        stopped_by
+        let latency = publishing.await.unwrap_or_default();
+        (stopped_by, latency)
     });
     let report = ingest_thread
         .join()
@@ -163,6 +167,9 @@ pub fn run_with(
         stream_restarts: s.stream_restarts,
         sequence_gaps: s.sequence_gaps,
         dead_nodes_cleaned: report.dead_nodes_cleaned,
+        latency_median_us: latency.median_us,
+        latency_p99_us: latency.p99_us,
+        latency_bearings: latency.bearings,
         stopped_by,
     })
 }
@@ -199,12 +206,13 @@ pub(crate) async fn wait_for_stop(
     }
 }
 
-/// The publishing task: outputs as they come, the status every [`STATUS_EVERY`].
+/// The publishing task: outputs as they come, the status every [`STATUS_EVERY`]; returns
+/// the latency of the last bearings.
 async fn publish(
     mut outputs: Outputs,
     mut rx: tokio::sync::mpsc::Receiver<(Output, Instant)>,
     shared: Arc<Shared>,
-) {
+) -> LatencySummary {
     let mut tick = tokio::time::interval(STATUS_EVERY);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut rate = FrameRate::default();
@@ -226,6 +234,7 @@ async fn publish(
         }
     }
     outputs.status(status(&shared, &mut rate, &mut latency, 1));
+    latency.summary()
 }
 
 #[derive(Debug, Default)]
