@@ -166,12 +166,6 @@ pub fn summary(report: &LiveDemoReport) -> String {
         );
     }
     let _ = writeln!(s, "            {}", e.combination);
-    for f in &e.per_frequency {
-        let _ = writeln!(
-            s,
-            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
-            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
-        );
-    }
+    s.push_str(&crate::replay::frequency_lines(e));
     s + &crate::demo::beside_truth(e, t)
 }

@@ -352,6 +352,20 @@ fn check_overlap(
     Ok(())
 }
 
+/// One line per frequency's estimate, for the summaries.
+pub fn frequency_lines(e: &Estimate) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for f in &e.per_frequency {
+        let _ = writeln!(
+            s,
+            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
+            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
+        );
+    }
+    s
+}
+
 /// A summary a person reads.
 pub fn summary(report: &ReplayReport) -> String {
     use std::fmt::Write;
@@ -404,12 +418,6 @@ pub fn summary(report: &ReplayReport) -> String {
         without
     );
     let _ = writeln!(s, "per frequency:");
-    for f in &e.per_frequency {
-        let _ = writeln!(
-            s,
-            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
-            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
-        );
-    }
+    s.push_str(&frequency_lines(e));
     s
 }

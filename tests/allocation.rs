@@ -87,6 +87,22 @@ fn frames(frames: usize) -> Vec<Vec<f32>> {
         .collect()
 }
 
+/// Feeds `block` frame by frame from time `t` on (advanced), bearings into `out`.
+fn play(processor: &mut BearingProcessor, block: &[Vec<f32>], t: &mut i64, out: &mut Vec<Bearing>) {
+    for frame in block {
+        out.clear();
+        let view = FrameView {
+            timestamp_ns: *t,
+            sample_rate_hz: FS,
+            channels: CHANNELS,
+            samples_per_channel: FRAME,
+            samples: frame,
+        };
+        processor.process(&view, out).unwrap();
+        *t += 125_000_000;
+    }
+}
+
 /// The reference config: 64 channels, the paper's processing.
 fn reference() -> Config {
     let mut config = Config::default();
@@ -130,18 +146,7 @@ fn the_bearing_chain_allocates_nothing_per_update() {
     let mut out = Vec::with_capacity(16);
     let mut t = 1_700_000_000_000_000_000i64;
     let mut run = |processor: &mut BearingProcessor, out: &mut Vec<Bearing>| {
-        for frame in &block {
-            out.clear();
-            let view = FrameView {
-                timestamp_ns: t,
-                sample_rate_hz: FS,
-                channels: CHANNELS,
-                samples_per_channel: FRAME,
-                samples: frame,
-            };
-            processor.process(&view, out).unwrap();
-            t += 125_000_000;
-        }
+        play(processor, &block, &mut t, out)
     };
     // Warm up: the first updates (no remembered covariance yet), lazy CPU detection.
     run(&mut processor, &mut out);
@@ -208,18 +213,7 @@ fn heap_use_is_bounded_by_the_configuration_not_the_run() {
         // The frames of one update; every 50th update also goes through the DSP so the
         // chain's buffers are part of the picture (all of it would take a minute).
         if i % 50 == 0 {
-            for frame in &block {
-                out.clear();
-                let view = FrameView {
-                    timestamp_ns: t,
-                    sample_rate_hz: FS,
-                    channels: CHANNELS,
-                    samples_per_channel: FRAME,
-                    samples: frame,
-                };
-                processor.process(&view, &mut out).unwrap();
-                t += 125_000_000;
-            }
+            play(&mut processor, &block, &mut t, &mut out);
         }
         if feed_update(&mut estimator, i, &frequencies) > 0 {
             estimator.estimate_into(&mut latest);

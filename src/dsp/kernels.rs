@@ -4,6 +4,12 @@
 //! time. The FMA build rounds differently in the last bits (a fused multiply-add rounds
 //! once); on one machine the choice never changes, so results stay reproducible there.
 
+/// Whether this CPU runs the AVX2 + FMA builds (std caches the answer).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
 /// out[m][r] = sum_t x[m][t] kernel[r][t] for every sensor row m of `x` and kernel row r:
 /// the windowed DFT bins of a snapshot, `x` sensor-major with rows of `n` samples,
 /// `kernels` with rows of `n`, `out` row-major (sensors x kernel rows). Rows are taken
@@ -11,7 +17,7 @@
 /// feeds several multiply-adds (the loop is bound by arithmetic, not loads).
 pub fn dft_rows(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the CPU has the features the function is compiled for.
         return unsafe { dft_rows_avx2_fma(x, kernels, n, out) };
     }
@@ -29,7 +35,7 @@ pub fn accumulate_conj_product(
     im: &mut [f64],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the CPU has the features the function is compiled for.
         return unsafe { accumulate_avx2_fma(cr, ci, ar, ai, re, im) };
     }

@@ -270,6 +270,32 @@ impl Inputs for DaemonInputs<'_> {
     }
 }
 
+/// Opens the input ports and tells `ready` (and `shared.ready`) that they exist, or why
+/// they could not be made: the start of the daemon's and the recorder's receive threads.
+pub(crate) fn open_ports(
+    config: &Config,
+    shared: &Shared,
+    ready: &std::sync::mpsc::Sender<Result<(), String>>,
+) -> Result<Ports, IngestError> {
+    match Ports::open(config) {
+        Ok(p) => {
+            let _ = ready.send(Ok(()));
+            shared.ready.store(true, Ordering::Relaxed);
+            tracing::info!(
+                event = "listening",
+                frames = %config.live.service("frames"),
+                gps = %config.live.service("gps"),
+                "input services open"
+            );
+            Ok(p)
+        }
+        Err(e) => {
+            let _ = ready.send(Err(e.to_string()));
+            Err(e)
+        }
+    }
+}
+
 /// Runs the daemon's ingest on the calling thread until `shared.stop` is set. `ready` is
 /// told once the ports exist (or why they could not be made). Outputs go to `send` with
 /// the arrival time of the input that produced them.
@@ -280,23 +306,7 @@ pub fn run(
     ready: std::sync::mpsc::Sender<Result<(), String>>,
     send: &mut dyn FnMut(Output, Instant),
 ) -> Result<IngestReport, IngestError> {
-    let ports = match Ports::open(config) {
-        Ok(p) => {
-            let _ = ready.send(Ok(()));
-            shared.ready.store(true, Ordering::Relaxed);
-            tracing::info!(
-                event = "listening",
-                frames = %config.live.service("frames"),
-                gps = %config.live.service("gps"),
-                "input services open"
-            );
-            p
-        }
-        Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
-            return Err(e);
-        }
-    };
+    let ports = open_ports(config, shared, &ready)?;
     // A continued run has an estimate already: publish it for late subscribers.
     if let Some(o) = engine.orientation() {
         send(Output::Orientation(o), Instant::now());

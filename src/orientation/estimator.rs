@@ -545,9 +545,12 @@ mod add_pair_tests {
     const T0: i64 = 1_700_000_000 * S;
 
     /// A noiseless run: alpha 40 deg, the ship on a straight line right of n, fixes on the
-    /// bearings' times (lag 0), bearings every update (2 s).
-    fn fed(config: &Config) -> OrientationEstimator {
-        let mut e = OrientationEstimator::from_config(config).unwrap();
+    /// bearings' times (lag 0), bearings every update (2 s); `after` runs after each update.
+    fn feed(
+        config: &Config,
+        e: &mut OrientationEstimator,
+        mut after: impl FnMut(&mut OrientationEstimator),
+    ) {
         let (u, v) = 40f64.to_radians().sin_cos();
         for i in 0..60i64 {
             let t = T0 + i * 2 * S;
@@ -570,7 +573,13 @@ mod add_pair_tests {
                 x_m: x,
                 y_m: y,
             });
+            after(e);
         }
+    }
+
+    fn fed(config: &Config) -> OrientationEstimator {
+        let mut e = OrientationEstimator::from_config(config).unwrap();
+        feed(config, &mut e, |_| {});
         e
     }
 
@@ -613,33 +622,13 @@ mod add_pair_tests {
             let mut bounded = OrientationEstimator::from_config(&config).unwrap();
             bounded.collect_new_pairs();
             let capacity = bounded.pairs(0).as_ptr();
-            // The same run, draining the new pairs after every call as the daemon does.
+            // The same run, draining the new pairs after every update as the daemon does.
             let mut drained = vec![Vec::new(); 3];
-            let (u, v) = 40f64.to_radians().sin_cos();
-            for i in 0..60i64 {
-                let t = T0 + i * 2 * S;
-                let along = -900.0 + 30.0 * i as f64;
-                let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
-                let xi = (x * u + y * v) / x.hypot(y);
-                for &f in &config.bearing.frequencies_hz {
-                    bounded.add_bearing(&Bearing {
-                        timestamp_ns: t,
-                        frequency_hz: f,
-                        xi,
-                        peak_over_floor_db: 30.0,
-                        eigen_ratio_db: 30.0,
-                        snapshots: 16,
-                    });
-                }
-                bounded.add_fix(LocalFix {
-                    timestamp_ns: t,
-                    x_m: x,
-                    y_m: y,
-                });
-                for new in bounded.drain_new_pairs() {
+            feed(&config, &mut bounded, |e| {
+                for new in e.drain_new_pairs() {
                     drained[new.frequency_index].push(new.pair);
                 }
-            }
+            });
             assert_eq!(bounded.pair_count(), all.pair_count(), "{side:?}");
             assert_eq!(bounded.estimate(), all.estimate(), "{side:?}");
             for (i, d) in drained.iter().enumerate() {

@@ -20,7 +20,7 @@ use super::writer::RecordingWriter;
 use super::RecordingError;
 use crate::config::Config;
 use crate::live::daemon::wait_for_stop;
-use crate::live::ingest::{self, Inputs, Ports, Shared};
+use crate::live::ingest::{self, Inputs, Shared};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 
 /// How often the files are made readable (chunk header, logs, manifest).
@@ -190,23 +190,7 @@ fn receive_inputs(
     ready: std::sync::mpsc::Sender<Result<(), String>>,
     queue: &mut Queue,
 ) -> Result<ingest::ReceiveReport, ingest::IngestError> {
-    let ports = match Ports::open(config) {
-        Ok(p) => {
-            let _ = ready.send(Ok(()));
-            shared.ready.store(true, Ordering::Relaxed);
-            tracing::info!(
-                event = "listening",
-                frames = %config.live.service("frames"),
-                gps = %config.live.service("gps"),
-                "input services open"
-            );
-            p
-        }
-        Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
-            return Err(e);
-        }
-    };
+    let ports = ingest::open_ports(config, shared, &ready)?;
     ingest::receive(
         config,
         &ports,

@@ -360,12 +360,6 @@ pub fn summary(r: &RecordingReplayReport) -> String {
         i.frames, i.fixes, i.sequence_gaps, i.stream_restarts
     );
     let _ = writeln!(s, "per frequency:");
-    for f in &e.per_frequency {
-        let _ = writeln!(
-            s,
-            "  {:>7.1} Hz  alpha {:+8.2} deg  lag {:>5.1} s (k = {})  eta {:.3}  Delta {:.3} deg  {} pairs",
-            f.frequency_hz, f.orientation_deg, f.lag_s, f.lag_updates, f.eta, f.delta_deg, f.pairs
-        );
-    }
+    s.push_str(&crate::replay::frequency_lines(e));
     s
 }
