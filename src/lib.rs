@@ -14,6 +14,7 @@
 //! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
+//! - [`report`]: `replay --report`: SVG pictures of a run (track, bearings, Delta surface, residuals) and report.json.
 //! - [`record`]: recordings of the live inputs, replayed bit-exactly through the daemon's engine.
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
@@ -31,6 +32,7 @@ pub mod live;
 pub mod orientation;
 pub mod record;
 pub mod replay;
+pub mod report;
 pub mod simulate;
 pub mod time;
 pub mod track;

@@ -105,6 +105,10 @@ enum Command {
         /// Print exactly one JSON object on stdout instead of a summary.
         #[arg(long)]
         json: bool,
+        /// Write pictures of the run into DIR (created if missing): track.svg,
+        /// bearings.svg, surface.svg, residuals.svg and report.json.
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
     },
     /// Run the chain as fast as it goes and print throughput (x real time, MB/s), time per
     /// stage and peak memory: on the generated reference workload (64 ch, 8192 Hz, the
@@ -317,15 +321,28 @@ fn run(cli: Cli) -> Result<()> {
             recording: Some(dir),
             bearings,
             json,
+            report: report_dir,
             ..
         } => {
             let config = load_config(config.as_deref())?;
             let options = sonorient::record::replay::RecordingReplayOptions { bearings };
             let bar = progress_bar("replay");
-            let report =
-                sonorient::record::replay_recording(&config, &dir, &options, &mut |d, t| {
-                    tick(&bar, d, t)
-                })?;
+            let mut progress = |d, t| tick(&bar, d, t);
+            let report = match &report_dir {
+                Some(out) => {
+                    let (report, data) = sonorient::record::replay::replay_recording_for_report(
+                        &config,
+                        &dir,
+                        &options,
+                        &mut progress,
+                    )?;
+                    write_report(out, &data)?;
+                    report
+                }
+                None => {
+                    sonorient::record::replay_recording(&config, &dir, &options, &mut progress)?
+                }
+            };
             bar.finish_and_clear();
             if json {
                 println!("{}", serde_json::to_string(&report)?);
@@ -339,6 +356,7 @@ fn run(cli: Cli) -> Result<()> {
             start,
             gps,
             json,
+            report: report_dir,
             ..
         } => {
             let (Some(wav), Some(start), Some(gps)) = (wav, start, gps) else {
@@ -348,7 +366,16 @@ fn run(cli: Cli) -> Result<()> {
             let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
             let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
             let bar = progress_bar("replay");
-            let report = sonorient::replay::replay(&config, &input, &mut |d, t| tick(&bar, d, t))?;
+            let mut progress = |d, t| tick(&bar, d, t);
+            let report = match &report_dir {
+                Some(out) => {
+                    let (report, data) =
+                        sonorient::replay::replay_for_report(&config, &input, &mut progress)?;
+                    write_report(out, &data)?;
+                    report
+                }
+                None => sonorient::replay::replay(&config, &input, &mut progress)?,
+            };
             bar.finish_and_clear();
             if json {
                 println!("{}", serde_json::to_string(&report)?);
@@ -475,6 +502,17 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
     }
+    Ok(())
+}
+
+/// Writes a `--report` directory and says where on stderr (stdout may be `--json`).
+fn write_report(dir: &Path, data: &sonorient::report::ReportData) -> Result<()> {
+    sonorient::report::write_report(dir, data)?;
+    eprintln!(
+        "sonorient replay: report written to {} (track.svg, bearings.svg, surface.svg, \
+         residuals.svg, report.json)",
+        dir.display()
+    );
     Ok(())
 }
 

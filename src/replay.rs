@@ -13,6 +13,7 @@ use crate::config::Config;
 use crate::frame::FrameView;
 use crate::geo::EnuFrame;
 use crate::orientation::{Estimate, OrientationEstimator, PairingStats};
+use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 use crate::time::{format_rfc3339_ns, sample_time_ns};
 use crate::track::nmea_in::{read_nmea_file, NmeaStats};
 use crate::track::LocalFix;
@@ -132,6 +133,33 @@ pub fn replay(
     input: &ReplayInput,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<ReplayReport, ReplayError> {
+    replay_inner(config, input, progress, false).map(|(report, _)| report)
+}
+
+/// [`replay`], also collecting what `--report` draws (every bearing, the track, the
+/// surfaces).
+pub fn replay_for_report(
+    config: &Config,
+    input: &ReplayInput,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(ReplayReport, ReportData), ReplayError> {
+    let (report, data) = replay_inner(config, input, progress, true)?;
+    let data = data.ok_or_else(|| ReplayError::NoPairs {
+        wav: input.wav.clone(),
+        gps: input.gps.clone(),
+        bearings: report.bearings,
+        fixes: report.fixes,
+        pairs: report.estimate.pairs,
+    })?;
+    Ok((report, data))
+}
+
+fn replay_inner(
+    config: &Config,
+    input: &ReplayInput,
+    progress: &mut dyn FnMut(u64, u64),
+    collect: bool,
+) -> Result<(ReplayReport, Option<ReportData>), ReplayError> {
     let mut wav = WavFrames::open(&input.wav)?;
     if wav.channels() != config.array.channels {
         return Err(ReplayError::ChannelCount {
@@ -194,6 +222,7 @@ pub fn replay(
     let mut done: u64 = 0;
     let mut frames: u64 = 0;
     let mut timing = ReplayTiming::default();
+    let mut collected: Option<Vec<BearingPoint>> = collect.then(Vec::new);
     let started = Instant::now();
     std::thread::scope(|scope| -> Result<(), ReplayError> {
         // Reading and decoding run ahead on a second core, in recycled buffers: the WAV
@@ -253,6 +282,9 @@ pub fn replay(
             for b in &new_bearings {
                 estimator.add_bearing(b);
             }
+            if let Some(all) = collected.as_mut() {
+                all.extend(new_bearings.iter().map(BearingPoint::from));
+            }
             timing.estimator_ns += ns_since(t2);
             done += n as u64;
             frames += 1;
@@ -285,7 +317,18 @@ pub fn replay(
             .map(|f| f.pairs)
             .sum(),
     })?;
-    Ok(ReplayReport {
+    let data = collected.map(|bearings| ReportData {
+        source: input.wav.display().to_string(),
+        start_ns: input.start_ns,
+        update_s: config.bearing.update_s,
+        bearing_origin_m: crate::report::bearing_origin_m(config),
+        frequencies_hz: config.bearing.frequencies_hz.clone(),
+        track: fixes.clone(),
+        bearings,
+        estimate: estimate.clone(),
+        surfaces: SurfaceGrid::of_estimator(&estimator, config.bearing.update_s),
+    });
+    let report = ReplayReport {
         estimate,
         bearings,
         frames,
@@ -303,7 +346,8 @@ pub fn replay(
         bearing_stats: processor.stats().clone(),
         pairing: estimator.stats().clone(),
         timing,
-    })
+    };
+    Ok((report, data))
 }
 
 fn ns_since(start: Instant) -> u64 {

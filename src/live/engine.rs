@@ -497,6 +497,11 @@ impl Engine {
     pub fn pairing_stats(&self) -> &PairingStats {
         self.estimator.stats()
     }
+
+    /// The estimator (its surfaces, for `replay --report`).
+    pub fn estimator(&self) -> &OrientationEstimator {
+        &self.estimator
+    }
 }
 
 #[cfg(test)]

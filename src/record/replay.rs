@@ -22,11 +22,14 @@ use super::manifest::Manifest;
 use super::RecordingError;
 use crate::bearing::BearingStats;
 use crate::config::Config;
+use crate::geo::EnuFrame;
 use crate::live::engine::{Engine, Output};
 use crate::orientation::{Estimate, PairingStats};
+use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 use crate::track::nmea_in::NmeaStats;
+use crate::track::LocalFix;
 use crate::wav::WavFrames;
-use crate::wire::{SonorientBearing, SonorientStatus};
+use crate::wire::{SonorientBearing, SonorientGpsFix, SonorientStatus};
 
 #[derive(Debug, Clone, Default)]
 pub struct RecordingReplayOptions {
@@ -155,6 +158,35 @@ pub fn replay_recording(
     options: &RecordingReplayOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RecordingReplayReport, RecordingError> {
+    replay_inner(config, dir, options, progress, false).map(|(report, _)| report)
+}
+
+/// [`replay_recording`], also collecting what `--report` draws: the fixes the engine
+/// accepted (in the local frame), every bearing and the engine's surfaces.
+pub fn replay_recording_for_report(
+    config: &Config,
+    dir: &Path,
+    options: &RecordingReplayOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(RecordingReplayReport, ReportData), RecordingError> {
+    let (report, data) = replay_inner(config, dir, options, progress, true)?;
+    let data = data.ok_or_else(|| RecordingError::NoPairs {
+        dir: dir.to_path_buf(),
+        frames: report.ingest.frames,
+        bearings: report.bearings,
+        fixes: report.ingest.fixes,
+        pairs: report.ingest.pairs,
+    })?;
+    Ok((report, data))
+}
+
+fn replay_inner(
+    config: &Config,
+    dir: &Path,
+    options: &RecordingReplayOptions,
+    progress: &mut dyn FnMut(u64, u64),
+    collect: bool,
+) -> Result<(RecordingReplayReport, Option<ReportData>), RecordingError> {
     let checked = check(config, dir)?;
     let mut bearings_out = match &options.bearings {
         Some(path) => Some((
@@ -175,7 +207,7 @@ pub fn replay_recording(
 
     let mut engine = Engine::new(config)?;
     let mut out = Vec::new();
-    let mut track = Vec::new();
+    let mut track_of_bearings = Vec::new();
     let mut sink = |out: &mut Vec<Output>| -> Result<(), RecordingError> {
         for o in out.drain(..) {
             if let Output::Bearing(b) = o {
@@ -184,7 +216,7 @@ pub fn replay_recording(
                         .map_err(|e| RecordingError::io(path, "write it")(e.into()))?;
                     writeln!(file, "{line}").map_err(RecordingError::io(path, "write it"))?;
                 }
-                track.push(b);
+                track_of_bearings.push(b);
             }
         }
         Ok(())
@@ -193,13 +225,28 @@ pub fn replay_recording(
     let mut timing = crate::replay::ReplayTiming::default();
     let (started, mut engine_ns) = (Instant::now(), 0u64);
     let mut next_fix = 0;
+    // The fixes the engine accepted, in the local frame, for --report.
+    let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+    let mut accepted: Option<Vec<LocalFix>> = collect.then(Vec::new);
+    let mut on_fix = |engine: &mut Engine, fix: &SonorientGpsFix, out: &mut Vec<Output>| {
+        let before = engine.status().fixes;
+        engine.on_fix(fix, out);
+        if let Some(a) = accepted.as_mut().filter(|_| engine.status().fixes > before) {
+            let [x_m, y_m, _] = origin.to_enu(fix.latitude_deg, fix.longitude_deg, 0.0);
+            a.push(LocalFix {
+                timestamp_ns: fix.timestamp_ns,
+                x_m,
+                y_m,
+            });
+        }
+    };
     let mut chunk: Option<(usize, WavFrames)> = None;
     let mut block = Vec::new();
     let mut zeros = Vec::new();
     for (i, row) in rows.iter().enumerate() {
         while next_fix < fixes.len() && fixes[next_fix].after_frames <= i as u64 {
             let t = Instant::now();
-            engine.on_fix(&fixes[next_fix].fix, &mut out);
+            on_fix(&mut engine, &fixes[next_fix].fix, &mut out);
             engine_ns += t.elapsed().as_nanos() as u64;
             sink(&mut out)?;
             next_fix += 1;
@@ -240,7 +287,7 @@ pub fn replay_recording(
         progress(i as u64 + 1, total);
     }
     for f in &fixes[next_fix..] {
-        engine.on_fix(&f.fix, &mut out);
+        on_fix(&mut engine, &f.fix, &mut out);
         sink(&mut out)?;
     }
     if let Some((path, file)) = bearings_out.as_mut() {
@@ -263,8 +310,24 @@ pub fn replay_recording(
             fixes: status.fixes,
             pairs: status.pairs,
         })?;
+    let data = accepted.map(|track| ReportData {
+        source: dir.display().to_string(),
+        start_ns: manifest
+            .chunks
+            .first()
+            .map(|c| c.first_sample_ns)
+            .or_else(|| track.first().map(|f| f.timestamp_ns))
+            .unwrap_or(0),
+        update_s: config.bearing.update_s,
+        bearing_origin_m: crate::report::bearing_origin_m(config),
+        frequencies_hz: config.bearing.frequencies_hz.clone(),
+        bearings: track_points(&track_of_bearings),
+        track,
+        estimate: estimate.clone(),
+        surfaces: SurfaceGrid::of_estimator(engine.estimator(), config.bearing.update_s),
+    });
     let summary = summarise(dir, &manifest, fixes_from);
-    Ok(RecordingReplayReport {
+    let report = RecordingReplayReport {
         estimate,
         bearings: status.bearings,
         frames: total,
@@ -275,8 +338,20 @@ pub fn replay_recording(
         timing,
         pairing: engine.pairing_stats().clone(),
         nmea,
-        bearing_track: track,
-    })
+        bearing_track: track_of_bearings,
+    };
+    Ok((report, data))
+}
+
+fn track_points(bearings: &[SonorientBearing]) -> Vec<BearingPoint> {
+    bearings
+        .iter()
+        .map(|b| BearingPoint {
+            timestamp_ns: b.timestamp_ns,
+            frequency_hz: b.frequency_hz,
+            xi: b.xi,
+        })
+        .collect()
 }
 
 fn summarise(dir: &Path, m: &Manifest, fixes_from: String) -> RecordingSummary {
