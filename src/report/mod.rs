@@ -46,7 +46,7 @@ pub const MAX_LAG_CELLS: usize = 120;
 pub const MAX_ETA_CELLS: usize = 400;
 
 /// Predicted-bearing curves are cut to about this many vertices.
-pub const MAX_LINE_POINTS: usize = 4000;
+pub const MAX_LINE_POINTS: usize = 1500;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -328,7 +328,7 @@ fn thin<T: Copy>(items: &[T], max: usize) -> Vec<T> {
     }
     let stride = items.len().div_ceil(max - 1);
     let mut out: Vec<T> = items.iter().step_by(stride).copied().collect();
-    if (items.len() - 1) % stride != 0 {
+    if !(items.len() - 1).is_multiple_of(stride) {
         if let Some(&last) = items.last() {
             out.push(last);
         }

@@ -4,10 +4,31 @@ use super::svg::{
     axes, legend, nice_step, num, padded_range, ramp, series_colour, tick_label, Anchor, Area,
     Scale, Svg, Symbol, TextStyle, Ticks,
 };
-use super::{thin, Analysis, FrequencySeries, ReportData, SurfaceGrid};
+use super::{thin, Analysis, FrequencySeries, ReportData, SurfaceGrid, MAX_LINE_POINTS};
 
 /// Dots per series beyond which a plot shows every n-th (report.json keeps them all).
 pub const MAX_POINTS_PER_SERIES: usize = 20_000;
+
+/// Dots per series beyond which they are put on a half-pixel grid and a dot on the same
+/// spot as the one before is left out: invisible at a dot size of several pixels, and
+/// long runs stay small.
+pub const DENSE_POINTS: usize = 2_000;
+
+/// The dots of a series as drawn (see [`DENSE_POINTS`], [`MAX_POINTS_PER_SERIES`]).
+pub fn drawn_dots(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let points = thin(points, MAX_POINTS_PER_SERIES);
+    if points.len() <= DENSE_POINTS {
+        return points;
+    }
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(points.len());
+    for (x, y) in points {
+        let p = ((x * 2.0).round() / 2.0, (y * 2.0).round() / 2.0);
+        if out.last() != Some(&p) {
+            out.push(p);
+        }
+    }
+    out
+}
 
 fn title(svg: &mut Svg, x: f64, text: &str, subtitle: &str) {
     svg.text(x, 26.0, text, TextStyle::size(17.0).bold());
@@ -137,7 +158,7 @@ pub fn track_svg_with_band(
     }
     // The track and its fixes.
     svg.begin_group("track");
-    let track_px = thin(&to_px(&xs, &ys, &tr.x_m, &tr.y_m), 4000);
+    let track_px = thin(&to_px(&xs, &ys, &tr.x_m, &tr.y_m), MAX_LINE_POINTS);
     svg.polyline(&track_px, "#777777", 1.2, None);
     svg.points(&track_px, "#0072b2", 4.0);
     svg.end_group();
@@ -360,7 +381,7 @@ pub fn bearings_svg(data: &ReportData, analysis: &Analysis) -> String {
         let c = series_colour(i);
         svg.begin_group(&format!("series measured f{i}"));
         let pts = to_px(&xs, &ys, &f.measured.t_s, &f.measured.xi);
-        svg.points(&thin(&pts, MAX_POINTS_PER_SERIES), c, dot_size(i));
+        svg.points(&drawn_dots(&pts), c, dot_size(i));
         svg.end_group();
         rows.push((
             Symbol::Dot(c),
@@ -419,7 +440,7 @@ pub fn residuals_svg(data: &ReportData, analysis: &Analysis) -> String {
         let c = series_colour(i);
         svg.begin_group(&format!("series residuals f{i}"));
         let pts = to_px(&xs, &ys, &f.residuals.t_s, &f.residuals.xi);
-        svg.points(&thin(&pts, MAX_POINTS_PER_SERIES), c, dot_size(i));
+        svg.points(&drawn_dots(&pts), c, dot_size(i));
         svg.end_group();
         let text = match f.residual_rms_xi {
             Some(rms) => format!(
@@ -470,7 +491,7 @@ impl ColourScale {
     pub fn t(&self, v: f64) -> f64 {
         let f = |x: f64| if self.log { x.ln() } else { x };
         let span = f(self.max) - f(self.min);
-        if !(span > 0.0) {
+        if span.is_nan() || span <= 0.0 {
             return 0.5;
         }
         ((f(v) - f(self.min)) / span).clamp(0.0, 1.0)

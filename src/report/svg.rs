@@ -155,6 +155,7 @@ impl Svg {
     }
 
     /// A line; `dash` is an SVG dash array such as "6 4".
+    #[allow(clippy::too_many_arguments)]
     pub fn line(
         &mut self,
         x1: f64,
@@ -379,28 +380,24 @@ impl Scale {
     }
 }
 
-/// A step of 1, 2, 2.5 or 5 times a power of ten giving about `target` intervals over
-/// `span`.
+/// A step of 1, 2, 2.5 or 5 times a power of ten giving the number of intervals over
+/// `span` closest to `target`.
 pub fn nice_step(span: f64, target: usize) -> f64 {
     let span = span.abs();
     if !(span.is_finite() && span > 0.0) {
         return 1.0;
     }
-    let raw = span / target.max(1) as f64;
-    let p = 10f64.powf(raw.log10().floor());
-    let m = raw / p;
-    let nice = if m <= 1.0 {
-        1.0
-    } else if m <= 2.0 {
-        2.0
-    } else if m <= 2.5 {
-        2.5
-    } else if m <= 5.0 {
-        5.0
-    } else {
-        10.0
-    };
-    nice * p
+    let target = target.max(1) as f64;
+    let p = 10f64.powf((span / target).log10().floor());
+    [1.0, 2.0, 2.5, 5.0, 10.0]
+        .map(|m| m * p)
+        .into_iter()
+        .min_by(|a, b| {
+            let fa = (span / a - target).abs();
+            let fb = (span / b - target).abs();
+            fa.total_cmp(&fb)
+        })
+        .unwrap_or(p)
 }
 
 /// Ticks at multiples of a nice step within [lo, hi] (about `target` intervals).
