@@ -15,6 +15,33 @@ pub struct Bearing {
     pub eigen_ratio_db: f64,
     /// Snapshots in the update window.
     pub snapshots: u32,
+    /// Weaker MUSIC peaks of the same update (another ship), strongest first; there are
+    /// none with `bearing.sources = 1`, where MUSIC shows one lobe.
+    pub other_peaks: OtherPeaks,
+}
+
+/// Up to [`MAX_OTHER_PEAKS`] peaks, in a fixed array (a bearing stays `Copy` and the chain
+/// allocates nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct OtherPeaks {
+    peaks: [Peak; MAX_OTHER_PEAKS],
+    len: u8,
+}
+
+impl OtherPeaks {
+    /// The first `MAX_OTHER_PEAKS` of `peaks`.
+    pub fn from_slice(peaks: &[Peak]) -> Self {
+        let mut out = OtherPeaks::default();
+        for (slot, p) in out.peaks.iter_mut().zip(peaks) {
+            *slot = *p;
+            out.len += 1;
+        }
+        out
+    }
+
+    pub fn as_slice(&self) -> &[Peak] {
+        &self.peaks[..usize::from(self.len).min(MAX_OTHER_PEAKS)]
+    }
 }
 
 use std::time::Instant;
@@ -23,7 +50,7 @@ use serde::Serialize;
 
 use crate::config::{ArrayConfig, BearingConfig};
 use crate::dsp::covariance::{CovarianceError, CovarianceStage};
-use crate::dsp::music::{MusicError, MusicScanner};
+use crate::dsp::music::{MusicError, MusicScanner, Peak, MAX_OTHER_PEAKS};
 use crate::dsp::spectrum::{SnapshotSpectrum, SpectrumError};
 use crate::dsp::C64;
 use crate::frame::FrameView;
@@ -456,6 +483,7 @@ impl BearingProcessor {
                         peak_over_floor_db: e.peak_over_floor_db,
                         eigen_ratio_db: e.eigen_ratio_db,
                         snapshots: self.snapshots as u32,
+                        other_peaks: OtherPeaks::from_slice(&e.other_peaks[..e.other_peaks_len]),
                     });
                 }
                 Err(error) => {

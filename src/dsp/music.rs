@@ -41,7 +41,27 @@ pub struct MusicEstimate {
     pub peak_over_floor_db: f64,
     /// 10 log10(largest eigenvalue / mean of the noise eigenvalues).
     pub eigen_ratio_db: f64,
+    /// Weaker peaks (another source: a second ship), strongest first; the first
+    /// `other_peaks_len` are set.
+    pub other_peaks: [Peak; MAX_OTHER_PEAKS],
+    pub other_peaks_len: usize,
 }
+
+/// A refined pseudospectrum peak.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Peak {
+    pub xi: f64,
+    /// 10 log10(P(xi) / median of P over the coarse scan).
+    pub peak_over_floor_db: f64,
+}
+
+/// Weaker peaks reported besides the highest.
+pub const MAX_OTHER_PEAKS: usize = 2;
+/// A weaker peak is reported when it stands this far above the scan's median...
+pub const OTHER_PEAK_MIN_DB: f64 = 6.0;
+/// ...and the pseudospectrum dips this far below it on the way to the highest peak (a lobe
+/// of its own, not a ripple on the main peak's skirt).
+pub const OTHER_PEAK_DIP_DB: f64 = 3.0;
 
 /// The MUSIC scanner of one frequency, built once: the coarse grid's steering vectors are
 /// precomputed and every buffer sized (the eigendecomposition's too), so that an update
@@ -239,11 +259,59 @@ impl MusicScanner {
         let hi = self.grid[(best + 1).min(self.grid.len() - 1)];
         let (xi, peak) = self.refine(lo, hi);
         let xi = xi.clamp(-1.0, 1.0);
-        Ok(MusicEstimate {
+        let mut estimate = MusicEstimate {
             xi,
             peak_over_floor_db: 10.0 * (peak / median).log10(),
             eigen_ratio_db,
-        })
+            other_peaks: [Peak::default(); MAX_OTHER_PEAKS],
+            other_peaks_len: 0,
+        };
+        self.other_peaks(best, median, &mut estimate);
+        Ok(estimate)
+    }
+
+    /// The weaker lobes of the coarse scan (local maxima OTHER_PEAK_MIN_DB over the median
+    /// with a dip of OTHER_PEAK_DIP_DB towards the highest point `best`), refined.
+    fn other_peaks(&mut self, best: usize, median: f64, estimate: &mut MusicEstimate) {
+        let threshold = median * 10f64.powf(OTHER_PEAK_MIN_DB / 10.0);
+        let dip = 10f64.powf(-OTHER_PEAK_DIP_DB / 10.0);
+        let n = self.scan.len();
+        // The strongest candidates by coarse height, kept sorted in a fixed array.
+        let mut found = [(0usize, 0.0f64); MAX_OTHER_PEAKS];
+        let mut count = 0;
+        for g in 0..n {
+            let p = self.scan[g];
+            let left = g == 0 || self.scan[g - 1] < p;
+            let right = g + 1 == n || self.scan[g + 1] <= p;
+            if g == best || !(left && right) || p < threshold {
+                continue;
+            }
+            let between = if g < best {
+                &self.scan[g..best]
+            } else {
+                &self.scan[best..=g]
+            };
+            let lowest = between.iter().copied().fold(f64::INFINITY, f64::min);
+            if lowest > p * dip {
+                continue;
+            }
+            let slot = found[..count].partition_point(|&(_, q)| q >= p);
+            if slot < MAX_OTHER_PEAKS {
+                found.copy_within(slot..MAX_OTHER_PEAKS - 1, slot + 1);
+                found[slot] = (g, p);
+                count = (count + 1).min(MAX_OTHER_PEAKS);
+            }
+        }
+        for (i, &(g, _)) in found[..count].iter().enumerate() {
+            let lo = self.grid[g.saturating_sub(1)];
+            let hi = self.grid[(g + 1).min(n - 1)];
+            let (xi, p) = self.refine(lo, hi);
+            estimate.other_peaks[i] = Peak {
+                xi: xi.clamp(-1.0, 1.0),
+                peak_over_floor_db: 10.0 * (p / median).log10(),
+            };
+        }
+        estimate.other_peaks_len = count;
     }
 
     /// P at `xi` with the steering vector computed exactly there, at the configured

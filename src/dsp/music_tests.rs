@@ -82,6 +82,52 @@ fn two_sources_give_the_stronger_peak() {
         "{}",
         est.xi
     );
+    // The other source is reported as the weaker peak, refined as exactly.
+    assert_eq!(est.other_peaks_len, 1, "{est:?}");
+    let other = est.other_peaks[0].xi;
+    assert!(
+        (other - 0.41).abs() < 1e-6 || (other + 0.2).abs() < 1e-6,
+        "{other}"
+    );
+    assert!((other - est.xi).abs() > 0.5);
+}
+
+#[test]
+fn one_source_has_no_other_peak_and_a_second_ship_one() {
+    // One plane wave in white noise: the scan has one lobe (sidelobes of the noise
+    // subspace never stand 6 dB above the median with a 3 dB dip).
+    let k = 19;
+    let a = steering(0.3, k);
+    let one = DMatrix::from_fn(k, k, |i, j| {
+        a[i] * a[j].conj() * 10.0
+            + if i == j {
+                C64::new(1.0, 0.0)
+            } else {
+                C64::new(0.0, 0.0)
+            }
+    });
+    let mut scanner = MusicScanner::new(k, 1, F, D, C, 0.002, 1e-6).unwrap();
+    let est = scanner.estimate(&one).unwrap();
+    assert!((est.xi - 0.3).abs() < 1e-6);
+    assert_eq!(est.other_peaks_len, 0, "{est:?}");
+    // A second ship 10 dB weaker at xi = -0.5. With sources = 1 the pseudospectrum has
+    // no lobe there (the one-vector signal subspace is the first ship's); with
+    // sources = 2 (configure it where other ships are expected) it has, reported as the
+    // weaker peak.
+    let b = steering(-0.5, k);
+    let two = DMatrix::from_fn(k, k, |i, j| one[(i, j)] + b[i] * b[j].conj() * 1.0);
+    assert_eq!(scanner.estimate(&two).unwrap().other_peaks_len, 0);
+    // (MUSIC's peak heights do not follow the sources' powers: with an exact covariance
+    // both are singular; either may come first.)
+    let mut scanner = MusicScanner::new(k, 2, F, D, C, 0.002, 1e-6).unwrap();
+    let est = scanner.estimate(&two).unwrap();
+    assert_eq!(est.other_peaks_len, 1, "{est:?}");
+    let mut both = [est.xi, est.other_peaks[0].xi];
+    both.sort_by(f64::total_cmp);
+    assert!(
+        (both[0] + 0.5).abs() < 1e-6 && (both[1] - 0.3).abs() < 1e-6,
+        "{est:?}"
+    );
 }
 
 fn complex_gaussian(rng: &mut rand::rngs::StdRng, variance: f64) -> C64 {

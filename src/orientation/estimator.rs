@@ -566,6 +566,7 @@ mod add_pair_tests {
                     peak_over_floor_db: 30.0,
                     eigen_ratio_db: 30.0,
                     snapshots: 16,
+                    other_peaks: Default::default(),
                 });
             }
             e.add_fix(LocalFix {

@@ -348,6 +348,7 @@ impl Run {
                     peak_over_floor_db: 20.0,
                     eigen_ratio_db: 20.0,
                     snapshots: 16,
+                    other_peaks: Default::default(),
                 }),
             ));
         }
@@ -748,6 +749,7 @@ fn pairing_case() -> (Vec<LocalFix>, Vec<Bearing>) {
         peak_over_floor_db: 20.0,
         eigen_ratio_db: 20.0,
         snapshots: 16,
+        other_peaks: Default::default(),
     })
     .collect();
     (fixes, bearings)
