@@ -52,11 +52,14 @@ pub fn reference_config() -> Config {
 /// The default scenario at 8192 Hz with the ship holding station at the middle waypoint
 /// of the default route (500 m east, 750 m north: 901 m off, right of the array).
 pub fn reference_scenario() -> Scenario {
-    let mut scenario = Scenario::default();
-    scenario.sample_rate_hz = 8192.0;
-    scenario.ship.route_m = vec![[500.0, 750.0]];
-    scenario.ship.speed_mps = 0.0;
-    scenario
+    Scenario {
+        sample_rate_hz: 8192.0,
+        ship: crate::simulate::Ship {
+            route_m: vec![[500.0, 750.0]],
+            speed_mps: 0.0,
+        },
+        ..Scenario::default()
+    }
 }
 
 /// Seconds of one stage.
@@ -444,8 +447,10 @@ mod tests {
     fn a_generated_run_counts_every_update_and_pairs() {
         let mut config = Config::default();
         config.array.channels = 32;
-        let mut scenario = Scenario::default();
-        scenario.sample_rate_hz = 4096.0;
+        let scenario = Scenario {
+            sample_rate_hz: 4096.0,
+            ..Scenario::default()
+        };
         // 60 s of data from a 10 s block: 30 updates of 2 s, 3 bearings each.
         let r = run_generated(&config, &scenario, 60.0, 10.0).unwrap();
         assert_eq!((r.updates, r.bearings), (30, 90));

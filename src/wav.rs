@@ -260,7 +260,7 @@ impl WavFrames {
         let (channels, bytes) = (self.channels, &self.bytes[..need]);
         match (self.format.encoding, self.format.bits_per_sample) {
             (SampleEncoding::Float, _) => {
-                deinterleave::<4>(bytes, n, channels, out, |b| f32::from_le_bytes(b))
+                deinterleave::<4>(bytes, n, channels, out, f32::from_le_bytes)
             }
             (SampleEncoding::Pcm, 16) => deinterleave::<2>(bytes, n, channels, out, |b| {
                 f32::from(i16::from_le_bytes(b)) * (1.0 / 32768.0)
