@@ -162,9 +162,32 @@ pub enum Side {
     Auto,
 }
 
+/// The orientation estimator: the paper's Delta(k, eta) grid or the sine-space fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Paper,
+    Sine,
+}
+
+/// The robust loss of the sine fit's iteratively reweighted least squares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RobustLoss {
+    /// Plain weighted least squares.
+    None,
+    /// Huber, k = 1.345.
+    Huber,
+    /// Tukey's biweight, c = 4.685.
+    Tukey,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OrientationConfig {
+    /// "sine": weighted least squares in m = eta n over every bearing with a continuous
+    /// lag (the default); "paper": Henclik's closed form on the (k, eta) grid.
+    pub method: Method,
     /// Smallest lag searched, in update periods (the paper's k).
     pub lag_min_updates: i64,
     /// Largest lag searched, in update periods.
@@ -186,6 +209,22 @@ pub struct OrientationConfig {
     /// Pairs of each frequency kept in memory (for re-deciding the side with side = auto,
     /// and for inspection); allocated up front. Later pairs still refine the estimate.
     pub pairs_kept: usize,
+    /// Sine method: bearings of each frequency kept for the fit (the oldest are dropped
+    /// beyond it, counted); allocated at start.
+    pub bearings_kept: usize,
+    /// Sine method: GPS fixes kept in the track (the oldest dropped beyond it).
+    pub fixes_kept: usize,
+    /// Sine method: where the ship's noise comes from relative to its GPS antenna,
+    /// [forward, starboard] metres along the course over ground.
+    pub source_offset_m: [f64; 2],
+    /// Sine method: GPS position error (1 sigma, East and North), metres; enters each
+    /// bearing's variance with its range.
+    pub gps_sigma_m: f64,
+    /// Sine method: a fix implying more acceleration than this from its predecessors is a
+    /// GPS jump and is rejected (the speed limit is `live.max_ship_speed_mps`).
+    pub max_ship_accel_mps2: f64,
+    /// Sine method: the robust loss of the reweighted fit.
+    pub robust_loss: RobustLoss,
 }
 
 /// Parses TOML text into `T` (which denies unknown fields); the error is toml's message,
@@ -407,6 +446,39 @@ impl Config {
             ));
         }
 
+        let o = &self.orientation;
+        for (key, n) in [
+            ("orientation.bearings_kept", o.bearings_kept),
+            ("orientation.fixes_kept", o.fixes_kept),
+        ] {
+            if !(16..=1_000_000).contains(&n) {
+                return Err(bad(key, format!("{n} is not in [16, 1000000]")));
+            }
+        }
+        if !o.source_offset_m.iter().all(|x| x.is_finite() && x.abs() <= 1000.0) {
+            return Err(bad(
+                "orientation.source_offset_m",
+                format!("{:?} is not a pair of finite offsets within 1000 m", o.source_offset_m),
+            ));
+        }
+        if !(o.gps_sigma_m.is_finite() && (0.0..=1000.0).contains(&o.gps_sigma_m)) {
+            return Err(bad(
+                "orientation.gps_sigma_m",
+                format!("{} is not in [0, 1000] m", o.gps_sigma_m),
+            ));
+        }
+        if !(o.max_ship_accel_mps2.is_finite() && o.max_ship_accel_mps2 > 0.0) {
+            return Err(bad(
+                "orientation.max_ship_accel_mps2",
+                format!("{} is not a positive acceleration", o.max_ship_accel_mps2),
+            ));
+        }
+        if o.method == Method::Sine && !(o.eta_min > 0.0 && o.eta_max >= o.eta_min) {
+            return Err(bad(
+                "orientation.eta_min",
+                format!("eta range [{}, {}] is empty", o.eta_min, o.eta_max),
+            ));
+        }
         if self.orientation.pairs_kept > 10_000_000 {
             return Err(bad(
                 "orientation.pairs_kept",

@@ -7,9 +7,10 @@ use super::closed_form::orientation_deg;
 use super::fit::FrequencyRecord;
 use super::pairing::{FrequencyPairing, FrequencyPairingStats};
 use super::surface::DeltaSurface;
+use super::sine::SineEstimator;
 use super::OrientationError;
 use crate::bearing::Bearing;
-use crate::config::{BearingConfig, Config, OrientationConfig, Side};
+use crate::config::{BearingConfig, Config, Method, OrientationConfig, Side};
 use crate::track::LocalFix;
 
 /// How the per-frequency orientations are combined.
@@ -51,8 +52,17 @@ pub struct FrequencyEstimate {
     /// Pairs of that lag excluded from the best cell (|xi / eta| > 1).
     pub excluded: u64,
     /// Right or Left as configured; for auto, Right or Left when every pair of the best
-    /// lag was labelled so, Auto when they are mixed.
+    /// lag was labelled so, Auto when they are mixed. Sine: Right or Left when every
+    /// bearing used lies on that side of the fitted n, Auto when they are mixed.
     pub side: Side,
+    /// 95% interval of orientation_deg, degrees (lo may be below -180 or hi above 180
+    /// near the wrap). Sine method only: the paper's cell has no interval.
+    pub ci95_deg: Option<[f64; 2]>,
+    /// eta within [orientation.eta_min, eta_max] (always so for the paper's grid).
+    pub eta_in_range: bool,
+    /// In the combined estimate (sine: false when this frequency disagreed with the
+    /// others beyond their uncertainties; the paper keeps every frequency).
+    pub in_combination: bool,
 }
 
 /// The combined estimate.
@@ -71,6 +81,12 @@ pub struct Estimate {
     /// How the frequencies were combined (a constant: borrowed, never allocated).
     pub combination: std::borrow::Cow<'static, str>,
     pub per_frequency: Vec<FrequencyEstimate>,
+    /// The estimator that made it.
+    pub method: Method,
+    /// 95% interval of orientation_deg, degrees. Sine: from the fit's covariance (see
+    /// `sine::uncertainty`); paper: Student's t on the spread of the per-frequency
+    /// orientations (None with one frequency).
+    pub ci95_deg: Option<[f64; 2]>,
 }
 
 /// Counts of everything received, skipped or lost.
@@ -89,6 +105,8 @@ pub struct PairingStats {
     pub fixes_too_late: u64,
     /// Bearings of a frequency that is not configured.
     pub bearings_unknown_frequency: u64,
+    /// The sine method's counts (tracks, dropped bearings); zero with the paper's.
+    pub sine: super::sine::SineStats,
     /// In config order.
     pub per_frequency: Vec<FrequencyPairingStats>,
 }
@@ -126,6 +144,10 @@ pub struct OrientationEstimator {
     /// Pairs formed since the last [`Self::drain_new_pairs`], when collected.
     new_pairs: Vec<NewPair>,
     collect_new_pairs: bool,
+    /// The sine-space fit, when `orientation.method = "sine"`: it takes every bearing and
+    /// fix too and makes the estimate; the pairing above still runs for the journal (a
+    /// restarted daemon rebuilds both from the pairs) and its counters.
+    sine: Option<Box<SineEstimator>>,
 }
 
 fn invalid(key: &'static str, message: String) -> OrientationError {
@@ -142,15 +164,34 @@ impl OrientationEstimator {
         Self::with_bearing_origin(orientation, bearing, 0.0)
     }
 
-    /// The estimator of a config: bearings referred from the subarray centre to sensor 0
-    /// when `orientation.bearings_from_subarray_centre` is set.
+    /// The estimator of a config: `orientation.method` chooses the sine-space fit or the
+    /// paper's; bearings referred from the subarray centre to sensor 0 when
+    /// `orientation.bearings_from_subarray_centre` is set.
     pub fn from_config(config: &Config) -> Result<Self, OrientationError> {
         let origin_m = if config.orientation.bearings_from_subarray_centre {
             config.array.sensors.saturating_sub(1) as f64 * config.array.spacing_m / 2.0
         } else {
             0.0
         };
-        Self::with_bearing_origin(&config.orientation, &config.bearing, origin_m)
+        let mut e = Self::with_bearing_origin(&config.orientation, &config.bearing, origin_m)?;
+        if config.orientation.method == Method::Sine {
+            e.sine = Some(Box::new(SineEstimator::from_config(config)?));
+        }
+        Ok(e)
+    }
+
+    /// The method making the estimate.
+    pub fn method(&self) -> Method {
+        if self.sine.is_some() {
+            Method::Sine
+        } else {
+            Method::Paper
+        }
+    }
+
+    /// The sine-space fit, with `method = "sine"`.
+    pub fn sine(&self) -> Option<&SineEstimator> {
+        self.sine.as_deref()
     }
 
     /// An estimator for bearings measured `bearing_origin_m` along n from the origin of
@@ -270,6 +311,7 @@ impl OrientationEstimator {
             stats,
             new_pairs: Vec::new(),
             collect_new_pairs: false,
+            sine: None,
         })
     }
 
@@ -308,6 +350,10 @@ impl OrientationEstimator {
         }
         self.last_fix_ns = Some(fix.timestamp_ns);
         self.stats.fixes += 1;
+        if let Some(sine) = self.sine.as_mut() {
+            sine.add_fix(&fix);
+            self.stats.sine = *sine.stats();
+        }
         let mut formed = 0;
         let mut too_late = false;
         for i in 0..self.pairing.len() {
@@ -349,6 +395,10 @@ impl OrientationEstimator {
         let formed = pairing.add_bearing(bearing.timestamp_ns, bearing.xi, &mut |m| {
             keep(record, m, i, collect, new_pairs)
         });
+        if let Some(sine) = self.sine.as_mut() {
+            sine.add_bearing(i, bearing);
+            self.stats.sine = *sine.stats();
+        }
         self.refresh_stats(i);
         formed
     }
@@ -387,6 +437,16 @@ impl OrientationEstimator {
             })?;
         if !(pair.x_m.is_finite() && pair.y_m.is_finite() && pair.xi.is_finite()) {
             return Err(PairError::NonFinite);
+        }
+        if let Some(sine) = self.sine.as_mut() {
+            // The pair holds its fix and its bearing (without the bearing's quality): the
+            // sine fit takes each once, the track in time order.
+            sine.add_fix(&LocalFix {
+                timestamp_ns: pair.fix_time_ns,
+                x_m: pair.x_m,
+                y_m: pair.y_m,
+            });
+            sine.restore_bearing(frequency_index, pair.bearing_time_ns, pair.xi);
         }
         record.add(super::pairing::Matched {
             fix_time_ns: pair.fix_time_ns,
@@ -437,11 +497,15 @@ impl OrientationEstimator {
             pairs: sol.pairs,
             excluded: surface.excluded(li, ei),
             side: record.reported_side(li),
+            ci95_deg: None,
+            eta_in_range: true,
+            in_combination: true,
         })
     }
 
-    /// All frequencies with an estimate, combined (paper section 5).
-    pub fn estimate(&self) -> Option<Estimate> {
+    /// All frequencies with an estimate, combined (paper section 5; the sine method
+    /// refits first if bearings came since its last fit).
+    pub fn estimate(&mut self) -> Option<Estimate> {
         let mut out = None;
         self.estimate_into(&mut out);
         out
@@ -450,7 +514,17 @@ impl OrientationEstimator {
     /// [`Self::estimate`] into `out`, reusing its per-frequency list: once `out` has held
     /// an estimate of every frequency, refreshing it allocates nothing (the daemon does
     /// this after every refinement).
-    pub fn estimate_into(&self, out: &mut Option<Estimate>) {
+    pub fn estimate_into(&mut self, out: &mut Option<Estimate>) {
+        if let Some(sine) = self.sine.as_mut() {
+            sine.refit();
+            self.stats.sine = *sine.stats();
+            return sine.estimate_into(out);
+        }
+        self.paper_estimate_into(out);
+    }
+
+    /// The paper's estimate (whatever the method), into `out`.
+    pub fn paper_estimate_into(&self, out: &mut Option<Estimate>) {
         let mut e = out.take().unwrap_or_else(|| Estimate {
             orientation_deg: 0.0,
             u: 0.0,
@@ -461,6 +535,8 @@ impl OrientationEstimator {
             pairs: 0,
             combination: std::borrow::Cow::Borrowed(COMBINATION),
             per_frequency: Vec::with_capacity(self.records.len()),
+            method: Method::Paper,
+            ci95_deg: None,
         });
         e.per_frequency.clear();
         e.per_frequency
@@ -483,6 +559,8 @@ impl OrientationEstimator {
         e.u = u;
         e.v = v;
         e.combination = std::borrow::Cow::Borrowed(COMBINATION);
+        e.method = Method::Paper;
+        e.ci95_deg = spread_interval(orientation_deg, per_frequency.iter().map(|f| f.orientation_deg));
         *out = Some(e);
     }
 
@@ -526,6 +604,25 @@ fn keep(
             });
         }
     }
+}
+
+/// Student's t at 97.5% for 1..=10 degrees of freedom.
+const T975: [f64; 10] = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228];
+
+/// The paper's interval: mean +- t s / sqrt(n) over the per-frequency orientations (their
+/// differences from `mean` wrapped); None for fewer than two.
+fn spread_interval(mean: f64, angles_deg: impl Iterator<Item = f64> + Clone) -> Option<[f64; 2]> {
+    let n = angles_deg.clone().count();
+    if n < 2 {
+        return None;
+    }
+    let ss: f64 = angles_deg
+        .map(|a| super::closed_form::wrap_deg(a - mean).powi(2))
+        .sum();
+    let sd = (ss / (n - 1) as f64).sqrt();
+    let t = T975.get(n - 2).copied().unwrap_or(1.96 + 2.5 / (n - 1) as f64);
+    let half = t * sd / (n as f64).sqrt();
+    Some([mean - half, mean + half])
 }
 
 /// atan2(sum sin, sum cos) of angles in degrees, in (-180, 180]; 0 for no angles.

@@ -2,13 +2,15 @@
 //! bearings stamped t + k U (`pairing`), each pair updates one lag row of the Delta(k, eta)
 //! surface of its frequency (`surface`) through the closed-form sums of eqs. (8)-(13)
 //! (`closed_form`), and the best cell of each frequency gives its orientation; the
-//! frequencies are combined by a circular mean (`estimator`). Angles and signs follow
+//! frequencies are combined by a circular mean (`estimator`). The default method is the
+//! sine-space fit (`sine`), which takes every bearing and fix. Angles and signs follow
 //! CONVENTIONS section 1, the lag section 3.
 
 pub mod closed_form;
 pub mod estimator;
 mod fit;
 pub mod pairing;
+pub mod sine;
 pub mod surface;
 
 #[cfg(test)]

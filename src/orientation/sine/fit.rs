@@ -1,0 +1,347 @@
+//! The fit of one frequency: for a trial lag, xi_i = m . q_i is linear in m = eta n, so m
+//! is a 2 x 2 weighted least-squares solve; the lag is searched on the weighted residual,
+//! the subarray centre follows n over a few passes and the weights are robustly revised.
+
+use super::lag::{search, Geometry, TRAVEL_MARGIN_S};
+use super::track::Track;
+use super::uncertainty::{self, Uncertainty};
+use super::weights::gps_variance;
+use crate::config::{RobustLoss, Side};
+
+/// Passes of (lag search, reweighting, n for the subarray centre); the centre moves q by
+/// (M - 1) d / (2 r) ~ 1e-2 rad, so each pass shrinks the error by about that factor.
+const PASSES: usize = 3;
+/// Reweighting iterations per pass.
+const IRLS_ITERATIONS: usize = 4;
+const HUBER_K: f64 = 1.345;
+const TUKEY_C: f64 = 4.685;
+/// Later passes refine the lag within this fraction of the coarse step around the last.
+const NARROW_FRACTION: f64 = 0.5;
+/// Fewest bearings for a fit (three parameters and a residual).
+const MIN_BEARINGS: usize = 4;
+
+/// One bearing as held for the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stored {
+    pub t_ns: i64,
+    pub xi: f64,
+    /// Var(xi) from the Cramer-Rao bound of its SNR.
+    pub var: f64,
+}
+
+/// The fit's configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    pub geometry: Geometry,
+    pub lag_lo_s: f64,
+    pub lag_hi_s: f64,
+    pub lag_step_s: f64,
+    pub eta_min: f64,
+    pub eta_max: f64,
+    pub gps_sigma_m: f64,
+    pub robust: RobustLoss,
+}
+
+/// Scratch of one frequency's fit, sized once for `orientation.bearings_kept`.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    pub t: Vec<f64>,
+    pub xi: Vec<f64>,
+    pub var_crb: Vec<f64>,
+    pub qx: Vec<f64>,
+    pub qy: Vec<f64>,
+    pub r: Vec<f64>,
+    pub interp: Vec<f64>,
+    pub var: Vec<f64>,
+    pub rob: Vec<f64>,
+    pub resid: Vec<f64>,
+    pub tmp: Vec<f64>,
+}
+
+impl Workspace {
+    pub fn with_capacity(n: usize) -> Workspace {
+        let v = || Vec::with_capacity(n);
+        Workspace {
+            t: v(),
+            xi: v(),
+            var_crb: v(),
+            qx: v(),
+            qy: v(),
+            r: v(),
+            interp: v(),
+            var: v(),
+            rob: v(),
+            resid: v(),
+            tmp: v(),
+        }
+    }
+
+    fn load(&mut self, bearings: &[Stored], epoch_ns: i64) {
+        let n = bearings.len();
+        for v in [
+            &mut self.t,
+            &mut self.xi,
+            &mut self.var_crb,
+            &mut self.qx,
+            &mut self.qy,
+            &mut self.r,
+            &mut self.interp,
+            &mut self.var,
+            &mut self.rob,
+            &mut self.resid,
+            &mut self.tmp,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        for (i, b) in bearings.iter().enumerate() {
+            self.t[i] = (b.t_ns - epoch_ns) as f64 * 1e-9;
+            self.xi[i] = b.xi;
+            self.var_crb[i] = b.var;
+            self.var[i] = b.var;
+            self.rob[i] = 1.0;
+        }
+    }
+}
+
+/// The result of one frequency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencyFit {
+    pub alpha_deg: f64,
+    pub m: [f64; 2],
+    pub eta: f64,
+    pub lag_s: f64,
+    pub unc: Uncertainty,
+    /// Weighted RMS of the xi residuals.
+    pub rms_xi: f64,
+    pub used: u64,
+    /// Bearings the robust loss gave less than half their weight (glitches).
+    pub downweighted: u64,
+    pub side: Side,
+    pub eta_in_range: bool,
+}
+
+/// The weighted least-squares solution for m over the valid sights in `ws`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wls {
+    pub m: [f64; 2],
+    /// sum W (xi - m . q)^2.
+    pub chi2: f64,
+}
+
+pub fn wls(ws: &Workspace) -> Option<Wls> {
+    let (mut axx, mut axy, mut ayy, mut bx, mut by, mut cc) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 0..ws.xi.len() {
+        let (qx, qy) = (ws.qx[i], ws.qy[i]);
+        if !qx.is_finite() {
+            continue;
+        }
+        let w = ws.rob[i] / ws.var[i];
+        let xi = ws.xi[i];
+        axx += w * qx * qx;
+        axy += w * qx * qy;
+        ayy += w * qy * qy;
+        bx += w * qx * xi;
+        by += w * qy * xi;
+        cc += w * xi * xi;
+    }
+    let det = axx * ayy - axy * axy;
+    // A track seen along one line of sight only does not fix m.
+    if !(det > 1e-12 * (axx * ayy).max(f64::MIN_POSITIVE)) {
+        return None;
+    }
+    let m = [(ayy * bx - axy * by) / det, (axx * by - axy * bx) / det];
+    let chi2 = (cc - (m[0] * bx + m[1] * by)).max(0.0);
+    Some(Wls { m, chi2 })
+}
+
+/// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`; a bearing
+/// the track does not cover gets NaN.
+pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) {
+    let mut cursor = 0;
+    for i in 0..ws.t.len() {
+        match g.sight(track, &mut cursor, ws.t[i], lag, n, ws.r[i]) {
+            Some(s) => {
+                ws.qx[i] = s.qx;
+                ws.qy[i] = s.qy;
+                ws.r[i] = s.r;
+                ws.interp[i] = s.interp;
+            }
+            None => {
+                ws.qx[i] = f64::NAN;
+                ws.qy[i] = f64::NAN;
+            }
+        }
+    }
+}
+
+fn objective(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) -> f64 {
+    sights(ws, track, g, lag, n);
+    wls(ws).map_or(f64::INFINITY, |w| w.chi2)
+}
+
+/// Robust weight of a standardised residual.
+fn robust_weight(loss: RobustLoss, z: f64) -> f64 {
+    let a = z.abs();
+    match loss {
+        RobustLoss::None => 1.0,
+        RobustLoss::Huber => {
+            if a <= HUBER_K {
+                1.0
+            } else {
+                HUBER_K / a
+            }
+        }
+        RobustLoss::Tukey => {
+            if a < TUKEY_C {
+                (1.0 - (z / TUKEY_C).powi(2)).powi(2)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// Residuals into `ws.resid`, standardised ones into `ws.tmp`.
+fn residuals(ws: &mut Workspace, m: [f64; 2]) {
+    for i in 0..ws.xi.len() {
+        let r = ws.xi[i] - (m[0] * ws.qx[i] + m[1] * ws.qy[i]);
+        ws.resid[i] = r;
+        ws.tmp[i] = r / ws.var[i].sqrt();
+    }
+}
+
+/// 1.4826 x the median |standardised residual| (the sigma of Gaussian residuals), over the
+/// valid ones. Reorders `ws.tmp`.
+fn robust_scale(ws: &mut Workspace) -> f64 {
+    let mut k = 0;
+    for i in 0..ws.tmp.len() {
+        let z = ws.tmp[i];
+        if z.is_finite() {
+            ws.tmp[k] = z.abs();
+            k += 1;
+        }
+    }
+    if k == 0 {
+        return 1.0;
+    }
+    let s = &mut ws.tmp[..k];
+    let mid = k / 2;
+    s.select_nth_unstable_by(mid, f64::total_cmp);
+    1.4826 * s[mid]
+}
+
+fn unit(m: [f64; 2]) -> [f64; 2] {
+    let e = m[0].hypot(m[1]);
+    if e > 0.0 {
+        [m[0] / e, m[1] / e]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+/// Fits one frequency's bearings (time order) against `track`. `prev` (the last fit)
+/// starts n and eta. None when fewer than `MIN_BEARINGS` bearings are covered by the track
+/// or they do not determine m.
+pub fn fit_frequency(
+    bearings: &[Stored],
+    epoch_ns: i64,
+    track: &Track,
+    s: &Settings,
+    ws: &mut Workspace,
+    prev: Option<&FrequencyFit>,
+) -> Option<FrequencyFit> {
+    let (first, last) = track.span()?;
+    let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
+    // The bearings the track covers at every lag searched: one fixed set, so that the
+    // residuals of different lags compare.
+    let lo = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_hi_s - TRAVEL_MARGIN_S < first);
+    let hi = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_lo_s <= last);
+    if hi < lo + MIN_BEARINGS {
+        return None;
+    }
+    let g = &s.geometry;
+    ws.load(&bearings[lo..hi], epoch_ns);
+    let mut n = prev.map_or([0.0, 0.0], |p| unit(p.m));
+    let mut eta = prev.map_or(1.0, |p| p.eta);
+    let mut lag = prev.map_or(0.5 * (s.lag_lo_s + s.lag_hi_s), |p| p.lag_s);
+    let mut m = [0.0, 0.0];
+    for pass in 0..PASSES {
+        let around = (pass > 0).then_some((lag, NARROW_FRACTION * s.lag_step_s));
+        lag = search(
+            |l| objective(ws, track, g, l, n),
+            s.lag_lo_s,
+            s.lag_hi_s,
+            s.lag_step_s,
+            around,
+        );
+        sights(ws, track, g, lag, n);
+        for _ in 0..IRLS_ITERATIONS {
+            for i in 0..ws.xi.len() {
+                ws.var[i] = ws.var_crb[i]
+                    + gps_variance(s.gps_sigma_m, ws.r[i], eta, ws.xi[i], ws.interp[i]);
+            }
+            m = wls(ws)?.m;
+            eta = m[0].hypot(m[1]);
+            residuals(ws, m);
+            // The predicted sigma may be off by a common factor (the bound is for the
+            // unsmoothed array; model error): never trim more than the residuals' own
+            // spread says, so good bearings are not downweighted wholesale.
+            let scale = robust_scale(ws).max(1.0);
+            residuals(ws, m);
+            for i in 0..ws.xi.len() {
+                let z = ws.tmp[i];
+                ws.rob[i] = if z.is_finite() {
+                    robust_weight(s.robust, z / scale)
+                } else {
+                    0.0
+                };
+            }
+        }
+        n = unit(m);
+    }
+    // Final: the sights with the final n, m once more.
+    sights(ws, track, g, lag, n);
+    let w = wls(ws)?;
+    m = w.m;
+    eta = m[0].hypot(m[1]);
+    residuals(ws, m);
+    let unc = uncertainty::covariance(ws, track, g, lag, n, m, s.lag_lo_s, s.lag_hi_s)?;
+    let (mut used, mut down, mut right, mut left) = (0u64, 0u64, 0u64, 0u64);
+    let (mut sum_r2, mut sum_w) = (0.0, 0.0);
+    let nn = unit(m);
+    for i in 0..ws.xi.len() {
+        if !ws.qx[i].is_finite() {
+            continue;
+        }
+        used += 1;
+        if ws.rob[i] < 0.5 {
+            down += 1;
+        }
+        sum_r2 += ws.rob[i] * ws.resid[i] * ws.resid[i];
+        sum_w += ws.rob[i];
+        // CONVENTIONS eps: right of n when v x - u y > 0.
+        if nn[1] * ws.qx[i] - nn[0] * ws.qy[i] > 0.0 {
+            right += 1;
+        } else {
+            left += 1;
+        }
+    }
+    let side = match (right, left) {
+        (_, 0) => Side::Right,
+        (0, _) => Side::Left,
+        _ => Side::Auto,
+    };
+    Some(FrequencyFit {
+        alpha_deg: crate::orientation::orientation_deg(m[0], m[1]),
+        m,
+        eta,
+        lag_s: lag,
+        unc,
+        rms_xi: if sum_w > 0.0 { (sum_r2 / sum_w).sqrt() } else { 0.0 },
+        used,
+        downweighted: down,
+        side,
+        eta_in_range: (s.eta_min..=s.eta_max).contains(&eta),
+    })
+}

@@ -1,0 +1,175 @@
+//! The geometry of one bearing at a trial lag (emission time, lever arm, subarray centre)
+//! and the search of the lag: a coarse grid, then golden-section refinement.
+
+use super::track::Track;
+
+/// Iterations of range -> emission time -> range (from the previous evaluation's range).
+const RANGE_ITERATIONS: usize = 2;
+/// Golden-section tolerance on the lag, seconds.
+const LAG_TOLERANCE_S: f64 = 1e-3;
+/// Seconds of travel time allowed for beyond the largest lag when deciding which bearings
+/// the track covers at every lag searched (6 km at 1500 m/s: farther ships are not heard).
+pub const TRAVEL_MARGIN_S: f64 = 4.0;
+
+/// The fixed geometry: where MUSIC measures the bearing and how fast sound goes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    /// Distance along n from sensor 0 (the origin of the fixes) to the subarray's centre.
+    pub centre_m: f64,
+    pub sound_speed_mps: f64,
+}
+
+/// The direction of one bearing's source as MUSIC sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sight {
+    pub qx: f64,
+    pub qy: f64,
+    /// Range from the subarray centre, metres.
+    pub r: f64,
+    /// w^2 + (1 - w)^2 of the track interpolation.
+    pub interp: f64,
+}
+
+impl Geometry {
+    /// The unit vector from the subarray centre (`centre_m` along `n`) to the source of
+    /// the sound received at `t_b - lag` (seconds since the epoch): the track is read at the
+    /// emission time t_b - lag - r / c, r iterated from `r_guess` (<= 0: none).
+    pub fn sight(
+        &self,
+        track: &Track,
+        cursor: &mut usize,
+        t_b: f64,
+        lag: f64,
+        n: [f64; 2],
+        r_guess: f64,
+    ) -> Option<Sight> {
+        let (cx, cy) = (self.centre_m * n[0], self.centre_m * n[1]);
+        let mut r = r_guess;
+        if r <= 0.0 {
+            let p = track.source_at(t_b - lag, cursor)?;
+            r = (p.x - cx).hypot(p.y - cy);
+        }
+        let mut last = None;
+        for _ in 0..RANGE_ITERATIONS {
+            let p = track.source_at(t_b - lag - r / self.sound_speed_mps, cursor)?;
+            r = (p.x - cx).hypot(p.y - cy);
+            last = Some(p);
+        }
+        let p = last?;
+        if !(r > 0.0) {
+            return None;
+        }
+        Some(Sight {
+            qx: (p.x - cx) / r,
+            qy: (p.y - cy) / r,
+            r,
+            interp: p.interp,
+        })
+    }
+}
+
+/// The lag in [lo, hi] minimising `f`: the grid lo, lo + step, ..., hi, then golden
+/// section within a step either side of the best grid point. With `around = Some((c, w))`
+/// the grid is skipped and the golden section runs on [c - w, c + w] (within [lo, hi]).
+pub fn search(
+    mut f: impl FnMut(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    step: f64,
+    around: Option<(f64, f64)>,
+) -> f64 {
+    let (a, b) = match around {
+        Some((c, w)) => ((c - w).max(lo), (c + w).min(hi)),
+        None => {
+            let steps = if step > 0.0 {
+                ((hi - lo) / step).round().max(0.0) as usize
+            } else {
+                0
+            };
+            let mut best = (f64::INFINITY, lo);
+            for k in 0..=steps {
+                let lag = (lo + k as f64 * step).min(hi);
+                let v = f(lag);
+                if v < best.0 {
+                    best = (v, lag);
+                }
+            }
+            ((best.1 - step).max(lo), (best.1 + step).min(hi))
+        }
+    };
+    golden(&mut f, a, b)
+}
+
+/// Golden-section minimisation of `f` on [a, b] to `LAG_TOLERANCE_S`; a non-finite value
+/// counts as +infinity.
+fn golden(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let val = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (val(f(c)), val(f(d)));
+    while b - a > LAG_TOLERANCE_S {
+        if fc <= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = val(f(c));
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = val(f(d));
+        }
+    }
+    if fc <= fd {
+        c
+    } else {
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_search_finds_a_minimum_between_grid_points() {
+        let f = |x: f64| (x - 3.3).powi(2) + 0.1 * (x - 3.3).powi(4);
+        let x = search(f, 0.0, 12.0, 2.0, None);
+        assert!((x - 3.3).abs() < 2e-3, "{x}");
+        let x = search(f, 0.0, 12.0, 2.0, Some((3.0, 1.0)));
+        assert!((x - 3.3).abs() < 2e-3, "{x}");
+        // At the edge of the range.
+        let x = search(|x| (x + 1.0).powi(2), 0.0, 12.0, 2.0, None);
+        assert!(x < 2e-3, "{x}");
+    }
+
+    #[test]
+    fn the_sight_is_read_at_the_emission_time_from_the_subarray_centre() {
+        // Ship going East at 10 m/s along y = 1500 m; fixes every second from t = 0.
+        let mut track = Track::new(100, 30.0, 5.0, 1.0, [0.0, 0.0]);
+        for i in 0..30 {
+            track.push(i as f64, -150.0 + 10.0 * i as f64, 1500.0);
+        }
+        track.contiguous();
+        let g = Geometry {
+            centre_m: 11.0,
+            sound_speed_mps: 1500.0,
+        };
+        let n = [0.0, 1.0];
+        let mut c = 0;
+        let s = g.sight(&track, &mut c, 20.0, 2.0, n, 0.0).unwrap();
+        // Emission at t_e = 18 - r / c with r ~ 1489 m from (0, 11): x(t_e) = -150 + 10 t_e.
+        let mut te = 18.0;
+        for _ in 0..20 {
+            let x: f64 = -150.0 + 10.0 * te;
+            te = 18.0 - x.hypot(1489.0) / 1500.0;
+        }
+        let x = -150.0 + 10.0 * te;
+        let r = x.hypot(1489.0);
+        assert!((s.r - r).abs() < 1e-4, "{} {r}", s.r);
+        assert!((s.qx - x / r).abs() < 1e-9 && (s.qy - 1489.0 / r).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,344 @@
+//! The sine-space estimator (`orientation.method = "sine"`, the default).
+//!
+//! CONVENTIONS section 1: xi = eta (n . q) for the unit vector q from the point where MUSIC
+//! measures (the subarray centre) to the source, so xi_i = m . q_i with m = eta n. For a
+//! trial lag every bearing's q_i comes from the track at its emission time, and m is a 2 x 2
+//! weighted least-squares solve (`fit`); the lag is refined continuously on the weighted
+//! residual (`lag`); weights are the bearings' Cramer-Rao variances (`weights`) revised by a
+//! robust loss; the interval comes from the covariance of (m, lag) (`uncertainty`); the
+//! frequencies are combined by inverse variance (`combine`). No side is needed: xi does
+//! not depend on it. The estimator keeps every bearing and fix (up to the configured caps,
+//! allocated at start) and refits when asked after new bearings: pure and synchronous,
+//! nothing allocated once built.
+
+mod combine;
+mod fit;
+mod lag;
+mod track;
+mod uncertainty;
+mod weights;
+
+#[cfg(test)]
+mod tests;
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bearing::Bearing;
+use crate::config::{Config, Method};
+use crate::orientation::{Estimate, FrequencyEstimate, OrientationError};
+use crate::track::LocalFix;
+
+pub use combine::{combine, Combined, CHI2_1_999};
+pub use fit::{FrequencyFit, Settings, Stored};
+pub use lag::Geometry;
+pub use track::{Track, TrackStats};
+pub use uncertainty::{Uncertainty, Z95};
+pub use weights::CrbModel;
+
+/// How the sine method combines frequencies.
+pub const SINE_COMBINATION: &str = "inverse-variance weighted mean of per-frequency \
+    orientations; a frequency beyond chi-square(1) 99.9% of the others is left out";
+
+/// Counts of the sine estimator's inputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SineStats {
+    pub track: TrackStats,
+    /// Bearings dropped from the front to stay within `orientation.bearings_kept`.
+    pub bearings_dropped_oldest: u64,
+    /// Bearings older than the newest of their frequency (left out).
+    pub bearings_out_of_order: u64,
+    /// Bearings with a non-finite xi (left out).
+    pub bearings_invalid: u64,
+    pub refits: u64,
+}
+
+#[derive(Debug, Clone)]
+pub struct SineEstimator {
+    settings: Settings,
+    crb: CrbModel,
+    update_s: f64,
+    frequencies_hz: Vec<f64>,
+    bearings: Vec<VecDeque<Stored>>,
+    bearings_kept: usize,
+    track: Track,
+    epoch_ns: Option<i64>,
+    ws: fit::Workspace,
+    fits: Vec<Option<FrequencyFit>>,
+    entries: Vec<(f64, f64)>,
+    entry_index: Vec<usize>,
+    combined: Option<Combined>,
+    dirty: bool,
+    stats: SineStats,
+}
+
+impl SineEstimator {
+    /// The sine estimator of a (validated) config; the grid keys are checked by the
+    /// paper estimator built beside it.
+    pub fn from_config(config: &Config) -> Result<SineEstimator, OrientationError> {
+        let o = &config.orientation;
+        let b = &config.bearing;
+        let a = &config.array;
+        let invalid = |key: &'static str, message: String| OrientationError::Invalid { key, message };
+        if o.bearings_kept < 16 || o.fixes_kept < 16 {
+            return Err(invalid(
+                "orientation.bearings_kept",
+                "bearings_kept and fixes_kept must be at least 16".into(),
+            ));
+        }
+        let smoothed = a.sensors.saturating_sub(b.smoothing_subarrays) + 1;
+        if smoothed < 2 {
+            return Err(invalid(
+                "bearing.smoothing_subarrays",
+                format!("leaves {smoothed} sensors for MUSIC"),
+            ));
+        }
+        let lambda = b.remembering_factor;
+        let centre_m = if o.bearings_from_subarray_centre {
+            a.sensors.saturating_sub(1) as f64 * a.spacing_m / 2.0
+        } else {
+            0.0
+        };
+        let step = o.lag_step_updates.max(1) as f64 * b.update_s;
+        let settings = Settings {
+            geometry: Geometry {
+                centre_m,
+                sound_speed_mps: a.sound_speed_mps,
+            },
+            lag_lo_s: o.lag_min_updates as f64 * b.update_s,
+            lag_hi_s: o.lag_max_updates as f64 * b.update_s,
+            lag_step_s: step,
+            eta_min: o.eta_min,
+            eta_max: o.eta_max,
+            gps_sigma_m: o.gps_sigma_m,
+            robust: o.robust_loss,
+        };
+        let k = b.frequencies_hz.len();
+        Ok(SineEstimator {
+            settings,
+            crb: CrbModel {
+                smoothed_size: smoothed as f64,
+                kappa_per_hz: 2.0 * std::f64::consts::PI * a.spacing_m / a.sound_speed_mps,
+                memory_gain: (1.0 + lambda) / (1.0 - lambda),
+            },
+            update_s: b.update_s,
+            frequencies_hz: b.frequencies_hz.clone(),
+            bearings: (0..k).map(|_| VecDeque::with_capacity(o.bearings_kept)).collect(),
+            bearings_kept: o.bearings_kept,
+            track: Track::new(
+                o.fixes_kept,
+                config.live.max_ship_speed_mps,
+                o.max_ship_accel_mps2,
+                o.gps_sigma_m,
+                o.source_offset_m,
+            ),
+            epoch_ns: None,
+            ws: fit::Workspace::with_capacity(o.bearings_kept),
+            fits: vec![None; k],
+            entries: Vec::with_capacity(k),
+            entry_index: Vec::with_capacity(k),
+            combined: None,
+            dirty: false,
+            stats: SineStats::default(),
+        })
+    }
+
+    fn epoch(&mut self, t_ns: i64) -> i64 {
+        *self.epoch_ns.get_or_insert(t_ns)
+    }
+
+    /// Adds a bearing of configured frequency `i` (each frequency's in time order).
+    pub fn add_bearing(&mut self, i: usize, bearing: &Bearing) {
+        let Some(list) = self.bearings.get_mut(i) else {
+            return;
+        };
+        if !bearing.xi.is_finite() {
+            self.stats.bearings_invalid += 1;
+            return;
+        }
+        if list.back().is_some_and(|b| b.t_ns >= bearing.timestamp_ns) {
+            self.stats.bearings_out_of_order += 1;
+            return;
+        }
+        let var = self
+            .crb
+            .variance(bearing.frequency_hz, bearing.eigen_ratio_db, bearing.snapshots);
+        if list.len() == self.bearings_kept {
+            list.pop_front();
+            self.stats.bearings_dropped_oldest += 1;
+        }
+        list.push_back(Stored {
+            t_ns: bearing.timestamp_ns,
+            xi: bearing.xi,
+            var,
+        });
+        self.epoch(bearing.timestamp_ns);
+        self.dirty = true;
+    }
+
+    /// A bearing known only from a journaled pair (no quality): inserted in time order,
+    /// once (a bearing is in a pair of every lag).
+    pub fn restore_bearing(&mut self, i: usize, t_ns: i64, xi: f64) {
+        let Some(list) = self.bearings.get_mut(i) else {
+            return;
+        };
+        let at = list.partition_point(|b| b.t_ns < t_ns);
+        if list.get(at).is_some_and(|b| b.t_ns == t_ns) || !xi.is_finite() {
+            return;
+        }
+        if list.len() == self.bearings_kept {
+            if at == 0 {
+                return;
+            }
+            list.pop_front();
+            self.stats.bearings_dropped_oldest += 1;
+        }
+        let at = list.partition_point(|b| b.t_ns < t_ns);
+        list.insert(
+            at,
+            Stored {
+                t_ns,
+                xi,
+                var: weights::UNKNOWN_VARIANCE,
+            },
+        );
+        self.dirty = true;
+    }
+
+    /// Adds a fix (time order; jumps and repeats are left out and counted).
+    pub fn add_fix(&mut self, fix: &LocalFix) {
+        let epoch = self.epoch(fix.timestamp_ns);
+        let t = (fix.timestamp_ns - epoch) as f64 * 1e-9;
+        self.track.push(t, fix.x_m, fix.y_m);
+        self.stats.track = *self.track.stats();
+        // Until there is a fit, a fix may be what the bearings were waiting for.
+        if self.fits.iter().all(Option::is_none) {
+            self.dirty = true;
+        }
+    }
+
+    /// Refits every frequency if bearings came since the last refit.
+    pub fn refit(&mut self) {
+        if !self.dirty {
+            return;
+        }
+        self.dirty = false;
+        let Some(epoch) = self.epoch_ns else {
+            return;
+        };
+        self.track.contiguous();
+        self.stats.refits += 1;
+        for (i, list) in self.bearings.iter_mut().enumerate() {
+            let slice = &*list.make_contiguous();
+            let prev = self.fits[i];
+            self.fits[i] = fit::fit_frequency(
+                slice,
+                epoch,
+                &self.track,
+                &self.settings,
+                &mut self.ws,
+                prev.as_ref(),
+            );
+        }
+        self.entries.clear();
+        self.entry_index.clear();
+        for (i, f) in self.fits.iter().enumerate() {
+            if let Some(f) = f {
+                self.entries.push((f.alpha_deg, f.unc.sigma_alpha_deg));
+                self.entry_index.push(i);
+            }
+        }
+        self.combined = combine(&self.entries);
+        if let Some(c) = &self.combined {
+            tracing::debug!(
+                event = "sine_refit",
+                orientation_deg = c.alpha_deg,
+                sigma_deg = c.sigma_deg,
+                "sine-space fit refreshed"
+            );
+        }
+    }
+
+    /// The fit of configured frequency `i`, as of the last refit.
+    pub fn fit(&self, i: usize) -> Option<&FrequencyFit> {
+        self.fits.get(i)?.as_ref()
+    }
+
+    pub fn stats(&self) -> &SineStats {
+        &self.stats
+    }
+
+    fn frequency_estimate(&self, i: usize, in_combination: bool) -> Option<FrequencyEstimate> {
+        let f = self.fit(i)?;
+        let (u, v) = f.alpha_deg.to_radians().sin_cos();
+        let half = Z95 * f.unc.sigma_alpha_deg;
+        Some(FrequencyEstimate {
+            frequency_hz: *self.frequencies_hz.get(i)?,
+            orientation_deg: f.alpha_deg,
+            u,
+            v,
+            lag_updates: (f.lag_s / self.update_s).round() as i64,
+            lag_s: f.lag_s,
+            eta: f.eta,
+            delta_deg: f.rms_xi.min(1.0).asin().to_degrees(),
+            pairs: f.used,
+            excluded: f.downweighted,
+            side: f.side,
+            ci95_deg: Some([f.alpha_deg - half, f.alpha_deg + half]),
+            eta_in_range: f.eta_in_range,
+            in_combination,
+        })
+    }
+
+    /// The estimate of the last refit into `out` (its per-frequency list reused).
+    pub fn estimate_into(&self, out: &mut Option<Estimate>) {
+        let Some(c) = self.combined else {
+            *out = None;
+            return;
+        };
+        let mut e = out.take().unwrap_or_else(|| Estimate {
+            orientation_deg: 0.0,
+            u: 0.0,
+            v: 1.0,
+            lag_s: 0.0,
+            eta: 0.0,
+            delta_deg: 0.0,
+            pairs: 0,
+            combination: std::borrow::Cow::Borrowed(SINE_COMBINATION),
+            per_frequency: Vec::with_capacity(self.fits.len()),
+            method: Method::Sine,
+            ci95_deg: None,
+        });
+        e.per_frequency.clear();
+        let (mut lag, mut eta, mut delta, mut kept) = (0.0, 0.0, 0.0, 0.0);
+        let mut pairs = 0;
+        for (k, &i) in self.entry_index.iter().enumerate() {
+            let inside = c.included & (1 << k) != 0;
+            if let Some(fe) = self.frequency_estimate(i, inside) {
+                if inside {
+                    lag += fe.lag_s;
+                    eta += fe.eta;
+                    delta += fe.delta_deg;
+                    kept += 1.0;
+                }
+                pairs += fe.pairs;
+                e.per_frequency.push(fe);
+            }
+        }
+        let (u, v) = c.alpha_deg.to_radians().sin_cos();
+        let half = Z95 * c.sigma_deg;
+        e.orientation_deg = c.alpha_deg;
+        e.u = u;
+        e.v = v;
+        e.lag_s = lag / kept;
+        e.eta = eta / kept;
+        e.delta_deg = delta / kept;
+        e.pairs = pairs;
+        e.combination = std::borrow::Cow::Borrowed(SINE_COMBINATION);
+        e.method = Method::Sine;
+        e.ci95_deg = Some([c.alpha_deg - half, c.alpha_deg + half]);
+        *out = Some(e);
+    }
+}
+

@@ -1,0 +1,263 @@
+//! The ship's track for the sine fit: the accepted fixes, GPS jumps rejected on arrival,
+//! interpolated linearly in the local East-North frame, with the lever arm applied along
+//! the course over ground.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+/// Fixes on each side of a segment whose chord gives the course over ground: the segment
+/// alone (1 s of 1 m GPS noise) would turn a 40 m lever arm by metres.
+const COURSE_SPAN_FIXES: usize = 5;
+/// Below this speed the ship is taken as stopped: no course, no lever arm.
+const STOPPED_MPS: f64 = 0.3;
+/// Consecutive jump rejections after which the track restarts from the new fix (the
+/// earlier fix was the jump, or the ship really did something new).
+const REANCHOR_AFTER: u32 = 3;
+
+/// Counts of the track's fixes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrackStats {
+    pub accepted: u64,
+    /// Fixes implying an impossible speed or acceleration (GPS jumps), left out.
+    pub rejected_jump: u64,
+    /// Fixes not after the newest (out of order or repeated), left out.
+    pub rejected_order: u64,
+    /// Fixes dropped from the front to stay within `orientation.fixes_kept`.
+    pub dropped_oldest: u64,
+    /// Times the jump filter restarted from a fix after repeated rejections.
+    pub reanchored: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fix {
+    /// Seconds since the estimator's epoch.
+    t: f64,
+    x: f64,
+    y: f64,
+}
+
+/// A source position: where the noise is, and the interpolation's w^2 + (1 - w)^2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SourcePoint {
+    pub x: f64,
+    pub y: f64,
+    pub interp: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Track {
+    fixes: VecDeque<Fix>,
+    capacity: usize,
+    max_speed_mps: f64,
+    max_accel_mps2: f64,
+    gps_sigma_m: f64,
+    /// [forward, starboard], metres.
+    offset_m: [f64; 2],
+    rejected_in_a_row: u32,
+    /// Fixes accepted since the last reanchoring (the acceleration check needs two).
+    since_anchor: usize,
+    stats: TrackStats,
+}
+
+impl Track {
+    pub fn new(
+        capacity: usize,
+        max_speed_mps: f64,
+        max_accel_mps2: f64,
+        gps_sigma_m: f64,
+        offset_m: [f64; 2],
+    ) -> Track {
+        Track {
+            fixes: VecDeque::with_capacity(capacity.max(2)),
+            capacity: capacity.max(2),
+            max_speed_mps,
+            max_accel_mps2,
+            gps_sigma_m,
+            offset_m,
+            rejected_in_a_row: 0,
+            since_anchor: 0,
+            stats: TrackStats::default(),
+        }
+    }
+
+    pub fn stats(&self) -> &TrackStats {
+        &self.stats
+    }
+
+    pub fn len(&self) -> usize {
+        self.fixes.len()
+    }
+
+    /// First and last fix times, seconds since the epoch.
+    pub fn span(&self) -> Option<(f64, f64)> {
+        Some((self.fixes.front()?.t, self.fixes.back()?.t))
+    }
+
+    /// Adds a fix at `t` s (since the epoch). Returns whether it was accepted.
+    pub fn push(&mut self, t: f64, x: f64, y: f64) -> bool {
+        if let Some(last) = self.fixes.back() {
+            if t <= last.t {
+                self.stats.rejected_order += 1;
+                return false;
+            }
+            if self.is_jump(t, x, y) {
+                self.stats.rejected_jump += 1;
+                self.rejected_in_a_row += 1;
+                if self.rejected_in_a_row < REANCHOR_AFTER {
+                    return false;
+                }
+                // Several in a row: the earlier fix was the odd one, or the ship did
+                // change course; restart the checks from here.
+                self.stats.reanchored += 1;
+                self.since_anchor = 0;
+            }
+        }
+        self.rejected_in_a_row = 0;
+        if self.fixes.len() == self.capacity {
+            self.fixes.pop_front();
+            self.stats.dropped_oldest += 1;
+        }
+        self.fixes.push_back(Fix { t, x, y });
+        self.since_anchor += 1;
+        self.stats.accepted += 1;
+        true
+    }
+
+    /// A fix is a jump when it implies more than the maximum speed from the newest fix, or
+    /// more than the maximum acceleration from the velocity of the two before it (with the
+    /// acceleration GPS noise alone produces: 4 sigma of sqrt(6) gps_sigma / dt^2).
+    fn is_jump(&self, t: f64, x: f64, y: f64) -> bool {
+        let n = self.fixes.len();
+        let Some(&p1) = self.fixes.back() else {
+            return false;
+        };
+        let dt = t - p1.t;
+        let (vx, vy) = ((x - p1.x) / dt, (y - p1.y) / dt);
+        let noise_speed = 4.0 * std::f64::consts::SQRT_2 * self.gps_sigma_m / dt;
+        if vx.hypot(vy) > self.max_speed_mps + noise_speed {
+            return true;
+        }
+        if n < 2 || self.since_anchor < 2 {
+            return false;
+        }
+        let p0 = self.fixes[n - 2];
+        let dt0 = p1.t - p0.t;
+        let (ux, uy) = ((p1.x - p0.x) / dt0, (p1.y - p0.y) / dt0);
+        let dt_mid = 0.5 * (dt + dt0);
+        let accel = (vx - ux).hypot(vy - uy) / dt_mid;
+        let noise_accel = 4.0 * 6f64.sqrt() * self.gps_sigma_m / (dt * dt0);
+        accel > self.max_accel_mps2 + noise_accel
+    }
+
+    /// The fixes in one slice (rotates the ring in place; no allocation).
+    pub fn contiguous(&mut self) {
+        self.fixes.make_contiguous();
+    }
+
+    /// The noise source at time `t`: the track interpolated between its fixes, plus the
+    /// lever arm along the course. `cursor` is the segment to start looking from (calls in
+    /// time order walk forward). None outside the track.
+    pub fn source_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
+        let (a, _) = self.fixes.as_slices();
+        let n = a.len();
+        if n < 2 || t < a[0].t || t > a[n - 1].t || self.fixes.len() != n {
+            return None;
+        }
+        let mut i = (*cursor).min(n - 2);
+        while i + 2 < n && t >= a[i + 1].t {
+            i += 1;
+        }
+        while i > 0 && t < a[i].t {
+            i -= 1;
+        }
+        *cursor = i;
+        let (p, q) = (a[i], a[i + 1]);
+        let w = (t - p.t) / (q.t - p.t);
+        let mut x = p.x + w * (q.x - p.x);
+        let mut y = p.y + w * (q.y - p.y);
+        let [forward, starboard] = self.offset_m;
+        if forward != 0.0 || starboard != 0.0 {
+            let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
+            let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
+            let dt = a[hi].t - a[lo].t;
+            let (vx, vy) = ((a[hi].x - a[lo].x) / dt, (a[hi].y - a[lo].y) / dt);
+            let speed = vx.hypot(vy);
+            if speed > STOPPED_MPS {
+                let (hx, hy) = (vx / speed, vy / speed);
+                // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
+                x += forward * hx + starboard * hy;
+                y += forward * hy - starboard * hx;
+            }
+        }
+        Some(SourcePoint {
+            x,
+            y,
+            interp: w * w + (1.0 - w) * (1.0 - w),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn straight(offset: [f64; 2]) -> Track {
+        let mut t = Track::new(100, 30.0, 5.0, 1.0, offset);
+        for i in 0..20 {
+            assert!(t.push(i as f64, 5.0 * i as f64, 100.0));
+        }
+        t
+    }
+
+    #[test]
+    fn interpolation_is_linear_and_the_lever_arm_follows_the_course() {
+        let t = straight([0.0, 0.0]);
+        let mut c = 0;
+        let p = t.source_at(3.25, &mut c).unwrap();
+        assert!((p.x - 16.25).abs() < 1e-12 && (p.y - 100.0).abs() < 1e-12);
+        assert_eq!(c, 3);
+        assert!((p.interp - (0.25f64.powi(2) + 0.75f64.powi(2))).abs() < 1e-12);
+        assert!(t.source_at(-0.1, &mut c).is_none());
+        assert!(t.source_at(19.5, &mut c).is_none());
+        // Heading East: forward is +x, starboard is South (-y).
+        let t = straight([40.0, 10.0]);
+        let p = t.source_at(3.25, &mut c).unwrap();
+        assert!((p.x - 56.25).abs() < 1e-9 && (p.y - 90.0).abs() < 1e-9, "{p:?}");
+        // Stopped: no offset.
+        let mut s = Track::new(100, 30.0, 5.0, 1.0, [40.0, 10.0]);
+        for i in 0..5 {
+            s.push(i as f64, 7.0, 8.0);
+        }
+        let p = s.source_at(2.0, &mut c).unwrap();
+        assert_eq!((p.x, p.y), (7.0, 8.0));
+    }
+
+    #[test]
+    fn jumps_are_rejected_and_counted_and_the_cap_drops_the_oldest() {
+        let mut t = Track::new(10, 30.0, 5.0, 1.0, [0.0, 0.0]);
+        for i in 0..8 {
+            assert!(t.push(i as f64, 5.0 * i as f64, 0.0));
+        }
+        // A 40 m spike sideways: 40 m/s^2.
+        assert!(!t.push(8.0, 40.0, 40.0));
+        assert!(t.push(9.0, 45.0, 0.0));
+        assert!(!t.push(9.0, 45.0, 0.0));
+        // A jump far beyond the speed limit.
+        assert!(!t.push(10.0, 500.0, 0.0));
+        assert!(t.push(11.0, 55.0, 0.0));
+        assert_eq!(t.stats().rejected_jump, 2);
+        assert_eq!(t.stats().rejected_order, 1);
+        assert_eq!(t.len(), 10);
+        assert_eq!(t.stats().dropped_oldest, 0);
+        assert!(t.push(12.0, 60.0, 0.0));
+        assert_eq!(t.stats().dropped_oldest, 1);
+        assert_eq!(t.span(), Some((1.0, 12.0)));
+        // The ship really went elsewhere: after three rejections the track follows.
+        for k in 0..3 {
+            t.push(13.0 + k as f64, 60.0, 300.0 + 5.0 * k as f64);
+        }
+        assert_eq!(t.stats().reanchored, 1);
+        assert_eq!(t.span().unwrap().1, 15.0);
+    }
+}
