@@ -684,9 +684,10 @@ mod add_pair_tests {
     fn reloaded_pairs_rebuild_the_same_estimate() {
         for side in [Side::Auto, Side::Right] {
             let mut config = Config::default();
+            config.orientation.method = Method::Paper;
             config.orientation.side = side;
             config.orientation.bearings_from_subarray_centre = false;
-            let a = fed(&config);
+            let mut a = fed(&config);
             let before = a.estimate().unwrap();
             assert!((before.orientation_deg - 40.0).abs() < 1e-6, "{side:?}");
             let mut b = OrientationEstimator::from_config(&config).unwrap();
@@ -712,9 +713,10 @@ mod add_pair_tests {
     fn pairs_beyond_those_kept_still_refine_and_are_collected() {
         for side in [Side::Auto, Side::Right] {
             let mut config = Config::default();
+            config.orientation.method = Method::Paper;
             config.orientation.side = side;
             config.orientation.bearings_from_subarray_centre = false;
-            let all = fed(&config);
+            let mut all = fed(&config);
             config.orientation.pairs_kept = 50;
             let mut bounded = OrientationEstimator::from_config(&config).unwrap();
             bounded.collect_new_pairs();

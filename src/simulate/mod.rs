@@ -6,6 +6,7 @@
 //! runs `clock_offset_s` ahead of GPS time, so sample time t is GPS time t - clock_offset_s.
 //! The ship is at `route_m[0]` at GPS time `start_utc`.
 
+pub mod bearings;
 mod route;
 mod run;
 mod scenario;

@@ -17,50 +17,107 @@ pub struct Combined {
     pub included: u64,
 }
 
-/// Inverse-variance mean of `(alpha_deg, sigma_deg)` with the wrap handled about the
-/// first entry, over the entries whose bit is set in `mask`.
-fn mean(entries: &[(f64, f64)], mask: u64) -> Option<(f64, f64)> {
-    let reference = entries
-        .iter()
-        .enumerate()
-        .find(|(i, _)| mask & (1 << i) != 0)?
-        .1
-         .0;
+/// One frequency's orientation: alpha, its sigma and the share of its variance that the
+/// frequencies have in common (the GPS error of the one track they all use).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    pub alpha_deg: f64,
+    pub sigma_deg: f64,
+    pub common_share: f64,
+}
+
+impl Entry {
+    /// The variance of its own (not shared with the other frequencies).
+    fn own_var(&self) -> f64 {
+        let v = self.sigma_deg * self.sigma_deg;
+        (v * (1.0 - self.common_share)).max(1e-6 * v)
+    }
+
+    /// The sigma of the shared part.
+    fn common_sigma(&self) -> f64 {
+        self.sigma_deg * self.common_share.sqrt()
+    }
+}
+
+/// The reference angle all differences are wrapped about: the first entry in `mask`.
+fn reference(entries: &[Entry], mask: u64) -> Option<f64> {
+    Some(
+        entries
+            .iter()
+            .enumerate()
+            .find(|(i, _)| mask & (1 << i) != 0)?
+            .1
+            .alpha_deg,
+    )
+}
+
+/// The mean over `mask` weighted by the own variances, and its own variance.
+fn own_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
+    let r = reference(entries, mask)?;
     let (mut sw, mut swx) = (0.0, 0.0);
-    for (i, &(a, s)) in entries.iter().enumerate() {
+    for (i, e) in entries.iter().enumerate() {
+        if mask & (1 << i) != 0 {
+            let w = 1.0 / e.own_var();
+            sw += w;
+            swx += w * wrap_deg(e.alpha_deg - r);
+        }
+    }
+    (sw > 0.0).then(|| (wrap_deg(r + swx / sw), 1.0 / sw))
+}
+
+/// The generalised least-squares mean over `mask` for the covariance D + s s^T (own
+/// variances D, common sigmas s), by Sherman-Morrison: Sigma^-1 1 = D^-1 1 - D^-1 s
+/// (s^T D^-1 1) / (1 + s^T D^-1 s); the mean's variance is 1 / (1^T Sigma^-1 1).
+fn gls_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
+    let r = reference(entries, mask)?;
+    let (mut sa, mut sb, mut sbs) = (0.0, 0.0, 0.0);
+    let (mut xa, mut xb) = (0.0, 0.0);
+    for (i, e) in entries.iter().enumerate() {
         if mask & (1 << i) == 0 {
             continue;
         }
-        let w = 1.0 / (s * s);
-        sw += w;
-        swx += w * wrap_deg(a - reference);
+        let d = e.own_var();
+        let s = e.common_sigma();
+        let x = wrap_deg(e.alpha_deg - r);
+        sa += 1.0 / d;
+        sb += s / d;
+        sbs += s * s / d;
+        xa += x / d;
+        xb += x * s / d;
     }
-    (sw > 0.0).then(|| (wrap_deg(reference + swx / sw), (1.0 / sw).sqrt()))
+    let k = sb / (1.0 + sbs);
+    // 1^T Sigma^-1 1 and 1^T Sigma^-1 x.
+    let den = sa - sb * k;
+    let num = xa - xb * k;
+    (den > 0.0).then(|| (wrap_deg(r + num / den), 1.0 / den))
 }
 
 /// Combines up to 64 frequencies. With three or more, the frequency most at odds with the
-/// combination of the others is left out when its chi-square exceeds `CHI2_1_999`, and
-/// again while one does (two cannot say which is wrong: both stay). The spread of those
-/// kept then scales the combined sigma when it exceeds their own sigmas (Birge ratio):
-/// errors the frequencies share (GPS, the lever arm) do not average out.
-pub fn combine(entries: &[(f64, f64)]) -> Option<Combined> {
+/// others is left out when its chi-square (on their own variances: the common part cancels
+/// in the difference) exceeds `CHI2_1_999`, and again while one does (two cannot say
+/// which is wrong: both stay). The combination is the GLS mean with the common part
+/// correlated across frequencies (it does not average out); the spread of those kept
+/// scales its sigma when it exceeds their own sigmas (Birge ratio).
+pub fn combine(entries: &[Entry]) -> Option<Combined> {
     let k = entries.len().min(64);
     let entries = &entries[..k];
-    if entries
-        .iter()
-        .any(|&(a, s)| !(a.is_finite() && s.is_finite() && s > 0.0))
-    {
+    if entries.iter().any(|e| {
+        !(e.alpha_deg.is_finite()
+            && e.sigma_deg.is_finite()
+            && e.sigma_deg > 0.0
+            && (0.0..=1.0).contains(&e.common_share))
+    }) {
         return None;
     }
     let mut mask: u64 = if k == 64 { u64::MAX } else { (1u64 << k) - 1 };
     while mask.count_ones() >= 3 {
         let mut worst = (0.0, 0usize);
-        for (i, &(a, s)) in entries.iter().enumerate() {
+        for (i, e) in entries.iter().enumerate() {
             if mask & (1 << i) == 0 {
                 continue;
             }
-            let (others, so) = mean(entries, mask & !(1 << i))?;
-            let chi2 = wrap_deg(a - others).powi(2) / (s * s + so * so);
+            let (others, vo) = own_mean(entries, mask & !(1 << i))?;
+            let chi2 = wrap_deg(e.alpha_deg - others).powi(2) / (e.own_var() + vo);
             if chi2 > worst.0 {
                 worst = (chi2, i);
             }
@@ -76,21 +133,22 @@ pub fn combine(entries: &[(f64, f64)]) -> Option<Combined> {
         );
         mask &= !(1 << worst.1);
     }
-    let (alpha, sigma) = mean(entries, mask)?;
+    let (alpha, var) = gls_mean(entries, mask)?;
     let kept = mask.count_ones();
     let mut birge = 1.0f64;
     if kept >= 2 {
+        let (own, _) = own_mean(entries, mask)?;
         let chi2: f64 = entries
             .iter()
             .enumerate()
             .filter(|(i, _)| mask & (1 << i) != 0)
-            .map(|(_, &(a, s))| (wrap_deg(a - alpha) / s).powi(2))
+            .map(|(_, e)| wrap_deg(e.alpha_deg - own).powi(2) / e.own_var())
             .sum();
         birge = (chi2 / f64::from(kept - 1)).max(1.0);
     }
     Some(Combined {
         alpha_deg: alpha,
-        sigma_deg: sigma * birge.sqrt(),
+        sigma_deg: (var * birge).sqrt(),
         included: mask,
     })
 }
@@ -101,9 +159,9 @@ mod tests {
 
     #[test]
     fn inverse_variance_mean_across_the_wrap() {
-        let c = combine(&[(179.0, 1.0), (-179.0, 1.0)]).unwrap();
+        let c = combine(&entries(&[(179.0, 1.0), (-179.0, 1.0)], 0.0)).unwrap();
         assert!((c.alpha_deg.abs() - 180.0).abs() < 1e-9, "{c:?}");
-        let c = combine(&[(10.0, 1.0), (12.0, 2.0)]).unwrap();
+        let c = combine(&entries(&[(10.0, 1.0), (12.0, 2.0)], 0.0)).unwrap();
         // (10 + 12 / 4) / (1 + 1/4) = 10.4; sigma 1 / sqrt(1.25), no excess spread.
         assert!((c.alpha_deg - 10.4).abs() < 1e-12);
         assert!((c.sigma_deg - 1.25f64.powf(-0.5)).abs() < 1e-12);
@@ -112,12 +170,39 @@ mod tests {
 
     #[test]
     fn a_disagreeing_frequency_is_left_out() {
-        let c = combine(&[(-35.2, 0.05), (-35.25, 0.05), (-34.0, 0.05), (-35.22, 0.06)]).unwrap();
+        let c = combine(&entries(
+            &[(-35.2, 0.05), (-35.25, 0.05), (-34.0, 0.05), (-35.22, 0.06)],
+            0.0,
+        ))
+        .unwrap();
         assert_eq!(c.included, 0b1011);
         assert!((c.alpha_deg + 35.22).abs() < 0.03, "{c:?}");
         // Within their sigmas: all kept.
-        let c = combine(&[(-35.2, 0.05), (-35.25, 0.05), (-35.15, 0.05)]).unwrap();
+        let c = combine(&entries(&[(-35.2, 0.05), (-35.25, 0.05), (-35.15, 0.05)], 0.0)).unwrap();
         assert_eq!(c.included, 0b111);
-        assert!(combine(&[(1.0, f64::NAN)]).is_none());
+        assert!(combine(&entries(&[(1.0, f64::NAN)], 0.0)).is_none());
+    }
+
+    #[test]
+    fn a_common_error_does_not_average_out() {
+        // Three equal frequencies whose error is all common: the mean is as uncertain as
+        // one of them; all own: sqrt(3) better; half and half: sqrt(1/2 + 1/6).
+        let e = [(1.0, 0.1), (1.0, 0.1), (1.0, 0.1)];
+        let c = combine(&entries(&e, 1.0 - 1e-12)).unwrap();
+        assert!((c.sigma_deg - 0.1).abs() < 1e-6, "{c:?}");
+        let c = combine(&entries(&e, 0.0)).unwrap();
+        assert!((c.sigma_deg - 0.1 / 3f64.sqrt()).abs() < 1e-9);
+        let c = combine(&entries(&e, 0.5)).unwrap();
+        assert!((c.sigma_deg - 0.1 * (0.5f64 + 0.5 / 3.0).sqrt()).abs() < 1e-9, "{c:?}");
+    }
+
+    fn entries(e: &[(f64, f64)], share: f64) -> Vec<Entry> {
+        e.iter()
+            .map(|&(alpha_deg, sigma_deg)| Entry {
+                alpha_deg,
+                sigma_deg,
+                common_share: share,
+            })
+            .collect()
     }
 }

@@ -14,9 +14,14 @@ const PASSES: usize = 3;
 /// Reweighting iterations per pass.
 const IRLS_ITERATIONS: usize = 4;
 const HUBER_K: f64 = 1.345;
+/// Standardised residuals beyond this are gross outliers (Gaussian: never in a lifetime).
+const HUBER_SKIP: f64 = 10.0;
 const TUKEY_C: f64 = 4.685;
 /// Later passes refine the lag within this fraction of the coarse step around the last.
 const NARROW_FRACTION: f64 = 0.5;
+/// The robust start: trims of the largest standardised residuals, keeping this fraction.
+const TRIM_ITERATIONS: usize = 3;
+const TRIM_KEEP: f64 = 0.8;
 /// Fewest bearings for a fit (three parameters and a residual).
 const MIN_BEARINGS: usize = 4;
 
@@ -155,8 +160,9 @@ pub fn wls(ws: &Workspace) -> Option<Wls> {
     Some(Wls { m, chi2 })
 }
 
-/// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`; a bearing
-/// the track does not cover gets NaN.
+/// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`, as the
+/// chain's memory averages them (`Geometry::remember`); a bearing the track does not
+/// cover gets NaN.
 pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) {
     let mut cursor = 0;
     for i in 0..ws.t.len() {
@@ -173,10 +179,41 @@ pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64
             }
         }
     }
+    g.remember(&ws.t, &mut ws.qx, &mut ws.qy);
 }
 
-fn objective(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) -> f64 {
+/// Each bearing's variance at the current sights: its CRB plus the GPS error's share.
+fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f64; 2]) {
+    // The memory averages independent fix errors: sum of squared weights
+    // (1 - lambda) / (1 + lambda).
+    let l = g.remembering_factor;
+    let memory = (1.0 - l) / (1.0 + l);
+    for i in 0..ws.xi.len() {
+        // The predicted xi, not the measured one: weights that depend on a bearing's own
+        // error bias the fit in proportion to the noise (measured: -0.054 deg, 2 sigma).
+        let xi = eta * (n[0] * ws.qx[i] + n[1] * ws.qy[i]);
+        let xi = if xi.is_finite() { xi } else { 0.0 };
+        ws.var[i] =
+            ws.var_crb[i] + memory * gps_variance(gps_sigma_m, ws.r[i], eta, xi, ws.interp[i]);
+    }
+}
+
+/// The weighted residual of the best m at `lag`. The variances are those of this lag's
+/// sights: the interpolated track is less noisy halfway between fixes, so with weights
+/// frozen from another lag the residual would pull the lag towards emission times
+/// halfway between fixes (measured: +0.15 s and -0.05 deg with 1 m GPS noise); with each
+/// lag's own variances every term has expectation 1 whatever the lag.
+fn objective(
+    ws: &mut Workspace,
+    track: &Track,
+    g: &Geometry,
+    lag: f64,
+    n: [f64; 2],
+    gps_sigma_m: f64,
+    eta: f64,
+) -> f64 {
     sights(ws, track, g, lag, n);
+    variances(ws, g, gps_sigma_m, eta, n);
     wls(ws).map_or(f64::INFINITY, |w| w.chi2)
 }
 
@@ -185,11 +222,17 @@ fn robust_weight(loss: RobustLoss, z: f64) -> f64 {
     let a = z.abs();
     match loss {
         RobustLoss::None => 1.0,
+        // Huber, skipped beyond HUBER_SKIP: Huber's loss grows linearly, so a few gross
+        // outliers (glitches at 500 sigma) still dominate the residual the lag is chosen
+        // on (measured: 5% glitches moved the lag by 0.7 s and alpha by +0.3 deg); a
+        // residual no Gaussian bearing reaches takes no part at all.
         RobustLoss::Huber => {
             if a <= HUBER_K {
                 1.0
-            } else {
+            } else if a <= HUBER_SKIP {
                 HUBER_K / a
+            } else {
+                0.0
             }
         }
         RobustLoss::Tukey => {
@@ -209,6 +252,25 @@ fn residuals(ws: &mut Workspace, m: [f64; 2]) {
         ws.resid[i] = r;
         ws.tmp[i] = r / ws.var[i].sqrt();
     }
+}
+
+/// The `q` quantile of |standardised residual| over the valid ones. Reorders `ws.tmp`.
+fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
+    let mut k = 0;
+    for i in 0..ws.tmp.len() {
+        let z = ws.tmp[i];
+        if z.is_finite() {
+            ws.tmp[k] = z.abs();
+            k += 1;
+        }
+    }
+    if k == 0 {
+        return f64::INFINITY;
+    }
+    let at = (((k as f64) * q) as usize).min(k - 1);
+    let s = &mut ws.tmp[..k];
+    s.select_nth_unstable_by(at, f64::total_cmp);
+    s[at]
 }
 
 /// 1.4826 x the median |standardised residual| (the sigma of Gaussian residuals), over the
@@ -266,10 +328,31 @@ pub fn fit_frequency(
     let mut eta = prev.map_or(1.0, |p| p.eta);
     let mut lag = prev.map_or(0.5 * (s.lag_lo_s + s.lag_hi_s), |p| p.lag_s);
     let mut m = [0.0, 0.0];
-    for pass in 0..PASSES {
-        let around = (pass > 0).then_some((lag, NARROW_FRACTION * s.lag_step_s));
+    // A robust start before any lag search: glitched or wrong-ship bearings (residuals of
+    // order 0.5) would otherwise steer the first lag search and leave the reweighting
+    // starting from a polluted m with an inflated scale, from which Huber converges slowly
+    // (measured: -1.3 deg with 5% glitches). Trimming the largest fifth of the
+    // standardised residuals a few times at the starting lag removes them; a wrong
+    // starting lag only adds residuals of order xi rate x lag error (~0.05), far smaller.
+    sights(ws, track, g, lag, n);
+    variances(ws, g, s.gps_sigma_m, eta, n);
+    for _ in 0..TRIM_ITERATIONS {
+        m = wls(ws)?.m;
+        residuals(ws, m);
+        let cut = quantile_abs(ws, TRIM_KEEP);
+        residuals(ws, m);
+        for i in 0..ws.xi.len() {
+            ws.rob[i] = if ws.tmp[i].abs() <= cut { 1.0 } else { 0.0 };
+        }
+    }
+    // With a previous fit (a refit after one more update) the lag is searched near it: a
+    // new bearing moves it by little. The first fit searches the whole grid.
+    let warm = prev.is_some();
+    let passes = if warm { PASSES - 1 } else { PASSES };
+    for pass in 0..passes {
+        let around = (pass > 0 || warm).then_some((lag, NARROW_FRACTION * s.lag_step_s));
         lag = search(
-            |l| objective(ws, track, g, l, n),
+            |l| objective(ws, track, g, l, n, s.gps_sigma_m, eta),
             s.lag_lo_s,
             s.lag_hi_s,
             s.lag_step_s,
@@ -277,10 +360,7 @@ pub fn fit_frequency(
         );
         sights(ws, track, g, lag, n);
         for _ in 0..IRLS_ITERATIONS {
-            for i in 0..ws.xi.len() {
-                ws.var[i] = ws.var_crb[i]
-                    + gps_variance(s.gps_sigma_m, ws.r[i], eta, ws.xi[i], ws.interp[i]);
-            }
+            variances(ws, g, s.gps_sigma_m, eta, n);
             m = wls(ws)?.m;
             eta = m[0].hypot(m[1]);
             residuals(ws, m);
@@ -302,6 +382,7 @@ pub fn fit_frequency(
     }
     // Final: the sights with the final n, m once more.
     sights(ws, track, g, lag, n);
+    variances(ws, g, s.gps_sigma_m, eta, n);
     let w = wls(ws)?;
     m = w.m;
     eta = m[0].hypot(m[1]);

@@ -30,7 +30,7 @@ use crate::config::{Config, Method};
 use crate::orientation::{Estimate, FrequencyEstimate, OrientationError};
 use crate::track::LocalFix;
 
-pub use combine::{combine, Combined, CHI2_1_999};
+pub use combine::{combine, Combined, Entry, CHI2_1_999};
 pub use fit::{FrequencyFit, Settings, Stored};
 pub use lag::Geometry;
 pub use track::{Track, TrackStats};
@@ -66,7 +66,7 @@ pub struct SineEstimator {
     epoch_ns: Option<i64>,
     ws: fit::Workspace,
     fits: Vec<Option<FrequencyFit>>,
-    entries: Vec<(f64, f64)>,
+    entries: Vec<Entry>,
     entry_index: Vec<usize>,
     combined: Option<Combined>,
     dirty: bool,
@@ -105,6 +105,8 @@ impl SineEstimator {
             geometry: Geometry {
                 centre_m,
                 sound_speed_mps: a.sound_speed_mps,
+                remembering_factor: lambda,
+                gap_s: 1.5 * b.update_s,
             },
             lag_lo_s: o.lag_min_updates as f64 * b.update_s,
             lag_hi_s: o.lag_max_updates as f64 * b.update_s,
@@ -245,7 +247,11 @@ impl SineEstimator {
         self.entry_index.clear();
         for (i, f) in self.fits.iter().enumerate() {
             if let Some(f) = f {
-                self.entries.push((f.alpha_deg, f.unc.sigma_alpha_deg));
+                self.entries.push(Entry {
+                    alpha_deg: f.alpha_deg,
+                    sigma_deg: f.unc.sigma_alpha_deg,
+                    common_share: f.unc.gps_share,
+                });
                 self.entry_index.push(i);
             }
         }

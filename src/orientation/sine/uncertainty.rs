@@ -10,6 +10,10 @@ use super::track::Track;
 const LAG_STEP_S: f64 = 0.05;
 /// Largest lag-1 correlation of the residuals used (the inflation is then 39).
 const MAX_RHO: f64 = 0.95;
+/// Residual autocorrelations summed for the long-run variance (20 s of 2 s updates).
+const CORRELATION_LAGS: usize = 10;
+/// The long-run factor's ceiling (that of rho = 0.95).
+const MAX_LONG_RUN: f64 = 39.0;
 /// z of a two-sided 95% interval.
 pub const Z95: f64 = 1.959_963_984_540_054;
 
@@ -23,8 +27,12 @@ pub struct Uncertainty {
     pub reduced_chi2: f64,
     /// Lag-1 correlation of successive standardised residuals (clamped to [0, 0.95]).
     pub rho: f64,
-    /// The variance factor applied: reduced_chi2 (1 + rho) / (1 - rho).
+    /// The variance factor applied: reduced_chi2 times the residuals' long-run variance
+    /// factor (at least the AR(1) one, (1 + rho) / (1 - rho)).
     pub inflation: f64,
+    /// The share of alpha's variance due to the GPS error, which every frequency's fit
+    /// shares (the same fixes): the combination treats it as common to all.
+    pub gps_share: f64,
 }
 
 /// The covariance at the solution (`ws` holds the sights and residuals of `lag`, `n`,
@@ -55,7 +63,7 @@ pub fn covariance(
     let mut cursor_b = 0;
     for i in 0..ws.t.len() {
         ws.tmp[i] = f64::NAN;
-        if !ws.qx[i].is_finite() || b <= a {
+        if b <= a {
             continue;
         }
         let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, ws.r[i]);
@@ -64,7 +72,11 @@ pub fn covariance(
             ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b - a);
         }
     }
+    // The derivative of the remembered prediction is the remembered derivative (linear).
+    remember_one(g, &ws.t, &mut ws.tmp, &mut ws.interp);
     let mut f = [[0.0f64; 3]; 3];
+    // sum W^2 var_gps J J^T: the GPS part of the sandwich F^-1 G F^-1.
+    let mut gg = [[0.0f64; 3]; 3];
     let (mut chi2, mut sum_rob) = (0.0, 0.0);
     let (mut num, mut den, mut prev): (f64, f64, Option<f64>) = (0.0, 0.0, None);
     for i in 0..ws.t.len() {
@@ -75,9 +87,11 @@ pub fn covariance(
         let w = ws.rob[i] / ws.var[i];
         let d = if ws.tmp[i].is_finite() { ws.tmp[i] } else { 0.0 };
         let j = [ws.qx[i], ws.qy[i], d];
-        for (r, row) in f.iter_mut().enumerate() {
-            for (c, cell) in row.iter_mut().enumerate() {
-                *cell += w * j[r] * j[c];
+        let w_gps = w * w * (ws.var[i] - ws.var_crb[i]).max(0.0);
+        for r in 0..3 {
+            for c in 0..3 {
+                f[r][c] += w * j[r] * j[c];
+                gg[r][c] += w_gps * j[r] * j[c];
             }
         }
         let u = w.sqrt() * ws.resid[i];
@@ -99,7 +113,30 @@ pub fn covariance(
     } else {
         0.0
     };
-    let inflation = reduced_chi2 * (1.0 + rho) / (1.0 - rho);
+    // The long-run variance factor of the residual series (Bartlett weights over
+    // `CORRELATION_LAGS` bearings, Newey-West): (1 + rho) / (1 - rho) when the residuals
+    // are AR(1) like the chain's memory alone, more when slower errors (the GPS track
+    // seen through the memory and the lag) add to it; measured on the bearing-level
+    // simulator, the AR(1) factor alone left the interval 1.5 times too short with 1 m
+    // of GPS noise.
+    let mut long_run = 1.0;
+    if den > 0.0 {
+        for k in 1..=CORRELATION_LAGS {
+            let mut c = 0.0;
+            for i in k..ws.t.len() {
+                let (a, b) = (i - k, i);
+                if ws.qx[a].is_finite() && ws.qx[b].is_finite() {
+                    let ua = (ws.rob[a] / ws.var[a]).sqrt() * ws.resid[a];
+                    let ub = (ws.rob[b] / ws.var[b]).sqrt() * ws.resid[b];
+                    c += ua * ub;
+                }
+            }
+            let weight = 1.0 - k as f64 / (CORRELATION_LAGS + 1) as f64;
+            long_run += 2.0 * weight * c / den;
+        }
+    }
+    let ar1 = (1.0 + rho) / (1.0 - rho);
+    let inflation = reduced_chi2 * long_run.max(ar1).min(MAX_LONG_RUN);
     // Without lag information (derivative zero, or the range is one point) the lag row is
     // singular: fall back to m alone.
     let cov = invert3(&f).or_else(|| {
@@ -116,6 +153,13 @@ pub fn covariance(
     // alpha = atan2(m_x, m_y): d alpha / d m = (m_y, -m_x) / |m|^2.
     let ga = [m[1] / e2, -m[0] / e2];
     let var_alpha = inflation * quad(&cov, ga);
+    let cov_gps = sandwich(&cov, &gg);
+    let total = quad(&cov, ga);
+    let gps_share = if total > 0.0 {
+        (quad(&cov_gps, ga) / total).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let e = e2.sqrt();
     let var_eta = inflation * quad(&cov, [m[0] / e, m[1] / e]);
     let var_lag = inflation * cov[2][2];
@@ -129,7 +173,34 @@ pub fn covariance(
         reduced_chi2,
         rho,
         inflation,
+        gps_share,
     })
+}
+
+/// A G A for symmetric 3 x 3 matrices.
+fn sandwich(a: &[[f64; 3]; 3], g: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut ag = [[0.0; 3]; 3];
+    for r in 0..3 {
+        for c in 0..3 {
+            ag[r][c] = (0..3).map(|k| a[r][k] * g[k][c]).sum();
+        }
+    }
+    let mut out = [[0.0; 3]; 3];
+    for r in 0..3 {
+        for c in 0..3 {
+            out[r][c] = (0..3).map(|k| ag[r][k] * a[k][c]).sum();
+        }
+    }
+    out
+}
+
+/// `Geometry::remember` of one series (the second is scratch: the derivative's series is
+/// filtered like the sights, warm-up included).
+fn remember_one(g: &Geometry, t: &[f64], x: &mut [f64], scratch: &mut [f64]) {
+    for (s, v) in scratch.iter_mut().zip(x.iter()) {
+        *s = if v.is_finite() { 0.0 } else { f64::NAN };
+    }
+    g.remember(t, x, scratch);
 }
 
 fn quad(c: &[[f64; 3]; 3], g: [f64; 2]) -> f64 {

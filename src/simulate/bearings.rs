@@ -1,0 +1,252 @@
+//! A bearing-level simulator for fast tests of the orientation estimators: the bearings
+//! the chain would report (one per update and frequency) straight from the true geometry,
+//! with Gaussian errors of the Cramer-Rao size, and the GPS fixes, without any samples.
+//!
+//! Geometry: the ship's noise leaves the source (GPS antenna plus a lever arm along the
+//! course) at the emission time and reaches the subarray's centre, (sensors - 1) d / 2
+//! along n from sensor 0, after range / c; xi = eta n . q. A bearing is stamped with its
+//! window's centre on the acquisition clock (GPS time + clock offset); it is the
+//! remembering-factor average (weights (1 - lambda) lambda^k, CONVENTIONS section 2) of the
+//! window averages of xi over the updates so far. Its error is AR(1) with correlation
+//! lambda between successive updates (the remembered covariance they share) and the CRB
+//! variance of its SNR (`orientation::sine::CrbModel`), the SNR falling as 1 / r^2.
+
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+use super::route::Route;
+use crate::bearing::Bearing;
+use crate::config::Config;
+use crate::orientation::sine::CrbModel;
+use crate::track::LocalFix;
+
+/// GPS time 0 of a run, UTC ns.
+pub const T0_NS: i64 = 1_780_000_000_000_000_000;
+/// Points per update window averaged for the bearing's "instantaneous" direction.
+const WINDOW_POINTS: usize = 8;
+
+/// A second ship some bearings lock onto instead.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interferer {
+    pub route_m: Vec<[f64; 2]>,
+    pub speed_mps: f64,
+    /// Probability that a bearing is the interferer's.
+    pub probability: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct BearingScenario {
+    pub seed: u64,
+    /// True alpha, degrees clockwise from North.
+    pub orientation_deg: f64,
+    /// True eta = cos(psi).
+    pub eta: f64,
+    /// Acquisition clock minus GPS time, s.
+    pub clock_offset_s: f64,
+    pub duration_s: f64,
+    pub fix_interval_s: f64,
+    /// GPS error, 1 sigma per axis, m.
+    pub gps_noise_m: f64,
+    /// Probability of a fix being a GPS jump, and the jump's size, m.
+    pub gps_outlier_probability: f64,
+    pub gps_outlier_m: f64,
+    pub speed_mps: f64,
+    pub route_m: Vec<[f64; 2]>,
+    /// Where the noise comes from, [forward, starboard] of the antenna, m.
+    pub source_offset_m: [f64; 2],
+    /// Per-sensor SNR of the tonal in a snapshot's bin at 1 km, dB.
+    pub snr_db_at_1km: f64,
+    /// Probability of a bearing being a glitch (xi uniform in [-1, 1]).
+    pub glitch_probability: f64,
+    pub interferer: Option<Interferer>,
+}
+
+impl Default for BearingScenario {
+    /// Like the paper's run and the default time-domain scenario: alpha -35.2 deg, eta
+    /// 0.976, clock 2.1 s, the ship 0.6-1.0 km to the upper right at 7 m/s for 400 s.
+    fn default() -> Self {
+        BearingScenario {
+            seed: 1,
+            orientation_deg: -35.2,
+            eta: 0.976,
+            clock_offset_s: 2.1,
+            duration_s: 400.0,
+            fix_interval_s: 1.0,
+            gps_noise_m: 1.0,
+            gps_outlier_probability: 0.0,
+            gps_outlier_m: 0.0,
+            speed_mps: 7.0,
+            route_m: vec![[-200.0, 900.0], [500.0, 750.0], [950.0, 250.0], [1100.0, -400.0]],
+            source_offset_m: [0.0, 0.0],
+            snr_db_at_1km: 10.0,
+            glitch_probability: 0.0,
+            interferer: None,
+        }
+    }
+}
+
+/// The inputs of one run, in time order each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BearingRun {
+    pub bearings: Vec<Bearing>,
+    pub fixes: Vec<LocalFix>,
+    /// The lag the sine fit should find: the clock offset (it models the travel time and
+    /// the covariance memory itself).
+    pub true_lag_s: f64,
+}
+
+/// Seconds either side over which the ship's heading follows the route: a ship turns
+/// over some seconds, so the lever arm swings round rather than jumping at a waypoint.
+const TURN_S: f64 = 5.0;
+
+fn source(route: &Route, t: f64, offset: [f64; 2]) -> [f64; 2] {
+    let p = route.position(t);
+    let (a, b) = (route.position(t - TURN_S), route.position(t + TURN_S));
+    let v = [b[0] - a[0], b[1] - a[1]];
+    let s = v[0].hypot(v[1]);
+    if s == 0.0 {
+        return p;
+    }
+    let (hx, hy) = (v[0] / s, v[1] / s);
+    [
+        p[0] + offset[0] * hx + offset[1] * hy,
+        p[1] + offset[0] * hy - offset[1] * hx,
+    ]
+}
+
+/// xi received at the subarray centre at GPS time `t` from the source on `route`, and the
+/// range.
+fn xi_at(route: &Route, offset: [f64; 2], t: f64, n: [f64; 2], centre: f64, c: f64, eta: f64) -> (f64, f64) {
+    let (cx, cy) = (centre * n[0], centre * n[1]);
+    let mut te = t;
+    for _ in 0..6 {
+        let s = source(route, te, offset);
+        te = t - (s[0] - cx).hypot(s[1] - cy) / c;
+    }
+    let s = source(route, te, offset);
+    let r = (s[0] - cx).hypot(s[1] - cy);
+    (eta * (n[0] * (s[0] - cx) + n[1] * (s[1] - cy)) / r, r)
+}
+
+/// Simulates `s` for the array, bearing chain and frequencies of `config`.
+pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
+    let a = &config.array;
+    let b = &config.bearing;
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(s.seed);
+    let normal = Normal::new(0.0, 1.0).expect("unit normal");
+    let (u, v) = s.orientation_deg.to_radians().sin_cos();
+    let n = [u, v];
+    let centre = (a.sensors as f64 - 1.0) * a.spacing_m / 2.0;
+    let c = a.sound_speed_mps;
+    let lambda = b.remembering_factor;
+    let route = Route::new(&s.route_m, s.speed_mps);
+    let interferer = s
+        .interferer
+        .as_ref()
+        .map(|i| (Route::new(&i.route_m, i.speed_mps), i.probability));
+    let smoothed = (a.sensors - b.smoothing_subarrays + 1) as f64;
+    let crb = CrbModel {
+        smoothed_size: smoothed,
+        kappa_per_hz: 2.0 * std::f64::consts::PI * a.spacing_m / c,
+        memory_gain: (1.0 + lambda) / (1.0 - lambda),
+    };
+    let snapshots = (b.update_s / b.snapshot_s).round() as u32;
+    let u_s = b.update_s;
+    let updates = (s.duration_s / u_s).floor() as usize;
+    let k = b.frequencies_hz.len();
+    let mut remembered = vec![0.0f64; k];
+    let mut noise = vec![0.0f64; k];
+    let mut bearings = Vec::with_capacity(updates * k);
+    for j in 0..updates {
+        // Window j covers acquisition time [j U, (j + 1) U], GPS time minus the offset.
+        let start = j as f64 * u_s - s.clock_offset_s;
+        let mut window = 0.0;
+        let mut r_mid = 0.0;
+        for p in 0..WINDOW_POINTS {
+            let t = start + (p as f64 + 0.5) * u_s / WINDOW_POINTS as f64;
+            let (xi, r) = xi_at(&route, s.source_offset_m, t, n, centre, c, s.eta);
+            window += xi / WINDOW_POINTS as f64;
+            r_mid += r / WINDOW_POINTS as f64;
+        }
+        let stamp = T0_NS + (((j as f64 + 0.5) * u_s) * 1e9).round() as i64;
+        for (fi, &f) in b.frequencies_hz.iter().enumerate() {
+            remembered[fi] = if j == 0 {
+                window
+            } else {
+                lambda * remembered[fi] + (1.0 - lambda) * window
+            };
+            let snr = 10f64.powf(s.snr_db_at_1km / 10.0) * (1000.0 / r_mid).powi(2);
+            let ratio_db = 10.0 * (1.0 + smoothed * snr).log10();
+            let sigma = crb.variance(f, ratio_db, snapshots).sqrt();
+            // AR(1): stationary variance sigma^2, correlation lambda.
+            let e = normal.sample(&mut rng);
+            noise[fi] = if j == 0 {
+                sigma * e
+            } else {
+                lambda * noise[fi] + (1.0 - lambda * lambda).sqrt() * sigma * e
+            };
+            let mut xi = remembered[fi] + noise[fi];
+            if let Some((route_i, p)) = &interferer {
+                if rng.random::<f64>() < *p {
+                    let t = start + 0.5 * u_s;
+                    xi = xi_at(route_i, [0.0, 0.0], t, n, centre, c, s.eta).0 + sigma * e;
+                }
+            }
+            if rng.random::<f64>() < s.glitch_probability {
+                xi = rng.random_range(-1.0..1.0);
+            }
+            bearings.push(Bearing {
+                timestamp_ns: stamp,
+                frequency_hz: f,
+                xi: xi.clamp(-1.0, 1.0),
+                peak_over_floor_db: 20.0,
+                eigen_ratio_db: ratio_db,
+                snapshots,
+            });
+        }
+    }
+    let fixes_n = (s.duration_s / s.fix_interval_s).floor() as usize + 1;
+    let mut fixes = Vec::with_capacity(fixes_n);
+    for i in 0..fixes_n {
+        let t = i as f64 * s.fix_interval_s;
+        let p = route.position(t);
+        let mut x = p[0] + s.gps_noise_m * normal.sample(&mut rng);
+        let mut y = p[1] + s.gps_noise_m * normal.sample(&mut rng);
+        if rng.random::<f64>() < s.gps_outlier_probability {
+            let th = rng.random_range(0.0..std::f64::consts::TAU);
+            x += s.gps_outlier_m * th.sin();
+            y += s.gps_outlier_m * th.cos();
+        }
+        fixes.push(LocalFix {
+            timestamp_ns: T0_NS + (t * 1e9).round() as i64,
+            x_m: x,
+            y_m: y,
+        });
+    }
+    BearingRun {
+        bearings,
+        fixes,
+        true_lag_s: s.clock_offset_s,
+    }
+}
+
+/// Feeds a run to an estimator in time order (a fix before the bearings stamped at its
+/// time), as the daemon would see them, and returns the final estimate.
+pub fn estimate_run(
+    config: &Config,
+    run: &BearingRun,
+) -> Result<Option<crate::orientation::Estimate>, crate::orientation::OrientationError> {
+    let mut e = crate::orientation::OrientationEstimator::from_config(config)?;
+    let mut fi = 0;
+    for b in &run.bearings {
+        while fi < run.fixes.len() && run.fixes[fi].timestamp_ns <= b.timestamp_ns {
+            e.add_fix(run.fixes[fi]);
+            fi += 1;
+        }
+        e.add_bearing(b);
+    }
+    for f in &run.fixes[fi..] {
+        e.add_fix(*f);
+    }
+    Ok(e.estimate())
+}
