@@ -142,9 +142,13 @@ pub struct SonorientFrequencyEstimate {
     pub orientation_deg: f64,
     pub lag_s: f64,
     pub eta: f64,
-    /// 2 asin(Delta / 2), degrees.
+    /// 2 asin(Delta / 2), degrees (sine method: asin of the weighted RMS xi residual).
     pub delta_deg: f64,
     pub pairs: u64,
+    /// 95% interval of orientation_deg, degrees; NaN when there is none (the paper's
+    /// per-frequency cells).
+    pub ci95_lo_deg: f64,
+    pub ci95_hi_deg: f64,
 }
 
 /// The current estimate on `sonorient/orientation` (history 1: a late subscriber gets it).
@@ -167,6 +171,9 @@ pub struct SonorientOrientation {
     pub pairs: u64,
     /// +1 per estimate published by one daemon run.
     pub sequence: u64,
+    /// 95% interval of orientation_deg, degrees; NaN when there is none.
+    pub ci95_lo_deg: f64,
+    pub ci95_hi_deg: f64,
     pub per_frequency: [SonorientFrequencyEstimate; MAX_FREQUENCIES],
 }
 
@@ -183,6 +190,8 @@ impl SonorientOrientation {
                 eta: f.eta,
                 delta_deg: f.delta_deg,
                 pairs: f.pairs,
+                ci95_lo_deg: f.ci95_deg.map_or(f64::NAN, |c| c[0]),
+                ci95_hi_deg: f.ci95_deg.map_or(f64::NAN, |c| c[1]),
             };
         }
         SonorientOrientation {
@@ -197,6 +206,8 @@ impl SonorientOrientation {
             delta_deg: e.delta_deg,
             pairs: e.pairs,
             sequence,
+            ci95_lo_deg: e.ci95_deg.map_or(f64::NAN, |c| c[0]),
+            ci95_hi_deg: e.ci95_deg.map_or(f64::NAN, |c| c[1]),
             per_frequency,
         }
     }

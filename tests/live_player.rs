@@ -355,6 +355,8 @@ fn watch_json_prints_the_published_estimate() {
             eta: 0.97 + 0.005 * i as f64,
             delta_deg: 0.0625 * (i + 1) as f64,
             pairs: 10 + i as u64,
+            ci95_lo_deg: f64::NAN,
+            ci95_hi_deg: f64::NAN,
         };
     }
     let early = SonorientOrientation {
@@ -369,6 +371,8 @@ fn watch_json_prints_the_published_estimate() {
         delta_deg: 0.5,
         pairs: 1,
         sequence: 1,
+        ci95_lo_deg: -36.0,
+        ci95_hi_deg: -35.0,
         per_frequency,
     };
     let current = SonorientOrientation {

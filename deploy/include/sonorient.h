@@ -59,17 +59,19 @@ typedef struct SonorientBearing {
     uint32_t flags;           /* 0; reserved */
 } SonorientBearing;
 
-/* iceoryx2 type name: "SonorientFrequencyEstimate"; 48 bytes. */
+/* iceoryx2 type name: "SonorientFrequencyEstimate"; 64 bytes. */
 typedef struct SonorientFrequencyEstimate {
     double frequency_hz;
     double orientation_deg; /* clockwise from North of the array axis, (-180, 180] */
     double lag_s;           /* bearing stamped t + lag_s describes the fix at t */
     double eta;             /* elevation factor cos(psi) */
-    double delta_deg;       /* 2 asin(Delta / 2) of the best cell */
+    double delta_deg;       /* 2 asin(Delta / 2) of the best cell (sine: asin RMS residual) */
     uint64_t pairs;
+    double ci95_lo_deg;     /* 95% interval of orientation_deg; NaN when none */
+    double ci95_hi_deg;
 } SonorientFrequencyEstimate;
 
-/* iceoryx2 type name: "SonorientOrientation"; 840 bytes. History 1: a late subscriber
+/* iceoryx2 type name: "SonorientOrientation"; 1112 bytes. History 1: a late subscriber
  * receives the current estimate. */
 typedef struct SonorientOrientation {
     uint32_t layout_version; /* 1 */
@@ -83,6 +85,8 @@ typedef struct SonorientOrientation {
     double delta_deg;
     uint64_t pairs;
     uint64_t sequence; /* +1 per estimate published by one daemon run */
+    double ci95_lo_deg; /* 95% interval of orientation_deg; NaN when none */
+    double ci95_hi_deg;
     SonorientFrequencyEstimate per_frequency[SONORIENT_MAX_FREQUENCIES];
 } SonorientOrientation;
 

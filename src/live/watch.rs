@@ -73,6 +73,8 @@ pub struct EstimateLine {
     pub eta: f64,
     pub delta_deg: f64,
     pub pairs: u64,
+    /// 95% interval of orientation_deg (null when the estimate has none).
+    pub ci95_deg: Option<[f64; 2]>,
     /// Bearings computed by the daemon (its status) or, before a status arrives, received.
     pub bearings: u64,
     /// Bearings this readout received.
@@ -111,6 +113,7 @@ impl Readout {
             eta: o.eta,
             delta_deg: o.delta_deg,
             pairs: o.pairs,
+            ci95_deg: interval(o.ci95_lo_deg, o.ci95_hi_deg),
             bearings: status.map_or(self.bearings_seen, |s| s.bearings),
             bearings_seen: self.bearings_seen,
             frames: status.map(|s| s.frames),
@@ -138,9 +141,10 @@ impl Readout {
     /// A one-line summary of an estimate, for a pipe.
     fn summary(&self, o: &SonorientOrientation) -> String {
         format!(
-            "{} orientation {:+.2} deg  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
+            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
             format_rfc3339_ns(o.timestamp_ns),
             o.orientation_deg,
+            interval_text(o.ci95_lo_deg, o.ci95_hi_deg),
             o.delta_deg,
             o.lag_s,
             o.eta,
@@ -161,8 +165,9 @@ impl Readout {
             None => line("orientation  waiting for the first estimate".into()),
             Some(o) => {
                 line(format!(
-                    "orientation  {:+.2} deg  (u {:+.4}, v {:+.4})  estimate #{} at {}",
+                    "orientation  {:+.2} deg{}  (u {:+.4}, v {:+.4})  estimate #{} at {}",
                     o.orientation_deg,
+                    interval_text(o.ci95_lo_deg, o.ci95_hi_deg),
                     o.u,
                     o.v,
                     o.sequence,
@@ -174,8 +179,14 @@ impl Readout {
                 ));
                 for f in o.frequencies() {
                     line(format!(
-                        "  {:>7.1} Hz  alpha {:+8.2} deg  Delta {:.3} deg  lag {:>5.1} s  eta {:.3}  {} pairs",
-                        f.frequency_hz, f.orientation_deg, f.delta_deg, f.lag_s, f.eta, f.pairs
+                        "  {:>7.1} Hz  alpha {:+8.2} deg{}  Delta {:.3} deg  lag {:>5.1} s  eta {:.3}  {} pairs",
+                        f.frequency_hz,
+                        f.orientation_deg,
+                        interval_text(f.ci95_lo_deg, f.ci95_hi_deg),
+                        f.delta_deg,
+                        f.lag_s,
+                        f.eta,
+                        f.pairs
                     ));
                 }
             }
@@ -497,6 +508,16 @@ fn listener(
         .map_err(|e| fail("create a listener", e.to_string()))
 }
 
+/// The wire's interval (NaN for none) as an option.
+fn interval(lo: f64, hi: f64) -> Option<[f64; 2]> {
+    (lo.is_finite() && hi.is_finite()).then_some([lo, hi])
+}
+
+/// "  95% [lo, hi]" for the screen, empty without an interval.
+fn interval_text(lo: f64, hi: f64) -> String {
+    interval(lo, hi).map_or(String::new(), |[lo, hi]| format!("  95% [{lo:+.3}, {hi:+.3}]"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -512,6 +533,8 @@ mod tests {
             eta: 0.976,
             delta_deg: 0.125,
             pairs: 7,
+            ci95_lo_deg: -35.375,
+            ci95_hi_deg: -35.125,
         };
         per_frequency[1] = SonorientFrequencyEstimate {
             frequency_hz: 666.0,
@@ -520,6 +543,8 @@ mod tests {
             eta: 0.98,
             delta_deg: 0.25,
             pairs: 5,
+            ci95_lo_deg: f64::NAN,
+            ci95_hi_deg: f64::NAN,
         };
         SonorientOrientation {
             layout_version: 1,
@@ -533,6 +558,8 @@ mod tests {
             delta_deg: 0.1875,
             pairs: 12,
             sequence: 9,
+            ci95_lo_deg: -35.5,
+            ci95_hi_deg: -35.25,
             per_frequency,
         }
     }
