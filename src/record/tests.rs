@@ -208,7 +208,8 @@ fn a_directory_holding_a_recording_is_refused() {
 struct Recorded {
     dir: tempfile::TempDir,
     bearings: Vec<SonorientBearing>,
-    estimate: crate::orientation::Estimate,
+    /// None for runs too short for an estimate (the sine fit wants about 20 s).
+    estimate: Option<crate::orientation::Estimate>,
     status: crate::wire::SonorientStatus,
 }
 
@@ -288,10 +289,7 @@ fn record_a_run(duration_s: f64) -> Recorded {
     Recorded {
         dir,
         bearings,
-        estimate: engine
-            .estimate()
-            .cloned()
-            .expect("the run gives an estimate"),
+        estimate: engine.estimate().cloned(),
         status: engine.status(),
     }
 }
@@ -314,7 +312,7 @@ fn replay_gives_the_live_engine_bearings_and_estimate_bit_for_bit() {
         assert!(same_bits(a.xi, b.xi));
     }
     let e = &r.estimate;
-    let live = &rec.estimate;
+    let live = rec.estimate.as_ref().expect("the run gives an estimate");
     assert!(same_bits(e.orientation_deg, live.orientation_deg));
     assert!(same_bits(e.eta, live.eta) && same_bits(e.lag_s, live.lag_s));
     assert_eq!(e.pairs, live.pairs);
@@ -527,7 +525,8 @@ fn without_the_exact_fixes_replay_falls_back_to_the_nmea_log() {
     assert_eq!(r.fixes, m.counts.fixes_received);
     // Bearings come from the frames alone: the same; the estimate is close, not exact.
     assert_eq!(r.bearing_track, rec.bearings);
-    assert!((r.estimate.orientation_deg - rec.estimate.orientation_deg).abs() < 0.01);
+    let live = rec.estimate.as_ref().expect("the run gives an estimate");
+    assert!((r.estimate.orientation_deg - live.orientation_deg).abs() < 0.01);
 }
 
 #[test]

@@ -317,7 +317,8 @@ pub fn fit_frequency(
     let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
     // The bearings the track covers at every lag searched: one fixed set, so that the
     // residuals of different lags compare.
-    let lo = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_hi_s - TRAVEL_MARGIN_S < first);
+    let start = first - super::track::EXTEND_S;
+    let lo = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_hi_s - TRAVEL_MARGIN_S < start);
     let hi = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_lo_s <= last);
     if hi < lo + MIN_BEARINGS {
         return None;

@@ -11,6 +11,11 @@ use serde::{Deserialize, Serialize};
 const COURSE_SPAN_FIXES: usize = 5;
 /// Below this speed the ship is taken as stopped: no course, no lever arm.
 const STOPPED_MPS: f64 = 0.3;
+/// The track is extended this far before its first fix along its initial course, so that
+/// the first bearings of a run (which describe the ship up to lag + travel time earlier)
+/// can be fitted: without it a run needs lag_max + 4 s of fixes before its first usable
+/// bearing, and short runs would have no estimate.
+pub const EXTEND_S: f64 = 20.0;
 /// Consecutive jump rejections after which the track restarts from the new fix (the
 /// earlier fix was the jump, or the ship really did something new).
 const REANCHOR_AFTER: u32 = 3;
@@ -161,8 +166,17 @@ impl Track {
     pub fn source_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
         let (a, _) = self.fixes.as_slices();
         let n = a.len();
-        if n < 2 || t < a[0].t || t > a[n - 1].t || self.fixes.len() != n {
+        if n < 2 || t < a[0].t - EXTEND_S || t > a[n - 1].t || self.fixes.len() != n {
             return None;
+        }
+        if t < a[0].t {
+            // Before the first fix: along the chord of the first fixes.
+            let k = COURSE_SPAN_FIXES.min(n - 1);
+            let dt = a[k].t - a[0].t;
+            let (vx, vy) = ((a[k].x - a[0].x) / dt, (a[k].y - a[0].y) / dt);
+            *cursor = 0;
+            let (x, y) = (a[0].x + vx * (t - a[0].t), a[0].y + vy * (t - a[0].t));
+            return Some(self.with_offset(x, y, vx, vy, 1.0));
         }
         let mut i = (*cursor).min(n - 2);
         while i + 2 < n && t >= a[i + 1].t {
@@ -174,27 +188,31 @@ impl Track {
         *cursor = i;
         let (p, q) = (a[i], a[i + 1]);
         let w = (t - p.t) / (q.t - p.t);
-        let mut x = p.x + w * (q.x - p.x);
-        let mut y = p.y + w * (q.y - p.y);
+        let x = p.x + w * (q.x - p.x);
+        let y = p.y + w * (q.y - p.y);
+        let interp = w * w + (1.0 - w) * (1.0 - w);
         let [forward, starboard] = self.offset_m;
-        if forward != 0.0 || starboard != 0.0 {
-            let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
-            let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
-            let dt = a[hi].t - a[lo].t;
-            let (vx, vy) = ((a[hi].x - a[lo].x) / dt, (a[hi].y - a[lo].y) / dt);
-            let speed = vx.hypot(vy);
-            if speed > STOPPED_MPS {
-                let (hx, hy) = (vx / speed, vy / speed);
-                // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
-                x += forward * hx + starboard * hy;
-                y += forward * hy - starboard * hx;
-            }
+        if forward == 0.0 && starboard == 0.0 {
+            return Some(SourcePoint { x, y, interp });
         }
-        Some(SourcePoint {
-            x,
-            y,
-            interp: w * w + (1.0 - w) * (1.0 - w),
-        })
+        let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
+        let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
+        let dt = a[hi].t - a[lo].t;
+        let (vx, vy) = ((a[hi].x - a[lo].x) / dt, (a[hi].y - a[lo].y) / dt);
+        Some(self.with_offset(x, y, vx, vy, interp))
+    }
+
+    /// The antenna position (x, y) moved by the lever arm along the course (vx, vy).
+    fn with_offset(&self, mut x: f64, mut y: f64, vx: f64, vy: f64, interp: f64) -> SourcePoint {
+        let [forward, starboard] = self.offset_m;
+        let speed = vx.hypot(vy);
+        if speed > STOPPED_MPS && speed.is_finite() {
+            let (hx, hy) = (vx / speed, vy / speed);
+            // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
+            x += forward * hx + starboard * hy;
+            y += forward * hy - starboard * hx;
+        }
+        SourcePoint { x, y, interp }
     }
 }
 
@@ -218,7 +236,10 @@ mod tests {
         assert!((p.x - 16.25).abs() < 1e-12 && (p.y - 100.0).abs() < 1e-12);
         assert_eq!(c, 3);
         assert!((p.interp - (0.25f64.powi(2) + 0.75f64.powi(2))).abs() < 1e-12);
-        assert!(t.source_at(-0.1, &mut c).is_none());
+        // Extended before the first fix along the course, not after the last.
+        let p = t.source_at(-2.0, &mut c).unwrap();
+        assert!((p.x + 10.0).abs() < 1e-9 && (p.y - 100.0).abs() < 1e-9, "{p:?}");
+        assert!(t.source_at(-EXTEND_S - 0.1, &mut c).is_none());
         assert!(t.source_at(19.5, &mut c).is_none());
         // Heading East: forward is +x, starboard is South (-y).
         let t = straight([40.0, 10.0]);
