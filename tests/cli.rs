@@ -123,17 +123,17 @@ fn simulate_then_replay_recovers_the_truth() {
     assert!(
         (u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9
     );
-    // The lag is the clock offset, the travel time and the covariance memory's mean delay
-    // (lambda / (1 - lambda) updates), to the nearest update.
-    let expected_lag = run.truth["clock_offset_s"].as_f64().unwrap()
-        + run.truth["travel_time_mean_s"].as_f64().unwrap()
-        + 2.0 * 0.4 / 0.6;
+    // The default (sine) method models the travel time and the covariance memory, so its
+    // lag is the clock offset (measured 1.74 s of 2.1: MUSIC of the remembered covariance
+    // leans to the newest updates more than the linear memory model says).
+    let expected_lag = run.truth["clock_offset_s"].as_f64().unwrap();
     let lag = v["lag_s"].as_f64().unwrap();
     assert!(
         (lag - expected_lag).abs() <= 1.0,
         "lag {lag} vs {expected_lag}"
     );
-    assert_eq!(lag, 4.0);
+    let ci = v["ci95_deg"].as_array().unwrap();
+    assert!(ci[0].as_f64().unwrap() < alpha && alpha < ci[1].as_f64().unwrap());
     let per = v["per_frequency"].as_array().unwrap();
     assert_eq!(per.len(), 3);
     let duration = run.truth["duration_s"].as_f64().unwrap();
@@ -176,7 +176,7 @@ fn replay_summary_is_for_people() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("orientation") && text.contains("circular mean"),
+        text.contains("orientation") && text.contains("inverse-variance"),
         "{text}"
     );
 }

@@ -97,7 +97,7 @@ pub struct BearingRun {
 
 /// Seconds either side over which the ship's heading follows the route: a ship turns
 /// over some seconds, so the lever arm swings round rather than jumping at a waypoint.
-const TURN_S: f64 = 5.0;
+const TURN_S: f64 = 10.0;
 
 fn source(route: &Route, t: f64, offset: [f64; 2]) -> [f64; 2] {
     let p = route.position(t);
@@ -114,8 +114,9 @@ fn source(route: &Route, t: f64, offset: [f64; 2]) -> [f64; 2] {
     ]
 }
 
-/// xi received at the subarray centre at GPS time `t` from the source on `route`, and the
-/// range.
+/// xi received at the subarray centre at GPS time `t` from the source on `route` as MUSIC
+/// steered at the nominal frequency reports it (Doppler-scaled by c / (c + range rate)),
+/// and the range.
 fn xi_at(route: &Route, offset: [f64; 2], t: f64, n: [f64; 2], centre: f64, c: f64, eta: f64) -> (f64, f64) {
     let (cx, cy) = (centre * n[0], centre * n[1]);
     let mut te = t;
@@ -125,7 +126,12 @@ fn xi_at(route: &Route, offset: [f64; 2], t: f64, n: [f64; 2], centre: f64, c: f
     }
     let s = source(route, te, offset);
     let r = (s[0] - cx).hypot(s[1] - cy);
-    (eta * (n[0] * (s[0] - cx) + n[1] * (s[1] - cy)) / r, r)
+    let (qx, qy) = ((s[0] - cx) / r, (s[1] - cy) / r);
+    // The course velocity over the turn window, as for the lever arm.
+    let (a, b) = (route.position(te - TURN_S), route.position(te + TURN_S));
+    let v = [(b[0] - a[0]) / (2.0 * TURN_S), (b[1] - a[1]) / (2.0 * TURN_S)];
+    let doppler = c / (c + v[0] * qx + v[1] * qy);
+    (eta * doppler * (n[0] * qx + n[1] * qy), r)
 }
 
 /// Simulates `s` for the array, bearing chain and frequencies of `config`.

@@ -64,8 +64,16 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// Buffers of `n`, written once so that their pages are resident from the start (the
+    /// process's memory then does not creep up as the run fills them).
     pub fn with_capacity(n: usize) -> Workspace {
-        let v = || Vec::with_capacity(n);
+        let v = || {
+            // Not vec![0.0; n]: a zeroed allocation is not resident until written.
+            let mut v = Vec::with_capacity(n);
+            v.resize(n, 0.0);
+            v.clear();
+            v
+        };
         Workspace {
             t: v(),
             xi: v(),
@@ -346,12 +354,11 @@ pub fn fit_frequency(
             ws.rob[i] = if ws.tmp[i].abs() <= cut { 1.0 } else { 0.0 };
         }
     }
-    // With a previous fit (a refit after one more update) the lag is searched near it: a
-    // new bearing moves it by little. The first fit searches the whole grid.
-    let warm = prev.is_some();
-    let passes = if warm { PASSES - 1 } else { PASSES };
-    for pass in 0..passes {
-        let around = (pass > 0 || warm).then_some((lag, NARROW_FRACTION * s.lag_step_s));
+    // Every refit searches the whole lag grid first: an early fit on a few bearings can
+    // sit in a wrong local minimum, and a refit that only looked near it stayed there
+    // (measured: -1.3 deg in the live demo). The previous fit only starts n and eta.
+    for pass in 0..PASSES {
+        let around = (pass > 0).then_some((lag, NARROW_FRACTION * s.lag_step_s));
         lag = search(
             |l| objective(ws, track, g, l, n, s.gps_sigma_m, eta),
             s.lag_lo_s,

@@ -109,9 +109,20 @@ impl Geometry {
         if !(r > 0.0) {
             return None;
         }
+        let (qx, qy) = ((p.x - cx) / r, (p.y - cy) / r);
+        // Doppler: the tonal arrives at f c / (c + v_r) (v_r the range rate, > 0 going
+        // away) while MUSIC steers at f, so it reports xi scaled by the same factor (up to
+        // 0.5% at 7 m/s, which the lag would otherwise absorb: measured 0.75 s and
+        // +0.26 deg on the time-domain default scenario).
+        let vr = p.vx * qx + p.vy * qy;
+        let doppler = if vr.is_finite() {
+            self.sound_speed_mps / (self.sound_speed_mps + vr)
+        } else {
+            1.0
+        };
         Some(Sight {
-            qx: (p.x - cx) / r,
-            qy: (p.y - cy) / r,
+            qx: qx * doppler,
+            qy: qy * doppler,
             r,
             interp: p.interp,
         })
@@ -222,6 +233,9 @@ mod tests {
         let x = -150.0 + 10.0 * te;
         let r = x.hypot(1489.0);
         assert!((s.r - r).abs() < 1e-4, "{} {r}", s.r);
-        assert!((s.qx - x / r).abs() < 1e-9 && (s.qy - 1489.0 / r).abs() < 1e-9);
+        // Doppler-scaled by c / (c + range rate), the ship going East at 10 m/s.
+        let doppler = 1500.0 / (1500.0 + 10.0 * x / r);
+        assert!((s.qx - doppler * x / r).abs() < 1e-9, "{} {}", s.qx, x / r);
+        assert!((s.qy - doppler * 1489.0 / r).abs() < 1e-9);
     }
 }

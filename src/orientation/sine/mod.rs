@@ -126,7 +126,15 @@ impl SineEstimator {
             },
             update_s: b.update_s,
             frequencies_hz: b.frequencies_hz.clone(),
-            bearings: (0..k).map(|_| VecDeque::with_capacity(o.bearings_kept)).collect(),
+            bearings: (0..k)
+                .map(|_| {
+                    // Written once so the pages are resident from the start.
+                    let mut d = VecDeque::with_capacity(o.bearings_kept);
+                    d.resize(o.bearings_kept, Stored { t_ns: 0, xi: 0.0, var: 0.0 });
+                    d.clear();
+                    d
+                })
+                .collect(),
             bearings_kept: o.bearings_kept,
             track: Track::new(
                 o.fixes_kept,

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// Fixes on each side of a segment whose chord gives the course over ground: the segment
 /// alone (1 s of 1 m GPS noise) would turn a 40 m lever arm by metres.
-const COURSE_SPAN_FIXES: usize = 5;
+const COURSE_SPAN_FIXES: usize = 10;
 /// Below this speed the ship is taken as stopped: no course, no lever arm.
 const STOPPED_MPS: f64 = 0.3;
 /// The track is extended this far before its first fix along its initial course, so that
@@ -42,11 +42,14 @@ struct Fix {
     y: f64,
 }
 
-/// A source position: where the noise is, and the interpolation's w^2 + (1 - w)^2.
+/// A source position: where the noise is, the course velocity (East, North m/s; the
+/// chord over a few fixes) and the interpolation's w^2 + (1 - w)^2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SourcePoint {
     pub x: f64,
     pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
     pub interp: f64,
 }
 
@@ -73,8 +76,12 @@ impl Track {
         gps_sigma_m: f64,
         offset_m: [f64; 2],
     ) -> Track {
+        // Written once: resident from the start, as the other buffers.
+        let mut fixes = VecDeque::with_capacity(capacity.max(2));
+        fixes.resize(capacity.max(2), Fix { t: 0.0, x: 0.0, y: 0.0 });
+        fixes.clear();
         Track {
-            fixes: VecDeque::with_capacity(capacity.max(2)),
+            fixes,
             capacity: capacity.max(2),
             max_speed_mps,
             max_accel_mps2,
@@ -191,10 +198,6 @@ impl Track {
         let x = p.x + w * (q.x - p.x);
         let y = p.y + w * (q.y - p.y);
         let interp = w * w + (1.0 - w) * (1.0 - w);
-        let [forward, starboard] = self.offset_m;
-        if forward == 0.0 && starboard == 0.0 {
-            return Some(SourcePoint { x, y, interp });
-        }
         let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
         let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
         let dt = a[hi].t - a[lo].t;
@@ -206,13 +209,19 @@ impl Track {
     fn with_offset(&self, mut x: f64, mut y: f64, vx: f64, vy: f64, interp: f64) -> SourcePoint {
         let [forward, starboard] = self.offset_m;
         let speed = vx.hypot(vy);
-        if speed > STOPPED_MPS && speed.is_finite() {
+        if (forward != 0.0 || starboard != 0.0) && speed > STOPPED_MPS && speed.is_finite() {
             let (hx, hy) = (vx / speed, vy / speed);
             // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
             x += forward * hx + starboard * hy;
             y += forward * hy - starboard * hx;
         }
-        SourcePoint { x, y, interp }
+        SourcePoint {
+            x,
+            y,
+            vx,
+            vy,
+            interp,
+        }
     }
 }
 
