@@ -68,6 +68,11 @@ impl Env {
         c.orientation.eta_step = 0.01;
         c.orientation.side = Side::Right;
         c.orientation.bearings_from_subarray_centre = false;
+        // These frames are plane waves of the ship's instantaneous direction from sensor 0
+        // (no travel time, no Doppler: the paper's point-array model, fitted by the paper
+        // method); the default sine method models both, which these frames lack (at
+        // 20 m/s the missing Doppler alone is 1.4 deg).
+        c.orientation.method = sonorient::config::Method::Paper;
         c.live.service_root = format!(
             "sonorient-test-{}-{}",
             std::process::id(),
