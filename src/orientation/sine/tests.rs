@@ -63,9 +63,11 @@ fn crb_ratio(snr: f64, seed: u64) -> (f64, f64) {
 
 #[test]
 fn the_crb_variance_matches_music_on_the_remembered_covariance() {
-    // Measured (seeded): var / formula = 0.85 at 10 dB, 0.88 at 0 dB, 0.97 at -8 dB per
-    // sensor (eigen ratios 22.8, 13.4, 6.5 dB): the formula with M_s and N_eff is within
-    // 15% of MUSIC's real variance over this range, so as relative weights it is right;
+    // Measured (seeded): var / formula = 0.71 at 10 dB, 0.74 at 0 dB, 0.75 at -8 dB per
+    // sensor (eigen ratios 22.7, 13.0, 6.0 dB): MUSIC on the forward-backward smoothed
+    // covariance does about 1.35 times better than the bound of M_s sensors and N_eff
+    // snapshots (smoothing and forward-backward add averaging the bound does not count),
+    // by the same factor over 18 dB of SNR, so as relative weights the formula is right;
     // the fit takes the absolute scale from its residuals anyway.
     for (snr_db, seed) in [(10.0, 1), (0.0, 2), (-8.0, 3)] {
         let (ratio, eig) = crb_ratio(10f64.powf(snr_db / 10.0), seed);
