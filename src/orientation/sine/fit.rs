@@ -1,0 +1,436 @@
+//! The fit of one frequency: for a trial lag, xi_i = m . q_i is linear in m = eta n, so m
+//! is a 2 x 2 weighted least-squares solve; the lag is searched on the weighted residual,
+//! the subarray centre follows n over a few passes and the weights are robustly revised.
+
+use super::lag::{search, Geometry, TRAVEL_MARGIN_S};
+use super::track::Track;
+use super::uncertainty::{self, Uncertainty};
+use super::weights::gps_variance;
+use crate::config::{RobustLoss, Side};
+
+/// Passes of (lag search, reweighting, n for the subarray centre); the centre moves q by
+/// (M - 1) d / (2 r) ~ 1e-2 rad, so each pass shrinks the error by about that factor.
+const PASSES: usize = 3;
+/// Reweighting iterations per pass.
+const IRLS_ITERATIONS: usize = 4;
+const HUBER_K: f64 = 1.345;
+/// Standardised residuals beyond this are gross outliers (Gaussian: never in a lifetime).
+const HUBER_SKIP: f64 = 10.0;
+const TUKEY_C: f64 = 4.685;
+/// Later passes refine the lag within this fraction of the coarse step around the last.
+const NARROW_FRACTION: f64 = 0.5;
+/// The robust start: trims of the largest standardised residuals, keeping this fraction.
+const TRIM_ITERATIONS: usize = 3;
+const TRIM_KEEP: f64 = 0.8;
+/// Fewest bearings for a fit (three parameters and a residual).
+const MIN_BEARINGS: usize = 4;
+
+/// One bearing as held for the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stored {
+    pub t_ns: i64,
+    pub xi: f64,
+    /// Var(xi) from the Cramer-Rao bound of its SNR.
+    pub var: f64,
+}
+
+/// The fit's configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    pub geometry: Geometry,
+    pub lag_lo_s: f64,
+    pub lag_hi_s: f64,
+    pub lag_step_s: f64,
+    pub eta_min: f64,
+    pub eta_max: f64,
+    pub gps_sigma_m: f64,
+    pub robust: RobustLoss,
+}
+
+/// Scratch of one frequency's fit, sized once for `orientation.bearings_kept`.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    pub t: Vec<f64>,
+    pub xi: Vec<f64>,
+    pub var_crb: Vec<f64>,
+    pub qx: Vec<f64>,
+    pub qy: Vec<f64>,
+    pub r: Vec<f64>,
+    pub interp: Vec<f64>,
+    pub var: Vec<f64>,
+    pub rob: Vec<f64>,
+    pub resid: Vec<f64>,
+    pub tmp: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers of `n`, written once so that their pages are resident from the start (the
+    /// process's memory then does not creep up as the run fills them).
+    pub fn with_capacity(n: usize) -> Workspace {
+        let v = || {
+            // Not vec![0.0; n]: a zeroed allocation is not resident until written.
+            let mut v = Vec::with_capacity(n);
+            v.resize(n, 0.0);
+            v.clear();
+            v
+        };
+        Workspace {
+            t: v(),
+            xi: v(),
+            var_crb: v(),
+            qx: v(),
+            qy: v(),
+            r: v(),
+            interp: v(),
+            var: v(),
+            rob: v(),
+            resid: v(),
+            tmp: v(),
+        }
+    }
+
+    fn load(&mut self, bearings: &[Stored], epoch_ns: i64) {
+        let n = bearings.len();
+        for v in [
+            &mut self.t,
+            &mut self.xi,
+            &mut self.var_crb,
+            &mut self.qx,
+            &mut self.qy,
+            &mut self.r,
+            &mut self.interp,
+            &mut self.var,
+            &mut self.rob,
+            &mut self.resid,
+            &mut self.tmp,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        for (i, b) in bearings.iter().enumerate() {
+            self.t[i] = (b.t_ns - epoch_ns) as f64 * 1e-9;
+            self.xi[i] = b.xi;
+            self.var_crb[i] = b.var;
+            self.var[i] = b.var;
+            self.rob[i] = 1.0;
+        }
+    }
+}
+
+/// The result of one frequency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencyFit {
+    pub alpha_deg: f64,
+    pub m: [f64; 2],
+    pub eta: f64,
+    pub lag_s: f64,
+    pub unc: Uncertainty,
+    /// Weighted RMS of the xi residuals.
+    pub rms_xi: f64,
+    pub used: u64,
+    /// Bearings the robust loss gave less than half their weight (glitches).
+    pub downweighted: u64,
+    pub side: Side,
+    pub eta_in_range: bool,
+}
+
+/// The weighted least-squares solution for m over the valid sights in `ws`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wls {
+    pub m: [f64; 2],
+    /// sum W (xi - m . q)^2.
+    pub chi2: f64,
+}
+
+pub fn wls(ws: &Workspace) -> Option<Wls> {
+    let (mut axx, mut axy, mut ayy, mut bx, mut by, mut cc) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 0..ws.xi.len() {
+        let (qx, qy) = (ws.qx[i], ws.qy[i]);
+        if !qx.is_finite() {
+            continue;
+        }
+        let w = ws.rob[i] / ws.var[i];
+        let xi = ws.xi[i];
+        axx += w * qx * qx;
+        axy += w * qx * qy;
+        ayy += w * qy * qy;
+        bx += w * qx * xi;
+        by += w * qy * xi;
+        cc += w * xi * xi;
+    }
+    let det = axx * ayy - axy * axy;
+    // A track seen along one line of sight only does not fix m.
+    if !(det > 1e-12 * (axx * ayy).max(f64::MIN_POSITIVE)) {
+        return None;
+    }
+    let m = [(ayy * bx - axy * by) / det, (axx * by - axy * bx) / det];
+    let chi2 = (cc - (m[0] * bx + m[1] * by)).max(0.0);
+    Some(Wls { m, chi2 })
+}
+
+/// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`, as the
+/// chain's memory averages them (`Geometry::remember`); a bearing the track does not
+/// cover gets NaN.
+pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) {
+    let mut cursor = 0;
+    for i in 0..ws.t.len() {
+        match g.sight(track, &mut cursor, ws.t[i], lag, n, ws.r[i]) {
+            Some(s) => {
+                ws.qx[i] = s.qx;
+                ws.qy[i] = s.qy;
+                ws.r[i] = s.r;
+                ws.interp[i] = s.interp;
+            }
+            None => {
+                ws.qx[i] = f64::NAN;
+                ws.qy[i] = f64::NAN;
+            }
+        }
+    }
+    g.remember(&ws.t, &mut ws.qx, &mut ws.qy);
+}
+
+/// Each bearing's variance at the current sights: its CRB plus the GPS error's share.
+fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f64; 2]) {
+    // The memory averages independent fix errors: sum of squared weights
+    // (1 - lambda) / (1 + lambda).
+    let l = g.remembering_factor;
+    let memory = (1.0 - l) / (1.0 + l);
+    for i in 0..ws.xi.len() {
+        // The predicted xi, not the measured one: weights that depend on a bearing's own
+        // error bias the fit in proportion to the noise (measured: -0.054 deg, 2 sigma).
+        let xi = eta * (n[0] * ws.qx[i] + n[1] * ws.qy[i]);
+        let xi = if xi.is_finite() { xi } else { 0.0 };
+        ws.var[i] =
+            ws.var_crb[i] + memory * gps_variance(gps_sigma_m, ws.r[i], eta, xi, ws.interp[i]);
+    }
+}
+
+/// The weighted residual of the best m at `lag`. The variances are those of this lag's
+/// sights: the interpolated track is less noisy halfway between fixes, so with weights
+/// frozen from another lag the residual would pull the lag towards emission times
+/// halfway between fixes (measured: +0.15 s and -0.05 deg with 1 m GPS noise); with each
+/// lag's own variances every term has expectation 1 whatever the lag.
+fn objective(
+    ws: &mut Workspace,
+    track: &Track,
+    g: &Geometry,
+    lag: f64,
+    n: [f64; 2],
+    gps_sigma_m: f64,
+    eta: f64,
+) -> f64 {
+    sights(ws, track, g, lag, n);
+    variances(ws, g, gps_sigma_m, eta, n);
+    wls(ws).map_or(f64::INFINITY, |w| w.chi2)
+}
+
+/// Robust weight of a standardised residual.
+fn robust_weight(loss: RobustLoss, z: f64) -> f64 {
+    let a = z.abs();
+    match loss {
+        RobustLoss::None => 1.0,
+        // Huber, skipped beyond HUBER_SKIP: Huber's loss grows linearly, so a few gross
+        // outliers (glitches at 500 sigma) still dominate the residual the lag is chosen
+        // on (measured: 5% glitches moved the lag by 0.7 s and alpha by +0.3 deg); a
+        // residual no Gaussian bearing reaches takes no part at all.
+        RobustLoss::Huber => {
+            if a <= HUBER_K {
+                1.0
+            } else if a <= HUBER_SKIP {
+                HUBER_K / a
+            } else {
+                0.0
+            }
+        }
+        RobustLoss::Tukey => {
+            if a < TUKEY_C {
+                (1.0 - (z / TUKEY_C).powi(2)).powi(2)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// Residuals into `ws.resid`, standardised ones into `ws.tmp`.
+fn residuals(ws: &mut Workspace, m: [f64; 2]) {
+    for i in 0..ws.xi.len() {
+        let r = ws.xi[i] - (m[0] * ws.qx[i] + m[1] * ws.qy[i]);
+        ws.resid[i] = r;
+        ws.tmp[i] = r / ws.var[i].sqrt();
+    }
+}
+
+/// The `q` quantile of |standardised residual| over the valid ones. Reorders `ws.tmp`.
+fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
+    let mut k = 0;
+    for i in 0..ws.tmp.len() {
+        let z = ws.tmp[i];
+        if z.is_finite() {
+            ws.tmp[k] = z.abs();
+            k += 1;
+        }
+    }
+    if k == 0 {
+        return f64::INFINITY;
+    }
+    let at = (((k as f64) * q) as usize).min(k - 1);
+    let s = &mut ws.tmp[..k];
+    s.select_nth_unstable_by(at, f64::total_cmp);
+    s[at]
+}
+
+/// 1.4826 x the median |standardised residual| (the sigma of Gaussian residuals), over the
+/// valid ones. Reorders `ws.tmp`.
+fn robust_scale(ws: &mut Workspace) -> f64 {
+    let mut k = 0;
+    for i in 0..ws.tmp.len() {
+        let z = ws.tmp[i];
+        if z.is_finite() {
+            ws.tmp[k] = z.abs();
+            k += 1;
+        }
+    }
+    if k == 0 {
+        return 1.0;
+    }
+    let s = &mut ws.tmp[..k];
+    let mid = k / 2;
+    s.select_nth_unstable_by(mid, f64::total_cmp);
+    1.4826 * s[mid]
+}
+
+fn unit(m: [f64; 2]) -> [f64; 2] {
+    let e = m[0].hypot(m[1]);
+    if e > 0.0 {
+        [m[0] / e, m[1] / e]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+/// Fits one frequency's bearings (time order) against `track`. `prev` (the last fit)
+/// starts n and eta. None when fewer than `MIN_BEARINGS` bearings are covered by the track
+/// or they do not determine m.
+pub fn fit_frequency(
+    bearings: &[Stored],
+    epoch_ns: i64,
+    track: &Track,
+    s: &Settings,
+    ws: &mut Workspace,
+    prev: Option<&FrequencyFit>,
+) -> Option<FrequencyFit> {
+    let (first, last) = track.span()?;
+    let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
+    // The bearings the track covers at every lag searched: one fixed set, so that the
+    // residuals of different lags compare.
+    let start = first - super::track::EXTEND_S;
+    let lo = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_hi_s - TRAVEL_MARGIN_S < start);
+    let hi = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_lo_s <= last);
+    if hi < lo + MIN_BEARINGS {
+        return None;
+    }
+    let g = &s.geometry;
+    ws.load(&bearings[lo..hi], epoch_ns);
+    let mut n = prev.map_or([0.0, 0.0], |p| unit(p.m));
+    let mut eta = prev.map_or(1.0, |p| p.eta);
+    let mut lag = prev.map_or(0.5 * (s.lag_lo_s + s.lag_hi_s), |p| p.lag_s);
+    let mut m = [0.0, 0.0];
+    // A robust start before any lag search: glitched or wrong-ship bearings (residuals of
+    // order 0.5) would otherwise steer the first lag search and leave the reweighting
+    // starting from a polluted m with an inflated scale, from which Huber converges slowly
+    // (measured: -1.3 deg with 5% glitches). Trimming the largest fifth of the
+    // standardised residuals a few times at the starting lag removes them; a wrong
+    // starting lag only adds residuals of order xi rate x lag error (~0.05), far smaller.
+    sights(ws, track, g, lag, n);
+    variances(ws, g, s.gps_sigma_m, eta, n);
+    for _ in 0..TRIM_ITERATIONS {
+        m = wls(ws)?.m;
+        residuals(ws, m);
+        let cut = quantile_abs(ws, TRIM_KEEP);
+        residuals(ws, m);
+        for i in 0..ws.xi.len() {
+            ws.rob[i] = if ws.tmp[i].abs() <= cut { 1.0 } else { 0.0 };
+        }
+    }
+    // Every refit searches the whole lag grid first: an early fit on a few bearings can
+    // sit in a wrong local minimum, and a refit that only looked near it stayed there
+    // (measured: -1.3 deg in the live demo). The previous fit only starts n and eta.
+    for pass in 0..PASSES {
+        let around = (pass > 0).then_some((lag, NARROW_FRACTION * s.lag_step_s));
+        lag = search(
+            |l| objective(ws, track, g, l, n, s.gps_sigma_m, eta),
+            s.lag_lo_s,
+            s.lag_hi_s,
+            s.lag_step_s,
+            around,
+        );
+        sights(ws, track, g, lag, n);
+        for _ in 0..IRLS_ITERATIONS {
+            variances(ws, g, s.gps_sigma_m, eta, n);
+            m = wls(ws)?.m;
+            eta = m[0].hypot(m[1]);
+            residuals(ws, m);
+            // The predicted sigma may be off by a common factor (the bound is for the
+            // unsmoothed array; model error): never trim more than the residuals' own
+            // spread says, so good bearings are not downweighted wholesale.
+            let scale = robust_scale(ws).max(1.0);
+            residuals(ws, m);
+            for i in 0..ws.xi.len() {
+                let z = ws.tmp[i];
+                ws.rob[i] = if z.is_finite() {
+                    robust_weight(s.robust, z / scale)
+                } else {
+                    0.0
+                };
+            }
+        }
+        n = unit(m);
+    }
+    // Final: the sights with the final n, m once more.
+    sights(ws, track, g, lag, n);
+    variances(ws, g, s.gps_sigma_m, eta, n);
+    let w = wls(ws)?;
+    m = w.m;
+    eta = m[0].hypot(m[1]);
+    residuals(ws, m);
+    let unc = uncertainty::covariance(ws, track, g, lag, n, m, s.lag_lo_s, s.lag_hi_s)?;
+    let (mut used, mut down, mut right, mut left) = (0u64, 0u64, 0u64, 0u64);
+    let (mut sum_r2, mut sum_w) = (0.0, 0.0);
+    let nn = unit(m);
+    for i in 0..ws.xi.len() {
+        if !ws.qx[i].is_finite() {
+            continue;
+        }
+        used += 1;
+        if ws.rob[i] < 0.5 {
+            down += 1;
+        }
+        sum_r2 += ws.rob[i] * ws.resid[i] * ws.resid[i];
+        sum_w += ws.rob[i];
+        // CONVENTIONS eps: right of n when v x - u y > 0.
+        if nn[1] * ws.qx[i] - nn[0] * ws.qy[i] > 0.0 {
+            right += 1;
+        } else {
+            left += 1;
+        }
+    }
+    let side = match (right, left) {
+        (_, 0) => Side::Right,
+        (0, _) => Side::Left,
+        _ => Side::Auto,
+    };
+    Some(FrequencyFit {
+        alpha_deg: crate::orientation::orientation_deg(m[0], m[1]),
+        m,
+        eta,
+        lag_s: lag,
+        unc,
+        rms_xi: if sum_w > 0.0 { (sum_r2 / sum_w).sqrt() } else { 0.0 },
+        used,
+        downweighted: down,
+        side,
+        eta_in_range: (s.eta_min..=s.eta_max).contains(&eta),
+    })
+}
