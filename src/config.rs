@@ -455,10 +455,17 @@ impl Config {
                 return Err(bad(key, format!("{n} is not in [16, 1000000]")));
             }
         }
-        if !o.source_offset_m.iter().all(|x| x.is_finite() && x.abs() <= 1000.0) {
+        if !o
+            .source_offset_m
+            .iter()
+            .all(|x| x.is_finite() && x.abs() <= 1000.0)
+        {
             return Err(bad(
                 "orientation.source_offset_m",
-                format!("{:?} is not a pair of finite offsets within 1000 m", o.source_offset_m),
+                format!(
+                    "{:?} is not a pair of finite offsets within 1000 m",
+                    o.source_offset_m
+                ),
             ));
         }
         if !(o.gps_sigma_m.is_finite() && (0.0..=1000.0).contains(&o.gps_sigma_m)) {

@@ -515,7 +515,9 @@ fn interval(lo: f64, hi: f64) -> Option<[f64; 2]> {
 
 /// "  95% [lo, hi]" for the screen, empty without an interval.
 fn interval_text(lo: f64, hi: f64) -> String {
-    interval(lo, hi).map_or(String::new(), |[lo, hi]| format!("  95% [{lo:+.3}, {hi:+.3}]"))
+    interval(lo, hi).map_or(String::new(), |[lo, hi]| {
+        format!("  95% [{lo:+.3}, {hi:+.3}]")
+    })
 }
 
 #[cfg(test)]

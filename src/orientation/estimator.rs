@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use super::closed_form::orientation_deg;
 use super::fit::FrequencyRecord;
 use super::pairing::{FrequencyPairing, FrequencyPairingStats};
-use super::surface::DeltaSurface;
 use super::sine::SineEstimator;
+use super::surface::DeltaSurface;
 use super::OrientationError;
 use crate::bearing::Bearing;
 use crate::config::{BearingConfig, Config, Method, OrientationConfig, Side};
@@ -560,7 +560,10 @@ impl OrientationEstimator {
         e.v = v;
         e.combination = std::borrow::Cow::Borrowed(COMBINATION);
         e.method = Method::Paper;
-        e.ci95_deg = spread_interval(orientation_deg, per_frequency.iter().map(|f| f.orientation_deg));
+        e.ci95_deg = spread_interval(
+            orientation_deg,
+            per_frequency.iter().map(|f| f.orientation_deg),
+        );
         *out = Some(e);
     }
 
@@ -607,7 +610,9 @@ fn keep(
 }
 
 /// Student's t at 97.5% for 1..=10 degrees of freedom.
-const T975: [f64; 10] = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228];
+const T975: [f64; 10] = [
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+];
 
 /// The paper's interval: mean +- t s / sqrt(n) over the per-frequency orientations (their
 /// differences from `mean` wrapped); None for fewer than two.
@@ -620,7 +625,10 @@ fn spread_interval(mean: f64, angles_deg: impl Iterator<Item = f64> + Clone) -> 
         .map(|a| super::closed_form::wrap_deg(a - mean).powi(2))
         .sum();
     let sd = (ss / (n - 1) as f64).sqrt();
-    let t = T975.get(n - 2).copied().unwrap_or(1.96 + 2.5 / (n - 1) as f64);
+    let t = T975
+        .get(n - 2)
+        .copied()
+        .unwrap_or(1.96 + 2.5 / (n - 1) as f64);
     let half = t * sd / (n as f64).sqrt();
     Some([mean - half, mean + half])
 }

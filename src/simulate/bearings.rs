@@ -76,7 +76,12 @@ impl Default for BearingScenario {
             gps_outlier_probability: 0.0,
             gps_outlier_m: 0.0,
             speed_mps: 7.0,
-            route_m: vec![[-200.0, 900.0], [500.0, 750.0], [950.0, 250.0], [1100.0, -400.0]],
+            route_m: vec![
+                [-200.0, 900.0],
+                [500.0, 750.0],
+                [950.0, 250.0],
+                [1100.0, -400.0],
+            ],
             source_offset_m: [0.0, 0.0],
             snr_db_at_1km: 10.0,
             glitch_probability: 0.0,
@@ -117,7 +122,15 @@ fn source(route: &Route, t: f64, offset: [f64; 2]) -> [f64; 2] {
 /// xi received at the subarray centre at GPS time `t` from the source on `route` as MUSIC
 /// steered at the nominal frequency reports it (Doppler-scaled by c / (c + range rate)),
 /// and the range.
-fn xi_at(route: &Route, offset: [f64; 2], t: f64, n: [f64; 2], centre: f64, c: f64, eta: f64) -> (f64, f64) {
+fn xi_at(
+    route: &Route,
+    offset: [f64; 2],
+    t: f64,
+    n: [f64; 2],
+    centre: f64,
+    c: f64,
+    eta: f64,
+) -> (f64, f64) {
     let (cx, cy) = (centre * n[0], centre * n[1]);
     let mut te = t;
     for _ in 0..6 {
@@ -129,7 +142,10 @@ fn xi_at(route: &Route, offset: [f64; 2], t: f64, n: [f64; 2], centre: f64, c: f
     let (qx, qy) = ((s[0] - cx) / r, (s[1] - cy) / r);
     // The course velocity over the turn window, as for the lever arm.
     let (a, b) = (route.position(te - TURN_S), route.position(te + TURN_S));
-    let v = [(b[0] - a[0]) / (2.0 * TURN_S), (b[1] - a[1]) / (2.0 * TURN_S)];
+    let v = [
+        (b[0] - a[0]) / (2.0 * TURN_S),
+        (b[1] - a[1]) / (2.0 * TURN_S),
+    ];
     let doppler = c / (c + v[0] * qx + v[1] * qy);
     (eta * doppler * (n[0] * qx + n[1] * qy), r)
 }
@@ -208,6 +224,7 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                 peak_over_floor_db: 20.0,
                 eigen_ratio_db: ratio_db,
                 snapshots,
+                other_peaks: Default::default(),
             });
         }
     }

@@ -178,7 +178,11 @@ mod tests {
         assert_eq!(c.included, 0b1011);
         assert!((c.alpha_deg + 35.22).abs() < 0.03, "{c:?}");
         // Within their sigmas: all kept.
-        let c = combine(&entries(&[(-35.2, 0.05), (-35.25, 0.05), (-35.15, 0.05)], 0.0)).unwrap();
+        let c = combine(&entries(
+            &[(-35.2, 0.05), (-35.25, 0.05), (-35.15, 0.05)],
+            0.0,
+        ))
+        .unwrap();
         assert_eq!(c.included, 0b111);
         assert!(combine(&entries(&[(1.0, f64::NAN)], 0.0)).is_none());
     }
@@ -193,7 +197,10 @@ mod tests {
         let c = combine(&entries(&e, 0.0)).unwrap();
         assert!((c.sigma_deg - 0.1 / 3f64.sqrt()).abs() < 1e-9);
         let c = combine(&entries(&e, 0.5)).unwrap();
-        assert!((c.sigma_deg - 0.1 * (0.5f64 + 0.5 / 3.0).sqrt()).abs() < 1e-9, "{c:?}");
+        assert!(
+            (c.sigma_deg - 0.1 * (0.5f64 + 0.5 / 3.0).sqrt()).abs() < 1e-9,
+            "{c:?}"
+        );
     }
 
     fn entries(e: &[(f64, f64)], share: f64) -> Vec<Entry> {

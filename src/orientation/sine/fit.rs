@@ -427,7 +427,11 @@ pub fn fit_frequency(
         eta,
         lag_s: lag,
         unc,
-        rms_xi: if sum_w > 0.0 { (sum_r2 / sum_w).sqrt() } else { 0.0 },
+        rms_xi: if sum_w > 0.0 {
+            (sum_r2 / sum_w).sqrt()
+        } else {
+            0.0
+        },
         used,
         downweighted: down,
         side,

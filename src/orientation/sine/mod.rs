@@ -80,7 +80,8 @@ impl SineEstimator {
         let o = &config.orientation;
         let b = &config.bearing;
         let a = &config.array;
-        let invalid = |key: &'static str, message: String| OrientationError::Invalid { key, message };
+        let invalid =
+            |key: &'static str, message: String| OrientationError::Invalid { key, message };
         if o.bearings_kept < 16 || o.fixes_kept < 16 {
             return Err(invalid(
                 "orientation.bearings_kept",
@@ -130,7 +131,14 @@ impl SineEstimator {
                 .map(|_| {
                     // Written once so the pages are resident from the start.
                     let mut d = VecDeque::with_capacity(o.bearings_kept);
-                    d.resize(o.bearings_kept, Stored { t_ns: 0, xi: 0.0, var: 0.0 });
+                    d.resize(
+                        o.bearings_kept,
+                        Stored {
+                            t_ns: 0,
+                            xi: 0.0,
+                            var: 0.0,
+                        },
+                    );
                     d.clear();
                     d
                 })
@@ -171,9 +179,11 @@ impl SineEstimator {
             self.stats.bearings_out_of_order += 1;
             return;
         }
-        let var = self
-            .crb
-            .variance(bearing.frequency_hz, bearing.eigen_ratio_db, bearing.snapshots);
+        let var = self.crb.variance(
+            bearing.frequency_hz,
+            bearing.eigen_ratio_db,
+            bearing.snapshots,
+        );
         if list.len() == self.bearings_kept {
             list.pop_front();
             self.stats.bearings_dropped_oldest += 1;
@@ -355,4 +365,3 @@ impl SineEstimator {
         *out = Some(e);
     }
 }
-

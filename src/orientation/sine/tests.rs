@@ -152,6 +152,7 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
             peak_over_floor_db: 20.0,
             eigen_ratio_db: 20.0,
             snapshots: 16,
+            other_peaks: Default::default(),
         });
     }
     let est = e.estimate().unwrap();
@@ -167,7 +168,11 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
         for ia in -k..=k {
             for ih in -k..=k {
                 for il in -k..=k {
-                    let (a, h, l) = (a0 + ia as f64 * da, h0 + ih as f64 * dh, l0 + il as f64 * dl);
+                    let (a, h, l) = (
+                        a0 + ia as f64 * da,
+                        h0 + ih as f64 * dh,
+                        l0 + il as f64 * dl,
+                    );
                     if !(0.0..=12.0).contains(&l) {
                         continue;
                     }
@@ -180,7 +185,11 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
         }
         b
     };
-    for (da, dh, dl) in [(0.1, 0.005, 0.2), (0.01, 0.0005, 0.02), (0.001, 0.00005, 0.002)] {
+    for (da, dh, dl) in [
+        (0.1, 0.005, 0.2),
+        (0.01, 0.0005, 0.02),
+        (0.001, 0.00005, 0.002),
+    ] {
         let (a0, h0, l0) = if best.0.is_finite() {
             (best.1, best.2, best.3)
         } else {
@@ -192,7 +201,10 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     // The fit is at least as good as the grid's best (to the fit's own objective's
     // difference with the centre), and next to it.
     let at_fit = cost(f.orientation_deg, f.eta, f.lag_s);
-    assert!(at_fit <= brute * (1.0 + 1e-3), "fit {at_fit} vs grid {brute}");
+    assert!(
+        at_fit <= brute * (1.0 + 1e-3),
+        "fit {at_fit} vs grid {brute}"
+    );
     assert!(
         (wrap_deg(f.orientation_deg - a)).abs() < tolerance_deg,
         "{} vs {a}",
@@ -233,7 +245,10 @@ fn scenarios() -> Vec<(&'static str, BearingScenario, Side)> {
                 route_m: {
                     let (ax, ay) = (900.0 * u, 900.0 * v);
                     let (px, py) = (v, -u);
-                    vec![[ax - 1400.0 * px, ay - 1400.0 * py], [ax + 1400.0 * px, ay + 1400.0 * py]]
+                    vec![
+                        [ax - 1400.0 * px, ay - 1400.0 * py],
+                        [ax + 1400.0 * px, ay + 1400.0 * py],
+                    ]
                 },
                 ..base.clone()
             },
@@ -367,7 +382,10 @@ fn glitches_and_gps_jumps_are_counted() {
     let est2 = estimate_run(&sine_config(s), &run).unwrap().unwrap();
     let down: u64 = est2.per_frequency.iter().map(|f| f.excluded).sum();
     assert!(down >= 15, "{down} bearings downweighted");
-    assert!(est.per_frequency.iter().all(|f| f.in_combination && f.eta_in_range));
+    assert!(est
+        .per_frequency
+        .iter()
+        .all(|f| f.in_combination && f.eta_in_range));
 }
 
 /// The share of 100 seeded runs of the default pass (orientations spread over +-20 deg)
@@ -427,7 +445,9 @@ fn comparison_table() {
         let e = estimate_run(&sine_config(&s), &run).unwrap().unwrap();
         let [lo, hi] = e.ci95_deg.unwrap();
         let p = estimate_run(&paper_config(side), &run).unwrap();
-        let perr = p.map_or("none".to_string(), |p| format!("{:+.3} deg", error_deg(&p, s.orientation_deg)));
+        let perr = p.map_or("none".to_string(), |p| {
+            format!("{:+.3} deg", error_deg(&p, s.orientation_deg))
+        });
         println!(
             "| {name} | {:+.3} deg | [{:+.3}, {:+.3}] | {perr} |",
             error_deg(&e, s.orientation_deg),

@@ -78,7 +78,14 @@ impl Track {
     ) -> Track {
         // Written once: resident from the start, as the other buffers.
         let mut fixes = VecDeque::with_capacity(capacity.max(2));
-        fixes.resize(capacity.max(2), Fix { t: 0.0, x: 0.0, y: 0.0 });
+        fixes.resize(
+            capacity.max(2),
+            Fix {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+            },
+        );
         fixes.clear();
         Track {
             fixes,
@@ -247,13 +254,19 @@ mod tests {
         assert!((p.interp - (0.25f64.powi(2) + 0.75f64.powi(2))).abs() < 1e-12);
         // Extended before the first fix along the course, not after the last.
         let p = t.source_at(-2.0, &mut c).unwrap();
-        assert!((p.x + 10.0).abs() < 1e-9 && (p.y - 100.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p.x + 10.0).abs() < 1e-9 && (p.y - 100.0).abs() < 1e-9,
+            "{p:?}"
+        );
         assert!(t.source_at(-EXTEND_S - 0.1, &mut c).is_none());
         assert!(t.source_at(19.5, &mut c).is_none());
         // Heading East: forward is +x, starboard is South (-y).
         let t = straight([40.0, 10.0]);
         let p = t.source_at(3.25, &mut c).unwrap();
-        assert!((p.x - 56.25).abs() < 1e-9 && (p.y - 90.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p.x - 56.25).abs() < 1e-9 && (p.y - 90.0).abs() < 1e-9,
+            "{p:?}"
+        );
         // Stopped: no offset.
         let mut s = Track::new(100, 30.0, 5.0, 1.0, [40.0, 10.0]);
         for i in 0..5 {

@@ -56,7 +56,10 @@ pub fn covariance(
     lag_lo: f64,
     lag_hi: f64,
 ) -> Option<Uncertainty> {
-    let (a, b) = ((lag - LAG_STEP_S).max(lag_lo), (lag + LAG_STEP_S).min(lag_hi));
+    let (a, b) = (
+        (lag - LAG_STEP_S).max(lag_lo),
+        (lag + LAG_STEP_S).min(lag_hi),
+    );
     // The derivative of m . q in the lag, into ws.tmp (ws.r keeps the solution's ranges:
     // the derivative's sights start from them and do not overwrite the solution's q).
     let mut cursor_a = 0;
@@ -85,7 +88,11 @@ pub fn covariance(
             continue;
         }
         let w = ws.rob[i] / ws.var[i];
-        let d = if ws.tmp[i].is_finite() { ws.tmp[i] } else { 0.0 };
+        let d = if ws.tmp[i].is_finite() {
+            ws.tmp[i]
+        } else {
+            0.0
+        };
         let j = [ws.qx[i], ws.qy[i], d];
         let w_gps = w * w * (ws.var[i] - ws.var_crb[i]).max(0.0);
         for r in 0..3 {

@@ -44,7 +44,8 @@ impl CrbModel {
         let snr = (ratio - 1.0) / ms;
         let n_eff = f64::from(snapshots.max(1)) * self.memory_gain;
         let kappa = self.kappa_per_hz * frequency_hz;
-        let var = 6.0 * (1.0 + ms * snr) / (n_eff * ms * ms * snr * snr * (ms * ms - 1.0) * kappa * kappa);
+        let var = 6.0 * (1.0 + ms * snr)
+            / (n_eff * ms * ms * snr * snr * (ms * ms - 1.0) * kappa * kappa);
         if var.is_finite() && var > 0.0 {
             var.min(MAX_VARIANCE)
         } else if eigen_ratio_db.is_nan() {
