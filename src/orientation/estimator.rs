@@ -89,6 +89,25 @@ pub struct Estimate {
     pub ci95_deg: Option<[f64; 2]>,
 }
 
+impl Estimate {
+    /// A blank estimate with room for `frequencies`, for the `*_into` refreshers to fill.
+    pub fn empty(method: Method, combination: &'static str, frequencies: usize) -> Estimate {
+        Estimate {
+            orientation_deg: 0.0,
+            u: 0.0,
+            v: 1.0,
+            lag_s: 0.0,
+            eta: 0.0,
+            delta_deg: 0.0,
+            pairs: 0,
+            combination: std::borrow::Cow::Borrowed(combination),
+            per_frequency: Vec::with_capacity(frequencies),
+            method,
+            ci95_deg: None,
+        }
+    }
+}
+
 /// Counts of everything received, skipped or lost.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairingStats {
@@ -525,19 +544,9 @@ impl OrientationEstimator {
 
     /// The paper's estimate (whatever the method), into `out`.
     pub fn paper_estimate_into(&self, out: &mut Option<Estimate>) {
-        let mut e = out.take().unwrap_or_else(|| Estimate {
-            orientation_deg: 0.0,
-            u: 0.0,
-            v: 1.0,
-            lag_s: 0.0,
-            eta: 0.0,
-            delta_deg: 0.0,
-            pairs: 0,
-            combination: std::borrow::Cow::Borrowed(COMBINATION),
-            per_frequency: Vec::with_capacity(self.records.len()),
-            method: Method::Paper,
-            ci95_deg: None,
-        });
+        let mut e = out
+            .take()
+            .unwrap_or_else(|| Estimate::empty(Method::Paper, COMBINATION, self.records.len()));
         e.per_frequency.clear();
         e.per_frequency
             .extend((0..self.records.len()).filter_map(|i| self.frequency_estimate(i)));

@@ -321,19 +321,9 @@ impl SineEstimator {
             *out = None;
             return;
         };
-        let mut e = out.take().unwrap_or_else(|| Estimate {
-            orientation_deg: 0.0,
-            u: 0.0,
-            v: 1.0,
-            lag_s: 0.0,
-            eta: 0.0,
-            delta_deg: 0.0,
-            pairs: 0,
-            combination: std::borrow::Cow::Borrowed(SINE_COMBINATION),
-            per_frequency: Vec::with_capacity(self.fits.len()),
-            method: Method::Sine,
-            ci95_deg: None,
-        });
+        let mut e = out
+            .take()
+            .unwrap_or_else(|| Estimate::empty(Method::Sine, SINE_COMBINATION, self.fits.len()));
         e.per_frequency.clear();
         let (mut lag, mut eta, mut delta, mut kept) = (0.0, 0.0, 0.0, 0.0);
         let mut pairs = 0;
