@@ -137,18 +137,19 @@ impl BenchReport {
     }
 }
 
-/// The chain's stages as report lines, after the caller's own (frame supply, say).
+/// The chain's stages as report lines, between the caller's own first (frame supply,
+/// say) and last (the estimator, or whatever else the driver timed) stages.
 pub fn stage_lines(
     supply: (&'static str, u64),
     chain: &StageTimes,
-    estimator_ns: u64,
+    rest: (&'static str, u64),
 ) -> Vec<(&'static str, u64)> {
     vec![
         supply,
         ("spectrum", chain.spectrum_ns),
         ("covariance", chain.covariance_ns),
         ("music", chain.music_ns),
-        ("estimator", estimator_ns),
+        rest,
     ]
 }
 
@@ -322,7 +323,7 @@ pub fn run_generated(
         &stage_lines(
             ("frame supply", supply_ns),
             processor.stage_times(),
-            estimator_ns,
+            ("estimator", estimator_ns),
         ),
         None,
     ))
@@ -347,7 +348,7 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
         &stage_lines(
             ("WAV read (own thread)", t.read_ns),
             &t.stages,
-            t.estimator_ns,
+            ("estimator", t.estimator_ns),
         ),
         Some(report.estimate.clone()),
     )
@@ -374,13 +375,11 @@ pub fn from_recording(
             report.bearings,
             report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
         ],
-        &[
+        &stage_lines(
             ("WAV read", t.read_ns),
-            ("spectrum", t.stages.spectrum_ns),
-            ("covariance", t.stages.covariance_ns),
-            ("music", t.stages.music_ns),
+            &t.stages,
             ("checks+estimator", t.estimator_ns),
-        ],
+        ),
         Some(report.estimate.clone()),
     )
 }

@@ -85,9 +85,7 @@ pub fn run_with(
     options: &DaemonOptions,
     shared: Arc<Shared>,
 ) -> Result<DaemonReport, DaemonError> {
-    // iceoryx2 logs on its own to stderr (which would break `--log-format json`); only
-    // its errors, unless IOX2_LOG_LEVEL asks for more.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    crate::live::publish::quiet_iceoryx2_logs();
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;

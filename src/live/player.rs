@@ -121,9 +121,7 @@ pub fn play_with_progress(
         }
     };
 
-    // iceoryx2's own notices (e.g. "no config file loaded") are not the user's business;
-    // RUST_LOG / IOX2_LOG_LEVEL can raise them.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    crate::live::publish::quiet_iceoryx2_logs();
     let node = NodeBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| ipc("", "create a node")(&e))?;

@@ -35,6 +35,13 @@ pub enum IpcError {
     Node(String),
 }
 
+/// iceoryx2 logs on its own to stderr (which would break `--log-format json`, and its
+/// notices such as "no config file loaded" are not the user's business): only its errors,
+/// unless IOX2_LOG_LEVEL asks for more. Called by every command that opens a node.
+pub(crate) fn quiet_iceoryx2_logs() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+}
+
 pub(crate) fn service_name(name: &str) -> Result<ServiceName, IpcError> {
     ServiceName::new(name).map_err(|e| IpcError::Name {
         name: name.to_string(),

@@ -81,7 +81,7 @@ impl Inputs for Queue<'_> {
 
 /// Records into `dir` until SIGINT or SIGTERM; see the module documentation.
 pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingError> {
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    crate::live::publish::quiet_iceoryx2_logs();
     // A directory holding a recording is refused before anything starts; the files are
     // made once the services are open, so a failure there leaves nothing behind.
     RecordingWriter::check_dir(dir)?;
