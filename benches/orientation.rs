@@ -38,6 +38,7 @@ fn pair_update(c: &mut Criterion) {
                         peak_over_floor_db: 30.0,
                         eigen_ratio_db: 30.0,
                         snapshots: 16,
+                        signal_power: 1.0,
                         other_peaks: Default::default(),
                     }) + estimator.add_fix(LocalFix {
                         timestamp_ns: t,

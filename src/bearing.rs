@@ -15,6 +15,10 @@ pub struct Bearing {
     pub eigen_ratio_db: f64,
     /// Snapshots in the update window.
     pub snapshots: u32,
+    /// The tonal's power per sensor in this update's own snapshots (before the memory):
+    /// trace(Rhat) / M less the noise power, >= 0. The remembered covariance weighs each
+    /// update's direction by it, which the sine method's model of the memory needs.
+    pub signal_power: f64,
     /// Weaker MUSIC peaks of the same update (another ship), strongest first; there are
     /// none with `bearing.sources = 1`, where MUSIC shows one lobe.
     pub other_peaks: OtherPeaks,
@@ -472,6 +476,7 @@ impl BearingProcessor {
                 continue;
             }
             let estimate = scanner.estimate(stage.smoothed());
+            let update_power = stage.update_power();
             self.times.music_ns += ns_between(updated_at, Instant::now());
             match estimate {
                 Ok(e) => {
@@ -483,6 +488,7 @@ impl BearingProcessor {
                         peak_over_floor_db: e.peak_over_floor_db,
                         eigen_ratio_db: e.eigen_ratio_db,
                         snapshots: self.snapshots as u32,
+                        signal_power: (update_power - e.noise_power).max(0.0),
                         other_peaks: OtherPeaks::from_slice(&e.other_peaks[..e.other_peaks_len]),
                     });
                 }

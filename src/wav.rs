@@ -550,7 +550,9 @@ mod tests {
         fixed
             .get(i)
             .copied()
-            .unwrap_or((i as f32 * 0.37).sin() * 0.9)
+            // Integer arithmetic, not sin(): an optimised build folds a constant sin() at
+            // compile time to a value one ulp off the run-time one.
+            .unwrap_or(((i * 7919) % 2001) as f32 / 1111.0 - 0.9)
     }
 
     /// The value read_frame must yield, computed in f64 and rounded once.

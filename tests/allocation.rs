@@ -127,6 +127,7 @@ fn feed_update(estimator: &mut OrientationEstimator, i: i64, frequencies: &[f64]
             peak_over_floor_db: 30.0,
             eigen_ratio_db: 30.0,
             snapshots: 16,
+            signal_power: 1.0,
             other_peaks: Default::default(),
         });
     }

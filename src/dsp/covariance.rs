@@ -125,6 +125,8 @@ pub struct CovarianceStage {
     has_remembered: bool,
     smoothed: DMatrix<C64>,
     remembering_factor: f64,
+    /// trace(Rhat) / M of the last finished update alone (before the memory).
+    update_power: f64,
     subarrays: usize,
     forward_backward: bool,
 }
@@ -153,6 +155,7 @@ impl CovarianceStage {
             has_remembered: false,
             smoothed: DMatrix::zeros(k, k),
             remembering_factor,
+            update_power: 0.0,
             subarrays,
             forward_backward,
         })
@@ -198,6 +201,8 @@ impl CovarianceStage {
             return false;
         }
         let inv_s = 1.0 / self.snapshots as f64;
+        let n = self.sum.nrows();
+        self.update_power = (0..n).map(|i| self.sum[(i, i)].re).sum::<f64>() * inv_s / n as f64;
         if self.has_remembered {
             let lambda = self.remembering_factor;
             let new_weight = (1.0 - lambda) * inv_s;
@@ -219,6 +224,13 @@ impl CovarianceStage {
             &mut self.smoothed,
         );
         true
+    }
+
+    /// The mean power per sensor of the last finished update's own snapshots,
+    /// trace(Rhat) / M: the memory weighs each update's direction by it, so the bearing
+    /// stage hands it on for the estimators' model of the memory.
+    pub fn update_power(&self) -> f64 {
+        self.update_power
     }
 
     /// R_t after the last [`finish_update`](Self::finish_update).

@@ -41,6 +41,8 @@ pub struct MusicEstimate {
     pub peak_over_floor_db: f64,
     /// 10 log10(largest eigenvalue / mean of the noise eigenvalues).
     pub eigen_ratio_db: f64,
+    /// The mean of the noise eigenvalues: the noise power per sensor (>= 0).
+    pub noise_power: f64,
     /// Weaker peaks (another source: a second ship), strongest first; the first
     /// `other_peaks_len` are set.
     pub other_peaks: [Peak; MAX_OTHER_PEAKS],
@@ -263,6 +265,7 @@ impl MusicScanner {
             xi,
             peak_over_floor_db: 10.0 * (peak / median).log10(),
             eigen_ratio_db,
+            noise_power: noise_mean.max(0.0),
             other_peaks: [Peak::default(); MAX_OTHER_PEAKS],
             other_peaks_len: 0,
         };

@@ -680,6 +680,7 @@ mod add_pair_tests {
                     peak_over_floor_db: 30.0,
                     eigen_ratio_db: 30.0,
                     snapshots: 16,
+                    signal_power: 1.0,
                     other_peaks: Default::default(),
                 });
             }

@@ -59,6 +59,7 @@ fn centre_run(alpha_deg: f64) -> (Vec<LocalFix>, Vec<Bearing>) {
             peak_over_floor_db: 30.0,
             eigen_ratio_db: 30.0,
             snapshots: 16,
+            signal_power: 1.0,
             other_peaks: Default::default(),
         });
     }

@@ -348,6 +348,7 @@ impl Run {
                     peak_over_floor_db: 20.0,
                     eigen_ratio_db: 20.0,
                     snapshots: 16,
+                    signal_power: 1.0,
                     other_peaks: Default::default(),
                 }),
             ));
@@ -749,6 +750,7 @@ fn pairing_case() -> (Vec<LocalFix>, Vec<Bearing>) {
         peak_over_floor_db: 20.0,
         eigen_ratio_db: 20.0,
         snapshots: 16,
+        signal_power: 1.0,
         other_peaks: Default::default(),
     })
     .collect();

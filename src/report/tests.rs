@@ -306,6 +306,7 @@ fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData 
                 peak_over_floor_db: 30.0,
                 eigen_ratio_db: 30.0,
                 snapshots: 16,
+                signal_power: 1.0,
                 other_peaks: Default::default(),
             });
         }

@@ -15,15 +15,18 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
 use super::route::Route;
-use crate::bearing::Bearing;
+use crate::bearing::{Bearing, OtherPeaks};
 use crate::config::Config;
-use crate::orientation::sine::CrbModel;
+use crate::dsp::music::Peak;
+use crate::orientation::sine::memory::MAX_POINTS;
+use crate::orientation::sine::{CrbModel, MemoryModel};
 use crate::track::LocalFix;
+use std::collections::VecDeque;
 
 /// GPS time 0 of a run, UTC ns.
 pub const T0_NS: i64 = 1_780_000_000_000_000_000;
-/// Points per update window averaged for the bearing's "instantaneous" direction.
-const WINDOW_POINTS: usize = 8;
+/// Points per update window (midpoints of equal parts) standing for its snapshots.
+const WINDOW_POINTS: usize = 4;
 
 /// A second ship some bearings lock onto instead.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,8 +123,10 @@ fn source(route: &Route, t: f64, offset: [f64; 2]) -> [f64; 2] {
 }
 
 /// xi received at the subarray centre at GPS time `t` from the source on `route` as MUSIC
-/// steered at the nominal frequency reports it (Doppler-scaled by c / (c + range rate)),
-/// and the range.
+/// steered at the nominal frequency reports it, and the slant range. The source is held
+/// at rho0 tan(psi) above the array's plane (rho0 its horizontal range from sensor 0), so
+/// that the wave reaches sensor 0 at elevation psi = acos(eta) wherever the ship is, as in
+/// the time-domain simulator; the Doppler factor c / (c + slant range rate) scales xi.
 fn xi_at(
     route: &Route,
     offset: [f64; 2],
@@ -132,22 +137,26 @@ fn xi_at(
     eta: f64,
 ) -> (f64, f64) {
     let (cx, cy) = (centre * n[0], centre * n[1]);
+    let tan2 = 1.0 / (eta * eta) - 1.0;
+    let slant = |s: [f64; 2]| {
+        ((s[0] - cx).powi(2) + (s[1] - cy).powi(2) + tan2 * (s[0] * s[0] + s[1] * s[1])).sqrt()
+    };
     let mut te = t;
     for _ in 0..6 {
-        let s = source(route, te, offset);
-        te = t - (s[0] - cx).hypot(s[1] - cy) / c;
+        te = t - slant(source(route, te, offset)) / c;
     }
     let s = source(route, te, offset);
-    let r = (s[0] - cx).hypot(s[1] - cy);
-    let (qx, qy) = ((s[0] - cx) / r, (s[1] - cy) / r);
+    let r = slant(s);
+    let (dx, dy) = (s[0] - cx, s[1] - cy);
     // The course velocity over the turn window, as for the lever arm.
     let (a, b) = (route.position(te - TURN_S), route.position(te + TURN_S));
     let v = [
         (b[0] - a[0]) / (2.0 * TURN_S),
         (b[1] - a[1]) / (2.0 * TURN_S),
     ];
-    let doppler = c / (c + v[0] * qx + v[1] * qy);
-    (eta * doppler * (n[0] * qx + n[1] * qy), r)
+    let rate = (dx * v[0] + dy * v[1] + tan2 * (s[0] * v[0] + s[1] * v[1])) / r;
+    let doppler = c / (c + rate);
+    (doppler * (n[0] * dx + n[1] * dy) / r, r)
 }
 
 /// Simulates `s` for the array, bearing chain and frequencies of `config`.
@@ -176,27 +185,51 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
     let u_s = b.update_s;
     let updates = (s.duration_s / u_s).floor() as usize;
     let k = b.frequencies_hz.len();
-    let mut remembered = vec![0.0f64; k];
+    // The remembered covariance's updates, newest first: their points' xi and the tonal
+    // power (1 / r^2), the same for every frequency; MUSIC's peak of it per frequency.
+    let depth = MemoryModel::depth(lambda).min(MAX_POINTS / WINDOW_POINTS);
+    let mut memory: VecDeque<([f64; WINDOW_POINTS], f64)> = VecDeque::with_capacity(depth);
+    let mut models: Vec<MemoryModel> = b
+        .frequencies_hz
+        .iter()
+        .map(|&f| MemoryModel::new(f, a.spacing_m, c, smoothed as usize))
+        .collect();
+    let (mut x, mut w) = (
+        Vec::with_capacity(MAX_POINTS),
+        Vec::with_capacity(MAX_POINTS),
+    );
     let mut noise = vec![0.0f64; k];
     let mut bearings = Vec::with_capacity(updates * k);
     for j in 0..updates {
         // Window j covers acquisition time [j U, (j + 1) U], GPS time minus the offset.
         let start = j as f64 * u_s - s.clock_offset_s;
-        let mut window = 0.0;
+        let mut points = [0.0; WINDOW_POINTS];
         let mut r_mid = 0.0;
-        for p in 0..WINDOW_POINTS {
+        for (p, xp) in points.iter_mut().enumerate() {
             let t = start + (p as f64 + 0.5) * u_s / WINDOW_POINTS as f64;
             let (xi, r) = xi_at(&route, s.source_offset_m, t, n, centre, c, s.eta);
-            window += xi / WINDOW_POINTS as f64;
+            *xp = xi;
             r_mid += r / WINDOW_POINTS as f64;
+        }
+        let power = 10f64.powf(s.snr_db_at_1km / 10.0) * (1000.0 / r_mid).powi(2);
+        if memory.len() == depth {
+            memory.pop_back();
+        }
+        memory.push_front((points, power));
+        x.clear();
+        w.clear();
+        for (age, (pts, p)) in memory.iter().enumerate() {
+            // The oldest update of a memory that started with it weighs lambda^age.
+            let first = age + 1 == memory.len() && memory.len() == j + 1;
+            let m = if first { 1.0 } else { 1.0 - lambda } * lambda.powi(age as i32);
+            for &xp in pts {
+                x.push(xp);
+                w.push(m * p / WINDOW_POINTS as f64);
+            }
         }
         let stamp = T0_NS + (((j as f64 + 0.5) * u_s) * 1e9).round() as i64;
         for (fi, &f) in b.frequencies_hz.iter().enumerate() {
-            remembered[fi] = if j == 0 {
-                window
-            } else {
-                lambda * remembered[fi] + (1.0 - lambda) * window
-            };
+            let remembered = models[fi].peak(&x, &w);
             let snr = 10f64.powf(s.snr_db_at_1km / 10.0) * (1000.0 / r_mid).powi(2);
             let ratio_db = 10.0 * (1.0 + smoothed * snr).log10();
             let sigma = crb.variance(f, ratio_db, snapshots).sqrt();
@@ -207,9 +240,19 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
             } else {
                 lambda * noise[fi] + (1.0 - lambda * lambda).sqrt() * sigma * e
             };
-            let mut xi = remembered[fi] + noise[fi];
+            let mut xi = remembered + noise[fi];
+            let mut other_peaks = OtherPeaks::default();
             if let Some((route_i, p)) = &interferer {
                 if rng.random::<f64>() < *p {
+                    // The other ship is louder for this update: MUSIC's strongest peak is
+                    // its, and with `bearing.sources` >= 2 the ship calibrated on is the
+                    // weaker peak (with one source it is not reported at all).
+                    if b.sources >= 2 {
+                        other_peaks = OtherPeaks::from_slice(&[Peak {
+                            xi: xi.clamp(-1.0, 1.0),
+                            peak_over_floor_db: 15.0,
+                        }]);
+                    }
                     let t = start + 0.5 * u_s;
                     xi = xi_at(route_i, [0.0, 0.0], t, n, centre, c, s.eta).0 + sigma * e;
                 }
@@ -224,7 +267,8 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                 peak_over_floor_db: 20.0,
                 eigen_ratio_db: ratio_db,
                 snapshots,
-                other_peaks: Default::default(),
+                signal_power: power,
+                other_peaks,
             });
         }
     }

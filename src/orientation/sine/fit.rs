@@ -3,6 +3,7 @@
 //! the subarray centre follows n over a few passes and the weights are robustly revised.
 
 use super::lag::{search, Geometry, TRAVEL_MARGIN_S};
+use super::memory::{self, MemoryModel};
 use super::track::Track;
 use super::uncertainty::{self, Uncertainty};
 use super::weights::gps_variance;
@@ -32,6 +33,8 @@ pub struct Stored {
     pub xi: f64,
     /// Var(xi) from the Cramer-Rao bound of its SNR.
     pub var: f64,
+    /// The update's own tonal power (`Bearing::signal_power`; NaN when unknown).
+    pub power: f64,
 }
 
 /// The fit's configuration.
@@ -45,13 +48,23 @@ pub struct Settings {
     pub eta_max: f64,
     pub gps_sigma_m: f64,
     pub robust: RobustLoss,
+    pub update_s: f64,
 }
 
 /// Scratch of one frequency's fit, sized once for `orientation.bearings_kept`.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     pub t: Vec<f64>,
+    /// The measured xi less the memory's shift of the peak (`memory`).
     pub xi: Vec<f64>,
+    /// The measured xi.
+    pub raw: Vec<f64>,
+    pub power: Vec<f64>,
+    /// MUSIC's peak minus the weighted mean of the remembered directions, per bearing.
+    pub shift: Vec<f64>,
+    /// m . q at the two points of each bearing's window (`memory::point_offsets`).
+    pub window_a: Vec<f64>,
+    pub window_b: Vec<f64>,
     pub var_crb: Vec<f64>,
     pub qx: Vec<f64>,
     pub qy: Vec<f64>,
@@ -77,6 +90,11 @@ impl Workspace {
         Workspace {
             t: v(),
             xi: v(),
+            raw: v(),
+            power: v(),
+            shift: v(),
+            window_a: v(),
+            window_b: v(),
             var_crb: v(),
             qx: v(),
             qy: v(),
@@ -94,6 +112,11 @@ impl Workspace {
         for v in [
             &mut self.t,
             &mut self.xi,
+            &mut self.raw,
+            &mut self.power,
+            &mut self.shift,
+            &mut self.window_a,
+            &mut self.window_b,
             &mut self.var_crb,
             &mut self.qx,
             &mut self.qy,
@@ -110,6 +133,8 @@ impl Workspace {
         for (i, b) in bearings.iter().enumerate() {
             self.t[i] = (b.t_ns - epoch_ns) as f64 * 1e-9;
             self.xi[i] = b.xi;
+            self.raw[i] = b.xi;
+            self.power[i] = b.power;
             self.var_crb[i] = b.var;
             self.var[i] = b.var;
             self.rob[i] = 1.0;
@@ -171,10 +196,10 @@ pub fn wls(ws: &Workspace) -> Option<Wls> {
 /// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`, as the
 /// chain's memory averages them (`Geometry::remember`); a bearing the track does not
 /// cover gets NaN.
-pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2]) {
+pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2], eta: f64) {
     let mut cursor = 0;
     for i in 0..ws.t.len() {
-        match g.sight(track, &mut cursor, ws.t[i], lag, n, ws.r[i]) {
+        match g.sight(track, &mut cursor, ws.t[i], lag, n, eta, ws.r[i]) {
             Some(s) => {
                 ws.qx[i] = s.qx;
                 ws.qy[i] = s.qy;
@@ -187,7 +212,68 @@ pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64
             }
         }
     }
-    g.remember(&ws.t, &mut ws.qx, &mut ws.qy);
+    g.remember(&ws.t, &ws.power, &mut ws.qx, &mut ws.qy);
+}
+
+/// The memory's shift of every bearing's peak at the solution (lag, n, eta, m), into
+/// `ws.shift`, and `ws.xi` = measured - shift: the linear part of the memory is in the
+/// remembered sights, `memory::MemoryModel` gives the rest from the updates' predicted
+/// directions at two points of each window, weighted by lambda^age and their powers: the
+/// peak less the weighted mean of the same points (so that the GPS noise the points share
+/// cancels; the mean of a window's two points and its centre differ by that noise, not by
+/// the memory). A bearing whose memory the track does not cover keeps its measured xi.
+#[allow(clippy::too_many_arguments)]
+pub fn memory_shifts(
+    ws: &mut Workspace,
+    track: &Track,
+    g: &Geometry,
+    model: &mut MemoryModel,
+    update_s: f64,
+    lag: f64,
+    n: [f64; 2],
+    eta: f64,
+    m: [f64; 2],
+) {
+    let offsets = memory::point_offsets(update_s);
+    let l = g.remembering_factor;
+    let depth = MemoryModel::depth(l);
+    let (mut c1, mut c2) = (0, 0);
+    let predict = |s: Option<super::lag::Sight>| s.map_or(f64::NAN, |s| m[0] * s.qx + m[1] * s.qy);
+    for i in 0..ws.t.len() {
+        let t = ws.t[i];
+        ws.window_a[i] = predict(g.sight(track, &mut c1, t + offsets[0], lag, n, eta, ws.r[i]));
+        ws.window_b[i] = predict(g.sight(track, &mut c2, t + offsets[1], lag, n, eta, ws.r[i]));
+    }
+    let mut x = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
+    let mut w = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
+    for i in 0..ws.t.len() {
+        let (mut points, mut linear, mut total, mut valid) = (0, 0.0, 0.0, true);
+        for age in 0..depth {
+            let Some(k) = i.checked_sub(age) else { break };
+            let restart = k == 0 || ws.t[k] - ws.t[k - 1] > g.gap_s;
+            let memory = if restart { 1.0 } else { 1.0 - l } * l.powi(age as i32);
+            let wk = memory * super::lag::update_power(&ws.power, k);
+            let (xa, xb) = (ws.window_a[k], ws.window_b[k]);
+            valid &= xa.is_finite() && xb.is_finite();
+            linear += wk * 0.5 * (xa + xb);
+            total += wk;
+            x[points] = xa;
+            x[points + 1] = xb;
+            w[points] = 0.5 * wk;
+            w[points + 1] = 0.5 * wk;
+            points += 2;
+            if restart {
+                break;
+            }
+        }
+        let shift = if valid && total > 0.0 {
+            model.peak(&x[..points], &w[..points]) - linear / total
+        } else {
+            0.0
+        };
+        ws.shift[i] = if shift.is_finite() { shift } else { 0.0 };
+        ws.xi[i] = ws.raw[i] - ws.shift[i];
+    }
 }
 
 /// Each bearing's variance at the current sights: its CRB plus the GPS error's share.
@@ -220,7 +306,7 @@ fn objective(
     gps_sigma_m: f64,
     eta: f64,
 ) -> f64 {
-    sights(ws, track, g, lag, n);
+    sights(ws, track, g, lag, n, eta);
     variances(ws, g, gps_sigma_m, eta, n);
     wls(ws).map_or(f64::INFINITY, |w| w.chi2)
 }
@@ -311,14 +397,16 @@ fn unit(m: [f64; 2]) -> [f64; 2] {
 }
 
 /// Fits one frequency's bearings (time order) against `track`. `prev` (the last fit)
-/// starts n and eta. None when fewer than `MIN_BEARINGS` bearings are covered by the track
-/// or they do not determine m.
+/// starts n, eta and the lag, and gives the memory's shifts of the peaks; without one the
+/// fit runs twice, the second time with the shifts of the first. None when fewer than
+/// `MIN_BEARINGS` bearings are covered by the track or they do not determine m.
 pub fn fit_frequency(
     bearings: &[Stored],
     epoch_ns: i64,
     track: &Track,
     s: &Settings,
     ws: &mut Workspace,
+    model: &mut MemoryModel,
     prev: Option<&FrequencyFit>,
 ) -> Option<FrequencyFit> {
     let (first, last) = track.span()?;
@@ -331,8 +419,34 @@ pub fn fit_frequency(
     if hi < lo + MIN_BEARINGS {
         return None;
     }
-    let g = &s.geometry;
     ws.load(&bearings[lo..hi], epoch_ns);
+    let start = match prev {
+        Some(p) => *p,
+        None => fit_pass(ws, track, s, None)?,
+    };
+    let n = unit(start.m);
+    memory_shifts(
+        ws,
+        track,
+        &s.geometry,
+        model,
+        s.update_s,
+        start.lag_s,
+        n,
+        start.eta,
+        start.m,
+    );
+    fit_pass(ws, track, s, Some(&start))
+}
+
+/// One fit of the bearings loaded in `ws` (with their current shifts).
+fn fit_pass(
+    ws: &mut Workspace,
+    track: &Track,
+    s: &Settings,
+    prev: Option<&FrequencyFit>,
+) -> Option<FrequencyFit> {
+    let g = &s.geometry;
     let mut n = prev.map_or([0.0, 0.0], |p| unit(p.m));
     let mut eta = prev.map_or(1.0, |p| p.eta);
     let mut lag = prev.map_or(0.5 * (s.lag_lo_s + s.lag_hi_s), |p| p.lag_s);
@@ -343,7 +457,7 @@ pub fn fit_frequency(
     // (measured: -1.3 deg with 5% glitches). Trimming the largest fifth of the
     // standardised residuals a few times at the starting lag removes them; a wrong
     // starting lag only adds residuals of order xi rate x lag error (~0.05), far smaller.
-    sights(ws, track, g, lag, n);
+    sights(ws, track, g, lag, n, eta);
     variances(ws, g, s.gps_sigma_m, eta, n);
     for _ in 0..TRIM_ITERATIONS {
         m = wls(ws)?.m;
@@ -366,7 +480,7 @@ pub fn fit_frequency(
             s.lag_step_s,
             around,
         );
-        sights(ws, track, g, lag, n);
+        sights(ws, track, g, lag, n, eta);
         for _ in 0..IRLS_ITERATIONS {
             variances(ws, g, s.gps_sigma_m, eta, n);
             m = wls(ws)?.m;
@@ -389,7 +503,7 @@ pub fn fit_frequency(
         n = unit(m);
     }
     // Final: the sights with the final n, m once more.
-    sights(ws, track, g, lag, n);
+    sights(ws, track, g, lag, n, eta);
     variances(ws, g, s.gps_sigma_m, eta, n);
     let w = wls(ws)?;
     m = w.m;

@@ -1,7 +1,7 @@
 //! The geometry of one bearing at a trial lag (emission time, lever arm, subarray centre)
 //! and the search of the lag: a coarse grid, then golden-section refinement.
 
-use super::track::Track;
+use super::track::{SourcePoint, Track};
 
 /// Iterations of range -> emission time -> range (from the previous evaluation's range).
 const RANGE_ITERATIONS: usize = 2;
@@ -26,14 +26,14 @@ pub struct Geometry {
 
 impl Geometry {
     /// The remembered form of a series in time order, in place: a bearing comes from the
-    /// covariance R_t = lambda R_{t-1} + (1 - lambda) Rhat_t, whose principal direction is,
-    /// to first order, the same weighted average of the directions of the updates so far.
-    /// A prediction linear in m (m . q) is remembered by filtering q itself, O(n): with it
-    /// the lag is the clock offset alone, and the bias of treating the memory as a pure
-    /// delay (the curvature of xi(t) times the delay's variance, lambda / (1 - lambda)^2
-    /// U^2; measured -0.012 deg on the default pass, more at endfire) is gone. A gap or an
-    /// invalid value restarts the memory, as the chain's first update uses Rhat alone.
-    pub fn remember(&self, t: &[f64], x: &mut [f64], y: &mut [f64]) {
+    /// covariance R_t = lambda R_{t-1} + (1 - lambda) Rhat_t, in which each update's
+    /// direction counts with its tonal power (`power`, <= 0 or NaN: unknown, taken as
+    /// equal); to first order MUSIC's peak is the same weighted average of the updates'
+    /// directions (`memory` models what is left). A prediction linear in m (m . q) is
+    /// remembered by filtering q itself, O(n): with it the lag is the clock offset alone.
+    /// A gap or an invalid value restarts the memory, as the chain's first update uses
+    /// Rhat alone.
+    pub fn remember(&self, t: &[f64], power: &[f64], x: &mut [f64], y: &mut [f64]) {
         let l = self.remembering_factor;
         if l == 0.0 {
             return;
@@ -42,25 +42,28 @@ impl Geometry {
         // or after a gap) remember directions from before it that are not here: they warm
         // the filter up and are left out (NaN), until lambda^k < 1%.
         let warm_up = (0.01f64.ln() / l.ln()).ceil().max(0.0) as usize;
-        let mut state: Option<(f64, f64, f64, usize)> = None;
+        // (time, sum of w x, sum of w y, sum of w, updates since the restart)
+        let mut state: Option<(f64, f64, f64, f64, usize)> = None;
         for i in 0..t.len() {
             if !(x[i].is_finite() && y[i].is_finite()) {
                 state = None;
                 continue;
             }
+            let p = update_power(power, i);
             let next = match state {
-                Some((tp, sx, sy, k)) if t[i] - tp <= self.gap_s => (
+                Some((tp, sx, sy, sw, k)) if t[i] - tp <= self.gap_s => (
                     t[i],
-                    l * sx + (1.0 - l) * x[i],
-                    l * sy + (1.0 - l) * y[i],
+                    l * sx + (1.0 - l) * p * x[i],
+                    l * sy + (1.0 - l) * p * y[i],
+                    l * sw + (1.0 - l) * p,
                     k + 1,
                 ),
-                _ => (t[i], x[i], y[i], 0),
+                _ => (t[i], p * x[i], p * y[i], p, 0),
             };
             state = Some(next);
-            if next.3 >= warm_up {
-                x[i] = next.1;
-                y[i] = next.2;
+            if next.4 >= warm_up && next.3 > 0.0 {
+                x[i] = next.1 / next.3;
+                y[i] = next.2 / next.3;
             } else {
                 x[i] = f64::NAN;
                 y[i] = f64::NAN;
@@ -69,21 +72,37 @@ impl Geometry {
     }
 }
 
+/// The weight of update `i`'s direction in the memory: its tonal power, 1 when unknown.
+pub fn update_power(power: &[f64], i: usize) -> f64 {
+    match power.get(i) {
+        Some(&p) if p.is_finite() && p > 0.0 => p,
+        _ => 1.0,
+    }
+}
+
 /// The direction of one bearing's source as MUSIC sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sight {
     pub qx: f64,
     pub qy: f64,
-    /// Range from the subarray centre, metres.
+    /// Slant range from the subarray centre, metres.
     pub r: f64,
     /// w^2 + (1 - w)^2 of the track interpolation.
     pub interp: f64,
 }
 
 impl Geometry {
-    /// The unit vector from the subarray centre (`centre_m` along `n`) to the source of
-    /// the sound received at `t_b - lag` (seconds since the epoch): the track is read at the
-    /// emission time t_b - lag - r / c, r iterated from `r_guess` (<= 0: none).
+    /// The direction, as MUSIC at the subarray centre (`centre_m` along `n`) sees it, of
+    /// the source of the sound received at `t_b - lag` (seconds since the epoch): the
+    /// track is read at the emission time t_b - lag - r / c, r iterated from `r_guess`
+    /// (<= 0: none). The returned q satisfies xi = eta (n . q) for the elevation factor
+    /// `eta` of the current fit: the wave arrives at one elevation psi at sensor 0 (the
+    /// paper's assumption, CONVENTIONS' origin), so the source is rho0 tan(psi) above the
+    /// array's plane (rho0 its horizontal range from sensor 0) and from the centre, 11 m
+    /// along n, the elevation differs a little (measured 5e-4 in xi at 1 km on the default
+    /// pass, where psi = 12.6 deg: 0.15 deg of alpha through the lag). The slant range
+    /// sets the travel time and the Doppler.
+    #[allow(clippy::too_many_arguments)]
     pub fn sight(
         &self,
         track: &Track,
@@ -91,38 +110,53 @@ impl Geometry {
         t_b: f64,
         lag: f64,
         n: [f64; 2],
+        eta: f64,
         r_guess: f64,
     ) -> Option<Sight> {
         let (cx, cy) = (self.centre_m * n[0], self.centre_m * n[1]);
+        let eta = if eta.is_finite() && eta > 0.0 {
+            eta.min(1.0)
+        } else {
+            1.0
+        };
+        // tan^2(psi); eta > 1 (noise) is taken as no elevation.
+        let tan2 = 1.0 / (eta * eta) - 1.0;
+        let slant = |p: &SourcePoint| {
+            let h2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
+            let rho0_2 = p.x * p.x + p.y * p.y;
+            (h2 + rho0_2 * tan2).sqrt()
+        };
         let mut r = r_guess;
         if r <= 0.0 {
             let p = track.source_at(t_b - lag, cursor)?;
-            r = (p.x - cx).hypot(p.y - cy);
+            r = slant(&p);
         }
         let mut last = None;
         for _ in 0..RANGE_ITERATIONS {
             let p = track.source_at(t_b - lag - r / self.sound_speed_mps, cursor)?;
-            r = (p.x - cx).hypot(p.y - cy);
+            r = slant(&p);
             last = Some(p);
         }
         let p = last?;
         if !(r > 0.0) {
             return None;
         }
-        let (qx, qy) = ((p.x - cx) / r, (p.y - cy) / r);
-        // Doppler: the tonal arrives at f c / (c + v_r) (v_r the range rate, > 0 going
-        // away) while MUSIC steers at f, so it reports xi scaled by the same factor (up to
-        // 0.5% at 7 m/s, which the lag would otherwise absorb: measured 0.75 s and
-        // +0.26 deg on the time-domain default scenario).
-        let vr = p.vx * qx + p.vy * qy;
+        let (dx, dy) = (p.x - cx, p.y - cy);
+        // Doppler: the tonal arrives at f c / (c + v_r) (v_r the slant range rate, > 0
+        // going away; the source's height follows rho0) while MUSIC steers at f, so it
+        // reports xi scaled by the same factor (up to 0.5% at 7 m/s, which the lag would
+        // otherwise absorb: measured 0.75 s and +0.26 deg on the time-domain default).
+        let vr = (dx * p.vx + dy * p.vy + tan2 * (p.x * p.vx + p.y * p.vy)) / r;
         let doppler = if vr.is_finite() {
             self.sound_speed_mps / (self.sound_speed_mps + vr)
         } else {
             1.0
         };
+        // xi = n . (p - c) / r = eta n . q with q = (p - c) / (eta r).
+        let scale = doppler / (eta * r);
         Some(Sight {
-            qx: qx * doppler,
-            qy: qy * doppler,
+            qx: dx * scale,
+            qy: dy * scale,
             r,
             interp: p.interp,
         })
@@ -223,7 +257,7 @@ mod tests {
         };
         let n = [0.0, 1.0];
         let mut c = 0;
-        let s = g.sight(&track, &mut c, 20.0, 2.0, n, 0.0).unwrap();
+        let s = g.sight(&track, &mut c, 20.0, 2.0, n, 1.0, 0.0).unwrap();
         // Emission at t_e = 18 - r / c with r ~ 1489 m from (0, 11): x(t_e) = -150 + 10 t_e.
         let mut te = 18.0;
         for _ in 0..20 {

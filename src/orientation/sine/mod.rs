@@ -14,6 +14,7 @@
 mod combine;
 mod fit;
 mod lag;
+pub mod memory;
 mod track;
 mod uncertainty;
 mod weights;
@@ -33,6 +34,7 @@ use crate::track::LocalFix;
 pub use combine::{combine, Combined, Entry, CHI2_1_999};
 pub use fit::{FrequencyFit, Settings, Stored};
 pub use lag::Geometry;
+pub use memory::MemoryModel;
 pub use track::{Track, TrackStats};
 pub use uncertainty::{Uncertainty, Z95};
 pub use weights::CrbModel;
@@ -51,6 +53,9 @@ pub struct SineStats {
     pub bearings_out_of_order: u64,
     /// Bearings with a non-finite xi (left out).
     pub bearings_invalid: u64,
+    /// Bearings where MUSIC's strongest peak was not the one nearest the current fit's
+    /// prediction, so a weaker one was taken (another ship louder for a while).
+    pub bearings_other_peak: u64,
     pub refits: u64,
 }
 
@@ -63,8 +68,12 @@ pub struct SineEstimator {
     bearings: Vec<VecDeque<Stored>>,
     bearings_kept: usize,
     track: Track,
+    /// Where the prediction of the newest bearing last read the track.
+    track_cursor: usize,
     epoch_ns: Option<i64>,
     ws: fit::Workspace,
+    /// Per frequency: MUSIC's peak of a remembered covariance.
+    memory: Vec<MemoryModel>,
     fits: Vec<Option<FrequencyFit>>,
     entries: Vec<Entry>,
     entry_index: Vec<usize>,
@@ -116,6 +125,7 @@ impl SineEstimator {
             eta_max: o.eta_max,
             gps_sigma_m: o.gps_sigma_m,
             robust: o.robust_loss,
+            update_s: b.update_s,
         };
         let k = b.frequencies_hz.len();
         Ok(SineEstimator {
@@ -137,6 +147,7 @@ impl SineEstimator {
                             t_ns: 0,
                             xi: 0.0,
                             var: 0.0,
+                            power: 0.0,
                         },
                     );
                     d.clear();
@@ -151,8 +162,14 @@ impl SineEstimator {
                 o.gps_sigma_m,
                 o.source_offset_m,
             ),
+            track_cursor: 0,
             epoch_ns: None,
             ws: fit::Workspace::with_capacity(o.bearings_kept),
+            memory: b
+                .frequencies_hz
+                .iter()
+                .map(|&f| MemoryModel::new(f, a.spacing_m, a.sound_speed_mps, smoothed))
+                .collect(),
             fits: vec![None; k],
             entries: Vec::with_capacity(k),
             entry_index: Vec::with_capacity(k),
@@ -168,7 +185,7 @@ impl SineEstimator {
 
     /// Adds a bearing of configured frequency `i` (each frequency's in time order).
     pub fn add_bearing(&mut self, i: usize, bearing: &Bearing) {
-        let Some(list) = self.bearings.get_mut(i) else {
+        let Some(list) = self.bearings.get(i) else {
             return;
         };
         if !bearing.xi.is_finite() {
@@ -179,22 +196,67 @@ impl SineEstimator {
             self.stats.bearings_out_of_order += 1;
             return;
         }
+        let xi = self.nearest_peak(i, bearing);
         let var = self.crb.variance(
             bearing.frequency_hz,
             bearing.eigen_ratio_db,
             bearing.snapshots,
         );
+        let list = &mut self.bearings[i];
         if list.len() == self.bearings_kept {
             list.pop_front();
             self.stats.bearings_dropped_oldest += 1;
         }
         list.push_back(Stored {
             t_ns: bearing.timestamp_ns,
-            xi: bearing.xi,
+            xi,
             var,
+            power: bearing.signal_power,
         });
         self.epoch(bearing.timestamp_ns);
         self.dirty = true;
+    }
+
+    /// MUSIC's peak of `bearing` nearest the bearing the last fit of frequency `i`
+    /// predicts for its time: with another ship in the water MUSIC may put it first for a
+    /// while, and the ship being calibrated on is then among the weaker peaks. The strongest
+    /// until there is a fit, or when the track does not reach the bearing's time yet.
+    fn nearest_peak(&mut self, i: usize, bearing: &Bearing) -> f64 {
+        let others = bearing.other_peaks.as_slice();
+        let (Some(Some(fit)), Some(epoch)) = (self.fits.get(i), self.epoch_ns) else {
+            return bearing.xi;
+        };
+        if others.is_empty() {
+            return bearing.xi;
+        }
+        let fit = *fit;
+        self.track.contiguous();
+        let t = (bearing.timestamp_ns - epoch) as f64 * 1e-9;
+        let e = fit.m[0].hypot(fit.m[1]);
+        let n = [fit.m[0] / e, fit.m[1] / e];
+        let geometry = &self.settings.geometry;
+        let Some(s) = geometry.sight(
+            &self.track,
+            &mut self.track_cursor,
+            t,
+            fit.lag_s,
+            n,
+            fit.eta,
+            0.0,
+        ) else {
+            return bearing.xi;
+        };
+        let predicted = fit.m[0] * s.qx + fit.m[1] * s.qy;
+        let mut best = bearing.xi;
+        for p in others {
+            if (p.xi - predicted).abs() < (best - predicted).abs() {
+                best = p.xi;
+            }
+        }
+        if best != bearing.xi {
+            self.stats.bearings_other_peak += 1;
+        }
+        best
     }
 
     /// A bearing known only from a journaled pair (no quality): inserted in time order,
@@ -221,6 +283,7 @@ impl SineEstimator {
                 t_ns,
                 xi,
                 var: weights::UNKNOWN_VARIANCE,
+                power: f64::NAN,
             },
         );
         self.dirty = true;
@@ -258,6 +321,7 @@ impl SineEstimator {
                 &self.track,
                 &self.settings,
                 &mut self.ws,
+                &mut self.memory[i],
                 prev.as_ref(),
             );
         }

@@ -115,19 +115,25 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     } else {
         0.0
     };
+    // The source at |p| tan(psi) above the array's plane (the elevation psi = acos(eta)
+    // at sensor 0): slant ranges for the travel time and the Doppler.
     let predict = |alpha: f64, eta: f64, lag: f64, tb: f64| {
         let (u, v) = alpha.to_radians().sin_cos();
         let (cx, cy) = (centre * u, centre * v);
+        let tan2 = 1.0 / (eta * eta) - 1.0;
+        let slant = |p: [f64; 2]| {
+            ((p[0] - cx).powi(2) + (p[1] - cy).powi(2) + tan2 * (p[0] * p[0] + p[1] * p[1])).sqrt()
+        };
         let mut te = tb - lag;
         for _ in 0..8 {
-            let p = ship(te);
-            te = tb - lag - (p[0] - cx).hypot(p[1] - cy) / c;
+            te = tb - lag - slant(ship(te)) / c;
         }
         let p = ship(te);
-        let r = (p[0] - cx).hypot(p[1] - cy);
-        let (qx, qy) = ((p[0] - cx) / r, (p[1] - cy) / r);
-        let doppler = c / (c + speed[0] * qx + speed[1] * qy);
-        eta * doppler * (u * qx + v * qy)
+        let r = slant(p);
+        let (dx, dy) = (p[0] - cx, p[1] - cy);
+        let rate = (dx * speed[0] + dy * speed[1] + tan2 * (p[0] * speed[0] + p[1] * speed[1])) / r;
+        let doppler = c / (c + rate);
+        doppler * (u * dx + v * dy) / r
     };
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
     let t0 = crate::simulate::bearings::T0_NS;
@@ -152,6 +158,7 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
             peak_over_floor_db: 20.0,
             eigen_ratio_db: 20.0,
             snapshots: 16,
+            signal_power: 1.0,
             other_peaks: Default::default(),
         });
     }
@@ -482,4 +489,62 @@ fn one_refit_of_a_few_thousand_bearings_is_timed() {
     let dt = t.elapsed();
     eprintln!("one refit of {} bearings: {dt:?}", est.pairs);
     assert!(est.pairs > 3000);
+}
+
+#[test]
+fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
+    // Another ship louder than the one calibrated on in 30% of the updates. With
+    // `bearing.sources = 2` MUSIC reports the calibrated ship as the weaker peak, and once
+    // there is a fit the estimator takes the peak nearest its prediction; with one source
+    // only the robust loss stands against the wrong bearings.
+    let s = BearingScenario {
+        interferer: Some(Interferer {
+            route_m: vec![[1500.0, -300.0], [-500.0, -900.0]],
+            speed_mps: 6.0,
+            probability: 0.3,
+        }),
+        ..BearingScenario::default()
+    };
+    let mut two = sine_config(&s);
+    two.bearing.sources = 2;
+    let run = simulate_bearings(&two, &s);
+    let with_peaks = run
+        .bearings
+        .iter()
+        .filter(|b| !b.other_peaks.as_slice().is_empty())
+        .count();
+    assert!(with_peaks > 120, "{with_peaks} bearings with a weaker peak");
+    let mut e = crate::orientation::OrientationEstimator::from_config(&two).unwrap();
+    let mut fi = 0;
+    for b in &run.bearings {
+        while fi < run.fixes.len() && run.fixes[fi].timestamp_ns <= b.timestamp_ns {
+            e.add_fix(run.fixes[fi]);
+            fi += 1;
+        }
+        e.add_bearing(b);
+        e.estimate();
+    }
+    let est = e.estimate().unwrap();
+    let taken = e.stats().sine.bearings_other_peak;
+    let err = error_deg(&est, s.orientation_deg);
+    let down: u64 = est.per_frequency.iter().map(|f| f.excluded).sum();
+    eprintln!("two sources: error {err:+.3} deg, {taken} weaker peaks taken of {with_peaks}, {down} downweighted");
+    // All but the bearings before the first fit.
+    assert!(
+        taken as f64 > 0.9 * with_peaks as f64,
+        "{taken} of {with_peaks}"
+    );
+    assert!(err.abs() < 0.1, "error {err} deg");
+    assert!(down < 20, "{down} downweighted");
+
+    // One source: no weaker peaks, the wrong bearings are left to the robust loss.
+    let one = sine_config(&s);
+    let run1 = simulate_bearings(&one, &s);
+    let est1 = estimate_run(&one, &run1).unwrap().unwrap();
+    let down1: u64 = est1.per_frequency.iter().map(|f| f.excluded).sum();
+    eprintln!(
+        "one source: error {:+.3} deg, {down1} downweighted",
+        error_deg(&est1, s.orientation_deg)
+    );
+    assert!(down1 > 100, "{down1} downweighted");
 }

@@ -69,14 +69,15 @@ pub fn covariance(
         if b <= a {
             continue;
         }
-        let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, ws.r[i]);
-        let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, ws.r[i]);
+        let eta = m[0].hypot(m[1]);
+        let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, eta, ws.r[i]);
+        let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, eta, ws.r[i]);
         if let (Some(sa), Some(sb)) = (sa, sb) {
             ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b - a);
         }
     }
     // The derivative of the remembered prediction is the remembered derivative (linear).
-    remember_one(g, &ws.t, &mut ws.tmp, &mut ws.interp);
+    remember_one(g, &ws.t, &ws.power, &mut ws.tmp, &mut ws.interp);
     let mut f = [[0.0f64; 3]; 3];
     // sum W^2 var_gps J J^T: the GPS part of the sandwich F^-1 G F^-1.
     let mut gg = [[0.0f64; 3]; 3];
@@ -203,11 +204,11 @@ fn sandwich(a: &[[f64; 3]; 3], g: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
 
 /// `Geometry::remember` of one series (the second is scratch: the derivative's series is
 /// filtered like the sights, warm-up included).
-fn remember_one(g: &Geometry, t: &[f64], x: &mut [f64], scratch: &mut [f64]) {
+fn remember_one(g: &Geometry, t: &[f64], power: &[f64], x: &mut [f64], scratch: &mut [f64]) {
     for (s, v) in scratch.iter_mut().zip(x.iter()) {
         *s = if v.is_finite() { 0.0 } else { f64::NAN };
     }
-    g.remember(t, x, scratch);
+    g.remember(t, power, x, scratch);
 }
 
 fn quad(c: &[[f64; 3]; 3], g: [f64; 2]) -> f64 {
