@@ -278,10 +278,9 @@ pub fn memory_shifts(
 
 /// Each bearing's variance at the current sights: its CRB plus the GPS error's share.
 fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f64; 2]) {
-    // The memory averages independent fix errors: sum of squared weights
-    // (1 - lambda) / (1 + lambda).
-    let l = g.remembering_factor;
-    let memory = (1.0 - l) / (1.0 + l);
+    // The memory averages the GPS errors of successive updates, which share fixes
+    // through the track's smoothing (`track::memory_noise_factor`).
+    let memory = g.gps_memory_factor;
     for i in 0..ws.xi.len() {
         // The predicted xi, not the measured one: weights that depend on a bearing's own
         // error bias the fit in proportion to the noise (measured: -0.054 deg, 2 sigma).

@@ -22,6 +22,9 @@ pub struct Geometry {
     pub remembering_factor: f64,
     /// Bearings further apart than this start a new memory (the chain restarted).
     pub gap_s: f64,
+    /// Var of a remembered bearing's GPS error over one update's
+    /// (`track::memory_noise_factor`).
+    pub gps_memory_factor: f64,
 }
 
 impl Geometry {
@@ -254,6 +257,7 @@ mod tests {
             sound_speed_mps: 1500.0,
             remembering_factor: 0.0,
             gap_s: 3.0,
+            gps_memory_factor: 1.0,
         };
         let n = [0.0, 1.0];
         let mut c = 0;

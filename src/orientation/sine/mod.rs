@@ -117,6 +117,8 @@ impl SineEstimator {
                 sound_speed_mps: a.sound_speed_mps,
                 remembering_factor: lambda,
                 gap_s: 1.5 * b.update_s,
+                // GPS fixes at 1 Hz (CONVENTIONS); other rates change it little.
+                gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
             },
             lag_lo_s: o.lag_min_updates as f64 * b.update_s,
             lag_hi_s: o.lag_max_updates as f64 * b.update_s,

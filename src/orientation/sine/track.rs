@@ -1,6 +1,6 @@
 //! The ship's track for the sine fit: the accepted fixes, GPS jumps rejected on arrival,
-//! interpolated linearly in the local East-North frame, with the lever arm applied along
-//! the course over ground.
+//! smoothed by a local linear fit in the local East-North frame, with the lever arm
+//! applied along the course over ground.
 
 use std::collections::VecDeque;
 
@@ -16,6 +16,16 @@ const STOPPED_MPS: f64 = 0.3;
 /// can be fitted: without it a run needs lag_max + 4 s of fixes before its first usable
 /// bearing, and short runs would have no estimate.
 pub const EXTEND_S: f64 = 20.0;
+/// Half-width of the local linear fit that gives the position at any time, seconds. Not
+/// the straight line between the two nearest fixes: that interpolant has a kink at every
+/// fix, and since bearings (every 2 s) and fixes (every 1 s) line up, all the residuals
+/// kink at the same lags, so the minimum over the lag sat on lags putting emission times
+/// on fix times (measured on the default pass with 1 m of GPS noise: lag errors of -0.69
+/// or +0.28 s in most runs, alpha +0.30 or -0.12 deg). The tricube-weighted fit over
+/// +-5 s is smooth in time, averages the GPS noise of ~7 fixes, and follows a 3 deg/s turn
+/// at 7 m/s to about 0.6 m.
+pub const SMOOTH_S: f64 = 5.0;
+
 /// Consecutive jump rejections after which the track restarts from the new fix (the
 /// earlier fix was the jump, or the ship really did something new).
 const REANCHOR_AFTER: u32 = 3;
@@ -43,7 +53,8 @@ struct Fix {
 }
 
 /// A source position: where the noise is, the course velocity (East, North m/s; the
-/// chord over a few fixes) and the interpolation's w^2 + (1 - w)^2.
+/// chord over a few fixes) and the GPS noise factor of the position: the sum of the
+/// squared weights of the fixes in it (1 at a fix read alone).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SourcePoint {
     pub x: f64,
@@ -200,11 +211,7 @@ impl Track {
             i -= 1;
         }
         *cursor = i;
-        let (p, q) = (a[i], a[i + 1]);
-        let w = (t - p.t) / (q.t - p.t);
-        let x = p.x + w * (q.x - p.x);
-        let y = p.y + w * (q.y - p.y);
-        let interp = w * w + (1.0 - w) * (1.0 - w);
+        let (x, y, interp) = smoothed(a, i, t);
         let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
         let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
         let dt = a[hi].t - a[lo].t;
@@ -232,6 +239,93 @@ impl Track {
     }
 }
 
+/// The position at `t` (between fixes `i` and `i + 1`): the local linear fit with
+/// tricube weights over the fixes within `SMOOTH_S`, and its noise factor sum l_k^2 (l the
+/// fit's equivalent weights). Fewer than three fixes in reach: the straight line between
+/// the two nearest.
+fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
+    let (mut lo, mut hi) = (i, i + 1);
+    while lo > 0 && t - a[lo - 1].t < SMOOTH_S {
+        lo -= 1;
+    }
+    while hi + 1 < a.len() && a[hi + 1].t - t < SMOOTH_S {
+        hi += 1;
+    }
+    let weight = |f: &Fix| {
+        let u = ((f.t - t) / SMOOTH_S).abs();
+        if u < 1.0 {
+            (1.0 - u * u * u).powi(3)
+        } else {
+            0.0
+        }
+    };
+    let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+    for f in &a[lo..=hi] {
+        let (w, d) = (weight(f), f.t - t);
+        s0 += w;
+        s1 += w * d;
+        s2 += w * d * d;
+    }
+    let det = s0 * s2 - s1 * s1;
+    if hi - lo < 2 || !(det > 1e-9 * s0 * s2) {
+        let (p, q) = (a[i], a[i + 1]);
+        let w = (t - p.t) / (q.t - p.t);
+        let interp = w * w + (1.0 - w) * (1.0 - w);
+        return (p.x + w * (q.x - p.x), p.y + w * (q.y - p.y), interp);
+    }
+    let (mut x, mut y, mut interp) = (0.0, 0.0, 0.0);
+    for f in &a[lo..=hi] {
+        let l = weight(f) * (s2 - s1 * (f.t - t)) / det;
+        x += l * f.x;
+        y += l * f.y;
+        interp += l * l;
+    }
+    (x, y, interp)
+}
+
+/// Var of a remembered bearing's GPS error over that of one update's, for fixes every
+/// `fix_interval_s` (the memory's weights (1 - lambda) lambda^age over updates
+/// `update_s` apart): successive updates read overlapping fixes through the smoothing, so
+/// this is well above the (1 - lambda) / (1 + lambda) of independent errors. Computed once
+/// from the smoothing's own weights (unit impulses on a uniform track).
+pub fn memory_noise_factor(lambda: f64, update_s: f64, fix_interval_s: f64) -> f64 {
+    let depth = super::memory::MemoryModel::depth(lambda);
+    let span = depth as f64 * update_s + 4.0 * SMOOTH_S;
+    let count = (span / fix_interval_s).ceil() as usize + 1;
+    let mut fixes: Vec<Fix> = (0..count)
+        .map(|k| Fix {
+            t: k as f64 * fix_interval_s,
+            x: 0.0,
+            y: 0.0,
+        })
+        .collect();
+    // The newest update's time, away from the track's ends, and between fixes.
+    let t0 = span - 2.0 * SMOOTH_S + 0.3 * fix_interval_s;
+    let at = |fixes: &[Fix], t: f64| {
+        let i = fixes
+            .partition_point(|f| f.t <= t)
+            .clamp(1, fixes.len() - 1)
+            - 1;
+        smoothed(fixes, i, t)
+    };
+    let (mut remembered, single) = (0.0, at(&fixes, t0).2);
+    for k in 0..count {
+        fixes[k].x = 1.0;
+        let mut e = 0.0;
+        for age in 0..depth {
+            let w = (1.0 - lambda) * lambda.powi(age as i32);
+            e += w * at(&fixes, t0 - age as f64 * update_s).0;
+        }
+        fixes[k].x = 0.0;
+        remembered += e * e;
+    }
+    if single > 0.0 {
+        remembered / single
+    } else {
+        1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -245,13 +339,14 @@ mod tests {
     }
 
     #[test]
-    fn interpolation_is_linear_and_the_lever_arm_follows_the_course() {
+    fn a_straight_track_is_kept_exactly_and_the_lever_arm_follows_the_course() {
         let t = straight([0.0, 0.0]);
         let mut c = 0;
         let p = t.source_at(3.25, &mut c).unwrap();
         assert!((p.x - 16.25).abs() < 1e-12 && (p.y - 100.0).abs() < 1e-12);
         assert_eq!(c, 3);
-        assert!((p.interp - (0.25f64.powi(2) + 0.75f64.powi(2))).abs() < 1e-12);
+        // The smoothing averages several fixes: less noise than any two.
+        assert!(p.interp > 0.05 && p.interp < 0.3, "{}", p.interp);
         // Extended before the first fix along the course, not after the last.
         let p = t.source_at(-2.0, &mut c).unwrap();
         assert!(
@@ -273,7 +368,47 @@ mod tests {
             s.push(i as f64, 7.0, 8.0);
         }
         let p = s.source_at(2.0, &mut c).unwrap();
-        assert_eq!((p.x, p.y), (7.0, 8.0));
+        assert!(
+            (p.x - 7.0).abs() < 1e-12 && (p.y - 8.0).abs() < 1e-12,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn the_noise_factor_is_the_variance_of_the_smoothed_position() {
+        // Monte Carlo over noisy fixes of a ship at rest: var(x(t)) / sigma^2 against the
+        // factor the fit reports, mid-track, between fixes and near the end.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for t in [10.0, 10.37, 18.8] {
+            let (mut s2, runs) = (0.0, 4000);
+            let mut factor = 0.0;
+            for _ in 0..runs {
+                let mut track = Track::new(100, 30.0, 1e9, 1.0, [0.0, 0.0]);
+                for i in 0..20 {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    track.push(i as f64, e, 0.0);
+                }
+                let p = track.source_at(t, &mut 0).unwrap();
+                s2 += p.x * p.x;
+                factor = p.interp;
+            }
+            let var = s2 / runs as f64;
+            assert!(
+                (var / factor - 1.0).abs() < 0.08,
+                "t {t}: var {var} factor {factor}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_memory_shares_fix_errors_between_updates() {
+        // No memory: one update's own. Independent errors would give (1 - l) / (1 + l);
+        // overlapping smoothing windows give more, and never more than all shared.
+        assert!((memory_noise_factor(0.0, 2.0, 1.0) - 1.0).abs() < 1e-9);
+        let f = memory_noise_factor(0.4, 2.0, 1.0);
+        assert!(f > 0.6 / 1.4 + 0.1 && f < 1.0, "{f}");
     }
 
     #[test]
