@@ -123,20 +123,16 @@ fn simulate_then_replay_recovers_the_truth() {
     assert!(
         (u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9
     );
-    // The default (paper) method's lag is the clock offset, the travel time and the
-    // covariance memory's mean delay (lambda / (1 - lambda) updates), to the nearest update.
-    let expected_lag = run.truth["clock_offset_s"].as_f64().unwrap()
-        + run.truth["travel_time_mean_s"].as_f64().unwrap()
-        + 2.0 * 0.4 / 0.6;
+    // The default (sine) method models the travel time and the covariance memory, so its
+    // lag is the clock offset alone (measured 1.69 s of 2.1: the lag and alpha trade
+    // against each other on this 200 s pass, and 1 m of GPS noise moves both).
     let lag = v["lag_s"].as_f64().unwrap();
-    assert!(
-        (lag - expected_lag).abs() <= 1.0,
-        "lag {lag} vs {expected_lag}"
-    );
-    assert_eq!(lag, 4.0);
-    assert_eq!(v["method"], "paper");
+    let clock = run.truth["clock_offset_s"].as_f64().unwrap();
+    assert!((lag - clock).abs() <= 0.6, "lag {lag} vs {clock}");
+    assert_eq!(v["method"], "sine");
     let ci = v["ci95_deg"].as_array().unwrap();
-    assert!(ci[0].as_f64().unwrap() <= alpha && alpha <= ci[1].as_f64().unwrap());
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo <= alpha && alpha <= hi && hi - lo < 1.0, "{lo} {hi}");
     let per = v["per_frequency"].as_array().unwrap();
     assert_eq!(per.len(), 3);
     let duration = run.truth["duration_s"].as_f64().unwrap();
@@ -162,30 +158,28 @@ fn simulate_then_replay_recovers_the_truth() {
 }
 
 #[test]
-fn the_sine_method_replays_the_default_scenario() {
-    // method = "sine" models the travel time and the covariance memory, so its lag is the
-    // clock offset (measured 1.7 s of 2.1); its error here is about +0.10 deg (README).
+fn the_paper_method_replays_the_default_scenario() {
+    // method = "paper": Henclik's closed form on the (k, eta) grid. Its lag is the clock
+    // offset, the travel time and the covariance memory's mean delay
+    // (lambda / (1 - lambda) updates) to the nearest update: 2.1 + 0.61 + 1.33 s, 4 s.
     let run = default_run();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("sine.toml");
+    let cfg = dir.path().join("paper.toml");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
         .unwrap()
-        .replace("method = \"paper\"", "method = \"sine\"");
+        .replace("method = \"sine\"", "method = \"paper\"");
     std::fs::write(&cfg, text).unwrap();
     let start = run.truth["start_utc"].as_str().unwrap();
     let o = replay_json(&run.path, start, &["--config", cfg.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["method"], "sine");
+    assert_eq!(v["method"], "paper");
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
     assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "alpha {alpha}");
-    let lag = v["lag_s"].as_f64().unwrap();
-    let clock = run.truth["clock_offset_s"].as_f64().unwrap();
-    assert!((lag - clock).abs() <= 1.0, "lag {lag} vs {clock}");
+    assert_eq!(v["lag_s"].as_f64().unwrap(), 4.0);
     let ci = v["ci95_deg"].as_array().unwrap();
-    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
-    assert!(lo <= alpha && alpha <= hi && hi - lo < 1.0, "{lo} {hi}");
+    assert!(ci[0].as_f64().unwrap() <= alpha && alpha <= ci[1].as_f64().unwrap());
 }
 
 #[test]
@@ -206,7 +200,7 @@ fn replay_summary_is_for_people() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("orientation") && text.contains("circular mean"),
+        text.contains("orientation") && text.contains("inverse-variance weighted mean"),
         "{text}"
     );
 }

@@ -255,6 +255,9 @@ fn x_axis_within(els: &[Element], area_bottom: f64, left: f64, right: f64) -> (f
 fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData {
     let mut config = Config::default();
     config.bearing.frequencies_hz = frequencies.to_vec();
+    // Bearings made with the paper's model (the ship at t - lag, whole updates): the paper
+    // method fits them exactly.
+    config.orientation.method = crate::config::Method::Paper;
     let origin_m = bearing_origin_m(&config);
     let (u, v) = 40f64.to_radians().sin_cos();
     let mut estimator = OrientationEstimator::from_config(&config).unwrap();

@@ -438,6 +438,36 @@ pub fn fit_frequency(
     fit_pass(ws, track, s, Some(&start))
 }
 
+/// The bearings `fit` predicts for `bearings` (its own inputs), in `out` as (time,
+/// xi): m . q remembered, plus the memory's shift of the peak, at the fit's lag, n and
+/// eta; NaN where the track does not reach. For pictures: allocates.
+#[allow(clippy::too_many_arguments)]
+pub fn predictions(
+    bearings: &[Stored],
+    epoch_ns: i64,
+    track: &Track,
+    s: &Settings,
+    model: &mut MemoryModel,
+    fit: &FrequencyFit,
+    out: &mut Vec<(i64, f64)>,
+) {
+    let mut ws = Workspace::with_capacity(bearings.len());
+    ws.load(bearings, epoch_ns);
+    let n = unit(fit.m);
+    let g = &s.geometry;
+    memory_shifts(
+        &mut ws, track, g, model, s.update_s, fit.lag_s, n, fit.eta, fit.m,
+    );
+    sights(&mut ws, track, g, fit.lag_s, n, fit.eta);
+    out.clear();
+    for (i, b) in bearings.iter().enumerate() {
+        out.push((
+            b.t_ns,
+            fit.m[0] * ws.qx[i] + fit.m[1] * ws.qy[i] + ws.shift[i],
+        ));
+    }
+}
+
 /// One fit of the bearings loaded in `ws` (with their current shifts).
 fn fit_pass(
     ws: &mut Workspace,

@@ -350,6 +350,30 @@ impl SineEstimator {
         }
     }
 
+    /// The bearings the last fit of configured frequency `i` predicts for its inputs, as
+    /// (time, xi), into `out` (empty without a fit). For pictures: allocates.
+    pub fn predictions(&self, i: usize, out: &mut Vec<(i64, f64)>) {
+        out.clear();
+        let (Some(Some(fit)), Some(list), Some(epoch)) =
+            (self.fits.get(i), self.bearings.get(i), self.epoch_ns)
+        else {
+            return;
+        };
+        let bearings: Vec<Stored> = list.iter().copied().collect();
+        let mut track = self.track.clone();
+        track.contiguous();
+        let mut model = self.memory[i].clone();
+        fit::predictions(
+            &bearings,
+            epoch,
+            &track,
+            &self.settings,
+            &mut model,
+            fit,
+            out,
+        );
+    }
+
     /// The fit of configured frequency `i`, as of the last refit.
     pub fn fit(&self, i: usize) -> Option<&FrequencyFit> {
         self.fits.get(i)?.as_ref()

@@ -422,24 +422,21 @@ fn coverage(gps_noise_m: f64) -> f64 {
 
 #[test]
 fn the_95_percent_interval_covers_the_truth_88_to_99_percent_of_the_time_without_gps_noise() {
-    // 100 runs, seeded. Measured: see the README (Performance of the interval).
+    // 100 runs, seeded; measured 92%.
     let pct = coverage(0.0);
     eprintln!("coverage without GPS noise {pct:.0}%");
     assert!((88.0..=99.0).contains(&pct), "coverage {pct}%");
 }
 
 #[test]
-fn with_1_m_of_gps_noise_the_interval_covers_85_percent() {
-    // Measured: 85%, short of the 88% aimed at. With GPS noise the per-frequency
-    // intervals are too short (rms of error / sigma about 1.5 per frequency): the noisy
-    // interpolated track makes the residual a wiggly function of the lag, and the course
-    // (lever arm, Doppler) comes from the same noisy fixes and is common to every
-    // frequency and to successive bearings; the Gauss-Newton covariance sees neither. A
-    // block bootstrap over time, or a smoothed track, is the next step. This test guards
-    // the measured value from getting worse.
+fn with_1_m_of_gps_noise_the_interval_covers_88_to_99_percent_of_the_time() {
+    // 100 runs, seeded; measured 94%. It was 85% while the track was the straight lines
+    // between fixes: their kinks made the residual a wiggly function of the lag with
+    // minima where emission times fall on fix times, which no covariance sees; the
+    // smoothed track (`track::SMOOTH_S`) is smooth in the lag.
     let pct = coverage(1.0);
     eprintln!("coverage with 1 m GPS noise {pct:.0}%");
-    assert!((82.0..=99.0).contains(&pct), "coverage {pct}%");
+    assert!((88.0..=99.0).contains(&pct), "coverage {pct}%");
 }
 
 #[test]
