@@ -327,6 +327,7 @@ fn replay_inner(
         bearings,
         estimate: estimate.clone(),
         surfaces: SurfaceGrid::of_estimator(&estimator, config.bearing.update_s),
+        fitted: crate::report::fitted_of(&estimator),
     });
     let report = ReplayReport {
         estimate,

@@ -325,6 +325,7 @@ fn replay_inner(
         track,
         estimate: estimate.clone(),
         surfaces: SurfaceGrid::of_estimator(engine.estimator(), config.bearing.update_s),
+        fitted: crate::report::fitted_of(engine.estimator()),
     });
     let summary = summarise(dir, &manifest, fixes_from);
     let report = RecordingReplayReport {

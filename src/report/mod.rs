@@ -16,7 +16,9 @@
 //! the one the estimator assumes: sensor 0 (the origin), or the subarray centre
 //! `bearing_origin_m` along n when `orientation.bearings_from_subarray_centre` is set.
 //! Each frequency is predicted from its own estimate; one without an estimate, from the
-//! combined one.
+//! combined one. With the sine method the estimator's own predictions are drawn instead
+//! (`ReportData::fitted`): its lag is the clock offset alone, and the plain model would
+//! show the travel time and the memory as residuals.
 
 pub mod plots;
 pub mod svg;
@@ -192,6 +194,20 @@ impl SurfaceGrid {
     }
 }
 
+/// The sine fit's predictions of every configured frequency (empty lists for the paper
+/// method).
+pub fn fitted_of(estimator: &OrientationEstimator) -> Vec<Vec<(i64, f64)>> {
+    (0..estimator.frequencies_hz().len())
+        .map(|i| {
+            let mut out = Vec::new();
+            if let Some(sine) = estimator.sine() {
+                sine.predictions(i, &mut out);
+            }
+            out
+        })
+        .collect()
+}
+
 /// Where along n the estimator of `config` takes the bearings to be measured, metres
 /// (as `OrientationEstimator::from_config` decides it).
 pub fn bearing_origin_m(config: &crate::config::Config) -> f64 {
@@ -222,6 +238,10 @@ pub struct ReportData {
     pub estimate: Estimate,
     /// Config order; a frequency may be missing.
     pub surfaces: Vec<SurfaceGrid>,
+    /// Config order: the bearings the sine fit predicts for its own inputs, (time, xi)
+    /// (`SineEstimator::predictions`: emission time, memory, Doppler, lever arm, which
+    /// the plain model below lacks); empty for the paper method, which uses the model.
+    pub fitted: Vec<Vec<(i64, f64)>>,
 }
 
 /// Times and values of one plotted series.
@@ -358,7 +378,9 @@ pub fn analyse(data: &ReportData) -> Analysis {
     let frequencies = data
         .frequencies_hz
         .iter()
-        .map(|&f| {
+        .enumerate()
+        .map(|(fi, &f)| {
+            let fitted = data.fitted.get(fi).filter(|v| !v.is_empty());
             let own = e
                 .per_frequency
                 .iter()
@@ -395,8 +417,15 @@ pub fn analyse(data: &ReportData) -> Analysis {
                 let t_s = seconds(b.timestamp_ns, data.start_ns);
                 measured.t_s.push(t_s);
                 measured.xi.push(b.xi);
-                let predicted = track_at(&track, b.timestamp_ns.saturating_sub(lag))
-                    .and_then(|(x, y)| predict_xi(&model, data.bearing_origin_m, x, y));
+                let predicted = match fitted {
+                    Some(v) => v
+                        .binary_search_by_key(&b.timestamp_ns, |p| p.0)
+                        .ok()
+                        .map(|k| v[k].1)
+                        .filter(|x| x.is_finite()),
+                    None => track_at(&track, b.timestamp_ns.saturating_sub(lag))
+                        .and_then(|(x, y)| predict_xi(&model, data.bearing_origin_m, x, y)),
+                };
                 match predicted {
                     Some(p) => {
                         let r = b.xi - p;
@@ -424,6 +453,14 @@ pub fn analyse(data: &ReportData) -> Analysis {
                     Some((seconds(t, data.start_ns), xi))
                 })
                 .collect();
+            let knots = match fitted {
+                Some(v) => v
+                    .iter()
+                    .filter(|p| p.1.is_finite())
+                    .map(|p| (seconds(p.0, data.start_ns), p.1))
+                    .collect(),
+                None => knots,
+            };
             let knots = thin(&knots, MAX_LINE_POINTS);
             let predicted = Series {
                 t_s: knots.iter().map(|k| k.0).collect(),

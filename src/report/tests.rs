@@ -325,6 +325,7 @@ fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData 
         bearings,
         estimate,
         surfaces: SurfaceGrid::of_estimator(&estimator, 2.0),
+        fitted: crate::report::fitted_of(&estimator),
     }
 }
 
