@@ -7,7 +7,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use sonorient::bearing::{Bearing, BearingProcessor};
-use sonorient::config::{Config, Side};
+use sonorient::config::{Config, Method, Side};
 use sonorient::frame::FrameView;
 use sonorient::orientation::{Estimate, OrientationEstimator};
 use sonorient::track::LocalFix;
@@ -110,6 +110,16 @@ fn reference() -> Config {
     config
 }
 
+/// The reference config with `method`; the sine fit holds 300 bearings per frequency and
+/// 600 fixes (its memory bound; a refit of 3 x 300 bearings keeps the test quick).
+fn with_method(method: Method) -> Config {
+    let mut config = reference();
+    config.orientation.method = method;
+    config.orientation.bearings_kept = 300;
+    config.orientation.fixes_kept = 600;
+    config
+}
+
 /// One bearing and one fix per update for the three frequencies: the paper's pairing, a
 /// ship passing 700 m off an array pointing 40 deg.
 fn feed_update(estimator: &mut OrientationEstimator, i: i64, frequencies: &[f64]) -> usize {
@@ -164,8 +174,12 @@ fn the_bearing_chain_allocates_nothing_per_update() {
 
 #[test]
 fn the_estimator_allocates_nothing_per_update_once_running() {
-    for side in [Side::Right, Side::Auto] {
-        let mut config = reference();
+    for (method, side) in [
+        (Method::Paper, Side::Right),
+        (Method::Paper, Side::Auto),
+        (Method::Sine, Side::Auto),
+    ] {
+        let mut config = with_method(method);
         config.orientation.side = side;
         let frequencies = config.bearing.frequencies_hz.clone();
         let mut estimator = OrientationEstimator::from_config(&config).unwrap();
@@ -187,19 +201,20 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
         }
         let during = allocations() - before;
         // 1000 updates x 7 lags x 3 frequencies.
-        assert_eq!(formed, 21_000, "{side:?}");
+        assert_eq!(formed, 21_000, "{method:?} {side:?}");
         assert!(latest.is_some());
         assert_eq!(
             during, 0,
-            "{side:?}: {during} heap allocations in 1000 updates"
+            "{method:?} {side:?}: {during} heap allocations in 1000 updates"
         );
     }
 }
 
 #[test]
 fn heap_use_is_bounded_by_the_configuration_not_the_run() {
-    // Pairs kept: 2000 per frequency, reached after ~290 updates of 7 pairs.
-    let mut config = reference();
+    // Pairs kept: 2000 per frequency, reached after ~290 updates of 7 pairs; the sine
+    // fit's 300 bearings and 600 fixes after 600 updates.
+    let mut config = with_method(Method::Sine);
     config.orientation.pairs_kept = 2000;
     let frequencies = config.bearing.frequencies_hz.clone();
     let mut processor = BearingProcessor::new(&config.array, &config.bearing, FS).unwrap();
@@ -217,7 +232,9 @@ fn heap_use_is_bounded_by_the_configuration_not_the_run() {
         if i % 50 == 0 {
             play(&mut processor, &block, &mut t, &mut out);
         }
-        if feed_update(&mut estimator, i, &frequencies) > 0 {
+        // Estimates every 10th update (the daemon's every update would make this test a
+        // minute of refits; what it holds is the same).
+        if feed_update(&mut estimator, i, &frequencies) > 0 && i % 10 == 0 {
             estimator.estimate_into(&mut latest);
         }
         // The daemon journals and forgets the new pairs after every call.
@@ -234,7 +251,8 @@ fn heap_use_is_bounded_by_the_configuration_not_the_run() {
     assert_eq!(estimator.pair_count(), 3 * (7 * 3000 - 21));
     assert_eq!(estimator.pairs(0).len(), 2000);
     // Peak heap after 1000 s of data and after 6000 s: the same bytes, and no growth at
-    // any point in between once the buffers are at size (200 s in).
+    // any point in between once the buffers are at size (200 s in; every buffer is
+    // allocated at start, so the caps being reached later changes nothing).
     assert_eq!(
         peak_after[0], peak_after[1],
         "peak heap grew from {} to {} bytes",
