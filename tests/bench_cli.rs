@@ -26,8 +26,19 @@ fn peak_memory_does_not_grow_with_the_run() {
     // pairs a second per frequency (1 Hz fixes on 7 lags, half of them tied between two
     // bearings) the record (orientation.pairs_kept = 10000, reserved at start but touched
     // as it fills) is full after 48 minutes; after that nothing may grow.
-    let short = bench(&["--duration", "3600", "--block", "4"]);
-    let long = bench(&["--duration", "10800", "--block", "4"]);
+    // The paper estimator: the sine fit's memory is bounded the same way (its buffers are
+    // allocated at start; `tests/allocation.rs` checks its heap), but three hours of its
+    // refits on a ship holding station would make this test minutes long.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("paper.toml");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
+        .unwrap()
+        .replace("method = \"sine\"", "method = \"paper\"")
+        .replace("channels = 32", "channels = 64");
+    std::fs::write(&cfg, text).unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let short = bench(&["--duration", "3600", "--block", "4", "--config", cfg]);
+    let long = bench(&["--duration", "10800", "--block", "4", "--config", cfg]);
     for (r, seconds) in [(&short, 3600u64), (&long, 10800)] {
         assert_eq!(r["updates"], seconds / 2, "{r}");
         assert_eq!(r["bearings"], 3 * seconds / 2, "{r}");

@@ -170,6 +170,8 @@ pub struct Engine {
     estimator: OrientationEstimator,
     /// The estimate of the last [`Engine::orientation`].
     latest: Option<crate::orientation::Estimate>,
+    /// A frame brought new pairs since the last refinement.
+    refine_pending: bool,
     fixes: FixFilter,
     /// None in a replay: nothing to continue, nothing to keep.
     journal: Option<Journal>,
@@ -234,6 +236,7 @@ impl Engine {
             stream_rate_hz: 0.0,
             estimator,
             latest: None,
+            refine_pending: false,
             fixes: FixFilter::new(origin, config.live.max_ship_speed_mps),
             journal,
             sequences: SequenceTracker::default(),
@@ -296,8 +299,21 @@ impl Engine {
         }
     }
 
-    /// One frame, borrowed from its sample; `publisher` identifies the sender.
+    /// One frame, borrowed from its sample; `publisher` identifies the sender: its
+    /// bearings, then the refined estimate.
     pub fn on_frame(
+        &mut self,
+        header: &SonorientFrameHeader,
+        payload: &[f32],
+        publisher: u128,
+        out: &mut Vec<Output>,
+    ) {
+        self.frame_bearings(header, payload, publisher, out);
+        self.refine(out);
+    }
+
+    /// One frame's bearings into `out`; the estimate waits for [`Engine::refine`].
+    pub fn frame_bearings(
         &mut self,
         header: &SonorientFrameHeader,
         payload: &[f32],
@@ -388,7 +404,14 @@ impl Engine {
             formed += self.estimator.add_bearing(b);
         }
         self.bearings = bearings;
-        if formed > 0 {
+        self.refine_pending |= formed > 0;
+    }
+
+    /// The refined estimate after new pairs, if a frame brought any: journal, refit,
+    /// publish. Apart from [`Engine::frame_bearings`] so that a caller can publish the
+    /// bearings first (a refit of the sine fit takes milliseconds).
+    pub fn refine(&mut self, out: &mut Vec<Output>) {
+        if std::mem::take(&mut self.refine_pending) {
             self.refined(out);
         }
     }

@@ -245,7 +245,10 @@ impl Inputs for DaemonInputs<'_> {
         // The sample is in hand: from here to its bearings' publication is the latency.
         let arrived = Instant::now();
         self.engine
-            .on_frame(header, payload, publisher, &mut self.out);
+            .frame_bearings(header, payload, publisher, &mut self.out);
+        self.flush(arrived);
+        // The estimate after the bearings are out (the sine refit takes milliseconds).
+        self.engine.refine(&mut self.out);
         self.flush(arrived);
     }
 

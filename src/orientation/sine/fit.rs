@@ -35,6 +35,23 @@ pub struct Stored {
     pub var: f64,
     /// The update's own tonal power (`Bearing::signal_power`; NaN when unknown).
     pub power: f64,
+    /// The memory's shift of its peak as last computed (`memory_shifts`), NaN before.
+    pub shift: f64,
+}
+
+/// The solution the stored shifts were computed at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShiftBasis {
+    pub lag_s: f64,
+    pub m: [f64; 2],
+}
+
+impl ShiftBasis {
+    /// Whether shifts computed at `self` still hold at (lag, m): the shift (~5e-4 in xi)
+    /// moves by ~1e-6 for 0.1 s of lag or 0.01 deg of alpha.
+    fn holds_at(&self, lag_s: f64, m: [f64; 2]) -> bool {
+        (self.lag_s - lag_s).abs() < 0.1 && (self.m[0] - m[0]).hypot(self.m[1] - m[1]) < 2e-4
+    }
 }
 
 /// The fit's configuration.
@@ -135,6 +152,7 @@ impl Workspace {
             self.xi[i] = b.xi;
             self.raw[i] = b.xi;
             self.power[i] = b.power;
+            self.shift[i] = if b.shift.is_finite() { b.shift } else { 0.0 };
             self.var_crb[i] = b.var;
             self.var[i] = b.var;
             self.rob[i] = 1.0;
@@ -222,6 +240,7 @@ pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64
 /// peak less the weighted mean of the same points (so that the GPS noise the points share
 /// cancels; the mean of a window's two points and its centre differ by that noise, not by
 /// the memory). A bearing whose memory the track does not cover keeps its measured xi.
+/// Shifts before `from` are kept as they are in `ws.shift`.
 #[allow(clippy::too_many_arguments)]
 pub fn memory_shifts(
     ws: &mut Workspace,
@@ -233,20 +252,21 @@ pub fn memory_shifts(
     n: [f64; 2],
     eta: f64,
     m: [f64; 2],
+    from: usize,
 ) {
     let offsets = memory::point_offsets(update_s);
     let l = g.remembering_factor;
     let depth = MemoryModel::depth(l);
     let (mut c1, mut c2) = (0, 0);
     let predict = |s: Option<super::lag::Sight>| s.map_or(f64::NAN, |s| m[0] * s.qx + m[1] * s.qy);
-    for i in 0..ws.t.len() {
+    for i in from.saturating_sub(depth)..ws.t.len() {
         let t = ws.t[i];
         ws.window_a[i] = predict(g.sight(track, &mut c1, t + offsets[0], lag, n, eta, ws.r[i]));
         ws.window_b[i] = predict(g.sight(track, &mut c2, t + offsets[1], lag, n, eta, ws.r[i]));
     }
     let mut x = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
     let mut w = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
-    for i in 0..ws.t.len() {
+    for i in from..ws.t.len() {
         let (mut points, mut linear, mut total, mut valid) = (0, 0.0, 0.0, true);
         for age in 0..depth {
             let Some(k) = i.checked_sub(age) else { break };
@@ -272,6 +292,8 @@ pub fn memory_shifts(
             0.0
         };
         ws.shift[i] = if shift.is_finite() { shift } else { 0.0 };
+    }
+    for i in 0..ws.t.len() {
         ws.xi[i] = ws.raw[i] - ws.shift[i];
     }
 }
@@ -399,13 +421,15 @@ fn unit(m: [f64; 2]) -> [f64; 2] {
 /// starts n, eta and the lag, and gives the memory's shifts of the peaks; without one the
 /// fit runs twice, the second time with the shifts of the first. None when fewer than
 /// `MIN_BEARINGS` bearings are covered by the track or they do not determine m.
+#[allow(clippy::too_many_arguments)]
 pub fn fit_frequency(
-    bearings: &[Stored],
+    bearings: &mut [Stored],
     epoch_ns: i64,
     track: &Track,
     s: &Settings,
     ws: &mut Workspace,
     model: &mut MemoryModel,
+    basis: &mut Option<ShiftBasis>,
     prev: Option<&FrequencyFit>,
 ) -> Option<FrequencyFit> {
     let (first, last) = track.span()?;
@@ -418,23 +442,47 @@ pub fn fit_frequency(
     if hi < lo + MIN_BEARINGS {
         return None;
     }
-    ws.load(&bearings[lo..hi], epoch_ns);
+    let held = &mut bearings[lo..hi];
+    if basis.is_none() {
+        held.iter_mut().for_each(|b| b.shift = f64::NAN);
+    }
+    ws.load(held, epoch_ns);
     let start = match prev {
         Some(p) => *p,
         None => fit_pass(ws, track, s, None)?,
     };
+    // Shifts already computed near this solution are kept (their bearings' memories have
+    // not changed); the new bearings' are computed. Otherwise all of them, here.
+    let from = match basis {
+        Some(b) if b.holds_at(start.lag_s, start.m) => held
+            .iter()
+            .position(|b| !b.shift.is_finite())
+            .unwrap_or(held.len()),
+        _ => {
+            *basis = Some(ShiftBasis {
+                lag_s: start.lag_s,
+                m: start.m,
+            });
+            0
+        }
+    };
     let n = unit(start.m);
+    let g = &s.geometry;
     memory_shifts(
         ws,
         track,
-        &s.geometry,
+        g,
         model,
         s.update_s,
         start.lag_s,
         n,
         start.eta,
         start.m,
+        from,
     );
+    for (b, &shift) in held.iter_mut().zip(&ws.shift) {
+        b.shift = shift;
+    }
     fit_pass(ws, track, s, Some(&start))
 }
 
@@ -456,7 +504,7 @@ pub fn predictions(
     let n = unit(fit.m);
     let g = &s.geometry;
     memory_shifts(
-        &mut ws, track, g, model, s.update_s, fit.lag_s, n, fit.eta, fit.m,
+        &mut ws, track, g, model, s.update_s, fit.lag_s, n, fit.eta, fit.m, 0,
     );
     sights(&mut ws, track, g, fit.lag_s, n, fit.eta);
     out.clear();

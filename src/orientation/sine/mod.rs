@@ -72,8 +72,10 @@ pub struct SineEstimator {
     track_cursor: usize,
     epoch_ns: Option<i64>,
     ws: fit::Workspace,
-    /// Per frequency: MUSIC's peak of a remembered covariance.
+    /// Per frequency: MUSIC's peak of a remembered covariance, and the solution the
+    /// bearings' stored shifts were computed at.
     memory: Vec<MemoryModel>,
+    shift_basis: Vec<Option<fit::ShiftBasis>>,
     fits: Vec<Option<FrequencyFit>>,
     entries: Vec<Entry>,
     entry_index: Vec<usize>,
@@ -150,6 +152,7 @@ impl SineEstimator {
                             xi: 0.0,
                             var: 0.0,
                             power: 0.0,
+                            shift: f64::NAN,
                         },
                     );
                     d.clear();
@@ -172,6 +175,7 @@ impl SineEstimator {
                 .iter()
                 .map(|&f| MemoryModel::new(f, a.spacing_m, a.sound_speed_mps, smoothed))
                 .collect(),
+            shift_basis: vec![None; k],
             fits: vec![None; k],
             entries: Vec::with_capacity(k),
             entry_index: Vec::with_capacity(k),
@@ -214,6 +218,7 @@ impl SineEstimator {
             xi,
             var,
             power: bearing.signal_power,
+            shift: f64::NAN,
         });
         self.epoch(bearing.timestamp_ns);
         self.dirty = true;
@@ -286,6 +291,7 @@ impl SineEstimator {
                 xi,
                 var: weights::UNKNOWN_VARIANCE,
                 power: f64::NAN,
+                shift: f64::NAN,
             },
         );
         self.dirty = true;
@@ -315,7 +321,7 @@ impl SineEstimator {
         self.track.contiguous();
         self.stats.refits += 1;
         for (i, list) in self.bearings.iter_mut().enumerate() {
-            let slice = &*list.make_contiguous();
+            let slice = list.make_contiguous();
             let prev = self.fits[i];
             self.fits[i] = fit::fit_frequency(
                 slice,
@@ -324,6 +330,7 @@ impl SineEstimator {
                 &self.settings,
                 &mut self.ws,
                 &mut self.memory[i],
+                &mut self.shift_basis[i],
                 prev.as_ref(),
             );
         }
