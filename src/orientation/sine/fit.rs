@@ -314,10 +314,9 @@ fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f
 }
 
 /// The weighted residual of the best m at `lag`. The variances are those of this lag's
-/// sights: the interpolated track is less noisy halfway between fixes, so with weights
-/// frozen from another lag the residual would pull the lag towards emission times
-/// halfway between fixes (measured: +0.15 s and -0.05 deg with 1 m GPS noise); with each
-/// lag's own variances every term has expectation 1 whatever the lag.
+/// sights: the track's noise factor varies with where the emission times fall among the
+/// fixes (much less since the track is smoothed), and with each lag's own variances every
+/// term has expectation 1 whatever the lag.
 fn objective(
     ws: &mut Workspace,
     track: &Track,

@@ -90,7 +90,7 @@ pub struct Sight {
     pub qy: f64,
     /// Slant range from the subarray centre, metres.
     pub r: f64,
-    /// w^2 + (1 - w)^2 of the track interpolation.
+    /// The track's noise factor at the source point (`SourcePoint::interp`).
     pub interp: f64,
 }
 

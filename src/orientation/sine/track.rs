@@ -185,7 +185,7 @@ impl Track {
         self.fixes.make_contiguous();
     }
 
-    /// The noise source at time `t`: the track interpolated between its fixes, plus the
+    /// The noise source at time `t`: the smoothed track (`smoothed`), plus the
     /// lever arm along the course. `cursor` is the segment to start looking from (calls in
     /// time order walk forward). None outside the track.
     pub fn source_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {

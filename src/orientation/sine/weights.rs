@@ -58,8 +58,8 @@ impl CrbModel {
 
 /// Var(xi) from a GPS error of `sigma_m` on each axis at range `r_m`: only the component
 /// across the line of sight turns the direction, by sigma / r rad, and xi = m . q changes by
-/// eta times the across-component of n, sqrt(eta^2 - xi^2). `interp` is w^2 + (1 - w)^2 of
-/// the interpolation between the two fixes.
+/// eta times the across-component of n, sqrt(eta^2 - xi^2). `interp` is the track's noise
+/// factor at that point (the sum of the squared weights of the fixes in it).
 pub fn gps_variance(sigma_m: f64, r_m: f64, eta: f64, xi: f64, interp: f64) -> f64 {
     if sigma_m == 0.0 || r_m <= 0.0 {
         return 0.0;
