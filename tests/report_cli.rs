@@ -61,6 +61,7 @@ fn check_report(dir: &Path, json: &Value) -> Value {
         "pairs",
         "combination",
         "per_frequency",
+        "ci95_deg",
     ] {
         assert!(e.get(key).is_some(), "report.json has no estimate.{key}");
         assert_eq!(e[key], json[key], "estimate.{key}");
@@ -154,7 +155,13 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     assert_eq!(report["track"]["t_s"].as_array().unwrap().len(), 200);
     let alpha = report["estimate"]["orientation_deg"].as_f64().unwrap();
     let track = std::fs::read_to_string(dir.join("track.svg")).unwrap();
-    assert!(track.contains(&format!("{:.2}\u{b0}", alpha).replacen('-', "\u{2212}", 1)));
+    let deg = |v: f64| format!("{v:.2}\u{b0}").replacen('-', "\u{2212}", 1);
+    assert!(track.contains(&deg(alpha)));
+    // Three frequencies: the paper's estimate has an interval, shaded and in the legend.
+    let ci = report["estimate"]["ci95_deg"].as_array().unwrap();
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(track.contains("<g class=\"ci95\">"));
+    assert!(track.contains(&format!("95%: {} to {}", deg(lo), deg(hi))));
 
     // The recording form, through the daemon's engine.
     let start_ns = sonorient::time::parse_rfc3339_ns(start).unwrap();

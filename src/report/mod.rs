@@ -2,7 +2,8 @@
 //! behind them in `report.json` for other tools.
 //!
 //! - `track.svg` (paper fig. 3): the ship's track in the local East-North frame, the array
-//!   at the origin along its estimated axis n.
+//!   at the origin along its estimated axis n, the estimate's 95% interval (when it has
+//!   one) shaded about the axis.
 //! - `bearings.svg` (fig. 4): measured xi against time per frequency, and the bearings the
 //!   estimate predicts along the track.
 //! - `surface.svg` (fig. 5): Delta(k, eta) of each frequency, the best cell marked.

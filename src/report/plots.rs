@@ -65,6 +65,10 @@ fn lag_text(lag_s: f64) -> String {
     }
 }
 
+/// The 95% wedge: the array's red, faint enough to leave the track readable.
+const BAND: &str = "#c00000";
+const BAND_OPACITY: f64 = 0.15;
+
 fn to_px(x: &Scale, y: &Scale, t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
     t.iter()
         .zip(v)
@@ -72,18 +76,9 @@ fn to_px(x: &Scale, y: &Scale, t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Paper fig. 3: the track in the local frame, the array along its estimated axis.
+/// Paper fig. 3: the track in the local frame, the array along its estimated axis, and
+/// the estimate's 95% interval, when it has one, as a shaded wedge about the axis.
 pub fn track_svg(data: &ReportData, analysis: &Analysis) -> String {
-    track_svg_with_band(data, analysis, None)
-}
-
-/// [`track_svg`] with an optional +- band (degrees) around the axis, for an estimate that
-/// carries a confidence interval.
-pub fn track_svg_with_band(
-    data: &ReportData,
-    analysis: &Analysis,
-    band_deg: Option<f64>,
-) -> String {
     let (w, h) = (940.0, 760.0);
     let area = Area {
         left: 90.0,
@@ -135,8 +130,27 @@ pub fn track_svg_with_band(
 
     svg.begin_clip(area.left, area.top, area.width, area.height);
     let (ox, oy) = (xs.map(0.0), ys.map(0.0));
-    // The array's axis, both ways, across the plot.
     let far = 4.0 * half;
+    let ci95 = e
+        .ci95_deg
+        .filter(|[lo, hi]| lo.is_finite() && hi.is_finite() && lo <= hi);
+    if let Some([lo, hi]) = ci95 {
+        // Both ways, as the axis line: alpha's uncertainty turns the whole line. Past
+        // 180 deg the two lobes would overlap; they cover the plane by then.
+        let hi = hi.min(lo + 180.0);
+        let mut wedge = Vec::new();
+        for turn in [0.0, 180.0] {
+            wedge.push((ox, oy));
+            for i in 0..=24 {
+                let t = (turn + lo + (hi - lo) * i as f64 / 24.0).to_radians();
+                wedge.push((xs.map(far * t.sin()), ys.map(far * t.cos())));
+            }
+        }
+        svg.begin_group("ci95");
+        svg.polygon(&wedge, BAND, BAND_OPACITY);
+        svg.end_group();
+    }
+    // The array's axis, both ways, across the plot.
     svg.line(
         xs.map(-far * u),
         ys.map(-far * v),
@@ -146,16 +160,6 @@ pub fn track_svg_with_band(
         1.2,
         Some("7 5"),
     );
-    if let Some(b) = band_deg.filter(|b| b.is_finite() && *b > 0.0) {
-        let a = e.orientation_deg.to_radians();
-        let b = b.to_radians();
-        let mut wedge = vec![(ox, oy)];
-        for i in 0..=24 {
-            let t = a - b + 2.0 * b * i as f64 / 24.0;
-            wedge.push((xs.map(far * t.sin()), ys.map(far * t.cos())));
-        }
-        svg.polygon(&wedge, "#d55e00", 0.15);
-    }
     // The track and its fixes.
     svg.begin_group("track");
     let track_px = thin(&to_px(&xs, &ys, &tr.x_m, &tr.y_m), MAX_LINE_POINTS);
@@ -237,8 +241,11 @@ pub fn track_svg_with_band(
             "axis line (endfire)".to_string(),
         ),
     ];
-    if let Some(b) = band_deg {
-        rows.push((Symbol::Square("#f6d5c3"), format!("\u{b1}{b:.2}\u{b0}")));
+    if let Some([lo, hi]) = ci95 {
+        rows.push((
+            Symbol::Shade(BAND, BAND_OPACITY),
+            format!("95%: {} to {}", deg(lo), deg(hi)),
+        ));
     }
     legend(&mut svg, area.right() + 24.0, area.top + 12.0, &rows);
     let facts = [

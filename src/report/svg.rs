@@ -611,7 +611,8 @@ pub fn axes(
 pub enum Symbol<'a> {
     Dot(&'a str),
     Line(&'a str, Option<&'a str>),
-    Square(&'a str),
+    /// A square filled as a shaded area is: colour, opacity.
+    Shade(&'a str, f64),
 }
 
 /// A legend: one symbol and text per row, from (x, y) downwards.
@@ -622,7 +623,11 @@ pub fn legend(svg: &mut Svg, x: f64, y: f64, rows: &[(Symbol<'_>, String)]) {
         match *symbol {
             Symbol::Dot(c) => svg.points(&[(x + 9.0, cy - 4.0)], c, 7.0),
             Symbol::Line(c, dash) => svg.line(x, cy - 4.0, x + 18.0, cy - 4.0, c, 2.0, dash),
-            Symbol::Square(c) => svg.rect(x + 3.0, cy - 10.0, 12.0, 12.0, c, Some("#444")),
+            Symbol::Shade(c, opacity) => {
+                let (l, t) = (x + 3.0, cy - 10.0);
+                let corners = [(l, t), (l + 12.0, t), (l + 12.0, t + 12.0), (l, t + 12.0)];
+                svg.polygon(&corners, c, opacity);
+            }
         }
         svg.text(x + 24.0, cy, text, TextStyle::size(12.5));
     }

@@ -456,6 +456,42 @@ fn the_track_plot_has_equal_scales_north_up_and_the_array_at_the_origin() {
 }
 
 #[test]
+fn the_track_plot_shades_the_95_percent_interval_about_the_axis() {
+    // One frequency: the paper's estimate has no interval, and nothing is shaded.
+    let mut data = noiseless(&[444.0], 0, "sim");
+    assert_eq!(data.estimate.ci95_deg, None);
+    let doc = plots::track_svg(&data, &analyse(&data));
+    let els = svg_elements(&doc);
+    assert!(!els.iter().any(|e| e.class() == "ci95"));
+    assert!(!els.iter().any(|e| e.attr("fill-opacity") == Some("0.15")));
+    assert!(!doc.contains("95%"), "a legend entry without an interval");
+
+    data.estimate.ci95_deg = Some([37.5, 42.25]);
+    let doc = plots::track_svg(&data, &analyse(&data));
+    let els = svg_elements(&doc);
+    let wedge = in_group(&els, "ci95");
+    assert_eq!(wedge.len(), 1);
+    assert_eq!(wedge[0].name, "polygon");
+    assert_eq!(wedge[0].attr("fill"), Some("#c00000"));
+    assert_eq!(wedge[0].attr("fill-opacity"), Some("0.15"));
+    // Two lobes from sensor 0: 37.5 to 42.25 deg clockwise from North, and opposite.
+    let (ax, _) = x_axis(&els, 62.0 + 620.0);
+    let (ay, _) = y_axis(&els, 90.0);
+    let pts = polyline(wedge[0].attr("points").unwrap());
+    assert_eq!(pts.len(), 2 * 26);
+    for (lobe, turn) in [(&pts[..26], 0.0), (&pts[26..], 180.0)] {
+        assert!((lobe[0].0 - ax).abs() < 0.2 && (lobe[0].1 - ay).abs() < 0.2);
+        let angle = |p: (f64, f64)| (p.0 - ax).atan2(ay - p.1).to_degrees().rem_euclid(360.0);
+        for (p, want) in [(lobe[1], 37.5 + turn), (lobe[25], 42.25 + turn)] {
+            assert!((angle(p) - want).abs() < 0.05, "{} not {want}", angle(p));
+        }
+    }
+    let legend = in_group(&els, "legend");
+    let text = "95%: 37.50\u{b0} to 42.25\u{b0}";
+    assert!(legend.iter().any(|e| e.text == text), "{doc}");
+}
+
+#[test]
 fn the_bearing_plot_has_every_point_and_curve_where_the_axes_say() {
     let data = noiseless(&[444.0, 666.0, 702.0], 2, "sim");
     let a = analyse(&data);
@@ -700,11 +736,13 @@ fn the_colour_scale_goes_logarithmic_over_wide_ranges() {
 
 #[test]
 fn report_json_carries_the_estimate_and_the_series() {
-    let data = noiseless(&[444.0, 666.0], 2, "sim");
+    let mut data = noiseless(&[444.0, 666.0], 2, "sim");
+    data.estimate.ci95_deg = Some([37.5, 42.25]);
     let a = analyse(&data);
     let v: serde_json::Value = serde_json::from_str(&report_json(&data, &a)).unwrap();
     assert_eq!(v["format"], "sonorient-report");
     assert_eq!(v["estimate"], serde_json::to_value(&data.estimate).unwrap());
+    assert_eq!(v["estimate"]["ci95_deg"], serde_json::json!([37.5, 42.25]));
     assert_eq!(v["files"]["surface"], "surface.svg");
     assert_eq!(v["track"]["x_m"].as_array().unwrap().len(), 80);
     let f = &v["frequencies"][1];
