@@ -66,11 +66,15 @@ pub fn beside_truth(e: &crate::orientation::Estimate, t: &Truth) -> String {
         "eta           {:9.3}      {:9.3}       (elevation {:.1} deg)",
         e.eta, t.eta, t.elevation_deg
     );
-    let _ = writeln!(
-        s,
-        "lag           {:9.2} s    clock offset {:.2} s + travel {:.2} s + covariance memory",
-        e.lag_s, t.clock_offset_s, t.travel_time_mean_s
-    );
+    // The sine fit models the travel time and the memory: its lag is the clock offset.
+    let truth = match e.method {
+        crate::config::Method::Sine => format!("clock offset {:.2} s", t.clock_offset_s),
+        crate::config::Method::Paper => format!(
+            "clock offset {:.2} s + travel {:.2} s + covariance memory",
+            t.clock_offset_s, t.travel_time_mean_s
+        ),
+    };
+    let _ = writeln!(s, "lag           {:9.2} s    {truth}", e.lag_s);
     s
 }
 

@@ -124,15 +124,18 @@ fn simulate_then_replay_recovers_the_truth() {
         (u - alpha.to_radians().sin()).abs() < 1e-9 && (vv - alpha.to_radians().cos()).abs() < 1e-9
     );
     // The default (sine) method models the travel time and the covariance memory, so its
-    // lag is the clock offset alone (measured 1.69 s of 2.1: the lag and alpha trade
-    // against each other on this 200 s pass, and 1 m of GPS noise moves both).
+    // lag is the clock offset alone (measured 2.12 s of 2.1).
     let lag = v["lag_s"].as_f64().unwrap();
     let clock = run.truth["clock_offset_s"].as_f64().unwrap();
-    assert!((lag - clock).abs() <= 0.6, "lag {lag} vs {clock}");
+    assert!((lag - clock).abs() <= 0.3, "lag {lag} vs {clock}");
     assert_eq!(v["method"], "sine");
     let ci = v["ci95_deg"].as_array().unwrap();
     let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
     assert!(lo <= alpha && alpha <= hi && hi - lo < 1.0, "{lo} {hi}");
+    assert!(
+        lo <= alpha_true && alpha_true <= hi,
+        "{lo} {hi} vs {alpha_true}"
+    );
     let per = v["per_frequency"].as_array().unwrap();
     assert_eq!(per.len(), 3);
     let duration = run.truth["duration_s"].as_f64().unwrap();
@@ -353,7 +356,9 @@ fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
     assert_eq!(v["bearing_stats"]["discontinuities"], 1, "{v}");
     assert!(v["bearing_stats"]["samples_discarded"].as_u64().unwrap() > 0);
     assert_eq!(v["pairing"]["fixes_out_of_order"], 0, "{v}");
-    assert_eq!(v["fixes"], 201);
+    // The run's fixes and the late one.
+    let duration = run.truth["duration_s"].as_f64().unwrap() as u64;
+    assert_eq!(v["fixes"], duration + 1);
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
     assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "{alpha}");

@@ -68,11 +68,11 @@ impl Drop for ChildGuard {
 /// the first sample), written by the real binary.
 fn simulate(dir: &Path) -> PathBuf {
     let default = include_str!("../config/scenarios/default.toml");
-    assert!(default.contains("\nduration_s = 200.0\n"));
+    assert!(default.contains("\nduration_s = 400.0\n"));
     let scenario = dir.join("short.toml");
     std::fs::write(
         &scenario,
-        default.replace("\nduration_s = 200.0\n", "\nduration_s = 4.5\n"),
+        default.replace("\nduration_s = 400.0\n", "\nduration_s = 4.5\n"),
     )
     .unwrap();
     let out = dir.join("run");

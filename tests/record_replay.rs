@@ -183,6 +183,11 @@ fn setup(dir: &Path) -> (Config, PathBuf, PathBuf) {
     config.array.sensors = 5;
     config.bearing.smoothing_subarrays = 2;
     config.record.chunk_s = CHUNK_S;
+    // The paper estimate is a function of the pairs alone, so it replays bit for bit. The
+    // sine fit refits once per update starting from its last solution, so its estimate
+    // also depends on where the fixes fell among the frames, which the recorder and the
+    // daemon each see for themselves (measured: 1e-4 deg apart).
+    config.orientation.method = sonorient::config::Method::Paper;
     config.live.service_root = format!("sonorient-test-record-{}", std::process::id());
     config.live.state_dir = dir.join("state");
     config.validate("test").unwrap();
