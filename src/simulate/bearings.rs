@@ -304,6 +304,17 @@ pub fn estimate_run(
     run: &BearingRun,
 ) -> Result<Option<crate::orientation::Estimate>, crate::orientation::OrientationError> {
     let mut e = crate::orientation::OrientationEstimator::from_config(config)?;
+    feed_run(&mut e, run, false);
+    Ok(e.estimate())
+}
+
+/// Feeds a run to `e` in time order; with `estimate_each` an estimate is asked for after
+/// every bearing, as the daemon does after every update (so a fit exists as the run goes).
+pub fn feed_run(
+    e: &mut crate::orientation::OrientationEstimator,
+    run: &BearingRun,
+    estimate_each: bool,
+) {
     let mut fi = 0;
     for b in &run.bearings {
         while fi < run.fixes.len() && run.fixes[fi].timestamp_ns <= b.timestamp_ns {
@@ -311,9 +322,11 @@ pub fn estimate_run(
             fi += 1;
         }
         e.add_bearing(b);
+        if estimate_each {
+            e.estimate();
+        }
     }
     for f in &run.fixes[fi..] {
         e.add_fix(*f);
     }
-    Ok(e.estimate())
 }

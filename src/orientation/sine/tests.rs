@@ -512,15 +512,7 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
         .count();
     assert!(with_peaks > 120, "{with_peaks} bearings with a weaker peak");
     let mut e = crate::orientation::OrientationEstimator::from_config(&two).unwrap();
-    let mut fi = 0;
-    for b in &run.bearings {
-        while fi < run.fixes.len() && run.fixes[fi].timestamp_ns <= b.timestamp_ns {
-            e.add_fix(run.fixes[fi]);
-            fi += 1;
-        }
-        e.add_bearing(b);
-        e.estimate();
-    }
+    crate::simulate::bearings::feed_run(&mut e, &run, true);
     let est = e.estimate().unwrap();
     let taken = e.stats().sine.bearings_other_peak;
     let err = error_deg(&est, s.orientation_deg);
