@@ -437,7 +437,7 @@ fn bad_scenario_keys_are_named() {
     let e = Scenario::from_toml_str(&in_ship, "t.toml").unwrap_err();
     assert!(e.to_string().contains("hull_colour"), "{e}");
 
-    let negative = DEFAULT_SCENARIO_TOML.replace("duration_s = 200.0", "duration_s = -5.0");
+    let negative = DEFAULT_SCENARIO_TOML.replace("duration_s = 400.0", "duration_s = -5.0");
     assert_ne!(negative, DEFAULT_SCENARIO_TOML);
     let e = Scenario::from_toml_str(&negative, "t.toml").unwrap_err();
     assert_eq!(invalid_key(&e), "duration_s");
