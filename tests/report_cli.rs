@@ -152,12 +152,13 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     assert_eq!(plain["orientation_deg"], with_report["orientation_deg"]);
     let report = check_report(&dir, &with_report);
     assert_eq!(report["start_utc"], start);
-    assert_eq!(report["track"]["t_s"].as_array().unwrap().len(), 200);
+    let fixes = truth["fixes"].as_u64().unwrap() as usize;
+    assert_eq!(report["track"]["t_s"].as_array().unwrap().len(), fixes);
     let alpha = report["estimate"]["orientation_deg"].as_f64().unwrap();
     let track = std::fs::read_to_string(dir.join("track.svg")).unwrap();
     let deg = |v: f64| format!("{v:.2}\u{b0}").replacen('-', "\u{2212}", 1);
     assert!(track.contains(&deg(alpha)));
-    // Three frequencies: the paper's estimate has an interval, shaded and in the legend.
+    // The estimate has an interval, shaded and in the legend.
     let ci = report["estimate"]["ci95_deg"].as_array().unwrap();
     let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
     assert!(track.contains("<g class=\"ci95\">"));
@@ -178,7 +179,7 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     ]));
     let report = check_report(&dir, &json);
     assert_eq!(report["start_utc"], start);
-    assert_eq!(report["track"]["t_s"].as_array().unwrap().len(), 200);
+    assert_eq!(report["track"]["t_s"].as_array().unwrap().len(), fixes);
 
     // A directory that cannot be made is named.
     let blocker = tmp.path().join("file");
