@@ -37,9 +37,17 @@ fn peak_memory_does_not_grow_with_the_run() {
         .replace("channels = 32", "channels = 64");
     std::fs::write(&cfg, text).unwrap();
     let cfg = cfg.to_str().unwrap();
-    let short = bench(&["--duration", "3600", "--block", "4", "--config", cfg]);
-    let long = bench(&["--duration", "10800", "--block", "4", "--config", cfg]);
-    for (r, seconds) in [(&short, 3600u64), (&long, 10800)] {
+    // Each length three times: the peak resident size of one run varies by up to 0.9 MiB
+    // from run to run (measured: 19.2 to 20.2 MiB at either length; not the malloc arenas
+    // nor its mmap threshold), so the least of three is compared.
+    let runs = |duration: &str| -> Vec<Value> {
+        (0..3)
+            .map(|_| bench(&["--duration", duration, "--block", "4", "--config", cfg]))
+            .collect()
+    };
+    let (shorts, longs) = (runs("3600"), runs("10800"));
+    let (short, long) = (&shorts[0], &longs[0]);
+    for (r, seconds) in [(short, 3600u64), (long, 10800)] {
         assert_eq!(r["updates"], seconds / 2, "{r}");
         assert_eq!(r["bearings"], 3 * seconds / 2, "{r}");
         assert_eq!(r["channels"], 64);
@@ -64,14 +72,18 @@ fn peak_memory_does_not_grow_with_the_run() {
             ]
         );
     }
-    let peak = |r: &Value| r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM");
-    // Three times the data; the same resident memory within 0.25 MiB (allocator noise;
-    // the pair record alone would add 0.6 MiB had it not been full).
+    let least = |rs: &[Value]| {
+        rs.iter()
+            .map(|r| r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM"))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (short_mib, long_mib) = (least(&shorts), least(&longs));
+    // Three times the data; the same resident memory within 0.4 MiB (run-to-run noise
+    // left after the least of three; 2 more hours at 60 bytes a second would exceed it,
+    // and the pair record alone would add 0.6 MiB had it not been full).
     assert!(
-        (peak(&long) - peak(&short)).abs() < 0.25,
-        "peak resident {:.2} MiB after 3600 s, {:.2} MiB after 10800 s",
-        peak(&short),
-        peak(&long)
+        (long_mib - short_mib).abs() < 0.4,
+        "peak resident {short_mib:.2} MiB after 3600 s, {long_mib:.2} MiB after 10800 s"
     );
 }
 

@@ -388,23 +388,14 @@ fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
 }
 
 /// 1.4826 x the median |standardised residual| (the sigma of Gaussian residuals), over the
-/// valid ones. Reorders `ws.tmp`.
+/// valid ones (1 without any). Reorders `ws.tmp`.
 fn robust_scale(ws: &mut Workspace) -> f64 {
-    let mut k = 0;
-    for i in 0..ws.tmp.len() {
-        let z = ws.tmp[i];
-        if z.is_finite() {
-            ws.tmp[k] = z.abs();
-            k += 1;
-        }
+    let median = quantile_abs(ws, 0.5);
+    if median.is_finite() {
+        1.4826 * median
+    } else {
+        1.0
     }
-    if k == 0 {
-        return 1.0;
-    }
-    let s = &mut ws.tmp[..k];
-    let mid = k / 2;
-    s.select_nth_unstable_by(mid, f64::total_cmp);
-    1.4826 * s[mid]
 }
 
 fn unit(m: [f64; 2]) -> [f64; 2] {
