@@ -734,14 +734,7 @@ fn surface_panel(
         svg.raw(&format!("<path d=\"{d}\" fill=\"{fill}\"/>\n"));
     }
     svg.raw("</g>\n");
-    svg.rect(
-        area.left,
-        area.top,
-        area.width,
-        area.height,
-        "none",
-        Some("#444"),
-    );
+    svg.frame(&area);
     // The smallest Delta of each lag.
     let minima: Vec<(f64, f64)> = g
         .lag_s

@@ -194,12 +194,7 @@ impl Svg {
             return;
         }
         self.buf.push_str("<polyline points=\"");
-        for (i, &(x, y)) in points.iter().enumerate() {
-            if i > 0 {
-                self.buf.push(' ');
-            }
-            let _ = write!(self.buf, "{},{}", num(x), num(y));
-        }
+        self.push_points(points);
         let _ = write!(
             self.buf,
             "\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"",
@@ -212,18 +207,35 @@ impl Svg {
         self.buf.push_str("/>\n");
     }
 
-    /// A closed, filled polygon.
-    pub fn polygon(&mut self, points: &[(f64, f64)], fill: &str, opacity: f64) {
-        if points.len() < 3 {
-            return;
-        }
-        self.buf.push_str("<polygon points=\"");
+    /// "x,y x,y ..." of a polyline or polygon.
+    fn push_points(&mut self, points: &[(f64, f64)]) {
         for (i, &(x, y)) in points.iter().enumerate() {
             if i > 0 {
                 self.buf.push(' ');
             }
             let _ = write!(self.buf, "{},{}", num(x), num(y));
         }
+    }
+
+    /// The border of a plot area.
+    pub fn frame(&mut self, area: &Area) {
+        self.rect(
+            area.left,
+            area.top,
+            area.width,
+            area.height,
+            "none",
+            Some("#444"),
+        );
+    }
+
+    /// A closed, filled polygon.
+    pub fn polygon(&mut self, points: &[(f64, f64)], fill: &str, opacity: f64) {
+        if points.len() < 3 {
+            return;
+        }
+        self.buf.push_str("<polygon points=\"");
+        self.push_points(points);
         let _ = writeln!(
             self.buf,
             "\" fill=\"{}\" fill-opacity=\"{}\"/>",
@@ -557,14 +569,7 @@ pub fn axes(
         let py = y.map(v);
         svg.line(area.left, py, area.right(), py, "#e4e4e4", 1.0, None);
     }
-    svg.rect(
-        area.left,
-        area.top,
-        area.width,
-        area.height,
-        "none",
-        Some("#444"),
-    );
+    svg.frame(&area);
     let small = TextStyle::size(12.0);
     for (&v, label) in xticks.values.iter().zip(&xticks.labels) {
         let px = x.map(v);

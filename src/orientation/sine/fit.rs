@@ -398,7 +398,8 @@ fn robust_scale(ws: &mut Workspace) -> f64 {
     }
 }
 
-fn unit(m: [f64; 2]) -> [f64; 2] {
+/// m / |m| (zero for zero).
+pub fn unit(m: [f64; 2]) -> [f64; 2] {
     let e = m[0].hypot(m[1]);
     if e > 0.0 {
         [m[0] / e, m[1] / e]

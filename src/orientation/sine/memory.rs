@@ -21,7 +21,6 @@ const SMALLEST_WEIGHT: f64 = 1e-4;
 pub const MAX_UPDATES: usize = 20;
 /// Most points one peak takes.
 pub const MAX_POINTS: usize = 64;
-const POINTS: usize = MAX_POINTS;
 /// Power iterations for the principal eigenvector: G is nearly rank one (second
 /// eigenvalue ~2% of the first), each iteration gains that factor.
 const POWER_ITERATIONS: usize = 8;
@@ -43,11 +42,11 @@ pub struct MemoryModel {
     half_kappa: f64,
     /// Sensors of the smoothed subarray.
     size: f64,
-    x: [f64; POINTS],
-    w: [f64; POINTS],
-    gram: [f64; POINTS * POINTS],
-    v: [f64; POINTS],
-    next: [f64; POINTS],
+    x: [f64; MAX_POINTS],
+    w: [f64; MAX_POINTS],
+    gram: [f64; MAX_POINTS * MAX_POINTS],
+    v: [f64; MAX_POINTS],
+    next: [f64; MAX_POINTS],
 }
 
 impl MemoryModel {
@@ -55,11 +54,11 @@ impl MemoryModel {
         MemoryModel {
             half_kappa: std::f64::consts::PI * frequency_hz * spacing_m / sound_speed_mps,
             size: size as f64,
-            x: [0.0; POINTS],
-            w: [0.0; POINTS],
-            gram: [0.0; POINTS * POINTS],
-            v: [0.0; POINTS],
-            next: [0.0; POINTS],
+            x: [0.0; MAX_POINTS],
+            w: [0.0; MAX_POINTS],
+            gram: [0.0; MAX_POINTS * MAX_POINTS],
+            v: [0.0; MAX_POINTS],
+            next: [0.0; MAX_POINTS],
         }
     }
 
@@ -97,7 +96,7 @@ impl MemoryModel {
     /// weights `w` (>= 0, not all 0; at most `MAX_POINTS`). Starts at
     /// the weighted mean and returns it if the peak cannot be followed.
     pub fn peak(&mut self, x: &[f64], w: &[f64]) -> f64 {
-        let n = x.len().min(w.len()).min(POINTS);
+        let n = x.len().min(w.len()).min(MAX_POINTS);
         let total: f64 = w[..n].iter().sum();
         if n == 0 || !(total > 0.0) {
             return f64::NAN;

@@ -239,8 +239,7 @@ impl SineEstimator {
         let fit = *fit;
         self.track.contiguous();
         let t = (bearing.timestamp_ns - epoch) as f64 * 1e-9;
-        let e = fit.m[0].hypot(fit.m[1]);
-        let n = [fit.m[0] / e, fit.m[1] / e];
+        let n = fit::unit(fit.m);
         let geometry = &self.settings.geometry;
         let Some(s) = geometry.sight(
             &self.track,
