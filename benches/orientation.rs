@@ -5,10 +5,10 @@
 //! cells) per update, whatever the number of pairs already taken.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use sonorient::base::fix::LocalFix;
 use sonorient::bearing::Bearing;
 use sonorient::config::{Config, Side};
 use sonorient::orientation::OrientationEstimator;
-use sonorient::track::LocalFix;
 
 const U_NS: i64 = 2_000_000_000;
 

@@ -7,6 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
+use sonorient::base::frame::FrameView;
 use sonorient::bearing::BearingProcessor;
 use sonorient::config::Config;
 use sonorient::dsp::covariance::CovarianceStage;
@@ -14,7 +15,6 @@ use sonorient::dsp::eigen::HermitianEigen;
 use sonorient::dsp::music::MusicScanner;
 use sonorient::dsp::spectrum::{SnapshotSpectrum, SpectrumMethod};
 use sonorient::dsp::C64;
-use sonorient::frame::FrameView;
 
 const FS: f64 = 8192.0;
 const CHANNELS: usize = 64;

@@ -16,14 +16,14 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::base::fix::LocalFix;
+use crate::base::frame::FrameView;
+use crate::base::geo::EnuFrame;
+use crate::base::time::sample_time_ns;
 use crate::bearing::{BearingProcessor, StageTimes};
 use crate::config::Config;
-use crate::frame::FrameView;
-use crate::geo::EnuFrame;
 use crate::orientation::{Estimate, OrientationEstimator};
 use crate::simulate::{Scenario, ScenarioRun, SimulateError};
-use crate::time::sample_time_ns;
-use crate::track::LocalFix;
 
 /// Samples per channel in each frame of the generated workload (the player's default).
 pub const FRAME_SAMPLES: usize = 1024;

@@ -53,7 +53,7 @@ pub fn summary(report: &DemoReport) -> String {
 pub fn beside_truth(e: &crate::orientation::Estimate, t: &Truth) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let err = wrap_deg(e.orientation_deg - t.orientation_deg);
+    let err = crate::base::angle::diff_deg(e.orientation_deg, t.orientation_deg);
     let _ = writeln!(s);
     let _ = writeln!(s, "                 estimate      truth");
     let _ = writeln!(
@@ -76,14 +76,4 @@ pub fn beside_truth(e: &crate::orientation::Estimate, t: &Truth) -> String {
     };
     let _ = writeln!(s, "lag           {:9.2} s    {truth}", e.lag_s);
     s
-}
-
-/// An angle difference in (-180, 180].
-pub fn wrap_deg(d: f64) -> f64 {
-    let w = d.rem_euclid(360.0);
-    if w > 180.0 {
-        w - 360.0
-    } else {
-        w
-    }
 }

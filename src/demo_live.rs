@@ -8,10 +8,10 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::clients::player::{self, PlayError, PlayOptions, PlayReport};
 use crate::config::Config;
 use crate::live::daemon::{self, DaemonError, DaemonOptions, DaemonReport};
 use crate::live::ingest::Shared;
-use crate::live::player::{self, PlayError, PlayOptions, PlayReport};
 use crate::orientation::Estimate;
 use crate::simulate::{Scenario, Truth};
 

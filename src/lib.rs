@@ -1,6 +1,6 @@
 //! sonorient: the orientation of a fixed linear hydrophone array from MUSIC bearings of a
 //! GPS-tracked ship (Henclik, "Fixed passive array orientation estimation by bearing
-//! analysis of moving acoustic source"). Angles, signs and formats: CONVENTIONS.md.
+//! analysis of moving acoustic source"). Angles, signs and formats: deploy/INTERFACE.md.
 //!
 //! Module map:
 //! - [`config`]: the typed, validated config file.
@@ -11,30 +11,29 @@
 //! - [`bearing`]: frames to bearings, one per update window and frequency.
 //! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
 //! - [`live`]: the daemon, the live player and the readout around the engine (iceoryx2, tokio).
-//! - [`wire`]: the iceoryx2 message types (CONVENTIONS section 6), as in deploy/include/sonorient.h.
+//! - [`wire`]: the iceoryx2 message types (INTERFACE.md section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
 //! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
 //! - [`report`]: `replay --report`: SVG pictures of a run (track, bearings, Delta surface, residuals) and report.json.
 //! - [`record`]: recordings of the live inputs, replayed bit-exactly through the daemon's engine.
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
-//! - [`time`]: UTC nanosecond timestamps (CONVENTIONS section 3).
+//! - [`time`]: UTC nanosecond timestamps (INTERFACE.md section 3).
 
+pub mod base;
 pub mod bearing;
 pub mod benchmark;
+pub mod clients;
 pub mod config;
 pub mod demo;
 pub mod demo_live;
 pub mod dsp;
-pub mod frame;
-pub mod geo;
+pub mod formats;
 pub mod live;
 pub mod orientation;
+pub mod pipeline;
 pub mod record;
 pub mod replay;
 pub mod report;
 pub mod simulate;
-pub mod time;
-pub mod track;
-pub mod wav;
 pub mod wire;

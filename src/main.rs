@@ -253,12 +253,12 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
-            let options = sonorient::live::player::PlayOptions {
+            let options = sonorient::clients::player::PlayOptions {
                 speed,
                 frame_samples,
             };
             let bar = progress_bar("live");
-            let report = sonorient::live::player::play_with_progress(
+            let report = sonorient::clients::player::play_with_progress(
                 &config,
                 &scenario,
                 &options,
@@ -266,7 +266,7 @@ fn run(cli: Cli) -> Result<()> {
             )?;
             bar.finish_and_clear();
             let truth_path = match &out {
-                Some(dir) => Some(sonorient::live::player::write_truth(dir, &report.truth)?),
+                Some(dir) => Some(sonorient::clients::player::write_truth(dir, &report.truth)?),
                 None => None,
             };
             println!(
@@ -363,7 +363,7 @@ fn run(cli: Cli) -> Result<()> {
                 anyhow::bail!("replay needs --wav, --start and --gps, or --recording");
             };
             let config = load_config(config.as_deref())?;
-            let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
+            let start_ns = sonorient::base::time::parse_rfc3339_ns(&start).context("--start")?;
             let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
             let bar = progress_bar("replay");
             let mut progress = |d, t| tick(&bar, d, t);
@@ -410,7 +410,8 @@ fn run(cli: Cli) -> Result<()> {
                     sonorient::benchmark::from_recording(&config, &replay)
                 }
                 (None, Some(wav), Some(start), Some(gps)) => {
-                    let start_ns = sonorient::time::parse_rfc3339_ns(&start).context("--start")?;
+                    let start_ns =
+                        sonorient::base::time::parse_rfc3339_ns(&start).context("--start")?;
                     let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
                     let replay = sonorient::replay::replay(&config, &input, &mut |_, _| {})?;
                     sonorient::benchmark::from_replay(&config, &replay)
@@ -452,12 +453,12 @@ fn run(cli: Cli) -> Result<()> {
             timeout,
         } => {
             let config = load_config(config.as_deref())?;
-            let options = sonorient::live::watch::WatchOptions {
+            let options = sonorient::clients::watch::WatchOptions {
                 json,
                 until_pairs,
                 timeout_s: timeout,
             };
-            sonorient::live::watch::watch(&config, &options)?;
+            sonorient::clients::watch::watch(&config, &options)?;
         }
         Command::Demo {
             config,

@@ -8,16 +8,16 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::base::fix::LocalFix;
+use crate::base::frame::FrameView;
+use crate::base::geo::EnuFrame;
+use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::bearing::{BearingProcessor, BearingStats, StageTimes};
 use crate::config::Config;
-use crate::frame::FrameView;
-use crate::geo::EnuFrame;
+use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
+use crate::formats::wav::WavFrames;
 use crate::orientation::{Estimate, OrientationEstimator, PairingStats};
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
-use crate::time::{format_rfc3339_ns, sample_time_ns};
-use crate::track::nmea_in::{read_nmea_file, NmeaStats};
-use crate::track::LocalFix;
-use crate::wav::WavFrames;
 
 /// Samples per channel read at a time: a quarter second at 4096 Hz. Frames of any length
 /// give the same bearings, so this only trades memory against call overhead.
@@ -28,9 +28,9 @@ const BUFFERS: usize = 4;
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
     #[error(transparent)]
-    Wav(#[from] crate::wav::WavError),
+    Wav(#[from] crate::formats::wav::WavError),
     #[error(transparent)]
-    Track(#[from] crate::track::nmea_in::TrackError),
+    Track(#[from] crate::formats::nmea::read::TrackError),
     #[error(
         "{wav}: {found} channels, but the config's array.channels is {expected}; \
          set array.channels to the recording's channel count"
@@ -321,7 +321,7 @@ fn replay_inner(
         source: input.wav.display().to_string(),
         start_ns: input.start_ns,
         update_s: config.bearing.update_s,
-        bearing_origin_m: crate::report::bearing_origin_m(config),
+        bearing_origin_m: config.bearing_origin_m(),
         frequencies_hz: config.bearing.frequencies_hz.clone(),
         track: fixes.clone(),
         bearings,

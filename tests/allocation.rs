@@ -6,11 +6,11 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use sonorient::base::fix::LocalFix;
+use sonorient::base::frame::FrameView;
 use sonorient::bearing::{Bearing, BearingProcessor};
 use sonorient::config::{Config, Method, Side};
-use sonorient::frame::FrameView;
 use sonorient::orientation::{Estimate, OrientationEstimator};
-use sonorient::track::LocalFix;
 
 struct Counting;
 

@@ -18,8 +18,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+use sonorient::base::geo::EnuFrame;
 use sonorient::config::{Config, Side};
-use sonorient::geo::EnuFrame;
 use sonorient::wire::{
     SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,
 };

@@ -192,7 +192,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
 
     // Headers: the contract's fields exactly.
     let fs = 4096.0;
-    let start_ns = sonorient::time::parse_rfc3339_ns("2026-06-01T10:00:00Z").unwrap();
+    let start_ns = sonorient::base::time::parse_rfc3339_ns("2026-06-01T10:00:00Z").unwrap();
     assert_eq!(headers.len(), 25);
     let mut sample_index = 0u64;
     for (i, h) in headers.iter().enumerate() {
@@ -217,7 +217,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
     assert_eq!(sample_index, 24_576);
 
     // Payloads: bit for bit frames.wav, channel by channel.
-    let mut wav = sonorient::wav::WavFrames::open(&offline.join("frames.wav")).unwrap();
+    let mut wav = sonorient::formats::wav::WavFrames::open(&offline.join("frames.wav")).unwrap();
     let mut whole = Vec::new();
     assert_eq!(wav.read_frame(usize::MAX, &mut whole).unwrap(), 24_576);
     let mut first = 0usize;
@@ -237,7 +237,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
     }
 
     // Fixes: those of track.nmea (NMEA keeps 6 decimals of minutes, ~2e-8 deg).
-    let log = sonorient::track::read_nmea_file(&offline.join("track.nmea")).unwrap();
+    let log = sonorient::formats::nmea::read_nmea_file(&offline.join("track.nmea")).unwrap();
     // GPS span of the samples: -2.1 s .. 3.8998 s from start_utc (the acquisition clock is
     // 2.1 s ahead), one fix a second: -2 .. 3.
     assert_eq!(log.fixes.len(), 6);

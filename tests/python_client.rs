@@ -1,7 +1,7 @@
 //! The example acquisition client deploy/python/publish_recording.py, written with the
 //! official iceoryx2 Python bindings, against a Rust iceoryx2 subscriber in this test:
 //! every frame and fix of a simulated recording arrives with the wire layout of
-//! CONVENTIONS section 6 and the values of the WAV and the NMEA log.
+//! INTERFACE.md section 6 and the values of the WAV and the NMEA log.
 //!
 //! The Python comes from the virtual environment .ci/run sets up (SONORIENT_TEST_PYTHON,
 //! default `.venv/bin/python` in the crate); without it the test fails, never skips.
@@ -12,8 +12,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use sonorient::time::{parse_rfc3339_ns, sample_time_ns};
-use sonorient::track::nmea_in::read_nmea_file;
+use sonorient::base::time::{parse_rfc3339_ns, sample_time_ns};
+use sonorient::formats::nmea::read::read_nmea_file;
 use sonorient::wire::{SonorientFrameHeader, SonorientGpsFix, LAYOUT_VERSION};
 
 const START: &str = "2026-06-01T10:00:00Z";

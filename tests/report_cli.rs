@@ -8,10 +8,10 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+use sonorient::base::time::sample_time_ns;
 use sonorient::config::Config;
+use sonorient::formats::wav::WavFrames;
 use sonorient::record::RecordingWriter;
-use sonorient::time::sample_time_ns;
-use sonorient::wav::WavFrames;
 use sonorient::wire::{SonorientFrameHeader, SonorientGpsFix};
 
 fn sonorient(args: &[&str]) -> Output {
@@ -87,7 +87,7 @@ fn record(run: &Path, start_ns: i64, out: &Path) {
     let config = Config::default();
     let mut wav = WavFrames::open(&run.join("frames.wav")).unwrap();
     let fs = wav.sample_rate_hz();
-    let log = sonorient::track::read_nmea_file(&run.join("track.nmea")).unwrap();
+    let log = sonorient::formats::nmea::read_nmea_file(&run.join("track.nmea")).unwrap();
     let fixes: Vec<SonorientGpsFix> = log.fixes.iter().map(SonorientGpsFix::from).collect();
     let mut writer = RecordingWriter::create(out, &config).unwrap();
     let (mut block, mut done, mut next_fix, mut sequence) = (Vec::new(), 0u64, 0, 0u64);
@@ -165,7 +165,7 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     assert!(track.contains(&format!("95%: {} to {}", deg(lo), deg(hi))));
 
     // The recording form, through the daemon's engine.
-    let start_ns = sonorient::time::parse_rfc3339_ns(start).unwrap();
+    let start_ns = sonorient::base::time::parse_rfc3339_ns(start).unwrap();
     let rec = tmp.path().join("rec");
     record(&run, start_ns, &rec);
     let dir = tmp.path().join("report-rec");

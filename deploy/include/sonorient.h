@@ -1,4 +1,4 @@
-/* sonorient iceoryx2 message types (CONVENTIONS.md section 6), layout_version 1.
+/* sonorient iceoryx2 message types (INTERFACE.md section 6), layout_version 1.
  *
  * All structs are plain C, little-endian host order, with no padding (fields are ordered
  * so that none is needed). Each carries the iceoryx2 type name it is registered under;

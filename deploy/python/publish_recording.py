@@ -4,7 +4,7 @@
 Plays a recording into a running `sonorient run` daemon the way the array's acquisition
 process and the ship's GPS forwarder would: the WAV's samples as frames on
 `{root}/frames` and the NMEA log's fixes on `{root}/gps`, in time order, paced at
-`--speed` times real time (0 = as fast as possible). Layouts: CONVENTIONS.md section 6
+`--speed` times real time (0 = as fast as possible). Layouts: INTERFACE.md section 6
 and deploy/include/sonorient.h.
 
     python3 publish_recording.py --wav frames.wav --gps track.nmea \\
@@ -335,7 +335,7 @@ def read_nmea(path):
 
 def open_services(node, root, leaf, payload, user_header=None):
     """The publish-subscribe service and the event service of the same name, both with
-    open_or_create and nothing asked beyond the types (CONVENTIONS section 6)."""
+    open_or_create and nothing asked beyond the types (INTERFACE.md section 6)."""
     name = iox2.ServiceName.new(f"{root}/{leaf}")
     try:
         builder = node.service_builder(name).publish_subscribe(payload)

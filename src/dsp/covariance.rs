@@ -1,4 +1,4 @@
-//! Spatial covariance of the snapshot spectra (paper sections 3-4, CONVENTIONS
+//! Spatial covariance of the snapshot spectra (paper sections 3-4, INTERFACE.md
 //! section 2): the sample covariance of an update, the remembering factor across updates,
 //! forward-backward averaging and spatial smoothing.
 

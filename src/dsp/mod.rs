@@ -1,4 +1,4 @@
-//! Pure DSP stages of the bearing chain (paper sections 3-4, CONVENTIONS section 2):
+//! Pure DSP stages of the bearing chain (paper sections 3-4, INTERFACE.md section 2):
 //! snapshot spectra ([`spectrum`]), covariance estimation with remembering factor,
 //! forward-backward averaging and spatial smoothing ([`covariance`]), and the MUSIC
 //! scan ([`music`]).
@@ -17,7 +17,7 @@ pub type C64 = num_complex::Complex<f64>;
 
 /// Fills `out` with the steering vector of a plane wave of bearing `xi` at `frequency_hz`
 /// on a uniform line of `out.len()` sensors: a_m = exp(+j 2 pi f m d xi / c)
-/// (CONVENTIONS section 2: sensor m is reached earlier by m d xi / c).
+/// (INTERFACE.md section 2: sensor m is reached earlier by m d xi / c).
 pub fn steering_vector(
     xi: f64,
     frequency_hz: f64,

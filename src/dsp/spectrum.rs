@@ -1,5 +1,5 @@
 //! Snapshot spectra: per sensor and snapshot, the Hann-windowed, zero-padded DFT at the bin
-//! nearest each configured frequency (CONVENTIONS section 2:
+//! nearest each configured frequency (INTERFACE.md section 2:
 //! X[k] = sum_t x[t] exp(-j 2 pi k t / N), rustfft's forward sign).
 //!
 //! Two ways to the same numbers, chosen when the stage is built: a direct DFT of the few

@@ -12,13 +12,13 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 
-use super::engine::Throttle;
 use super::journal::JournalError;
 use super::publish::{create_or_open, service_name, IpcError};
 use crate::config::Config;
+use crate::pipeline::engine::Throttle;
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix, SonorientStatus};
 
-pub use super::engine::{
+pub use crate::pipeline::engine::{
     check_frame, Engine, FrameRejection, Output, SequenceEvent, SequenceTracker, WARN_EVERY,
 };
 

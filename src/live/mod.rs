@@ -4,12 +4,9 @@
 //! (`fix_filter`), the pair journal (`journal`), the acquisition/GPS player of `simulate
 //! --live` (`player`) and the live readout (`watch`).
 
+pub mod convert;
 pub mod daemon;
-pub mod engine;
-pub mod fix_filter;
 pub mod ingest;
 pub mod journal;
 pub mod latency;
-pub mod player;
 pub mod publish;
-pub mod watch;

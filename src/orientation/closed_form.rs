@@ -6,6 +6,8 @@
 //! so the mean over the pairs is 2R - 2Au - 2Bv (eq. 8) with the sums kept here; its minimum
 //! on the unit circle is n = [A, B] / C, C = sqrt(A^2 + B^2) (eq. 10).
 
+use crate::base::angle::wrap_deg;
+
 /// Running sums of one cell: everything eqs. (9)-(13) need, updated in O(1) per pair.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CellSums {
@@ -217,17 +219,6 @@ pub fn chord_to_deg(chord: f64) -> f64 {
 /// alpha = atan2(u, v) in degrees, clockwise from North, reported in (-180, 180].
 pub fn orientation_deg(u: f64, v: f64) -> f64 {
     wrap_deg(u.atan2(v).to_degrees())
-}
-
-/// Wraps an angle in degrees to (-180, 180].
-pub fn wrap_deg(deg: f64) -> f64 {
-    let mut w = deg % 360.0;
-    if w <= -180.0 {
-        w += 360.0;
-    } else if w > 180.0 {
-        w -= 360.0;
-    }
-    w
 }
 
 #[cfg(test)]

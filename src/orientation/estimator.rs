@@ -9,9 +9,9 @@ use super::pairing::{FrequencyPairing, FrequencyPairingStats};
 use super::sine::SineEstimator;
 use super::surface::DeltaSurface;
 use super::OrientationError;
+use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{BearingConfig, Config, Method, OrientationConfig, Side};
-use crate::track::LocalFix;
 
 /// How the per-frequency orientations are combined.
 pub const COMBINATION: &str = "circular mean of per-frequency orientations (paper section 5)";
@@ -187,12 +187,11 @@ impl OrientationEstimator {
     /// paper's; bearings referred from the subarray centre to sensor 0 when
     /// `orientation.bearings_from_subarray_centre` is set.
     pub fn from_config(config: &Config) -> Result<Self, OrientationError> {
-        let origin_m = if config.orientation.bearings_from_subarray_centre {
-            config.array.sensors.saturating_sub(1) as f64 * config.array.spacing_m / 2.0
-        } else {
-            0.0
-        };
-        let mut e = Self::with_bearing_origin(&config.orientation, &config.bearing, origin_m)?;
+        let mut e = Self::with_bearing_origin(
+            &config.orientation,
+            &config.bearing,
+            config.bearing_origin_m(),
+        )?;
         if config.orientation.method == Method::Sine {
             e.sine = Some(Box::new(SineEstimator::from_config(config)?));
         }
@@ -631,7 +630,7 @@ fn spread_interval(mean: f64, angles_deg: impl Iterator<Item = f64> + Clone) -> 
         return None;
     }
     let ss: f64 = angles_deg
-        .map(|a| super::closed_form::wrap_deg(a - mean).powi(2))
+        .map(|a| crate::base::angle::wrap_deg(a - mean).powi(2))
         .sum();
     let sd = (ss / (n - 1) as f64).sqrt();
     let t = T975

@@ -4,7 +4,7 @@
 //! (`closed_form`), and the best cell of each frequency gives its orientation; the
 //! frequencies are combined by a circular mean (`estimator`). The default method is the
 //! sine-space fit (`sine`), which takes every bearing and fix. Angles and signs follow
-//! CONVENTIONS section 1, the lag section 3.
+//! INTERFACE.md section 1, the lag section 3.
 
 pub mod closed_form;
 pub mod estimator;
@@ -18,7 +18,7 @@ mod origin_tests;
 #[cfg(test)]
 mod tests;
 
-pub use closed_form::{chord_to_deg, orientation_deg, wrap_deg, CellSolution, CellSums};
+pub use closed_form::{chord_to_deg, orientation_deg, CellSolution, CellSums};
 pub use estimator::{
     circular_mean_deg, Estimate, FrequencyEstimate, NewPair, OrientationEstimator, Pair, PairError,
     PairingStats, COMBINATION,

@@ -2,9 +2,9 @@
 
 use super::closed_form::refer_to_origin;
 use super::OrientationEstimator;
+use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{Config, Side};
-use crate::track::LocalFix;
 
 const T0: i64 = 1_780_308_000_000_000_000;
 

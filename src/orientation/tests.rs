@@ -9,9 +9,9 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use super::*;
+use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{BearingConfig, Config, OrientationConfig, Side};
-use crate::track::LocalFix;
 
 const S: i64 = 1_000_000_000;
 /// 2023-11-14T22:13:20Z: any UTC time will do.
@@ -212,7 +212,7 @@ fn closed_form_equals_brute_force_fixed_seeds() {
     }
 }
 
-/// CONVENTIONS 1 signs on single pairs, where the answer is known by hand: a target at
+/// INTERFACE.md section 1 signs on single pairs, where the answer is known by hand: a target at
 /// bearing xi on the right of n (v x - u y > 0, eps = +1) or on the left (eps = -1).
 #[test]
 fn sign_conventions_single_pairs() {
@@ -331,7 +331,7 @@ impl Run {
         for j in (self.k_true.min(0) - 2)..=last {
             let t = T0 + j * self.update_ns;
             let (x, y) = self.position(t - self.k_true * self.update_ns);
-            // CONVENTIONS 1: xi = cos(angle between n and the target); eq. (16): times eta.
+            // INTERFACE.md section 1: xi = cos(angle between n and the target); eq. (16): times eta.
             let cos = (u * x + v * y) / x.hypot(y);
             let noise = if self.noise > 0.0 {
                 rng.random_range(-self.noise..self.noise)

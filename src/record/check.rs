@@ -11,10 +11,10 @@ use super::index::{
 };
 use super::manifest::{Chunk, Manifest};
 use super::RecordingError;
+use crate::base::time::sample_time_ns;
 use crate::config::Config;
-use crate::time::sample_time_ns;
-use crate::track::nmea_in::{read_nmea_file, NmeaStats};
-use crate::wav::{SampleEncoding, WavFrames};
+use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
+use crate::formats::wav::{SampleEncoding, WavFrames};
 use crate::wire::SonorientGpsFix;
 
 /// The largest payload rebuilt for a skipped frame (f32 elements): more is no frame any
@@ -162,8 +162,8 @@ pub(crate) fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingErr
 
 /// Without the exact log, a fix is placed before the first frame whose end is at or
 /// after its time (as the file replay feeds them); the fixes in time order.
-fn arrivals_from_times(rows: &[FrameRow], fixes: &[crate::track::Fix]) -> Vec<FixRow> {
-    let mut sorted: Vec<&crate::track::Fix> = fixes.iter().collect();
+fn arrivals_from_times(rows: &[FrameRow], fixes: &[crate::base::fix::Fix]) -> Vec<FixRow> {
+    let mut sorted: Vec<&crate::base::fix::Fix> = fixes.iter().collect();
     sorted.sort_by_key(|f| f.timestamp_ns);
     let mut out = Vec::with_capacity(sorted.len());
     let mut next = 0;

@@ -56,7 +56,7 @@ pub enum RecordingError {
     #[error("{path}: cannot write the WAV chunk: {source}")]
     WavWrite { path: PathBuf, source: hound::Error },
     #[error(transparent)]
-    Wav(#[from] crate::wav::WavError),
+    Wav(#[from] crate::formats::wav::WavError),
     #[error("{path}: {message}")]
     Manifest { path: PathBuf, message: String },
     #[error("{path}, line {line}, column `{column}`: {message}")]
@@ -71,7 +71,7 @@ pub enum RecordingError {
     #[error("{path}: {message}")]
     Inconsistent { path: PathBuf, message: String },
     #[error(transparent)]
-    Track(#[from] crate::track::TrackError),
+    Track(#[from] crate::formats::nmea::TrackError),
     #[error(transparent)]
     Orientation(#[from] crate::orientation::OrientationError),
     #[error(transparent)]

@@ -20,15 +20,15 @@ use super::check::{check, Checked};
 use super::index::{Placement, FRAMES_FILE};
 use super::manifest::Manifest;
 use super::RecordingError;
+use crate::base::fix::LocalFix;
+use crate::base::geo::EnuFrame;
 use crate::bearing::BearingStats;
 use crate::config::Config;
-use crate::geo::EnuFrame;
-use crate::live::engine::{Engine, Output};
+use crate::formats::nmea::read::NmeaStats;
+use crate::formats::wav::WavFrames;
 use crate::orientation::{Estimate, PairingStats};
+use crate::pipeline::engine::{Engine, Output};
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
-use crate::track::nmea_in::NmeaStats;
-use crate::track::LocalFix;
-use crate::wav::WavFrames;
 use crate::wire::{SonorientBearing, SonorientGpsFix, SonorientStatus};
 
 #[derive(Debug, Clone, Default)]
@@ -319,7 +319,7 @@ fn replay_inner(
             .or_else(|| track.first().map(|f| f.timestamp_ns))
             .unwrap_or(0),
         update_s: config.bearing.update_s,
-        bearing_origin_m: crate::report::bearing_origin_m(config),
+        bearing_origin_m: config.bearing_origin_m(),
         frequencies_hz: config.bearing.frequencies_hz.clone(),
         bearings: track_points(&track_of_bearings),
         track,

@@ -10,9 +10,9 @@ use super::replay::{replay_recording, RecordingReplayOptions};
 use super::writer::RecordingWriter;
 use super::RecordingError;
 use crate::config::Config;
-use crate::live::engine::{Engine, Output};
+use crate::formats::wav::WavFrames;
+use crate::pipeline::engine::{Engine, Output};
 use crate::simulate::{Scenario, ScenarioRun};
-use crate::wav::WavFrames;
 use crate::wire::{SonorientBearing, SonorientFrameHeader, SonorientGpsFix};
 
 const T0: i64 = 1_780_000_000_000_000_000;
@@ -259,7 +259,7 @@ fn record_a_run(duration_s: f64) -> Recorded {
             sequence,
             ..header(
                 0,
-                crate::time::sample_time_ns(run.start_ns, done, fs),
+                crate::base::time::sample_time_ns(run.start_ns, done, fs),
                 fs,
                 n as u32,
             )

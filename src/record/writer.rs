@@ -13,12 +13,12 @@ use super::index::{
 };
 use super::manifest::{Chunk, ChunkStart, Counts, Gap, Manifest, FORMAT, MANIFEST_FILE, VERSION};
 use super::RecordingError;
+use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::bearing::DISCONTINUITY_TOLERANCE_NS;
 use crate::config::Config;
-use crate::live::engine::{SequenceEvent, SequenceTracker, Throttle};
-use crate::time::{format_rfc3339_ns, sample_time_ns};
-use crate::track::{nmea_out, Fix};
+use crate::pipeline::engine::{SequenceEvent, SequenceTracker, Throttle};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
+use crate::{base::fix::Fix, formats::nmea::write as nmea_out};
 
 /// Data bytes a chunk may hold: the RIFF sizes are 32-bit, and the header needs a few
 /// dozen bytes of the 4 GiB.

@@ -11,7 +11,7 @@
 //!
 //! Everything here is pure (data in, SVG and JSON text out) except [`write_report`].
 //!
-//! The prediction: a bearing stamped t describes the ship at t - lag (CONVENTIONS
+//! The prediction: a bearing stamped t describes the ship at t - lag (INTERFACE.md
 //! section 3); with q the unit vector from the point where the bearings are measured to
 //! the ship at t - lag (track interpolated linearly), xi(t) = eta (n . q). The point is
 //! the one the estimator assumes: sensor 0 (the origin), or the subarray centre
@@ -31,10 +31,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::orientation::DeltaSurface;
 use crate::orientation::{Estimate, FrequencyEstimate, OrientationEstimator};
-use crate::track::LocalFix;
 
 /// File names inside the report directory.
 pub const TRACK_SVG: &str = "track.svg";
@@ -207,16 +207,6 @@ pub fn fitted_of(estimator: &OrientationEstimator) -> Vec<Vec<(i64, f64)>> {
             out
         })
         .collect()
-}
-
-/// Where along n the estimator of `config` takes the bearings to be measured, metres
-/// (as `OrientationEstimator::from_config` decides it).
-pub fn bearing_origin_m(config: &crate::config::Config) -> f64 {
-    if config.orientation.bearings_from_subarray_centre {
-        config.array.sensors.saturating_sub(1) as f64 * config.array.spacing_m / 2.0
-    } else {
-        0.0
-    }
 }
 
 /// Everything a report is drawn from.
@@ -488,7 +478,7 @@ pub fn analyse(data: &ReportData) -> Analysis {
         _ => (0.0, 0.0),
     };
     Analysis {
-        start_utc: crate::time::format_rfc3339_ns(data.start_ns),
+        start_utc: crate::base::time::format_rfc3339_ns(data.start_ns),
         track: TrackSeries {
             t_s: track
                 .iter()

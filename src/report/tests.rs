@@ -258,7 +258,7 @@ fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData 
     // Bearings made with the paper's model (the ship at t - lag, whole updates): the paper
     // method fits them exactly.
     config.orientation.method = crate::config::Method::Paper;
-    let origin_m = bearing_origin_m(&config);
+    let origin_m = config.bearing_origin_m();
     let (u, v) = 40f64.to_radians().sin_cos();
     let mut estimator = OrientationEstimator::from_config(&config).unwrap();
     let mut track = Vec::new();

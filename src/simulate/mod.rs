@@ -6,7 +6,7 @@
 //! runs `clock_offset_s` ahead of GPS time, so sample time t is GPS time t - clock_offset_s.
 //! The ship is at `route_m[0]` at GPS time `start_utc`.
 
-pub mod bearings;
+pub mod bearing_level;
 mod route;
 mod run;
 mod scenario;
@@ -24,7 +24,7 @@ pub use scenario::{Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
 pub(crate) use run::{ScenarioRun, TrackFix};
 
 use crate::config::{Config, ConfigError};
-use crate::track::nmea_out;
+use crate::formats::nmea::write as nmea_write;
 use signal::SignalGenerator;
 
 /// Samples per channel generated and written at a time.
@@ -209,12 +209,12 @@ fn write_track(path: &Path, fixes: &[TrackFix]) -> Result<(), SimulateError> {
     let file = std::fs::File::create(path).map_err(write_err)?;
     let mut out = std::io::BufWriter::new(file);
     for f in fixes {
-        let rmc = nmea_out::rmc_sentence_with_motion(
+        let rmc = nmea_write::rmc_sentence_with_motion(
             &f.fix,
             Some(f.speed_mps / MPS_PER_KNOT),
             f.course_deg,
         );
-        let gga = nmea_out::gga_sentence(&f.fix);
+        let gga = nmea_write::gga_sentence(&f.fix);
         write!(out, "{rmc}\r\n{gga}\r\n").map_err(write_err)?;
     }
     out.flush().map_err(write_err)

@@ -1,5 +1,5 @@
 //! A scenario ready to generate, shared by the offline writer (`simulate`) and the live
-//! player (`crate::live::player`): the signal generator, the GPS fixes in time order and
+//! player (`crate::clients::player`): the signal generator, the GPS fixes in time order and
 //! the truth, built once from the same seeds so that both give identical numbers.
 
 use rand::rngs::Xoshiro256PlusPlus;
@@ -9,9 +9,9 @@ use rand_distr::StandardNormal;
 use super::route::Route;
 use super::signal::{Geometry, SignalGenerator, ToneSource};
 use super::{Scenario, SimulateError, Truth, SIMULATED_HDOP};
+use crate::base::fix::Fix;
+use crate::base::geo::EnuFrame;
 use crate::config::Config;
-use crate::geo::EnuFrame;
-use crate::track::Fix;
 
 /// One fix of the ship's track with the motion the RMC sentence carries.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,4 +1,4 @@
-//! Hydrophone signals of the simulated run (CONVENTIONS section 2): each tonal travels from
+//! Hydrophone signals of the simulated run (INTERFACE.md section 2): each tonal travels from
 //! the ship to every sensor with that sensor's own travel time and 1/r spreading, plus
 //! white noise. Far from the array this is the convention's plane wave: sensor m, at
 //! m d n, is reached earlier than sensor 0 by m d xi / c with xi = cos(psi) n.e.

@@ -304,7 +304,7 @@ fn track_follows_the_route_in_gps_time() {
         t if t <= 1.0 => [-200.0 + 10.0 * t, 500.0],
         t => [-190.0, 500.0 + 10.0 * (t - 1.0).min(3.0)],
     };
-    let frame = crate::geo::EnuFrame::new(54.6, 18.8, 0.0);
+    let frame = crate::base::geo::EnuFrame::new(54.6, 18.8, 0.0);
     let rmc = sentences(&text, "RMC");
     let gga = sentences(&text, "GGA");
     assert_eq!(rmc.len(), fix_times.len());

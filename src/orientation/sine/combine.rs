@@ -2,7 +2,7 @@
 //! per-frequency orientations, leaving out a frequency that disagrees with the others
 //! beyond their uncertainties.
 
-use crate::orientation::wrap_deg;
+use crate::base::angle::wrap_deg;
 
 /// chi-square with one degree of freedom at 99.9%: a frequency this many variances away
 /// from the combination of the others is left out.

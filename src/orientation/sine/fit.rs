@@ -591,7 +591,7 @@ fn fit_pass(
         }
         sum_r2 += ws.rob[i] * ws.resid[i] * ws.resid[i];
         sum_w += ws.rob[i];
-        // CONVENTIONS eps: right of n when v x - u y > 0.
+        // INTERFACE.md section 1, epsilon: right of n when v x - u y > 0.
         if nn[1] * ws.qx[i] - nn[0] * ws.qy[i] > 0.0 {
             right += 1;
         } else {

@@ -18,7 +18,7 @@ pub struct Geometry {
     /// Distance along n from sensor 0 (the origin of the fixes) to the subarray's centre.
     pub centre_m: f64,
     pub sound_speed_mps: f64,
-    /// The bearing chain's remembering factor lambda (CONVENTIONS section 2).
+    /// The bearing chain's remembering factor lambda (INTERFACE.md section 2).
     pub remembering_factor: f64,
     /// Bearings further apart than this start a new memory (the chain restarted).
     pub gap_s: f64,
@@ -100,7 +100,7 @@ impl Geometry {
     /// track is read at the emission time t_b - lag - r / c, r iterated from `r_guess`
     /// (<= 0: none). The returned q satisfies xi = eta (n . q) for the elevation factor
     /// `eta` of the current fit: the wave arrives at one elevation psi at sensor 0 (the
-    /// paper's assumption, CONVENTIONS' origin), so the source is rho0 tan(psi) above the
+    /// paper's assumption, INTERFACE.md's origin), so the source is rho0 tan(psi) above the
     /// array's plane (rho0 its horizontal range from sensor 0) and from the centre, 11 m
     /// along n, the elevation differs a little (measured 5e-4 in xi at 1 km on the default
     /// pass, where psi = 12.6 deg: 0.15 deg of alpha through the lag). The slant range

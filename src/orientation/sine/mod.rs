@@ -1,6 +1,6 @@
 //! The sine-space estimator (`orientation.method = "sine"`, the default).
 //!
-//! CONVENTIONS section 1: xi = eta (n . q) for the unit vector q from the point where MUSIC
+//! INTERFACE.md section 1: xi = eta (n . q) for the unit vector q from the point where MUSIC
 //! measures (the subarray centre) to the source, so xi_i = m . q_i with m = eta n. For a
 //! trial lag every bearing's q_i comes from the track at its emission time, and m is a 2 x 2
 //! weighted least-squares solve (`fit`); the lag is refined continuously on the weighted
@@ -26,10 +26,10 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{Config, Method};
 use crate::orientation::{Estimate, FrequencyEstimate, OrientationError};
-use crate::track::LocalFix;
 
 pub use combine::{combine, Combined, Entry, CHI2_1_999};
 pub use fit::{FrequencyFit, Settings, Stored};
@@ -107,11 +107,7 @@ impl SineEstimator {
             ));
         }
         let lambda = b.remembering_factor;
-        let centre_m = if o.bearings_from_subarray_centre {
-            a.sensors.saturating_sub(1) as f64 * a.spacing_m / 2.0
-        } else {
-            0.0
-        };
+        let centre_m = config.bearing_origin_m();
         let step = o.lag_step_updates.max(1) as f64 * b.update_s;
         let settings = Settings {
             geometry: Geometry {
@@ -119,7 +115,7 @@ impl SineEstimator {
                 sound_speed_mps: a.sound_speed_mps,
                 remembering_factor: lambda,
                 gap_s: 1.5 * b.update_s,
-                // GPS fixes at 1 Hz (CONVENTIONS); other rates change it little.
+                // GPS fixes at 1 Hz (INTERFACE.md section 3); other rates change it little.
                 gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
             },
             lag_lo_s: o.lag_min_updates as f64 * b.update_s,

@@ -6,12 +6,14 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::*;
+use crate::base::angle::wrap_deg;
 use crate::config::{Config, Method, RobustLoss, Side};
 use crate::dsp::covariance::CovarianceStage;
 use crate::dsp::music::MusicScanner;
 use crate::dsp::{steering_vector, C64};
-use crate::orientation::wrap_deg;
-use crate::simulate::bearings::{estimate_run, simulate_bearings, BearingScenario, Interferer};
+use crate::simulate::bearing_level::{
+    estimate_run, simulate_bearings, BearingScenario, Interferer,
+};
 
 fn complex_gaussian(rng: &mut rand::rngs::StdRng, variance: f64) -> C64 {
     let s = (variance / 2.0).sqrt();
@@ -111,7 +113,7 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     let ship = |t: f64| [start[0] + speed[0] * t, start[1] + speed[1] * t];
     let c = cfg.array.sound_speed_mps;
     let centre = if from_centre {
-        (cfg.array.sensors as f64 - 1.0) * cfg.array.spacing_m / 2.0
+        cfg.array.centre_m()
     } else {
         0.0
     };
@@ -136,10 +138,10 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
         doppler * (u * dx + v * dy) / r
     };
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
-    let t0 = crate::simulate::bearings::T0_NS;
+    let t0 = crate::simulate::bearing_level::T0_NS;
     let mut e = crate::orientation::OrientationEstimator::from_config(&cfg).unwrap();
     for i in 0..=200 {
-        e.add_fix(crate::track::LocalFix {
+        e.add_fix(crate::base::fix::LocalFix {
             timestamp_ns: t0 + i * 1_000_000_000,
             x_m: ship(i as f64)[0],
             y_m: ship(i as f64)[1],
@@ -512,7 +514,7 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
         .count();
     assert!(with_peaks > 120, "{with_peaks} bearings with a weaker peak");
     let mut e = crate::orientation::OrientationEstimator::from_config(&two).unwrap();
-    crate::simulate::bearings::feed_run(&mut e, &run, true);
+    crate::simulate::bearing_level::feed_run(&mut e, &run, true);
     let est = e.estimate().unwrap();
     let taken = e.stats().sine.bearings_other_peak;
     let err = error_deg(&est, s.orientation_deg);

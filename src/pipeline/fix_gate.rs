@@ -4,8 +4,8 @@
 
 use serde::Serialize;
 
-use crate::geo::EnuFrame;
-use crate::track::LocalFix;
+use crate::base::fix::LocalFix;
+use crate::base::geo::EnuFrame;
 use crate::wire::{SonorientGpsFix, LAYOUT_VERSION};
 
 /// After this many fixes in a row refused for speed, two of which agree with each other,

@@ -3,7 +3,7 @@
 
 use chrono::{DateTime, Datelike, Timelike, Utc};
 
-use super::Fix;
+use crate::base::fix::Fix;
 
 /// The NMEA checksum: XOR of every byte between `$` and `*`.
 pub fn checksum(body: &str) -> u8 {

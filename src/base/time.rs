@@ -1,4 +1,4 @@
-//! The time base: UTC nanoseconds since the Unix epoch, i64 (CONVENTIONS section 3).
+//! The time base: UTC nanoseconds since the Unix epoch, i64 (INTERFACE.md section 3).
 
 use chrono::{DateTime, SecondsFormat, Utc};
 

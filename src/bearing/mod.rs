@@ -1,6 +1,6 @@
 //! Bearings: per update window and frequency, the MUSIC estimate of xi.
 
-/// One bearing (CONVENTIONS sections 1 and 3).
+/// One bearing (INTERFACE.md sections 1 and 3).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Bearing {
     /// UTC ns of the centre of the update window it was computed from.
@@ -52,12 +52,12 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::base::frame::FrameView;
 use crate::config::{ArrayConfig, BearingConfig};
 use crate::dsp::covariance::{CovarianceError, CovarianceStage};
 use crate::dsp::music::{MusicError, MusicScanner, Peak, MAX_OTHER_PEAKS};
 use crate::dsp::spectrum::{SnapshotSpectrum, SpectrumError};
 use crate::dsp::C64;
-use crate::frame::FrameView;
 
 /// A frame whose timestamp differs from the one continuity predicts by more than this
 /// starts a new stream: the partial window is dropped and the covariance memory reset.
@@ -458,7 +458,7 @@ impl BearingProcessor {
     fn finish_window(&mut self, out: &mut Vec<Bearing>) {
         let upd = self.update_samples;
         self.stats.updates += 1;
-        // The window centre (CONVENTIONS section 3).
+        // The window centre (INTERFACE.md section 3).
         let timestamp_ns = self
             .window_start_ns
             .saturating_add(self.offset_ns(upd as u64) / 2);
@@ -522,5 +522,4 @@ fn all_finite(samples: &[f32]) -> bool {
 }
 
 #[cfg(test)]
-#[path = "bearing_tests.rs"]
 mod tests;

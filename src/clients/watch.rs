@@ -15,13 +15,13 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::waitset::WaitSetRunResult;
 use serde::Serialize;
 
+use crate::base::time::format_rfc3339_ns;
 use crate::config::Config;
-use crate::time::format_rfc3339_ns;
 use crate::wire::{
     SonorientBearing, SonorientFrequencyEstimate, SonorientOrientation, SonorientStatus,
 };
 
-/// The longest the readout sleeps without looking (CONVENTIONS section 6).
+/// The longest the readout sleeps without looking (INTERFACE.md section 6).
 const POLL: Duration = Duration::from_millis(50);
 /// A terminal screen is redrawn at least this often, so that ages move.
 const REDRAW: Duration = Duration::from_millis(250);

@@ -1,5 +1,5 @@
 //! `sonorient simulate --live`: plays a scenario as the acquisition process and the GPS
-//! forwarder would deliver it, over `{root}/frames` and `{root}/gps` (CONVENTIONS section
+//! forwarder would deliver it, over `{root}/frames` and `{root}/gps` (INTERFACE.md section
 //! 6), paced by the wall clock.
 //!
 //! The samples and fixes are those of the offline `simulate` (same generator, same seeds):
@@ -16,9 +16,9 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 
+use crate::base::time::sample_time_ns;
 use crate::config::Config;
 use crate::simulate::{Scenario, ScenarioRun, SimulateError, Truth};
-use crate::time::sample_time_ns;
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix, LAYOUT_VERSION};
 
 /// The longest single sleep, so that SIGINT/SIGTERM are seen promptly.
@@ -127,7 +127,7 @@ pub fn play_with_progress(
         .map_err(|e| ipc("", "create a node")(&e))?;
     let frames_name = service_name(live.service("frames"))?;
     let gps_name = service_name(live.service("gps"))?;
-    // Types only: whoever creates a service sizes it (CONVENTIONS section 6).
+    // Types only: whoever creates a service sizes it (INTERFACE.md section 6).
     let frames_service = node
         .service_builder(&frames_name)
         .publish_subscribe::<[f32]>()

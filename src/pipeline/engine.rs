@@ -8,12 +8,12 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use super::fix_filter::{FixFilter, FixRejection};
-use super::journal::{Journal, JournalError, JournalLoad, JournalRecord};
+use super::fix_gate::{FixFilter, FixRejection};
+use crate::base::frame::FrameView;
+use crate::base::geo::EnuFrame;
 use crate::bearing::{Bearing, BearingProcessor, BearingStats, FrameError};
 use crate::config::Config;
-use crate::frame::FrameView;
-use crate::geo::EnuFrame;
+use crate::live::journal::{Journal, JournalError, JournalLoad, JournalRecord};
 use crate::orientation::{OrientationError, OrientationEstimator, PairingStats};
 use crate::wire::{
     SonorientBearing, SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,

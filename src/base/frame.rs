@@ -1,7 +1,7 @@
 //! A block of hydrophone samples as it arrives from acquisition or a recording.
 
 /// A borrowed frame: `channels` x `samples_per_channel` samples, channel-major (sample s
-/// of channel c is `samples[c * samples_per_channel + s]`), as on the wire (CONVENTIONS
+/// of channel c is `samples[c * samples_per_channel + s]`), as on the wire (INTERFACE.md
 /// section 6). Borrowed so that the live path can process an iceoryx2 sample in place.
 #[derive(Debug, Clone, Copy)]
 pub struct FrameView<'a> {

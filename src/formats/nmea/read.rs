@@ -1,4 +1,4 @@
-//! NMEA 0183 ship-track logs read into [`Fix`]es (CONVENTIONS section 5).
+//! NMEA 0183 ship-track logs read into [`Fix`]es (INTERFACE.md section 5).
 //!
 //! The framing (start character, checksum, header) is checked here, because the `nmea`
 //! crate insists on a `*hh` checksum and a log may legitimately omit it; the fields of
@@ -13,7 +13,7 @@ use nmea::sentences::rmc::RmcStatusOfFix;
 use nmea::sentences::{parse_gga, parse_rmc, FixType};
 use nmea::{NmeaSentence, SentenceType};
 
-use super::Fix;
+use crate::base::fix::Fix;
 
 /// A fix whose time of day is more than this far from the last RMC's is taken to lie on
 /// the neighbouring day (a GGA just after midnight following an RMC from before it).

@@ -1,4 +1,4 @@
-//! Typed configuration: the `[array]` (CONVENTIONS section 4), `[bearing]`,
+//! Typed configuration: the `[array]` (INTERFACE.md section 4), `[bearing]`,
 //! `[orientation]`, `[live]` and `[record]` tables of the config file, loaded with serde
 //! and validated with errors that name the offending key.
 
@@ -7,7 +7,12 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 /// The configuration shipped with sonorient; `Config::default()` parses it.
-pub const DEFAULT_CONFIG_TOML: &str = include_str!("../config/default.toml");
+/// The most frequencies `bearing.frequencies_hz` may list: the orientation message has
+/// this many per-frequency slots (the edge checks at compile time that the wire layout
+/// agrees, `live/convert.rs`).
+pub const MAX_FREQUENCIES: usize = 16;
+
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../config/default.toml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -70,7 +75,7 @@ impl LiveConfig {
     }
 }
 
-/// CONVENTIONS section 4, exactly.
+/// INTERFACE.md section 4, exactly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArrayConfig {
@@ -240,7 +245,26 @@ impl Default for Config {
     }
 }
 
+impl ArrayConfig {
+    /// The subarray's centre, (M - 1) d / 2 along n from sensor 0, metres: where a
+    /// plane-wave MUSIC bearing of the subarray is measured (INTERFACE.md section 1).
+    pub fn centre_m(&self) -> f64 {
+        self.sensors.saturating_sub(1) as f64 * self.spacing_m / 2.0
+    }
+}
+
 impl Config {
+    /// Where along n the estimators take the bearings to be measured, metres: the
+    /// subarray's centre when `orientation.bearings_from_subarray_centre` is set, else
+    /// sensor 0 (the paper's assumption).
+    pub fn bearing_origin_m(&self) -> f64 {
+        if self.orientation.bearings_from_subarray_centre {
+            self.array.centre_m()
+        } else {
+            0.0
+        }
+    }
+
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
@@ -326,13 +350,13 @@ impl Config {
         if b.frequencies_hz.is_empty() {
             return Err(bad("bearing.frequencies_hz", "lists no frequency".into()));
         }
-        if b.frequencies_hz.len() > crate::wire::MAX_FREQUENCIES {
+        if b.frequencies_hz.len() > MAX_FREQUENCIES {
             return Err(bad(
                 "bearing.frequencies_hz",
                 format!(
                     "{} frequencies; the orientation message carries at most {}",
                     b.frequencies_hz.len(),
-                    crate::wire::MAX_FREQUENCIES
+                    MAX_FREQUENCIES
                 ),
             ));
         }

@@ -6,7 +6,7 @@ use rand_distr::{Distribution, Normal};
 use super::*;
 use crate::config::Config;
 
-/// Channel-major samples of a plane wave of bearing `xi` (CONVENTIONS section 2: sensor
+/// Channel-major samples of a plane wave of bearing `xi` (INTERFACE.md section 2: sensor
 /// m is reached earlier by m d xi / c) at `f` Hz on the subarray, plus white noise.
 fn plane_wave(
     config: &Config,
@@ -57,7 +57,7 @@ fn run(
             frame.extend_from_slice(&data[c * total + start..c * total + start + n]);
         }
         let view = FrameView {
-            timestamp_ns: T0 + crate::time::sample_time_ns(0, start as u64, fs),
+            timestamp_ns: T0 + crate::base::time::sample_time_ns(0, start as u64, fs),
             sample_rate_hz: fs,
             channels: ch,
             samples_per_channel: n,

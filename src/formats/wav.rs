@@ -1,4 +1,4 @@
-//! WAV recordings read as channel-major frames (CONVENTIONS section 5).
+//! WAV recordings read as channel-major frames (INTERFACE.md section 5).
 //!
 //! The RIFF chunks are walked here, because the data chunk's offset is needed to tell a
 //! truncated file at `open`, and because hound neither skips the pad byte after an

@@ -6,7 +6,7 @@
 //! course) at the emission time and reaches the subarray's centre, (sensors - 1) d / 2
 //! along n from sensor 0, after range / c; xi = eta n . q. A bearing is stamped with its
 //! window's centre on the acquisition clock (GPS time + clock offset); it is the
-//! remembering-factor average (weights (1 - lambda) lambda^k, CONVENTIONS section 2) of the
+//! remembering-factor average (weights (1 - lambda) lambda^k, INTERFACE.md section 2) of the
 //! window averages of xi over the updates so far. Its error is AR(1) with correlation
 //! lambda between successive updates (the remembered covariance they share) and the CRB
 //! variance of its SNR (`orientation::sine::CrbModel`), the SNR falling as 1 / r^2.
@@ -15,12 +15,12 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
 use super::route::Route;
+use crate::base::fix::LocalFix;
 use crate::bearing::{Bearing, OtherPeaks};
 use crate::config::Config;
 use crate::dsp::music::Peak;
 use crate::orientation::sine::memory::MAX_POINTS;
 use crate::orientation::sine::{CrbModel, MemoryModel};
-use crate::track::LocalFix;
 use std::collections::VecDeque;
 
 /// GPS time 0 of a run, UTC ns.
@@ -167,7 +167,7 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
     let normal = Normal::new(0.0, 1.0).expect("unit normal");
     let (u, v) = s.orientation_deg.to_radians().sin_cos();
     let n = [u, v];
-    let centre = (a.sensors as f64 - 1.0) * a.spacing_m / 2.0;
+    let centre = a.centre_m();
     let c = a.sound_speed_mps;
     let lambda = b.remembering_factor;
     let route = Route::new(&s.route_m, s.speed_mps);

@@ -1,4 +1,4 @@
-//! WGS84 geodetic <-> ECEF <-> local East-North-Up (CONVENTIONS section 1): the local
+//! WGS84 geodetic <-> ECEF <-> local East-North-Up (INTERFACE.md section 1): the local
 //! frame is the plane tangent to the ellipsoid at the array's reference point (subarray
 //! sensor 0), reached through ECEF rather than by scaling latitude and longitude.
 

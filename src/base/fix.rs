@@ -1,9 +1,5 @@
-//! The ship's track: GPS fixes from NMEA 0183 logs (CONVENTIONS section 5), written back
-//! as NMEA by the simulator, and placed in the array's local East-North frame.
-
-pub mod nmea_in;
-pub mod nmea_out;
-pub use nmea_in::{parse_nmea_log, read_nmea_file, NmeaLog, NmeaStats, TrackError};
+//! GPS fixes: as the receiver gives them (geodetic) and placed in the array's local
+//! East-North frame.
 
 /// A GPS fix in geodetic coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

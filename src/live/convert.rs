@@ -1,0 +1,92 @@
+//! Conversions between the wire layouts (`wire.rs`, which knows nothing of the crate's
+//! domain) and the domain types, at the edge where messages are sent and received.
+
+use crate::base::fix::Fix;
+use crate::bearing::Bearing;
+use crate::orientation::Estimate;
+use crate::wire::{
+    SonorientBearing, SonorientFrequencyEstimate, SonorientGpsFix, SonorientOrientation,
+    LAYOUT_VERSION, MAX_FREQUENCIES,
+};
+
+// Every frequency config accepts has a slot in the orientation message.
+const _: () = assert!(crate::config::MAX_FREQUENCIES == MAX_FREQUENCIES);
+
+impl From<&Fix> for SonorientGpsFix {
+    fn from(f: &Fix) -> Self {
+        SonorientGpsFix {
+            layout_version: LAYOUT_VERSION,
+            quality: f.quality,
+            timestamp_ns: f.timestamp_ns,
+            latitude_deg: f.latitude_deg,
+            longitude_deg: f.longitude_deg,
+            hdop: f.hdop,
+            source_id: f.source_id,
+        }
+    }
+}
+
+impl From<&SonorientGpsFix> for Fix {
+    fn from(w: &SonorientGpsFix) -> Self {
+        Fix {
+            timestamp_ns: w.timestamp_ns,
+            latitude_deg: w.latitude_deg,
+            longitude_deg: w.longitude_deg,
+            quality: w.quality,
+            hdop: w.hdop,
+            source_id: w.source_id,
+        }
+    }
+}
+
+impl SonorientBearing {
+    pub fn new(frequency_index: u32, b: &Bearing) -> Self {
+        SonorientBearing {
+            layout_version: LAYOUT_VERSION,
+            frequency_index,
+            timestamp_ns: b.timestamp_ns,
+            frequency_hz: b.frequency_hz,
+            xi: b.xi,
+            peak_over_floor_db: b.peak_over_floor_db as f32,
+            eigen_ratio_db: b.eigen_ratio_db as f32,
+            snapshots: b.snapshots,
+            flags: 0,
+        }
+    }
+}
+
+impl SonorientOrientation {
+    /// The wire form of `e`; frequencies beyond [`MAX_FREQUENCIES`] are left out (the
+    /// daemon refuses such configs).
+    pub fn new(e: &Estimate, timestamp_ns: i64, sequence: u64) -> Self {
+        let mut per_frequency = [SonorientFrequencyEstimate::default(); MAX_FREQUENCIES];
+        for (slot, f) in per_frequency.iter_mut().zip(&e.per_frequency) {
+            *slot = SonorientFrequencyEstimate {
+                frequency_hz: f.frequency_hz,
+                orientation_deg: f.orientation_deg,
+                lag_s: f.lag_s,
+                eta: f.eta,
+                delta_deg: f.delta_deg,
+                pairs: f.pairs,
+                ci95_lo_deg: f.ci95_deg.map_or(f64::NAN, |c| c[0]),
+                ci95_hi_deg: f.ci95_deg.map_or(f64::NAN, |c| c[1]),
+            };
+        }
+        SonorientOrientation {
+            layout_version: LAYOUT_VERSION,
+            frequencies: e.per_frequency.len().min(MAX_FREQUENCIES) as u32,
+            timestamp_ns,
+            orientation_deg: e.orientation_deg,
+            u: e.u,
+            v: e.v,
+            lag_s: e.lag_s,
+            eta: e.eta,
+            delta_deg: e.delta_deg,
+            pairs: e.pairs,
+            sequence,
+            ci95_lo_deg: e.ci95_deg.map_or(f64::NAN, |c| c[0]),
+            ci95_hi_deg: e.ci95_deg.map_or(f64::NAN, |c| c[1]),
+            per_frequency,
+        }
+    }
+}
