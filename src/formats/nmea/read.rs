@@ -80,30 +80,102 @@ pub enum TrackError {
     },
     #[error("NMEA log {} is not text: {reason}", .path.display())]
     NotText { path: PathBuf, reason: String },
+    #[error("NMEA log {} is larger than {limit} bytes; no ship track is that long", .path.display())]
+    TooLarge { path: PathBuf, limit: u64 },
     #[error("NMEA log {} has no valid fix ({stats})", .path.display())]
     NoValidFix { path: PathBuf, stats: NmeaStats },
 }
 
-/// Reads and parses an NMEA log; an error if it cannot be read, is binary, or yields no
-/// valid fix at all.
+/// The largest NMEA log read: a month of 10 Hz RMC and GGA is about 4 GB, so 8 GiB
+/// covers any real log and stops a device that never ends (`/dev/zero`, a pipe of noise).
+pub const MAX_LOG_BYTES: u64 = 8 << 30;
+/// The longest line kept for parsing; NMEA allows 82 characters, a few receivers write a
+/// little more. Longer lines are counted unparsable without being held in memory.
+const MAX_LINE_BYTES: usize = 1024;
+/// Bytes read before deciding whether the input is text at all.
+const SNIFF_BYTES: u64 = 64 * 1024;
+
+/// Reads and parses an NMEA log; an error if it cannot be read, is binary, is larger than
+/// [`MAX_LOG_BYTES`], or yields no valid fix at all. Streams the file: memory is the
+/// fixes, not the file.
 pub fn read_nmea_file(path: &Path) -> Result<NmeaLog, TrackError> {
-    let bytes = std::fs::read(path).map_err(|source| TrackError::Unreadable {
+    let file = std::fs::File::open(path).map_err(|source| TrackError::Unreadable {
         path: path.to_path_buf(),
         source,
     })?;
+    read_nmea(std::io::BufReader::with_capacity(1 << 16, file), path)
+}
+
+/// [`read_nmea_file`] on any byte stream; `path` names it in errors.
+pub fn read_nmea(input: impl std::io::BufRead, path: &Path) -> Result<NmeaLog, TrackError> {
+    read_nmea_limited(input, path, MAX_LOG_BYTES)
+}
+
+fn read_nmea_limited(
+    mut input: impl std::io::BufRead,
+    path: &Path,
+    limit: u64,
+) -> Result<NmeaLog, TrackError> {
+    let unreadable = |source| TrackError::Unreadable {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut parser = LogParser::default();
+    let mut line: Vec<u8> = Vec::with_capacity(MAX_LINE_BYTES);
+    let mut overlong = false;
+    let (mut total, mut control) = (0u64, 0u64);
     // Serial noise may put a few stray bytes into a text log (those lines are counted
-    // unparsable); a file with many control bytes is binary (a WAV or UBX by mistake).
-    let control = bytes
-        .iter()
-        .filter(|&&b| (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f)
-        .count();
-    if control * 100 > bytes.len() {
-        return Err(TrackError::NotText {
-            path: path.to_path_buf(),
-            reason: format!("{control} of its {} bytes are control bytes", bytes.len()),
-        });
+    // unparsable); input with many control bytes is binary (a WAV or UBX by mistake).
+    let not_text = |control: u64, total: u64| TrackError::NotText {
+        path: path.to_path_buf(),
+        reason: format!("{control} of its first {total} bytes are control bytes"),
+    };
+    loop {
+        let buf = match input.fill_buf() {
+            Ok([]) => break,
+            Ok(buf) => buf,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(unreadable(e)),
+        };
+        let n = buf.len();
+        let sniffing = total < SNIFF_BYTES;
+        for &b in buf {
+            if (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f {
+                control += 1;
+            }
+            if b == b'\n' {
+                parser.line_bytes(&line, overlong);
+                line.clear();
+                overlong = false;
+            } else if line.len() < MAX_LINE_BYTES {
+                line.push(b);
+            } else {
+                overlong = true;
+            }
+        }
+        input.consume(n);
+        total += n as u64;
+        if sniffing && control * 100 > total {
+            return Err(not_text(control, total));
+        }
+        if total > limit {
+            return Err(TrackError::TooLarge {
+                path: path.to_path_buf(),
+                limit,
+            });
+        }
     }
-    let log = parse_nmea_log(&String::from_utf8_lossy(&bytes));
+    if control * 100 > total {
+        return Err(not_text(control, total));
+    }
+    if !line.is_empty() || overlong {
+        parser.line_bytes(&line, overlong);
+    }
+    parser.flush();
+    let log = NmeaLog {
+        fixes: parser.fixes,
+        stats: parser.stats,
+    };
     if log.fixes.is_empty() {
         return Err(TrackError::NoValidFix {
             path: path.to_path_buf(),
@@ -164,6 +236,17 @@ struct LogParser {
 }
 
 impl LogParser {
+    /// A line of a byte stream (its newline removed); `overlong` when it was cut at
+    /// [`MAX_LINE_BYTES`], which no sentence reaches.
+    fn line_bytes(&mut self, line: &[u8], overlong: bool) {
+        if overlong {
+            self.stats.lines += 1;
+            self.stats.unparsable += 1;
+            return;
+        }
+        self.line(&String::from_utf8_lossy(line));
+    }
+
     fn line(&mut self, line: &str) {
         let line = line.trim();
         if line.is_empty() {
@@ -205,6 +288,8 @@ impl LogParser {
         };
         match kind {
             Kind::Rmc => {
+                // RMC: time, status, lat, N/S, lon, E/W, ...
+                check_coordinates(data, 2)?;
                 let rmc = parse_rmc(sentence).map_err(|_| Skip::Unparsable)?;
                 let quality = match rmc.status_of_fix {
                     RmcStatusOfFix::Autonomous => 1,
@@ -226,6 +311,8 @@ impl LogParser {
                 Ok((kind, epoch))
             }
             Kind::Gga => {
+                // GGA: time, lat, N/S, lon, E/W, ...
+                check_coordinates(data, 1)?;
                 let gga = parse_gga(sentence).map_err(|_| Skip::Unparsable)?;
                 let quality = gga.fix_type.map_or(0, quality_of);
                 let position = position(gga.latitude, gga.longitude, quality)?;
@@ -259,13 +346,19 @@ impl LogParser {
                 (epoch.has_gga && !pending.has_gga) || (epoch.has_rmc && !pending.has_rmc);
             if pending.timestamp_ns == epoch.timestamp_ns && other_kind {
                 self.stats.merged += 1;
+                // Either sentence saying "no fix" (RMC status V, GGA quality 0) makes
+                // the epoch invalid; otherwise GGA rules quality, hdop and position and
+                // RMC only lent the date.
+                let invalid = epoch.quality == 0 || pending.quality == 0;
                 if epoch.has_gga {
-                    // GGA rules quality, hdop and position; RMC only lent the date.
                     pending.quality = epoch.quality;
                     pending.hdop = epoch.hdop;
                     pending.position = epoch.position.or(pending.position);
                 } else {
                     pending.position = pending.position.or(epoch.position);
+                }
+                if invalid {
+                    pending.quality = 0;
                 }
                 pending.has_rmc = true;
                 pending.has_gga = true;
@@ -323,6 +416,35 @@ fn frame(line: &str) -> Result<(&str, &str, u8), Skip> {
         return Err(Skip::Unparsable);
     }
     Ok((header, data, computed))
+}
+
+/// The latitude and longitude fields from field `lat_field` on (`ddmm.mmmm`, N/S,
+/// `dddmm.mmmm`, E/W) are well-formed: whole degrees in range and minutes below 60. The
+/// `nmea` crate accepts `5475.0` as 54 degrees 75 minutes; a receiver never writes it.
+fn check_coordinates(data: &str, lat_field: usize) -> Result<(), Skip> {
+    let mut fields = data.split(',').skip(lat_field);
+    let (lat, _, lon) = (fields.next(), fields.next(), fields.next());
+    for (field, degree_digits, max_deg) in [(lat, 2, 90), (lon, 3, 180)] {
+        let Some(field) = field.filter(|f| !f.is_empty()) else {
+            continue; // an empty position is the sentence parser's to judge
+        };
+        // Degrees padded to 2 (3) digits, then two digits of whole minutes: the `nmea`
+        // crate reads the degrees by position, so an unpadded field would be misread.
+        let (whole, _) = field.split_once('.').unwrap_or((field, ""));
+        if whole.len() != degree_digits + 2 || !whole.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(Skip::Unparsable);
+        }
+        let degrees: u32 = whole[..degree_digits]
+            .parse()
+            .map_err(|_| Skip::Unparsable)?;
+        let minutes: f64 = field[degree_digits..]
+            .parse()
+            .map_err(|_| Skip::Unparsable)?;
+        if !(minutes < 60.0) || degrees > max_deg || (degrees == max_deg && minutes > 0.0) {
+            return Err(Skip::Unparsable);
+        }
+    }
+    Ok(())
 }
 
 fn quality_of(fix_type: FixType) -> u32 {
@@ -641,6 +763,116 @@ mod tests {
             matches!(err, TrackError::Unreadable { .. })
                 && err.to_string().contains("missing.nmea")
         );
+    }
+
+    /// Issue 11, item 7: minutes of 60 or more, or degrees off the globe, are not a
+    /// position; `5475.000000` once gave an orientation of -89.6 deg.
+    #[test]
+    fn minutes_of_sixty_or_more_are_unparsable() {
+        let rmc = |lat: &str, lon: &str| {
+            with_checksum(&format!(
+                "GPRMC,123519,A,{lat},N,{lon},E,022.4,084.4,230394,003.1,W"
+            ))
+        };
+        let good = parse_nmea_log(&rmc("4807.038", "01131.000"));
+        assert_eq!(good.fixes.len(), 1);
+        assert_fix(
+            &good.fixes[0],
+            764_426_119 * S,
+            deg(48.0, 7.038),
+            deg(11.0, 31.0),
+            1,
+        );
+        for (lat, lon) in [
+            // Unpadded degrees, which the `nmea` crate would read by position as 113 deg.
+            ("4807.038", "1131.000"),
+            ("5475.000000", "01131.000"),
+            ("4860.000", "01131.000"),
+            ("4807.038", "01160.5"),
+            ("9001.000", "01131.000"),
+            ("4807.038", "18000.001"),
+            ("4807.038", "181000.0"),
+            ("48x7.038", "01131.000"),
+            ("4807.038", "0113e.000"),
+        ] {
+            let log = parse_nmea_log(&rmc(lat, lon));
+            assert!(log.fixes.is_empty(), "{lat} {lon} accepted");
+            assert_eq!(log.stats.unparsable, 1, "{lat} {lon}");
+        }
+        let gga = with_checksum("GPGGA,123519,4875.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,");
+        let log = parse_nmea_log(&[RMC_1994, gga.as_str()].join("\n"));
+        assert_eq!((log.stats.rmc, log.stats.unparsable), (1, 1));
+    }
+
+    /// Issue 11, item 7: an RMC with status V is not rescued by a GGA of quality 1 of the
+    /// same epoch (or the other way round): the receiver said the fix is invalid.
+    #[test]
+    fn an_invalid_sentence_invalidates_its_epoch() {
+        let rmc_v =
+            with_checksum("GPRMC,123519,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W");
+        let gga_0 = with_checksum("GPGGA,123519,4807.038,N,01131.000,E,0,08,0.9,545.4,M,46.9,M,,");
+        for text in [
+            [rmc_v.as_str(), GGA_1994].join("\n"),
+            [RMC_1994, gga_0.as_str()].join("\n"),
+        ] {
+            let log = parse_nmea_log(&text);
+            assert!(log.fixes.is_empty(), "{text}");
+            assert_eq!((log.stats.merged, log.stats.invalid_quality), (1, 1));
+        }
+        // Both valid: one fix of GGA's quality.
+        let log = parse_nmea_log(&[RMC_1994, GGA_1994].join("\n"));
+        assert_eq!(log.fixes.len(), 1);
+    }
+
+    /// Issue 11, item 1: a device that never ends, or a line that never ends, costs
+    /// bounded memory and gives an error naming the file.
+    #[test]
+    fn endless_or_binary_input_is_refused_without_reading_it_all() {
+        let path = Path::new("/dev/zero");
+        // An endless stream of zero bytes is refused at the first sniff, not after
+        // reading gigabytes.
+        let err = read_nmea_file(path).unwrap_err();
+        assert!(matches!(err, TrackError::NotText { .. }), "{err}");
+        assert!(err.to_string().contains("/dev/zero"), "{err}");
+
+        // 100 MB of text without a newline, then a good log: the long line is one
+        // unparsable line, and the fixes after it are read.
+        struct Endless(u64);
+        impl std::io::Read for Endless {
+            fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+                let n = (buf.len() as u64).min(self.0) as usize;
+                buf[..n].fill(b'A');
+                self.0 -= n as u64;
+                Ok(n)
+            }
+        }
+        let tail = format!("\n{RMC_1994}\n{GGA_1994}\n");
+        let input =
+            std::io::BufReader::new(std::io::Read::chain(Endless(100_000_000), tail.as_bytes()));
+        let log = read_nmea(input, Path::new("long-line.nmea")).unwrap();
+        assert_eq!(log.fixes.len(), 1);
+        assert_eq!((log.stats.lines, log.stats.unparsable), (3, 1));
+
+        // Good sentences that never end stop at the size bound, with an error that
+        // says so.
+        struct Cycle(Vec<u8>, usize);
+        impl std::io::Read for Cycle {
+            fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+                for b in buf.iter_mut() {
+                    *b = self.0[self.1 % self.0.len()];
+                    self.1 += 1;
+                }
+                Ok(buf.len())
+            }
+        }
+        let epoch = format!("{RMC_1994}\n{GGA_1994}\n").into_bytes();
+        let endless = std::io::BufReader::new(Cycle(epoch, 0));
+        let err = read_nmea_limited(endless, Path::new("endless.nmea"), 1 << 20).unwrap_err();
+        assert!(
+            matches!(err, TrackError::TooLarge { limit, .. } if limit == 1 << 20),
+            "{err}"
+        );
+        assert!(err.to_string().contains("endless.nmea"), "{err}");
     }
 
     fn pool() -> Vec<String> {
