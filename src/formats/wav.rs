@@ -327,7 +327,15 @@ fn walk_chunks(path: &Path, file: &mut File) -> Result<Layout, WavError> {
         reason,
     };
 
-    let file_len = file.metadata().map_err(io_err)?.len();
+    let metadata = file.metadata().map_err(io_err)?;
+    if !metadata.is_file() {
+        // A device or a pipe has no length to bound the chunk walk with and cannot be
+        // sought; /dev/zero once read as "empty file".
+        return Err(not_wave(
+            "not a regular file (a device or a pipe); give the recording as a file".into(),
+        ));
+    }
+    let file_len = metadata.len();
     if file_len == 0 {
         return Err(not_wave("empty file".into()));
     }
@@ -355,6 +363,11 @@ fn walk_chunks(path: &Path, file: &mut File) -> Result<Layout, WavError> {
             b"fmt " => {
                 if len > MAX_FMT_CHUNK_BYTES {
                     return Err(malformed(format!("fmt chunk of {len} bytes")));
+                }
+                if len < 16 {
+                    return Err(malformed(format!(
+                        "fmt chunk of {len} bytes, shorter than the 16 of a PCM format"
+                    )));
                 }
                 if pos + 8 + u64::from(len) > file_len {
                     return Err(malformed(
@@ -786,7 +799,10 @@ mod tests {
         );
         let mut empty_data = fmt_only.clone();
         chunk(&mut empty_data, b"data", &[], None);
-        let cases: [(&str, Vec<u8>, &str); 5] = [
+        let mut empty_fmt = Vec::new();
+        chunk(&mut empty_fmt, b"fmt ", &[], None);
+        chunk(&mut empty_fmt, b"data", &[0u8; 48], None);
+        let cases: [(&str, Vec<u8>, &str); 6] = [
             (
                 "notes.wav",
                 b"these are notes, not samples\n".to_vec(),
@@ -796,6 +812,7 @@ mod tests {
             ("empty.wav", Vec::new(), "empty file"),
             ("header_only.wav", riff(&fmt_only), "no data chunk"),
             ("no_samples.wav", riff(&empty_data), "no samples"),
+            ("empty_fmt.wav", riff(&empty_fmt), "fmt chunk of 0 bytes"),
         ];
         for (name, bytes, reason) in cases {
             let path = write(&dir, name, &bytes);
@@ -806,6 +823,14 @@ mod tests {
         let missing = dir.path().join("missing.wav");
         let msg = WavFrames::open(&missing).unwrap_err().to_string();
         assert!(msg.contains(missing.to_str().unwrap()), "{msg}");
+        // Devices (issue 11, item 14: these read as "empty file").
+        for device in ["/dev/zero", "/dev/urandom", "/dev/null"] {
+            let msg = WavFrames::open(Path::new(device)).unwrap_err().to_string();
+            assert!(
+                msg.contains(device) && msg.contains("not a regular file"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]
