@@ -6,12 +6,15 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-/// The configuration shipped with sonorient; `Config::default()` parses it.
+mod validate;
+pub use validate::{MAX_CHANNELS, MAX_PAPER_GRID_CELLS, MAX_SENSORS};
+
 /// The most frequencies `bearing.frequencies_hz` may list: the orientation message has
 /// this many per-frequency slots (the edge checks at compile time that the wire layout
 /// agrees, `live/convert.rs`).
 pub const MAX_FREQUENCIES: usize = 16;
 
+/// The configuration shipped with sonorient; `Config::default()` parses it.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../config/default.toml");
 
 #[derive(Debug, thiserror::Error)]
@@ -221,6 +224,7 @@ pub struct OrientationConfig {
     pub fixes_kept: usize,
     /// Sine method: where the ship's noise comes from relative to its GPS antenna,
     /// [forward, starboard] metres along the course over ground.
+    #[serde(deserialize_with = "exactly_two")]
     pub source_offset_m: [f64; 2],
     /// Sine method: GPS position error (1 sigma, East and North), metres; enters each
     /// bearing's variance with its range.
@@ -243,6 +247,15 @@ impl Default for Config {
         Config::from_toml_str(DEFAULT_CONFIG_TOML, "built-in default")
             .expect("the shipped config/default.toml is valid")
     }
+}
+
+/// A pair of numbers, refusing a list of any other length (serde's fixed arrays ignore
+/// trailing entries in TOML, so `[0, 0, 0]` passed where `[0]` was refused).
+fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::invalid_length(v.len(), &"two numbers, [forward, starboard]")
+    })
 }
 
 impl ArrayConfig {
@@ -283,348 +296,6 @@ impl Config {
         config.validate(origin)?;
         Ok(config)
     }
-
-    /// Checks every value's range and the relations between keys.
-    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &str, message: String| ConfigError::Invalid {
-            origin: origin.to_string(),
-            key: key.to_string(),
-            message,
-        };
-        let a = &self.array;
-        if !(a.latitude_deg.is_finite() && a.latitude_deg.abs() <= 90.0) {
-            return Err(bad(
-                "array.latitude_deg",
-                format!("{} is not in [-90, 90]", a.latitude_deg),
-            ));
-        }
-        if !(a.longitude_deg.is_finite() && a.longitude_deg.abs() <= 180.0) {
-            return Err(bad(
-                "array.longitude_deg",
-                format!("{} is not in [-180, 180]", a.longitude_deg),
-            ));
-        }
-        if a.channels == 0 {
-            return Err(bad("array.channels", "must be at least 1".into()));
-        }
-        if a.sensors < 2 {
-            return Err(bad(
-                "array.sensors",
-                format!("{} is fewer than 2 sensors", a.sensors),
-            ));
-        }
-        if a.first_channel
-            .checked_add(a.sensors)
-            .is_none_or(|end| end > a.channels)
-        {
-            let key = if a.first_channel >= a.channels {
-                "array.first_channel"
-            } else {
-                "array.sensors"
-            };
-            return Err(bad(
-                key,
-                format!(
-                    "first_channel {} + sensors {} exceeds channels {}",
-                    a.first_channel, a.sensors, a.channels
-                ),
-            ));
-        }
-        if !(a.spacing_m.is_finite() && a.spacing_m > 0.0) {
-            return Err(bad(
-                "array.spacing_m",
-                format!("{} is not a positive length", a.spacing_m),
-            ));
-        }
-        if !(a.sound_speed_mps.is_finite() && (1000.0..=2000.0).contains(&a.sound_speed_mps)) {
-            return Err(bad(
-                "array.sound_speed_mps",
-                format!(
-                    "{} m/s is not a sound speed in water (1000..2000)",
-                    a.sound_speed_mps
-                ),
-            ));
-        }
-
-        let b = &self.bearing;
-        if b.frequencies_hz.is_empty() {
-            return Err(bad("bearing.frequencies_hz", "lists no frequency".into()));
-        }
-        if b.frequencies_hz.len() > MAX_FREQUENCIES {
-            return Err(bad(
-                "bearing.frequencies_hz",
-                format!(
-                    "{} frequencies; the orientation message carries at most {}",
-                    b.frequencies_hz.len(),
-                    MAX_FREQUENCIES
-                ),
-            ));
-        }
-        for (i, &f) in b.frequencies_hz.iter().enumerate() {
-            if !(f.is_finite() && f > 0.0) {
-                return Err(bad(
-                    "bearing.frequencies_hz",
-                    format!("entry {i} ({f}) is not a positive frequency"),
-                ));
-            }
-            // d <= c / (2 f): beyond it the scan over xi in [-1, 1] sees grating lobes.
-            if a.spacing_m.is_finite() && a.spacing_m > a.sound_speed_mps / (2.0 * f) {
-                return Err(bad(
-                    "bearing.frequencies_hz",
-                    format!(
-                        "{f} Hz: half a wavelength ({:.3} m) is shorter than array.spacing_m \
-                         ({} m), so bearings would alias",
-                        a.sound_speed_mps / (2.0 * f),
-                        a.spacing_m
-                    ),
-                ));
-            }
-            if b.frequencies_hz[..i].contains(&f) {
-                return Err(bad(
-                    "bearing.frequencies_hz",
-                    format!("{f} Hz is listed twice"),
-                ));
-            }
-        }
-        if !(b.snapshot_s.is_finite() && (1e-3..=60.0).contains(&b.snapshot_s)) {
-            return Err(bad(
-                "bearing.snapshot_s",
-                format!("{} s is not in [0.001, 60]", b.snapshot_s),
-            ));
-        }
-        // One hour bounds the window buffer (sensors x update_s x rate) and k U in ns.
-        if !(b.update_s.is_finite() && b.update_s >= b.snapshot_s && b.update_s <= 3600.0) {
-            return Err(bad(
-                "bearing.update_s",
-                format!(
-                    "{} s is not between one snapshot ({} s) and 3600 s",
-                    b.update_s, b.snapshot_s
-                ),
-            ));
-        }
-        if b.update_s / b.snapshot_s > 4096.0 {
-            return Err(bad(
-                "bearing.snapshot_s",
-                format!(
-                    "{} snapshots per update (update_s / snapshot_s) exceed 4096",
-                    (b.update_s / b.snapshot_s).round()
-                ),
-            ));
-        }
-        if let FftLen::Fixed(n) = b.fft_len {
-            if !(8..=1 << 22).contains(&n) {
-                return Err(bad(
-                    "bearing.fft_len",
-                    format!("{n} is not between 8 and 4194304"),
-                ));
-            }
-        }
-        if !(b.remembering_factor.is_finite() && (0.0..1.0).contains(&b.remembering_factor)) {
-            return Err(bad(
-                "bearing.remembering_factor",
-                format!("{} is not in [0, 1)", b.remembering_factor),
-            ));
-        }
-        if b.smoothing_subarrays == 0 || b.smoothing_subarrays >= a.sensors {
-            return Err(bad(
-                "bearing.smoothing_subarrays",
-                format!(
-                    "{} must be at least 1 and less than array.sensors ({})",
-                    b.smoothing_subarrays, a.sensors
-                ),
-            ));
-        }
-        let smoothed = a.sensors - b.smoothing_subarrays + 1;
-        if b.sources == 0 || b.sources >= smoothed {
-            return Err(bad(
-                "bearing.sources",
-                format!(
-                    "{} must be at least 1 and less than the smoothed size {smoothed}",
-                    b.sources
-                ),
-            ));
-        }
-        let rank = b.smoothing_subarrays * if b.forward_backward { 2 } else { 1 };
-        if b.sources > rank && b.sources > 1 {
-            return Err(bad(
-                "bearing.sources",
-                format!(
-                    "{} coherent sources need smoothing rank >= sources; smoothing gives {rank}",
-                    b.sources
-                ),
-            ));
-        }
-        if !(b.scan_step.is_finite() && b.scan_step > 0.0 && b.scan_step <= 0.1) {
-            return Err(bad(
-                "bearing.scan_step",
-                format!("{} is not in (0, 0.1]", b.scan_step),
-            ));
-        }
-        if !(b.refine_tolerance.is_finite()
-            && b.refine_tolerance > 0.0
-            && b.refine_tolerance <= b.scan_step)
-        {
-            return Err(bad(
-                "bearing.refine_tolerance",
-                format!("{} is not in (0, scan_step]", b.refine_tolerance),
-            ));
-        }
-
-        let o = &self.orientation;
-        for (key, n) in [
-            ("orientation.bearings_kept", o.bearings_kept),
-            ("orientation.fixes_kept", o.fixes_kept),
-        ] {
-            if !(16..=1_000_000).contains(&n) {
-                return Err(bad(key, format!("{n} is not in [16, 1000000]")));
-            }
-        }
-        if !o
-            .source_offset_m
-            .iter()
-            .all(|x| x.is_finite() && x.abs() <= 1000.0)
-        {
-            return Err(bad(
-                "orientation.source_offset_m",
-                format!(
-                    "{:?} is not a pair of finite offsets within 1000 m",
-                    o.source_offset_m
-                ),
-            ));
-        }
-        if !(o.gps_sigma_m.is_finite() && (0.0..=1000.0).contains(&o.gps_sigma_m)) {
-            return Err(bad(
-                "orientation.gps_sigma_m",
-                format!("{} is not in [0, 1000] m", o.gps_sigma_m),
-            ));
-        }
-        if !(o.max_ship_accel_mps2.is_finite() && o.max_ship_accel_mps2 > 0.0) {
-            return Err(bad(
-                "orientation.max_ship_accel_mps2",
-                format!("{} is not a positive acceleration", o.max_ship_accel_mps2),
-            ));
-        }
-        if o.method == Method::Sine && !(o.eta_min > 0.0 && o.eta_max >= o.eta_min) {
-            return Err(bad(
-                "orientation.eta_min",
-                format!("eta range [{}, {}] is empty", o.eta_min, o.eta_max),
-            ));
-        }
-        if self.orientation.pairs_kept > 10_000_000 {
-            return Err(bad(
-                "orientation.pairs_kept",
-                format!(
-                    "{} exceeds 10000000 (560 MB per frequency)",
-                    self.orientation.pairs_kept
-                ),
-            ));
-        }
-
-        let l = &self.live;
-        if l.service_root.is_empty() || l.service_root.len() > 200 {
-            return Err(bad(
-                "live.service_root",
-                "must be 1 to 200 characters".into(),
-            ));
-        }
-        if l.state_dir.as_os_str().is_empty() {
-            return Err(bad("live.state_dir", "is empty".into()));
-        }
-        if !(1..=1_000_000).contains(&l.frame_buffer) {
-            return Err(bad(
-                "live.frame_buffer",
-                format!("{} is not in 1..=1000000", l.frame_buffer),
-            ));
-        }
-        if !(1..=1_000_000).contains(&l.fix_buffer) {
-            return Err(bad(
-                "live.fix_buffer",
-                format!("{} is not in 1..=1000000", l.fix_buffer),
-            ));
-        }
-        if !(l.frame_deadline_s.is_finite() && l.frame_deadline_s > 0.0) {
-            return Err(bad(
-                "live.frame_deadline_s",
-                format!("{} is not a positive duration", l.frame_deadline_s),
-            ));
-        }
-        if !(l.max_ship_speed_mps.is_finite() && l.max_ship_speed_mps > 0.0) {
-            return Err(bad(
-                "live.max_ship_speed_mps",
-                format!("{} is not a positive speed", l.max_ship_speed_mps),
-            ));
-        }
-
-        let r = &self.record;
-        if !(r.chunk_s.is_finite() && (1.0..=86_400.0).contains(&r.chunk_s)) {
-            return Err(bad(
-                "record.chunk_s",
-                format!("{} s is not in [1, 86400]", r.chunk_s),
-            ));
-        }
-
-        let o = &self.orientation;
-        if o.lag_step_updates <= 0 {
-            return Err(bad(
-                "orientation.lag_step_updates",
-                format!("{} is not positive", o.lag_step_updates),
-            ));
-        }
-        if o.lag_max_updates < o.lag_min_updates {
-            return Err(bad(
-                "orientation.lag_max_updates",
-                format!(
-                    "{} is below lag_min_updates {}",
-                    o.lag_max_updates, o.lag_min_updates
-                ),
-            ));
-        }
-        if o.lag_min_updates.unsigned_abs() > 100_000 || o.lag_max_updates.unsigned_abs() > 100_000
-        {
-            return Err(bad(
-                "orientation.lag_max_updates",
-                format!(
-                    "lags {}..={} reach beyond 100000 updates",
-                    o.lag_min_updates, o.lag_max_updates
-                ),
-            ));
-        }
-        // i128: extreme values must give this error, not an overflow.
-        if (i128::from(o.lag_max_updates) - i128::from(o.lag_min_updates))
-            / i128::from(o.lag_step_updates)
-            > 1000
-        {
-            return Err(bad(
-                "orientation.lag_max_updates",
-                "more than 1000 lags in the grid".into(),
-            ));
-        }
-        if !(o.eta_step.is_finite() && o.eta_step > 0.0) {
-            return Err(bad(
-                "orientation.eta_step",
-                format!("{} is not positive", o.eta_step),
-            ));
-        }
-        if !(o.eta_min.is_finite() && o.eta_min > 0.0) {
-            return Err(bad(
-                "orientation.eta_min",
-                format!("{} is not positive", o.eta_min),
-            ));
-        }
-        if !(o.eta_max.is_finite() && o.eta_max >= o.eta_min && o.eta_max <= 2.0) {
-            return Err(bad(
-                "orientation.eta_max",
-                format!("{} is not in [eta_min, 2]", o.eta_max),
-            ));
-        }
-        if (o.eta_max - o.eta_min) / o.eta_step > 100_000.0 {
-            return Err(bad(
-                "orientation.eta_step",
-                "more than 100000 eta values in the grid".into(),
-            ));
-        }
-        Ok(())
-    }
 }
 
 impl BearingConfig {
@@ -661,6 +332,14 @@ impl OrientationConfig {
         (self.lag_min_updates..=self.lag_max_updates)
             .step_by(self.lag_step_updates as usize)
             .collect()
+    }
+
+    /// Cells of the paper method's Delta(k, eta) surface per frequency (of a validated
+    /// config: lags and etas are bounded).
+    pub fn paper_grid_cells(&self) -> usize {
+        let lags = (self.lag_max_updates - self.lag_min_updates) / self.lag_step_updates.max(1) + 1;
+        let etas = ((self.eta_max - self.eta_min) / self.eta_step + 1e-9).floor() as usize + 1;
+        (lags.max(0) as usize).saturating_mul(etas)
     }
 
     /// The eta values of the grid, from eta_max down to eta_min as in the paper.
