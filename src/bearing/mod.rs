@@ -13,7 +13,8 @@ pub struct Bearing {
     pub peak_over_floor_db: f64,
     /// Largest covariance eigenvalue over the mean of the noise eigenvalues, dB.
     pub eigen_ratio_db: f64,
-    /// Snapshots in the update window.
+    /// Snapshots of the update window in its covariance (the snapshot gate may leave
+    /// some out).
     pub snapshots: u32,
     /// The tonal's power per sensor in this update's own snapshots (before the memory):
     /// trace(Rhat) / M less the noise power, >= 0. The remembered covariance weighs each
@@ -48,9 +49,13 @@ impl OtherPeaks {
     }
 }
 
+pub mod snapshot_gate;
+
 use std::time::Instant;
 
 use serde::Serialize;
+
+use snapshot_gate::{mean_square, SnapshotGate};
 
 use crate::base::frame::FrameView;
 use crate::config::{ArrayConfig, BearingConfig};
@@ -134,6 +139,9 @@ pub struct BearingStats {
     pub discontinuities: u64,
     /// Samples per channel of partial windows dropped at discontinuities.
     pub samples_discarded: u64,
+    /// Snapshots left out of the covariance by the snapshot gate (spikes, dropouts,
+    /// transients: `bearing::snapshot_gate`).
+    pub snapshots_rejected: u64,
 }
 
 /// Time spent in each stage of the chain, for `sonorient bench` and the replay report.
@@ -180,6 +188,11 @@ pub struct BearingProcessor {
     /// The current snapshot, sensor-major, as received (f32).
     snapshot: Vec<f32>,
     amplitudes: Vec<C64>,
+    gate: SnapshotGate,
+    /// Snapshots of the current window that entered the covariance, and that the gate
+    /// left out.
+    window_taken: u32,
+    window_rejected: u32,
     stats: BearingStats,
     times: StageTimes,
 }
@@ -291,6 +304,9 @@ impl BearingProcessor {
             started: false,
             snapshot: vec![0.0f32; sensors * snapshot_samples],
             amplitudes: vec![C64::new(0.0, 0.0); bearing.frequencies_hz.len() * sensors],
+            gate: SnapshotGate::default(),
+            window_taken: 0,
+            window_rejected: 0,
             stats: BearingStats::default(),
             times: StageTimes::default(),
         })
@@ -321,6 +337,9 @@ impl BearingProcessor {
         self.stats.samples_discarded += self.filled as u64;
         self.filled = 0;
         self.started = false;
+        self.gate.reset();
+        self.window_taken = 0;
+        self.window_rejected = 0;
         for c in &mut self.covariances {
             c.reset();
         }
@@ -438,10 +457,16 @@ impl BearingProcessor {
         Ok(())
     }
 
-    /// A full snapshot: its spectra into every frequency's covariance.
+    /// A full snapshot: its spectra into every frequency's covariance, unless the gate
+    /// leaves it out.
     fn finish_snapshot(&mut self) {
         let sensors = self.sensors;
         let start = Instant::now();
+        if !self.gate.admit(mean_square(&self.snapshot)) {
+            self.stats.snapshots_rejected += 1;
+            self.window_rejected += 1;
+            return;
+        }
         // Sizes were fixed at construction, so this cannot refuse.
         let transformed = self.spectrum.process(&self.snapshot, &mut self.amplitudes);
         let transformed_at = Instant::now();
@@ -449,6 +474,7 @@ impl BearingProcessor {
         if !transformed {
             return;
         }
+        self.window_taken += 1;
         for (f, stage) in self.covariances.iter_mut().enumerate() {
             stage.add_snapshot(&self.amplitudes[f * sensors..(f + 1) * sensors]);
         }
@@ -462,6 +488,18 @@ impl BearingProcessor {
         let timestamp_ns = self
             .window_start_ns
             .saturating_add(self.offset_ns(upd as u64) / 2);
+        let (taken, rejected) = (self.window_taken, self.window_rejected);
+        (self.window_taken, self.window_rejected) = (0, 0);
+        if rejected > 0 {
+            tracing::warn!(
+                event = "snapshots_rejected",
+                timestamp_ns,
+                rejected,
+                taken,
+                "snapshots far from the recent power level (spike, dropout) left out of \
+                 this update"
+            );
+        }
         for (f, (stage, scanner)) in self
             .covariances
             .iter_mut()
@@ -487,7 +525,7 @@ impl BearingProcessor {
                         xi: e.xi,
                         peak_over_floor_db: e.peak_over_floor_db,
                         eigen_ratio_db: e.eigen_ratio_db,
-                        snapshots: self.snapshots as u32,
+                        snapshots: taken,
                         signal_power: (update_power - e.noise_power).max(0.0),
                         other_peaks: OtherPeaks::from_slice(&e.other_peaks[..e.other_peaks_len]),
                     });
