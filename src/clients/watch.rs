@@ -52,6 +52,15 @@ pub enum WatchError {
         timeout_s: f64,
         seen: String,
     },
+    #[error(
+        "nothing from a daemon on service root `{service_root}` within {timeout_s} s (no \
+         status, estimate or bearing): is `sonorient run` running with this config's \
+         live.service_root?"
+    )]
+    NoDaemon {
+        service_root: String,
+        timeout_s: f64,
+    },
     #[error("interrupted before an estimate with {until_pairs} pairs or more; seen: {seen}")]
     Interrupted { until_pairs: u64, seen: String },
     #[error("cannot write to stdout: {0}")]
@@ -123,6 +132,11 @@ impl Readout {
     }
 
     /// What was seen, for the messages of a watch that did not get what it waited for.
+    /// Nothing at all arrived: no daemon on this service root.
+    fn heard_nothing(&self) -> bool {
+        self.estimates == 0 && self.statuses == 0 && self.bearings_seen == 0
+    }
+
     fn seen(&self) -> String {
         let mut s = format!(
             "{} estimates (most pairs {}), {} bearings, {} status messages",
@@ -408,6 +422,11 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
                             until_pairs,
                             timeout_s,
                             seen: readout.seen(),
+                        }),
+                        // A silent timeout must not read as "the daemon is fine".
+                        None if readout.heard_nothing() => Err(WatchError::NoDaemon {
+                            service_root: live.service_root.clone(),
+                            timeout_s,
                         }),
                         None => Ok(()),
                     };
