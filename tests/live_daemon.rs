@@ -5,12 +5,15 @@
 //!
 //! The scene: a 8-sensor line (d = 1 m) with its axis n at 30 deg from North, a ship
 //! passing 800 m to the right of n at 20 m/s from 1200 m behind to 1200 m ahead along n,
-//! one 300 Hz tone as a plane wave from the ship's direction (no propagation delay, so the
-//! true lag is 0 and eta 1), fixes at the bearings' times.
+//! one 300 Hz tone, fixes at the bearings' times. Under the default (sine) method the tone
+//! comes from the ship as a point source (travel time, Doppler), as at sea; the paper
+//! method's variant hears it as a plane wave from the ship's direction (no propagation
+//! delay, so the true lag is 0 and eta 1), the paper's model, which the sine method
+//! rightly does not fit (at 20 m/s the missing Doppler alone is 1.4 deg).
+
+mod common;
 
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::notifier::Notifier;
@@ -19,7 +22,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use sonorient::base::geo::EnuFrame;
-use sonorient::config::{Config, Side};
+use sonorient::config::{Config, Method, Side};
+
+use common::{angle_error_deg, ChildGuard, Noise, ToneField};
 use sonorient::wire::{
     SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,
 };
@@ -37,8 +42,6 @@ const START_ALONG_M: f64 = -1200.0;
 /// The whole pass, seconds.
 const PASS_S: usize = 120;
 
-static NEXT: AtomicUsize = AtomicUsize::new(0);
-
 /// A test's world: config file, state dir, service root.
 struct Env {
     dir: tempfile::TempDir,
@@ -47,8 +50,9 @@ struct Env {
 }
 
 impl Env {
-    fn new() -> Env {
-        let dir = tempfile::tempdir().unwrap();
+    /// The scene's config under `method`.
+    fn new(method: Method) -> Env {
+        let dir = common::scratch();
         let mut c = Config::default();
         c.array.channels = CHANNELS;
         c.array.first_channel = 0;
@@ -68,20 +72,13 @@ impl Env {
         c.orientation.eta_step = 0.01;
         c.orientation.side = Side::Right;
         c.orientation.bearings_from_subarray_centre = false;
-        // These frames are plane waves of the ship's instantaneous direction from sensor 0
-        // (no travel time, no Doppler: the paper's point-array model, fitted by the paper
-        // method); the default sine method models both, which these frames lack (at
-        // 20 m/s the missing Doppler alone is 1.4 deg).
-        c.orientation.method = sonorient::config::Method::Paper;
-        c.live.service_root = format!(
-            "sonorient-test-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        );
-        c.live.state_dir = dir.path().join("state");
-        c.validate("test").unwrap();
-        let config_path = dir.path().join("config.toml");
-        std::fs::write(&config_path, toml::to_string(&c).unwrap()).unwrap();
+        c.orientation.method = method;
+        if method == Method::Sine {
+            // The sine lag is continuous: the true 0 inside the range, not on its edge.
+            c.orientation.lag_min_updates = -1;
+        }
+        common::isolate(&mut c, dir.path(), "daemon");
+        let config_path = common::write_config(dir.path(), &c);
         Env {
             dir,
             config: c,
@@ -104,65 +101,12 @@ impl Env {
     }
 }
 
-/// The daemon process; killed on drop (a failing test leaves nothing behind).
-struct Daemon {
-    child: Option<Child>,
-    log: PathBuf,
-}
-
-impl Daemon {
-    fn start(env: &Env, extra: &[&str]) -> Daemon {
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let log = env.dir.path().join(format!("daemon-{n}.log"));
-        let child = Command::new(env!("CARGO_BIN_EXE_sonorient"))
-            .args(["--log", "info", "run", "--config"])
-            .arg(&env.config_path)
-            .args(extra)
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log).unwrap())
-            .spawn()
-            .expect("the sonorient binary runs");
-        Daemon {
-            child: Some(child),
-            log,
-        }
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    fn signal(&self, name: &str) {
-        let pid = self.child.as_ref().unwrap().id().to_string();
-        let ok = Command::new("kill").args([name, &pid]).status().unwrap();
-        assert!(ok.success());
-    }
-
-    /// Waits for the exit; None on timeout.
-    fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
-        let start = Instant::now();
-        let child = self.child.as_mut().unwrap();
-        while start.elapsed() < timeout {
-            if let Some(status) = child.try_wait().unwrap() {
-                return Some(status);
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        None
-    }
-
-    fn kill9(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        self.kill9();
-    }
+/// `sonorient run` on the test's config (killed on drop).
+fn start_daemon(env: &Env, extra: &[&str]) -> ChildGuard {
+    let config = env.config_path.to_str().expect("a UTF-8 path");
+    let mut args = vec!["run", "--config", config];
+    args.extend_from_slice(extra);
+    ChildGuard::spawn_logged(env.dir.path(), "daemon", &args)
 }
 
 /// Subscribers on the daemon's outputs (opened only once the daemon made them, so that
@@ -176,7 +120,7 @@ struct Readout {
 }
 
 impl Readout {
-    fn open(env: &Env, daemon: &Daemon) -> Readout {
+    fn open(env: &Env, daemon: &ChildGuard) -> Readout {
         let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
         let start = Instant::now();
         let open = |leaf: &str| -> Option<_> {
@@ -222,7 +166,7 @@ impl Readout {
     /// Polls until `done` holds for the latest status; panics with the log on timeout.
     fn status_until(
         &mut self,
-        daemon: &Daemon,
+        daemon: &ChildGuard,
         what: &str,
         done: impl Fn(&SonorientStatus) -> bool,
     ) -> SonorientStatus {
@@ -251,7 +195,10 @@ struct Source {
     gps_event: Notifier<ipc::Service>,
     sequence: u64,
     origin: EnuFrame,
-    noise: u64,
+    field: ToneField,
+    /// The paper's plane wave, or the point source with its travel time.
+    plane_wave: bool,
+    noise: Noise,
     _node: Node<ipc::Service>,
 }
 
@@ -298,18 +245,19 @@ impl Source {
                 env.config.array.longitude_deg,
                 0.0,
             ),
-            noise: 0x9E37_79B9_7F4A_7C15,
+            field: ToneField {
+                sample_rate_hz: FS,
+                channels: CHANNELS,
+                spacing_m: env.config.array.spacing_m,
+                sound_speed_mps: env.config.array.sound_speed_mps,
+                tones_hz: vec![F_HZ],
+                amplitude: 1.0,
+                noise: 0.3,
+            },
+            plane_wave: env.config.orientation.method == Method::Paper,
+            noise: Noise::new(0x9E37_79B9_7F4A_7C15),
             _node: node,
         }
-    }
-
-    /// Uniform in [-1, 1) (xorshift64*: any decent generator will do).
-    fn noise(&mut self) -> f32 {
-        self.noise ^= self.noise >> 12;
-        self.noise ^= self.noise << 25;
-        self.noise ^= self.noise >> 27;
-        let r = self.noise.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        ((r >> 40) as f64 / (1u64 << 23) as f64 - 1.0) as f32
     }
 
     /// Sends a frame as given (header fields and payload), then notifies.
@@ -337,16 +285,13 @@ impl Source {
     /// The good frame starting at sample `first`.
     fn frame(&mut self, first: usize) -> Vec<f32> {
         let (u, v) = ALPHA_DEG.to_radians().sin_cos();
-        let mut data = vec![0f32; CHANNELS * FRAME];
-        for s in 0..FRAME {
-            let t = (first + s) as f64 / FS;
-            let xi = xi_at(t, u, v);
-            for m in 0..CHANNELS {
-                let phase = 2.0 * std::f64::consts::PI * F_HZ * (t + m as f64 * xi / 1480.0);
-                data[m * FRAME + s] = phase.cos() as f32 + 0.3 * self.noise();
-            }
+        if self.plane_wave {
+            self.field
+                .plane_wave(first, FRAME, |t| xi_at(t, u, v), &mut self.noise)
+        } else {
+            self.field
+                .point_source(first, FRAME, (u, v), |t| ship(t, u, v), &mut self.noise)
         }
-        data
     }
 
     fn send_frame(&mut self, first: usize) {
@@ -408,14 +353,10 @@ fn now_ns() -> i64 {
         .as_nanos() as i64
 }
 
-fn angle_error_deg(a: f64, b: f64) -> f64 {
-    ((a - b + 180.0).rem_euclid(360.0) - 180.0).abs()
-}
-
 /// Waits for an orientation that has seen the pass's last fix.
 fn final_orientation(
     readout: &mut Readout,
-    daemon: &Daemon,
+    daemon: &ChildGuard,
     last_fix_s: f64,
 ) -> SonorientOrientation {
     let until = T0 + (last_fix_s * 1e9) as i64;
@@ -438,12 +379,12 @@ fn final_orientation(
     }
 }
 
-#[test]
-fn a_pass_gives_the_true_orientation_and_pairs_grow() {
-    let env = Env::new();
-    let daemon = Daemon::start(&env, &[]);
-    let mut readout = Readout::open(&env, &daemon);
-    let mut source = Source::open(&env, 0);
+/// A whole pass under `method`: the status at half time and at the end, and the last
+/// estimate, after the checks that hold under any method.
+fn a_pass(env: &Env) -> (SonorientStatus, SonorientStatus, SonorientOrientation) {
+    let daemon = start_daemon(env, &[]);
+    let mut readout = Readout::open(env, &daemon);
+    let mut source = Source::open(env, 0);
     source.play(0, PASS_S / 2);
     let half = readout.status_until(&daemon, "pairs in the first half", |s| s.pairs > 50);
     source.play(PASS_S / 2, PASS_S);
@@ -453,11 +394,6 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
         s.frames == (PASS_S * FS as usize / FRAME) as u64 && s.latency_bearings == s.bearings
     });
     assert!(end.pairs > half.pairs, "{} then {}", half.pairs, end.pairs);
-    // 120 fixes, lags 0..2: at most 3 pairs each, fewer at the end of the pass.
-    assert!(
-        end.pairs <= 3 * PASS_S as u64 && end.pairs >= 3 * PASS_S as u64 - 10,
-        "{end:?}"
-    );
     assert_eq!(end.fixes, PASS_S as u64);
     assert_eq!(end.bearings, PASS_S as u64);
     assert_eq!(end.sequence_gaps, 0);
@@ -470,26 +406,72 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
             && end.latency_p99_us < 1e6,
         "{end:?}"
     );
+    assert_eq!(o.frequencies, 1);
+    assert_eq!(env.journal_records() as u64, end.pairs);
+    (half, end, o)
+}
+
+#[test]
+fn a_pass_gives_the_true_orientation_and_pairs_grow() {
+    // The default method on the point source: travel time (0.54 s at the closest point
+    // of approach) and Doppler are in the frames, and the sine fit models both, so the
+    // lag it finds is the clock offset, 0 here.
+    let env = Env::new(Method::Sine);
+    let (_, end, o) = a_pass(&env);
+    // 120 fixes, lags -1..2: at most 4 pairs each, fewer at the ends of the pass.
+    assert!(
+        end.pairs <= 4 * PASS_S as u64 && end.pairs >= 4 * PASS_S as u64 - 15,
+        "{end:?}"
+    );
+    let err = angle_error_deg(o.orientation_deg, ALPHA_DEG);
+    let lag = o.per_frequency[0].lag_s;
+    // Measured: error 0.007 deg, lag 0.18 s, eta 1.00015, the 95% interval 0.09 deg wide
+    // about the truth; the bounds below are about 3x those.
+    assert!(
+        err < 0.02,
+        "orientation {} deg, truth {ALPHA_DEG}",
+        o.orientation_deg
+    );
+    assert!(
+        o.ci95_lo_deg < ALPHA_DEG && ALPHA_DEG < o.ci95_hi_deg,
+        "95% interval {}..{} deg",
+        o.ci95_lo_deg,
+        o.ci95_hi_deg
+    );
+    assert!(o.ci95_hi_deg - o.ci95_lo_deg < 0.3, "{o:?}");
+    assert!(lag.abs() < 0.5, "lag {lag}");
+    assert!((o.eta - 1.0).abs() <= 0.0005, "eta {}", o.eta);
+}
+
+#[test]
+fn a_plane_wave_pass_gives_the_paper_method_the_truth_at_lag_0() {
+    // Paper-specific: the plane wave without travel time is the paper's model, on which
+    // its whole-update lag is exactly 0.
+    let env = Env::new(Method::Paper);
+    let (_, end, o) = a_pass(&env);
+    // 120 fixes, lags 0..2: at most 3 pairs each, fewer at the end of the pass.
+    assert!(
+        end.pairs <= 3 * PASS_S as u64 && end.pairs >= 3 * PASS_S as u64 - 10,
+        "{end:?}"
+    );
     let err = angle_error_deg(o.orientation_deg, ALPHA_DEG);
     assert!(
         err < 0.5,
         "orientation {} deg, truth {ALPHA_DEG}",
         o.orientation_deg
     );
-    assert_eq!(o.frequencies, 1);
     assert!(
         o.per_frequency[0].lag_s.abs() < 1e-9,
         "lag {}",
         o.per_frequency[0].lag_s
     );
     assert!((o.eta - 1.0).abs() <= 0.03, "eta {}", o.eta);
-    assert_eq!(env.journal_records() as u64, end.pairs);
 }
 
 #[test]
 fn malformed_frames_and_fixes_are_counted_by_reason_while_good_ones_flow() {
-    let env = Env::new();
-    let daemon = Daemon::start(&env, &[]);
+    let env = Env::new(Method::Sine);
+    let daemon = start_daemon(&env, &[]);
     let mut readout = Readout::open(&env, &daemon);
     let mut source = Source::open(&env, 0);
     let per_s = FS as usize / FRAME;
@@ -576,15 +558,15 @@ fn malformed_frames_and_fixes_are_counted_by_reason_while_good_ones_flow() {
 
 #[test]
 fn sigterm_stops_cleanly_with_exit_0_and_the_journal_kept() {
-    let env = Env::new();
-    let mut daemon = Daemon::start(&env, &[]);
+    let env = Env::new(Method::Sine);
+    let mut daemon = start_daemon(&env, &[]);
     let mut readout = Readout::open(&env, &daemon);
     let mut source = Source::open(&env, 0);
     source.play(0, 20);
     let s = readout.status_until(&daemon, "pairs", |s| s.fixes == 20 && s.pairs > 0);
     daemon.signal("-TERM");
     let exit = daemon
-        .wait(Duration::from_secs(10))
+        .wait_timeout(Duration::from_secs(10))
         .expect("the daemon stops");
     assert!(exit.success(), "{exit:?}: {}", daemon.log());
     // The last status says stopping and carries the final counts.
@@ -598,11 +580,11 @@ fn sigterm_stops_cleanly_with_exit_0_and_the_journal_kept() {
 
 #[test]
 fn a_killed_daemon_continues_the_run_from_its_journal() {
-    let env = Env::new();
+    let env = Env::new(Method::Sine);
     let mut source;
     let before;
     {
-        let mut daemon = Daemon::start(&env, &[]);
+        let mut daemon = start_daemon(&env, &[]);
         let mut readout = Readout::open(&env, &daemon);
         source = Source::open(&env, 0);
         source.play(0, 40);
@@ -610,13 +592,13 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
             .status_until(&daemon, "the first part", |s| s.fixes == 40)
             .pairs;
         assert!(before > 50);
-        daemon.kill9();
+        daemon.kill();
     }
     let journaled = env.journal_records() as u64;
     // Pairs of the last fixes may have formed after the last status.
     assert!(journaled >= before, "{journaled} < {before}");
     let started_ns = now_ns();
-    let mut daemon = Daemon::start(&env, &[]);
+    let mut daemon = start_daemon(&env, &[]);
     let mut readout = Readout::open(&env, &daemon);
     // (The dead daemon's last status may still be in the history: skip it.)
     let first = readout.status_until(&daemon, "a status", |s| s.timestamp_ns >= started_ns);
@@ -641,17 +623,21 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
         end.pairs
     );
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
+    // Measured under the default method: 0.004 deg off.
     assert!(
-        angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.5,
+        angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.02,
         "{}",
         o.orientation_deg
     );
     // --reset starts afresh and keeps the old journal.
     daemon.signal("-TERM");
-    assert!(daemon.wait(Duration::from_secs(10)).unwrap().success());
+    assert!(daemon
+        .wait_timeout(Duration::from_secs(10))
+        .unwrap()
+        .success());
     drop(readout);
     let started_ns = now_ns();
-    let daemon = Daemon::start(&env, &["--reset"]);
+    let daemon = start_daemon(&env, &["--reset"]);
     let mut readout = Readout::open(&env, &daemon);
     let fresh = readout.status_until(&daemon, "a fresh status", |s| s.timestamp_ns >= started_ns);
     assert_eq!(fresh.pairs, 0);
@@ -670,8 +656,8 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
 
 #[test]
 fn a_publisher_replaced_mid_run_is_a_stream_restart_and_the_run_goes_on() {
-    let env = Env::new();
-    let daemon = Daemon::start(&env, &[]);
+    let env = Env::new(Method::Sine);
+    let daemon = start_daemon(&env, &[]);
     let mut readout = Readout::open(&env, &daemon);
     let mut source = Source::open(&env, 1000);
     source.play(0, 50);
@@ -686,8 +672,9 @@ fn a_publisher_replaced_mid_run_is_a_stream_restart_and_the_run_goes_on() {
     assert_eq!(end.sequence_gaps, 0, "{end:?}");
     assert!(end.pairs > mid.pairs + 100);
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
+    // Measured under the default method: 0.03 deg off.
     assert!(
-        angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.5,
+        angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.1,
         "{}",
         o.orientation_deg
     );

@@ -1,10 +1,10 @@
 //! `sonorient simulate --live` and `sonorient watch` against real iceoryx2 services: the
 //! real binary, a unique service root per test, in-test subscribers and publishers.
 
-use std::io::Read;
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -17,15 +17,7 @@ use sonorient::wire::{
     SonorientStatus, MAX_FREQUENCIES,
 };
 
-/// Kills the child if the test fails before it ends.
-struct ChildGuard(Child);
-
-impl Drop for ChildGuard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use common::{service_name as name, ChildGuard};
 
 /// A test's own service root, state directory and files.
 struct Setup {
@@ -36,70 +28,29 @@ struct Setup {
 }
 
 fn setup(duration_s: f64) -> Setup {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = tempfile::tempdir().unwrap();
-    let root = format!(
-        "sonorient-test-{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    );
-    // A small array: 6 channels, subarray sensor 0 on channel 1.
+    let dir = common::scratch();
     let mut config = Config::default();
-    config.array.channels = 6;
-    config.array.first_channel = 1;
-    config.array.sensors = 5;
-    config.bearing.smoothing_subarrays = 2;
-    config.live.service_root = root.clone();
-    config.live.state_dir = dir.path().join("state");
-    config.validate("test").unwrap();
+    common::small_array(&mut config);
+    common::isolate(&mut config, dir.path(), "player");
+    let config_path = common::write_config(dir.path(), &config);
     let scenario = Scenario {
         duration_s,
         ..Scenario::default()
     };
-    let config_path = dir.path().join("config.toml");
-    std::fs::write(&config_path, toml::to_string(&config).unwrap()).unwrap();
     let scenario_path = dir.path().join("scenario.toml");
     std::fs::write(&scenario_path, toml::to_string(&scenario).unwrap()).unwrap();
     Setup {
         dir,
-        root,
+        root: config.live.service_root,
         config: config_path,
         scenario: scenario_path,
     }
 }
 
 fn sonorient(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_sonorient"));
+    let mut c = common::bin();
     c.args(args);
     c
-}
-
-fn name(root: &str, leaf: &str) -> ServiceName {
-    ServiceName::new(&format!("{root}/{leaf}")).unwrap()
-}
-
-/// Waits for the child, at most `limit`; its stdout and stderr.
-fn finish(mut child: ChildGuard, limit: Duration) -> (std::process::ExitStatus, String, String) {
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < limit,
-            "the child ran longer than {limit:?}"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    let mut out = String::new();
-    let mut err = String::new();
-    if let Some(mut o) = child.0.stdout.take() {
-        o.read_to_string(&mut out).unwrap();
-    }
-    if let Some(mut e) = child.0.stderr.take() {
-        e.read_to_string(&mut err).unwrap();
-    }
-    (status, out, err)
 }
 
 #[test]
@@ -143,7 +94,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
     let gps_sub = gps.subscriber_builder().buffer_size(64).create().unwrap();
 
     // 6 s at 4096 Hz in frames of 1000: 24 whole frames and one of 576.
-    let child = ChildGuard(
+    let child = ChildGuard::spawn(
         sonorient(&[
             "simulate",
             "--live",
@@ -157,9 +108,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
             s.config.to_str().unwrap(),
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
+        .stderr(Stdio::piped()),
     );
     let mut headers = Vec::new();
     let mut payloads: Vec<Vec<f32>> = Vec::new();
@@ -179,14 +128,14 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
     let mut child = child;
     let status = loop {
         receive(&mut headers, &mut payloads, &mut fixes);
-        if let Some(st) = child.0.try_wait().unwrap() {
+        if let Some(st) = child.try_wait() {
             break st;
         }
         assert!(start.elapsed() < Duration::from_secs(30), "player hangs");
         std::thread::sleep(Duration::from_millis(2));
     };
     receive(&mut headers, &mut payloads, &mut fixes);
-    let (_, stdout, stderr) = finish(child, Duration::from_secs(1));
+    let (_, stdout, stderr) = child.finish(Duration::from_secs(1));
     assert!(status.success(), "player failed: {stderr}");
     assert!(stdout.contains("played 25 frames"), "{stdout}");
 
@@ -265,7 +214,7 @@ fn live_play_delivers_the_offline_samples_and_fixes() {
 fn live_play_is_paced_by_the_speed_factor() {
     let s = setup(4.0);
     let start = Instant::now();
-    let child = ChildGuard(
+    let child = ChildGuard::spawn(
         sonorient(&[
             "simulate",
             "--live",
@@ -279,11 +228,9 @@ fn live_play_is_paced_by_the_speed_factor() {
             s.dir.path().join("truth").to_str().unwrap(),
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
+        .stderr(Stdio::piped()),
     );
-    let (status, stdout, stderr) = finish(child, Duration::from_secs(30));
+    let (status, stdout, stderr) = child.finish(Duration::from_secs(30));
     let wall = start.elapsed().as_secs_f64();
     assert!(status.success(), "{stderr}");
     // 4 s of samples at 4x: 1 s; the last frame ends at 16384 / 4096 / 4 s exactly.
@@ -300,7 +247,7 @@ fn live_play_is_paced_by_the_speed_factor() {
 
 /// `sonorient watch --json --until-pairs N --timeout S`, its output captured.
 fn watch_json(config: &std::path::Path, until_pairs: &str, timeout_s: &str) -> ChildGuard {
-    ChildGuard(
+    ChildGuard::spawn(
         sonorient(&[
             "watch",
             "--config",
@@ -312,9 +259,7 @@ fn watch_json(config: &std::path::Path, until_pairs: &str, timeout_s: &str) -> C
             timeout_s,
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
+        .stderr(Stdio::piped()),
     )
 }
 
@@ -416,7 +361,7 @@ fn watch_json_prints_the_published_estimate() {
     std::thread::sleep(Duration::from_millis(300));
     orientation_pub.send_copy(current).unwrap();
     orientation_event.notify().unwrap();
-    let (exit, stdout, stderr) = finish(child, Duration::from_secs(20));
+    let (exit, stdout, stderr) = child.finish(Duration::from_secs(20));
     assert!(exit.success(), "watch failed: {stderr}");
 
     let lines: Vec<Value> = stdout
@@ -456,7 +401,7 @@ fn watch_json_prints_the_published_estimate() {
 fn watch_times_out_saying_what_it_saw() {
     let s = setup(1.0);
     let child = watch_json(&s.config, "1", "0.5");
-    let (exit, stdout, stderr) = finish(child, Duration::from_secs(20));
+    let (exit, stdout, stderr) = child.finish(Duration::from_secs(20));
     assert!(!exit.success());
     assert!(stdout.is_empty(), "{stdout}");
     assert!(
