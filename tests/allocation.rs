@@ -3,6 +3,8 @@
 //! the length of the run. Counts are per thread (a test's own work), so the harness and
 //! other tests in this binary cannot disturb them.
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -11,6 +13,8 @@ use sonorient::base::frame::FrameView;
 use sonorient::bearing::{Bearing, BearingProcessor};
 use sonorient::config::{Config, Method, Side};
 use sonorient::orientation::{Estimate, OrientationEstimator};
+
+use common::{Noise, ToneField};
 
 struct Counting;
 
@@ -64,26 +68,18 @@ const U_NS: i64 = 2_000_000_000;
 /// The reference workload's frames: a plane wave (xi = 0.3) of the three tonals plus
 /// deterministic pseudo-noise, 64 channels; `frames` frames of 1024 samples.
 fn frames(frames: usize) -> Vec<Vec<f32>> {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let field = ToneField {
+        sample_rate_hz: FS,
+        channels: CHANNELS,
+        spacing_m: 1.0,
+        sound_speed_mps: 1480.0,
+        tones_hz: vec![444.0, 666.0, 702.0],
+        amplitude: 0.2,
+        noise: 0.5,
+    };
+    let mut noise = Noise::new(0x2545_f491_4f6c_dd1d);
     (0..frames)
-        .map(|k| {
-            let mut frame = vec![0f32; CHANNELS * FRAME];
-            for c in 0..CHANNELS {
-                for s in 0..FRAME {
-                    let t = (k * FRAME + s) as f64 / FS + c as f64 * 0.3 / 1480.0;
-                    let tones: f64 = [444.0, 666.0, 702.0]
-                        .iter()
-                        .map(|f| (std::f64::consts::TAU * f * t).cos())
-                        .sum();
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    let noise = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                    frame[c * FRAME + s] = (0.2 * tones + noise) as f32;
-                }
-            }
-            frame
-        })
+        .map(|k| field.plane_wave(k * FRAME, FRAME, |_| 0.3, &mut noise))
         .collect()
 }
 

@@ -1,12 +1,16 @@
 //! `sonorient bench`, the real binary: the report's counts, and peak memory that does not
 //! grow with the length of the run (issue 4: memory bounded by configuration).
 
-use std::process::Command;
+mod common;
+
+use std::path::Path;
 
 use serde_json::Value;
 
+use common::bin;
+
 fn bench(args: &[&str]) -> Value {
-    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+    let o = bin()
         .arg("bench")
         .args(args)
         .arg("--json")
@@ -20,34 +24,36 @@ fn bench(args: &[&str]) -> Value {
     serde_json::from_slice(&o.stdout).expect("one JSON object")
 }
 
-#[test]
-fn peak_memory_does_not_grow_with_the_run() {
-    // The reference workload (64 ch, 8192 Hz) for 1 hour and for 3 hours of data. At 3.5
-    // pairs a second per frequency (1 Hz fixes on 7 lags, half of them tied between two
-    // bearings) the record (orientation.pairs_kept = 10000, reserved at start but touched
-    // as it fills) is full after 48 minutes; after that nothing may grow.
-    // The paper estimator: the sine fit's memory is bounded the same way (its buffers are
-    // allocated at start; `tests/allocation.rs` checks its heap), but three hours of its
-    // refits on a ship holding station would make this test minutes long.
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("paper.toml");
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
-        .unwrap()
-        .replace("method = \"sine\"", "method = \"paper\"")
-        .replace("channels = 32", "channels = 64");
-    std::fs::write(&cfg, text).unwrap();
-    let cfg = cfg.to_str().unwrap();
+/// The reference workload: the shipped config on 64 channels (8192 Hz is bench's
+/// generated rate), with `edits` (key line, replacement) applied to the text.
+fn reference_config(dir: &Path, name: &str, edits: &[(&str, &str)]) -> String {
+    let mut text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
+            .unwrap()
+            .replace("channels = 32", "channels = 64");
+    for (from, to) in edits {
+        assert!(text.contains(from), "the shipped config has {from}");
+        text = text.replace(from, to);
+    }
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// Bench runs of `short` and `long` seconds (three each), their counts checked; the
+/// least peak resident size of each length, MiB.
+fn peak_memory(cfg: &str, short: u64, long: u64) -> (f64, f64) {
     // Each length three times: the peak resident size of one run varies by up to 0.9 MiB
     // from run to run (measured: 19.2 to 20.2 MiB at either length; not the malloc arenas
     // nor its mmap threshold), so the least of three is compared.
-    let runs = |duration: &str| -> Vec<Value> {
+    let runs = |seconds: u64| -> Vec<Value> {
+        let duration = seconds.to_string();
         (0..3)
-            .map(|_| bench(&["--duration", duration, "--block", "4", "--config", cfg]))
+            .map(|_| bench(&["--duration", &duration, "--block", "4", "--config", cfg]))
             .collect()
     };
-    let (shorts, longs) = (runs("3600"), runs("10800"));
-    let (short, long) = (&shorts[0], &longs[0]);
-    for (r, seconds) in [(short, 3600u64), (long, 10800)] {
+    let (shorts, longs) = (runs(short), runs(long));
+    for (r, seconds) in [(&shorts[0], short), (&longs[0], long)] {
         assert_eq!(r["updates"], seconds / 2, "{r}");
         assert_eq!(r["bearings"], 3 * seconds / 2, "{r}");
         assert_eq!(r["channels"], 64);
@@ -77,7 +83,51 @@ fn peak_memory_does_not_grow_with_the_run() {
             .map(|r| r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM"))
             .fold(f64::INFINITY, f64::min)
     };
-    let (short_mib, long_mib) = (least(&shorts), least(&longs));
+    (least(&shorts), least(&longs))
+}
+
+#[test]
+fn peak_memory_does_not_grow_with_the_run() {
+    // The default (sine) method with its memory bounds set small, so that they are all
+    // reached early: 100 bearings of each frequency (200 s of 2 s updates), 200 fixes
+    // (200 s at 1 Hz), 500 pairs (about 140 s); after 300 s and after 900 s of data the
+    // same. (At the shipped bounds, two hours, the run would take minutes: every update
+    // refits the bearings held.)
+    let dir = common::scratch();
+    let cfg = reference_config(
+        dir.path(),
+        "sine.toml",
+        &[
+            ("\nbearings_kept = 3600\n", "\nbearings_kept = 100\n"),
+            ("\nfixes_kept = 7200\n", "\nfixes_kept = 200\n"),
+            ("\npairs_kept = 10000\n", "\npairs_kept = 500\n"),
+        ],
+    );
+    let (short_mib, long_mib) = peak_memory(&cfg, 300, 900);
+    // Measured: 18.36 and 18.46 MiB (least of three); the bound is the allocator's
+    // run-to-run noise of the paper variant below.
+    assert!(
+        (long_mib - short_mib).abs() < 0.4,
+        "peak resident {short_mib:.2} MiB after 300 s, {long_mib:.2} MiB after 900 s"
+    );
+}
+
+#[test]
+fn peak_memory_does_not_grow_with_the_run_under_the_paper_method() {
+    // The reference workload (64 ch, 8192 Hz) for 1 hour and for 3 hours of data. At 3.5
+    // pairs a second per frequency (1 Hz fixes on 7 lags, half of them tied between two
+    // bearings) the record (orientation.pairs_kept = 10000, reserved at start but touched
+    // as it fills) is full after 48 minutes; after that nothing may grow.
+    // Paper-specific: the shipped pairs_kept, the paper's memory bound, is reached in an
+    // hour only by the paper estimator's cheap updates (the sine fit's refits over three
+    // hours would make this test minutes long; its own bounds are tested above).
+    let dir = common::scratch();
+    let cfg = reference_config(
+        dir.path(),
+        "paper.toml",
+        &[("method = \"sine\"", "method = \"paper\"")],
+    );
+    let (short_mib, long_mib) = peak_memory(&cfg, 3600, 10800);
     // Three times the data; the same resident memory within 0.4 MiB (run-to-run noise
     // left after the least of three; 2 more hours at 60 bytes a second would exceed it,
     // and the pair record alone would add 0.6 MiB had it not been full).
@@ -89,10 +139,7 @@ fn peak_memory_does_not_grow_with_the_run() {
 
 #[test]
 fn bad_flags_are_named() {
-    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
-        .args(["bench", "--duration", "0"])
-        .output()
-        .unwrap();
+    let o = bin().args(["bench", "--duration", "0"]).output().unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--duration"), "{err}");

@@ -1,22 +1,15 @@
 //! End-to-end tests of the real `sonorient` binary: simulate, replay, validate, demo, and
 //! the bad inputs a user will feed it.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 use serde_json::Value;
 
-fn sonorient(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sonorient"))
-        .args(args)
-        .output()
-        .expect("the sonorient binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{angle_error_deg, sonorient, stderr};
 
 /// The default scenario, simulated once for every test here.
 struct Run {
@@ -28,7 +21,7 @@ struct Run {
 fn default_run() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = common::scratch();
         let path = dir.path().join("run");
         let o = sonorient(&["simulate", "--out", path.to_str().unwrap()]);
         assert!(o.status.success(), "simulate failed: {}", stderr(&o));
@@ -74,15 +67,6 @@ fn assert_refused(o: &Output, needles: &[&str]) {
     );
 }
 
-fn wrap_deg(d: f64) -> f64 {
-    let w = d.rem_euclid(360.0);
-    if w > 180.0 {
-        w - 360.0
-    } else {
-        w
-    }
-}
-
 #[test]
 fn simulate_then_replay_recovers_the_truth() {
     let run = default_run();
@@ -111,7 +95,7 @@ fn simulate_then_replay_recovers_the_truth() {
     let eta = v["eta"].as_f64().unwrap();
     let eta_true = run.truth["eta"].as_f64().unwrap();
     assert!(
-        wrap_deg(alpha - alpha_true).abs() < 0.2,
+        angle_error_deg(alpha, alpha_true) < 0.2,
         "alpha {alpha} vs truth {alpha_true}"
     );
     assert!(
@@ -156,7 +140,7 @@ fn simulate_then_replay_recovers_the_truth() {
             assert!(f.get(key).is_some(), "missing {key} in {f}");
         }
         let a = f["orientation_deg"].as_f64().unwrap();
-        assert!(wrap_deg(a - alpha_true).abs() < 0.5, "{f}");
+        assert!(angle_error_deg(a, alpha_true) < 0.5, "{f}");
     }
 }
 
@@ -166,7 +150,7 @@ fn the_paper_method_replays_the_default_scenario() {
     // offset, the travel time and the covariance memory's mean delay
     // (lambda / (1 - lambda) updates) to the nearest update: 2.1 + 0.61 + 1.33 s, 4 s.
     let run = default_run();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let cfg = dir.path().join("paper.toml");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
         .unwrap()
@@ -179,7 +163,7 @@ fn the_paper_method_replays_the_default_scenario() {
     assert_eq!(v["method"], "paper");
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
-    assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "alpha {alpha}");
+    assert!(angle_error_deg(alpha, alpha_true) < 0.2, "alpha {alpha}");
     assert_eq!(v["lag_s"].as_f64().unwrap(), 4.0);
     let ci = v["ci95_deg"].as_array().unwrap();
     assert!(ci[0].as_f64().unwrap() <= alpha && alpha <= ci[1].as_f64().unwrap());
@@ -218,7 +202,7 @@ fn a_track_that_never_overlaps_is_refused() {
 #[test]
 fn a_channel_count_mismatch_names_the_file_and_key() {
     let run = default_run();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let cfg = dir.path().join("c.toml");
     let text = sonorient::config::DEFAULT_CONFIG_TOML.replace("channels = 32", "channels = 24");
     std::fs::write(&cfg, text).unwrap();
@@ -230,7 +214,7 @@ fn a_channel_count_mismatch_names_the_file_and_key() {
 #[test]
 fn truncated_and_foreign_files_are_refused_by_name() {
     let run = default_run();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let start = run.truth["start_utc"].as_str().unwrap();
     // a WAV cut short in its data chunk
     let bytes = std::fs::read(run.path.join("frames.wav")).unwrap();
@@ -254,7 +238,7 @@ fn truncated_and_foreign_files_are_refused_by_name() {
 #[test]
 fn bad_nmea_sentences_are_counted_not_fatal() {
     let run = default_run();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     std::fs::copy(run.path.join("frames.wav"), dir.path().join("frames.wav")).unwrap();
     let text = std::fs::read_to_string(run.path.join("track.nmea")).unwrap();
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
@@ -282,7 +266,7 @@ fn validate_accepts_the_shipped_config_and_names_bad_keys() {
     let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml");
     let o = sonorient(&["validate", "--config", shipped]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let cfg = dir.path().join("bad.toml");
     let text = sonorient::config::DEFAULT_CONFIG_TOML
         .replace("[orientation]", "[orientation]\nlag_max = 3");
@@ -327,7 +311,7 @@ fn demo_within_0_2_deg(args: &[&str]) {
 #[test]
 fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
     let run = default_run();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     // One NaN in channel 3 of the float WAV, 100 s in.
     let mut wav = std::fs::read(run.path.join("frames.wav")).unwrap();
     let data = wav.windows(4).position(|w| w == b"data").unwrap() + 8;
@@ -361,5 +345,5 @@ fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
     assert_eq!(v["fixes"], duration + 1);
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
-    assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "{alpha}");
+    assert!(angle_error_deg(alpha, alpha_true) < 0.2, "{alpha}");
 }

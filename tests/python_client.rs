@@ -6,9 +6,10 @@
 //! The Python comes from the virtual environment .ci/run sets up (SONORIENT_TEST_PYTHON,
 //! default `.venv/bin/python` in the crate); without it the test fails, never skips.
 
-use std::io::Read;
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
@@ -16,53 +17,14 @@ use sonorient::base::time::{parse_rfc3339_ns, sample_time_ns};
 use sonorient::formats::nmea::read::read_nmea_file;
 use sonorient::wire::{SonorientFrameHeader, SonorientGpsFix, LAYOUT_VERSION};
 
+use common::{bin, checked_python, ChildGuard};
+
 const START: &str = "2026-06-01T10:00:00Z";
 /// Not a divisor of the recording's 18432 samples (a short last frame), and frame 3
 /// starts at 4500 / 4096 s = 1 098 632 812.5 ns, a tie that Rust's round() takes up.
 const FRAME_SAMPLES: usize = 1500;
 /// Room for the whole recording, so that nothing is overwritten if this side lags.
 const BUFFER: usize = 64;
-
-fn python() -> PathBuf {
-    std::env::var_os("SONORIENT_TEST_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"))
-}
-
-/// The venv's python with the iceoryx2 bindings importable, or a failure saying how to
-/// make it.
-fn checked_python() -> PathBuf {
-    let python = python();
-    let setup = "run the venv setup of .ci/run (python3 -m venv .venv && \
-                 .venv/bin/pip install -r deploy/python/requirements.txt) or point \
-                 SONORIENT_TEST_PYTHON at a python with iceoryx2==0.10.0";
-    assert!(
-        python.exists(),
-        "{} does not exist: {setup}",
-        python.display()
-    );
-    let o = Command::new(&python)
-        .args(["-c", "import iceoryx2"])
-        .output()
-        .unwrap_or_else(|e| panic!("{} does not run ({e}): {setup}", python.display()));
-    assert!(
-        o.status.success(),
-        "{} cannot import iceoryx2 ({}): {setup}",
-        python.display(),
-        String::from_utf8_lossy(&o.stderr).trim()
-    );
-    python
-}
-
-/// Kills the client if the test fails before it exits.
-struct ChildGuard(Child);
-
-impl Drop for ChildGuard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// A 4.5 s run of the default scenario (32 channels at 4096 Hz, 5 fixes from 2 s before
 /// the first sample), written by the real binary.
@@ -76,7 +38,7 @@ fn simulate(dir: &Path) -> PathBuf {
     )
     .unwrap();
     let out = dir.join("run");
-    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+    let o = bin()
         .args(["simulate", "--out", out.to_str().unwrap(), "--scenario"])
         .arg(&scenario)
         .output()
@@ -92,7 +54,7 @@ fn simulate(dir: &Path) -> PathBuf {
 #[test]
 fn python_client_publishes_the_recording_frames_and_fixes() {
     let python = checked_python();
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let run = simulate(dir.path());
 
     // References, read independently of the client: hound for the WAV, sonorient's own
@@ -110,14 +72,7 @@ fn python_client_publishes_the_recording_frames_and_fixes() {
 
     // This side creates the services, as the daemon does, with buffers for the burst the
     // client sends; the client opens them asking for nothing beyond the types.
-    let root = format!(
-        "sonorient-test-pyclient-{}-{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .as_nanos()
-    );
+    let root = common::service_root("pyclient");
     let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
     let frames_name: ServiceName = format!("{root}/frames").as_str().try_into().unwrap();
     let gps_name: ServiceName = format!("{root}/gps").as_str().try_into().unwrap();
@@ -156,7 +111,7 @@ fn python_client_publishes_the_recording_frames_and_fixes() {
         .unwrap();
 
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/python/publish_recording.py");
-    let mut client = ChildGuard(
+    let mut client = ChildGuard::spawn(
         Command::new(&python)
             .arg(&script)
             .args(["--wav", run.join("frames.wav").to_str().unwrap()])
@@ -170,9 +125,7 @@ fn python_client_publishes_the_recording_frames_and_fixes() {
                 &FRAME_SAMPLES.to_string(),
             ])
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
+            .stderr(Stdio::piped()),
     );
 
     let mut got_frames: Vec<(SonorientFrameHeader, Vec<f32>)> = Vec::new();
@@ -185,7 +138,7 @@ fn python_client_publishes_the_recording_frames_and_fixes() {
             .timed_wait(|_| frame_wakeups += 1, Duration::from_millis(20))
             .unwrap();
         gps_listener.try_wait(|_| gps_wakeups += 1).unwrap();
-        let exited = client.0.try_wait().unwrap();
+        let exited = client.try_wait();
         // After the client exits, one more pass drains what it sent last.
         while let Some(s) = frame_subscriber.receive().unwrap() {
             got_frames.push((*s.user_header(), s.payload().to_vec()));
@@ -198,10 +151,7 @@ fn python_client_publishes_the_recording_frames_and_fixes() {
         }
         assert!(Instant::now() < deadline, "the client ran over 30 s");
     };
-    let mut client_stderr = String::new();
-    if let Some(mut e) = client.0.stderr.take() {
-        e.read_to_string(&mut client_stderr).unwrap();
-    }
+    let (_, _, client_stderr) = client.finish(Duration::from_secs(1));
     assert!(
         status.success(),
         "client failed ({status}): {client_stderr}"

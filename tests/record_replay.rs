@@ -2,95 +2,27 @@
 //! same services (a unique root), fed by `sonorient simulate --live --speed 30`; the test
 //! subscribes to the daemon's bearings, orientation and status itself. The recording
 //! must have lost nothing, and `sonorient replay --recording` must give the daemon's
-//! bearings and final estimate bit for bit.
+//! bearings bit for bit, and its final estimate: bit for bit under the paper method, to
+//! the fit's own resolution under the default (sine) method.
+
+mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde_json::Value;
 
-use sonorient::config::Config;
+use sonorient::config::{Config, Method};
 use sonorient::simulate::Scenario;
 use sonorient::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
+
+use common::{bin, ChildGuard};
 
 /// The run, seconds of acquisition time (2 s of wall time at 30x).
 const DURATION_S: f64 = 60.0;
 const CHUNK_S: f64 = 10.0;
-
-/// A spawned `sonorient`, its stderr in a file; killed on drop.
-struct Proc {
-    child: Option<Child>,
-    log: PathBuf,
-}
-
-impl Proc {
-    fn spawn(dir: &Path, name: &str, args: &[&str]) -> Proc {
-        let log = dir.join(format!("{name}.log"));
-        let child = Command::new(env!("CARGO_BIN_EXE_sonorient"))
-            .args(["--log", "info"])
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log).unwrap())
-            .spawn()
-            .expect("the sonorient binary runs");
-        Proc {
-            child: Some(child),
-            log,
-        }
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    /// Waits for `event="{event}"` in the log.
-    fn wait_for_event(&self, event: &str) {
-        let needle = format!("event=\"{event}\"");
-        let start = Instant::now();
-        while !self.log().contains(&needle) {
-            assert!(
-                start.elapsed() < Duration::from_secs(30),
-                "no {needle} in 30 s: {}",
-                self.log()
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// SIGTERM, then the exit status (at most 15 s).
-    fn terminate(&mut self) -> std::process::ExitStatus {
-        let child = self.child.as_mut().unwrap();
-        let ok = Command::new("kill")
-            .args(["-TERM", &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(ok.success());
-        let start = Instant::now();
-        loop {
-            if let Some(status) = child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(
-                start.elapsed() < Duration::from_secs(15),
-                "no exit 15 s after SIGTERM: {}",
-                self.log()
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
 
 /// The daemon's outputs as a client sees them.
 struct Outputs {
@@ -157,7 +89,7 @@ impl Outputs {
     }
 
     /// Polls until the latest status satisfies `done`.
-    fn until(&mut self, what: &str, daemon: &Proc, done: impl Fn(&SonorientStatus) -> bool) {
+    fn until(&mut self, what: &str, daemon: &ChildGuard, done: impl Fn(&SonorientStatus) -> bool) {
         let start = Instant::now();
         loop {
             self.poll();
@@ -175,24 +107,14 @@ impl Outputs {
     }
 }
 
-fn setup(dir: &Path) -> (Config, PathBuf, PathBuf) {
+fn setup(dir: &Path, method: Method) -> (Config, PathBuf, PathBuf) {
     let mut config = Config::default();
     // A small array (6 channels, subarray sensor 0 on channel 1), as the player tests.
-    config.array.channels = 6;
-    config.array.first_channel = 1;
-    config.array.sensors = 5;
-    config.bearing.smoothing_subarrays = 2;
+    common::small_array(&mut config);
     config.record.chunk_s = CHUNK_S;
-    // The paper estimate is a function of the pairs alone, so it replays bit for bit. The
-    // sine fit refits once per update starting from its last solution, so its estimate
-    // also depends on where the fixes fell among the frames, which the recorder and the
-    // daemon each see for themselves (measured: 1e-4 deg apart).
-    config.orientation.method = sonorient::config::Method::Paper;
-    config.live.service_root = format!("sonorient-test-record-{}", std::process::id());
-    config.live.state_dir = dir.join("state");
-    config.validate("test").unwrap();
-    let config_path = dir.join("config.toml");
-    std::fs::write(&config_path, toml::to_string(&config).unwrap()).unwrap();
+    config.orientation.method = method;
+    common::isolate(&mut config, dir, "record");
+    let config_path = common::write_config(dir, &config);
     let scenario = Scenario {
         duration_s: DURATION_S,
         ..Scenario::default()
@@ -215,18 +137,27 @@ fn bits(v: &Value) -> u64 {
         .to_bits()
 }
 
-#[test]
-fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
+/// What the daemon published live, and what the replay and bench of the recording said.
+struct Recorded {
+    live: SonorientOrientation,
+    report: Value,
+    bench: Value,
+}
+
+/// Runs the daemon, the recorder and the player under `method`, checks the recording and
+/// that its replay gives every bearing the daemon published, bit for bit (bearings do not
+/// depend on the method), and returns both estimates.
+fn record_and_replay(method: Method) -> Recorded {
     let started = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let (config, config_path, scenario_path) = setup(dir.path());
+    let dir = common::scratch();
+    let (config, config_path, scenario_path) = setup(dir.path(), method);
     let cfg = config_path.to_str().unwrap();
     let rec = dir.path().join("rec");
     let rec_arg = rec.to_str().unwrap();
 
-    let mut daemon = Proc::spawn(dir.path(), "daemon", &["run", "--config", cfg]);
+    let mut daemon = ChildGuard::spawn_logged(dir.path(), "daemon", &["run", "--config", cfg]);
     daemon.wait_for_event("listening");
-    let mut recorder = Proc::spawn(
+    let mut recorder = ChildGuard::spawn_logged(
         dir.path(),
         "recorder",
         &["record", "--out", rec_arg, "--config", cfg],
@@ -234,7 +165,7 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
     recorder.wait_for_event("listening");
     let mut outputs = Outputs::open(&config.live.service_root);
 
-    let play = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+    let play = bin()
         .args(["simulate", "--live", "--speed", "30", "--config", cfg])
         .args(["--scenario", scenario_path.to_str().unwrap()])
         .output()
@@ -256,11 +187,11 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
         s.frames == frames && s.fixes + rejected == fixes
     });
     // Stopped, the daemon publishes what it has queued, then a last status (state 1).
-    let exit = daemon.terminate();
+    let exit = daemon.terminate(Duration::from_secs(15));
     assert!(exit.success(), "{exit:?}: {}", daemon.log());
     outputs.until("the final status", &daemon, |s| s.state == 1);
     outputs.poll();
-    let exit = recorder.terminate();
+    let exit = recorder.terminate(Duration::from_secs(15));
     assert!(exit.success(), "{exit:?}: {}", recorder.log());
     assert!(
         !recorder.log().contains("frames_lost"),
@@ -295,7 +226,7 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
 
     // The replay through the daemon's engine.
     let bearings_path = dir.path().join("bearings.jsonl");
-    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+    let o = bin()
         .args(["replay", "--recording", rec_arg, "--json", "--config", cfg])
         .args(["--bearings", bearings_path.to_str().unwrap()])
         .output()
@@ -326,10 +257,48 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
     }
     assert_eq!(report["bearings"].as_u64(), Some(live.len() as u64));
 
-    // The daemon's final estimate, bit for bit.
     let o = outputs
         .last_orientation
         .expect("the daemon published an estimate");
+    assert!(o.pairs >= 60, "{o:?}");
+
+    // `sonorient bench --recording`: the same replay, timed; the same estimate.
+    let b = bin()
+        .args(["bench", "--recording", rec_arg, "--json", "--config", cfg])
+        .output()
+        .unwrap();
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let bench: Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(bench["frames"].as_u64(), Some(frames));
+    assert_eq!(bench["bearings"].as_u64(), Some(live.len() as u64));
+    assert!(bench["realtime_factor"].as_f64().unwrap() > 1.0, "{bench}");
+    assert!((bench["data_s"].as_f64().unwrap() - DURATION_S).abs() < 1e-9);
+    eprintln!(
+        "record/replay: {frames} frames, {fixes} fixes, {} bearings, {} pairs, {:.1} s",
+        live.len(),
+        o.pairs,
+        started.elapsed().as_secs_f64()
+    );
+    Recorded {
+        live: o,
+        report,
+        bench,
+    }
+}
+
+#[test]
+fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
+    // Paper-specific: the paper estimate is a function of the pairs alone, so it replays
+    // bit for bit. The sine fit refits once per update starting from its last solution,
+    // so its estimate also depends on where the fixes fell among the frames, which the
+    // recorder and the daemon each see for themselves (the default-method test below).
+    let Recorded {
+        live: o,
+        report,
+        bench,
+        ..
+    } = record_and_replay(Method::Paper);
+    // The daemon's final estimate, bit for bit.
     assert_eq!(
         bits(&report["orientation_deg"]),
         o.orientation_deg.to_bits()
@@ -346,38 +315,47 @@ fn a_recording_replays_to_the_daemons_bearings_and_estimate_bit_for_bit() {
         assert_eq!(bits(&r["lag_s"]), f.lag_s.to_bits());
         assert_eq!(r["pairs"].as_u64(), Some(f.pairs));
     }
-    assert!(o.pairs >= 60, "{o:?}");
 
-    // `sonorient bench --recording`: the same replay, timed; the same estimate.
-    let b = Command::new(env!("CARGO_BIN_EXE_sonorient"))
-        .args(["bench", "--recording", rec_arg, "--json", "--config", cfg])
-        .output()
-        .unwrap();
-    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
-    let bench: Value = serde_json::from_slice(&b.stdout).unwrap();
-    assert_eq!(bench["frames"].as_u64(), Some(frames));
-    assert_eq!(bench["bearings"].as_u64(), Some(live.len() as u64));
     assert_eq!(
         bits(&bench["estimate"]["orientation_deg"]),
         o.orientation_deg.to_bits()
     );
-    assert!(bench["realtime_factor"].as_f64().unwrap() > 1.0, "{bench}");
-    assert!((bench["data_s"].as_f64().unwrap() - DURATION_S).abs() < 1e-9);
-    eprintln!(
-        "record/replay: {frames} frames, {fixes} fixes, {} bearings, {} pairs, {:.1} s",
-        live.len(),
-        o.pairs,
-        started.elapsed().as_secs_f64()
+}
+
+#[test]
+fn a_recording_replays_to_the_daemons_estimate_under_the_default_method() {
+    let Recorded {
+        live: o,
+        report,
+        bench,
+        ..
+    } = record_and_replay(Method::Sine);
+    assert_eq!(report["method"], "sine");
+    let replayed = report["orientation_deg"].as_f64().unwrap();
+    let benched = bench["estimate"]["orientation_deg"].as_f64().unwrap();
+    // Measured: equal to the last bit in this run, 1e-4 deg apart in others (where the
+    // fixes fell among the frames); the bound is 3x that.
+    assert!(
+        (replayed - o.orientation_deg).abs() < 3e-4,
+        "replay {replayed} vs live {}",
+        o.orientation_deg
     );
+    assert!(
+        (benched - replayed).abs() < 3e-4,
+        "bench {benched} vs replay {replayed}"
+    );
+    assert!((report["eta"].as_f64().unwrap() - o.eta).abs() < 1e-4);
+    assert!((report["lag_s"].as_f64().unwrap() - o.lag_s).abs() < 1e-2);
+    assert_eq!(report["pairs"].as_u64(), Some(o.pairs));
 }
 
 #[test]
 fn record_refuses_a_directory_that_holds_a_recording() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let rec = dir.path().join("rec");
     std::fs::create_dir_all(&rec).unwrap();
     std::fs::write(rec.join("manifest.json"), "{}").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
+    let o = bin()
         .args(["record", "--out", rec.to_str().unwrap()])
         .output()
         .unwrap();

@@ -3,8 +3,10 @@
 //! the four SVGs and report.json are written, report.json's estimate is the one
 //! `replay --json` prints, and the predicted bearings fit the measured ones.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
 
@@ -14,12 +16,7 @@ use sonorient::formats::wav::WavFrames;
 use sonorient::record::RecordingWriter;
 use sonorient::wire::{SonorientFrameHeader, SonorientGpsFix};
 
-fn sonorient(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sonorient"))
-        .args(args)
-        .output()
-        .expect("the sonorient binary runs")
-}
+use common::sonorient;
 
 fn ok(o: &Output) -> Value {
     assert!(
@@ -122,7 +119,7 @@ fn record(run: &Path, start_ns: i64, out: &Path) {
 
 #[test]
 fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::scratch();
     let run = tmp.path().join("run");
     let o = sonorient(&["simulate", "--out", run.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -2,6 +2,8 @@
 //! the header is compiled with the system C compiler, which prints every size and offset;
 //! the iceoryx2 type names are read from the header's comments.
 
+mod common;
+
 use std::mem::{offset_of, size_of};
 use std::process::Command;
 
@@ -37,7 +39,7 @@ fn the_c_header_has_the_rust_layouts() {
     assert_eq!(size_of::<SonorientFrameHeader>(), 40);
     assert_eq!(size_of::<SonorientGpsFix>(), 40);
 
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let mut c = String::from("#include <stdio.h>\n#include <stddef.h>\n");
     c += &format!("#include \"{HEADER}\"\nint main(void) {{\n");
     for (t, f, _) in &fields {
