@@ -9,8 +9,10 @@ pub mod kernels;
 pub mod music;
 pub mod spectrum;
 
+// Tests across the stages (steering vector, covariance, MUSIC together); each stage's own
+// unit tests are at the end of its file.
 #[cfg(test)]
-mod music_tests;
+mod tests;
 
 /// Complex double, the sample type of every spectrum and covariance.
 pub type C64 = num_complex::Complex<f64>;

@@ -1,4 +1,5 @@
-//! MUSIC against exact covariances and the Cramér-Rao bound.
+//! The DSP stages together: the steering vector, and MUSIC against exact covariances
+//! and the Cramér-Rao bound.
 
 use nalgebra::DMatrix;
 use rand::SeedableRng;
