@@ -71,11 +71,13 @@ impl Env {
         c.orientation.eta_min = 0.95;
         c.orientation.eta_step = 0.01;
         c.orientation.side = Side::Right;
-        c.orientation.bearings_from_subarray_centre = false;
         c.orientation.method = method;
         if method == Method::Sine {
             // The sine lag is continuous: the true 0 inside the range, not on its edge.
             c.orientation.lag_min_updates = -1;
+        } else {
+            // The plane wave has no centre to be measured from: the paper's point array.
+            c.orientation.bearings_from_subarray_centre = false;
         }
         common::isolate(&mut c, dir.path(), "daemon");
         let config_path = common::write_config(dir.path(), &c);
@@ -106,7 +108,12 @@ fn start_daemon(env: &Env, extra: &[&str]) -> ChildGuard {
     let config = env.config_path.to_str().expect("a UTF-8 path");
     let mut args = vec!["run", "--config", config];
     args.extend_from_slice(extra);
-    ChildGuard::spawn_logged(env.dir.path(), "daemon", &args)
+    let daemon = ChildGuard::spawn_logged(env.dir.path(), "daemon", &args);
+    // The daemon creates the input services with its buffers for bursts; a source that
+    // came first would create them with iceoryx2's defaults (2 frames), and a loaded
+    // machine then loses frames (seen: 53 sequence gaps in 20 s).
+    daemon.wait_for_event("ingest_ready");
+    daemon
 }
 
 /// Subscribers on the daemon's outputs (opened only once the daemon made them, so that
@@ -425,8 +432,13 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
     );
     let err = angle_error_deg(o.orientation_deg, ALPHA_DEG);
     let lag = o.per_frequency[0].lag_s;
-    // Measured: error 0.007 deg, lag 0.18 s, eta 1.00015, the 95% interval 0.09 deg wide
-    // about the truth; the bounds below are about 3x those.
+    eprintln!(
+        "sine pass: {} deg (error {err:.4}), lag {lag:.3} s, eta {:.5}, 95% {}..{}",
+        o.orientation_deg, o.eta, o.ci95_lo_deg, o.ci95_hi_deg
+    );
+    // Measured (two runs): error 0.0073 and 0.0049 deg, lag 0.002 and 0.004 s, eta
+    // 1.00015 and 1.00017, the 95% interval 0.093 deg wide about the truth; the bounds
+    // below are about 3x those.
     assert!(
         err < 0.02,
         "orientation {} deg, truth {ALPHA_DEG}",
@@ -439,7 +451,7 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
         o.ci95_hi_deg
     );
     assert!(o.ci95_hi_deg - o.ci95_lo_deg < 0.3, "{o:?}");
-    assert!(lag.abs() < 0.5, "lag {lag}");
+    assert!(lag.abs() < 0.015, "lag {lag}");
     assert!((o.eta - 1.0).abs() <= 0.0005, "eta {}", o.eta);
 }
 
@@ -623,7 +635,7 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
         end.pairs
     );
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
-    // Measured under the default method: 0.004 deg off.
+    // Measured under the default method: 0.004 and 0.006 deg off.
     assert!(
         angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.02,
         "{}",
@@ -672,7 +684,7 @@ fn a_publisher_replaced_mid_run_is_a_stream_restart_and_the_run_goes_on() {
     assert_eq!(end.sequence_gaps, 0, "{end:?}");
     assert!(end.pairs > mid.pairs + 100);
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
-    // Measured under the default method: 0.03 deg off.
+    // Measured under the default method: 0.03 and 0.024 deg off.
     assert!(
         angle_error_deg(o.orientation_deg, ALPHA_DEG) < 0.1,
         "{}",
