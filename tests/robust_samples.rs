@@ -3,17 +3,12 @@
 //! recording, leave the estimate within 0.05 deg of the same run without them, and every
 //! snapshot they touch is counted as left out.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
 
+use common::{sonorient, stderr};
 use serde_json::Value;
-
-fn sonorient(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sonorient"))
-        .args(args)
-        .output()
-        .expect("the sonorient binary runs")
-}
 
 fn replay(run: &Path, start: &str) -> Value {
     let wav = run.join("frames.wav");
@@ -28,7 +23,7 @@ fn replay(run: &Path, start: &str) -> Value {
         gps.to_str().unwrap(),
         "--json",
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
@@ -46,10 +41,10 @@ fn overwrite(wav: &mut [u8], data: usize, channels: usize, from: usize, to: usiz
 
 #[test]
 fn spikes_and_bursts_leave_the_estimate_where_it_was() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let clean = dir.path().join("clean");
     let o = sonorient(&["simulate", "--out", clean.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{}", stderr(&o));
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(clean.join("truth.json")).unwrap()).unwrap();
     let start = truth["start_utc"].as_str().unwrap();

@@ -1,18 +1,11 @@
 //! `sonorient watch` without a daemon (issue 11, item 12: it exited 0 and printed nothing).
 
-use std::process::Command;
+mod common;
 
 #[test]
 fn watch_with_a_timeout_and_no_daemon_says_so_and_fails() {
-    let dir = tempfile::tempdir().unwrap();
-    let root = format!("sonorient-test-{}-watch-alone", std::process::id());
-    let config = dir.path().join("c.toml");
-    let text = sonorient::config::DEFAULT_CONFIG_TOML.replace(
-        "service_root = \"sonorient\"",
-        &format!("service_root = \"{root}\""),
-    );
-    assert_ne!(text, sonorient::config::DEFAULT_CONFIG_TOML);
-    std::fs::write(&config, text).unwrap();
+    let dir = common::scratch();
+    let (config, root) = common::default_config_file(dir.path(), "watch-alone");
     for json in [false, true] {
         let mut args = vec![
             "watch",
@@ -24,11 +17,8 @@ fn watch_with_a_timeout_and_no_daemon_says_so_and_fails() {
         if json {
             args.push("--json");
         }
-        let o = Command::new(env!("CARGO_BIN_EXE_sonorient"))
-            .args(&args)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
+        let o = common::sonorient(&args);
+        let err = common::stderr(&o);
         assert!(!o.status.success(), "{args:?}: exit 0");
         assert!(
             err.contains("nothing from a daemon") && err.contains(&root),
