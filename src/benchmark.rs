@@ -392,52 +392,6 @@ pub fn peak_rss_mib() -> Option<f64> {
     Some(kib / 1024.0)
 }
 
-/// A summary a person reads.
-pub fn summary(report: &BenchReport) -> String {
-    use std::fmt::Write;
-    let r = report;
-    let mut s = String::new();
-    let _ = writeln!(s, "workload   {}", r.workload);
-    let _ = writeln!(
-        s,
-        "data       {:.1} s of {} ch at {} Hz: {} frames, {} updates, {} bearings, {} pairs",
-        r.data_s, r.channels, r.sample_rate_hz, r.frames, r.updates, r.bearings, r.pairs
-    );
-    let _ = writeln!(
-        s,
-        "throughput {:.0}x real time, {:.0} MB/s ({:.3} s wall)",
-        r.realtime_factor, r.mb_per_s, r.wall_s
-    );
-    let _ = writeln!(
-        s,
-        "stages     (per update of {} s)",
-        r.data_s / r.updates.max(1) as f64
-    );
-    for st in &r.stages {
-        let _ = writeln!(
-            s,
-            "  {:<21} {:>9.1} us  {:>7.3} s",
-            st.stage, st.per_update_us, st.seconds
-        );
-    }
-    match r.peak_rss_mib {
-        Some(m) => {
-            let _ = writeln!(s, "memory     peak resident {m:.1} MiB");
-        }
-        None => {
-            let _ = writeln!(s, "memory     peak resident unknown (no /proc/self/status)");
-        }
-    }
-    if let Some(e) = &r.estimate {
-        let _ = writeln!(
-            s,
-            "estimate   {:+.3} deg, lag {:.1} s, eta {:.3}, {} pairs",
-            e.orientation_deg, e.lag_s, e.eta, e.pairs
-        );
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -459,11 +413,7 @@ mod tests {
         assert_eq!(r.stages.len(), 5);
         assert!(r.estimate.is_none());
         assert!(r.realtime_factor > 0.0 && r.mb_per_s > 0.0);
-        let text = summary(&r);
-        assert!(
-            text.contains("throughput") && text.contains("spectrum"),
-            "{text}"
-        );
+        // Its summary is checked in cli::bench.
     }
 
     #[test]

@@ -140,32 +140,3 @@ pub fn run(
         speed,
     })
 }
-
-/// The daemon's estimate beside the truth, for a person.
-pub fn summary(report: &LiveDemoReport) -> String {
-    use std::fmt::Write;
-    let (e, t, d) = (&report.estimate, &report.truth, &report.daemon);
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "live       {} frames and {} fixes over iceoryx2 at {}x real time ({:.0} s of data)",
-        report.play.frames, report.play.fixes, report.speed, t.duration_s
-    );
-    let _ = writeln!(
-        s,
-        "daemon     {} bearings, {} pairs over all lags, {} sequence gaps, {} stream restarts",
-        d.bearings, d.pairs, d.sequence_gaps, d.stream_restarts
-    );
-    if d.latency_bearings > 0 {
-        let _ = writeln!(
-            s,
-            "            frame arrival to bearing published: median {:.2} ms, p99 {:.2} ms (last {} bearings)",
-            d.latency_median_us / 1e3,
-            d.latency_p99_us / 1e3,
-            d.latency_bearings
-        );
-    }
-    let _ = writeln!(s, "            {}", e.combination);
-    s.push_str(&crate::replay::frequency_lines(e));
-    s + &crate::demo::beside_truth(e, t)
-}

@@ -18,11 +18,13 @@
 //! - [`record`]: recordings of the live inputs, replayed bit-exactly through the daemon's engine.
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
+//! - [`cli`]: the commands of the binary, each with its printing.
 //! - [`time`]: UTC nanosecond timestamps (INTERFACE.md section 3).
 
 pub mod base;
 pub mod bearing;
 pub mod benchmark;
+pub mod cli;
 pub mod clients;
 pub mod config;
 pub mod demo;

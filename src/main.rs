@@ -1,29 +1,35 @@
-//! The `sonorient` command line: parses arguments, loads config, starts tracing and calls
-//! into the library.
+//! The `sonorient` command line: the clap definitions, and one call into
+//! `sonorient::cli` per command (which runs it and prints).
 
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
-use sonorient::config::Config;
-use sonorient::simulate::Scenario;
+use sonorient::cli::{self, load_config, load_scenario};
 
 #[derive(Parser)]
 #[command(
     name = "sonorient",
     version,
-    about = "Acoustic orientation of a fixed linear hydrophone array"
+    about = "Acoustic orientation of a fixed linear hydrophone array",
+    long_about = "Acoustic orientation of a fixed linear hydrophone array: MUSIC bearings of a \
+                  GPS-tracked ship, fitted along its track (orientation.method = \"sine\", the \
+                  default, or \"paper\", Henclik's closed form).",
+    after_help = "Examples:\n  \
+        sonorient demo                         the whole pipeline on the default scenario\n  \
+        sonorient simulate --out run           write run/frames.wav, track.nmea, truth.json\n  \
+        sonorient replay --wav run/frames.wav --start 2026-06-01T10:00:00Z --gps run/track.nmea\n  \
+        sonorient run --config site.toml       the live daemon\n\n\
+        `sonorient help COMMAND` for each command's flags."
 )]
 struct Cli {
     /// Log filter (tracing EnvFilter syntax, e.g. "info" or "sonorient=debug"); RUST_LOG wins.
-    #[arg(long, global = true, default_value = "warn")]
+    #[arg(long, global = true, value_name = "FILTER", default_value = "warn")]
     log: String,
     /// Log lines for people (human) or one JSON object per line (json).
-    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Human)]
+    #[arg(long, global = true, value_enum, value_name = "FORMAT", default_value_t = LogFormat::Human)]
     log_format: LogFormat,
     #[command(subcommand)]
     command: Command,
@@ -41,7 +47,7 @@ enum Command {
     /// refined orientation and status, journal the pairs; stops cleanly on SIGINT/SIGTERM.
     Run {
         /// Config file (default: the built-in config/default.toml).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
         /// Start a fresh calibration run: the old journal is renamed with a timestamp.
         #[arg(long)]
@@ -49,47 +55,64 @@ enum Command {
     },
     /// Check a config file: parse it, validate every key, print the result.
     Validate {
-        #[arg(long)]
+        /// The config file to check.
+        #[arg(long, value_name = "FILE")]
         config: PathBuf,
     },
     /// Write a simulated calibration run: frames.wav, track.nmea and truth.json; with
     /// --live, play it as the acquisition process and GPS forwarder over iceoryx2.
     Simulate {
         /// Directory to write into (created if missing); with --live, truth.json only.
-        #[arg(long, required_unless_present = "live")]
+        #[arg(long, value_name = "DIR", required_unless_present = "live")]
         out: Option<PathBuf>,
         /// Publish frames on {service_root}/frames and fixes on {service_root}/gps, paced.
         #[arg(long)]
         live: bool,
         /// With --live: 1 = real time, 30 = thirty times faster, 0 = as fast as possible.
-        #[arg(long, default_value_t = 1.0, requires = "live")]
+        #[arg(long, value_name = "X", default_value_t = 1.0, requires = "live")]
         speed: f64,
         /// With --live: samples per channel in each frame.
         #[arg(long, default_value_t = 1024, requires = "live")]
         frame_samples: usize,
         /// Scenario TOML (default: config/scenarios/default.toml, built in).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
         /// Config whose [array] and [bearing] the run is made for (default: built in).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
     /// Estimate the orientation from a recording: a WAV of frames and an NMEA track
     /// (--wav --start --gps), or a directory written by `sonorient record` (--recording),
-    /// replayed through the daemon's own engine.
+    /// through the daemon's chain and estimator.
+    ///
+    /// Prints a summary in the words of the configured method (orientation.method): for
+    /// "sine", alpha with its 95% interval, eta, the lag, the residual rms and the bearings
+    /// used and downweighted, and per frequency whether it was kept or left out; for
+    /// "paper", the lag k, Delta, the pairs and the cells tied. --json prints the estimate
+    /// and every count instead.
     #[command(group(clap::ArgGroup::new("input").required(true).args(["wav", "recording"])))]
     Replay {
         /// Config file (default: the built-in config/default.toml).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
         /// WAV recording, one channel per hydrophone.
-        #[arg(long, requires_all = ["start", "gps"])]
+        #[arg(long, value_name = "FILE", requires_all = ["start", "gps"])]
         wav: Option<PathBuf>,
         /// UTC time of the WAV's first sample, RFC 3339 (e.g. 2026-06-01T10:00:00Z).
-        #[arg(long, requires = "wav", conflicts_with = "recording")]
+        #[arg(
+            long,
+            value_name = "TIME",
+            requires = "wav",
+            conflicts_with = "recording"
+        )]
         start: Option<String>,
         /// NMEA 0183 log of the ship (RMC and GGA).
-        #[arg(long, requires = "wav", conflicts_with = "recording")]
+        #[arg(
+            long,
+            value_name = "FILE",
+            requires = "wav",
+            conflicts_with = "recording"
+        )]
         gps: Option<PathBuf>,
         /// A recording directory made by `sonorient record`.
         #[arg(long, value_name = "DIR")]
@@ -102,7 +125,7 @@ enum Command {
             conflicts_with = "wav"
         )]
         bearings: Option<PathBuf>,
-        /// Print exactly one JSON object on stdout instead of a summary.
+        /// Print exactly one JSON object on stdout instead of the summary.
         #[arg(long)]
         json: bool,
         /// Write pictures of the run into DIR (created if missing): track.svg,
@@ -116,28 +139,33 @@ enum Command {
     /// a WAV recording made elsewhere (--wav --start --gps).
     Bench {
         /// Config (default: the built-in one with 64 channels, the reference workload).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
         /// Scenario of the generated workload (default: the built-in one at 8192 Hz).
-        #[arg(long, conflicts_with = "wav")]
+        #[arg(long, value_name = "FILE", conflicts_with = "wav")]
         scenario: Option<PathBuf>,
         /// Seconds of generated data to process.
-        #[arg(long, default_value_t = 600.0, conflicts_with = "wav")]
+        #[arg(
+            long,
+            value_name = "S",
+            default_value_t = 600.0,
+            conflicts_with = "wav"
+        )]
         duration: f64,
         /// Seconds of the scenario simulated once and repeated.
-        #[arg(long, default_value_t = 10.0, conflicts_with = "wav")]
+        #[arg(long, value_name = "S", default_value_t = 10.0, conflicts_with = "wav")]
         block: f64,
         /// Benchmark a replay of this recording directory (made by `sonorient record`).
-        #[arg(long, conflicts_with_all = ["wav", "scenario", "duration", "block"])]
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["wav", "scenario", "duration", "block"])]
         recording: Option<PathBuf>,
         /// Benchmark a replay of this WAV recording instead (with --start and --gps).
-        #[arg(long, requires_all = ["start", "gps"])]
+        #[arg(long, value_name = "FILE", requires_all = ["start", "gps"])]
         wav: Option<PathBuf>,
         /// UTC time of the WAV's first sample, RFC 3339.
-        #[arg(long, requires = "wav")]
+        #[arg(long, value_name = "TIME", requires = "wav")]
         start: Option<String>,
         /// NMEA 0183 log of the ship.
-        #[arg(long, requires = "wav")]
+        #[arg(long, value_name = "FILE", requires = "wav")]
         gps: Option<PathBuf>,
         /// Print exactly one JSON object on stdout instead of a summary.
         #[arg(long)]
@@ -148,16 +176,16 @@ enum Command {
     /// SIGINT/SIGTERM.
     Record {
         /// Directory to record into (created if missing; refused if it holds a recording).
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Config file (default: the built-in config/default.toml).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
     /// The live readout of a running daemon: orientation, bearings and ingest health.
     Watch {
         /// Config whose [live] service_root names the services (default: built in).
-        #[arg(long)]
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
         /// One JSON object per new estimate per line on stdout.
         #[arg(long)]
@@ -169,22 +197,25 @@ enum Command {
         #[arg(long, value_name = "S")]
         timeout: Option<f64>,
     },
-    /// Simulate the default calibration run, replay it and print the estimate beside the truth.
+    /// Simulate a calibration run, estimate its orientation (live through the daemon over
+    /// iceoryx2, or --offline from files) and print the estimate beside the truth.
     Demo {
-        #[arg(long)]
+        /// Config file (default: the built-in config/default.toml).
+        #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        #[arg(long)]
+        /// Scenario TOML (default: config/scenarios/default.toml, built in).
+        #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
         /// Keep the simulated recording (or the live run's journal) in this directory
         /// instead of a temporary one.
-        #[arg(long)]
+        #[arg(long, value_name = "DIR")]
         keep: Option<PathBuf>,
         /// Simulate into a WAV and an NMEA log and replay them, instead of the live
         /// pipeline over iceoryx2.
         #[arg(long)]
         offline: bool,
         /// Live pipeline speed, times real time.
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(long, value_name = "X", default_value_t = 20.0)]
         speed: f64,
     },
 }
@@ -217,35 +248,13 @@ fn describe(error: &anyhow::Error) -> String {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    init_tracing(&cli.log, cli.log_format)?;
+    cli::init_tracing(&cli.log, matches!(cli.log_format, LogFormat::Json))?;
     match cli.command {
-        Command::Run { config, reset } => {
-            let config = load_config(config.as_deref())?;
-            let options = sonorient::live::daemon::DaemonOptions { reset };
-            let report = sonorient::live::daemon::run(&config, &options)?;
-            eprintln!(
-                "sonorient run: stopped by {}: {} pairs ({} reloaded) in {}",
-                report.stopped_by,
-                report.pairs,
-                report.pairs_reloaded,
-                report.journal.display()
-            );
-        }
-        Command::Validate { config } => {
-            let c = Config::load(&config)?;
-            println!(
-                "{}: valid ({} sensors of {} channels, {} frequencies, {} x {} orientation grid)",
-                config.display(),
-                c.array.sensors,
-                c.array.channels,
-                c.bearing.frequencies_hz.len(),
-                c.orientation.lags_updates().len(),
-                c.orientation.etas().len()
-            );
-        }
+        Command::Run { config, reset } => cli::run::run(&load_config(config.as_deref())?, reset)?,
+        Command::Validate { config } => cli::validate::run(&config)?,
         Command::Simulate {
             out,
-            live: true,
+            live,
             speed,
             frame_samples,
             scenario,
@@ -253,101 +262,15 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
-            let options = sonorient::clients::player::PlayOptions {
-                speed,
-                frame_samples,
-            };
-            let bar = progress_bar("live");
-            let report = sonorient::clients::player::play_with_progress(
-                &config,
-                &scenario,
-                &options,
-                &mut |d, t| tick(&bar, d, t),
-            )?;
-            bar.finish_and_clear();
-            let truth_path = match &out {
-                Some(dir) => Some(sonorient::clients::player::write_truth(dir, &report.truth)?),
-                None => None,
-            };
-            println!(
-                "played {} frames ({} samples per channel) on {} and {} fixes on {}{}",
-                report.frames,
-                report.samples_per_channel,
-                config.live.service("frames"),
-                report.fixes,
-                config.live.service("gps"),
-                truth_path
-                    .map(|p| format!("; wrote {}", p.display()))
-                    .unwrap_or_default()
-            );
-        }
-        Command::Simulate {
-            out,
-            scenario,
-            config,
-            ..
-        } => {
-            let out = out.context("--out is required without --live")?;
-            let config = load_config(config.as_deref())?;
-            let scenario = load_scenario(scenario.as_deref())?;
-            let bar = progress_bar("simulate");
-            let summary = sonorient::simulate::simulate_with_progress(
-                &config,
-                &scenario,
-                &out,
-                &mut |d, t| tick(&bar, d, t),
-            )?;
-            bar.finish_and_clear();
-            let t = &summary.truth;
-            println!(
-                "wrote {}, {} and {}: {:.0} s at {} Hz, {} channels, {} fixes; \
-                 truth: orientation {:+.2} deg, eta {:.4}, clock offset {:.2} s; \
-                 replay with --start {}",
-                summary.frames_path.display(),
-                summary.track_path.display(),
-                summary.truth_path.display(),
-                t.duration_s,
-                t.sample_rate_hz,
-                t.channels,
-                t.fixes,
-                t.orientation_deg,
-                t.eta,
-                t.clock_offset_s,
-                t.start_utc
-            );
-        }
-        Command::Replay {
-            config,
-            recording: Some(dir),
-            bearings,
-            json,
-            report: report_dir,
-            ..
-        } => {
-            let config = load_config(config.as_deref())?;
-            let options = sonorient::record::replay::RecordingReplayOptions { bearings };
-            let bar = progress_bar("replay");
-            let mut progress = |d, t| tick(&bar, d, t);
-            let report = match &report_dir {
-                Some(out) => {
-                    let (report, data) = sonorient::record::replay::replay_recording_for_report(
-                        &config,
-                        &dir,
-                        &options,
-                        &mut progress,
-                    )?;
-                    write_report(out, &data)?;
-                    report
-                }
-                None => {
-                    sonorient::record::replay_recording(&config, &dir, &options, &mut progress)?
-                }
-            };
-            bar.finish_and_clear();
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
+            if live {
+                let options = sonorient::clients::player::PlayOptions {
+                    speed,
+                    frame_samples,
+                };
+                cli::simulate::live(&config, &scenario, &options, out.as_deref())?;
             } else {
-                print!("{}", sonorient::record::replay::summary(&report));
+                let out = out.ok_or_else(|| anyhow::anyhow!("--out is required without --live"))?;
+                cli::simulate::to_files(&config, &scenario, &out)?;
             }
         }
         Command::Replay {
@@ -355,33 +278,21 @@ fn run(cli: Cli) -> Result<()> {
             wav,
             start,
             gps,
+            recording,
+            bearings,
             json,
-            report: report_dir,
-            ..
+            report,
         } => {
-            let (Some(wav), Some(start), Some(gps)) = (wav, start, gps) else {
+            let config = load_config(config.as_deref())?;
+            let Some(input) = cli::input::recorded(recording, wav, start.as_deref(), gps)? else {
                 anyhow::bail!("replay needs --wav, --start and --gps, or --recording");
             };
-            let config = load_config(config.as_deref())?;
-            let start_ns = sonorient::base::time::parse_rfc3339_ns(&start).context("--start")?;
-            let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
-            let bar = progress_bar("replay");
-            let mut progress = |d, t| tick(&bar, d, t);
-            let report = match &report_dir {
-                Some(out) => {
-                    let (report, data) =
-                        sonorient::replay::replay_for_report(&config, &input, &mut progress)?;
-                    write_report(out, &data)?;
-                    report
-                }
-                None => sonorient::replay::replay(&config, &input, &mut progress)?,
+            let outputs = cli::replay::ReplayOutputs {
+                json,
+                report,
+                bearings,
             };
-            bar.finish_and_clear();
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                print!("{}", sonorient::replay::summary(&report));
-            }
+            cli::replay::run(&config, input, &outputs)?;
         }
         Command::Bench {
             config,
@@ -394,57 +305,17 @@ fn run(cli: Cli) -> Result<()> {
             gps,
             json,
         } => {
-            let config = match config {
-                Some(p) => Config::load(&p)?,
-                None => sonorient::benchmark::reference_config(),
+            let input = cli::input::recorded(recording, wav, start.as_deref(), gps)?;
+            let options = cli::bench::BenchOptions {
+                scenario,
+                duration_s: duration,
+                block_s: block,
+                json,
             };
-            let report = match (recording, wav, start, gps) {
-                (Some(dir), ..) => {
-                    let options = sonorient::record::replay::RecordingReplayOptions::default();
-                    let replay = sonorient::record::replay::replay_recording(
-                        &config,
-                        &dir,
-                        &options,
-                        &mut |_, _| {},
-                    )?;
-                    sonorient::benchmark::from_recording(&config, &replay)
-                }
-                (None, Some(wav), Some(start), Some(gps)) => {
-                    let start_ns =
-                        sonorient::base::time::parse_rfc3339_ns(&start).context("--start")?;
-                    let input = sonorient::replay::ReplayInput { wav, start_ns, gps };
-                    let replay = sonorient::replay::replay(&config, &input, &mut |_, _| {})?;
-                    sonorient::benchmark::from_replay(&config, &replay)
-                }
-                _ => {
-                    let scenario = match scenario {
-                        Some(p) => Scenario::load(&p)?,
-                        None => sonorient::benchmark::reference_scenario(),
-                    };
-                    sonorient::benchmark::run_generated(&config, &scenario, duration, block)?
-                }
-            };
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                print!("{}", sonorient::benchmark::summary(&report));
-            }
+            cli::bench::run(config.as_deref(), input, &options)?;
         }
         Command::Record { out, config } => {
-            let config = load_config(config.as_deref())?;
-            let report = sonorient::record::record(&config, &out)?;
-            let c = &report.manifest.counts;
-            eprintln!(
-                "sonorient record: stopped by {}: {} frames ({} lost, {} skipped) in {} chunks, \
-                 {} fixes in {}",
-                report.stopped_by,
-                c.frames_received,
-                c.frames_lost,
-                c.frames_skipped,
-                report.manifest.chunks.len(),
-                c.fixes_received,
-                report.dir.display()
-            );
+            cli::record::run(&load_config(config.as_deref())?, &out)?
         }
         Command::Watch {
             config,
@@ -452,13 +323,12 @@ fn run(cli: Cli) -> Result<()> {
             until_pairs,
             timeout,
         } => {
-            let config = load_config(config.as_deref())?;
             let options = sonorient::clients::watch::WatchOptions {
                 json,
                 until_pairs,
                 timeout_s: timeout,
             };
-            sonorient::clients::watch::watch(&config, &options)?;
+            cli::watch::run(&load_config(config.as_deref())?, &options)?;
         }
         Command::Demo {
             config,
@@ -469,99 +339,13 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
-            let temp;
-            let dir = match keep {
-                Some(dir) => dir,
-                None => {
-                    temp = tempfile::tempdir().context("creating a temporary directory")?;
-                    temp.path().to_path_buf()
-                }
+            let options = cli::demo::DemoOptions {
+                keep,
+                offline,
+                speed,
             };
-            if offline {
-                eprintln!("simulating the calibration run into {}", dir.display());
-            } else {
-                eprintln!(
-                    "playing the calibration run live at {speed}x into the daemon (journal in {})",
-                    dir.display()
-                );
-            }
-            let bar = progress_bar("demo");
-            if offline {
-                let report = sonorient::demo::run(&config, &scenario, &dir, &mut |stage, d, t| {
-                    bar.set_message(stage.to_string());
-                    tick(&bar, d, t)
-                })?;
-                bar.finish_and_clear();
-                print!("{}", sonorient::demo::summary(&report));
-            } else {
-                let report =
-                    sonorient::demo_live::run(&config, &scenario, &dir, speed, &mut |d, t| {
-                        tick(&bar, d, t)
-                    })?;
-                bar.finish_and_clear();
-                print!("{}", sonorient::demo_live::summary(&report));
-            }
+            cli::demo::run(&config, &scenario, &options)?;
         }
     }
     Ok(())
-}
-
-/// Writes a `--report` directory and says where on stderr (stdout may be `--json`).
-fn write_report(dir: &Path, data: &sonorient::report::ReportData) -> Result<()> {
-    sonorient::report::write_report(dir, data)?;
-    eprintln!(
-        "sonorient replay: report written to {} (track.svg, bearings.svg, surface.svg, \
-         residuals.svg, report.json)",
-        dir.display()
-    );
-    Ok(())
-}
-
-fn load_config(path: Option<&Path>) -> Result<Config> {
-    Ok(match path {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    })
-}
-
-fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
-    Ok(match path {
-        Some(p) => Scenario::load(p)?,
-        None => Scenario::default(),
-    })
-}
-
-fn init_tracing(filter: &str, format: LogFormat) -> Result<()> {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .or_else(|_| tracing_subscriber::EnvFilter::try_new(filter))
-        .with_context(|| format!("--log {filter}"))?;
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::stderr().is_terminal());
-    match format {
-        LogFormat::Human => builder.init(),
-        LogFormat::Json => builder.json().init(),
-    }
-    Ok(())
-}
-
-/// A bar on stderr when it is a terminal; hidden otherwise.
-fn progress_bar(label: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(1);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:>9} [{bar:40}] {percent:>3}% {elapsed}/{duration}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_message(label.to_string());
-    bar
-}
-
-fn tick(bar: &ProgressBar, done: u64, total: u64) {
-    bar.set_length(total.max(1));
-    bar.set_position(done);
 }

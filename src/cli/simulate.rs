@@ -1,0 +1,66 @@
+//! `sonorient simulate`: a calibration run written to files, or played live over iceoryx2
+//! as the acquisition process and the GPS forwarder.
+
+use std::path::Path;
+
+use super::progress::Progress;
+use super::CliError;
+use crate::clients::player::PlayOptions;
+use crate::config::Config;
+use crate::simulate::Scenario;
+
+/// Writes frames.wav, track.nmea and truth.json into `out`.
+pub fn to_files(config: &Config, scenario: &Scenario, out: &Path) -> Result<(), CliError> {
+    let progress = Progress::new("simulate");
+    let summary = crate::simulate::simulate_with_progress(config, scenario, out, &mut |d, t| {
+        progress.tick(d, t)
+    })?;
+    progress.finish();
+    let t = &summary.truth;
+    super::print_stdout(&format!(
+        "wrote {}, {} and {}: {:.0} s at {} Hz, {} channels, {} fixes; \
+         truth: orientation {:+.2} deg, eta {:.4}, clock offset {:.2} s; \
+         replay with --start {}\n",
+        summary.frames_path.display(),
+        summary.track_path.display(),
+        summary.truth_path.display(),
+        t.duration_s,
+        t.sample_rate_hz,
+        t.channels,
+        t.fixes,
+        t.orientation_deg,
+        t.eta,
+        t.clock_offset_s,
+        t.start_utc
+    ))
+}
+
+/// Plays the run over iceoryx2; with `truth_dir`, writes its truth.json there.
+pub fn live(
+    config: &Config,
+    scenario: &Scenario,
+    options: &PlayOptions,
+    truth_dir: Option<&Path>,
+) -> Result<(), CliError> {
+    let progress = Progress::new("live");
+    let report =
+        crate::clients::player::play_with_progress(config, scenario, options, &mut |d, t| {
+            progress.tick(d, t)
+        })?;
+    progress.finish();
+    let truth_path = match truth_dir {
+        Some(dir) => Some(crate::clients::player::write_truth(dir, &report.truth)?),
+        None => None,
+    };
+    super::print_stdout(&format!(
+        "played {} frames ({} samples per channel) on {} and {} fixes on {}{}\n",
+        report.frames,
+        report.samples_per_channel,
+        config.live.service("frames"),
+        report.fixes,
+        config.live.service("gps"),
+        truth_path
+            .map(|p| format!("; wrote {}", p.display()))
+            .unwrap_or_default()
+    ))
+}

@@ -1,0 +1,69 @@
+//! The estimate in the words of the method that made it, for every summary (replay of
+//! either form, demo, live demo, bench). What each method's estimate means is read in one
+//! place per method: `paper.rs` (k, Delta, pairs, cells), `sine.rs` (residual rms,
+//! bearings used and downweighted, frequencies kept or left out).
+
+mod paper;
+mod sine;
+
+use std::fmt::Write;
+
+use crate::config::Method;
+use crate::orientation::{Estimate, FrequencyEstimate, PairingStats};
+
+/// The estimate's lines: the method and its combination, alpha with its 95% interval,
+/// eta and the lag, the method's own measures, its counts (when the run has them) and one
+/// line per configured frequency.
+pub fn estimate_lines(
+    e: &Estimate,
+    counts: Option<&PairingStats>,
+    frequencies_hz: &[f64],
+) -> String {
+    match e.method {
+        Method::Paper => paper::lines(e, counts, frequencies_hz),
+        Method::Sine => sine::lines(e, counts, frequencies_hz),
+    }
+}
+
+/// One line of the estimate (`bench` on a recording).
+pub fn estimate_brief(e: &Estimate) -> String {
+    match e.method {
+        Method::Paper => paper::brief(e),
+        Method::Sine => sine::brief(e),
+    }
+}
+
+/// "95% interval -35.23 to -35.19 deg", or None.
+fn interval(ci95_deg: Option<[f64; 2]>) -> Option<String> {
+    ci95_deg.map(|[lo, hi]| format!("95% interval {lo:+.2} to {hi:+.2} deg"))
+}
+
+/// The orientation line both methods share: alpha, its interval (or why there is none),
+/// and the unit vector n.
+fn orientation_line(s: &mut String, e: &Estimate, no_interval: &str) {
+    let ci = interval(e.ci95_deg).unwrap_or_else(|| no_interval.to_string());
+    let _ = writeln!(
+        s,
+        "orientation {:+.2} deg, {ci} (u = {:+.4}, v = {:+.4})",
+        e.orientation_deg, e.u, e.v
+    );
+}
+
+/// Each configured frequency in config order with its estimate, None where the method
+/// made none (a frequency not in the configured list is listed at the end).
+fn by_frequency<'a>(
+    e: &'a Estimate,
+    frequencies_hz: &'a [f64],
+) -> impl Iterator<Item = (f64, Option<&'a FrequencyEstimate>)> + 'a {
+    let find = |hz: f64| e.per_frequency.iter().find(|f| f.frequency_hz == hz);
+    let configured = frequencies_hz.iter().map(move |&hz| (hz, find(hz)));
+    let others = e
+        .per_frequency
+        .iter()
+        .filter(|f| !frequencies_hz.contains(&f.frequency_hz))
+        .map(|f| (f.frequency_hz, Some(f)));
+    configured.chain(others)
+}
+
+#[cfg(test)]
+mod tests;

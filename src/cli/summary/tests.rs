@@ -1,0 +1,128 @@
+//! The summaries of hand-made estimates: each method's words, the interval, and every
+//! configured frequency accounted for.
+
+use super::*;
+use crate::config::Side;
+
+fn frequency(hz: f64, alpha: f64, delta_deg: f64, pairs: u64, excluded: u64) -> FrequencyEstimate {
+    let (u, v) = alpha.to_radians().sin_cos();
+    FrequencyEstimate {
+        frequency_hz: hz,
+        orientation_deg: alpha,
+        u,
+        v,
+        lag_updates: 2,
+        lag_s: 4.0,
+        eta: 0.975,
+        delta_deg,
+        pairs,
+        excluded,
+        side: Side::Right,
+        ci95_deg: None,
+        eta_in_range: true,
+        in_combination: true,
+    }
+}
+
+fn estimate(method: Method, per_frequency: Vec<FrequencyEstimate>) -> Estimate {
+    let alpha: f64 = -35.21;
+    let (u, v) = alpha.to_radians().sin_cos();
+    Estimate {
+        orientation_deg: alpha,
+        u,
+        v,
+        lag_s: 4.0,
+        eta: 0.975,
+        delta_deg: 0.112,
+        pairs: per_frequency.iter().map(|f| f.pairs).sum(),
+        combination: "the combination".into(),
+        per_frequency,
+        method,
+        ci95_deg: Some([-35.25, -35.17]),
+    }
+}
+
+#[test]
+fn the_sine_summary_gives_the_interval_rms_and_each_frequency_verdict() {
+    // rms 0.002 of xi is stored as asin(0.002) = 0.11459 deg.
+    let asin_deg = |rms: f64| rms.asin().to_degrees();
+    let mut kept = frequency(444.0, -35.20, asin_deg(0.002), 190, 1);
+    kept.ci95_deg = Some([-35.26, -35.14]);
+    let mut left_out = frequency(666.0, -37.0, asin_deg(0.004), 180, 3);
+    left_out.ci95_deg = Some([-37.1, -36.9]);
+    left_out.in_combination = false;
+    left_out.eta_in_range = false;
+    let e = estimate(Method::Sine, vec![kept, left_out]);
+    let text = estimate_lines(&e, None, &[444.0, 666.0, 702.0]);
+    assert!(text.contains("method      sine: the combination"), "{text}");
+    assert!(
+        text.contains("orientation -35.21 deg, 95% interval -35.25 to -35.17 deg"),
+        "{text}"
+    );
+    // The mean rms is over the kept frequency alone; both count as used.
+    assert!(text.contains("residual rms 0.00200 in xi"), "{text}");
+    assert!(text.contains("370 bearings used, 4 downweighted"), "{text}");
+    assert!(text.contains("(95% -35.26 to -35.14)"), "{text}");
+    let line = |hz: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(hz))
+            .unwrap_or_else(|| panic!("no {hz} in {text}"))
+    };
+    assert!(line("444.0 Hz").ends_with("kept"), "{text}");
+    assert!(line("444.0 Hz").contains("rms 0.00200  190 used, 1 downweighted"));
+    assert!(
+        line("666.0 Hz").contains("left out: beyond chi-square(1)"),
+        "{text}"
+    );
+    assert!(line("666.0 Hz").contains("eta outside"), "{text}");
+    assert!(line("702.0 Hz").contains("no fit"), "{text}");
+    // None of the paper's words.
+    for paper in ["Delta", "k = ", "cells", "pairs"] {
+        assert!(!text.contains(paper), "{paper} in {text}");
+    }
+    let brief = estimate_brief(&e);
+    assert!(
+        brief.contains("95% interval -35.25 to -35.17 deg") && brief.contains("370 bearings used")
+    );
+}
+
+#[test]
+fn the_paper_summary_gives_k_delta_pairs_and_cells() {
+    let f = frequency(444.0, -35.18, 0.115, 199, 0);
+    let mut e = estimate(Method::Paper, vec![f]);
+    e.ci95_deg = None;
+    let mut counts = PairingStats::default();
+    let mut stats = crate::orientation::FrequencyPairingStats {
+        frequency_hz: 444.0,
+        cells_tied: 40,
+        cells_without_bearing: 6,
+        ..Default::default()
+    };
+    counts.per_frequency.push(stats);
+    stats.frequency_hz = 666.0;
+    counts.per_frequency.push(stats);
+    let text = estimate_lines(&e, Some(&counts), &[444.0, 666.0]);
+    assert!(
+        text.contains("method      paper: the combination"),
+        "{text}"
+    );
+    assert!(
+        text.contains("-35.21 deg, no 95% interval (one frequency)"),
+        "{text}"
+    );
+    assert!(text.contains("mean Delta 0.112 deg, 199 pairs"), "{text}");
+    assert!(
+        text.contains("80 cells tied between two bearings, 12 without a bearing"),
+        "{text}"
+    );
+    assert!(
+        text.contains("lag   4.0 s (k = 2)  eta 0.975  Delta 0.115 deg  199 pairs"),
+        "{text}"
+    );
+    assert!(text.contains("666.0 Hz  no estimate"), "{text}");
+    // With two or more frequencies the paper has an interval too.
+    e.ci95_deg = Some([-35.3, -35.1]);
+    let text = estimate_lines(&e, None, &[444.0]);
+    assert!(text.contains("95% interval -35.30 to -35.10 deg"), "{text}");
+    assert!(!text.contains("cells tied"), "{text}");
+}
