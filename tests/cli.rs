@@ -322,6 +322,16 @@ fn demo_within_0_2_deg(args: &[&str]) {
         .and_then(|e| e.parse().ok())
         .unwrap_or_else(|| panic!("no error in {line}"));
     assert!(error.abs() < 0.2, "{line}");
+    // The default (sine) method's words: alpha with its interval, beside the truth too.
+    assert!(
+        text.contains("method      sine: ") && text.contains("residual rms"),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("95% interval ") && l.contains("(truth ")),
+        "{text}"
+    );
 }
 
 #[test]
@@ -362,4 +372,91 @@ fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
     let alpha = v["orientation_deg"].as_f64().unwrap();
     let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
     assert!(wrap_deg(alpha - alpha_true).abs() < 0.2, "{alpha}");
+}
+
+/// The summary `replay` prints (no --json) of the default run.
+fn replay_summary(run: &Run, extra: &[&str]) -> String {
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let wav = run.path.join("frames.wav");
+    let gps = run.path.join("track.nmea");
+    let mut args = vec![
+        "replay",
+        "--wav",
+        wav.to_str().unwrap(),
+        "--start",
+        start,
+        "--gps",
+        gps.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = sonorient(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The combined 95% interval of a summary's orientation line, checked to hold the truth
+/// and to be narrower than 1 deg (the default run's error is below 0.2 deg).
+fn assert_interval_holds_the_truth(text: &str, run: &Run) {
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("orientation ") && l.contains("95% interval "))
+        .unwrap_or_else(|| panic!("no interval in {text}"));
+    let words: Vec<&str> = line
+        .split("95% interval ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .collect();
+    let (lo, hi): (f64, f64) = (words[0].parse().unwrap(), words[2].parse().unwrap());
+    let alpha_true = run.truth["orientation_deg"].as_f64().unwrap();
+    assert!(
+        lo <= alpha_true && alpha_true <= hi && hi - lo < 1.0,
+        "{line} vs truth {alpha_true}"
+    );
+}
+
+#[test]
+fn the_sine_summary_shows_the_interval_and_none_of_the_papers_words() {
+    let run = default_run();
+    let text = replay_summary(run, &[]);
+    assert!(text.contains("method      sine: "), "{text}");
+    assert_interval_holds_the_truth(&text, run);
+    for words in ["residual rms", "bearings used", "downweighted"] {
+        assert!(text.contains(words), "no {words} in {text}");
+    }
+    // Three frequencies of one ship and one array agree: each kept, with its own interval.
+    let kept = text
+        .lines()
+        .filter(|l| l.contains(" Hz ") && l.contains("(95% ") && l.ends_with("kept"))
+        .count();
+    assert_eq!(kept, 3, "{text}");
+    for paper in ["Delta", "k = ", "cells tied", "pairs"] {
+        assert!(!text.contains(paper), "{paper} in {text}");
+    }
+}
+
+#[test]
+fn the_paper_summary_shows_k_delta_and_the_cells() {
+    let run = default_run();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("paper.toml");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml"))
+        .unwrap()
+        .replace("method = \"sine\"", "method = \"paper\"");
+    std::fs::write(&cfg, text).unwrap();
+    let text = replay_summary(run, &["--config", cfg.to_str().unwrap()]);
+    assert!(text.contains("method      paper: "), "{text}");
+    // Its interval (Student's t over the three frequencies) holds the truth too.
+    assert_interval_holds_the_truth(&text, run);
+    assert!(
+        text.contains("mean Delta") && text.contains("cells tied"),
+        "{text}"
+    );
+    // The lag of 4 s (clock 2.1 s, travel 0.61 s, memory 1.33 s) is k = 2 updates of 2 s.
+    let k2 = text
+        .lines()
+        .filter(|l| l.contains(" Hz ") && l.contains("(k = 2)") && l.contains("Delta"))
+        .count();
+    assert_eq!(k2, 3, "{text}");
+    assert!(!text.contains("residual rms"), "{text}");
 }
