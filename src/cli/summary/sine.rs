@@ -36,8 +36,8 @@ pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz:
     let downweighted: u64 = e.per_frequency.iter().map(|f| f.excluded).sum();
     let _ = writeln!(
         s,
-        "            residual rms {rms:.5} in xi, {used} bearings used, {downweighted} \
-         downweighted by the robust loss"
+        "            residual rms {rms:.5} in xi (mean of the kept frequencies), {used} \
+         bearings used, {downweighted} downweighted by the robust loss"
     );
     if let Some(p) = counts {
         let (t, b) = (&p.sine.track, &p.sine);
