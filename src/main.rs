@@ -72,7 +72,7 @@ enum Command {
         #[arg(long, value_name = "X", default_value_t = 1.0, requires = "live")]
         speed: f64,
         /// With --live: samples per channel in each frame.
-        #[arg(long, default_value_t = 1024, requires = "live")]
+        #[arg(long, value_name = "N", default_value_t = 1024, requires = "live")]
         frame_samples: usize,
         /// Scenario TOML (default: config/scenarios/default.toml, built in).
         #[arg(long, value_name = "FILE")]
