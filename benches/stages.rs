@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use rand::{RngExt, SeedableRng};
 use sonorient::base::frame::FrameView;
 use sonorient::bearing::BearingProcessor;
-use sonorient::config::Config;
+use sonorient::benchmark::reference_config;
 use sonorient::dsp::covariance::CovarianceStage;
 use sonorient::dsp::eigen::HermitianEigen;
 use sonorient::dsp::music::MusicScanner;
@@ -20,13 +20,9 @@ const FS: f64 = 8192.0;
 const CHANNELS: usize = 64;
 const FREQUENCIES: [f64; 3] = [444.0, 666.0, 702.0];
 
-/// The reference config: the shipped defaults (M = 23, L = 5, fb, lambda = 0.4, three
-/// frequencies, 2 s updates, 0.125 s snapshots) on a 64-channel array.
-fn reference_config() -> Config {
-    let mut config = Config::default();
-    config.array.channels = CHANNELS;
-    config
-}
+// The reference config (`sonorient::benchmark::reference_config`): the shipped defaults
+// (M = 23, L = 5, fb, lambda = 0.4, three frequencies, 2 s updates, 0.125 s snapshots) on
+// a 64-channel array.
 
 /// `samples` per channel of `channels`, channel-major: the three tonals as a plane wave
 /// from xi = 0.3 plus seeded white noise, as f32 like the wire.

@@ -16,17 +16,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::base::fix::LocalFix;
-use crate::base::frame::FrameView;
-use crate::base::geo::EnuFrame;
-use crate::base::time::sample_time_ns;
-use crate::bearing::{BearingProcessor, StageTimes};
+use crate::bearing::StageTimes;
 use crate::config::Config;
-use crate::orientation::{Estimate, OrientationEstimator};
-use crate::simulate::{Scenario, ScenarioRun, SimulateError};
+use crate::orientation::Estimate;
+use crate::pipeline::{Discard, Pipeline, PipelineOptions};
+use crate::simulate::{Scenario, SimulateError};
+use crate::sources::drive;
+use crate::sources::generated::GeneratedSource;
 
-/// Samples per channel in each frame of the generated workload (the player's default).
-pub const FRAME_SAMPLES: usize = 1024;
+pub use crate::sources::generated::{reference_config, reference_scenario, FRAME_SAMPLES};
 
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -38,28 +36,6 @@ pub enum BenchError {
     Orientation(#[from] crate::orientation::OrientationError),
     #[error("{key}: {message}")]
     Invalid { key: &'static str, message: String },
-}
-
-/// The reference config: the shipped defaults on a 64-channel array, the side known
-/// (the paper's method; a ship holding station leaves the side undecidable).
-pub fn reference_config() -> Config {
-    let mut config = Config::default();
-    config.array.channels = 64;
-    config.orientation.side = crate::config::Side::Right;
-    config
-}
-
-/// The default scenario at 8192 Hz with the ship holding station at the middle waypoint
-/// of the default route (500 m east, 750 m north: 901 m off, right of the array).
-pub fn reference_scenario() -> Scenario {
-    Scenario {
-        sample_rate_hz: 8192.0,
-        ship: crate::simulate::Ship {
-            route_m: vec![[500.0, 750.0]],
-            speed_mps: 0.0,
-        },
-        ..Scenario::default()
-    }
 }
 
 /// Seconds of one stage.
@@ -153,60 +129,6 @@ pub fn stage_lines(
     ]
 }
 
-/// The generated workload: `block_s` of the scenario in frames, and its fixes.
-struct Block {
-    /// Channel-major frames of FRAME_SAMPLES (the last may be shorter).
-    frames: Vec<Vec<f32>>,
-    samples: u64,
-    /// Fixes in the local frame with times from the block's start, in time order.
-    fixes: Vec<LocalFix>,
-    start_ns: i64,
-}
-
-fn generate_block(config: &Config, scenario: &Scenario, block_s: f64) -> Result<Block, BenchError> {
-    let mut scenario = scenario.clone();
-    scenario.duration_s = block_s;
-    let mut run = ScenarioRun::new(config, &scenario)?;
-    let channels = config.array.channels;
-    let mut frames = Vec::new();
-    let mut interleaved = vec![0f32; FRAME_SAMPLES * channels];
-    let mut done = 0u64;
-    while done < run.samples {
-        let n = (run.samples - done).min(FRAME_SAMPLES as u64) as usize;
-        run.fill(done, &mut interleaved[..n * channels]);
-        let mut frame = vec![0f32; n * channels];
-        for (s, sample) in interleaved[..n * channels]
-            .chunks_exact(channels)
-            .enumerate()
-        {
-            for (c, &x) in sample.iter().enumerate() {
-                frame[c * n + s] = x;
-            }
-        }
-        frames.push(frame);
-        done += n as u64;
-    }
-    let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
-    let fixes = run
-        .fixes
-        .iter()
-        .map(|f| {
-            let [x_m, y_m, _] = origin.to_enu(f.fix.latitude_deg, f.fix.longitude_deg, 0.0);
-            LocalFix {
-                timestamp_ns: f.fix.timestamp_ns - run.start_ns,
-                x_m,
-                y_m,
-            }
-        })
-        .collect();
-    Ok(Block {
-        frames,
-        samples: done,
-        fixes,
-        start_ns: run.start_ns,
-    })
-}
-
 /// Runs the generated workload for `duration_s` of data (`block_s` simulated, repeated).
 pub fn run_generated(
     config: &Config,
@@ -228,76 +150,21 @@ pub fn run_generated(
         });
     }
     let fs = scenario.sample_rate_hz;
-    let block = generate_block(config, scenario, block_s)?;
-    let total = (duration_s * fs).round() as u64;
-    let mut processor = BearingProcessor::new(&config.array, &config.bearing, fs)?;
-    let mut estimator = OrientationEstimator::from_config(config)?;
-    let mut latest: Option<Estimate> = None;
-    let mut buffer = Vec::with_capacity(FRAME_SAMPLES * config.array.channels);
-    let mut bearings = Vec::with_capacity(2 * config.bearing.frequencies_hz.len());
-    let (mut supply_ns, mut estimator_ns) = (0u64, 0u64);
-    let (mut done, mut frames, mut next_fix, mut repetition) = (0u64, 0u64, 0usize, 0u64);
-    let block_ns = sample_time_ns(0, block.samples, fs);
+    // The pipeline would refuse every frame at a rate the chain cannot take: say so.
+    crate::bearing::BearingProcessor::new(&config.array, &config.bearing, fs)?;
+    let mut source = GeneratedSource::new(config, scenario, duration_s, block_s)?;
+    // The daemon's path: the fix gate, the chain, a refinement after new pairs.
+    let mut pipeline = Pipeline::new(config, PipelineOptions::default())?;
     let started = Instant::now();
-    'run: loop {
-        let rep_start = block.start_ns + repetition as i64 * block_ns;
-        let mut in_block = 0u64;
-        for frame in &block.frames {
-            let t0 = Instant::now();
-            // A frame arriving: in the daemon it is read in place from shared memory; here
-            // it is copied once, as a WAV decode or a subscriber's buffer would be.
-            buffer.clear();
-            buffer.extend_from_slice(frame);
-            let n = buffer.len() / config.array.channels;
-            let t1 = Instant::now();
-            let timestamp_ns = sample_time_ns(block.start_ns, done, fs);
-            let frame_end_ns = sample_time_ns(block.start_ns, done + n as u64, fs);
-            let mut formed = 0;
-            while let Some(fix) = block.fixes.get(next_fix) {
-                let t = rep_start + fix.timestamp_ns;
-                if t > frame_end_ns {
-                    break;
-                }
-                formed += estimator.add_fix(LocalFix {
-                    timestamp_ns: t,
-                    ..*fix
-                });
-                next_fix += 1;
-            }
-            let t2 = Instant::now();
-            bearings.clear();
-            let view = FrameView {
-                timestamp_ns,
-                sample_rate_hz: fs,
-                channels: config.array.channels,
-                samples_per_channel: n,
-                samples: &buffer,
-            };
-            // Generated frames are well-formed; a refusal would be counted in the stats.
-            let _ = processor.process(&view, &mut bearings);
-            let t3 = Instant::now();
-            for b in &bearings {
-                formed += estimator.add_bearing(b);
-            }
-            if formed > 0 {
-                estimator.estimate_into(&mut latest);
-            }
-            let t4 = Instant::now();
-            supply_ns += (t1 - t0).as_nanos() as u64;
-            estimator_ns += ((t2 - t1) + (t4 - t3)).as_nanos() as u64;
-            done += n as u64;
-            in_block += n as u64;
-            frames += 1;
-            if done >= total {
-                break 'run;
-            }
-        }
-        debug_assert_eq!(in_block, block.samples);
-        repetition += 1;
-        next_fix = 0;
-    }
+    let driven = match drive(&mut source, &mut pipeline, &mut Discard, &mut |_, _| {}) {
+        Ok(driven) => driven,
+        Err(never) => match never {},
+    };
     let wall_s = started.elapsed().as_secs_f64();
-    let stats = processor.stats();
+    let stages = pipeline.stage_times();
+    let chain = stages.spectrum_ns + stages.covariance_ns + stages.music_ns;
+    let estimator_ns = driven.pipeline_ns.saturating_sub(chain);
+    let stats = pipeline.bearing_stats().cloned().unwrap_or_default();
     let workload = format!(
         "generated: {block_s} s of a ship at {} m at {} ch, {fs} Hz, repeated",
         scenario
@@ -312,17 +179,17 @@ pub fn run_generated(
         workload,
         config,
         fs,
-        done,
+        source.samples_per_channel(),
         wall_s,
         [
-            frames,
+            source.frames(),
             stats.updates,
             stats.bearings,
-            estimator.pair_count(),
+            pipeline.counts().pairs,
         ],
         &stage_lines(
-            ("frame supply", supply_ns),
-            processor.stage_times(),
+            ("frame supply", source.supply_ns()),
+            &stages,
             ("estimator", estimator_ns),
         ),
         None,
@@ -355,10 +222,10 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
 }
 
 /// The report of a replay of a recording made by `sonorient record`, as a benchmark (the
-/// daemon's engine, frame by frame as recorded).
+/// pipeline as the daemon runs it, frame by frame as recorded).
 pub fn from_recording(
     config: &Config,
-    report: &crate::record::replay::RecordingReplayReport,
+    report: &crate::replay::recording::RecordingReplayReport,
 ) -> BenchReport {
     let t = &report.timing;
     let r = &report.recording;

@@ -10,12 +10,14 @@
 //! - [`dsp`]: pure DSP stages (snapshot spectra, covariance, MUSIC).
 //! - [`bearing`]: frames to bearings, one per update window and frequency.
 //! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
-//! - [`live`]: the daemon, the live player and the readout around the engine (iceoryx2, tokio).
+//! - [`pipeline`]: the one driver (fix gate, bearing chain, estimator, a sink for outputs);
+//!   [`sources`]: WAV + NMEA, recordings, the bench's generated scene, iceoryx2.
+//! - [`live`]: the daemon around the pipeline (iceoryx2, tokio).
 //! - [`wire`]: the iceoryx2 message types (INTERFACE.md section 6), as in deploy/include/sonorient.h.
 //! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
-//! - [`replay`]: the whole chain on a recording; [`demo`]: simulate then replay.
+//! - [`replay`]: the pipeline on a WAV + NMEA or a recording; [`demo`]: simulate then replay.
 //! - [`report`]: `replay --report`: SVG pictures of a run (track, bearings, Delta surface, residuals) and report.json.
-//! - [`record`]: recordings of the live inputs, replayed bit-exactly through the daemon's engine.
+//! - [`record`]: recordings of the live inputs (replayed bit-exactly by `replay::recording`).
 //! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
 //! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
 //! - [`time`]: UTC nanosecond timestamps (INTERFACE.md section 3).
@@ -36,4 +38,5 @@ pub mod record;
 pub mod replay;
 pub mod report;
 pub mod simulate;
+pub mod sources;
 pub mod wire;

@@ -325,12 +325,12 @@ fn run(cli: Cli) -> Result<()> {
             ..
         } => {
             let config = load_config(config.as_deref())?;
-            let options = sonorient::record::replay::RecordingReplayOptions { bearings };
+            let options = sonorient::replay::recording::RecordingReplayOptions { bearings };
             let bar = progress_bar("replay");
             let mut progress = |d, t| tick(&bar, d, t);
             let report = match &report_dir {
                 Some(out) => {
-                    let (report, data) = sonorient::record::replay::replay_recording_for_report(
+                    let (report, data) = sonorient::replay::recording::replay_recording_for_report(
                         &config,
                         &dir,
                         &options,
@@ -339,15 +339,18 @@ fn run(cli: Cli) -> Result<()> {
                     write_report(out, &data)?;
                     report
                 }
-                None => {
-                    sonorient::record::replay_recording(&config, &dir, &options, &mut progress)?
-                }
+                None => sonorient::replay::recording::replay_recording(
+                    &config,
+                    &dir,
+                    &options,
+                    &mut progress,
+                )?,
             };
             bar.finish_and_clear();
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
-                print!("{}", sonorient::record::replay::summary(&report));
+                print!("{}", sonorient::replay::recording::summary(&report));
             }
         }
         Command::Replay {
@@ -400,8 +403,8 @@ fn run(cli: Cli) -> Result<()> {
             };
             let report = match (recording, wav, start, gps) {
                 (Some(dir), ..) => {
-                    let options = sonorient::record::replay::RecordingReplayOptions::default();
-                    let replay = sonorient::record::replay::replay_recording(
+                    let options = sonorient::replay::recording::RecordingReplayOptions::default();
+                    let replay = sonorient::replay::recording::replay_recording(
                         &config,
                         &dir,
                         &options,

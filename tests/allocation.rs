@@ -103,10 +103,11 @@ fn play(processor: &mut BearingProcessor, block: &[Vec<f32>], t: &mut i64, out: 
     }
 }
 
-/// The reference config: 64 channels, the paper's processing.
+/// The reference config: 64 channels, the paper's processing (its one home; the tests
+/// below that depend on the side set it).
 fn reference() -> Config {
-    let mut config = Config::default();
-    config.array.channels = CHANNELS;
+    let config = sonorient::benchmark::reference_config();
+    assert_eq!(config.array.channels, CHANNELS);
     config
 }
 
@@ -115,6 +116,8 @@ fn reference() -> Config {
 fn with_method(method: Method) -> Config {
     let mut config = reference();
     config.orientation.method = method;
+    // The shipped default side (the reference knows it); callers that care set it.
+    config.orientation.side = Side::Auto;
     config.orientation.bearings_kept = 300;
     config.orientation.fixes_kept = 600;
     config

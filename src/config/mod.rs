@@ -265,6 +265,19 @@ impl Config {
         }
     }
 
+    /// The farthest apart in time a pair's fix and bearing can be, ns: the widest lag of
+    /// `orientation` plus one update (a bearing's window), saturating.
+    pub fn lag_reach_ns(&self) -> i64 {
+        let o = &self.orientation;
+        let widest = o
+            .lag_min_updates
+            .unsigned_abs()
+            .max(o.lag_max_updates.unsigned_abs());
+        let seconds = (widest as f64 + 1.0) * self.bearing.update_s;
+        // `as` saturates at the ends of i64.
+        (seconds * 1e9).ceil() as i64
+    }
+
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {

@@ -1,6 +1,6 @@
 //! `sonorient run`: the live daemon. The journal is opened and the run reloaded first (so
 //! that a config mismatch stops it before anything starts); then the ingest thread (the
-//! iceoryx2 input ports and the engine, see `ingest`) and a tokio runtime carrying the
+//! iceoryx2 source feeding the pipeline, see `ingest`) and a tokio runtime carrying the
 //! signals, the publishing of bearings and estimates, and the status once a second.
 //!
 //! Threads: iceoryx2 `ipc` ports are not `Send`, so the inputs live on their own thread
@@ -15,12 +15,14 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use super::ingest::{self, Engine, IngestError, Output, Shared};
+use super::ingest::{self, IngestError, Output, Shared};
 use super::journal::{Journal, JournalError};
 use super::latency::{LatencySummary, LatencyWindow};
 use super::publish::{IpcError, Outputs};
 use crate::config::Config;
 use crate::orientation::OrientationError;
+use crate::pipeline::{Pipeline, PipelineOptions};
+use crate::sources::iceoryx2::wait_for_stop;
 use crate::wire::SonorientStatus;
 
 /// Outputs queued between the ingest thread and the publishing task.
@@ -89,7 +91,12 @@ pub fn run_with(
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;
-    let engine = Engine::with_journal(config, journal, &load)?;
+    let options = PipelineOptions {
+        journal: true,
+        ..Default::default()
+    };
+    let restored = load.records.iter().map(|r| (r.frequency_index, r.pair));
+    let pipeline = Pipeline::resume(config, options, restored)?;
     tracing::info!(
         event = "run_start",
         journal = %journal_path.display(),
@@ -108,7 +115,7 @@ pub fn run_with(
 
     // The first status already carries the reloaded run.
     if let Ok(mut s) = shared.status.lock() {
-        *s = engine.status();
+        *s = super::publish::status_of(&pipeline.counts());
     }
     let (tx, rx) = tokio::sync::mpsc::channel::<(Output, Instant)>(OUTPUT_QUEUE);
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -122,7 +129,14 @@ pub fn run_with(
                 // The publishing task is gone only when stopping: nothing to do.
                 let _ = tx.blocking_send((o, arrived));
             };
-            let result = ingest::run(&thread_config, engine, &thread_shared, ready_tx, &mut send);
+            let result = ingest::run(
+                &thread_config,
+                pipeline,
+                journal,
+                &thread_shared,
+                ready_tx,
+                &mut send,
+            );
             let _ = done_tx.send(());
             result
         })
@@ -136,7 +150,7 @@ pub fn run_with(
 
     let (stopped_by, latency) = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
-        let stopped_by = wait_for_stop(done_rx, &shared).await;
+        let stopped_by = wait_for_stop(done_rx, &shared.stop).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.
@@ -170,38 +184,6 @@ pub fn run_with(
         latency_bearings: latency.bearings,
         stopped_by,
     })
-}
-
-/// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
-pub(crate) async fn wait_for_stop(
-    done: tokio::sync::oneshot::Receiver<()>,
-    shared: &Shared,
-) -> String {
-    let requested = async {
-        while !shared.stop.load(Ordering::Relaxed) {
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    };
-    use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut term), Ok(mut int)) = (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-    ) else {
-        tracing::error!(
-            event = "signals_unavailable",
-            "cannot install signal handlers"
-        );
-        tokio::select! {
-            _ = done => return "ingest end".into(),
-            _ = requested => return "stop request".into(),
-        }
-    };
-    tokio::select! {
-        _ = term.recv() => "SIGTERM".into(),
-        _ = int.recv() => "SIGINT".into(),
-        _ = done => "ingest end".into(),
-        _ = requested => "stop request".into(),
-    }
 }
 
 /// The publishing task: outputs as they come, the status every [`STATUS_EVERY`]; returns

@@ -1,33 +1,35 @@
-//! The ingest thread: iceoryx2 subscribers on `{root}/frames` and `{root}/gps`, woken by
-//! a WaitSet (both event listeners plus a 50 ms interval, never a busy loop). The receive
-//! loop ([`receive`]) is shared by the daemon and the recorder, so both see the inputs in
-//! the same order: fixes drained before every frame. The daemon feeds its [`Engine`]
-//! (frames processed in place from the borrowed sample); new pairs go to the journal,
-//! bearings and estimates to the publishing task over a channel, the health counters to
-//! a shared status snapshot.
+//! The daemon's ingest thread: the iceoryx2 source (`sources::iceoryx2`, its receive loop
+//! shared with the recorder) feeding the pipeline, frames processed in place from the
+//! borrowed sample. The daemon's sink sends bearings and estimates to the publishing task
+//! over a channel and new pairs to the journal; the health counters go to a shared status
+//! snapshot.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
-
-use super::journal::JournalError;
-use super::publish::{create_or_open, service_name, IpcError};
+use super::journal::{Journal, JournalError, JournalRecord};
+use crate::bearing::Bearing;
 use crate::config::Config;
-use crate::pipeline::engine::Throttle;
-use crate::wire::{SonorientFrameHeader, SonorientGpsFix, SonorientStatus};
-
-pub use crate::pipeline::engine::{
-    check_frame, Engine, FrameRejection, Output, SequenceEvent, SequenceTracker, WARN_EVERY,
+use crate::orientation::{Estimate, NewPair};
+use crate::pipeline::{Counts, Pipeline, Sink};
+use crate::sources::iceoryx2::{open_ports, receive, Inputs, ReceiveError};
+use crate::sources::wire_input::{fix_arrival, frame_arrival};
+use crate::wire::{
+    SonorientBearing, SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,
 };
 
-/// The WaitSet's interval: a publisher that never notifies is still read this often.
-pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
-/// How often iceoryx2's dead-node cleanup runs (a publisher killed with -9).
-pub const CLEANUP_EVERY: Duration = Duration::from_secs(3);
+pub use crate::sources::iceoryx2::{CLEANUP_EVERY, POLL_INTERVAL};
+
 /// How often the journal is synced to disk (it is written to the kernel at once).
 pub const SYNC_EVERY: Duration = Duration::from_secs(5);
+
+/// What the ingest thread gives the publishing task.
+#[derive(Debug, Clone, Copy)]
+pub enum Output {
+    Bearing(SonorientBearing),
+    Orientation(SonorientOrientation),
+}
 
 /// Shared between the ingest thread and the tokio side.
 #[derive(Debug, Default)]
@@ -37,7 +39,7 @@ pub struct Shared {
     /// Set once the input services are open and the daemon listens.
     pub ready: AtomicBool,
     /// The current estimate, for an in-process caller (the demo).
-    pub estimate: Mutex<Option<crate::orientation::Estimate>>,
+    pub estimate: Mutex<Option<Estimate>>,
 }
 
 /// What the ingest thread leaves behind.
@@ -50,404 +52,134 @@ pub struct IngestReport {
 #[derive(Debug, thiserror::Error)]
 pub enum IngestError {
     #[error(transparent)]
-    Ipc(#[from] IpcError),
-    #[error("iceoryx2 {what}: {detail}")]
-    Runtime { what: &'static str, detail: String },
+    Receive(#[from] ReceiveError),
     #[error(transparent)]
     Journal(#[from] JournalError),
 }
 
-fn runtime(what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> IngestError {
-    move |e| IngestError::Runtime {
-        what,
-        detail: format!("{e:?}"),
-    }
-}
-
-/// Where the receive loop hands each input: the daemon's engine, or the recorder.
-pub(crate) trait Inputs {
-    fn fix(&mut self, fix: &SonorientGpsFix);
-    /// A frame borrowed from its sample; `publisher` is iceoryx2's id of the sender.
-    fn frame(&mut self, header: &SonorientFrameHeader, payload: &[f32], publisher: u128);
-    /// After every wake-up and the drain that followed.
-    fn round(&mut self) {}
-}
-
-/// What the receive loop did besides handing over inputs.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct ReceiveReport {
-    pub dead_nodes_cleaned: u64,
-    /// Frames taken after the stop request (the queue's last frames, see [`receive`]).
-    pub drained_at_stop: u64,
-}
-
-/// The receive loop, on the calling thread until `stop` is set: fixes are drained before
-/// every frame (a fix ahead of its bearings waits for them, while bearings far ahead of
-/// their fixes, a burst of frames drained at once, would leave the pairing's buffer
-/// before their fixes arrive). A stop request ends the round at once, even while a
-/// publisher floods; then up to `drain_at_stop` frames still queued are taken in the
-/// same order (0 for the daemon, which stops at once; the recorder keeps what arrived).
-pub(crate) fn receive(
-    config: &Config,
-    ports: &Ports,
-    stop: &AtomicBool,
-    drain_at_stop: usize,
-    inputs: &mut dyn Inputs,
-) -> Result<ReceiveReport, IngestError> {
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| runtime("waitset")(&e))?;
-    let frame_guard = waitset
-        .attach_notification(&ports.frame_listener)
-        .map_err(|e| runtime("waitset attach")(&e))?;
-    let fix_guard = waitset
-        .attach_notification(&ports.fix_listener)
-        .map_err(|e| runtime("waitset attach")(&e))?;
-    let _tick = waitset
-        .attach_interval(POLL_INTERVAL)
-        .map_err(|e| runtime("waitset attach")(&e))?;
-
-    let deadline = Duration::from_secs_f64(config.live.frame_deadline_s);
-    let mut last_frame = Instant::now();
-    let mut silent = false;
-    let mut last_cleanup = Instant::now();
-    let mut report = ReceiveReport::default();
-    let mut warning = Throttle::default();
-    while !stop.load(Ordering::Relaxed) {
-        waitset
-            .wait_and_process_once(|id| {
-                // Consume the notifications, or the WaitSet would wake at once again.
-                if id.has_event_from(&frame_guard) {
-                    let _ = ports.frame_listener.try_wait(|_| {});
-                }
-                if id.has_event_from(&fix_guard) {
-                    let _ = ports.fix_listener.try_wait(|_| {});
-                }
-                CallbackProgression::Continue
-            })
-            .map_err(|e| runtime("waitset wait")(&e))?;
-
-        let frames = drain(ports, inputs, &mut warning, usize::MAX, Some(stop));
-        let now = Instant::now();
-        if frames > 0 {
-            last_frame = now;
-            if silent {
-                silent = false;
-                tracing::info!(event = "acquisition_resumed", "frames arrive again");
-            }
-        } else if !silent && now.duration_since(last_frame) >= deadline {
-            silent = true;
-            tracing::warn!(
-                event = "acquisition_silent",
-                deadline_s = config.live.frame_deadline_s,
-                "no frame for {:.1} s: acquisition silent",
-                now.duration_since(last_frame).as_secs_f64()
-            );
-        }
-        if now.duration_since(last_cleanup) >= CLEANUP_EVERY {
-            last_cleanup = now;
-            let state = ports.node.try_cleanup_dead_nodes();
-            if state.cleanups > 0 || state.failed_cleanups > 0 {
-                report.dead_nodes_cleaned += state.cleanups;
-                tracing::info!(
-                    event = "dead_nodes_cleaned",
-                    cleaned = state.cleanups,
-                    failed = state.failed_cleanups,
-                    "removed the resources of dead iceoryx2 nodes (a killed publisher)"
-                );
-            }
-        }
-        inputs.round();
-    }
-    if drain_at_stop > 0 {
-        report.drained_at_stop = drain(ports, inputs, &mut warning, drain_at_stop, None);
-        inputs.round();
-    }
-    Ok(report)
-}
-
-/// Fixes, then one frame, again and again until no frame is left, `max_frames` were
-/// taken or `stop` is set; the fixes after the last frame too. Returns the frames taken.
-fn drain(
-    ports: &Ports,
-    inputs: &mut dyn Inputs,
-    warning: &mut Throttle,
-    max_frames: usize,
-    stop: Option<&AtomicBool>,
-) -> u64 {
-    let mut frames = 0;
-    while stop.is_none_or(|s| !s.load(Ordering::Relaxed)) {
-        loop {
-            match ports.fixes.receive() {
-                Ok(Some(sample)) => inputs.fix(sample.payload()),
-                Ok(None) => break,
-                Err(e) => {
-                    if warning.hit(Instant::now()).is_some() {
-                        tracing::warn!(event = "receive_failed", service = "gps", error = ?e);
-                    }
-                    break;
-                }
-            }
-        }
-        if frames as usize >= max_frames {
-            break;
-        }
-        match ports.frames.receive() {
-            Ok(Some(sample)) => {
-                frames += 1;
-                inputs.frame(
-                    sample.user_header(),
-                    sample.payload(),
-                    sample.origin().value(),
-                );
-            }
-            Ok(None) => break,
-            Err(e) => {
-                if warning.hit(Instant::now()).is_some() {
-                    tracing::warn!(event = "receive_failed", service = "frames", error = ?e);
-                }
-                break;
-            }
-        }
-    }
-    frames
-}
-
-/// The daemon's side of the loop: the engine, its outputs sent as they come (so that the
-/// estimate refined by a round's last fix goes out at once, not after the next frame).
-struct DaemonInputs<'a> {
-    engine: Engine,
-    out: Vec<Output>,
+/// The daemon's sink: the wire forms to the publishing task (stamped with the arrival of
+/// the input that produced them, the latency clock), new pairs into the journal.
+struct DaemonSink<'a> {
     send: &'a mut dyn FnMut(Output, Instant),
     shared: &'a Shared,
-    last_sync: Instant,
+    /// The pairs of the estimate last handed to `shared`.
     estimate_pairs: u64,
+    arrived: Instant,
+    journal: Journal,
+    journal_failed: bool,
 }
 
-impl DaemonInputs<'_> {
-    /// Sends the outputs of the input that arrived at `arrived` (its latency clock).
-    fn flush(&mut self, arrived: Instant) {
-        for o in self.out.drain(..) {
-            (self.send)(o, arrived);
+impl Sink for DaemonSink<'_> {
+    fn bearing(&mut self, frequency_index: u32, bearing: &Bearing) {
+        let b = SonorientBearing::new(frequency_index, bearing);
+        (self.send)(Output::Bearing(b), self.arrived);
+    }
+
+    fn estimate(&mut self, estimate: &Estimate, timestamp_ns: i64, sequence: u64) {
+        let o = SonorientOrientation::new(estimate, timestamp_ns, sequence);
+        (self.send)(Output::Orientation(o), self.arrived);
+    }
+
+    /// The status snapshot the publishing task sends every second.
+    fn counts(&mut self, counts: &Counts) {
+        if let Ok(mut s) = self.shared.status.lock() {
+            *s = super::publish::status_of(counts);
         }
     }
+
+    fn new_pairs(&mut self, pairs: &[NewPair]) {
+        for new in pairs {
+            self.journal.append(&JournalRecord {
+                frequency_index: new.frequency_index,
+                lag_index: new.lag_index,
+                pair: new.pair,
+            });
+        }
+        // Into the kernel at once: a daemon killed with -9 keeps them.
+        if let Err(e) = self.journal.flush() {
+            if !self.journal_failed {
+                tracing::error!(event = "journal_write_failed", error = %e, "pairs are not being journaled");
+            }
+            self.journal_failed = true;
+        }
+    }
+}
+
+/// The daemon's side of the receive loop.
+struct DaemonInputs<'a> {
+    pipeline: Pipeline,
+    sink: DaemonSink<'a>,
+    last_sync: Instant,
 }
 
 impl Inputs for DaemonInputs<'_> {
     fn fix(&mut self, fix: &SonorientGpsFix) {
-        let arrived = Instant::now();
-        self.engine.on_fix(fix, &mut self.out);
-        self.flush(arrived);
+        self.sink.arrived = Instant::now();
+        self.pipeline.on_arrival(&fix_arrival(fix), &mut self.sink);
     }
 
     fn frame(&mut self, header: &SonorientFrameHeader, payload: &[f32], publisher: u128) {
         // The sample is in hand: from here to its bearings' publication is the latency.
-        let arrived = Instant::now();
-        self.engine
-            .frame_bearings(header, payload, publisher, &mut self.out);
-        self.flush(arrived);
-        // The estimate after the bearings are out (the sine refit takes milliseconds).
-        self.engine.refine(&mut self.out);
-        self.flush(arrived);
+        // The bearings go out before the estimate they refine (a sine refit takes ms).
+        self.sink.arrived = Instant::now();
+        let arrival = frame_arrival(header, payload, publisher);
+        self.pipeline.on_arrival(&arrival, &mut self.sink);
     }
 
     fn round(&mut self) {
         let now = Instant::now();
         if now.duration_since(self.last_sync) >= SYNC_EVERY {
             self.last_sync = now;
-            if let Err(e) = self.engine.sync_journal() {
+            if let Err(e) = self.sink.journal.sync() {
                 tracing::warn!(event = "journal_sync_failed", error = %e);
             }
         }
-        if let Ok(mut s) = self.shared.status.lock() {
-            *s = self.engine.status();
-        }
-        let pairs = self.engine.status().pairs;
-        if pairs != self.estimate_pairs {
-            self.estimate_pairs = pairs;
-            if let Ok(mut e) = self.shared.estimate.lock() {
-                *e = self.engine.estimate().cloned();
+        self.pipeline.report_counts(&mut self.sink);
+        // The estimate for an in-process caller, when new pairs changed it.
+        let pairs = self.pipeline.counts().pairs;
+        if pairs != self.sink.estimate_pairs {
+            self.sink.estimate_pairs = pairs;
+            if let Ok(mut e) = self.sink.shared.estimate.lock() {
+                *e = self.pipeline.estimate().cloned();
             }
         }
     }
 }
 
-/// Opens the input ports and tells `ready` (and `shared.ready`) that they exist, or why
-/// they could not be made: the start of the daemon's and the recorder's receive threads.
-pub(crate) fn open_ports(
-    config: &Config,
-    shared: &Shared,
-    ready: &std::sync::mpsc::Sender<Result<(), String>>,
-) -> Result<Ports, IngestError> {
-    match Ports::open(config) {
-        Ok(p) => {
-            let _ = ready.send(Ok(()));
-            shared.ready.store(true, Ordering::Relaxed);
-            tracing::info!(
-                event = "listening",
-                frames = %config.live.service("frames"),
-                gps = %config.live.service("gps"),
-                "input services open"
-            );
-            Ok(p)
-        }
-        Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
-            Err(e)
-        }
-    }
-}
-
-/// Runs the daemon's ingest on the calling thread until `shared.stop` is set. `ready` is
-/// told once the ports exist (or why they could not be made). Outputs go to `send` with
-/// the arrival time of the input that produced them.
+/// Runs the daemon's ingest on the calling thread until `shared.stop` is set: `pipeline`
+/// (journaling, continuing the run in `journal`) fed from iceoryx2. `ready` is told once
+/// the ports exist (or why they could not be made). Outputs go to `send` with the arrival
+/// time of the input that produced them.
 pub fn run(
     config: &Config,
-    mut engine: Engine,
+    mut pipeline: Pipeline,
+    journal: Journal,
     shared: &Shared,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
     send: &mut dyn FnMut(Output, Instant),
 ) -> Result<IngestReport, IngestError> {
-    let ports = open_ports(config, shared, &ready)?;
-    // A continued run has an estimate already: publish it for late subscribers.
-    if let Some(o) = engine.orientation() {
-        send(Output::Orientation(o), Instant::now());
-    }
-    let mut inputs = DaemonInputs {
-        engine,
-        out: Vec::new(),
+    let ports = open_ports(config, &shared.ready, &ready)?;
+    let mut sink = DaemonSink {
         send,
         shared,
-        last_sync: Instant::now(),
         estimate_pairs: u64::MAX,
+        arrived: Instant::now(),
+        journal,
+        journal_failed: false,
+    };
+    // A continued run has an estimate already: publish it for late subscribers.
+    pipeline.publish_estimate(&mut sink);
+    let mut inputs = DaemonInputs {
+        pipeline,
+        sink,
+        last_sync: Instant::now(),
     };
     let received = receive(config, &ports, &shared.stop, 0, &mut inputs)?;
-    let mut engine = inputs.engine;
-    engine.sync_journal()?;
-    let status = engine.status();
-    if let Ok(mut s) = shared.status.lock() {
-        *s = status;
-    }
+    inputs.sink.journal.sync()?;
+    inputs.pipeline.report_counts(&mut inputs.sink);
+    let status = super::publish::status_of(&inputs.pipeline.counts());
     Ok(IngestReport {
         status,
         dead_nodes_cleaned: received.dead_nodes_cleaned,
     })
-}
-
-type Sub<P, H> = iceoryx2::port::subscriber::Subscriber<ipc::Service, P, H>;
-
-/// The input ports (all `ipc`: they live and die on the thread that opened them).
-pub(crate) struct Ports {
-    frames: Sub<[f32], SonorientFrameHeader>,
-    fixes: Sub<SonorientGpsFix, ()>,
-    frame_listener: iceoryx2::port::listener::Listener<ipc::Service>,
-    fix_listener: iceoryx2::port::listener::Listener<ipc::Service>,
-    // Last: ports are dropped before their node.
-    node: iceoryx2::node::Node<ipc::Service>,
-}
-
-fn listener(
-    node: &iceoryx2::node::Node<ipc::Service>,
-    name: &str,
-) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, IpcError> {
-    let sn = service_name(name)?;
-    let fail = |action: &'static str| {
-        move |e: &dyn std::fmt::Debug| IpcError::Service {
-            name: name.to_string(),
-            action,
-            detail: format!("{e:?}"),
-        }
-    };
-    let event = node
-        .service_builder(&sn)
-        .event()
-        .open_or_create()
-        .map_err(|e| fail("open its event service")(&e))?;
-    event
-        .listener_builder()
-        .create()
-        .map_err(|e| fail("create a listener")(&e))
-}
-
-impl Ports {
-    /// Subscribes to `{root}/frames` and `{root}/gps`, creating them sized for bursts
-    /// (`live.frame_buffer`, `live.fix_buffer`) or opening them with the types only.
-    pub(crate) fn open(config: &Config) -> Result<Ports, IngestError> {
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| IpcError::Node(format!("{e:?}")))?;
-        // A daemon killed before still holds ports in the services: free them first.
-        let cleaned = node.try_cleanup_dead_nodes();
-        if cleaned.cleanups > 0 {
-            tracing::info!(event = "dead_nodes_cleaned", cleaned = cleaned.cleanups);
-        }
-        let live = &config.live;
-        let frames_name = live.service("frames");
-        let gps_name = live.service("gps");
-        let sn = service_name(&frames_name)?;
-        let frames_factory = create_or_open(
-            &frames_name,
-            || {
-                node.service_builder(&sn)
-                    .publish_subscribe::<[f32]>()
-                    .user_header::<SonorientFrameHeader>()
-                    .subscriber_max_buffer_size(live.frame_buffer)
-                    // Each admitted subscriber reserves frame_buffer frames in every
-                    // publisher's segment (deploy/README.md): the daemon and one more.
-                    .max_subscribers(2)
-                    .create()
-            },
-            || {
-                node.service_builder(&sn)
-                    .publish_subscribe::<[f32]>()
-                    .user_header::<SonorientFrameHeader>()
-                    .open()
-            },
-        )?;
-        let sn = service_name(&gps_name)?;
-        let gps_factory = create_or_open(
-            &gps_name,
-            || {
-                node.service_builder(&sn)
-                    .publish_subscribe::<SonorientGpsFix>()
-                    .subscriber_max_buffer_size(live.fix_buffer)
-                    .create()
-            },
-            || {
-                node.service_builder(&sn)
-                    .publish_subscribe::<SonorientGpsFix>()
-                    .open()
-            },
-        )?;
-        let sub_fail = |name: &str, e: &dyn std::fmt::Debug| IpcError::Service {
-            name: name.to_string(),
-            action: "create a subscriber",
-            detail: format!("{e:?}"),
-        };
-        let frames = frames_factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| sub_fail(&frames_name, &e))?;
-        let fixes = gps_factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| sub_fail(&gps_name, &e))?;
-        tracing::info!(
-            event = "ingest_ready",
-            frames = %frames_name,
-            frame_buffer = frames_factory.static_config().subscriber_max_buffer_size(),
-            gps = %gps_name,
-            fix_buffer = gps_factory.static_config().subscriber_max_buffer_size(),
-            "subscribed"
-        );
-        Ok(Ports {
-            frame_listener: listener(&node, &frames_name)?,
-            fix_listener: listener(&node, &gps_name)?,
-            frames,
-            fixes,
-            node,
-        })
-    }
 }

@@ -1,8 +1,8 @@
-//! The live service around the pure engine (`engine`: frames and fixes in, bearings and
-//! estimates out, no transport): iceoryx2 ingest on its own thread, tokio for signals,
-//! publishing and status (`daemon`, `ingest`, `publish`), GPS glitch rejection
-//! (`fix_filter`), the pair journal (`journal`), the acquisition/GPS player of `simulate
-//! --live` (`player`) and the live readout (`watch`).
+//! The live daemon around the pipeline (`crate::pipeline`: frames and fixes in, bearings
+//! and estimates out through a sink, no transport): the iceoryx2 source feeding it on its
+//! own thread (`ingest`), tokio for signals, publishing and status (`daemon`, `publish`),
+//! the wire conversions (`convert`), the pair journal (`journal`) and the latency window
+//! (`latency`).
 
 pub mod convert;
 pub mod daemon;

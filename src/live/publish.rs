@@ -8,7 +8,6 @@
 //! C++, Python) talks to them.
 
 use std::fmt::Debug;
-use std::time::Duration;
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -16,66 +15,13 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
 use crate::config::LiveConfig;
+use crate::pipeline::Counts;
 use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
 
 /// Subscriber buffer of `bearings` when the daemon creates it: bursts at 30x real time.
 const BEARING_BUFFER: usize = 256;
 
-#[derive(Debug, thiserror::Error)]
-pub enum IpcError {
-    #[error("iceoryx2 service name `{name}`: {detail}")]
-    Name { name: String, detail: String },
-    #[error("iceoryx2 service `{name}`: cannot {action}: {detail}")]
-    Service {
-        name: String,
-        action: &'static str,
-        detail: String,
-    },
-    #[error("iceoryx2 node: {0}")]
-    Node(String),
-}
-
-/// iceoryx2 logs on its own to stderr (which would break `--log-format json`, and its
-/// notices such as "no config file loaded" are not the user's business): only its errors,
-/// unless IOX2_LOG_LEVEL asks for more. Called by every command that opens a node.
-pub(crate) fn quiet_iceoryx2_logs() {
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-}
-
-pub(crate) fn service_name(name: &str) -> Result<ServiceName, IpcError> {
-    ServiceName::new(name).map_err(|e| IpcError::Name {
-        name: name.to_string(),
-        detail: format!("{e:?}"),
-    })
-}
-
-/// Creates a service with the daemon's sizing, or opens the existing one asking for nothing
-/// beyond the types: iceoryx2 treats creation settings as minimum requirements on open, so
-/// an `open_or_create` with them would refuse a service someone else created with the
-/// defaults. Retries briefly while another process is half-way through creating it.
-pub(crate) fn create_or_open<T, CreateError: Debug, OpenError: Debug>(
-    name: &str,
-    create: impl Fn() -> Result<T, CreateError>,
-    open: impl Fn() -> Result<T, OpenError>,
-) -> Result<T, IpcError> {
-    let mut last = String::new();
-    for _ in 0..50 {
-        let created = match create() {
-            Ok(factory) => return Ok(factory),
-            Err(e) => e,
-        };
-        match open() {
-            Ok(factory) => return Ok(factory),
-            Err(opened) => last = format!("create: {created:?}, open: {opened:?}"),
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    Err(IpcError::Service {
-        name: name.to_string(),
-        action: "create or open it",
-        detail: last,
-    })
-}
+pub use crate::sources::iceoryx2::{create_or_open, quiet_iceoryx2_logs, service_name, IpcError};
 
 type Node = iceoryx2::node::Node<ipc_threadsafe::Service>;
 type Out<T> = Publisher<ipc_threadsafe::Service, T, ()>;
@@ -228,4 +174,31 @@ fn send_and_notify<T: Debug + Copy + ZeroCopySend + 'static>(
         .send_copy(value)
         .map_err(|e| format!("send: {e:?}"))?;
     notifier.notify().map_err(|e| format!("notify: {e:?}"))
+}
+
+/// The status message of the pipeline's counters (time, state, frame rate and latency are
+/// the publishing task's to fill).
+pub fn status_of(c: &Counts) -> SonorientStatus {
+    SonorientStatus {
+        layout_version: crate::wire::LAYOUT_VERSION,
+        last_frame_ns: c.last_frame_ns,
+        last_fix_ns: c.last_fix_ns,
+        frames: c.frames,
+        sequence_gaps: c.sequence_gaps,
+        frames_rejected_channels: c.frames_rejected_channels,
+        frames_rejected_sample_rate: c.frames_rejected_sample_rate,
+        frames_rejected_non_finite: c.frames_rejected_non_finite,
+        frames_rejected_empty: c.frames_rejected_empty,
+        frames_rejected_malformed: c.frames_rejected_malformed,
+        fixes: c.fixes,
+        fixes_rejected_quality: c.fixes_rejected_quality,
+        fixes_rejected_range: c.fixes_rejected_range,
+        fixes_rejected_backwards: c.fixes_rejected_backwards,
+        fixes_rejected_speed: c.fixes_rejected_speed,
+        fixes_rejected_malformed: c.fixes_rejected_malformed,
+        bearings: c.bearings,
+        pairs: c.pairs,
+        stream_restarts: c.stream_restarts,
+        ..Default::default()
+    }
 }

@@ -1,12 +1,11 @@
-//! GPS glitch rejection for the live daemon: a fix reaches the estimator only if it is
+//! GPS glitch rejection, for every source: a fix reaches the estimator only if it is
 //! valid, in range, newer than the last accepted one and reachable from it at a ship's
 //! speed (issue 3 item 6). Each refusal is counted by reason.
 
 use serde::Serialize;
 
-use crate::base::fix::LocalFix;
+use crate::base::fix::{Fix, LocalFix};
 use crate::base::geo::EnuFrame;
-use crate::wire::{SonorientGpsFix, LAYOUT_VERSION};
 
 /// After this many fixes in a row refused for speed, two of which agree with each other,
 /// the accepted reference was the glitch (or the ship really jumped, e.g. a GPS restarted
@@ -19,7 +18,7 @@ pub const MAX_AHEAD_OF_FRAMES_NS: i64 = 3_600_000_000_000;
 /// Why a fix was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum FixRejection {
-    /// A layout_version the daemon does not know.
+    /// A message the edge could not read (a layout_version the daemon does not know).
     Malformed,
     /// GGA quality 0.
     Quality,
@@ -102,7 +101,7 @@ impl FixFilter {
     }
 
     /// The fix in the local frame if it passes; otherwise why not (counted).
-    pub fn check(&mut self, fix: &SonorientGpsFix) -> Result<LocalFix, FixRejection> {
+    pub fn check(&mut self, fix: &Fix) -> Result<LocalFix, FixRejection> {
         let verdict = self.judge(fix);
         match verdict {
             Ok(_) => self.stats.accepted += 1,
@@ -115,10 +114,13 @@ impl FixFilter {
         verdict
     }
 
-    fn judge(&mut self, fix: &SonorientGpsFix) -> Result<LocalFix, FixRejection> {
-        if fix.layout_version != LAYOUT_VERSION {
-            return Err(FixRejection::Malformed);
-        }
+    /// A fix message the edge could not read: counted, nothing else.
+    pub fn refuse_malformed(&mut self) -> FixRejection {
+        self.stats.malformed += 1;
+        FixRejection::Malformed
+    }
+
+    fn judge(&mut self, fix: &Fix) -> Result<LocalFix, FixRejection> {
         if fix.quality == 0 {
             return Err(FixRejection::Quality);
         }
@@ -192,9 +194,8 @@ mod tests {
 
     /// A fix `north_m` north of the origin at T0 + `t_s` (1 deg of latitude is about
     /// 111.4 km here, so 1 m is 1 / 111_400 deg; the filter's own ENU decides).
-    fn fix(t_s: f64, north_m: f64) -> SonorientGpsFix {
-        SonorientGpsFix {
-            layout_version: 1,
+    fn fix(t_s: f64, north_m: f64) -> Fix {
+        Fix {
             quality: 1,
             timestamp_ns: T0 + (t_s * 1e9) as i64,
             latitude_deg: LAT + north_m / 111_400.0,
@@ -214,33 +215,28 @@ mod tests {
         let second = f.check(&fix(1.0, 10.0)).unwrap();
         assert!((second.y_m - 10.0).abs() < 0.05, "{}", second.y_m);
         assert_eq!(
-            f.check(&SonorientGpsFix {
+            f.check(&Fix {
                 quality: 0,
                 ..fix(2.0, 20.0)
             }),
             Err(FixRejection::Quality)
         );
         assert_eq!(
-            f.check(&SonorientGpsFix {
+            f.check(&Fix {
                 latitude_deg: 95.0,
                 ..fix(2.0, 20.0)
             }),
             Err(FixRejection::Range)
         );
         assert_eq!(
-            f.check(&SonorientGpsFix {
+            f.check(&Fix {
                 longitude_deg: f64::NAN,
                 ..fix(2.0, 20.0)
             }),
             Err(FixRejection::Range)
         );
-        assert_eq!(
-            f.check(&SonorientGpsFix {
-                layout_version: 2,
-                ..fix(2.0, 20.0)
-            }),
-            Err(FixRejection::Malformed)
-        );
+        // An unreadable message (an unknown layout_version, judged at the edge).
+        assert_eq!(f.refuse_malformed(), FixRejection::Malformed);
         // Older and same-time fixes.
         assert_eq!(f.check(&fix(0.5, 5.0)), Err(FixRejection::Backwards));
         assert_eq!(f.check(&fix(1.0, 10.0)), Err(FixRejection::Backwards));

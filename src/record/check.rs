@@ -1,16 +1,16 @@
-//! The checks `replay --recording` makes before the engine starts: the manifest, the frame
+//! The checks `replay --recording` makes before the first input: the manifest, the frame
 //! index and the fixes read and checked against each other and against every chunk's
 //! header, so that a disagreement is an error naming the file (a missing or truncated
 //! chunk, a manifest key, an index row), never a surprise half-way through.
 
 use std::path::Path;
 
+use super::error::RecordingError;
 use super::index::{
     read_rows, FixRow, FrameRow, Placement, FIXES_FILE, FIXES_HEADER, FRAMES_FILE, FRAMES_HEADER,
     NMEA_FILE,
 };
 use super::manifest::{Chunk, Manifest};
-use super::RecordingError;
 use crate::base::time::sample_time_ns;
 use crate::config::Config;
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};

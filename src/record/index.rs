@@ -8,12 +8,16 @@
 //!
 //! Floats are printed with Rust's `{}` (the shortest text that parses back to the same
 //! value), so every value parses back bit-identical (a NaN parses back as NaN, perhaps
-//! with other payload bits: the engine treats every NaN alike).
+//! with other payload bits: the pipeline treats every NaN alike).
 
 use std::path::Path;
 
-use super::RecordingError;
+use super::error::RecordingError;
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
+
+/// Data bytes a chunk may hold: the RIFF sizes are 32-bit, and the header needs a few
+/// dozen bytes of the 4 GiB. (Here, below the writer: a frame larger is skipped.)
+pub const MAX_CHUNK_DATA_BYTES: u64 = 0xFFFF_0000;
 
 pub const FRAMES_FILE: &str = "frames.csv";
 pub const FIXES_FILE: &str = "fixes.csv";
@@ -85,7 +89,7 @@ impl SkipReason {
         if !(1.0..4_294_967_295.5).contains(&fs) {
             return Some(SkipReason::SampleRate);
         }
-        if payload_len as u64 * 4 > super::writer::MAX_CHUNK_DATA_BYTES {
+        if payload_len as u64 * 4 > MAX_CHUNK_DATA_BYTES {
             return Some(SkipReason::Size);
         }
         None

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::error::RecordingError;
 use super::index::SkipReason;
-use super::RecordingError;
 use crate::config::ArrayConfig;
 
 pub const MANIFEST_FILE: &str = "manifest.json";
@@ -111,7 +111,7 @@ pub struct Counts {
     pub frames_received: u64,
     pub frames_written: u64,
     /// Frames that could not go into a WAV (by reason in `skipped`); replay still feeds
-    /// their headers to the engine, which refuses them as the daemon did.
+    /// their headers to the pipeline, which refuses them as the daemon did.
     pub frames_skipped: u64,
     pub skipped: SkipCounts,
     /// Frames lost: the sum of the sequence gaps.

@@ -1,5 +1,5 @@
-//! Recordings of the live inputs (`sonorient record`) and their bit-exact replay through
-//! the daemon's own engine (`sonorient replay --recording`).
+//! Recordings of the live inputs (`sonorient record`); their bit-exact replay through the
+//! pipeline is `replay::recording` (the recording as a source: `sources::recording`).
 //!
 //! A recording is a directory:
 //!
@@ -19,99 +19,21 @@
 //!   `[array]`; rewritten about every second, so a killed recorder leaves a usable
 //!   recording (`complete: false`, replayed up to its last checkpoint).
 //!
-//! Modules: [`manifest`] (the manifest), [`index`] (the two CSV logs), [`writer`] (the
-//! chunking and the files), [`recorder`] (the iceoryx2 side), [`replay`] (the replay, after
-//! the checks of `check`).
+//! Modules, bottom up: [`error`], [`index`] (the two CSV logs), [`manifest`] (the
+//! manifest), [`writer`] (the chunking and the files), [`recorder`] (the iceoryx2 side),
+//! [`check`] (what a replay checks before the first input).
 
-mod check;
+pub mod check;
+pub mod error;
 pub mod index;
 pub mod manifest;
 pub mod recorder;
-pub mod replay;
 pub mod writer;
 
 #[cfg(test)]
 mod tests;
 
-use std::path::PathBuf;
-
+pub use error::RecordingError;
 pub use manifest::Manifest;
 pub use recorder::{record, RecordReport};
-pub use replay::{replay_recording, RecordingReplayReport};
 pub use writer::RecordingWriter;
-
-/// Everything that goes wrong writing or reading a recording; each names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordingError {
-    #[error("{path}: cannot {action}: {source}")]
-    Io {
-        path: PathBuf,
-        action: &'static str,
-        source: std::io::Error,
-    },
-    #[error(
-        "{dir} already holds a recording ({file} exists); record into a new or empty directory"
-    )]
-    Exists { dir: PathBuf, file: String },
-    #[error("{path}: cannot write the WAV chunk: {source}")]
-    WavWrite { path: PathBuf, source: hound::Error },
-    #[error(transparent)]
-    Wav(#[from] crate::formats::wav::WavError),
-    #[error("{path}: {message}")]
-    Manifest { path: PathBuf, message: String },
-    #[error("{path}, line {line}, column `{column}`: {message}")]
-    Index {
-        path: PathBuf,
-        line: usize,
-        column: String,
-        message: String,
-    },
-    /// The files disagree with each other (the index with a chunk, the manifest with the
-    /// index).
-    #[error("{path}: {message}")]
-    Inconsistent { path: PathBuf, message: String },
-    #[error(transparent)]
-    Track(#[from] crate::formats::nmea::TrackError),
-    #[error(transparent)]
-    Orientation(#[from] crate::orientation::OrientationError),
-    #[error(transparent)]
-    Ingest(#[from] crate::live::ingest::IngestError),
-    #[error(
-        "{dir}: no chunk has the config's array.channels = {expected} channels (the \
-         recording has {found}); replay with the config it was recorded for"
-    )]
-    ChannelCount {
-        dir: PathBuf,
-        expected: usize,
-        found: String,
-    },
-    #[error(
-        "{dir}: no frequency has the two pairs an estimate needs ({frames} frames, {bearings} \
-         bearings, {fixes} fixes accepted, {pairs} pairs)"
-    )]
-    NoPairs {
-        dir: PathBuf,
-        frames: u64,
-        bearings: u64,
-        fixes: u64,
-        pairs: u64,
-    },
-    #[error("recorder thread: {0}")]
-    Thread(String),
-    #[error("tokio runtime: {0}")]
-    Runtime(std::io::Error),
-}
-
-impl RecordingError {
-    pub(crate) fn io(
-        path: &std::path::Path,
-        action: &'static str,
-    ) -> impl FnOnce(std::io::Error) -> Self {
-        let path = path.to_path_buf();
-        move |source| RecordingError::Io {
-            path,
-            action,
-            source,
-        }
-    }
-}

@@ -15,12 +15,11 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use super::error::RecordingError;
 use super::manifest::Manifest;
 use super::writer::RecordingWriter;
-use super::RecordingError;
 use crate::config::Config;
-use crate::live::daemon::wait_for_stop;
-use crate::live::ingest::{self, Inputs, Shared};
+use crate::sources::iceoryx2::{self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 
 /// How often the files are made readable (chunk header, logs, manifest).
@@ -37,6 +36,13 @@ pub struct RecordReport {
     pub stopped_by: String,
     /// Frames taken from the queue after the stop request.
     pub drained_at_stop: u64,
+}
+
+/// Set by the calling thread (stop) and the receive thread (ready).
+#[derive(Debug, Default)]
+struct Flags {
+    stop: AtomicBool,
+    ready: AtomicBool,
 }
 
 enum Input {
@@ -81,11 +87,11 @@ impl Inputs for Queue<'_> {
 
 /// Records into `dir` until SIGINT or SIGTERM; see the module documentation.
 pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingError> {
-    crate::live::publish::quiet_iceoryx2_logs();
+    quiet_iceoryx2_logs();
     // A directory holding a recording is refused before anything starts; the files are
     // made once the services are open, so a failure there leaves nothing behind.
     RecordingWriter::check_dir(dir)?;
-    let shared = Arc::new(Shared::default());
+    let shared = Arc::new(Flags::default());
     let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
 
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -140,7 +146,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         .enable_all()
         .build()
         .map_err(RecordingError::Runtime)?;
-    let stopped_by = runtime.block_on(wait_for_stop(done_rx, &shared));
+    let stopped_by = runtime.block_on(wait_for_stop(done_rx, &shared.stop));
     shared.stop.store(true, Ordering::Relaxed);
     let received = receive_thread
         .join()
@@ -186,11 +192,11 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
 /// The receive thread: the daemon's ports and loop; the queued frames are taken at a stop.
 fn receive_inputs(
     config: &Config,
-    shared: &Shared,
+    shared: &Flags,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
     queue: &mut Queue,
-) -> Result<ingest::ReceiveReport, ingest::IngestError> {
-    let ports = ingest::open_ports(config, shared, &ready)?;
+) -> Result<ingest::ReceiveReport, ingest::ReceiveError> {
+    let ports = ingest::open_ports(config, &shared.ready, &ready)?;
     ingest::receive(
         config,
         &ports,

@@ -6,13 +6,14 @@ use std::path::Path;
 
 use super::index::{read_rows, FrameRow, Placement, FRAMES_FILE, FRAMES_HEADER};
 use super::manifest::{ChunkStart, Gap, Manifest, MANIFEST_FILE};
-use super::replay::{replay_recording, RecordingReplayOptions};
 use super::writer::RecordingWriter;
 use super::RecordingError;
 use crate::config::Config;
 use crate::formats::wav::WavFrames;
-use crate::pipeline::engine::{Engine, Output};
+use crate::pipeline::{Counts, Pipeline, PipelineOptions, Sink};
+use crate::replay::recording::{replay_recording, RecordingReplayOptions};
 use crate::simulate::{Scenario, ScenarioRun};
+use crate::sources::wire_input::{fix_arrival, frame_arrival};
 use crate::wire::{SonorientBearing, SonorientFrameHeader, SonorientGpsFix};
 
 const T0: i64 = 1_780_000_000_000_000_000;
@@ -210,7 +211,17 @@ struct Recorded {
     bearings: Vec<SonorientBearing>,
     /// None for runs too short for an estimate (the sine fit wants about 20 s).
     estimate: Option<crate::orientation::Estimate>,
-    status: crate::wire::SonorientStatus,
+    status: Counts,
+}
+
+/// The bearings as the daemon publishes them.
+#[derive(Default)]
+struct Published(Vec<SonorientBearing>);
+
+impl Sink for Published {
+    fn bearing(&mut self, frequency_index: u32, b: &crate::bearing::Bearing) {
+        self.0.push(SonorientBearing::new(frequency_index, b));
+    }
 }
 
 fn record_a_run(duration_s: f64) -> Recorded {
@@ -222,16 +233,8 @@ fn record_a_run(duration_s: f64) -> Recorded {
     let mut run = ScenarioRun::new(&config, &scenario).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut writer = RecordingWriter::create(dir.path(), &config).unwrap();
-    let mut engine = Engine::new(&config).unwrap();
-    let mut out = Vec::new();
-    let mut bearings = Vec::new();
-    let mut take = |out: &mut Vec<Output>| {
-        for o in out.drain(..) {
-            if let Output::Bearing(b) = o {
-                bearings.push(b);
-            }
-        }
-    };
+    let mut engine = Pipeline::new(&config, PipelineOptions::default()).unwrap();
+    let mut out = Published::default();
     let fs = run.sample_rate_hz;
     let fixes: Vec<SonorientGpsFix> = run.fixes.iter().map(|f| (&f.fix).into()).collect();
     let start_ns = run.start_ns;
@@ -251,8 +254,7 @@ fn record_a_run(duration_s: f64) -> Recorded {
         let end_s = (done + n as u64) as f64 / fs;
         while next_fix < fixes.len() && due(&fixes[next_fix]) <= end_s {
             writer.fix(&fixes[next_fix]).unwrap();
-            engine.on_fix(&fixes[next_fix], &mut out);
-            take(&mut out);
+            engine.on_arrival(&fix_arrival(&fixes[next_fix]), &mut out);
             next_fix += 1;
         }
         let h = SonorientFrameHeader {
@@ -267,7 +269,7 @@ fn record_a_run(duration_s: f64) -> Recorded {
         if sequence == 20 {
             // A frame whose payload disagrees with its header, stamped as the next one.
             writer.frame(&h, &data[..data.len() - 3], 77).unwrap();
-            engine.on_frame(&h, &data[..data.len() - 3], 77, &mut out);
+            engine.on_arrival(&frame_arrival(&h, &data[..data.len() - 3], 77), &mut out);
             sequence += 1;
         }
         let h = SonorientFrameHeader { sequence, ..h };
@@ -275,22 +277,21 @@ fn record_a_run(duration_s: f64) -> Recorded {
             data[n + 7] = f32::NAN; // channel 1: subarray sensor 0
         }
         writer.frame(&h, &data, 77).unwrap();
-        engine.on_frame(&h, &data, 77, &mut out);
-        take(&mut out);
+        engine.on_arrival(&frame_arrival(&h, &data, 77), &mut out);
         sequence += 1;
         done += n as u64;
     }
     for f in &fixes[next_fix..] {
         writer.fix(f).unwrap();
-        engine.on_fix(f, &mut out);
-        take(&mut out);
+        engine.on_arrival(&fix_arrival(f), &mut out);
     }
     writer.finish().unwrap();
+    engine.finish(&mut out);
     Recorded {
         dir,
-        bearings,
+        bearings: out.0,
         estimate: engine.estimate().cloned(),
-        status: engine.status(),
+        status: engine.counts(),
     }
 }
 

@@ -7,22 +7,20 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::error::RecordingError;
 use super::index::{
     FixRow, FrameRow, Placement, SkipReason, FIXES_FILE, FIXES_HEADER, FRAMES_FILE, FRAMES_HEADER,
     NMEA_FILE,
 };
 use super::manifest::{Chunk, ChunkStart, Counts, Gap, Manifest, FORMAT, MANIFEST_FILE, VERSION};
-use super::RecordingError;
 use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::bearing::DISCONTINUITY_TOLERANCE_NS;
 use crate::config::Config;
-use crate::pipeline::engine::{SequenceEvent, SequenceTracker, Throttle};
+use crate::pipeline::sequence::{SequenceEvent, SequenceTracker, Throttle};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 use crate::{base::fix::Fix, formats::nmea::write as nmea_out};
 
-/// Data bytes a chunk may hold: the RIFF sizes are 32-bit, and the header needs a few
-/// dozen bytes of the 4 GiB.
-pub const MAX_CHUNK_DATA_BYTES: u64 = 0xFFFF_0000;
+pub use super::index::MAX_CHUNK_DATA_BYTES;
 
 /// A log file written line by line through a buffer.
 struct LogFile {

@@ -1,14 +1,8 @@
-//! `sonorient replay --recording DIR`: a recording fed to the daemon's own [`Engine`], so
-//! that the bearings and the estimate are the daemon's to the bit. Every frame is rebuilt
-//! as it arrived: its header from `frames.csv` (publisher id, sequence, timestamp, rate),
-//! its payload read back from its WAV chunk at the recorded boundaries (float samples
-//! exactly as received); a frame the recorder could not put into a WAV is fed with its
-//! header and a zero payload of the received length, which the engine refuses for the
-//! same reason the daemon did. The fixes come from `fixes.csv` in arrival order, each
-//! before the frame it preceded.
-//!
-//! Everything is checked before the engine starts, and a disagreement names the file:
-//! a missing chunk, a manifest key, a row of the index, a chunk shorter than the index.
+//! `sonorient replay --recording DIR`: a recording (`sources::recording`) fed to the
+//! pipeline as the daemon runs it, so that the bearings and the estimate are the
+//! daemon's to the bit. Everything is checked before the first input, and a
+//! disagreement names the file: a missing chunk, a manifest key, a row of the index, a
+//! chunk shorter than the index.
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -16,20 +10,18 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::check::{check, Checked};
-use super::index::{Placement, FRAMES_FILE};
-use super::manifest::Manifest;
-use super::RecordingError;
 use crate::base::fix::LocalFix;
-use crate::base::geo::EnuFrame;
-use crate::bearing::BearingStats;
+use crate::bearing::{Bearing, BearingStats};
 use crate::config::Config;
 use crate::formats::nmea::read::NmeaStats;
-use crate::formats::wav::WavFrames;
 use crate::orientation::{Estimate, PairingStats};
-use crate::pipeline::engine::{Engine, Output};
+use crate::pipeline::{Counts, Pipeline, PipelineOptions, Sink};
+use crate::record::manifest::Manifest;
+use crate::record::RecordingError;
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
-use crate::wire::{SonorientBearing, SonorientGpsFix, SonorientStatus};
+use crate::sources::drive;
+use crate::sources::recording::RecordingSource;
+use crate::wire::SonorientBearing;
 
 #[derive(Debug, Clone, Default)]
 pub struct RecordingReplayOptions {
@@ -43,12 +35,12 @@ pub struct RecordingReplayReport {
     #[serde(flatten)]
     pub estimate: Estimate,
     pub bearings: u64,
-    /// Frames fed to the engine (every row of frames.csv, skipped ones included).
+    /// Frames fed to the pipeline (every row of frames.csv, skipped ones included).
     pub frames: u64,
-    /// Fixes fed to the engine.
+    /// Fixes fed to the pipeline.
     pub fixes: u64,
     pub recording: RecordingSummary,
-    /// The engine's counters, as the daemon's status carries them.
+    /// The pipeline's counters, as the daemon's status carries them.
     pub ingest: IngestCounts,
     pub bearing_stats: Option<BearingStats>,
     pub pairing: PairingStats,
@@ -59,7 +51,7 @@ pub struct RecordingReplayReport {
     #[serde(skip)]
     pub bearing_track: Vec<SonorientBearing>,
     /// Where the time went (`sonorient bench --recording`); `estimator_ns` is everything
-    /// the engine did besides the bearing chain (checks, fix filter, estimator).
+    /// the pipeline did besides the bearing chain (checks, fix gate, estimator).
     pub timing: crate::replay::ReplayTiming,
 }
 
@@ -101,8 +93,8 @@ pub struct IngestCounts {
     pub pairs: u64,
 }
 
-impl From<&SonorientStatus> for IngestCounts {
-    fn from(s: &SonorientStatus) -> Self {
+impl From<&Counts> for IngestCounts {
+    fn from(s: &Counts) -> Self {
         IngestCounts {
             frames: s.frames,
             frames_rejected_channels: s.frames_rejected_channels,
@@ -161,8 +153,8 @@ pub fn replay_recording(
     replay_inner(config, dir, options, progress, false).map(|(report, _)| report)
 }
 
-/// [`replay_recording`], also collecting what `--report` draws: the fixes the engine
-/// accepted (in the local frame), every bearing and the engine's surfaces.
+/// [`replay_recording`], also collecting what `--report` draws: the fixes the fix gate
+/// accepted (in the local frame), every bearing and the estimator's surfaces.
 pub fn replay_recording_for_report(
     config: &Config,
     dir: &Path,
@@ -180,6 +172,44 @@ pub fn replay_recording_for_report(
     Ok((report, data))
 }
 
+/// What the recording replay keeps of the outputs: every bearing as the daemon published
+/// it (and into the `--bearings` file), and for `--report` the fixes the gate let through.
+struct RecordingSink {
+    bearings_out: Option<(PathBuf, BufWriter<std::fs::File>)>,
+    /// The first write error; the file's later lines are not written.
+    write_error: Option<RecordingError>,
+    bearing_track: Vec<SonorientBearing>,
+    accepted: Option<Vec<LocalFix>>,
+}
+
+impl RecordingSink {
+    fn write(&mut self, b: &SonorientBearing) -> Result<(), RecordingError> {
+        if let Some((path, file)) = self.bearings_out.as_mut() {
+            let line = serde_json::to_string(&BearingLine::from(b))
+                .map_err(|e| RecordingError::io(path, "write it")(e.into()))?;
+            writeln!(file, "{line}").map_err(RecordingError::io(path, "write it"))?;
+        }
+        Ok(())
+    }
+}
+
+impl Sink for RecordingSink {
+    fn bearing(&mut self, frequency_index: u32, bearing: &Bearing) {
+        let b = SonorientBearing::new(frequency_index, bearing);
+        if self.write_error.is_none() {
+            if let Err(e) = self.write(&b) {
+                self.write_error = Some(e);
+            }
+        }
+        self.bearing_track.push(b);
+    }
+    fn accepted_fix(&mut self, fix: &LocalFix) {
+        if let Some(a) = self.accepted.as_mut() {
+            a.push(*fix);
+        }
+    }
+}
+
 fn replay_inner(
     config: &Config,
     dir: &Path,
@@ -187,8 +217,8 @@ fn replay_inner(
     progress: &mut dyn FnMut(u64, u64),
     collect: bool,
 ) -> Result<(RecordingReplayReport, Option<ReportData>), RecordingError> {
-    let checked = check(config, dir)?;
-    let mut bearings_out = match &options.bearings {
+    let mut source = RecordingSource::open(config, dir)?;
+    let bearings_out = match &options.bearings {
         Some(path) => Some((
             path.clone(),
             BufWriter::new(
@@ -197,120 +227,44 @@ fn replay_inner(
         )),
         None => None,
     };
-    let Checked {
-        manifest,
-        rows,
-        fixes,
-        fixes_from,
-        nmea,
-    } = checked;
-
-    let mut engine = Engine::new(config)?;
-    let mut out = Vec::new();
-    let mut track_of_bearings = Vec::new();
-    let mut sink = |out: &mut Vec<Output>| -> Result<(), RecordingError> {
-        for o in out.drain(..) {
-            if let Output::Bearing(b) = o {
-                if let Some((path, file)) = bearings_out.as_mut() {
-                    let line = serde_json::to_string(&BearingLine::from(&b))
-                        .map_err(|e| RecordingError::io(path, "write it")(e.into()))?;
-                    writeln!(file, "{line}").map_err(RecordingError::io(path, "write it"))?;
-                }
-                track_of_bearings.push(b);
-            }
-        }
-        Ok(())
+    let mut sink = RecordingSink {
+        bearings_out,
+        write_error: None,
+        bearing_track: Vec::new(),
+        accepted: collect.then(Vec::new),
     };
-    let total = rows.len() as u64;
-    let mut timing = crate::replay::ReplayTiming::default();
-    let (started, mut engine_ns) = (Instant::now(), 0u64);
-    let mut next_fix = 0;
-    // The fixes the engine accepted, in the local frame, for --report.
-    let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
-    let mut accepted: Option<Vec<LocalFix>> = collect.then(Vec::new);
-    let mut on_fix = |engine: &mut Engine, fix: &SonorientGpsFix, out: &mut Vec<Output>| {
-        let before = engine.status().fixes;
-        engine.on_fix(fix, out);
-        if let Some(a) = accepted.as_mut().filter(|_| engine.status().fixes > before) {
-            let [x_m, y_m, _] = origin.to_enu(fix.latitude_deg, fix.longitude_deg, 0.0);
-            a.push(LocalFix {
-                timestamp_ns: fix.timestamp_ns,
-                x_m,
-                y_m,
-            });
-        }
-    };
-    let mut chunk: Option<(usize, WavFrames)> = None;
-    let mut block = Vec::new();
-    let mut zeros = Vec::new();
-    for (i, row) in rows.iter().enumerate() {
-        while next_fix < fixes.len() && fixes[next_fix].after_frames <= i as u64 {
-            let t = Instant::now();
-            on_fix(&mut engine, &fixes[next_fix].fix, &mut out);
-            engine_ns += t.elapsed().as_nanos() as u64;
-            sink(&mut out)?;
-            next_fix += 1;
-        }
-        let spc = row.header.samples_per_channel as usize;
-        match row.placement {
-            Placement::Chunk(k) => {
-                if chunk.as_ref().is_none_or(|(open, _)| *open != k) {
-                    chunk = Some((k, WavFrames::open(&dir.join(&manifest.chunks[k].file))?));
-                }
-                let Some((_, wav)) = chunk.as_mut() else {
-                    continue;
-                };
-                let t = Instant::now();
-                let got = wav.read_frame(spc, &mut block)?;
-                timing.read_ns += t.elapsed().as_nanos() as u64;
-                if got != spc {
-                    return Err(RecordingError::Inconsistent {
-                        path: dir.join(&manifest.chunks[k].file),
-                        message: format!(
-                            "ends inside the frame of {FRAMES_FILE} line {}: {got} of its {spc} \
-                             samples per channel are there",
-                            i + 2
-                        ),
-                    });
-                }
-                let t = Instant::now();
-                engine.on_frame(&row.header, &block, row.publisher, &mut out);
-                engine_ns += t.elapsed().as_nanos() as u64;
-            }
-            Placement::Skipped(_) => {
-                zeros.clear();
-                zeros.resize(row.payload_len as usize, 0.0f32);
-                engine.on_frame(&row.header, &zeros, row.publisher, &mut out);
-            }
-        }
-        sink(&mut out)?;
-        progress(i as u64 + 1, total);
+    // As the daemon runs it (without a journal: nothing to continue, nothing to keep).
+    let mut pipeline = Pipeline::new(config, PipelineOptions::default())?;
+    let started = Instant::now();
+    let driven = drive(&mut source, &mut pipeline, &mut sink, progress)?;
+    if let Some(e) = sink.write_error.take() {
+        return Err(e);
     }
-    for f in &fixes[next_fix..] {
-        on_fix(&mut engine, &f.fix, &mut out);
-        sink(&mut out)?;
-    }
-    if let Some((path, file)) = bearings_out.as_mut() {
+    if let Some((path, file)) = sink.bearings_out.as_mut() {
         file.flush().map_err(RecordingError::io(path, "write it"))?;
     }
-    engine.finish();
-    timing.stages = engine.stage_times();
-    let chain = timing.stages.spectrum_ns + timing.stages.covariance_ns + timing.stages.music_ns;
-    timing.estimator_ns = engine_ns.saturating_sub(chain);
-    timing.wall_ns = started.elapsed().as_nanos() as u64;
+    let stages = pipeline.stage_times();
+    let chain = stages.spectrum_ns + stages.covariance_ns + stages.music_ns;
+    let timing = crate::replay::ReplayTiming {
+        read_ns: source.read_ns(),
+        stages,
+        estimator_ns: driven.pipeline_ns.saturating_sub(chain),
+        wall_ns: crate::sources::ns_since(started),
+    };
 
-    let status = engine.status();
-    let estimate = engine
+    let counts = pipeline.counts();
+    let estimate = pipeline
         .estimate()
         .cloned()
         .ok_or_else(|| RecordingError::NoPairs {
             dir: dir.to_path_buf(),
-            frames: status.frames,
-            bearings: status.bearings,
-            fixes: status.fixes,
-            pairs: status.pairs,
+            frames: counts.frames,
+            bearings: counts.bearings,
+            fixes: counts.fixes,
+            pairs: counts.pairs,
         })?;
-    let data = accepted.map(|track| ReportData {
+    let manifest = source.manifest();
+    let data = sink.accepted.take().map(|track| ReportData {
         source: dir.display().to_string(),
         start_ns: manifest
             .chunks
@@ -321,25 +275,25 @@ fn replay_inner(
         update_s: config.bearing.update_s,
         bearing_origin_m: config.bearing_origin_m(),
         frequencies_hz: config.bearing.frequencies_hz.clone(),
-        bearings: track_points(&track_of_bearings),
+        bearings: track_points(&sink.bearing_track),
         track,
         estimate: estimate.clone(),
-        surfaces: SurfaceGrid::of_estimator(engine.estimator(), config.bearing.update_s),
-        fitted: crate::report::fitted_of(engine.estimator()),
+        surfaces: SurfaceGrid::of_estimator(pipeline.estimator(), config.bearing.update_s),
+        fitted: crate::report::fitted_of(pipeline.estimator()),
     });
-    let summary = summarise(dir, &manifest, fixes_from);
+    let summary = summarise(dir, manifest, source.fixes_from().to_string());
     let report = RecordingReplayReport {
         estimate,
-        bearings: status.bearings,
-        frames: total,
-        fixes: fixes.len() as u64,
+        bearings: counts.bearings,
+        frames: source.frames(),
+        fixes: source.fixes(),
         recording: summary,
-        ingest: IngestCounts::from(&status),
-        bearing_stats: engine.bearing_stats().cloned(),
+        ingest: IngestCounts::from(&counts),
+        bearing_stats: pipeline.bearing_stats().cloned(),
         timing,
-        pairing: engine.pairing_stats().clone(),
-        nmea,
-        bearing_track: track_of_bearings,
+        pairing: pipeline.pairing_stats().clone(),
+        nmea: source.nmea_stats().cloned(),
+        bearing_track: sink.bearing_track,
     };
     Ok((report, data))
 }

@@ -1,0 +1,481 @@
+//! The driver: frames and fixes in arrival order (domain values: a [`FrameInput`] with its
+//! publisher and sequence, a [`Fix`]) through the frame checks, the fix gate and the
+//! bearing chain to the estimator; bearings and refined estimates out through a
+//! [`Sink`]. Every command feeds it (the daemon, both replays, the bench, the demo), so
+//! that what is computed does not depend on where the inputs come from. No I/O of its
+//! own: the journal is a sink ([`Sink::new_pairs`]).
+
+use std::time::Instant;
+
+use super::fix_gate::{FixFilter, FixFilterStats, FixRejection};
+use super::sequence::{SequenceEvent, SequenceTracker, Throttle};
+use super::sink::{Arrival, Counts, FrameInput, Sink};
+use crate::base::fix::Fix;
+use crate::base::frame::FrameView;
+use crate::base::geo::EnuFrame;
+use crate::bearing::{Bearing, BearingProcessor, BearingStats, FrameError, StageTimes};
+use crate::config::Config;
+use crate::orientation::{
+    Estimate, NewPair, OrientationError, OrientationEstimator, Pair, PairingStats,
+};
+
+/// Why a frame was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameRejection {
+    Channels,
+    SampleRate,
+    NonFinite,
+    Empty,
+    /// Header and payload disagree, or an unknown layout_version.
+    Malformed,
+}
+
+impl FrameRejection {
+    fn index(self) -> usize {
+        self as usize
+    }
+    fn name(self) -> &'static str {
+        match self {
+            FrameRejection::Channels => "channels",
+            FrameRejection::SampleRate => "sample_rate",
+            FrameRejection::NonFinite => "non_finite",
+            FrameRejection::Empty => "empty",
+            FrameRejection::Malformed => "malformed",
+        }
+    }
+}
+
+fn fix_index(r: FixRejection) -> usize {
+    match r {
+        FixRejection::Quality => 0,
+        FixRejection::Range => 1,
+        FixRejection::Backwards => 2,
+        FixRejection::Speed => 3,
+        FixRejection::Malformed => 4,
+    }
+}
+
+/// When the estimate is refined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refine {
+    /// After every input that formed pairs, published at once (the daemon, the
+    /// recording replay, the bench).
+    #[default]
+    AfterNewPairs,
+    /// Once, at [`Pipeline::finish`] (the WAV replay: only the end state is reported).
+    AtEnd,
+}
+
+/// How a pipeline runs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PipelineOptions {
+    pub refine: Refine,
+    /// Hand every new pair to [`Sink::new_pairs`] (the daemon's journal).
+    pub journal: bool,
+}
+
+/// The frame checks the bearing chain does not make, on the frame as received.
+pub fn check_frame(frame: &FrameView, channels: usize) -> Result<(), FrameRejection> {
+    if frame.samples.is_empty() || frame.channels == 0 || frame.samples_per_channel == 0 {
+        return Err(FrameRejection::Empty);
+    }
+    if frame.channels.checked_mul(frame.samples_per_channel) != Some(frame.samples.len()) {
+        return Err(FrameRejection::Malformed);
+    }
+    if frame.channels != channels {
+        return Err(FrameRejection::Channels);
+    }
+    if !(frame.sample_rate_hz.is_finite() && frame.sample_rate_hz > 0.0) {
+        return Err(FrameRejection::SampleRate);
+    }
+    Ok(())
+}
+
+/// The pipeline of one config: its chain, estimator and counters.
+pub struct Pipeline {
+    config: Config,
+    options: PipelineOptions,
+    processor: Option<BearingProcessor>,
+    /// The sample rate `processor` was built for.
+    stream_rate_hz: f64,
+    estimator: OrientationEstimator,
+    /// The estimate of the last refinement.
+    latest: Option<Estimate>,
+    fixes: FixFilter,
+    sequences: SequenceTracker,
+    counts: Counts,
+    newest_ns: i64,
+    estimate_sequence: u64,
+    frame_warnings: [Throttle; 5],
+    fix_warnings: [Throttle; 5],
+    bearings: Vec<Bearing>,
+    new_pairs: Vec<NewPair>,
+}
+
+impl Pipeline {
+    /// A fresh pipeline of `config`.
+    pub fn new(config: &Config, options: PipelineOptions) -> Result<Pipeline, OrientationError> {
+        Pipeline::resume(config, options, std::iter::empty())
+    }
+
+    /// A pipeline continuing a run: `pairs` (frequency index, pair) re-fed to the
+    /// estimator in their order; those outside the config are skipped and counted.
+    pub fn resume(
+        config: &Config,
+        options: PipelineOptions,
+        pairs: impl IntoIterator<Item = (usize, Pair)>,
+    ) -> Result<Pipeline, OrientationError> {
+        // The estimator calls of the restart, in one place.
+        let mut estimator = OrientationEstimator::from_config(config)?;
+        let mut refused = 0u64;
+        for (frequency_index, pair) in pairs {
+            if estimator.add_pair(frequency_index, &pair).is_err() {
+                refused += 1;
+            }
+        }
+        if refused > 0 {
+            tracing::warn!(
+                event = "journal_pairs_refused",
+                refused,
+                "journal pairs outside the config were skipped"
+            );
+        }
+        // Pairs formed from here on go to the journal.
+        if options.journal {
+            estimator.collect_new_pairs();
+        }
+        let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+        let counts = Counts {
+            pairs: estimator.pair_count(),
+            ..Default::default()
+        };
+        Ok(Pipeline {
+            config: config.clone(),
+            options,
+            processor: None,
+            stream_rate_hz: 0.0,
+            estimator,
+            latest: None,
+            fixes: FixFilter::new(origin, config.live.max_ship_speed_mps),
+            sequences: SequenceTracker::default(),
+            counts,
+            newest_ns: 0,
+            estimate_sequence: 0,
+            frame_warnings: Default::default(),
+            fix_warnings: Default::default(),
+            bearings: Vec::with_capacity(2 * config.bearing.frequencies_hz.len()),
+            new_pairs: Vec::new(),
+        })
+    }
+
+    /// One input, whatever its kind.
+    pub fn on_arrival(&mut self, arrival: &Arrival, sink: &mut dyn Sink) {
+        match arrival {
+            Arrival::Frame(frame) => self.on_frame(frame, sink),
+            Arrival::MalformedFrame {
+                publisher,
+                sequence,
+                timestamp_ns,
+            } => self.on_malformed_frame(*publisher, *sequence, *timestamp_ns),
+            Arrival::Fix(fix) => self.on_fix(fix, sink),
+            Arrival::MalformedFix(fix) => {
+                let reason = self.fixes.refuse_malformed();
+                self.reject_fix(reason, fix);
+            }
+        }
+    }
+
+    /// The counters.
+    pub fn counts(&self) -> Counts {
+        self.counts
+    }
+
+    /// Hands the counters to `sink`.
+    pub fn report_counts(&self, sink: &mut dyn Sink) {
+        sink.counts(&self.counts);
+    }
+
+    /// The estimate of the last refinement (not computed again here).
+    pub fn estimate(&self) -> Option<&Estimate> {
+        self.latest.as_ref()
+    }
+
+    /// Refines the estimate now and hands it to `sink`, if there is one (a continued run
+    /// publishes its estimate at once, for late subscribers).
+    pub fn publish_estimate(&mut self, sink: &mut dyn Sink) {
+        self.estimator.estimate_into(&mut self.latest);
+        if let Some(e) = self.latest.as_ref() {
+            self.estimate_sequence += 1;
+            sink.estimate(e, self.newest_ns, self.estimate_sequence);
+        }
+    }
+
+    fn reject_frame(
+        &mut self,
+        reason: FrameRejection,
+        sequence: u64,
+        timestamp_ns: i64,
+        detail: &str,
+    ) {
+        let c = &mut self.counts;
+        match reason {
+            FrameRejection::Channels => c.frames_rejected_channels += 1,
+            FrameRejection::SampleRate => c.frames_rejected_sample_rate += 1,
+            FrameRejection::NonFinite => c.frames_rejected_non_finite += 1,
+            FrameRejection::Empty => c.frames_rejected_empty += 1,
+            FrameRejection::Malformed => c.frames_rejected_malformed += 1,
+        }
+        if let Some(count) = self.frame_warnings[reason.index()].hit(Instant::now()) {
+            tracing::warn!(
+                event = "frame_rejected",
+                reason = reason.name(),
+                count,
+                sequence,
+                timestamp_ns,
+                detail,
+                "frames rejected ({count} since the last report of this reason)"
+            );
+        }
+    }
+
+    /// The sequence of a frame from `publisher`: true if the stream restarted.
+    fn observe_sequence(&mut self, publisher: u128, sequence: u64) -> bool {
+        match self.sequences.observe(publisher, sequence) {
+            SequenceEvent::InOrder => false,
+            SequenceEvent::Gap(n) => {
+                self.counts.sequence_gaps += n;
+                tracing::debug!(event = "sequence_gap", lost = n, sequence);
+                false
+            }
+            SequenceEvent::Restart => {
+                self.counts.stream_restarts += 1;
+                tracing::info!(
+                    event = "stream_restart",
+                    sequence,
+                    "frame stream restarted (new or restarted publisher)"
+                );
+                true
+            }
+        }
+    }
+
+    /// A frame the edge could not read: its sequence counts, the frame does not.
+    pub fn on_malformed_frame(&mut self, publisher: u128, sequence: u64, timestamp_ns: i64) {
+        self.observe_sequence(publisher, sequence);
+        self.reject_frame(FrameRejection::Malformed, sequence, timestamp_ns, "header");
+    }
+
+    /// One frame: its bearings to `sink`, then (after new pairs) the refined estimate.
+    pub fn on_frame(&mut self, frame: &FrameInput, sink: &mut dyn Sink) {
+        let view = &frame.view;
+        let (sequence, timestamp_ns) = (frame.sequence, view.timestamp_ns);
+        let restarted = self.observe_sequence(frame.publisher, sequence);
+        if let Err(reason) = check_frame(view, self.config.array.channels) {
+            return self.reject_frame(reason, sequence, timestamp_ns, "header");
+        }
+        let fs = view.sample_rate_hz;
+        // The first frame sets the sample rate; a new stream may change it.
+        let rebuild = match &self.processor {
+            None => true,
+            Some(_) => restarted && self.stream_rate_hz != fs,
+        };
+        if rebuild {
+            match BearingProcessor::new(&self.config.array, &self.config.bearing, fs) {
+                Ok(p) => {
+                    tracing::info!(
+                        event = "stream_rate",
+                        sample_rate_hz = fs,
+                        "bearing chain set up"
+                    );
+                    self.processor = Some(p);
+                    self.stream_rate_hz = fs;
+                }
+                Err(e) => {
+                    let detail = e.to_string();
+                    return self.reject_frame(
+                        FrameRejection::SampleRate,
+                        sequence,
+                        timestamp_ns,
+                        &detail,
+                    );
+                }
+            }
+        }
+        let Some(processor) = self.processor.as_mut() else {
+            return;
+        };
+        let discontinuities = processor.stats().discontinuities;
+        self.bearings.clear();
+        if let Err(e) = processor.process(view, &mut self.bearings) {
+            let reason = match e {
+                FrameError::Channels { .. } => FrameRejection::Channels,
+                FrameError::SampleRate { .. } => FrameRejection::SampleRate,
+                FrameError::NonFinite { .. } => FrameRejection::NonFinite,
+                FrameError::Length { .. } => FrameRejection::Malformed,
+            };
+            return self.reject_frame(reason, sequence, timestamp_ns, &e.to_string());
+        }
+        if processor.stats().discontinuities > discontinuities && !restarted {
+            self.counts.stream_restarts += 1;
+        }
+        self.fixes.observe_frame_time(timestamp_ns);
+        self.counts.frames += 1;
+        self.counts.last_frame_ns = timestamp_ns;
+        let mut formed = 0;
+        let bearings = std::mem::take(&mut self.bearings);
+        for b in &bearings {
+            let index = self
+                .estimator
+                .frequencies_hz()
+                .iter()
+                .position(|&f| f == b.frequency_hz)
+                .unwrap_or(0);
+            sink.bearing(index as u32, b);
+            self.counts.bearings += 1;
+            self.newest_ns = self.newest_ns.max(b.timestamp_ns);
+            formed += self.estimator.add_bearing(b);
+        }
+        self.bearings = bearings;
+        if formed > 0 {
+            self.refined(sink);
+        }
+    }
+
+    fn reject_fix(&mut self, reason: FixRejection, fix: &Fix) {
+        let c = &mut self.counts;
+        match reason {
+            FixRejection::Quality => c.fixes_rejected_quality += 1,
+            FixRejection::Range => c.fixes_rejected_range += 1,
+            FixRejection::Backwards => c.fixes_rejected_backwards += 1,
+            FixRejection::Speed => c.fixes_rejected_speed += 1,
+            FixRejection::Malformed => c.fixes_rejected_malformed += 1,
+        }
+        if let Some(count) = self.fix_warnings[fix_index(reason)].hit(Instant::now()) {
+            tracing::warn!(
+                event = "fix_rejected",
+                reason = ?reason,
+                count,
+                timestamp_ns = fix.timestamp_ns,
+                latitude_deg = fix.latitude_deg,
+                longitude_deg = fix.longitude_deg,
+                "GPS fixes rejected ({count} since the last report of this reason)"
+            );
+        }
+    }
+
+    /// One GPS fix, through the fix gate; the refined estimate if it formed pairs.
+    pub fn on_fix(&mut self, fix: &Fix, sink: &mut dyn Sink) {
+        let local = match self.fixes.check(fix) {
+            Ok(local) => local,
+            Err(reason) => return self.reject_fix(reason, fix),
+        };
+        sink.accepted_fix(&local);
+        self.counts.fixes += 1;
+        self.counts.last_fix_ns = fix.timestamp_ns;
+        self.newest_ns = self.newest_ns.max(fix.timestamp_ns);
+        if self.estimator.add_fix(local) > 0 {
+            self.refined(sink);
+        }
+    }
+
+    /// New pairs: to the journal sink, then the refined estimate (unless refined at end).
+    fn refined(&mut self, sink: &mut dyn Sink) {
+        if self.options.journal {
+            self.new_pairs.clear();
+            self.new_pairs.extend(self.estimator.drain_new_pairs());
+            sink.new_pairs(&self.new_pairs);
+        }
+        self.counts.pairs = self.estimator.pair_count();
+        if self.options.refine == Refine::AfterNewPairs {
+            self.publish_estimate(sink);
+        }
+    }
+
+    /// Ends the stream: the partial window at the end (shorter than an update, no
+    /// bearing) is counted in the bearing statistics; under [`Refine::AtEnd`] the estimate
+    /// is refined and handed to `sink`.
+    pub fn finish(&mut self, sink: &mut dyn Sink) {
+        if let Some(p) = self.processor.as_mut() {
+            p.finish();
+        }
+        self.counts.pairs = self.estimator.pair_count();
+        if self.options.refine == Refine::AtEnd {
+            self.publish_estimate(sink);
+        }
+    }
+
+    /// Time per stage of the bearing chain so far (zero before the first frame).
+    pub fn stage_times(&self) -> StageTimes {
+        self.processor
+            .as_ref()
+            .map(|p| *p.stage_times())
+            .unwrap_or_default()
+    }
+
+    /// The bearing chain's counters (of the current stream's sample rate), once a frame
+    /// set it up.
+    pub fn bearing_stats(&self) -> Option<&BearingStats> {
+        self.processor.as_ref().map(|p| p.stats())
+    }
+
+    /// The pairing's counters.
+    pub fn pairing_stats(&self) -> &PairingStats {
+        self.estimator.stats()
+    }
+
+    /// The fix gate's counters.
+    pub fn fix_gate_stats(&self) -> &FixFilterStats {
+        self.fixes.stats()
+    }
+
+    /// The estimator (its surfaces, for `replay --report`).
+    pub fn estimator(&self) -> &OrientationEstimator {
+        &self.estimator
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_are_checked_by_reason() {
+        let samples = vec![0f32; 2048];
+        let good = FrameView {
+            timestamp_ns: 0,
+            sample_rate_hz: 2048.0,
+            channels: 8,
+            samples_per_channel: 256,
+            samples: &samples,
+        };
+        assert_eq!(check_frame(&good, 8), Ok(()));
+        let short = FrameView {
+            samples: &samples[..2047],
+            ..good
+        };
+        assert_eq!(check_frame(&short, 8), Err(FrameRejection::Malformed));
+        let none = FrameView {
+            samples: &[],
+            ..good
+        };
+        assert_eq!(check_frame(&none, 8), Err(FrameRejection::Empty));
+        let no_samples = FrameView {
+            samples_per_channel: 0,
+            ..good
+        };
+        assert_eq!(check_frame(&no_samples, 8), Err(FrameRejection::Empty));
+        assert_eq!(check_frame(&good, 16), Err(FrameRejection::Channels));
+        let nan_rate = FrameView {
+            sample_rate_hz: f64::NAN,
+            ..good
+        };
+        assert_eq!(check_frame(&nan_rate, 8), Err(FrameRejection::SampleRate));
+        // Overflowing channels x samples is a mismatch, not a panic.
+        let huge = FrameView {
+            channels: usize::MAX,
+            samples_per_channel: usize::MAX,
+            ..good
+        };
+        assert!(check_frame(&huge, 8).is_err());
+    }
+}

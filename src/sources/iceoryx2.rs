@@ -1,0 +1,413 @@
+//! The iceoryx2 source: subscribers on `{root}/frames` and `{root}/gps`, woken by a
+//! WaitSet (both event listeners plus a 50 ms interval, never a busy loop), and the
+//! receive loop ([`receive`]) shared by the daemon (`live::ingest`) and the recorder, so
+//! both see the inputs in the same order: fixes drained before every frame. Also the
+//! iceoryx2 helpers both sides of the daemon use (service names, create-or-open, logs)
+//! and the wait for a stop signal.
+
+use std::fmt::Debug;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+
+use crate::config::Config;
+use crate::pipeline::Throttle;
+use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
+
+/// The WaitSet's interval: a publisher that never notifies is still read this often.
+pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
+/// How often iceoryx2's dead-node cleanup runs (a publisher killed with -9).
+pub const CLEANUP_EVERY: Duration = Duration::from_secs(3);
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    #[error("iceoryx2 service name `{name}`: {detail}")]
+    Name { name: String, detail: String },
+    #[error("iceoryx2 service `{name}`: cannot {action}: {detail}")]
+    Service {
+        name: String,
+        action: &'static str,
+        detail: String,
+    },
+    #[error("iceoryx2 node: {0}")]
+    Node(String),
+}
+
+/// iceoryx2 logs on its own to stderr (which would break `--log-format json`, and its
+/// notices such as "no config file loaded" are not the user's business): only its errors,
+/// unless IOX2_LOG_LEVEL asks for more. Called by every command that opens a node.
+pub fn quiet_iceoryx2_logs() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+}
+
+pub fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| IpcError::Name {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })
+}
+
+/// Creates a service with the daemon's sizing, or opens the existing one asking for nothing
+/// beyond the types: iceoryx2 treats creation settings as minimum requirements on open, so
+/// an `open_or_create` with them would refuse a service someone else created with the
+/// defaults. Retries briefly while another process is half-way through creating it.
+pub fn create_or_open<T, CreateError: Debug, OpenError: Debug>(
+    name: &str,
+    create: impl Fn() -> Result<T, CreateError>,
+    open: impl Fn() -> Result<T, OpenError>,
+) -> Result<T, IpcError> {
+    let mut last = String::new();
+    for _ in 0..50 {
+        let created = match create() {
+            Ok(factory) => return Ok(factory),
+            Err(e) => e,
+        };
+        match open() {
+            Ok(factory) => return Ok(factory),
+            Err(opened) => last = format!("create: {created:?}, open: {opened:?}"),
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Err(IpcError::Service {
+        name: name.to_string(),
+        action: "create or open it",
+        detail: last,
+    })
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReceiveError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("iceoryx2 {what}: {detail}")]
+    Runtime { what: &'static str, detail: String },
+}
+
+fn runtime(what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> ReceiveError {
+    move |e| ReceiveError::Runtime {
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// Where the receive loop hands each input: the daemon's engine, or the recorder.
+pub trait Inputs {
+    fn fix(&mut self, fix: &SonorientGpsFix);
+    /// A frame borrowed from its sample; `publisher` is iceoryx2's id of the sender.
+    fn frame(&mut self, header: &SonorientFrameHeader, payload: &[f32], publisher: u128);
+    /// After every wake-up and the drain that followed.
+    fn round(&mut self) {}
+}
+
+/// What the receive loop did besides handing over inputs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReceiveReport {
+    pub dead_nodes_cleaned: u64,
+    /// Frames taken after the stop request (the queue's last frames, see [`receive`]).
+    pub drained_at_stop: u64,
+}
+
+/// The receive loop, on the calling thread until `stop` is set: fixes are drained before
+/// every frame (a fix ahead of its bearings waits for them, while bearings far ahead of
+/// their fixes, a burst of frames drained at once, would leave the pairing's buffer
+/// before their fixes arrive). A stop request ends the round at once, even while a
+/// publisher floods; then up to `drain_at_stop` frames still queued are taken in the
+/// same order (0 for the daemon, which stops at once; the recorder keeps what arrived).
+pub fn receive(
+    config: &Config,
+    ports: &Ports,
+    stop: &AtomicBool,
+    drain_at_stop: usize,
+    inputs: &mut dyn Inputs,
+) -> Result<ReceiveReport, ReceiveError> {
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| runtime("waitset")(&e))?;
+    let frame_guard = waitset
+        .attach_notification(&ports.frame_listener)
+        .map_err(|e| runtime("waitset attach")(&e))?;
+    let fix_guard = waitset
+        .attach_notification(&ports.fix_listener)
+        .map_err(|e| runtime("waitset attach")(&e))?;
+    let _tick = waitset
+        .attach_interval(POLL_INTERVAL)
+        .map_err(|e| runtime("waitset attach")(&e))?;
+
+    let deadline = Duration::from_secs_f64(config.live.frame_deadline_s);
+    let mut last_frame = Instant::now();
+    let mut silent = false;
+    let mut last_cleanup = Instant::now();
+    let mut report = ReceiveReport::default();
+    let mut warning = Throttle::default();
+    while !stop.load(Ordering::Relaxed) {
+        waitset
+            .wait_and_process_once(|id| {
+                // Consume the notifications, or the WaitSet would wake at once again.
+                if id.has_event_from(&frame_guard) {
+                    let _ = ports.frame_listener.try_wait(|_| {});
+                }
+                if id.has_event_from(&fix_guard) {
+                    let _ = ports.fix_listener.try_wait(|_| {});
+                }
+                CallbackProgression::Continue
+            })
+            .map_err(|e| runtime("waitset wait")(&e))?;
+
+        let frames = drain(ports, inputs, &mut warning, usize::MAX, Some(stop));
+        let now = Instant::now();
+        if frames > 0 {
+            last_frame = now;
+            if silent {
+                silent = false;
+                tracing::info!(event = "acquisition_resumed", "frames arrive again");
+            }
+        } else if !silent && now.duration_since(last_frame) >= deadline {
+            silent = true;
+            tracing::warn!(
+                event = "acquisition_silent",
+                deadline_s = config.live.frame_deadline_s,
+                "no frame for {:.1} s: acquisition silent",
+                now.duration_since(last_frame).as_secs_f64()
+            );
+        }
+        if now.duration_since(last_cleanup) >= CLEANUP_EVERY {
+            last_cleanup = now;
+            let state = ports.node.try_cleanup_dead_nodes();
+            if state.cleanups > 0 || state.failed_cleanups > 0 {
+                report.dead_nodes_cleaned += state.cleanups;
+                tracing::info!(
+                    event = "dead_nodes_cleaned",
+                    cleaned = state.cleanups,
+                    failed = state.failed_cleanups,
+                    "removed the resources of dead iceoryx2 nodes (a killed publisher)"
+                );
+            }
+        }
+        inputs.round();
+    }
+    if drain_at_stop > 0 {
+        report.drained_at_stop = drain(ports, inputs, &mut warning, drain_at_stop, None);
+        inputs.round();
+    }
+    Ok(report)
+}
+
+/// Fixes, then one frame, again and again until no frame is left, `max_frames` were
+/// taken or `stop` is set; the fixes after the last frame too. Returns the frames taken.
+fn drain(
+    ports: &Ports,
+    inputs: &mut dyn Inputs,
+    warning: &mut Throttle,
+    max_frames: usize,
+    stop: Option<&AtomicBool>,
+) -> u64 {
+    let mut frames = 0;
+    while stop.is_none_or(|s| !s.load(Ordering::Relaxed)) {
+        loop {
+            match ports.fixes.receive() {
+                Ok(Some(sample)) => inputs.fix(sample.payload()),
+                Ok(None) => break,
+                Err(e) => {
+                    if warning.hit(Instant::now()).is_some() {
+                        tracing::warn!(event = "receive_failed", service = "gps", error = ?e);
+                    }
+                    break;
+                }
+            }
+        }
+        if frames as usize >= max_frames {
+            break;
+        }
+        match ports.frames.receive() {
+            Ok(Some(sample)) => {
+                frames += 1;
+                inputs.frame(
+                    sample.user_header(),
+                    sample.payload(),
+                    sample.origin().value(),
+                );
+            }
+            Ok(None) => break,
+            Err(e) => {
+                if warning.hit(Instant::now()).is_some() {
+                    tracing::warn!(event = "receive_failed", service = "frames", error = ?e);
+                }
+                break;
+            }
+        }
+    }
+    frames
+}
+
+/// Opens the input ports and tells `ready` (and `ready_flag`) that they exist, or why
+/// they could not be made: the start of the daemon's and the recorder's receive threads.
+pub fn open_ports(
+    config: &Config,
+    ready_flag: &AtomicBool,
+    ready: &std::sync::mpsc::Sender<Result<(), String>>,
+) -> Result<Ports, ReceiveError> {
+    match Ports::open(config) {
+        Ok(p) => {
+            let _ = ready.send(Ok(()));
+            ready_flag.store(true, Ordering::Relaxed);
+            tracing::info!(
+                event = "listening",
+                frames = %config.live.service("frames"),
+                gps = %config.live.service("gps"),
+                "input services open"
+            );
+            Ok(p)
+        }
+        Err(e) => {
+            let _ = ready.send(Err(e.to_string()));
+            Err(e)
+        }
+    }
+}
+
+/// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
+pub async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>, stop: &AtomicBool) -> String {
+    let requested = async {
+        while !stop.load(Ordering::Relaxed) {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    };
+    use tokio::signal::unix::{signal, SignalKind};
+    let (Ok(mut term), Ok(mut int)) = (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) else {
+        tracing::error!(
+            event = "signals_unavailable",
+            "cannot install signal handlers"
+        );
+        tokio::select! {
+            _ = done => return "ingest end".into(),
+            _ = requested => return "stop request".into(),
+        }
+    };
+    tokio::select! {
+        _ = term.recv() => "SIGTERM".into(),
+        _ = int.recv() => "SIGINT".into(),
+        _ = done => "ingest end".into(),
+        _ = requested => "stop request".into(),
+    }
+}
+
+type Sub<P, H> = iceoryx2::port::subscriber::Subscriber<ipc::Service, P, H>;
+
+/// The input ports (all `ipc`: they live and die on the thread that opened them).
+pub struct Ports {
+    frames: Sub<[f32], SonorientFrameHeader>,
+    fixes: Sub<SonorientGpsFix, ()>,
+    frame_listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    fix_listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    // Last: ports are dropped before their node.
+    node: iceoryx2::node::Node<ipc::Service>,
+}
+
+fn listener(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    name: &str,
+) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, IpcError> {
+    let sn = service_name(name)?;
+    let fail = |action: &'static str| {
+        move |e: &dyn std::fmt::Debug| IpcError::Service {
+            name: name.to_string(),
+            action,
+            detail: format!("{e:?}"),
+        }
+    };
+    let event = node
+        .service_builder(&sn)
+        .event()
+        .open_or_create()
+        .map_err(|e| fail("open its event service")(&e))?;
+    event
+        .listener_builder()
+        .create()
+        .map_err(|e| fail("create a listener")(&e))
+}
+
+impl Ports {
+    /// Subscribes to `{root}/frames` and `{root}/gps`, creating them sized for bursts
+    /// (`live.frame_buffer`, `live.fix_buffer`) or opening them with the types only.
+    pub fn open(config: &Config) -> Result<Ports, ReceiveError> {
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        // A daemon killed before still holds ports in the services: free them first.
+        let cleaned = node.try_cleanup_dead_nodes();
+        if cleaned.cleanups > 0 {
+            tracing::info!(event = "dead_nodes_cleaned", cleaned = cleaned.cleanups);
+        }
+        let live = &config.live;
+        let frames_name = live.service("frames");
+        let gps_name = live.service("gps");
+        let sn = service_name(&frames_name)?;
+        let frames_factory = create_or_open(
+            &frames_name,
+            || {
+                node.service_builder(&sn)
+                    .publish_subscribe::<[f32]>()
+                    .user_header::<SonorientFrameHeader>()
+                    .subscriber_max_buffer_size(live.frame_buffer)
+                    // Each admitted subscriber reserves frame_buffer frames in every
+                    // publisher's segment (deploy/README.md): the daemon and one more.
+                    .max_subscribers(2)
+                    .create()
+            },
+            || {
+                node.service_builder(&sn)
+                    .publish_subscribe::<[f32]>()
+                    .user_header::<SonorientFrameHeader>()
+                    .open()
+            },
+        )?;
+        let sn = service_name(&gps_name)?;
+        let gps_factory = create_or_open(
+            &gps_name,
+            || {
+                node.service_builder(&sn)
+                    .publish_subscribe::<SonorientGpsFix>()
+                    .subscriber_max_buffer_size(live.fix_buffer)
+                    .create()
+            },
+            || {
+                node.service_builder(&sn)
+                    .publish_subscribe::<SonorientGpsFix>()
+                    .open()
+            },
+        )?;
+        let sub_fail = |name: &str, e: &dyn std::fmt::Debug| IpcError::Service {
+            name: name.to_string(),
+            action: "create a subscriber",
+            detail: format!("{e:?}"),
+        };
+        let frames = frames_factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| sub_fail(&frames_name, &e))?;
+        let fixes = gps_factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| sub_fail(&gps_name, &e))?;
+        tracing::info!(
+            event = "ingest_ready",
+            frames = %frames_name,
+            frame_buffer = frames_factory.static_config().subscriber_max_buffer_size(),
+            gps = %gps_name,
+            fix_buffer = gps_factory.static_config().subscriber_max_buffer_size(),
+            "subscribed"
+        );
+        Ok(Ports {
+            frame_listener: listener(&node, &frames_name)?,
+            fix_listener: listener(&node, &gps_name)?,
+            frames,
+            fixes,
+            node,
+        })
+    }
+}
