@@ -21,13 +21,15 @@
 //!
 //! Modules, bottom up: [`error`], [`index`] (the two CSV logs), [`manifest`] (the
 //! manifest), [`writer`] (the chunking and the files), [`recorder`] (the iceoryx2 side),
-//! [`check`] (what a replay checks before the first input).
+//! [`check`] (what a replay checks before the first input), [`source`] (a recording as the
+//! pipeline's source).
 
 pub mod check;
 pub mod error;
 pub mod index;
 pub mod manifest;
 pub mod recorder;
+pub mod source;
 pub mod writer;
 
 #[cfg(test)]

@@ -255,3 +255,62 @@ pub fn summary(report: &ReplayReport) -> String {
     s.push_str(&frequency_lines(e));
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::fix::Fix;
+    use crate::formats::nmea::write::{gga_sentence, rmc_sentence};
+    use crate::simulate::{simulate, Scenario};
+
+    /// The WAV replay judges fixes as the daemon does: a GPS jump (5 km in half a second,
+    /// far beyond `live.max_ship_speed_mps`) and a repeated time are refused by the fix
+    /// gate and never reach the estimator, so the estimate is the one of the clean log.
+    #[test]
+    fn the_fix_gate_keeps_glitches_of_the_log_from_the_estimate() {
+        let config = Config::default();
+        let scenario = Scenario {
+            duration_s: 60.0,
+            ..Scenario::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let sim = simulate(&config, &scenario, dir.path()).unwrap();
+        let input = ReplayInput {
+            wav: sim.frames_path.clone(),
+            start_ns: sim.truth.start_ns,
+            gps: sim.track_path.clone(),
+        };
+        let clean = replay(&config, &input, &mut |_, _| {}).unwrap();
+        assert_eq!(clean.fix_gate.accepted, clean.fixes as u64);
+        assert_eq!((clean.fix_gate.speed, clean.fix_gate.backwards), (0, 0));
+
+        // 5 km north of the array (1 deg of latitude is about 111 km) between two fixes,
+        // and a second fix at the time of the first.
+        let first = crate::formats::nmea::read::read_nmea_file(&sim.track_path)
+            .unwrap()
+            .fixes[0];
+        let jump = Fix {
+            timestamp_ns: sim.truth.start_ns + 30_500_000_000,
+            latitude_deg: config.array.latitude_deg + 5000.0 / 111_000.0,
+            longitude_deg: config.array.longitude_deg,
+            ..first
+        };
+        let repeat = Fix {
+            longitude_deg: first.longitude_deg + 1e-5,
+            ..first
+        };
+        let mut log = std::fs::read_to_string(&sim.track_path).unwrap();
+        for f in [jump, repeat] {
+            log.push_str(&format!("{}\r\n{}\r\n", rmc_sentence(&f), gga_sentence(&f)));
+        }
+        std::fs::write(&sim.track_path, log).unwrap();
+        let glitched = replay(&config, &input, &mut |_, _| {}).unwrap();
+        assert_eq!(glitched.fixes, clean.fixes + 2);
+        assert_eq!(
+            (glitched.fix_gate.speed, glitched.fix_gate.backwards),
+            (1, 1)
+        );
+        assert_eq!(glitched.fix_gate.accepted, clean.fix_gate.accepted);
+        assert_eq!(glitched.estimate, clean.estimate);
+    }
+}

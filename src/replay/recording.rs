@@ -1,4 +1,4 @@
-//! `sonorient replay --recording DIR`: a recording (`sources::recording`) fed to the
+//! `sonorient replay --recording DIR`: a recording (`record::source`) fed to the
 //! pipeline as the daemon runs it, so that the bearings and the estimate are the
 //! daemon's to the bit. Everything is checked before the first input, and a
 //! disagreement names the file: a missing chunk, a manifest key, a row of the index, a
@@ -17,10 +17,10 @@ use crate::formats::nmea::read::NmeaStats;
 use crate::orientation::{Estimate, PairingStats};
 use crate::pipeline::{Counts, Pipeline, PipelineOptions, Sink};
 use crate::record::manifest::Manifest;
+use crate::record::source::RecordingSource;
 use crate::record::RecordingError;
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 use crate::sources::drive;
-use crate::sources::recording::RecordingSource;
 use crate::wire::SonorientBearing;
 
 #[derive(Debug, Clone, Default)]

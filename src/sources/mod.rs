@@ -1,12 +1,11 @@
 //! Sources: adapters that turn an input medium into frames and fixes in arrival order
-//! for the pipeline: a WAV and its NMEA log (`wav_nmea`), a recording directory
-//! (`recording`), the bench's generated scene (`generated`), the iceoryx2 subscribers
+//! for the pipeline: a WAV and its NMEA log (`wav_nmea`), the bench's generated scene (`generated`), the iceoryx2 subscribers
 //! (`iceoryx2`, whose receive loop the daemon's `live::ingest` and the recorder share);
-//! the wire messages as inputs (`wire_input`).
+//! the wire messages as inputs (`wire_input`). A recording directory is a source too
+//! (`record::source`, beside the format it reads).
 
 pub mod generated;
 pub mod iceoryx2;
-pub mod recording;
 pub mod wav_nmea;
 pub mod wire_input;
 
@@ -59,6 +58,6 @@ pub fn drive<S: Source + ?Sized>(
     Ok(driven)
 }
 
-pub(crate) fn ns_since(start: Instant) -> u64 {
+pub fn ns_since(start: Instant) -> u64 {
     u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }

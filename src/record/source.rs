@@ -4,21 +4,22 @@
 //! received); a frame the recorder could not put into a WAV comes with its header and a
 //! zero payload of the received length, which the pipeline refuses for the same reason
 //! the daemon did. The fixes come from `fixes.csv` in arrival order, each before the
-//! frame it preceded. Everything is checked (`record::check`) before the first input.
+//! frame it preceded. Everything is checked (`check`) before the first input. (Here, not
+//! in `sources/`: it reads the recording format, and the recorder uses `sources`.)
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::wire_input::{fix_arrival, frame_arrival};
-use super::{ns_since, Source};
+use super::check::{check, Checked};
+use super::error::RecordingError;
+use super::index::{FixRow, FrameRow, Placement, FRAMES_FILE};
+use super::manifest::Manifest;
 use crate::config::Config;
 use crate::formats::nmea::read::NmeaStats;
 use crate::formats::wav::WavFrames;
 use crate::pipeline::Arrival;
-use crate::record::check::{check, Checked};
-use crate::record::index::{FixRow, FrameRow, Placement, FRAMES_FILE};
-use crate::record::manifest::Manifest;
-use crate::record::RecordingError;
+use crate::sources::wire_input::{fix_arrival, frame_arrival};
+use crate::sources::{ns_since, Source};
 
 /// The source; see the module documentation.
 pub struct RecordingSource {
