@@ -13,3 +13,6 @@ pub use driver::{check_frame, FrameRejection, Pipeline, PipelineOptions, Refine}
 pub use fix_gate::{FixFilter, FixFilterStats, FixRejection};
 pub use sequence::{SequenceEvent, SequenceTracker, Throttle, WARN_EVERY};
 pub use sink::{Arrival, Counts, Discard, FrameInput, Sink};
+
+#[cfg(test)]
+mod tests;
