@@ -19,6 +19,7 @@ use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 /// How often iceoryx2's dead-node cleanup runs (a publisher killed with -9).
 pub const CLEANUP_EVERY: Duration = Duration::from_secs(3);
+
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {
     #[error("iceoryx2 service name `{name}`: {detail}")]
@@ -90,7 +91,7 @@ fn runtime(what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> ReceiveError 
     }
 }
 
-/// Where the receive loop hands each input: the daemon's engine, or the recorder.
+/// Where the receive loop hands each input: the daemon's pipeline, or the recorder.
 pub trait Inputs {
     fn fix(&mut self, fix: &SonorientGpsFix);
     /// A frame borrowed from its sample; `publisher` is iceoryx2's id of the sender.

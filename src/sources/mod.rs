@@ -1,8 +1,8 @@
 //! Sources: adapters that turn an input medium into frames and fixes in arrival order
-//! for the pipeline: a WAV and its NMEA log (`wav_nmea`), the bench's generated scene (`generated`), the iceoryx2 subscribers
-//! (`iceoryx2`, whose receive loop the daemon's `live::ingest` and the recorder share);
-//! the wire messages as inputs (`wire_input`). A recording directory is a source too
-//! (`record::source`, beside the format it reads).
+//! for the pipeline: a WAV and its NMEA log (`wav_nmea`), the bench's generated scene
+//! (`generated`), the iceoryx2 subscribers (`iceoryx2`, whose receive loop the daemon's
+//! `live::ingest` and the recorder share); the wire messages as inputs (`wire_input`). A
+//! recording directory is a source too (`record::source`, beside the format it reads).
 
 pub mod generated;
 pub mod iceoryx2;
