@@ -318,3 +318,37 @@ fn check_overlap(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulate::{simulate, Scenario};
+
+    /// The span checked against the ends of the i64 time base is the recording plus the
+    /// config's widest lag and one update (default: lags 0..=6 updates of 2 s, so 14 s),
+    /// not the widest lag any config could hold.
+    #[test]
+    fn the_start_is_checked_with_the_configs_own_lags() {
+        let config = Config::default();
+        assert_eq!(config.lag_reach_ns(), 14_000_000_000);
+        let scenario = Scenario {
+            duration_s: 4.0,
+            ..Scenario::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let sim = simulate(&config, &scenario, dir.path()).unwrap();
+        let at = |start_ns: i64| ReplayInput {
+            wav: sim.frames_path.clone(),
+            start_ns,
+            gps: sim.track_path.clone(),
+        };
+        let span_ns = 4_000_000_000 + 14_000_000_000;
+        // Just fits: refused later, for the track far away in time, not for the range.
+        let fits = WavNmeaSource::open(&config, &at(i64::MAX - span_ns));
+        assert!(matches!(fits, Err(ReplayError::NoOverlap { .. })));
+        let late = WavNmeaSource::open(&config, &at(i64::MAX - span_ns + 1_000_000_000));
+        assert!(matches!(late, Err(ReplayError::StartOutOfRange { .. })));
+        let early = WavNmeaSource::open(&config, &at(i64::MIN + 13_000_000_000));
+        assert!(matches!(early, Err(ReplayError::StartOutOfRange { .. })));
+    }
+}
