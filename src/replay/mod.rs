@@ -177,7 +177,7 @@ fn replay_inner(
             start_utc: format_rfc3339_ns(input.start_ns),
             duration_s: total as f64 / fs,
         },
-        nmea: source.nmea_stats().clone(),
+        nmea: *source.nmea_stats(),
         bearing_stats,
         fix_gate: *pipeline.fix_gate_stats(),
         pairing: pipeline.pairing_stats().clone(),
