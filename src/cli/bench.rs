@@ -34,8 +34,13 @@ pub fn run(
     };
     let report = match input {
         Some(Recorded::Recording(dir)) => {
-            let options = crate::record::replay::RecordingReplayOptions::default();
-            let replay = crate::record::replay_recording(&config, &dir, &options, &mut |_, _| {})?;
+            let options = crate::replay::recording::RecordingReplayOptions::default();
+            let replay = crate::replay::recording::replay_recording(
+                &config,
+                &dir,
+                &options,
+                &mut |_, _| {},
+            )?;
             crate::benchmark::from_recording(&config, &replay)
         }
         Some(Recorded::Wav(input)) => {

@@ -9,7 +9,7 @@ use super::progress::Progress;
 use super::summary::estimate_lines;
 use super::CliError;
 use crate::config::Config;
-use crate::record::replay::{RecordingReplayOptions, RecordingReplayReport};
+use crate::replay::recording::{RecordingReplayOptions, RecordingReplayReport};
 use crate::replay::ReplayReport;
 use crate::report::ReportData;
 
@@ -80,12 +80,13 @@ fn replay(
                 bearings: outputs.bearings.clone(),
             };
             if pictures {
-                let (r, data) = crate::record::replay::replay_recording_for_report(
+                let (r, data) = crate::replay::recording::replay_recording_for_report(
                     config, &dir, &options, progress,
                 )?;
                 (Replayed::Recording(Box::new(r)), Some(data))
             } else {
-                let r = crate::record::replay_recording(config, &dir, &options, progress)?;
+                let r =
+                    crate::replay::recording::replay_recording(config, &dir, &options, progress)?;
                 (Replayed::Recording(Box::new(r)), None)
             }
         }
@@ -108,6 +109,7 @@ pub fn wav_summary(report: &ReplayReport, frequencies_hz: &[f64]) -> String {
     let r = &report.recording;
     let n = &report.nmea;
     let p = &report.pairing;
+    let g = &report.fix_gate;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -126,13 +128,19 @@ pub fn wav_summary(report: &ReplayReport, frequencies_hz: &[f64]) -> String {
     );
     let _ = writeln!(
         s,
-        "skipped    {} NMEA lines (bad checksum {}, unparsable {}), {} fixes out of order or \
-         duplicate, {} frames",
+        "skipped    {} NMEA lines (bad checksum {}, unparsable {}), {} frames; fixes refused \
+         by the gate: {} (quality {}, backwards or repeated {}, too fast {}, out of range {}), \
+         {} more out of order or duplicate in the estimator",
         n.bad_checksum + n.unparsable + n.no_date + n.invalid_quality,
         n.bad_checksum,
         n.unparsable,
-        p.fixes_out_of_order + p.fixes_duplicate + p.fixes_invalid,
         report.bearing_stats.frames_dropped,
+        g.quality + g.backwards + g.speed + g.range + g.malformed,
+        g.quality,
+        g.backwards,
+        g.speed,
+        g.range,
+        p.fixes_out_of_order + p.fixes_duplicate + p.fixes_invalid,
     );
     s + &estimate_lines(&report.estimate, Some(p), frequencies_hz)
 }
