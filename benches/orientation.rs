@@ -8,7 +8,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sonorient::base::fix::LocalFix;
 use sonorient::bearing::Bearing;
 use sonorient::config::{Config, Side};
-use sonorient::orientation::OrientationEstimator;
+use sonorient::orientation::PaperEstimator;
 
 const U_NS: i64 = 2_000_000_000;
 
@@ -18,7 +18,7 @@ fn pair_update(c: &mut Criterion) {
         let mut config = Config::default();
         config.bearing.frequencies_hz = vec![444.0];
         config.orientation.side = side;
-        let mut estimator = OrientationEstimator::from_config(&config).expect("default config");
+        let mut estimator = PaperEstimator::from_config(&config).expect("default config");
         let alpha = (-35.2f64).to_radians();
         let mut i: i64 = 0;
         group.bench_with_input(

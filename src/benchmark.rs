@@ -22,7 +22,7 @@ use crate::base::geo::EnuFrame;
 use crate::base::time::sample_time_ns;
 use crate::bearing::{BearingProcessor, StageTimes};
 use crate::config::Config;
-use crate::orientation::{Estimate, OrientationEstimator};
+use crate::orientation::Estimate;
 use crate::simulate::{Scenario, ScenarioRun, SimulateError};
 
 /// Samples per channel in each frame of the generated workload (the player's default).
@@ -231,7 +231,7 @@ pub fn run_generated(
     let block = generate_block(config, scenario, block_s)?;
     let total = (duration_s * fs).round() as u64;
     let mut processor = BearingProcessor::new(&config.array, &config.bearing, fs)?;
-    let mut estimator = OrientationEstimator::from_config(config)?;
+    let mut estimator = crate::orientation::from_config(config)?;
     let mut latest: Option<Estimate> = None;
     let mut buffer = Vec::with_capacity(FRAME_SAMPLES * config.array.channels);
     let mut bearings = Vec::with_capacity(2 * config.bearing.frequencies_hz.len());
@@ -318,7 +318,7 @@ pub fn run_generated(
             frames,
             stats.updates,
             stats.bearings,
-            estimator.pair_count(),
+            estimator.input_count(),
         ],
         &stage_lines(
             ("frame supply", supply_ns),
@@ -343,7 +343,7 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
             report.frames,
             report.bearing_stats.updates,
             report.bearings,
-            report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
+            report.pairing.inputs,
         ],
         &stage_lines(
             ("WAV read (own thread)", t.read_ns),
@@ -373,7 +373,7 @@ pub fn from_recording(
             report.frames,
             report.bearing_stats.as_ref().map_or(0, |b| b.updates),
             report.bearings,
-            report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
+            report.pairing.inputs,
         ],
         &stage_lines(
             ("WAV read", t.read_ns),
@@ -455,7 +455,12 @@ mod tests {
         assert_eq!((r.updates, r.bearings), (30, 90));
         assert!((r.data_s - 60.0).abs() < 1e-9);
         assert_eq!(r.frames, 60 * 4);
-        assert!(r.pairs > 100, "{}", r.pairs);
+        // The default (sine) method's inputs: every bearing; the paper's: its pairs.
+        assert_eq!(r.pairs, 90);
+        let mut paper = config.clone();
+        paper.orientation.method = crate::config::Method::Paper;
+        let p = run_generated(&paper, &scenario, 60.0, 10.0).unwrap();
+        assert!(p.pairs > 100, "{}", p.pairs);
         assert_eq!(r.stages.len(), 5);
         assert!(r.estimate.is_none());
         assert!(r.realtime_factor > 0.0 && r.mb_per_s > 0.0);

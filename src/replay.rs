@@ -16,7 +16,7 @@ use crate::bearing::{BearingProcessor, BearingStats, StageTimes};
 use crate::config::Config;
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
 use crate::formats::wav::WavFrames;
-use crate::orientation::{Estimate, OrientationEstimator, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats};
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 
 /// Samples per channel read at a time: a quarter second at 4096 Hz. Frames of any length
@@ -101,7 +101,7 @@ pub struct ReplayReport {
     pub recording: RecordingInfo,
     pub nmea: NmeaStats,
     pub bearing_stats: BearingStats,
-    pub pairing: PairingStats,
+    pub pairing: EstimatorStats,
     pub timing: ReplayTiming,
 }
 
@@ -214,7 +214,7 @@ fn replay_inner(
                 source,
             }
         })?;
-    let mut estimator = OrientationEstimator::from_config(config)?;
+    let mut estimator = crate::orientation::from_config(config)?;
 
     let (channels, format) = (wav.channels(), wav.format());
     let mut new_bearings = Vec::with_capacity(config.bearing.frequencies_hz.len() * 2);
@@ -310,12 +310,7 @@ fn replay_inner(
         gps: input.gps.clone(),
         bearings,
         fixes: fixes.len(),
-        pairs: estimator
-            .stats()
-            .per_frequency
-            .iter()
-            .map(|f| f.pairs)
-            .sum(),
+        pairs: estimator.stats().inputs,
     })?;
     let data = collected.map(|bearings| ReportData {
         source: input.wav.display().to_string(),
@@ -326,8 +321,8 @@ fn replay_inner(
         track: fixes.clone(),
         bearings,
         estimate: estimate.clone(),
-        surfaces: SurfaceGrid::of_estimator(&estimator, config.bearing.update_s),
-        fitted: crate::report::fitted_of(&estimator),
+        surfaces: SurfaceGrid::of_estimator(estimator.as_ref(), config.bearing.update_s),
+        fitted: crate::report::fitted_of(estimator.as_ref()),
     });
     let report = ReplayReport {
         estimate,
@@ -443,12 +438,9 @@ pub fn summary(report: &ReplayReport) -> String {
         e.lag_s, e.eta, e.delta_deg
     );
     let p = &report.pairing;
-    let tied: u64 = p.per_frequency.iter().map(|f| f.cells_tied).sum();
-    let without: u64 = p
-        .per_frequency
-        .iter()
-        .map(|f| f.cells_without_bearing)
-        .sum();
+    let per_frequency = p.pairing().map_or(&[][..], |s| &s.per_frequency[..]);
+    let tied: u64 = per_frequency.iter().map(|f| f.cells_tied).sum();
+    let without: u64 = per_frequency.iter().map(|f| f.cells_without_bearing).sum();
     let n = &report.nmea;
     let _ = writeln!(
         s,

@@ -10,7 +10,7 @@ use sonorient::base::fix::LocalFix;
 use sonorient::base::frame::FrameView;
 use sonorient::bearing::{Bearing, BearingProcessor};
 use sonorient::config::{Config, Method, Side};
-use sonorient::orientation::{Estimate, OrientationEstimator};
+use sonorient::orientation::{Estimate, Estimator};
 
 struct Counting;
 
@@ -122,7 +122,7 @@ fn with_method(method: Method) -> Config {
 
 /// One bearing and one fix per update for the three frequencies: the paper's pairing, a
 /// ship passing 700 m off an array pointing 40 deg.
-fn feed_update(estimator: &mut OrientationEstimator, i: i64, frequencies: &[f64]) -> usize {
+fn feed_update(estimator: &mut dyn Estimator, i: i64, frequencies: &[f64]) -> usize {
     let (u, v) = 40f64.to_radians().sin_cos();
     let along = -900.0 + 3.0 * (i % 600) as f64;
     let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
@@ -182,26 +182,32 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
         let mut config = with_method(method);
         config.orientation.side = side;
         let frequencies = config.bearing.frequencies_hz.clone();
-        let mut estimator = OrientationEstimator::from_config(&config).unwrap();
+        let mut estimator = sonorient::orientation::from_config(&config).unwrap();
+        let estimator = estimator.as_mut();
         let mut latest: Option<Estimate> = None;
         // Warm up past the lag span and the bearing retention (buffers at full size).
         for i in 0..200 {
-            if feed_update(&mut estimator, i, &frequencies) > 0 {
+            if feed_update(estimator, i, &frequencies) > 0 {
                 estimator.estimate_into(&mut latest);
             }
         }
         let before = allocations();
         let mut formed = 0;
         for i in 200..1200 {
-            let f = feed_update(&mut estimator, i, &frequencies);
+            let f = feed_update(estimator, i, &frequencies);
             if f > 0 {
                 estimator.estimate_into(&mut latest);
             }
             formed += f;
         }
         let during = allocations() - before;
-        // 1000 updates x 7 lags x 3 frequencies.
-        assert_eq!(formed, 21_000, "{method:?} {side:?}");
+        // Paper: 1000 updates x 7 lags x 3 frequencies of pairs; sine: the fix of each
+        // update brings its 3 bearings into the fit.
+        let expected = match method {
+            Method::Paper => 21_000,
+            Method::Sine => 3_000,
+        };
+        assert_eq!(formed, expected, "{method:?} {side:?}");
         assert!(latest.is_some());
         assert_eq!(
             during, 0,
@@ -212,14 +218,20 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
 
 #[test]
 fn heap_use_is_bounded_by_the_configuration_not_the_run() {
+    for method in [Method::Paper, Method::Sine] {
+        heap_use_is_bounded(method);
+    }
+}
+
+fn heap_use_is_bounded(method: Method) {
     // Pairs kept: 2000 per frequency, reached after ~290 updates of 7 pairs; the sine
     // fit's 300 bearings and 600 fixes after 600 updates.
-    let mut config = with_method(Method::Sine);
+    let mut config = with_method(method);
     config.orientation.pairs_kept = 2000;
     let frequencies = config.bearing.frequencies_hz.clone();
     let mut processor = BearingProcessor::new(&config.array, &config.bearing, FS).unwrap();
-    let mut estimator = OrientationEstimator::from_config(&config).unwrap();
-    estimator.collect_new_pairs();
+    let mut estimator = sonorient::orientation::from_config(&config).unwrap();
+    estimator.start_journal();
     let mut latest: Option<Estimate> = None;
     let block = frames(16);
     let mut out = Vec::with_capacity(16);
@@ -234,12 +246,14 @@ fn heap_use_is_bounded_by_the_configuration_not_the_run() {
         }
         // Estimates every 10th update (the daemon's every update would make this test a
         // minute of refits; what it holds is the same).
-        if feed_update(&mut estimator, i, &frequencies) > 0 && i % 10 == 0 {
+        if feed_update(estimator.as_mut(), i, &frequencies) > 0 && i % 10 == 0 {
             estimator.estimate_into(&mut latest);
         }
-        // The daemon journals and forgets the new pairs after every call.
-        let journaled = estimator.drain_new_pairs().count();
-        assert!(journaled <= 7 * frequencies.len());
+        // The daemon journals and forgets the new records after every call: paper its
+        // pairs, sine the update's bearings, its fix and a refit.
+        let mut journaled = 0;
+        estimator.drain_journal(&mut |_| journaled += 1);
+        assert!(journaled <= 7 * frequencies.len(), "{method:?}");
         // Both vectors were sized above: recording does not allocate.
         if i == 500 || i == 2999 {
             peak_after.push(peak_bytes());
@@ -248,19 +262,27 @@ fn heap_use_is_bounded_by_the_configuration_not_the_run() {
             trace.push((i, peak_bytes()));
         }
     }
-    assert_eq!(estimator.pair_count(), 3 * (7 * 3000 - 21));
-    assert_eq!(estimator.pairs(0).len(), 2000);
+    match method {
+        Method::Paper => {
+            assert_eq!(estimator.input_count(), 3 * (7 * 3000 - 21));
+            assert_eq!(estimator.paper_view().unwrap().pairs(0).len(), 2000);
+        }
+        Method::Sine => assert_eq!(estimator.input_count(), 3 * 3000),
+    }
     // Peak heap after 1000 s of data and after 6000 s: the same bytes, and no growth at
     // any point in between once the buffers are at size (200 s in; every buffer is
     // allocated at start, so the caps being reached later changes nothing).
     assert_eq!(
         peak_after[0], peak_after[1],
-        "peak heap grew from {} to {} bytes",
+        "{method:?}: peak heap grew from {} to {} bytes",
         peak_after[0], peak_after[1]
     );
     let grown: Vec<_> = trace
         .iter()
         .filter(|&&(i, p)| i >= 100 && p != peak_after[1])
         .collect();
-    assert!(grown.is_empty(), "peak heap moved at updates {grown:?}");
+    assert!(
+        grown.is_empty(),
+        "{method:?}: peak heap moved at updates {grown:?}"
+    );
 }

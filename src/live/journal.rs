@@ -1,13 +1,20 @@
-//! The pair journal: every joined pair appended to `{state_dir}/pairs.journal`, so that a
-//! restarted daemon continues the same calibration run (issue 3 item 7).
+//! The estimator's journal: every record the estimator hands out appended to
+//! `{state_dir}/pairs.journal`, so that a restarted daemon continues the same calibration
+//! run (issue 3 item 7). What a record is belongs to the method
+//! (`orientation::journal_record`): the paper journals its pairs, the sine fit its run
+//! (the bearings it took, the fixes, where it refitted), which re-applied give the same
+//! state and so, after the same inputs, the same estimate.
 //!
 //! Text, one record a line, each with the CRC-32 of its text so that a torn or damaged line
 //! is recognised. The first line holds the config fingerprint (the keys that decide what a
-//! pair means); a daemon with a different config refuses the journal.
+//! record means); a daemon with a different config refuses the journal.
 //!
 //! ```text
 //! sonorient-journal v1 {"array":{...},"frequencies_hz":[...],...} 1a2b3c4d
 //! P <freq index> <lag index> <lag updates> <fix ns> <bearing ns> <x m> <y m> <xi> <side> 89abcdef
+//! B <freq index> <ns> <xi> <strongest xi> <var> <power> 01234567      (sine)
+//! F <ns> <x m> <y m> 76543210                                         (sine)
+//! R 0123abcd                                                          (sine: a refit)
 //! ```
 //! Floats are written in Rust's shortest round-trip form, so a reload is exact.
 
@@ -17,8 +24,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::config::{ArrayConfig, Config, Side};
-use crate::orientation::Pair;
+use crate::base::fix::LocalFix;
+use crate::config::{ArrayConfig, Config, Method, OrientationConfig, Side};
+pub use crate::orientation::JournalRecord;
+use crate::orientation::{JournaledPair, Pair, SineBearing, SineRecord};
 
 /// The journal's file name under `live.state_dir`.
 pub const JOURNAL_FILE: &str = "pairs.journal";
@@ -54,7 +63,8 @@ pub enum JournalError {
     BadHeader { path: PathBuf, reason: String },
 }
 
-/// The keys of the config that decide what a pair means.
+/// The keys of the config that decide what a pair means (the paper's journal, as written
+/// since journal v1).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 struct Fingerprint<'a> {
     array: &'a ArrayConfig,
@@ -66,36 +76,50 @@ struct Fingerprint<'a> {
     eta_step: f64,
     side: Side,
     bearings_from_subarray_centre: bool,
+    /// The sine fit's keys: its run re-applied gives the same state only under them.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    sine: Option<SineKeys<'a>>,
+}
+
+/// What else decides the sine fit's state: the method, the memory, the whole
+/// orientation section (its caps, robust loss, GPS model) and the ship's speed limit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+struct SineKeys<'a> {
+    method: Method,
+    remembering_factor: f64,
+    smoothing_subarrays: usize,
+    orientation: &'a OrientationConfig,
+    max_ship_speed_mps: f64,
 }
 
 fn fingerprint(config: &Config) -> serde_json::Value {
     let o = &config.orientation;
+    let b = &config.bearing;
     serde_json::to_value(Fingerprint {
         array: &config.array,
-        frequencies_hz: &config.bearing.frequencies_hz,
-        update_s: config.bearing.update_s,
+        frequencies_hz: &b.frequencies_hz,
+        update_s: b.update_s,
         lags_updates: o.lags_updates(),
         eta_max: o.eta_max,
         eta_min: o.eta_min,
         eta_step: o.eta_step,
         side: o.side,
         bearings_from_subarray_centre: o.bearings_from_subarray_centre,
+        sine: (o.method == Method::Sine).then_some(SineKeys {
+            method: o.method,
+            remembering_factor: b.remembering_factor,
+            smoothing_subarrays: b.smoothing_subarrays,
+            orientation: o,
+            max_ship_speed_mps: config.live.max_ship_speed_mps,
+        }),
     })
     .unwrap_or(serde_json::Value::Null)
-}
-
-/// One journaled pair.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JournalRecord {
-    pub frequency_index: usize,
-    pub lag_index: usize,
-    pub pair: Pair,
 }
 
 /// What [`Journal::open`] found.
 #[derive(Debug, Clone, Default)]
 pub struct JournalLoad {
-    /// The pairs, in the order written.
+    /// The records, in the order written.
     pub records: Vec<JournalRecord>,
     /// A torn or damaged last record, cut away.
     pub truncated: u64,
@@ -141,26 +165,63 @@ fn checked(line: &str) -> Option<&str> {
 }
 
 fn record_text(r: &JournalRecord) -> String {
-    let p = &r.pair;
-    format!(
-        "P {} {} {} {} {} {} {} {} {}",
-        r.frequency_index,
-        r.lag_index,
-        p.lag_updates,
-        p.fix_time_ns,
-        p.bearing_time_ns,
-        p.x_m,
-        p.y_m,
-        p.xi,
-        p.side
-    )
+    match r {
+        JournalRecord::Paper(r) => {
+            let p = &r.pair;
+            format!(
+                "P {} {} {} {} {} {} {} {} {}",
+                r.frequency_index,
+                r.lag_index,
+                p.lag_updates,
+                p.fix_time_ns,
+                p.bearing_time_ns,
+                p.x_m,
+                p.y_m,
+                p.xi,
+                p.side
+            )
+        }
+        JournalRecord::Sine(SineRecord::Bearing(b)) => format!(
+            "B {} {} {} {} {} {}",
+            b.frequency_index, b.t_ns, b.xi, b.strongest_xi, b.var, b.power
+        ),
+        JournalRecord::Sine(SineRecord::Fix(f)) => {
+            format!("F {} {} {}", f.timestamp_ns, f.x_m, f.y_m)
+        }
+        JournalRecord::Sine(SineRecord::Refit) => "R".to_string(),
+    }
 }
 
 fn parse_record(text: &str) -> Option<JournalRecord> {
     let mut f = text.split(' ');
-    if f.next()? != "P" {
-        return None;
-    }
+    let record = match f.next()? {
+        "P" => parse_pair(&mut f)?,
+        "B" => {
+            let mut next = || f.next();
+            JournalRecord::Sine(SineRecord::Bearing(SineBearing {
+                frequency_index: next()?.parse().ok()?,
+                t_ns: next()?.parse().ok()?,
+                xi: next()?.parse().ok()?,
+                strongest_xi: next()?.parse().ok()?,
+                var: next()?.parse().ok()?,
+                power: next()?.parse().ok()?,
+            }))
+        }
+        "F" => {
+            let mut next = || f.next();
+            JournalRecord::Sine(SineRecord::Fix(LocalFix {
+                timestamp_ns: next()?.parse().ok()?,
+                x_m: next()?.parse().ok()?,
+                y_m: next()?.parse().ok()?,
+            }))
+        }
+        "R" => JournalRecord::Sine(SineRecord::Refit),
+        _ => return None,
+    };
+    f.next().is_none().then_some(record)
+}
+
+fn parse_pair<'a>(f: &mut impl Iterator<Item = &'a str>) -> Option<JournalRecord> {
     let mut next = || f.next();
     let frequency_index = next()?.parse().ok()?;
     let lag_index = next()?.parse().ok()?;
@@ -171,10 +232,7 @@ fn parse_record(text: &str) -> Option<JournalRecord> {
     let y_m = next()?.parse().ok()?;
     let xi = next()?.parse().ok()?;
     let side = next()?.parse().ok()?;
-    if next().is_some() {
-        return None;
-    }
-    Some(JournalRecord {
+    Some(JournalRecord::Paper(JournaledPair {
         frequency_index,
         lag_index,
         pair: Pair {
@@ -186,7 +244,7 @@ fn parse_record(text: &str) -> Option<JournalRecord> {
             xi,
             side,
         },
-    })
+    }))
 }
 
 /// The first key (dotted path) where two JSON values differ, with both values.
@@ -219,8 +277,11 @@ fn first_difference(
 /// The config key a fingerprint field comes from.
 fn config_key(field: &str) -> String {
     match field {
-        "frequencies_hz" | "update_s" => format!("bearing.{field}"),
-        f if f.starts_with("array.") => f.to_string(),
+        "frequencies_hz" | "update_s" | "remembering_factor" | "smoothing_subarrays" => {
+            format!("bearing.{field}")
+        }
+        "max_ship_speed_mps" => format!("live.{field}"),
+        f if f.starts_with("array.") || f.starts_with("orientation.") => f.to_string(),
         "lags_updates" => "orientation.lag_*_updates".to_string(),
         f => format!("orientation.{f}"),
     }
@@ -317,7 +378,17 @@ impl Journal {
                         path: path.clone(),
                         reason: e.to_string(),
                     })?;
-                if let Some((field, journal, config)) = first_difference(&found, &expected, "") {
+                // The method first: under another one every record means something else.
+                let method = |v: &serde_json::Value| v.get("method").cloned();
+                let difference = match (method(&found), method(&expected)) {
+                    (a, b) if a != b => Some((
+                        "method".to_string(),
+                        a.map_or("paper".into(), |m| m.to_string()),
+                        b.map_or("paper".into(), |m| m.to_string()),
+                    )),
+                    _ => first_difference(&found, &expected, ""),
+                };
+                if let Some((field, journal, config)) = difference {
                     return Err(JournalError::ConfigMismatch {
                         path,
                         key: config_key(&field),
@@ -408,7 +479,7 @@ mod tests {
     use super::*;
 
     fn record(i: u32) -> JournalRecord {
-        JournalRecord {
+        JournalRecord::Paper(JournaledPair {
             frequency_index: (i % 3) as usize,
             lag_index: (i % 7) as usize,
             pair: Pair {
@@ -420,7 +491,7 @@ mod tests {
                 xi: (f64::from(i) * 0.37).sin(),
                 side: if i % 2 == 0 { 1 } else { -1 },
             },
-        }
+        })
     }
 
     fn write(dir: &Path, config: &Config, n: u32) {
@@ -584,6 +655,77 @@ mod tests {
         drop(j);
         let (_, load) = Journal::open(dir.path(), &other, false).unwrap();
         assert!(load.records.is_empty());
+    }
+
+    /// The sine fit's records: every kind, floats of every kind (NaN power: unknown).
+    fn sine_records() -> Vec<JournalRecord> {
+        let mut out = Vec::new();
+        for i in 0..12u32 {
+            let t = 1_700_000_000_000_000_000 + i64::from(i) * 1_000_000_000;
+            out.push(JournalRecord::Sine(SineRecord::Fix(LocalFix {
+                timestamp_ns: t,
+                x_m: 0.1 + f64::from(i) / 3.0,
+                y_m: -1234.567_890_123 * f64::from(i),
+            })));
+            out.push(JournalRecord::Sine(SineRecord::Bearing(SineBearing {
+                frequency_index: (i % 3) as usize,
+                t_ns: t,
+                xi: (f64::from(i) * 0.37).sin(),
+                strongest_xi: (f64::from(i) * 0.41).cos(),
+                var: 1e-7 / (1.0 + f64::from(i)),
+                power: if i == 5 { f64::NAN } else { 1.0 / 3.0 },
+            })));
+            if i % 4 == 3 {
+                out.push(JournalRecord::Sine(SineRecord::Refit));
+            }
+        }
+        out
+    }
+
+    fn same(a: &JournalRecord, b: &JournalRecord) -> bool {
+        // NaN != NaN: compare the texts, which hold every bit that matters.
+        record_text(a) == record_text(b)
+    }
+
+    #[test]
+    fn sine_records_reload_exactly_and_their_keys_are_in_the_fingerprint() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        assert_eq!(config.orientation.method, Method::Sine);
+        let (mut j, _) = Journal::open(dir.path(), &config, false).unwrap();
+        let records = sine_records();
+        for r in &records {
+            j.append(r);
+        }
+        j.flush().unwrap();
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), records.len());
+        assert!(load.records.iter().zip(&records).all(|(a, b)| same(a, b)));
+        assert!(records
+            .iter()
+            .all(|r| parse_record(&record_text(r)).is_some()));
+        // A key the sine fit depends on, which the paper's pairs do not.
+        let mut other = config.clone();
+        other.orientation.robust_loss = crate::config::RobustLoss::Tukey;
+        let text = Journal::open(dir.path(), &other, false)
+            .unwrap_err()
+            .to_string();
+        assert!(text.contains("`orientation.robust_loss`"), "{text}");
+        // The other method: its records mean something else.
+        let mut paper = config.clone();
+        paper.orientation.method = Method::Paper;
+        let text = Journal::open(dir.path(), &paper, false)
+            .unwrap_err()
+            .to_string();
+        assert!(text.contains("`orientation.method`"), "{text}");
+        // A torn sine record is cut like a pair.
+        let path = dir.path().join(JOURNAL_FILE);
+        let full = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &full[..full.len() - 4]).unwrap();
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), records.len() - 1);
+        assert_eq!(load.truncated, 1);
     }
 
     #[test]

@@ -13,8 +13,8 @@ use crate::base::frame::FrameView;
 use crate::base::geo::EnuFrame;
 use crate::bearing::{Bearing, BearingProcessor, BearingStats, FrameError};
 use crate::config::Config;
-use crate::live::journal::{Journal, JournalError, JournalLoad, JournalRecord};
-use crate::orientation::{OrientationError, OrientationEstimator, PairingStats};
+use crate::live::journal::{Journal, JournalError, JournalLoad};
+use crate::orientation::{Estimator, EstimatorStats, OrientationError};
 use crate::wire::{
     SonorientBearing, SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,
     LAYOUT_VERSION,
@@ -167,7 +167,7 @@ pub struct Engine {
     processor: Option<BearingProcessor>,
     /// The sample rate `processor` was built for.
     stream_rate_hz: f64,
-    estimator: OrientationEstimator,
+    estimator: Box<dyn Estimator + Send>,
     /// The estimate of the last [`Engine::orientation`].
     latest: Option<crate::orientation::Estimate>,
     /// A frame brought new pairs since the last refinement.
@@ -191,8 +191,8 @@ impl Engine {
         Engine::build(config, None, &JournalLoad::default())
     }
 
-    /// The daemon's engine of `config`, continuing the run in `load` (the journal's pairs
-    /// re-fed to the estimator in their order) and journaling every new pair.
+    /// The daemon's engine of `config`, continuing the run in `load` (the journal's
+    /// records re-applied to the estimator in their order) and journaling every new one.
     pub fn with_journal(
         config: &Config,
         journal: Journal,
@@ -206,10 +206,10 @@ impl Engine {
         journal: Option<Journal>,
         load: &JournalLoad,
     ) -> Result<Engine, OrientationError> {
-        let mut estimator = OrientationEstimator::from_config(config)?;
+        let mut estimator = crate::orientation::from_config(config)?;
         let mut refused = 0u64;
         for r in &load.records {
-            if estimator.add_pair(r.frequency_index, &r.pair).is_err() {
+            if estimator.restore(r).is_err() {
                 refused += 1;
             }
         }
@@ -217,17 +217,17 @@ impl Engine {
             tracing::warn!(
                 event = "journal_pairs_refused",
                 refused,
-                "journal pairs outside the config were skipped"
+                "journal records outside the config were skipped"
             );
         }
-        // Pairs formed from here on go to the journal (a replay has none to feed).
+        // Records from here on go to the journal (a replay has none to feed).
         if journal.is_some() {
-            estimator.collect_new_pairs();
+            estimator.start_journal();
         }
         let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
         let status = SonorientStatus {
             layout_version: LAYOUT_VERSION,
-            pairs: estimator.pair_count(),
+            pairs: estimator.input_count(),
             ..Default::default()
         };
         Ok(Engine {
@@ -405,6 +405,7 @@ impl Engine {
         }
         self.bearings = bearings;
         self.refine_pending |= formed > 0;
+        self.journal_records();
     }
 
     /// The refined estimate after new pairs, if a frame brought any: journal, refit,
@@ -449,25 +450,26 @@ impl Engine {
         if self.estimator.add_fix(local) > 0 {
             self.refined(out);
         }
+        self.journal_records();
     }
 
-    /// New pairs: journal them, publish the refined estimate.
+    /// New inputs in the estimate: publish the refined estimate, journal what it made.
     fn refined(&mut self, out: &mut Vec<Output>) {
-        if let Some(journal) = self.journal.as_mut() {
-            for new in self.estimator.drain_new_pairs() {
-                journal.append(&JournalRecord {
-                    frequency_index: new.frequency_index,
-                    lag_index: new.lag_index,
-                    pair: new.pair,
-                });
-            }
-            // Into the kernel at once: a daemon killed with -9 keeps them.
-            self.flush_journal();
-        }
-        self.status.pairs = self.estimator.pair_count();
+        self.status.pairs = self.estimator.input_count();
         if let Some(o) = self.orientation() {
             out.push(Output::Orientation(o));
         }
+        self.journal_records();
+    }
+
+    /// The estimator's new journal records (the sine fit's refit too) into the journal,
+    /// and into the kernel at once: a daemon killed with -9 keeps everything it took.
+    fn journal_records(&mut self) {
+        let Some(journal) = self.journal.as_mut() else {
+            return;
+        };
+        self.estimator.drain_journal(&mut |r| journal.append(r));
+        self.flush_journal();
     }
 
     fn flush_journal(&mut self) {
@@ -516,14 +518,14 @@ impl Engine {
         self.processor.as_ref().map(|p| p.stats())
     }
 
-    /// The pairing's counters.
-    pub fn pairing_stats(&self) -> &PairingStats {
+    /// The estimator's counters.
+    pub fn pairing_stats(&self) -> &EstimatorStats {
         self.estimator.stats()
     }
 
     /// The estimator (its surfaces, for `replay --report`).
-    pub fn estimator(&self) -> &OrientationEstimator {
-        &self.estimator
+    pub fn estimator(&self) -> &dyn Estimator {
+        &*self.estimator
     }
 }
 

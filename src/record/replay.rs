@@ -26,7 +26,7 @@ use crate::bearing::BearingStats;
 use crate::config::Config;
 use crate::formats::nmea::read::NmeaStats;
 use crate::formats::wav::WavFrames;
-use crate::orientation::{Estimate, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats};
 use crate::pipeline::engine::{Engine, Output};
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 use crate::wire::{SonorientBearing, SonorientGpsFix, SonorientStatus};
@@ -51,7 +51,7 @@ pub struct RecordingReplayReport {
     /// The engine's counters, as the daemon's status carries them.
     pub ingest: IngestCounts,
     pub bearing_stats: Option<BearingStats>,
-    pub pairing: PairingStats,
+    pub pairing: EstimatorStats,
     /// Only when the fixes came from fixes.nmea.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nmea: Option<NmeaStats>,

@@ -33,8 +33,8 @@ use serde::Serialize;
 
 use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
-use crate::orientation::DeltaSurface;
-use crate::orientation::{Estimate, FrequencyEstimate, OrientationEstimator};
+use crate::orientation::paper::DeltaSurface;
+use crate::orientation::{Estimate, Estimator, FrequencyEstimate};
 
 /// File names inside the report directory.
 pub const TRACK_SVG: &str = "track.svg";
@@ -184,26 +184,29 @@ impl SurfaceGrid {
         }
     }
 
-    /// The surfaces of every configured frequency of an estimator.
-    pub fn of_estimator(estimator: &OrientationEstimator, update_s: f64) -> Vec<SurfaceGrid> {
-        estimator
+    /// The paper's surfaces of every configured frequency over an estimator's inputs
+    /// (under the sine method a paper estimator is built for them here, and only here;
+    /// none if it cannot be).
+    pub fn of_estimator(estimator: &dyn Estimator, update_s: f64) -> Vec<SurfaceGrid> {
+        let Ok(paper) = estimator.paper_view() else {
+            return Vec::new();
+        };
+        paper
             .frequencies_hz()
             .iter()
             .enumerate()
-            .map(|(i, &f)| SurfaceGrid::from_surface(f, estimator.surface(i), update_s))
+            .map(|(i, &f)| SurfaceGrid::from_surface(f, paper.surface(i), update_s))
             .collect()
     }
 }
 
 /// The sine fit's predictions of every configured frequency (empty lists for the paper
 /// method).
-pub fn fitted_of(estimator: &OrientationEstimator) -> Vec<Vec<(i64, f64)>> {
+pub fn fitted_of(estimator: &dyn Estimator) -> Vec<Vec<(i64, f64)>> {
     (0..estimator.frequencies_hz().len())
         .map(|i| {
             let mut out = Vec::new();
-            if let Some(sine) = estimator.sine() {
-                sine.predictions(i, &mut out);
-            }
+            estimator.predictions(i, &mut out);
             out
         })
         .collect()

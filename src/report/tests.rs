@@ -4,7 +4,7 @@
 use super::plots::{self, ColourScale};
 use super::*;
 use crate::config::Config;
-use crate::orientation::OrientationEstimator;
+use crate::orientation::PaperEstimator;
 
 const S: i64 = 1_000_000_000;
 const T0: i64 = 1_800_000_000 * S;
@@ -260,7 +260,7 @@ fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData 
     config.orientation.method = crate::config::Method::Paper;
     let origin_m = config.bearing_origin_m();
     let (u, v) = 40f64.to_radians().sin_cos();
-    let mut estimator = OrientationEstimator::from_config(&config).unwrap();
+    let mut estimator = PaperEstimator::from_config(&config).unwrap();
     let mut track = Vec::new();
     let mut bearings = Vec::new();
     let lag_ns = lag_updates * 2 * S;

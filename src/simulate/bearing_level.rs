@@ -303,18 +303,14 @@ pub fn estimate_run(
     config: &Config,
     run: &BearingRun,
 ) -> Result<Option<crate::orientation::Estimate>, crate::orientation::OrientationError> {
-    let mut e = crate::orientation::OrientationEstimator::from_config(config)?;
-    feed_run(&mut e, run, false);
+    let mut e = crate::orientation::from_config(config)?;
+    feed_run(e.as_mut(), run, false);
     Ok(e.estimate())
 }
 
 /// Feeds a run to `e` in time order; with `estimate_each` an estimate is asked for after
 /// every bearing, as the daemon does after every update (so a fit exists as the run goes).
-pub fn feed_run(
-    e: &mut crate::orientation::OrientationEstimator,
-    run: &BearingRun,
-    estimate_each: bool,
-) {
+pub fn feed_run(e: &mut dyn crate::orientation::Estimator, run: &BearingRun, estimate_each: bool) {
     let mut fi = 0;
     for b in &run.bearings {
         while fi < run.fixes.len() && run.fixes[fi].timestamp_ns <= b.timestamp_ns {

@@ -1,7 +1,7 @@
 //! The geometry of one bearing at a trial lag (emission time, lever arm, subarray centre)
 //! and the search of the lag: a coarse grid, then golden-section refinement.
 
-use super::track::{SourcePoint, Track};
+use super::smoothed_track::{SourcePoint, Track};
 
 /// Iterations of range -> emission time -> range (from the previous evaluation's range).
 const RANGE_ITERATIONS: usize = 2;

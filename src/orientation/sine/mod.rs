@@ -3,61 +3,55 @@
 //! INTERFACE.md section 1: xi = eta (n . q) for the unit vector q from the point where MUSIC
 //! measures (the subarray centre) to the source, so xi_i = m . q_i with m = eta n. For a
 //! trial lag every bearing's q_i comes from the track at its emission time, and m is a 2 x 2
-//! weighted least-squares solve (`fit`); the lag is refined continuously on the weighted
+//! weighted least-squares solve (`frequency_fit`); the lag is refined continuously on the weighted
 //! residual (`lag`); weights are the bearings' Cramer-Rao variances (`weights`) revised by a
 //! robust loss; the interval comes from the covariance of (m, lag) (`uncertainty`); the
 //! frequencies are combined by inverse variance (`combine`). No side is needed: xi does
 //! not depend on it. The estimator keeps every bearing and fix (up to the configured caps,
 //! allocated at start) and refits when asked after new bearings: pure and synchronous,
-//! nothing allocated once built.
+//! nothing allocated once built. Its journal is its own run (`SineRecord`): re-applied it
+//! rebuilds the same state, refits included.
 
 mod combine;
-mod fit;
+mod frequency_fit;
 mod lag;
 pub mod memory;
-mod track;
+mod smoothed_track;
 mod uncertainty;
 mod weights;
+mod workspace;
 
 #[cfg(test)]
 mod tests;
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
-
 use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{Config, Method};
-use crate::orientation::{Estimate, FrequencyEstimate, OrientationError};
+use crate::orientation::error::{OrientationError, RestoreError};
+use crate::orientation::estimate::{
+    frequency_index, Estimate, EstimateDetail, FrequencyDetail, FrequencyEstimate,
+};
+use crate::orientation::journal_record::{JournalRecord, SineBearing, SineRecord};
+use crate::orientation::paper::PaperEstimator;
+use crate::orientation::stats::{EstimatorStats, FixOrder, StatsDetail};
 
+use frequency_fit as fit;
+use smoothed_track as track;
+
+pub use crate::orientation::stats::SineStats;
 pub use combine::{combine, Combined, Entry, CHI2_1_999};
-pub use fit::{FrequencyFit, Settings, Stored};
+pub use frequency_fit::{FrequencyFit, Settings, Stored};
 pub use lag::Geometry;
 pub use memory::MemoryModel;
-pub use track::{Track, TrackStats};
+pub use smoothed_track::{Track, TrackStats};
 pub use uncertainty::{Uncertainty, Z95};
 pub use weights::CrbModel;
 
 /// How the sine method combines frequencies.
 pub const SINE_COMBINATION: &str = "inverse-variance weighted mean of per-frequency \
     orientations; a frequency beyond chi-square(1) 99.9% of the others is left out";
-
-/// Counts of the sine estimator's inputs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct SineStats {
-    pub track: TrackStats,
-    /// Bearings dropped from the front to stay within `orientation.bearings_kept`.
-    pub bearings_dropped_oldest: u64,
-    /// Bearings older than the newest of their frequency (left out).
-    pub bearings_out_of_order: u64,
-    /// Bearings with a non-finite xi (left out).
-    pub bearings_invalid: u64,
-    /// Bearings where MUSIC's strongest peak was not the one nearest the current fit's
-    /// prediction, so a weaker one was taken (another ship louder for a while).
-    pub bearings_other_peak: u64,
-    pub refits: u64,
-}
 
 #[derive(Debug, Clone)]
 pub struct SineEstimator {
@@ -81,12 +75,22 @@ pub struct SineEstimator {
     entry_index: Vec<usize>,
     combined: Option<Combined>,
     dirty: bool,
-    stats: SineStats,
+    fix_order: FixOrder,
+    stats: EstimatorStats,
+    sine_stats: SineStats,
+    /// The newest fix the track took, ns (bearings up to it plus the shortest lag are in
+    /// the fit).
+    newest_fix_ns: Option<i64>,
+    lag_lo_ns: i64,
+    /// The steps of the run since the last [`Self::drain_journal`], when journaling.
+    journal: Vec<SineRecord>,
+    journaling: bool,
+    /// The config, for the paper's view built on demand ([`Self::paper_view`]).
+    config: Config,
 }
 
 impl SineEstimator {
-    /// The sine estimator of a (validated) config; the grid keys are checked by the
-    /// paper estimator built beside it.
+    /// The sine estimator of a (validated) config.
     pub fn from_config(config: &Config) -> Result<SineEstimator, OrientationError> {
         let o = &config.orientation;
         let b = &config.bearing;
@@ -146,6 +150,7 @@ impl SineEstimator {
                         Stored {
                             t_ns: 0,
                             xi: 0.0,
+                            strongest_xi: 0.0,
                             var: 0.0,
                             power: 0.0,
                             shift: f64::NAN,
@@ -177,26 +182,47 @@ impl SineEstimator {
             entry_index: Vec::with_capacity(k),
             combined: None,
             dirty: false,
-            stats: SineStats::default(),
+            fix_order: FixOrder::default(),
+            stats: EstimatorStats::new(StatsDetail::Sine(SineStats::default())),
+            sine_stats: SineStats::default(),
+            newest_fix_ns: None,
+            lag_lo_ns: (o.lag_min_updates as f64 * b.update_s * 1e9).round() as i64,
+            journal: Vec::new(),
+            journaling: false,
+            config: config.clone(),
         })
+    }
+
+    /// The method's counts into the neutral stats (after every change of them).
+    fn sync_stats(&mut self) {
+        self.stats.detail = StatsDetail::Sine(self.sine_stats);
     }
 
     fn epoch(&mut self, t_ns: i64) -> i64 {
         *self.epoch_ns.get_or_insert(t_ns)
     }
 
-    /// Adds a bearing of configured frequency `i` (each frequency's in time order).
-    pub fn add_bearing(&mut self, i: usize, bearing: &Bearing) {
+    /// Adds a bearing (each frequency's in time order; an older one, or one with a
+    /// non-finite xi, is counted and left out). Returns 1 when it enters the fit at once
+    /// (the track reaches its time less the shortest lag), else 0: then the fix that
+    /// reaches it will say so.
+    pub fn add_bearing(&mut self, bearing: &Bearing) -> usize {
+        let Some(i) = frequency_index(&self.frequencies_hz, bearing.frequency_hz) else {
+            self.stats.bearings_unknown_frequency += 1;
+            return 0;
+        };
         let Some(list) = self.bearings.get(i) else {
-            return;
+            return 0;
         };
         if !bearing.xi.is_finite() {
-            self.stats.bearings_invalid += 1;
-            return;
+            self.sine_stats.bearings_invalid += 1;
+            self.sync_stats();
+            return 0;
         }
         if list.back().is_some_and(|b| b.t_ns >= bearing.timestamp_ns) {
-            self.stats.bearings_out_of_order += 1;
-            return;
+            self.sine_stats.bearings_out_of_order += 1;
+            self.sync_stats();
+            return 0;
         }
         let xi = self.nearest_peak(i, bearing);
         let var = self.crb.variance(
@@ -204,20 +230,51 @@ impl SineEstimator {
             bearing.eigen_ratio_db,
             bearing.snapshots,
         );
-        let list = &mut self.bearings[i];
-        if list.len() == self.bearings_kept {
-            list.pop_front();
-            self.stats.bearings_dropped_oldest += 1;
-        }
-        list.push_back(Stored {
+        let taken = SineBearing {
+            frequency_index: i,
             t_ns: bearing.timestamp_ns,
             xi,
+            strongest_xi: bearing.xi,
             var,
             power: bearing.signal_power,
+        };
+        self.take_bearing(&taken);
+        if self.journaling {
+            self.journal.push(SineRecord::Bearing(taken));
+        }
+        usize::from(self.covered(bearing.timestamp_ns))
+    }
+
+    /// Whether the track reaches a bearing at `t_ns` at the shortest lag.
+    fn covered(&self, t_ns: i64) -> bool {
+        self.newest_fix_ns
+            .is_some_and(|f| t_ns.saturating_sub(self.lag_lo_ns) <= f)
+    }
+
+    /// Stores a bearing accepted (now, or from the journal).
+    fn take_bearing(&mut self, b: &SineBearing) {
+        let Some(list) = self.bearings.get_mut(b.frequency_index) else {
+            return;
+        };
+        if list.len() == self.bearings_kept {
+            list.pop_front();
+            self.sine_stats.bearings_dropped_oldest += 1;
+        }
+        list.push_back(Stored {
+            t_ns: b.t_ns,
+            xi: b.xi,
+            strongest_xi: b.strongest_xi,
+            var: b.var,
+            power: b.power,
             shift: f64::NAN,
         });
-        self.epoch(bearing.timestamp_ns);
+        if b.xi != b.strongest_xi {
+            self.sine_stats.bearings_other_peak += 1;
+        }
+        self.stats.inputs += 1;
+        self.epoch(b.t_ns);
         self.dirty = true;
+        self.sync_stats();
     }
 
     /// MUSIC's peak of `bearing` nearest the bearing the last fit of frequency `i`
@@ -255,53 +312,150 @@ impl SineEstimator {
                 best = p.xi;
             }
         }
-        if best != bearing.xi {
-            self.stats.bearings_other_peak += 1;
-        }
         best
     }
 
-    /// A bearing known only from a journaled pair (no quality): inserted in time order,
-    /// once (a bearing is in a pair of every lag).
-    pub fn restore_bearing(&mut self, i: usize, t_ns: i64, xi: f64) {
-        let Some(list) = self.bearings.get_mut(i) else {
-            return;
-        };
-        let at = list.partition_point(|b| b.t_ns < t_ns);
-        if list.get(at).is_some_and(|b| b.t_ns == t_ns) || !xi.is_finite() {
-            return;
+    /// Adds a fix (time order; older, repeated and non-finite ones are counted and left
+    /// out, as are GPS jumps). Returns the number of bearings it brings into the fit.
+    pub fn add_fix(&mut self, fix: LocalFix) -> usize {
+        if !self.fix_order.accept(&fix, &mut self.stats) {
+            return 0;
         }
-        if list.len() == self.bearings_kept {
-            if at == 0 {
-                return;
-            }
-            list.pop_front();
-            self.stats.bearings_dropped_oldest += 1;
+        if self.journaling {
+            self.journal.push(SineRecord::Fix(fix));
         }
-        let at = list.partition_point(|b| b.t_ns < t_ns);
-        list.insert(
-            at,
-            Stored {
-                t_ns,
-                xi,
-                var: weights::UNKNOWN_VARIANCE,
-                power: f64::NAN,
-                shift: f64::NAN,
-            },
-        );
-        self.dirty = true;
+        self.take_fix(&fix)
     }
 
-    /// Adds a fix (time order; jumps and repeats are left out and counted).
-    pub fn add_fix(&mut self, fix: &LocalFix) {
+    /// A fix the order check took (now, or from the journal) into the track.
+    fn take_fix(&mut self, fix: &LocalFix) -> usize {
         let epoch = self.epoch(fix.timestamp_ns);
         let t = (fix.timestamp_ns - epoch) as f64 * 1e-9;
-        self.track.push(t, fix.x_m, fix.y_m);
-        self.stats.track = *self.track.stats();
+        let before = self.newest_fix_ns;
+        if self.track.push(t, fix.x_m, fix.y_m) {
+            self.newest_fix_ns = Some(fix.timestamp_ns);
+        }
+        self.sine_stats.track = *self.track.stats();
+        self.sync_stats();
         // Until there is a fit, a fix may be what the bearings were waiting for.
         if self.fits.iter().all(Option::is_none) {
             self.dirty = true;
         }
+        let (Some(now), lag) = (self.newest_fix_ns, self.lag_lo_ns) else {
+            return 0;
+        };
+        // Bearings with before < t - lag <= now: reached by this fix.
+        let reached = |list: &VecDeque<Stored>| {
+            let upto = list.partition_point(|b| b.t_ns.saturating_sub(lag) <= now);
+            let from = before.map_or(0, |f| {
+                list.partition_point(|b| b.t_ns.saturating_sub(lag) <= f)
+            });
+            upto.saturating_sub(from)
+        };
+        self.bearings.iter().map(reached).sum()
+    }
+
+    /// From now on keep every step of the run until [`Self::drain_journal`] takes it.
+    pub fn start_journal(&mut self) {
+        self.journaling = true;
+        // A frame's bearings, a fix and a refit, with room to spare.
+        self.journal.reserve(8 * self.frequencies_hz.len() + 8);
+    }
+
+    /// The steps since the last call, in order, to `sink`.
+    pub fn drain_journal(&mut self, sink: &mut dyn FnMut(&JournalRecord)) {
+        for r in self.journal.drain(..) {
+            sink(&JournalRecord::Sine(r));
+        }
+    }
+
+    /// A journaled step, re-applied: the same steps in the same order give the same
+    /// state, bit for bit (the bearing as it was taken, the fix as the order check took
+    /// it, the refit where it ran).
+    pub fn restore(&mut self, record: &JournalRecord) -> Result<(), RestoreError> {
+        let JournalRecord::Sine(r) = record else {
+            return Err(RestoreError::OtherMethod {
+                record: "paper",
+                method: "sine",
+            });
+        };
+        match r {
+            SineRecord::Bearing(b) => {
+                let frequencies = self.frequencies_hz.len();
+                if b.frequency_index >= frequencies {
+                    return Err(RestoreError::Frequency {
+                        index: b.frequency_index,
+                        frequencies,
+                    });
+                }
+                if !(b.xi.is_finite() && b.strongest_xi.is_finite() && b.var.is_finite()) {
+                    return Err(RestoreError::NonFinite);
+                }
+                self.take_bearing(b);
+            }
+            SineRecord::Fix(f) => {
+                if self.fix_order.accept(f, &mut self.stats) {
+                    self.take_fix(f);
+                }
+            }
+            SineRecord::Refit => self.refit_now(),
+        }
+        Ok(())
+    }
+
+    /// Bearings taken, restored ones included (the daemon's status `pairs`).
+    pub fn input_count(&self) -> u64 {
+        self.stats.inputs
+    }
+
+    pub fn frequencies_hz(&self) -> &[f64] {
+        &self.frequencies_hz
+    }
+
+    /// The paper's estimator fed the fixes and the (strongest-peak) bearings held here, in
+    /// time order, a fix before the bearings of its time: its surfaces for a picture (the
+    /// report's fig. 5). Built on demand, so the sine method never runs the pairing; the
+    /// same as running the paper beside it while nothing was dropped for the caps
+    /// (`orientation.bearings_kept`, `fixes_kept`) and no fix was a GPS jump.
+    pub fn paper_view(&self) -> Result<PaperEstimator, OrientationError> {
+        let mut paper = PaperEstimator::from_config(&self.config)?;
+        let Some(epoch) = self.epoch_ns else {
+            return Ok(paper);
+        };
+        let mut bearings: Vec<(i64, usize, f64)> = self
+            .bearings
+            .iter()
+            .enumerate()
+            .flat_map(|(i, list)| list.iter().map(move |b| (b.t_ns, i, b.strongest_xi)))
+            .collect();
+        bearings.sort_by_key(|b| b.0);
+        let mut fixes = self.track.fixes().map(|(t, x, y)| LocalFix {
+            timestamp_ns: epoch + (t * 1e9).round() as i64,
+            x_m: x,
+            y_m: y,
+        });
+        let mut next = fixes.next();
+        for (t_ns, i, xi) in bearings {
+            while let Some(f) = next.filter(|f| f.timestamp_ns <= t_ns) {
+                paper.add_fix(f);
+                next = fixes.next();
+            }
+            paper.add_bearing(&Bearing {
+                timestamp_ns: t_ns,
+                frequency_hz: self.frequencies_hz[i],
+                xi,
+                peak_over_floor_db: f64::NAN,
+                eigen_ratio_db: f64::NAN,
+                snapshots: 0,
+                signal_power: f64::NAN,
+                other_peaks: Default::default(),
+            });
+        }
+        while let Some(f) = next {
+            paper.add_fix(f);
+            next = fixes.next();
+        }
+        Ok(paper)
     }
 
     /// Refits every frequency if bearings came since the last refit.
@@ -309,12 +463,20 @@ impl SineEstimator {
         if !self.dirty {
             return;
         }
+        if self.journaling {
+            self.journal.push(SineRecord::Refit);
+        }
+        self.refit_now();
+    }
+
+    fn refit_now(&mut self) {
         self.dirty = false;
         let Some(epoch) = self.epoch_ns else {
             return;
         };
         self.track.contiguous();
-        self.stats.refits += 1;
+        self.sine_stats.refits += 1;
+        self.sync_stats();
         for (i, list) in self.bearings.iter_mut().enumerate() {
             let slice = list.make_contiguous();
             let prev = self.fits[i];
@@ -381,7 +543,7 @@ impl SineEstimator {
         self.fits.get(i)?.as_ref()
     }
 
-    pub fn stats(&self) -> &SineStats {
+    pub fn stats(&self) -> &EstimatorStats {
         &self.stats
     }
 
@@ -399,29 +561,59 @@ impl SineEstimator {
             eta: f.eta,
             delta_deg: f.rms_xi.min(1.0).asin().to_degrees(),
             pairs: f.used,
-            excluded: f.downweighted,
             side: f.side,
             ci95_deg: Some([f.alpha_deg - half, f.alpha_deg + half]),
             eta_in_range: f.eta_in_range,
             in_combination,
+            detail: FrequencyDetail::Sine {
+                residual_rms_xi: f.rms_xi,
+                bearings_used: f.used,
+                bearings_downweighted: f.downweighted,
+            },
         })
     }
 
-    /// The estimate of the last refit into `out` (its per-frequency list reused).
-    pub fn estimate_into(&self, out: &mut Option<Estimate>) {
+    /// Refits if bearings came since the last refit, and puts the estimate into `out`
+    /// (its per-frequency list reused: nothing allocated once it held every frequency).
+    pub fn estimate_into(&mut self, out: &mut Option<Estimate>) {
+        self.refit();
+        self.last_estimate_into(out);
+    }
+
+    /// The estimate of the last refit into `out`.
+    pub fn last_estimate_into(&self, out: &mut Option<Estimate>) {
         let Some(c) = self.combined else {
             *out = None;
             return;
         };
-        let mut e = out
-            .take()
-            .unwrap_or_else(|| Estimate::empty(Method::Sine, SINE_COMBINATION, self.fits.len()));
+        let s = &self.sine_stats;
+        let detail = EstimateDetail::Sine {
+            residual_rms_xi: 0.0,
+            bearings_used: 0,
+            bearings_downweighted: 0,
+            bearings_other_peak: s.bearings_other_peak,
+            refits: s.refits,
+        };
+        let mut e = out.take().unwrap_or_else(|| {
+            Estimate::empty(Method::Sine, SINE_COMBINATION, self.fits.len(), detail)
+        });
         e.per_frequency.clear();
-        let (mut lag, mut eta, mut delta, mut kept) = (0.0, 0.0, 0.0, 0.0);
-        let mut pairs = 0;
+        let (mut lag, mut eta, mut delta, mut rms, mut kept) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut pairs, mut down) = (0, 0);
         for (k, &i) in self.entry_index.iter().enumerate() {
             let inside = c.included & (1 << k) != 0;
             if let Some(fe) = self.frequency_estimate(i, inside) {
+                if let FrequencyDetail::Sine {
+                    residual_rms_xi,
+                    bearings_downweighted,
+                    ..
+                } = fe.detail
+                {
+                    down += bearings_downweighted;
+                    if inside {
+                        rms += residual_rms_xi;
+                    }
+                }
                 if inside {
                     lag += fe.lag_s;
                     eta += fe.eta;
@@ -432,6 +624,13 @@ impl SineEstimator {
                 e.per_frequency.push(fe);
             }
         }
+        e.detail = EstimateDetail::Sine {
+            residual_rms_xi: rms / kept,
+            bearings_used: pairs,
+            bearings_downweighted: down,
+            bearings_other_peak: s.bearings_other_peak,
+            refits: s.refits,
+        };
         let (u, v) = c.alpha_deg.to_radians().sin_cos();
         let half = Z95 * c.sigma_deg;
         e.orientation_deg = c.alpha_deg;

@@ -139,7 +139,7 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     };
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
     let t0 = crate::simulate::bearing_level::T0_NS;
-    let mut e = crate::orientation::OrientationEstimator::from_config(&cfg).unwrap();
+    let mut e = crate::orientation::from_config(&cfg).unwrap();
     for i in 0..=200 {
         e.add_fix(crate::base::fix::LocalFix {
             timestamp_ns: t0 + i * 1_000_000_000,
@@ -376,7 +376,7 @@ fn glitches_and_gps_jumps_are_counted() {
     let all = scenarios();
     let (_, s, _) = &all[5];
     let run = simulate_bearings(&Config::default(), s);
-    let mut e = crate::orientation::OrientationEstimator::from_config(&sine_config(s)).unwrap();
+    let mut e = crate::orientation::from_config(&sine_config(s)).unwrap();
     for f in &run.fixes {
         e.add_fix(*f);
     }
@@ -384,12 +384,12 @@ fn glitches_and_gps_jumps_are_counted() {
         e.add_bearing(b);
     }
     let est = e.estimate().unwrap();
-    let jumps = e.stats().sine.track.rejected_jump;
+    let jumps = e.stats().sine().unwrap().track.rejected_jump;
     assert!((5..=20).contains(&jumps), "{jumps} jumps rejected");
     let (_, s, _) = &all[4];
     let run = simulate_bearings(&Config::default(), s);
     let est2 = estimate_run(&sine_config(s), &run).unwrap().unwrap();
-    let down: u64 = est2.per_frequency.iter().map(|f| f.excluded).sum();
+    let down: u64 = est2.per_frequency.iter().map(|f| f.excluded()).sum();
     assert!(down >= 15, "{down} bearings downweighted");
     assert!(est
         .per_frequency
@@ -473,7 +473,7 @@ fn one_refit_of_a_few_thousand_bearings_is_timed() {
         ..BearingScenario::default()
     };
     let run = simulate_bearings(&Config::default(), &s);
-    let mut e = crate::orientation::OrientationEstimator::from_config(&sine_config(&s)).unwrap();
+    let mut e = crate::orientation::from_config(&sine_config(&s)).unwrap();
     let (last, rest) = run.bearings.split_last().unwrap();
     for f in &run.fixes {
         e.add_fix(*f);
@@ -513,12 +513,12 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
         .filter(|b| !b.other_peaks.as_slice().is_empty())
         .count();
     assert!(with_peaks > 120, "{with_peaks} bearings with a weaker peak");
-    let mut e = crate::orientation::OrientationEstimator::from_config(&two).unwrap();
-    crate::simulate::bearing_level::feed_run(&mut e, &run, true);
+    let mut e = crate::orientation::from_config(&two).unwrap();
+    crate::simulate::bearing_level::feed_run(e.as_mut(), &run, true);
     let est = e.estimate().unwrap();
-    let taken = e.stats().sine.bearings_other_peak;
+    let taken = e.stats().sine().unwrap().bearings_other_peak;
     let err = error_deg(&est, s.orientation_deg);
-    let down: u64 = est.per_frequency.iter().map(|f| f.excluded).sum();
+    let down: u64 = est.per_frequency.iter().map(|f| f.excluded()).sum();
     eprintln!("two sources: error {err:+.3} deg, {taken} weaker peaks taken of {with_peaks}, {down} downweighted");
     // All but the bearings before the first fit.
     assert!(
@@ -532,7 +532,7 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     let one = sine_config(&s);
     let run1 = simulate_bearings(&one, &s);
     let est1 = estimate_run(&one, &run1).unwrap().unwrap();
-    let down1: u64 = est1.per_frequency.iter().map(|f| f.excluded).sum();
+    let down1: u64 = est1.per_frequency.iter().map(|f| f.excluded()).sum();
     eprintln!(
         "one source: error {:+.3} deg, {down1} downweighted",
         error_deg(&est1, s.orientation_deg)

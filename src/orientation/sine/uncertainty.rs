@@ -2,9 +2,9 @@
 //! from the weighted least squares, scaled by the residuals (reduced chi-square) and by the
 //! serial correlation of successive bearings, then the delta method to alpha and eta.
 
-use super::fit::Workspace;
 use super::lag::Geometry;
-use super::track::Track;
+use super::smoothed_track::Track;
+use super::workspace::Workspace;
 
 /// Step of the numerical derivative of the prediction in the lag, seconds.
 const LAG_STEP_S: f64 = 0.05;

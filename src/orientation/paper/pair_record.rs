@@ -2,10 +2,10 @@
 //! eps = +1 right of n, -1 left).
 
 use super::closed_form::CellSolution;
-use super::estimator::Pair;
 use super::pairing::Matched;
 use super::surface::DeltaSurface;
 use crate::config::Side;
+use crate::orientation::journal_record::Pair;
 
 /// Which side-fixed surface of an auto fit is the better one (G).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -6,7 +6,7 @@
 //! so the mean over the pairs is 2R - 2Au - 2Bv (eq. 8) with the sums kept here; its minimum
 //! on the unit circle is n = [A, B] / C, C = sqrt(A^2 + B^2) (eq. 10).
 
-use crate::base::angle::wrap_deg;
+pub use crate::orientation::estimate::orientation_deg;
 
 /// Running sums of one cell: everything eqs. (9)-(13) need, updated in O(1) per pair.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -216,14 +216,10 @@ pub fn chord_to_deg(chord: f64) -> f64 {
     2.0 * (chord / 2.0).min(1.0).asin().to_degrees()
 }
 
-/// alpha = atan2(u, v) in degrees, clockwise from North, reported in (-180, 180].
-pub fn orientation_deg(u: f64, v: f64) -> f64 {
-    wrap_deg(u.atan2(v).to_degrees())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::base::angle::wrap_deg;
     use proptest::prelude::*;
 
     /// Mean of eq. (7) computed directly from p (eq. 5) and r, at orientation alpha (rad).

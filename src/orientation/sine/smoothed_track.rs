@@ -4,7 +4,7 @@
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
+pub use crate::orientation::stats::TrackStats;
 
 /// Fixes on each side of a segment whose chord gives the course over ground: the segment
 /// alone (1 s of 1 m GPS noise) would turn a 40 m lever arm by metres.
@@ -29,20 +29,6 @@ pub const SMOOTH_S: f64 = 5.0;
 /// Consecutive jump rejections after which the track restarts from the new fix (the
 /// earlier fix was the jump, or the ship really did something new).
 const REANCHOR_AFTER: u32 = 3;
-
-/// Counts of the track's fixes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TrackStats {
-    pub accepted: u64,
-    /// Fixes implying an impossible speed or acceleration (GPS jumps), left out.
-    pub rejected_jump: u64,
-    /// Fixes not after the newest (out of order or repeated), left out.
-    pub rejected_order: u64,
-    /// Fixes dropped from the front to stay within `orientation.fixes_kept`.
-    pub dropped_oldest: u64,
-    /// Times the jump filter restarted from a fix after repeated rejections.
-    pub reanchored: u64,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fix {
@@ -117,6 +103,11 @@ impl Track {
 
     pub fn len(&self) -> usize {
         self.fixes.len()
+    }
+
+    /// The fixes held, (t s since the epoch, x m, y m), oldest first.
+    pub fn fixes(&self) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
+        self.fixes.iter().map(|f| (f.t, f.x, f.y))
     }
 
     /// First and last fix times, seconds since the epoch.

@@ -13,7 +13,7 @@
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
+pub use crate::orientation::stats::FrequencyPairingStats;
 
 /// A fix waiting for the bearings of its later lags.
 #[derive(Debug, Clone, Copy)]
@@ -34,34 +34,6 @@ pub struct Matched {
     pub x_m: f64,
     pub y_m: f64,
     pub xi: f64,
-}
-
-/// Counts of one frequency's pairing.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct FrequencyPairingStats {
-    pub frequency_hz: f64,
-    /// Bearings accepted.
-    pub bearings: u64,
-    /// Bearings skipped because they were older than the previous bearing of this frequency.
-    pub bearings_out_of_order: u64,
-    /// Bearings skipped because they had the same timestamp as the previous one.
-    pub bearings_duplicate: u64,
-    /// Bearings skipped because xi was not finite.
-    pub bearings_invalid: u64,
-    /// Bearings dropped from the buffer once no fix could still need them (not a loss).
-    pub bearings_retired: u64,
-    /// (fix, lag) cells paired with a bearing.
-    pub pairs: u64,
-    /// (fix, lag) cells final with no bearing within half an update of t + k U.
-    pub cells_without_bearing: u64,
-    /// (fix, lag) cells exactly between two bearings: no nearest one, no pair.
-    pub cells_tied: u64,
-    /// (fix, lag) cells that could not be decided because the fix came after the bearings
-    /// it needed had left the buffer.
-    pub cells_too_late: u64,
-    /// Times the auto-side surface was rebuilt because the better fixed side changed
-    /// (kept by the estimator; 0 unless side = auto).
-    pub side_rebuilds: u64,
 }
 
 /// The pairing state of one frequency.

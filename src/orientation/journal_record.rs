@@ -1,0 +1,60 @@
+//! What each method journals so that a restarted daemon resumes its run exactly (the text
+//! form is `live::journal`'s): the paper its pairs, the sine fit the inputs it took and
+//! where it refitted. Plain data below both methods.
+
+use serde::{Deserialize, Serialize};
+
+use crate::base::fix::LocalFix;
+
+/// One formed pair: the calibration record.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pair {
+    pub fix_time_ns: i64,
+    pub bearing_time_ns: i64,
+    /// k, update periods.
+    pub lag_updates: i64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub xi: f64,
+    /// eps used in the reported surface: +1 right of n, -1 left.
+    pub side: i8,
+}
+
+/// A pair as journaled: its frequency (config order) and lag (grid index).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JournaledPair {
+    pub frequency_index: usize,
+    pub lag_index: usize,
+    pub pair: Pair,
+}
+
+/// A bearing the sine fit accepted, as it holds it: the peak taken (`xi`, MUSIC's
+/// strongest or the one nearest the fit's prediction), the strongest (`strongest_xi`, what
+/// the paper's pairing would take), the Cramer-Rao variance and the update's power.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SineBearing {
+    pub frequency_index: usize,
+    pub t_ns: i64,
+    pub xi: f64,
+    pub strongest_xi: f64,
+    pub var: f64,
+    pub power: f64,
+}
+
+/// One step of the sine fit's run. Re-applied in order they rebuild its state bit for bit:
+/// a refit starts from the previous solution and keeps the memory shifts computed near
+/// it, so the refits are part of the state and are journaled where they happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SineRecord {
+    Bearing(SineBearing),
+    /// A fix the order check took.
+    Fix(LocalFix),
+    Refit,
+}
+
+/// A journal record of either method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JournalRecord {
+    Paper(JournaledPair),
+    Sine(SineRecord),
+}
