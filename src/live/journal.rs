@@ -12,6 +12,8 @@
 //! ```text
 //! sonorient-journal v1 {"array":{...},"frequencies_hz":[...],...} 1a2b3c4d
 //! P <freq index> <lag index> <lag updates> <fix ns> <bearing ns> <x m> <y m> <xi> <side> 89abcdef
+//! PF <ns> <x m> <y m> 0a1b2c3d                              (paper: a fix of the pairing)
+//! PB <freq index> <ns> <xi> 4e5f6a7b                        (paper: a bearing of the pairing)
 //! B <freq index> <ns> <xi> <strongest xi> <var> <power> 01234567      (sine)
 //! F <ns> <x m> <y m> 76543210                                         (sine)
 //! R 0123abcd                                                          (sine: a refit)
@@ -27,7 +29,7 @@ use serde::Serialize;
 use crate::base::fix::LocalFix;
 use crate::config::{ArrayConfig, Config, Method, OrientationConfig, Side};
 pub use crate::orientation::JournalRecord;
-use crate::orientation::{JournaledPair, Pair, SineBearing, SineRecord};
+use crate::orientation::{JournaledPair, Pair, PaperRecord, SineBearing, SineRecord};
 
 /// The journal's file name under `live.state_dir`.
 pub const JOURNAL_FILE: &str = "pairs.journal";
@@ -166,7 +168,15 @@ fn checked(line: &str) -> Option<&str> {
 
 fn record_text(r: &JournalRecord) -> String {
     match r {
-        JournalRecord::Paper(r) => {
+        JournalRecord::Paper(PaperRecord::Fix(f)) => {
+            format!("PF {} {} {}", f.timestamp_ns, f.x_m, f.y_m)
+        }
+        JournalRecord::Paper(PaperRecord::Bearing {
+            frequency_index,
+            t_ns,
+            xi,
+        }) => format!("PB {frequency_index} {t_ns} {xi}"),
+        JournalRecord::Paper(PaperRecord::Pair(r)) => {
             let p = &r.pair;
             format!(
                 "P {} {} {} {} {} {} {} {} {}",
@@ -196,6 +206,22 @@ fn parse_record(text: &str) -> Option<JournalRecord> {
     let mut f = text.split(' ');
     let record = match f.next()? {
         "P" => parse_pair(&mut f)?,
+        "PF" => {
+            let mut next = || f.next();
+            JournalRecord::Paper(PaperRecord::Fix(LocalFix {
+                timestamp_ns: next()?.parse().ok()?,
+                x_m: next()?.parse().ok()?,
+                y_m: next()?.parse().ok()?,
+            }))
+        }
+        "PB" => {
+            let mut next = || f.next();
+            JournalRecord::Paper(PaperRecord::Bearing {
+                frequency_index: next()?.parse().ok()?,
+                t_ns: next()?.parse().ok()?,
+                xi: next()?.parse().ok()?,
+            })
+        }
         "B" => {
             let mut next = || f.next();
             JournalRecord::Sine(SineRecord::Bearing(SineBearing {
@@ -232,7 +258,7 @@ fn parse_pair<'a>(f: &mut impl Iterator<Item = &'a str>) -> Option<JournalRecord
     let y_m = next()?.parse().ok()?;
     let xi = next()?.parse().ok()?;
     let side = next()?.parse().ok()?;
-    Some(JournalRecord::Paper(JournaledPair {
+    Some(JournalRecord::Paper(PaperRecord::Pair(JournaledPair {
         frequency_index,
         lag_index,
         pair: Pair {
@@ -244,7 +270,7 @@ fn parse_pair<'a>(f: &mut impl Iterator<Item = &'a str>) -> Option<JournalRecord
             xi,
             side,
         },
-    }))
+    })))
 }
 
 /// The first key (dotted path) where two JSON values differ, with both values.
@@ -479,7 +505,7 @@ mod tests {
     use super::*;
 
     fn record(i: u32) -> JournalRecord {
-        JournalRecord::Paper(JournaledPair {
+        JournalRecord::Paper(PaperRecord::Pair(JournaledPair {
             frequency_index: (i % 3) as usize,
             lag_index: (i % 7) as usize,
             pair: Pair {
@@ -491,7 +517,7 @@ mod tests {
                 xi: (f64::from(i) * 0.37).sin(),
                 side: if i % 2 == 0 { 1 } else { -1 },
             },
-        })
+        }))
     }
 
     fn write(dir: &Path, config: &Config, n: u32) {
@@ -726,6 +752,38 @@ mod tests {
         let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
         assert_eq!(load.records.len(), records.len() - 1);
         assert_eq!(load.truncated, 1);
+    }
+
+    #[test]
+    fn the_paper_pairing_inputs_reload_exactly_and_are_not_counted_as_pairs() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config::default();
+        config.orientation.method = Method::Paper;
+        let (mut j, _) = Journal::open(dir.path(), &config, false).unwrap();
+        let mut records = Vec::new();
+        for i in 0..6u32 {
+            records.push(JournalRecord::Paper(PaperRecord::Fix(LocalFix {
+                timestamp_ns: 1_700_000_000_000_000_000 + i64::from(i) * 1_000_000_000,
+                x_m: 0.1 + f64::from(i) / 3.0,
+                y_m: -1234.567_890_123 * f64::from(i),
+            })));
+            records.push(JournalRecord::Paper(PaperRecord::Bearing {
+                frequency_index: (i % 3) as usize,
+                t_ns: 1_700_000_000_000_000_000 + i64::from(i) * 2_000_000_000,
+                xi: (f64::from(i) * 0.37).sin(),
+            }));
+            records.push(record(i));
+        }
+        for r in &records {
+            j.append(r);
+        }
+        j.flush().unwrap();
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records, records);
+        // Readers that count pairs count the "P " lines: 6 of the 18.
+        let text = std::fs::read_to_string(dir.path().join(JOURNAL_FILE)).unwrap();
+        assert_eq!(text.lines().filter(|l| l.starts_with("P ")).count(), 6);
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! What each method journals so that a restarted daemon resumes its run exactly (the text
-//! form is `live::journal`'s): the paper its pairs, the sine fit the inputs it took and
-//! where it refitted. Plain data below both methods.
+//! form is `live::journal`'s): the paper its pairs (the calibration record) and the inputs
+//! of its pairing (so that cells still waiting for a bearing at the restart are decided as
+//! they would have been); the sine fit the inputs it took and where it refitted. Plain
+//! data below both methods.
 
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +28,22 @@ pub struct JournaledPair {
     pub frequency_index: usize,
     pub lag_index: usize,
     pub pair: Pair,
+}
+
+/// A step of the paper's run: a pair formed (into the record and its surfaces), or an
+/// input of the pairing (re-applied, it rebuilds the bearing buffer and the waiting fixes;
+/// the pairs it forms again are those already journaled, and are not added twice).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PaperRecord {
+    Pair(JournaledPair),
+    /// A fix the order check took.
+    Fix(LocalFix),
+    /// A bearing of configured frequency `frequency_index` with a finite xi.
+    Bearing {
+        frequency_index: usize,
+        t_ns: i64,
+        xi: f64,
+    },
 }
 
 /// A bearing the sine fit accepted, as it holds it: the peak taken (`xi`, MUSIC's
@@ -55,6 +73,6 @@ pub enum SineRecord {
 /// A journal record of either method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JournalRecord {
-    Paper(JournaledPair),
+    Paper(PaperRecord),
     Sine(SineRecord),
 }

@@ -22,7 +22,9 @@ pub use estimate::{
     circular_mean_deg, orientation_deg, Estimate, EstimateDetail, FrequencyDetail,
     FrequencyEstimate,
 };
-pub use journal_record::{JournalRecord, JournaledPair, Pair, SineBearing, SineRecord};
+pub use journal_record::{
+    JournalRecord, JournaledPair, Pair, PaperRecord, SineBearing, SineRecord,
+};
 pub use paper::{PaperEstimator, COMBINATION};
 pub use sine::SineEstimator;
 pub use stats::{EstimatorStats, FrequencyPairingStats, PairingStats, SineStats, StatsDetail};
@@ -120,9 +122,7 @@ impl Estimator for PaperEstimator {
         self.collect_new_pairs()
     }
     fn drain_journal(&mut self, sink: &mut dyn FnMut(&JournalRecord)) {
-        for p in self.drain_new_pairs() {
-            sink(&JournalRecord::Paper(p));
-        }
+        PaperEstimator::drain_journal(self, sink)
     }
     fn restore(&mut self, record: &JournalRecord) -> Result<(), RestoreError> {
         PaperEstimator::restore(self, record)

@@ -6,13 +6,14 @@ use crate::config::Side;
 const S: i64 = 1_000_000_000;
 const T0: i64 = 1_700_000_000 * S;
 
-/// A noiseless pass: alpha 40 deg, the ship on a straight line 700 m right of n, a fix a
-/// second, bearings every 2 s on the fix of their time.
+/// A noiseless pass with the paper's model: alpha 40 deg, the ship on a straight line
+/// 700 m right of n, a fix a second, bearings every 2 s on the fix of their time; nothing
+/// for 20 s after the 150th second (a daemon down, and its inputs with it).
 fn pass(config: &Config) -> (Vec<LocalFix>, Vec<Bearing>) {
     let (u, v) = 40f64.to_radians().sin_cos();
     let mut fixes = Vec::new();
     let mut bearings = Vec::new();
-    for i in 0..240i64 {
+    for i in (0..150i64).chain(170..260) {
         let t = T0 + i * S;
         let along = -1200.0 + 10.0 * i as f64;
         let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
@@ -82,13 +83,19 @@ fn the_sine_method_forms_no_pairs_and_builds_the_paper_view_on_demand() {
     for i in 0..config.bearing.frequencies_hz.len() {
         assert_eq!(view.pairs(i), paper.paper_view().unwrap().pairs(i));
     }
-    assert_eq!(view.estimate(), paper.estimate());
-    // Both find the 40 deg of the geometry.
-    let e = sine.estimate().unwrap();
+    let from_view = view.estimate().unwrap();
+    assert_eq!(Some(&from_view), paper.estimate().as_ref());
+    // The paper's model made the bearings: its fit is exact but for the fix before the
+    // gap, paired with the bearing 1 s before it (10 m along a track 700 m off: 0.8 deg
+    // in one pair of 121, 0.007 deg in the mean).
     assert!(
-        crate::base::angle::wrap_deg(e.orientation_deg - 40.0).abs() < 1e-3,
-        "{e:?}"
+        (from_view.orientation_deg - 40.0).abs() < 0.01,
+        "{from_view:?}"
     );
+    // The sine fit models the sound's travel time, which these bearings lack: its lag
+    // takes the range over c (700 to 1300 m at 1500 m/s: 0.47 to 0.87 s).
+    let e = sine.estimate().unwrap();
+    assert!((0.45..0.87).contains(&e.lag_s), "{e:?}");
     assert!(matches!(e.detail, EstimateDetail::Sine { .. }));
 }
 
@@ -149,11 +156,19 @@ fn journal_records_re_applied_resume_the_run_bit_for_bit() {
         });
         let resumed = drive(second.as_mut(), &fixes, &bearings, 150..n, &mut unused).unwrap();
         assert_eq!(resumed, end, "{method:?}");
-        assert!(crate::base::angle::wrap_deg(end.orientation_deg - 40.0).abs() < 0.05);
+        // The first part counts: the second part alone ends elsewhere.
+        let alone = drive(
+            from_config(&config).unwrap().as_mut(),
+            &fixes,
+            &bearings,
+            150..n,
+            &mut unused,
+        );
+        assert_ne!(alone.as_ref(), Some(&end), "{method:?}");
         // A record of the other method is refused.
         let other = match method {
             Method::Paper => JournalRecord::Sine(SineRecord::Refit),
-            Method::Sine => JournalRecord::Paper(JournaledPair {
+            Method::Sine => JournalRecord::Paper(PaperRecord::Pair(JournaledPair {
                 frequency_index: 0,
                 lag_index: 0,
                 pair: Pair {
@@ -165,7 +180,7 @@ fn journal_records_re_applied_resume_the_run_bit_for_bit() {
                     xi: 0.0,
                     side: 1,
                 },
-            }),
+            })),
         };
         assert!(matches!(
             second.restore(&other),

@@ -29,7 +29,7 @@ use crate::orientation::estimate::{
     circular_mean_deg, frequency_index, Estimate, EstimateDetail, FrequencyDetail,
     FrequencyEstimate,
 };
-use crate::orientation::journal_record::{JournalRecord, JournaledPair, Pair};
+use crate::orientation::journal_record::{JournalRecord, JournaledPair, Pair, PaperRecord};
 use crate::orientation::stats::{EstimatorStats, FixOrder, PairingStats, StatsDetail};
 
 /// How the per-frequency orientations are combined.
@@ -79,6 +79,8 @@ pub struct PaperEstimator {
     /// Pairs formed since the last [`Self::drain_new_pairs`], when collected.
     new_pairs: Vec<NewPair>,
     collect_new_pairs: bool,
+    /// The pairing's inputs since the last [`Self::drain_journal`], when collected.
+    new_inputs: Vec<PaperRecord>,
 }
 
 fn invalid(key: &'static str, message: String) -> OrientationError {
@@ -181,6 +183,7 @@ impl PaperEstimator {
             stats,
             new_pairs: Vec::new(),
             collect_new_pairs: false,
+            new_inputs: Vec::new(),
         })
     }
 
@@ -191,6 +194,18 @@ impl PaperEstimator {
         // the usual case without growing.
         self.new_pairs
             .reserve(4 * self.lags.len() * self.frequencies_hz.len());
+        self.new_inputs.reserve(4 * self.frequencies_hz.len() + 4);
+    }
+
+    /// The journal records since the last call (the pairing's inputs, then the pairs
+    /// formed: the two are re-applied independently) to `sink`.
+    pub fn drain_journal(&mut self, sink: &mut dyn FnMut(&JournalRecord)) {
+        for r in self.new_inputs.drain(..) {
+            sink(&JournalRecord::Paper(r));
+        }
+        for p in self.new_pairs.drain(..) {
+            sink(&JournalRecord::Paper(PaperRecord::Pair(p)));
+        }
     }
 
     /// The pairs formed since the last call, in formation order (none unless
@@ -211,6 +226,9 @@ impl PaperEstimator {
     pub fn add_fix(&mut self, fix: LocalFix) -> usize {
         if !self.fix_order.accept(&fix, &mut self.stats) {
             return 0;
+        }
+        if self.collect_new_pairs {
+            self.new_inputs.push(PaperRecord::Fix(fix));
         }
         let mut formed = 0;
         let mut too_late = false;
@@ -248,6 +266,13 @@ impl PaperEstimator {
             return 0;
         };
         let (collect, new_pairs) = (self.collect_new_pairs, &mut self.new_pairs);
+        if collect && bearing.xi.is_finite() {
+            self.new_inputs.push(PaperRecord::Bearing {
+                frequency_index: i,
+                t_ns: bearing.timestamp_ns,
+                xi: bearing.xi,
+            });
+        }
         let formed = pairing.add_bearing(bearing.timestamp_ns, bearing.xi, &mut |m| {
             keep(record, m, i, collect, new_pairs)
         });
@@ -312,15 +337,46 @@ impl PaperEstimator {
         Ok(())
     }
 
-    /// A journal record of this method, re-applied (see [`Self::add_pair`]).
+    /// A journal record of this method, re-applied: a pair into the record (see
+    /// [`Self::add_pair`]); an input into the pairing alone, the pairs it completes
+    /// dropped (they are in the journal as pairs).
     pub fn restore(&mut self, record: &JournalRecord) -> Result<(), RestoreError> {
-        match record {
-            JournalRecord::Paper(r) => Ok(self.add_pair(r.frequency_index, &r.pair)?),
-            JournalRecord::Sine(_) => Err(RestoreError::OtherMethod {
+        let JournalRecord::Paper(r) = record else {
+            return Err(RestoreError::OtherMethod {
                 record: "sine",
                 method: "paper",
-            }),
+            });
+        };
+        match *r {
+            PaperRecord::Pair(p) => self.add_pair(p.frequency_index, &p.pair)?,
+            PaperRecord::Fix(fix) => {
+                if self.fix_order.accept(&fix, &mut self.stats) {
+                    for i in 0..self.pairing.len() {
+                        if let Some(p) = self.pairing.get_mut(i) {
+                            p.add_fix(fix.timestamp_ns, fix.x_m, fix.y_m, &mut |_| {});
+                        }
+                        self.refresh_stats(i);
+                    }
+                }
+            }
+            PaperRecord::Bearing {
+                frequency_index,
+                t_ns,
+                xi,
+            } => {
+                let frequencies = self.pairing.len();
+                let pairing =
+                    self.pairing
+                        .get_mut(frequency_index)
+                        .ok_or(RestoreError::Frequency {
+                            index: frequency_index,
+                            frequencies,
+                        })?;
+                pairing.add_bearing(t_ns, xi, &mut |_| {});
+                self.refresh_stats(frequency_index);
+            }
         }
+        Ok(())
     }
 
     /// Pairs over all frequencies: formed here or added with [`Self::add_pair`] (kept in
