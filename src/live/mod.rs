@@ -10,3 +10,6 @@ pub mod ingest;
 pub mod journal;
 pub mod latency;
 pub mod publish;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,152 @@
+//! The live service's cross-file tests: the engine and its journal across a restart.
+
+use crate::base::fix::Fix;
+use crate::config::{Config, Method};
+use crate::live::journal::Journal;
+use crate::orientation::Estimate;
+use crate::pipeline::engine::Engine;
+use crate::simulate::{Scenario, ScenarioRun};
+use crate::wire::{SonorientFrameHeader, SonorientGpsFix, LAYOUT_VERSION};
+
+const FRAME_SAMPLES: usize = 1024;
+
+/// What the daemon receives, in arrival order.
+enum Input {
+    Frame(SonorientFrameHeader, Vec<f32>),
+    Fix(SonorientGpsFix),
+}
+
+/// A small array (6 channels, 5 sensors) and a short pass of the default scene, as frames
+/// and fixes in arrival order (a fix before the frame that ends after it), with nothing
+/// from `gap_from_s` for `gap_s` (the daemon down: the frames and fixes of that time
+/// are lost). Returns the inputs and the index of the first one after the gap.
+fn scene(config: &Config, duration_s: f64, gap_from_s: f64, gap_s: f64) -> (Vec<Input>, usize) {
+    let scenario = Scenario {
+        duration_s,
+        ..Scenario::default()
+    };
+    let mut run = ScenarioRun::new(config, &scenario).unwrap();
+    let (fs, channels) = (run.sample_rate_hz, run.channels);
+    let start_ns = run.start_ns;
+    let at = |sample: u64| start_ns + (sample as f64 * 1e9 / fs).round() as i64;
+    let (gap_lo, gap_hi) = (
+        run.start_ns + (gap_from_s * 1e9) as i64,
+        run.start_ns + ((gap_from_s + gap_s) * 1e9) as i64,
+    );
+    let lost = |t: i64| (gap_lo..gap_hi).contains(&t);
+    let fixes: Vec<Fix> = run.fixes.iter().map(|f| f.fix).collect();
+    let mut inputs = Vec::new();
+    let mut resume = None;
+    let (mut done, mut next_fix, mut sequence) = (0u64, 0usize, 0u64);
+    let mut interleaved = vec![0f32; FRAME_SAMPLES * channels];
+    while done < run.samples {
+        let n = (run.samples - done).min(FRAME_SAMPLES as u64) as usize;
+        let (start, end) = (at(done), at(done + n as u64));
+        while let Some(f) = fixes.get(next_fix).filter(|f| f.timestamp_ns <= end) {
+            if !lost(f.timestamp_ns) {
+                inputs.push(Input::Fix(SonorientGpsFix::from(f)));
+            }
+            next_fix += 1;
+        }
+        run.fill(done, &mut interleaved[..n * channels]);
+        if !lost(start) {
+            if start >= gap_hi && resume.is_none() {
+                resume = Some(inputs.len());
+            }
+            let mut payload = vec![0f32; n * channels];
+            for (s, sample) in interleaved[..n * channels]
+                .chunks_exact(channels)
+                .enumerate()
+            {
+                for (c, &x) in sample.iter().enumerate() {
+                    payload[c * n + s] = x;
+                }
+            }
+            let header = SonorientFrameHeader {
+                layout_version: LAYOUT_VERSION,
+                channels: channels as u32,
+                samples_per_channel: n as u32,
+                flags: 0,
+                sequence,
+                timestamp_ns: start,
+                sample_rate_hz: fs,
+            };
+            inputs.push(Input::Frame(header, payload));
+        }
+        sequence += 1;
+        done += n as u64;
+    }
+    (inputs, resume.unwrap())
+}
+
+fn feed(engine: &mut Engine, inputs: &[Input]) {
+    let mut out = Vec::new();
+    for input in inputs {
+        out.clear();
+        match input {
+            Input::Frame(header, payload) => engine.on_frame(header, payload, 7, &mut out),
+            Input::Fix(fix) => engine.on_fix(fix, &mut out),
+        }
+    }
+}
+
+fn small_array(method: Method, state_dir: &std::path::Path) -> Config {
+    let mut config = Config::default();
+    config.array.channels = 6;
+    config.array.first_channel = 1;
+    config.array.sensors = 5;
+    config.bearing.smoothing_subarrays = 2;
+    config.orientation.method = method;
+    config.live.state_dir = state_dir.to_path_buf();
+    config.validate("test").unwrap();
+    config
+}
+
+/// A daemon killed mid-run (the engine dropped after its last flush, as SIGKILL leaves
+/// it) and restarted from its journal ends with the estimate of one that ran through the
+/// same inputs, bit for bit, under either method. The frames stop for 30 s at the kill in
+/// both runs: the gap restarts the bearing chain in the one that runs through, as a new
+/// chain starts in the restarted one (the chain's memory is not journaled).
+#[test]
+fn a_restarted_engine_ends_with_the_estimate_of_an_uninterrupted_one() {
+    for method in [Method::Sine, Method::Paper] {
+        let whole_dir = tempfile::tempdir().unwrap();
+        let split_dir = tempfile::tempdir().unwrap();
+        let config = small_array(method, whole_dir.path());
+        let (inputs, resume) = scene(&config, 240.0, 120.0, 30.0);
+
+        let (journal, load) = Journal::open(whole_dir.path(), &config, false).unwrap();
+        let mut whole = Engine::with_journal(&config, journal, &load).unwrap();
+        feed(&mut whole, &inputs);
+        let end: Estimate = whole.estimate().cloned().expect("an estimate");
+
+        let (journal, load) = Journal::open(split_dir.path(), &config, false).unwrap();
+        let mut first = Engine::with_journal(&config, journal, &load).unwrap();
+        feed(&mut first, &inputs[..resume]);
+        let before = first
+            .estimate()
+            .cloned()
+            .expect("an estimate before the kill");
+        drop(first);
+        let (journal, load) = Journal::open(split_dir.path(), &config, false).unwrap();
+        assert!(!load.records.is_empty());
+        assert_eq!((load.truncated, load.skipped), (0, 0));
+        let mut second = Engine::with_journal(&config, journal, &load).unwrap();
+        feed(&mut second, &inputs[resume..]);
+        let resumed = second
+            .estimate()
+            .cloned()
+            .expect("an estimate after the restart");
+
+        assert!(
+            (resumed.orientation_deg - end.orientation_deg).abs() < 1e-6,
+            "{method:?}: {} after a restart, {} without",
+            resumed.orientation_deg,
+            end.orientation_deg
+        );
+        assert_eq!(resumed, end, "{method:?}");
+        assert_eq!(second.status().pairs, whole.status().pairs, "{method:?}");
+        // The run after the restart moved the estimate: the test sees the resumed state.
+        assert_ne!(before, end, "{method:?}");
+    }
+}
