@@ -95,8 +95,10 @@ pub struct SonorientFrequencyEstimate {
     pub orientation_deg: f64,
     pub lag_s: f64,
     pub eta: f64,
-    /// 2 asin(Delta / 2), degrees (sine method: asin of the weighted RMS xi residual).
+    /// The fit's residual as an angle, degrees: paper 2 asin(Delta / 2) of the best cell;
+    /// sine asin of the weighted RMS xi residual.
     pub delta_deg: f64,
+    /// Inputs in the estimate: paper the pairs of the best cell; sine the bearings used.
     pub pairs: u64,
     /// 95% interval of orientation_deg, degrees; NaN when there is none (the paper's
     /// per-frequency cells).
@@ -171,7 +173,8 @@ pub struct SonorientStatus {
     pub fixes_rejected_speed: u64,
     pub fixes_rejected_malformed: u64,
     pub bearings: u64,
-    /// Pairs joined in this calibration run, including those reloaded from the journal.
+    /// Inputs of this calibration run, including those reloaded from the journal: paper
+    /// the pairs joined; sine the bearings taken.
     pub pairs: u64,
     /// Times the frame stream restarted (timestamp jump or a new publisher).
     pub stream_restarts: u64,

@@ -65,8 +65,10 @@ typedef struct SonorientFrequencyEstimate {
     double orientation_deg; /* clockwise from North of the array axis, (-180, 180] */
     double lag_s;           /* bearing stamped t + lag_s describes the fix at t */
     double eta;             /* elevation factor cos(psi) */
-    double delta_deg;       /* 2 asin(Delta / 2) of the best cell (sine: asin RMS residual) */
-    uint64_t pairs;
+    double delta_deg;       /* the fit's residual as an angle: paper 2 asin(Delta / 2) of
+                               the best cell; sine asin of the weighted RMS xi residual */
+    uint64_t pairs;         /* inputs in this estimate: paper the pairs of the best cell;
+                               sine the bearings used */
     double ci95_lo_deg;     /* 95% interval of orientation_deg; NaN when none */
     double ci95_hi_deg;
 } SonorientFrequencyEstimate;
@@ -82,8 +84,9 @@ typedef struct SonorientOrientation {
     double v;                /* cos(orientation) */
     double lag_s;
     double eta;
-    double delta_deg;
-    uint64_t pairs;
+    double delta_deg;  /* mean of the per-frequency delta_deg (paper: of every frequency;
+                          sine: of those in the combination) */
+    uint64_t pairs;    /* sum of the per-frequency pairs (paper pairs, sine bearings) */
     uint64_t sequence; /* +1 per estimate published by one daemon run */
     double ci95_lo_deg; /* 95% interval of orientation_deg; NaN when none */
     double ci95_hi_deg;
@@ -113,7 +116,8 @@ typedef struct SonorientStatus {
     uint64_t fixes_rejected_speed;
     uint64_t fixes_rejected_malformed;
     uint64_t bearings;
-    uint64_t pairs; /* pairs of this calibration run, journal included */
+    uint64_t pairs; /* inputs of this calibration run, journal included: paper the pairs
+                       formed; sine the bearings taken */
     uint64_t stream_restarts;
     /* Frame arrival at the daemon to bearing published, over the last latency_bearings
      * bearings (at most 1024), microseconds; both 0 while latency_bearings is 0. */

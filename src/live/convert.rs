@@ -57,7 +57,10 @@ impl SonorientBearing {
 
 impl SonorientOrientation {
     /// The wire form of `e`; frequencies beyond [`MAX_FREQUENCIES`] are left out (the
-    /// daemon refuses such configs).
+    /// daemon refuses such configs). The layout is fixed; its `delta_deg` and `pairs` carry
+    /// the estimate's neutral residual and input count (paper: 2 asin(Delta / 2) of the
+    /// best cell and its pairs; sine: asin of the weighted RMS xi residual and the bearings
+    /// used); the rest of each method's detail (`Estimate::detail`) is not on the wire.
     pub fn new(e: &Estimate, timestamp_ns: i64, sequence: u64) -> Self {
         let mut per_frequency = [SonorientFrequencyEstimate::default(); MAX_FREQUENCIES];
         for (slot, f) in per_frequency.iter_mut().zip(&e.per_frequency) {

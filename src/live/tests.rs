@@ -76,7 +76,8 @@ fn scene(config: &Config, duration_s: f64, gap_from_s: f64, gap_s: f64) -> (Vec<
         sequence += 1;
         done += n as u64;
     }
-    (inputs, resume.unwrap())
+    let resume = resume.unwrap_or(inputs.len());
+    (inputs, resume)
 }
 
 fn feed(engine: &mut Engine, inputs: &[Input]) {

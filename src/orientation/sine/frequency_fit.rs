@@ -500,7 +500,7 @@ fn fit_pass(
         _ => Side::Auto,
     };
     Some(FrequencyFit {
-        alpha_deg: crate::orientation::orientation_deg(m[0], m[1]),
+        alpha_deg: crate::orientation::estimate::orientation_deg(m[0], m[1]),
         m,
         eta,
         lag_s: lag,

@@ -95,21 +95,10 @@ impl SineEstimator {
         let o = &config.orientation;
         let b = &config.bearing;
         let a = &config.array;
-        let invalid =
-            |key: &'static str, message: String| OrientationError::Invalid { key, message };
-        if o.bearings_kept < 16 || o.fixes_kept < 16 {
-            return Err(invalid(
-                "orientation.bearings_kept",
-                "bearings_kept and fixes_kept must be at least 16".into(),
-            ));
-        }
+        // Config::validate holds these (16..=1e6 kept; a smoothed subarray of >= 2).
+        debug_assert!(o.bearings_kept >= 16 && o.fixes_kept >= 16);
+        debug_assert!(b.smoothing_subarrays < a.sensors);
         let smoothed = a.sensors.saturating_sub(b.smoothing_subarrays) + 1;
-        if smoothed < 2 {
-            return Err(invalid(
-                "bearing.smoothing_subarrays",
-                format!("leaves {smoothed} sensors for MUSIC"),
-            ));
-        }
         let lambda = b.remembering_factor;
         let centre_m = config.bearing_origin_m();
         let step = o.lag_step_updates.max(1) as f64 * b.update_s;
