@@ -249,11 +249,15 @@ fn heap_use_is_bounded(method: Method) {
         if feed_update(estimator.as_mut(), i, &frequencies) > 0 && i % 10 == 0 {
             estimator.estimate_into(&mut latest);
         }
-        // The daemon journals and forgets the new records after every call: paper its
-        // pairs, sine the update's bearings, its fix and a refit.
+        // The daemon journals and forgets the new records after every call: the update's
+        // bearings and fix, and the paper's pairs (7 lags) or the sine fit's refit.
         let mut journaled = 0;
         estimator.drain_journal(&mut |_| journaled += 1);
-        assert!(journaled <= 7 * frequencies.len(), "{method:?}");
+        let most = match method {
+            Method::Paper => 8 * frequencies.len() + 1,
+            Method::Sine => frequencies.len() + 2,
+        };
+        assert!(journaled <= most, "{method:?}: {journaled}");
         // Both vectors were sized above: recording does not allocate.
         if i == 500 || i == 2999 {
             peak_after.push(peak_bytes());
