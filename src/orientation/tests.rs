@@ -96,6 +96,30 @@ fn the_sine_method_forms_no_pairs_and_builds_the_paper_view_on_demand() {
     // takes the range over c (700 to 1300 m at 1500 m/s: 0.47 to 0.87 s).
     let e = sine.estimate().unwrap();
     assert!((0.45..0.87).contains(&e.lag_s), "{e:?}");
+    // The sine fit's lag curve (built on demand) has its least residual at the fitted lag
+    // (within its spacing, a quarter of the 2 s lag step).
+    let fitted = SineEstimator::from_config(&{
+        let mut c = config.clone();
+        c.orientation.method = Method::Sine;
+        c
+    })
+    .map(|mut s| {
+        let mut b = bearings.iter().peekable();
+        for f in &fixes {
+            s.add_fix(*f);
+            while let Some(x) = b.next_if(|x| x.timestamp_ns <= f.timestamp_ns) {
+                s.add_bearing(x);
+            }
+        }
+        s.refit();
+        s
+    })
+    .unwrap();
+    let curve = fitted.lag_curve(0);
+    assert_eq!(curve.len(), 6 * 4 + 1);
+    let least = curve.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    let lag0 = fitted.fit(0).unwrap().lag_s;
+    assert!((least.0 - lag0).abs() <= 0.5, "{least:?} vs {lag0}");
     assert!(matches!(e.detail, EstimateDetail::Sine { .. }));
 }
 

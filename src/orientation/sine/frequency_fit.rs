@@ -403,6 +403,36 @@ pub fn predictions(
     }
 }
 
+/// Points of the lag curve per step of the lag grid.
+const CURVE_POINTS_PER_STEP: usize = 4;
+
+/// The weighted residual of the best m against the lag over the searched range, at
+/// `fit`'s n and eta, the bearings with their stored memory shifts and unit robust
+/// weights: the curve the lag is chosen on, as (lag s, chi2). For pictures: allocates.
+pub fn lag_curve(
+    bearings: &[Stored],
+    epoch_ns: i64,
+    track: &Track,
+    s: &Settings,
+    fit: &FrequencyFit,
+) -> Vec<(f64, f64)> {
+    let mut ws = Workspace::with_capacity(bearings.len());
+    ws.load(bearings, epoch_ns);
+    for i in 0..ws.xi.len() {
+        ws.xi[i] = ws.raw[i] - ws.shift[i];
+    }
+    let n = unit(fit.m);
+    let step = s.lag_step_s / CURVE_POINTS_PER_STEP as f64;
+    let points = ((s.lag_hi_s - s.lag_lo_s) / step).round().max(0.0) as usize + 1;
+    (0..points)
+        .map(|k| {
+            let lag = s.lag_lo_s + k as f64 * step;
+            let chi2 = objective(&mut ws, track, &s.geometry, lag, n, s.gps_sigma_m, fit.eta);
+            (lag, chi2)
+        })
+        .collect()
+}
+
 /// One fit of the bearings loaded in `ws` (with their current shifts).
 fn fit_pass(
     ws: &mut Workspace,

@@ -433,6 +433,20 @@ impl SineEstimator {
         );
     }
 
+    /// The lag curve of configured frequency `i` at its last fit (`frequency_fit::
+    /// lag_curve`): (lag s, weighted residual); empty without a fit. For pictures.
+    pub fn lag_curve(&self, i: usize) -> Vec<(f64, f64)> {
+        let (Some(Some(fit)), Some(list), Some(epoch)) =
+            (self.fits.get(i), self.bearings.get(i), self.epoch_ns)
+        else {
+            return Vec::new();
+        };
+        let bearings: Vec<Stored> = list.iter().copied().collect();
+        let mut track = self.track.clone();
+        track.contiguous();
+        fit::lag_curve(&bearings, epoch, &track, &self.settings, fit)
+    }
+
     /// The fit of configured frequency `i`, as of the last refit.
     pub fn fit(&self, i: usize) -> Option<&FrequencyFit> {
         self.fits.get(i)?.as_ref()
