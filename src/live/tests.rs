@@ -133,6 +133,13 @@ fn a_restarted_engine_ends_with_the_estimate_of_an_uninterrupted_one() {
         assert!(!load.records.is_empty());
         assert_eq!((load.truncated, load.skipped), (0, 0));
         let mut second = Engine::with_journal(&config, journal, &load).unwrap();
+        // The daemon publishes the continued run's estimate at start: the one before the
+        // kill (under the paper the pending cells are decided later, not now).
+        let published = second.orientation().expect("the continued run's estimate");
+        assert_eq!(
+            published.orientation_deg, before.orientation_deg,
+            "{method:?}"
+        );
         feed(&mut second, &inputs[resume..]);
         let resumed = second
             .estimate()

@@ -53,6 +53,10 @@ pub trait Estimator: Send {
     /// once it held every frequency); None until there is one.
     fn estimate_into(&mut self, out: &mut Option<Estimate>);
 
+    /// The estimate as of the last [`Self::estimate_into`] (or as restored), into `out`,
+    /// changing nothing (the sine fit does not refit here).
+    fn current_estimate_into(&self, out: &mut Option<Estimate>);
+
     fn estimate(&mut self) -> Option<Estimate> {
         let mut out = None;
         self.estimate_into(&mut out);
@@ -112,6 +116,9 @@ impl Estimator for PaperEstimator {
     fn estimate_into(&mut self, out: &mut Option<Estimate>) {
         PaperEstimator::estimate_into(self, out)
     }
+    fn current_estimate_into(&self, out: &mut Option<Estimate>) {
+        PaperEstimator::estimate_into(self, out)
+    }
     fn stats(&self) -> &EstimatorStats {
         PaperEstimator::stats(self)
     }
@@ -147,6 +154,9 @@ impl Estimator for SineEstimator {
     }
     fn estimate_into(&mut self, out: &mut Option<Estimate>) {
         SineEstimator::estimate_into(self, out)
+    }
+    fn current_estimate_into(&self, out: &mut Option<Estimate>) {
+        self.last_estimate_into(out)
     }
     fn stats(&self) -> &EstimatorStats {
         SineEstimator::stats(self)

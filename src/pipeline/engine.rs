@@ -260,9 +260,13 @@ impl Engine {
         self.latest.as_ref()
     }
 
-    /// The current estimate, if any, as published.
+    /// The current estimate, if any, as published. Nothing is refitted here: a continued
+    /// run publishes the estimate of its restored state (a refit at the restart would be
+    /// one the uninterrupted run never made, and the sine fit's refits are its state).
     pub fn orientation(&mut self) -> Option<SonorientOrientation> {
-        self.estimator.estimate_into(&mut self.latest);
+        if self.latest.is_none() {
+            self.estimator.current_estimate_into(&mut self.latest);
+        }
         let e = self.latest.as_ref()?;
         self.orientation_sequence += 1;
         Some(SonorientOrientation::new(
@@ -456,6 +460,7 @@ impl Engine {
     /// New inputs in the estimate: publish the refined estimate, journal what it made.
     fn refined(&mut self, out: &mut Vec<Output>) {
         self.status.pairs = self.estimator.input_count();
+        self.estimator.estimate_into(&mut self.latest);
         if let Some(o) = self.orientation() {
             out.push(Output::Orientation(o));
         }
