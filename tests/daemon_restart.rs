@@ -79,6 +79,10 @@ impl Env {
             NEXT.fetch_add(1, Ordering::Relaxed)
         );
         c.live.state_dir = dir.path().join("state");
+        // Room for the whole pass: a daemon slowed by a busy machine catches up instead
+        // of losing frames (lost frames restart the bearing chain and thin the run).
+        c.live.frame_buffer = 2048;
+        c.live.fix_buffer = 256;
         c.validate("test").unwrap();
         let config_path = dir.path().join("config.toml");
         std::fs::write(&config_path, toml::to_string(&c).unwrap()).unwrap();
@@ -378,8 +382,9 @@ impl Source {
             }
             let fix = self.fix_at(second as f64 + 0.5);
             self.send_fix(fix);
-            // About 25x real time: a gentle burst for the daemon's buffers.
-            std::thread::sleep(Duration::from_millis(40));
+            // About 10x real time (gentler than live_daemon.rs: the machine may be busy,
+            // and the waits below are on the last fix, not on a count of them).
+            std::thread::sleep(Duration::from_millis(100));
         }
     }
 }
@@ -438,6 +443,9 @@ fn journal_lines(env: &Env, tag: &str) -> u64 {
     text.lines().filter(|l| l.starts_with(tag)).count() as u64
 }
 
+/// Seconds of the pass before the kill.
+const KILL_S: usize = 60;
+
 #[test]
 fn a_killed_daemon_resumes_its_exact_state_under_either_method() {
     for method in [Method::Sine, Method::Paper] {
@@ -448,10 +456,12 @@ fn a_killed_daemon_resumes_its_exact_state_under_either_method() {
             let mut daemon = Daemon::start(&env, &[]);
             let mut readout = Readout::open(&env, &daemon);
             source = Source::open(&env, 0);
-            source.play(0, 40);
-            readout.status_until(&daemon, "the first part", |s| s.fixes == 40);
-            // The estimate after the last fix is out before the status that counts it.
-            std::thread::sleep(Duration::from_millis(200));
+            source.play(0, KILL_S);
+            let last_fix_ns = T0 + (KILL_S as i64 - 1) * S + S / 2;
+            readout.status_until(&daemon, "the first part", |s| s.last_fix_ns >= last_fix_ns);
+            // The estimate that has seen the last fix, and nothing after it.
+            final_orientation(&mut readout, &daemon, KILL_S as f64 - 0.5);
+            std::thread::sleep(Duration::from_millis(300));
             readout.poll();
             last = readout
                 .latest_orientation
@@ -465,9 +475,9 @@ fn a_killed_daemon_resumes_its_exact_state_under_either_method() {
             Method::Sine => "B ",
         };
         let journaled = journal_lines(&env, tag);
-        // 40 s of 1 s updates at one frequency: a bearing each (the paper: a pair per
+        // 60 s of 1 s updates at one frequency: a bearing each (the paper: a pair per
         // lag of each).
-        assert!(journaled >= 35, "{method:?}: {journaled}");
+        assert!(journaled >= 50, "{method:?}: {journaled}");
         if method == Method::Sine {
             assert!(
                 journal_lines(&env, "R ") > 10,
@@ -508,10 +518,11 @@ fn a_killed_daemon_resumes_its_exact_state_under_either_method() {
             "{method:?}"
         );
         // And the run goes on from there.
-        source.play(40, PASS_S);
-        let end = readout.status_until(&daemon, "the rest", |s| s.fixes == (PASS_S - 40) as u64);
+        source.play(KILL_S, PASS_S);
+        let last_fix_ns = T0 + (PASS_S as i64 - 1) * S + S / 2;
+        let end = readout.status_until(&daemon, "the rest", |s| s.last_fix_ns >= last_fix_ns);
         assert!(
-            end.pairs > journaled + 50,
+            end.pairs > journaled + 30,
             "{method:?}: {journaled} -> {}",
             end.pairs
         );
