@@ -210,7 +210,7 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
             report.frames,
             report.bearing_stats.updates,
             report.bearings,
-            report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
+            report.pairing.inputs,
         ],
         &stage_lines(
             ("WAV read (own thread)", t.read_ns),
@@ -240,7 +240,7 @@ pub fn from_recording(
             report.frames,
             report.bearing_stats.as_ref().map_or(0, |b| b.updates),
             report.bearings,
-            report.pairing.per_frequency.iter().map(|f| f.pairs).sum(),
+            report.pairing.inputs,
         ],
         &stage_lines(
             ("WAV read", t.read_ns),
@@ -276,7 +276,12 @@ mod tests {
         assert_eq!((r.updates, r.bearings), (30, 90));
         assert!((r.data_s - 60.0).abs() < 1e-9);
         assert_eq!(r.frames, 60 * 4);
-        assert!(r.pairs > 100, "{}", r.pairs);
+        // The default (sine) method's inputs: every bearing; the paper's: its pairs.
+        assert_eq!(r.pairs, 90);
+        let mut paper = config.clone();
+        paper.orientation.method = crate::config::Method::Paper;
+        let p = run_generated(&paper, &scenario, 60.0, 10.0).unwrap();
+        assert!(p.pairs > 100, "{}", p.pairs);
         assert_eq!(r.stages.len(), 5);
         assert!(r.estimate.is_none());
         assert!(r.realtime_factor > 0.0 && r.mb_per_s > 0.0);

@@ -88,14 +88,34 @@ impl Env {
         }
     }
 
+    /// The journal holds every input the status counts: exactly the paper's pairs; the
+    /// sine fit's bearings and up to two a frequency that the track does not reach yet
+    /// (journaled as taken, counted once they enter the fit).
+    fn assert_journal_holds(&self, status_pairs: u64) {
+        let journaled = self.journal_records() as u64;
+        let ahead = match self.config.orientation.method {
+            Method::Paper => 0,
+            Method::Sine => 2 * self.config.bearing.frequencies_hz.len() as u64,
+        };
+        assert!(
+            (status_pairs..=status_pairs + ahead).contains(&journaled),
+            "{journaled} journaled, {status_pairs} in the status"
+        );
+    }
+
     fn journal(&self) -> PathBuf {
         self.config.live.state_dir.join("pairs.journal")
     }
 
-    /// Pair records in the journal (lines after the header).
+    /// The journal's records of the estimate's inputs, which the status counts as
+    /// `pairs`: the paper's pairs ("P"), the sine fit's bearings ("B").
     fn journal_records(&self) -> usize {
         let text = std::fs::read_to_string(self.journal()).unwrap_or_default();
-        text.lines().filter(|l| l.starts_with("P ")).count()
+        let input = match self.config.orientation.method {
+            Method::Paper => "P ",
+            Method::Sine => "B ",
+        };
+        text.lines().filter(|l| l.starts_with(input)).count()
     }
 
     fn service(&self, leaf: &str) -> ServiceName {
@@ -414,7 +434,7 @@ fn a_pass(env: &Env) -> (SonorientStatus, SonorientStatus, SonorientOrientation)
         "{end:?}"
     );
     assert_eq!(o.frequencies, 1);
-    assert_eq!(env.journal_records() as u64, end.pairs);
+    env.assert_journal_holds(end.pairs);
     (half, end, o)
 }
 
@@ -425,9 +445,10 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
     // lag it finds is the clock offset, 0 here.
     let env = Env::new(Method::Sine);
     let (_, end, o) = a_pass(&env);
-    // 120 fixes, lags -1..2: at most 4 pairs each, fewer at the ends of the pass.
+    // The sine fit's inputs are its bearings: one a second, all in the fit by the end
+    // (the track reaches the last once the last fix is in).
     assert!(
-        end.pairs <= 4 * PASS_S as u64 && end.pairs >= 4 * PASS_S as u64 - 15,
+        end.pairs <= PASS_S as u64 && end.pairs + 2 >= PASS_S as u64,
         "{end:?}"
     );
     let err = angle_error_deg(o.orientation_deg, ALPHA_DEG);
@@ -562,7 +583,9 @@ fn malformed_frames_and_fixes_are_counted_by_reason_while_good_ones_flow() {
     // The bad frames broke nothing: every good second gave its bearing.
     assert_eq!(s.bearings, 40, "{s:?}");
     assert_eq!((s.sequence_gaps, s.stream_restarts), (0, 0), "{s:?}");
-    assert!(s.pairs >= 100, "{s:?}");
+    // Under sine the status counts the bearings in the fit: all but the last, which the
+    // track does not reach yet (measured 39 of 40).
+    assert!(s.pairs + 2 >= s.bearings && s.pairs <= s.bearings, "{s:?}");
     // Logged without flooding: one warning per reason (the run is shorter than 10 s).
     let log = daemon.log();
     assert_eq!(log.matches("reason=\"channels\"").count(), 1, "{log}");
@@ -585,7 +608,7 @@ fn sigterm_stops_cleanly_with_exit_0_and_the_journal_kept() {
     readout.poll();
     let last = readout.latest_status.unwrap();
     assert_eq!(last.state, 1, "{last:?}");
-    assert_eq!(env.journal_records() as u64, last.pairs);
+    env.assert_journal_holds(last.pairs);
     assert!(last.pairs >= s.pairs && last.pairs > 0);
     assert!(daemon.log().contains("SIGTERM"), "{}", daemon.log());
 }
@@ -603,7 +626,8 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
         before = readout
             .status_until(&daemon, "the first part", |s| s.fixes == 40)
             .pairs;
-        assert!(before > 50);
+        // The bearings in the fit after 40 s (one a second, the last few not yet reached).
+        assert!(before >= 35, "{before}");
         daemon.kill();
     }
     let journaled = env.journal_records() as u64;
@@ -628,8 +652,9 @@ fn a_killed_daemon_continues_the_run_from_its_journal() {
     assert!(readout.latest_orientation.unwrap().pairs > 0);
     source.play(40, PASS_S);
     let end = readout.status_until(&daemon, "the rest", |s| s.fixes == (PASS_S - 40) as u64);
+    // The rest of the pass's bearings joined the fit (80 more, less the last few).
     assert!(
-        end.pairs > journaled + 100,
+        end.pairs >= journaled + 75,
         "{} -> {}",
         journaled,
         end.pairs
@@ -682,7 +707,8 @@ fn a_publisher_replaced_mid_run_is_a_stream_restart_and_the_run_goes_on() {
     let end = readout.status_until(&daemon, "the rest", |s| s.fixes == PASS_S as u64);
     assert_eq!(end.stream_restarts, 1, "{end:?}");
     assert_eq!(end.sequence_gaps, 0, "{end:?}");
-    assert!(end.pairs > mid.pairs + 100);
+    // The rest of the pass's bearings joined the fit (70 more, less the last few).
+    assert!(end.pairs >= mid.pairs + 65, "{mid:?} -> {end:?}");
     let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
     // Measured under the default method: 0.03 and 0.024 deg off.
     assert!(

@@ -95,8 +95,7 @@ pub fn run_with(
         journal: true,
         ..Default::default()
     };
-    let restored = load.records.iter().map(|r| (r.frequency_index, r.pair));
-    let pipeline = Pipeline::resume(config, options, restored)?;
+    let pipeline = Pipeline::resume(config, options, &load.records)?;
     tracing::info!(
         event = "run_start",
         journal = %journal_path.display(),

@@ -8,10 +8,10 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use super::journal::{Journal, JournalError, JournalRecord};
+use super::journal::{Journal, JournalError};
 use crate::bearing::Bearing;
 use crate::config::Config;
-use crate::orientation::{Estimate, NewPair};
+use crate::orientation::{Estimate, JournalRecord};
 use crate::pipeline::{Counts, Pipeline, Sink};
 use crate::sources::iceoryx2::{open_ports, receive, Inputs, ReceiveError};
 use crate::sources::wire_input::{fix_arrival, frame_arrival};
@@ -87,18 +87,14 @@ impl Sink for DaemonSink<'_> {
         }
     }
 
-    fn new_pairs(&mut self, pairs: &[NewPair]) {
-        for new in pairs {
-            self.journal.append(&JournalRecord {
-                frequency_index: new.frequency_index,
-                lag_index: new.lag_index,
-                pair: new.pair,
-            });
+    fn journal(&mut self, records: &[JournalRecord]) {
+        for record in records {
+            self.journal.append(record);
         }
         // Into the kernel at once: a daemon killed with -9 keeps them.
         if let Err(e) = self.journal.flush() {
             if !self.journal_failed {
-                tracing::error!(event = "journal_write_failed", error = %e, "pairs are not being journaled");
+                tracing::error!(event = "journal_write_failed", error = %e, "the run is not being journaled");
             }
             self.journal_failed = true;
         }
@@ -168,7 +164,7 @@ pub fn run(
         journal_failed: false,
     };
     // A continued run has an estimate already: publish it for late subscribers.
-    pipeline.publish_estimate(&mut sink);
+    pipeline.publish_current_estimate(&mut sink);
     let mut inputs = DaemonInputs {
         pipeline,
         sink,

@@ -1,13 +1,22 @@
-//! The pair journal: every joined pair appended to `{state_dir}/pairs.journal`, so that a
-//! restarted daemon continues the same calibration run (issue 3 item 7).
+//! The estimator's journal: every record the estimator hands out appended to
+//! `{state_dir}/pairs.journal`, so that a restarted daemon continues the same calibration
+//! run (issue 3 item 7). What a record is belongs to the method
+//! (`orientation::journal_record`): the paper journals its pairs, the sine fit its run
+//! (the bearings it took, the fixes, where it refitted), which re-applied give the same
+//! state and so, after the same inputs, the same estimate.
 //!
 //! Text, one record a line, each with the CRC-32 of its text so that a torn or damaged line
 //! is recognised. The first line holds the config fingerprint (the keys that decide what a
-//! pair means); a daemon with a different config refuses the journal.
+//! record means); a daemon with a different config refuses the journal.
 //!
 //! ```text
 //! sonorient-journal v1 {"array":{...},"frequencies_hz":[...],...} 1a2b3c4d
 //! P <freq index> <lag index> <lag updates> <fix ns> <bearing ns> <x m> <y m> <xi> <side> 89abcdef
+//! PF <ns> <x m> <y m> 0a1b2c3d                              (paper: a fix of the pairing)
+//! PB <freq index> <ns> <xi> 4e5f6a7b                        (paper: a bearing of the pairing)
+//! B <freq index> <ns> <xi> <strongest xi> <var> <power> 01234567      (sine)
+//! F <ns> <x m> <y m> 76543210                                         (sine)
+//! R 0123abcd                                                          (sine: a refit)
 //! ```
 //! Floats are written in Rust's shortest round-trip form, so a reload is exact.
 
@@ -17,8 +26,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::config::{ArrayConfig, Config, Side};
-use crate::orientation::Pair;
+use crate::config::{ArrayConfig, Config, Method, OrientationConfig, Side};
+pub use crate::orientation::JournalRecord;
+
+mod line;
+pub use line::crc32;
+use line::{checked, parse_record, record_text, with_crc};
 
 /// The journal's file name under `live.state_dir`.
 pub const JOURNAL_FILE: &str = "pairs.journal";
@@ -54,7 +67,8 @@ pub enum JournalError {
     BadHeader { path: PathBuf, reason: String },
 }
 
-/// The keys of the config that decide what a pair means.
+/// The keys of the config that decide what a pair means (the paper's journal, as written
+/// since journal v1).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 struct Fingerprint<'a> {
     array: &'a ArrayConfig,
@@ -66,36 +80,50 @@ struct Fingerprint<'a> {
     eta_step: f64,
     side: Side,
     bearings_from_subarray_centre: bool,
+    /// The sine fit's keys: its run re-applied gives the same state only under them.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    sine: Option<SineKeys<'a>>,
+}
+
+/// What else decides the sine fit's state: the method, the memory, the whole
+/// orientation section (its caps, robust loss, GPS model) and the ship's speed limit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+struct SineKeys<'a> {
+    method: Method,
+    remembering_factor: f64,
+    smoothing_subarrays: usize,
+    orientation: &'a OrientationConfig,
+    max_ship_speed_mps: f64,
 }
 
 fn fingerprint(config: &Config) -> serde_json::Value {
     let o = &config.orientation;
+    let b = &config.bearing;
     serde_json::to_value(Fingerprint {
         array: &config.array,
-        frequencies_hz: &config.bearing.frequencies_hz,
-        update_s: config.bearing.update_s,
+        frequencies_hz: &b.frequencies_hz,
+        update_s: b.update_s,
         lags_updates: o.lags_updates(),
         eta_max: o.eta_max,
         eta_min: o.eta_min,
         eta_step: o.eta_step,
         side: o.side,
         bearings_from_subarray_centre: o.bearings_from_subarray_centre,
+        sine: (o.method == Method::Sine).then_some(SineKeys {
+            method: o.method,
+            remembering_factor: b.remembering_factor,
+            smoothing_subarrays: b.smoothing_subarrays,
+            orientation: o,
+            max_ship_speed_mps: config.live.max_ship_speed_mps,
+        }),
     })
     .unwrap_or(serde_json::Value::Null)
-}
-
-/// One journaled pair.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JournalRecord {
-    pub frequency_index: usize,
-    pub lag_index: usize,
-    pub pair: Pair,
 }
 
 /// What [`Journal::open`] found.
 #[derive(Debug, Clone, Default)]
 pub struct JournalLoad {
-    /// The pairs, in the order written.
+    /// The records, in the order written.
     pub records: Vec<JournalRecord>,
     /// A torn or damaged last record, cut away.
     pub truncated: u64,
@@ -112,81 +140,6 @@ pub struct Journal {
     file: File,
     pending: String,
     written: u64,
-}
-
-/// CRC-32 (IEEE 802.3, reflected, as zlib's crc32).
-pub fn crc32(data: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &b in data {
-        crc ^= u32::from(b);
-        for _ in 0..8 {
-            crc = (crc >> 1) ^ (0xEDB8_8320 & (crc & 1).wrapping_neg());
-        }
-    }
-    !crc
-}
-
-fn with_crc(text: &str) -> String {
-    format!("{text} {:08x}\n", crc32(text.as_bytes()))
-}
-
-/// The text of a line without its CRC, if the CRC (8 hex digits) matches.
-fn checked(line: &str) -> Option<&str> {
-    let (text, crc) = line.rsplit_once(' ')?;
-    if crc.len() != 8 {
-        return None;
-    }
-    let crc = u32::from_str_radix(crc, 16).ok()?;
-    (crc == crc32(text.as_bytes())).then_some(text)
-}
-
-fn record_text(r: &JournalRecord) -> String {
-    let p = &r.pair;
-    format!(
-        "P {} {} {} {} {} {} {} {} {}",
-        r.frequency_index,
-        r.lag_index,
-        p.lag_updates,
-        p.fix_time_ns,
-        p.bearing_time_ns,
-        p.x_m,
-        p.y_m,
-        p.xi,
-        p.side
-    )
-}
-
-fn parse_record(text: &str) -> Option<JournalRecord> {
-    let mut f = text.split(' ');
-    if f.next()? != "P" {
-        return None;
-    }
-    let mut next = || f.next();
-    let frequency_index = next()?.parse().ok()?;
-    let lag_index = next()?.parse().ok()?;
-    let lag_updates = next()?.parse().ok()?;
-    let fix_time_ns = next()?.parse().ok()?;
-    let bearing_time_ns = next()?.parse().ok()?;
-    let x_m = next()?.parse().ok()?;
-    let y_m = next()?.parse().ok()?;
-    let xi = next()?.parse().ok()?;
-    let side = next()?.parse().ok()?;
-    if next().is_some() {
-        return None;
-    }
-    Some(JournalRecord {
-        frequency_index,
-        lag_index,
-        pair: Pair {
-            fix_time_ns,
-            bearing_time_ns,
-            lag_updates,
-            x_m,
-            y_m,
-            xi,
-            side,
-        },
-    })
 }
 
 /// The first key (dotted path) where two JSON values differ, with both values.
@@ -219,8 +172,11 @@ fn first_difference(
 /// The config key a fingerprint field comes from.
 fn config_key(field: &str) -> String {
     match field {
-        "frequencies_hz" | "update_s" => format!("bearing.{field}"),
-        f if f.starts_with("array.") => f.to_string(),
+        "frequencies_hz" | "update_s" | "remembering_factor" | "smoothing_subarrays" => {
+            format!("bearing.{field}")
+        }
+        "max_ship_speed_mps" => format!("live.{field}"),
+        f if f.starts_with("array.") || f.starts_with("orientation.") => f.to_string(),
         "lags_updates" => "orientation.lag_*_updates".to_string(),
         f => format!("orientation.{f}"),
     }
@@ -317,7 +273,17 @@ impl Journal {
                         path: path.clone(),
                         reason: e.to_string(),
                     })?;
-                if let Some((field, journal, config)) = first_difference(&found, &expected, "") {
+                // The method first: under another one every record means something else.
+                let method = |v: &serde_json::Value| v.get("method").cloned();
+                let difference = match (method(&found), method(&expected)) {
+                    (a, b) if a != b => Some((
+                        "method".to_string(),
+                        a.map_or("paper".into(), |m| m.to_string()),
+                        b.map_or("paper".into(), |m| m.to_string()),
+                    )),
+                    _ => first_difference(&found, &expected, ""),
+                };
+                if let Some((field, journal, config)) = difference {
                     return Err(JournalError::ConfigMismatch {
                         path,
                         key: config_key(&field),
@@ -406,9 +372,11 @@ impl Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::base::fix::LocalFix;
+    use crate::orientation::{JournaledPair, Pair, PaperRecord, SineBearing, SineRecord};
 
     fn record(i: u32) -> JournalRecord {
-        JournalRecord {
+        JournalRecord::Paper(PaperRecord::Pair(JournaledPair {
             frequency_index: (i % 3) as usize,
             lag_index: (i % 7) as usize,
             pair: Pair {
@@ -420,7 +388,7 @@ mod tests {
                 xi: (f64::from(i) * 0.37).sin(),
                 side: if i % 2 == 0 { 1 } else { -1 },
             },
-        }
+        }))
     }
 
     fn write(dir: &Path, config: &Config, n: u32) {
@@ -430,12 +398,6 @@ mod tests {
             j.append(&record(i));
         }
         j.sync().unwrap();
-    }
-
-    #[test]
-    fn crc32_matches_the_standard_check_value() {
-        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
-        assert_eq!(crc32(b""), 0);
     }
 
     #[test]
@@ -584,6 +546,109 @@ mod tests {
         drop(j);
         let (_, load) = Journal::open(dir.path(), &other, false).unwrap();
         assert!(load.records.is_empty());
+    }
+
+    /// The sine fit's records: every kind, floats of every kind (NaN power: unknown).
+    fn sine_records() -> Vec<JournalRecord> {
+        let mut out = Vec::new();
+        for i in 0..12u32 {
+            let t = 1_700_000_000_000_000_000 + i64::from(i) * 1_000_000_000;
+            out.push(JournalRecord::Sine(SineRecord::Fix(LocalFix {
+                timestamp_ns: t,
+                x_m: 0.1 + f64::from(i) / 3.0,
+                y_m: -1234.567_890_123 * f64::from(i),
+            })));
+            out.push(JournalRecord::Sine(SineRecord::Bearing(SineBearing {
+                frequency_index: (i % 3) as usize,
+                t_ns: t,
+                xi: (f64::from(i) * 0.37).sin(),
+                strongest_xi: (f64::from(i) * 0.41).cos(),
+                var: 1e-7 / (1.0 + f64::from(i)),
+                power: if i == 5 { f64::NAN } else { 1.0 / 3.0 },
+            })));
+            if i % 4 == 3 {
+                out.push(JournalRecord::Sine(SineRecord::Refit));
+            }
+        }
+        out
+    }
+
+    fn same(a: &JournalRecord, b: &JournalRecord) -> bool {
+        // NaN != NaN: compare the texts, which hold every bit that matters.
+        record_text(a) == record_text(b)
+    }
+
+    #[test]
+    fn sine_records_reload_exactly_and_their_keys_are_in_the_fingerprint() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        assert_eq!(config.orientation.method, Method::Sine);
+        let (mut j, _) = Journal::open(dir.path(), &config, false).unwrap();
+        let records = sine_records();
+        for r in &records {
+            j.append(r);
+        }
+        j.flush().unwrap();
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), records.len());
+        assert!(load.records.iter().zip(&records).all(|(a, b)| same(a, b)));
+        assert!(records
+            .iter()
+            .all(|r| parse_record(&record_text(r)).is_some()));
+        // A key the sine fit depends on, which the paper's pairs do not.
+        let mut other = config.clone();
+        other.orientation.robust_loss = crate::config::RobustLoss::Tukey;
+        let text = Journal::open(dir.path(), &other, false)
+            .unwrap_err()
+            .to_string();
+        assert!(text.contains("`orientation.robust_loss`"), "{text}");
+        // The other method: its records mean something else.
+        let mut paper = config.clone();
+        paper.orientation.method = Method::Paper;
+        let text = Journal::open(dir.path(), &paper, false)
+            .unwrap_err()
+            .to_string();
+        assert!(text.contains("`orientation.method`"), "{text}");
+        // A torn sine record is cut like a pair.
+        let path = dir.path().join(JOURNAL_FILE);
+        let full = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &full[..full.len() - 4]).unwrap();
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records.len(), records.len() - 1);
+        assert_eq!(load.truncated, 1);
+    }
+
+    #[test]
+    fn the_paper_pairing_inputs_reload_exactly_and_are_not_counted_as_pairs() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config::default();
+        config.orientation.method = Method::Paper;
+        let (mut j, _) = Journal::open(dir.path(), &config, false).unwrap();
+        let mut records = Vec::new();
+        for i in 0..6u32 {
+            records.push(JournalRecord::Paper(PaperRecord::Fix(LocalFix {
+                timestamp_ns: 1_700_000_000_000_000_000 + i64::from(i) * 1_000_000_000,
+                x_m: 0.1 + f64::from(i) / 3.0,
+                y_m: -1234.567_890_123 * f64::from(i),
+            })));
+            records.push(JournalRecord::Paper(PaperRecord::Bearing {
+                frequency_index: (i % 3) as usize,
+                t_ns: 1_700_000_000_000_000_000 + i64::from(i) * 2_000_000_000,
+                xi: (f64::from(i) * 0.37).sin(),
+            }));
+            records.push(record(i));
+        }
+        for r in &records {
+            j.append(r);
+        }
+        j.flush().unwrap();
+        drop(j);
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        assert_eq!(load.records, records);
+        // Readers that count pairs count the "P " lines: 6 of the 18.
+        let text = std::fs::read_to_string(dir.path().join(JOURNAL_FILE)).unwrap();
+        assert_eq!(text.lines().filter(|l| l.starts_with("P ")).count(), 6);
     }
 
     #[test]

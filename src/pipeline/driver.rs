@@ -3,7 +3,7 @@
 //! bearing chain to the estimator; bearings and refined estimates out through a
 //! [`Sink`]. Every command feeds it (the daemon, both replays, the bench, the demo), so
 //! that what is computed does not depend on where the inputs come from. No I/O of its
-//! own: the journal is a sink ([`Sink::new_pairs`]).
+//! own: the journal is a sink ([`Sink::journal`]).
 
 use std::time::Instant;
 
@@ -15,9 +15,7 @@ use crate::base::frame::FrameView;
 use crate::base::geo::EnuFrame;
 use crate::bearing::{Bearing, BearingProcessor, BearingStats, FrameError, StageTimes};
 use crate::config::Config;
-use crate::orientation::{
-    Estimate, NewPair, OrientationError, OrientationEstimator, Pair, PairingStats,
-};
+use crate::orientation::{Estimate, Estimator, EstimatorStats, JournalRecord, OrientationError};
 
 /// Why a frame was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,7 +96,7 @@ pub struct Pipeline {
     processor: Option<BearingProcessor>,
     /// The sample rate `processor` was built for.
     stream_rate_hz: f64,
-    estimator: OrientationEstimator,
+    estimator: Box<dyn Estimator + Send>,
     /// The estimate of the last refinement.
     latest: Option<Estimate>,
     fixes: FixFilter,
@@ -109,7 +107,8 @@ pub struct Pipeline {
     frame_warnings: [Throttle; 5],
     fix_warnings: [Throttle; 5],
     bearings: Vec<Bearing>,
-    new_pairs: Vec<NewPair>,
+    /// The estimator's journal records since the last input, for the sink.
+    journal: Vec<JournalRecord>,
 }
 
 impl Pipeline {
@@ -118,35 +117,36 @@ impl Pipeline {
         Pipeline::resume(config, options, std::iter::empty())
     }
 
-    /// A pipeline continuing a run: `pairs` (frequency index, pair) re-fed to the
-    /// estimator in their order; those outside the config are skipped and counted.
-    pub fn resume(
+    /// A pipeline continuing a run: the journal's `records` re-applied to the estimator
+    /// in their order (each method restores exactly its own state); records outside the
+    /// config are skipped and counted.
+    pub fn resume<'r>(
         config: &Config,
         options: PipelineOptions,
-        pairs: impl IntoIterator<Item = (usize, Pair)>,
+        records: impl IntoIterator<Item = &'r JournalRecord>,
     ) -> Result<Pipeline, OrientationError> {
         // The estimator calls of the restart, in one place.
-        let mut estimator = OrientationEstimator::from_config(config)?;
+        let mut estimator = crate::orientation::from_config(config)?;
         let mut refused = 0u64;
-        for (frequency_index, pair) in pairs {
-            if estimator.add_pair(frequency_index, &pair).is_err() {
+        for record in records {
+            if estimator.restore(record).is_err() {
                 refused += 1;
             }
         }
         if refused > 0 {
             tracing::warn!(
-                event = "journal_pairs_refused",
+                event = "journal_records_refused",
                 refused,
-                "journal pairs outside the config were skipped"
+                "journal records outside the config were skipped"
             );
         }
-        // Pairs formed from here on go to the journal.
+        // Records made from here on go to the journal.
         if options.journal {
-            estimator.collect_new_pairs();
+            estimator.start_journal();
         }
         let origin = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
         let counts = Counts {
-            pairs: estimator.pair_count(),
+            pairs: estimator.input_count(),
             ..Default::default()
         };
         Ok(Pipeline {
@@ -164,7 +164,7 @@ impl Pipeline {
             frame_warnings: Default::default(),
             fix_warnings: Default::default(),
             bearings: Vec::with_capacity(2 * config.bearing.frequencies_hz.len()),
-            new_pairs: Vec::new(),
+            journal: Vec::new(),
         })
     }
 
@@ -200,13 +200,40 @@ impl Pipeline {
         self.latest.as_ref()
     }
 
-    /// Refines the estimate now and hands it to `sink`, if there is one (a continued run
-    /// publishes its estimate at once, for late subscribers).
+    /// Refines the estimate now and hands it to `sink`, if there is one.
     pub fn publish_estimate(&mut self, sink: &mut dyn Sink) {
         self.estimator.estimate_into(&mut self.latest);
+        self.hand_estimate(sink);
+        // The sine fit journals its refits: they are its state.
+        self.journal_records(sink);
+    }
+
+    /// Hands the estimate of the estimator's current state to `sink`, refitting nothing: a
+    /// continued run publishes its estimate at once, for late subscribers (a refit here
+    /// would be one the uninterrupted run never made).
+    pub fn publish_current_estimate(&mut self, sink: &mut dyn Sink) {
+        self.estimator.current_estimate_into(&mut self.latest);
+        self.hand_estimate(sink);
+    }
+
+    fn hand_estimate(&mut self, sink: &mut dyn Sink) {
         if let Some(e) = self.latest.as_ref() {
             self.estimate_sequence += 1;
             sink.estimate(e, self.newest_ns, self.estimate_sequence);
+        }
+    }
+
+    /// The estimator's new journal records to `sink` (when the pipeline journals), in
+    /// their order, before the estimate they lead to.
+    fn journal_records(&mut self, sink: &mut dyn Sink) {
+        if !self.options.journal {
+            return;
+        }
+        self.journal.clear();
+        let journal = &mut self.journal;
+        self.estimator.drain_journal(&mut |r| journal.push(*r));
+        if !self.journal.is_empty() {
+            sink.journal(&self.journal);
         }
     }
 
@@ -336,6 +363,7 @@ impl Pipeline {
             formed += self.estimator.add_bearing(b);
         }
         self.bearings = bearings;
+        self.journal_records(sink);
         if formed > 0 {
             self.refined(sink);
         }
@@ -373,19 +401,17 @@ impl Pipeline {
         self.counts.fixes += 1;
         self.counts.last_fix_ns = fix.timestamp_ns;
         self.newest_ns = self.newest_ns.max(fix.timestamp_ns);
-        if self.estimator.add_fix(local) > 0 {
+        let formed = self.estimator.add_fix(local);
+        self.journal_records(sink);
+        if formed > 0 {
             self.refined(sink);
         }
     }
 
-    /// New pairs: to the journal sink, then the refined estimate (unless refined at end).
+    /// New inputs in the estimate (journaled already): the refined estimate, unless
+    /// refined at the end.
     fn refined(&mut self, sink: &mut dyn Sink) {
-        if self.options.journal {
-            self.new_pairs.clear();
-            self.new_pairs.extend(self.estimator.drain_new_pairs());
-            sink.new_pairs(&self.new_pairs);
-        }
-        self.counts.pairs = self.estimator.pair_count();
+        self.counts.pairs = self.estimator.input_count();
         if self.options.refine == Refine::AfterNewPairs {
             self.publish_estimate(sink);
         }
@@ -398,7 +424,7 @@ impl Pipeline {
         if let Some(p) = self.processor.as_mut() {
             p.finish();
         }
-        self.counts.pairs = self.estimator.pair_count();
+        self.counts.pairs = self.estimator.input_count();
         if self.options.refine == Refine::AtEnd {
             self.publish_estimate(sink);
         }
@@ -418,8 +444,8 @@ impl Pipeline {
         self.processor.as_ref().map(|p| p.stats())
     }
 
-    /// The pairing's counters.
-    pub fn pairing_stats(&self) -> &PairingStats {
+    /// The estimator's counters.
+    pub fn pairing_stats(&self) -> &EstimatorStats {
         self.estimator.stats()
     }
 
@@ -428,9 +454,9 @@ impl Pipeline {
         self.fixes.stats()
     }
 
-    /// The estimator (its surfaces, for `replay --report`).
-    pub fn estimator(&self) -> &OrientationEstimator {
-        &self.estimator
+    /// The estimator (its surfaces and predictions, for `replay --report`).
+    pub fn estimator(&self) -> &dyn Estimator {
+        &*self.estimator
     }
 }
 

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::base::fix::{Fix, LocalFix};
 use crate::base::frame::FrameView;
 use crate::bearing::Bearing;
-use crate::orientation::{Estimate, NewPair};
+use crate::orientation::{Estimate, JournalRecord};
 
 /// A frame as it arrived: its samples and who sent it in which order.
 #[derive(Debug, Clone, Copy)]
@@ -45,9 +45,10 @@ pub trait Sink {
     /// The estimate refined after new pairs; `timestamp_ns` is the newest input's time
     /// and `sequence` counts the estimates published.
     fn estimate(&mut self, _estimate: &Estimate, _timestamp_ns: i64, _sequence: u64) {}
-    /// Pairs formed since the last call (only when the pipeline journals), before the
-    /// estimate they refine: the daemon's journal keeps them for a restart.
-    fn new_pairs(&mut self, _pairs: &[NewPair]) {}
+    /// The estimator's journal records since the last call, in order (only when the
+    /// pipeline journals), before the estimate they lead to: the daemon's journal keeps
+    /// them for a restart.
+    fn journal(&mut self, _records: &[JournalRecord]) {}
     /// The counters, when the driver asks for them ([`super::Pipeline::report_counts`]).
     fn counts(&mut self, _counts: &Counts) {}
 }

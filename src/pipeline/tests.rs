@@ -3,16 +3,17 @@
 use super::{Pipeline, PipelineOptions, Refine, Sink};
 use crate::bearing::Bearing;
 use crate::config::{Config, Method};
-use crate::orientation::{Estimate, NewPair};
+use crate::orientation::{Estimate, JournalRecord, PaperRecord, SineRecord};
 use crate::simulate::Scenario;
 use crate::sources::drive;
 use crate::sources::generated::GeneratedSource;
 
-/// Every output in order: 'b' bearing, 'p' new pairs, 'e' estimate.
+/// Every output in order: 'b' bearing, 'j' journal records, 'e' estimate.
 #[derive(Default)]
 struct Log {
     order: String,
-    pairs: usize,
+    /// Journaled inputs of the estimate: the paper's pairs, the sine fit's bearings.
+    inputs: usize,
     sequences: Vec<u64>,
     last: Option<Estimate>,
 }
@@ -26,9 +27,18 @@ impl Sink for Log {
         self.sequences.push(sequence);
         self.last = Some(e.clone());
     }
-    fn new_pairs(&mut self, pairs: &[NewPair]) {
-        self.order.push('p');
-        self.pairs += pairs.len();
+    fn journal(&mut self, records: &[JournalRecord]) {
+        self.order.push('j');
+        self.inputs += records
+            .iter()
+            .filter(|r| {
+                matches!(
+                    r,
+                    JournalRecord::Paper(PaperRecord::Pair(_))
+                        | JournalRecord::Sine(SineRecord::Bearing(_))
+                )
+            })
+            .count();
     }
 }
 
@@ -48,9 +58,15 @@ fn run(method: Method, options: PipelineOptions) -> (Log, Pipeline) {
 }
 
 #[test]
-fn journaled_pairs_precede_the_estimate_they_refine_and_bearings_come_first() {
+fn journaled_inputs_precede_the_estimate_they_refine_and_bearings_come_first() {
+    for method in [Method::Sine, Method::Paper] {
+        journaled_inputs_precede_the_estimate(method);
+    }
+}
+
+fn journaled_inputs_precede_the_estimate(method: Method) {
     let (log, pipeline) = run(
-        Config::default().orientation.method,
+        method,
         PipelineOptions {
             journal: true,
             refine: Refine::AfterNewPairs,
@@ -60,9 +76,10 @@ fn journaled_pairs_precede_the_estimate_they_refine_and_bearings_come_first() {
     // 40 s of 2 s updates, three frequencies: 20 x 3 bearings, all out.
     assert_eq!(c.bearings, 60);
     assert_eq!(log.order.matches('b').count(), 60);
-    // Every pair formed went to the journal, each estimate just after the pairs it
-    // refines (the first refinements, before two pairs a frequency, have no estimate).
-    assert_eq!(log.pairs as u64, c.pairs);
+    // Every input of the estimate went to the journal, each estimate just after the
+    // inputs it refines (the first refinements, before two inputs a frequency, have no
+    // estimate).
+    assert_eq!(log.inputs as u64, c.pairs, "{method:?}");
     assert!(c.pairs > 0);
     assert!(
         !log.order.contains("be") && !log.order.contains("ee"),
@@ -70,7 +87,8 @@ fn journaled_pairs_precede_the_estimate_they_refine_and_bearings_come_first() {
         log.order
     );
     assert!(log.order.contains('e'));
-    assert!(log.order.starts_with('b'), "{}", log.order);
+    // A bearing leaves before any estimate (fixes may be journaled before both).
+    assert!(log.order.find('b') < log.order.find('e'), "{}", log.order);
     // Estimates are numbered 1, 2, 3, ...
     let n = log.sequences.len() as u64;
     assert_eq!(log.sequences, (1..=n).collect::<Vec<_>>());
@@ -94,7 +112,7 @@ fn refining_at_the_end_gives_the_last_estimate_of_refining_after_new_pairs() {
     assert!(every.sequences.len() > 1);
     assert_eq!(at_end.sequences, vec![1]);
     // Nothing journaled without the option.
-    assert_eq!(at_end.pairs, 0);
+    assert_eq!((at_end.inputs, at_end.order.contains('j')), (0, false));
     // The same state at the end, refined once or many times.
     assert_eq!(at_end.last, every.last);
     assert_eq!(pipeline.estimate(), at_end.last.as_ref());

@@ -15,7 +15,7 @@ use crate::base::time::format_rfc3339_ns;
 use crate::bearing::{Bearing, BearingStats, StageTimes};
 use crate::config::Config;
 use crate::formats::nmea::read::NmeaStats;
-use crate::orientation::{Estimate, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats};
 use crate::pipeline::{FixFilterStats, Pipeline, PipelineOptions, Refine, Sink};
 use crate::report::{BearingPoint, ReportData, SurfaceGrid};
 use crate::sources::drive;
@@ -36,7 +36,7 @@ pub struct ReplayReport {
     pub bearing_stats: BearingStats,
     /// The fix gate's counts (the log's fixes, sorted by time, as the daemon judges them).
     pub fix_gate: FixFilterStats,
-    pub pairing: PairingStats,
+    pub pairing: EstimatorStats,
     pub timing: ReplayTiming,
 }
 
@@ -143,12 +143,7 @@ fn replay_inner(
             gps: input.gps.clone(),
             bearings: bearing_stats.bearings,
             fixes,
-            pairs: pipeline
-                .pairing_stats()
-                .per_frequency
-                .iter()
-                .map(|f| f.pairs)
-                .sum(),
+            pairs: pipeline.pairing_stats().inputs,
         })?;
     let data = collect.then(|| ReportData {
         source: input.wav.display().to_string(),

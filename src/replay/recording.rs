@@ -14,7 +14,7 @@ use crate::base::fix::LocalFix;
 use crate::bearing::{Bearing, BearingStats};
 use crate::config::Config;
 use crate::formats::nmea::read::NmeaStats;
-use crate::orientation::{Estimate, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats};
 use crate::pipeline::{Counts, Pipeline, PipelineOptions, Sink};
 use crate::record::manifest::Manifest;
 use crate::record::source::RecordingSource;
@@ -43,7 +43,7 @@ pub struct RecordingReplayReport {
     /// The pipeline's counters, as the daemon's status carries them.
     pub ingest: IngestCounts,
     pub bearing_stats: Option<BearingStats>,
-    pub pairing: PairingStats,
+    pub pairing: EstimatorStats,
     /// Only when the fixes came from fixes.nmea.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nmea: Option<NmeaStats>,

@@ -9,14 +9,14 @@ mod sine;
 use std::fmt::Write;
 
 use crate::config::Method;
-use crate::orientation::{Estimate, FrequencyEstimate, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats, FrequencyEstimate};
 
 /// The estimate's lines: the method and its combination, alpha with its 95% interval,
 /// eta and the lag, the method's own measures, its counts (when the run has them) and one
 /// line per configured frequency.
 pub fn estimate_lines(
     e: &Estimate,
-    counts: Option<&PairingStats>,
+    counts: Option<&EstimatorStats>,
     frequencies_hz: &[f64],
 ) -> String {
     match e.method {

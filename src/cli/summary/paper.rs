@@ -4,9 +4,13 @@
 use std::fmt::Write;
 
 use super::{by_frequency, interval, orientation_line};
-use crate::orientation::{Estimate, PairingStats};
+use crate::orientation::{Estimate, EstimatorStats};
 
-pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz: &[f64]) -> String {
+pub(super) fn lines(
+    e: &Estimate,
+    counts: Option<&EstimatorStats>,
+    frequencies_hz: &[f64],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "method      paper: {}", e.combination);
     orientation_line(&mut s, e, "no 95% interval (one frequency)");
@@ -15,7 +19,7 @@ pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz:
         "            mean lag {:.2} s, mean eta {:.3}, mean Delta {:.3} deg, {} pairs in the best cells",
         e.lag_s, e.eta, e.delta_deg, e.pairs
     );
-    if let Some(p) = counts {
+    if let Some(p) = counts.and_then(EstimatorStats::pairing) {
         let tied: u64 = p.per_frequency.iter().map(|f| f.cells_tied).sum();
         let without: u64 = p
             .per_frequency
@@ -36,8 +40,8 @@ pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz:
             );
             continue;
         };
-        let excluded = if f.excluded > 0 {
-            format!(" ({} left out of the cell: |xi / eta| > 1)", f.excluded)
+        let excluded = if f.excluded() > 0 {
+            format!(" ({} left out of the cell: |xi / eta| > 1)", f.excluded())
         } else {
             String::new()
         };

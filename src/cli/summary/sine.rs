@@ -1,22 +1,33 @@
 //! The sine method's estimate: per frequency a weighted least-squares fit of xi = m . q
 //! along the track (alpha, eta, a continuous lag, the interval from the fit's covariance),
 //! combined by inverse variance with frequencies that disagree left out.
-//!
-//! Until the estimate carries the sine fit's own detail, the paper-shaped fields hold it
-//! (issue 10): a frequency's `delta_deg` is asin(rms of the xi residuals), `pairs` the
-//! bearings used and `excluded` those the robust loss downweighted.
+//! Read from the estimate's sine detail (`EstimateDetail::Sine`, `FrequencyDetail::Sine`).
 
 use std::fmt::Write;
 
 use super::{by_frequency, interval, orientation_line};
-use crate::orientation::{Estimate, FrequencyEstimate, PairingStats};
+use crate::orientation::{
+    Estimate, EstimateDetail, EstimatorStats, FrequencyDetail, FrequencyEstimate,
+};
 
-/// The weighted rms of the xi residuals of one frequency's fit.
-fn residual_rms(f: &FrequencyEstimate) -> f64 {
-    f.delta_deg.to_radians().sin()
+/// One frequency's fit: (weighted rms of the xi residuals, bearings used, downweighted).
+fn fit_of(f: &FrequencyEstimate) -> (f64, u64, u64) {
+    match f.detail {
+        FrequencyDetail::Sine {
+            residual_rms_xi,
+            bearings_used,
+            bearings_downweighted,
+        } => (residual_rms_xi, bearings_used, bearings_downweighted),
+        // Not a sine estimate: nothing of the fit to show.
+        FrequencyDetail::Paper { .. } => (f64::NAN, 0, 0),
+    }
 }
 
-pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz: &[f64]) -> String {
+pub(super) fn lines(
+    e: &Estimate,
+    counts: Option<&EstimatorStats>,
+    frequencies_hz: &[f64],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "method      sine: {}", e.combination);
     orientation_line(&mut s, e, "no 95% interval");
@@ -26,21 +37,21 @@ pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz:
         "            eta {:.3}, lag {:.2} s (the clock offset: travel time and covariance memory are modelled)",
         e.eta, e.lag_s
     );
-    let kept: Vec<&FrequencyEstimate> = e
-        .per_frequency
-        .iter()
-        .filter(|f| f.in_combination)
-        .collect();
-    let rms = kept.iter().map(|f| residual_rms(f)).sum::<f64>() / kept.len().max(1) as f64;
-    let used: u64 = e.per_frequency.iter().map(|f| f.pairs).sum();
-    let downweighted: u64 = e.per_frequency.iter().map(|f| f.excluded).sum();
-    let _ = writeln!(
-        s,
-        "            residual rms {rms:.5} in xi (mean of the kept frequencies), {used} \
-         bearings used, {downweighted} downweighted by the robust loss"
-    );
-    if let Some(p) = counts {
-        let (t, b) = (&p.sine.track, &p.sine);
+    if let EstimateDetail::Sine {
+        residual_rms_xi,
+        bearings_used,
+        bearings_downweighted,
+        ..
+    } = e.detail
+    {
+        let _ = writeln!(
+            s,
+            "            residual rms {residual_rms_xi:.5} in xi, {bearings_used} bearings \
+             used, {bearings_downweighted} downweighted by the robust loss"
+        );
+    }
+    if let Some(b) = counts.and_then(EstimatorStats::sine) {
+        let t = &b.track;
         let _ = writeln!(
             s,
             "fit         {} fixes in the track ({} jumps and {} out of order left out), {} \
@@ -73,16 +84,11 @@ pub(super) fn lines(e: &Estimate, counts: Option<&PairingStats>, frequencies_hz:
         if !f.eta_in_range {
             verdict.push_str("; eta outside orientation.eta_min .. eta_max");
         }
+        let (rms, used, downweighted) = fit_of(f);
         let _ = writeln!(
             s,
-            "  {:>7.1} Hz  alpha {:+8.2} deg ({ci})  eta {:.3}  lag {:>5.2} s  rms {:.5}  {} used, {} downweighted  {verdict}",
-            f.frequency_hz,
-            f.orientation_deg,
-            f.eta,
-            f.lag_s,
-            residual_rms(f),
-            f.pairs,
-            f.excluded
+            "  {:>7.1} Hz  alpha {:+8.2} deg ({ci})  eta {:.3}  lag {:>5.2} s  rms {rms:.5}  {used} used, {downweighted} downweighted  {verdict}",
+            f.frequency_hz, f.orientation_deg, f.eta, f.lag_s,
         );
     }
     s
@@ -92,7 +98,7 @@ pub(super) fn brief(e: &Estimate) -> String {
     let ci = interval(e.ci95_deg)
         .map(|c| format!(" ({c})"))
         .unwrap_or_default();
-    let used: u64 = e.per_frequency.iter().map(|f| f.pairs).sum();
+    let used: u64 = e.per_frequency.iter().map(|f| fit_of(f).1).sum();
     format!(
         "{:+.3} deg{ci}, lag {:.2} s, eta {:.3}, {used} bearings used",
         e.orientation_deg, e.lag_s, e.eta

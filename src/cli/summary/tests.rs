@@ -3,7 +3,9 @@
 
 use super::*;
 use crate::config::Side;
+use crate::orientation::{EstimateDetail, FrequencyDetail, PairingStats, StatsDetail};
 
+/// A paper frequency estimate (Delta in degrees, pairs, pairs left out of the cell).
 fn frequency(hz: f64, alpha: f64, delta_deg: f64, pairs: u64, excluded: u64) -> FrequencyEstimate {
     let (u, v) = alpha.to_radians().sin_cos();
     FrequencyEstimate {
@@ -16,11 +18,33 @@ fn frequency(hz: f64, alpha: f64, delta_deg: f64, pairs: u64, excluded: u64) -> 
         eta: 0.975,
         delta_deg,
         pairs,
-        excluded,
         side: Side::Right,
         ci95_deg: None,
         eta_in_range: true,
         in_combination: true,
+        detail: FrequencyDetail::Paper {
+            delta: delta_deg.to_radians(),
+            pairs,
+            excluded,
+        },
+    }
+}
+
+/// A sine frequency estimate: the fit's residual rms in xi, bearings used, downweighted.
+fn sine_frequency(
+    hz: f64,
+    alpha: f64,
+    rms: f64,
+    used: u64,
+    downweighted: u64,
+) -> FrequencyEstimate {
+    FrequencyEstimate {
+        detail: FrequencyDetail::Sine {
+            residual_rms_xi: rms,
+            bearings_used: used,
+            bearings_downweighted: downweighted,
+        },
+        ..frequency(hz, alpha, rms.asin().to_degrees(), used, 0)
     }
 }
 
@@ -39,16 +63,28 @@ fn estimate(method: Method, per_frequency: Vec<FrequencyEstimate>) -> Estimate {
         per_frequency,
         method,
         ci95_deg: Some([-35.25, -35.17]),
+        detail: match method {
+            Method::Paper => EstimateDetail::Paper {
+                delta: 0.112f64.to_radians(),
+                pairs: 199,
+                pairs_formed: 199,
+            },
+            Method::Sine => EstimateDetail::Sine {
+                residual_rms_xi: 0.002,
+                bearings_used: 370,
+                bearings_downweighted: 4,
+                bearings_other_peak: 0,
+                refits: 1,
+            },
+        },
     }
 }
 
 #[test]
 fn the_sine_summary_gives_the_interval_rms_and_each_frequency_verdict() {
-    // rms 0.002 of xi is stored as asin(0.002) = 0.11459 deg.
-    let asin_deg = |rms: f64| rms.asin().to_degrees();
-    let mut kept = frequency(444.0, -35.20, asin_deg(0.002), 190, 1);
+    let mut kept = sine_frequency(444.0, -35.20, 0.002, 190, 1);
     kept.ci95_deg = Some([-35.26, -35.14]);
-    let mut left_out = frequency(666.0, -37.0, asin_deg(0.004), 180, 3);
+    let mut left_out = sine_frequency(666.0, -37.0, 0.004, 180, 3);
     left_out.ci95_deg = Some([-37.1, -36.9]);
     left_out.in_combination = false;
     left_out.eta_in_range = false;
@@ -59,7 +95,7 @@ fn the_sine_summary_gives_the_interval_rms_and_each_frequency_verdict() {
         text.contains("orientation -35.21 deg, 95% interval -35.25 to -35.17 deg"),
         "{text}"
     );
-    // The mean rms is over the kept frequency alone; both count as used.
+    // The combined fit's own rms and counts.
     assert!(text.contains("residual rms 0.00200 in xi"), "{text}");
     assert!(text.contains("370 bearings used, 4 downweighted"), "{text}");
     assert!(text.contains("(95% -35.26 to -35.14)"), "{text}");
@@ -101,6 +137,7 @@ fn the_paper_summary_gives_k_delta_pairs_and_cells() {
     counts.per_frequency.push(stats);
     stats.frequency_hz = 666.0;
     counts.per_frequency.push(stats);
+    let counts = crate::orientation::EstimatorStats::new(StatsDetail::Paper(counts));
     let text = estimate_lines(&e, Some(&counts), &[444.0, 666.0]);
     assert!(
         text.contains("method      paper: the combination"),

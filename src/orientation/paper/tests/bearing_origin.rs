@@ -1,7 +1,7 @@
 //! Bearings measured at the subarray centre, referred to sensor 0 (the local origin).
 
-use super::closed_form::refer_to_origin;
-use super::OrientationEstimator;
+use super::super::closed_form::refer_to_origin;
+use super::super::PaperEstimator;
 use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{Config, Side};
@@ -73,7 +73,7 @@ fn bearings_from_the_centre_give_back_alpha_only_when_referred() {
     config.bearing.frequencies_hz = vec![444.0];
     config.orientation.side = Side::Right;
     let (fixes, bearings) = centre_run(-35.2);
-    let run = |est: &mut OrientationEstimator| {
+    let run = |est: &mut PaperEstimator| {
         for (f, b) in fixes.iter().zip(&bearings) {
             est.add_fix(*f);
             est.add_bearing(b);
@@ -81,7 +81,7 @@ fn bearings_from_the_centre_give_back_alpha_only_when_referred() {
         est.estimate().expect("pairs")
     };
     assert!(config.orientation.bearings_from_subarray_centre);
-    let referred = run(&mut OrientationEstimator::from_config(&config).unwrap());
+    let referred = run(&mut PaperEstimator::from_config(&config).unwrap());
     assert!(
         (referred.orientation_deg + 35.2).abs() < 1e-9,
         "{}",
@@ -94,7 +94,7 @@ fn bearings_from_the_centre_give_back_alpha_only_when_referred() {
 
     // The paper's point array, bearings as measured: biased by tenths of a degree.
     config.orientation.bearings_from_subarray_centre = false;
-    let point = run(&mut OrientationEstimator::from_config(&config).unwrap());
+    let point = run(&mut PaperEstimator::from_config(&config).unwrap());
     let bias = point.orientation_deg + 35.2;
     assert!(bias.abs() > 0.1 && bias.abs() < 2.0, "bias {bias}");
     assert!(point.delta_deg > 1e-3, "{}", point.delta_deg);
