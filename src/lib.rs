@@ -2,26 +2,21 @@
 //! GPS-tracked ship (Henclik, "Fixed passive array orientation estimation by bearing
 //! analysis of moving acoustic source"). Angles, signs and formats: deploy/INTERFACE.md.
 //!
-//! Module map:
-//! - [`config`]: the typed, validated config file.
-//! - [`frame`]: a borrowed block of channel-major samples.
-//! - [`wav`]: WAV recordings read as frames.
-//! - [`track`]: GPS fixes from NMEA 0183 and back; [`geo`]: WGS84 ECEF/ENU.
-//! - [`dsp`]: pure DSP stages (snapshot spectra, covariance, MUSIC).
-//! - [`bearing`]: frames to bearings, one per update window and frequency.
-//! - [`orientation`]: pairing of fixes with bearings and the paper's estimator.
-//! - [`pipeline`]: the one driver (fix gate, bearing chain, estimator, a sink for outputs);
-//!   [`sources`]: WAV + NMEA, recordings, the bench's generated scene, iceoryx2.
-//! - [`live`]: the daemon around the pipeline (iceoryx2, tokio).
-//! - [`wire`]: the iceoryx2 message types (INTERFACE.md section 6), as in deploy/include/sonorient.h.
-//! - [`simulate`]: synthetic calibration runs (WAV, NMEA, truth).
-//! - [`replay`]: the pipeline on a WAV + NMEA or a recording; [`demo`]: simulate then replay.
-//! - [`report`]: `replay --report`: SVG pictures of a run (track, bearings, Delta surface, residuals) and report.json.
-//! - [`record`]: recordings of the live inputs (replayed bit-exactly by `replay::recording`).
-//! - [`demo_live`]: the demo as the live pipeline (daemon, player, iceoryx2).
-//! - [`benchmark`]: `sonorient bench`, throughput and stage times of the chain.
-//! - [`cli`]: the commands of the binary, each with its printing.
-//! - [`time`]: UTC nanosecond timestamps (INTERFACE.md section 3).
+//! The modules in the order the data flows, each importing only those above it:
+//! - [`base`] (time, angles, geodesy, frames, fixes, event names), [`config`] (typed,
+//!   validated once), [`formats`] (WAV, NMEA), [`wire`] (the iceoryx2 layouts, importing
+//!   nothing of the crate).
+//! - [`dsp`]: pure stages (snapshot spectra, covariance, eigen, MUSIC); [`bearing`]: the
+//!   chain, frames to bearings, with the snapshot gate.
+//! - [`orientation`]: one `Estimator` trait; the `paper` and `sine` methods as siblings.
+//! - [`pipeline`]: the one driver (fix gate, chain, estimator, outputs to a `Sink`).
+//! - [`simulate`]: calibration runs from physics (every sensor, the ship in 3-D).
+//! - [`sources`]: WAV + NMEA, the bench's generated scene, iceoryx2; [`record`]: the
+//!   recorder and its recordings (a source too).
+//! - [`live`]: the daemon (iceoryx2 ingest on its thread, tokio, publishing, journal);
+//!   [`clients`]: programs beside it (the player of `simulate --live`, `watch`).
+//! - [`report`] (SVG figures), [`replay`], [`benchmark`], [`demo`], [`demo_live`]: the
+//!   jobs; [`cli`]: the commands of the binary, each with its printing.
 
 pub mod base;
 pub mod bearing;

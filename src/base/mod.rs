@@ -1,7 +1,9 @@
 //! The base layer: what every other part of sonorient uses and nothing here imports from
-//! above: the time base, geodesy, frames of samples and GPS fixes.
+//! above: the time base, angles, geodesy, frames of samples, GPS fixes and the names of
+//! the telemetry events.
 
 pub mod angle;
+pub mod events;
 pub mod fix;
 pub mod frame;
 pub mod geo;

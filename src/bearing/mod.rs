@@ -57,6 +57,7 @@ use serde::Serialize;
 
 use snapshot_gate::{mean_square, SnapshotGate};
 
+use crate::base::events;
 use crate::base::frame::FrameView;
 use crate::config::{ArrayConfig, BearingConfig};
 use crate::dsp::covariance::{CovarianceError, CovarianceStage};
@@ -364,7 +365,7 @@ impl BearingProcessor {
             {
                 self.stats.discontinuities += 1;
                 tracing::warn!(
-                    event = "frame_discontinuity",
+                    event = events::FRAME_DISCONTINUITY,
                     expected_ns = expected,
                     found_ns = frame.timestamp_ns,
                     discarded_samples = self.filled,
@@ -492,7 +493,7 @@ impl BearingProcessor {
         (self.window_taken, self.window_rejected) = (0, 0);
         if rejected > 0 {
             tracing::warn!(
-                event = "snapshots_rejected",
+                event = events::SNAPSHOTS_REJECTED,
                 timestamp_ns,
                 rejected,
                 taken,
@@ -533,7 +534,7 @@ impl BearingProcessor {
                 Err(error) => {
                     self.stats.bearings_failed += 1;
                     tracing::warn!(
-                        event = "bearing_failed",
+                        event = events::BEARING_FAILED,
                         frequency_hz = self.frequencies_hz[f],
                         timestamp_ns,
                         %error,

@@ -19,6 +19,7 @@ use super::ingest::{self, IngestError, Output, Shared};
 use super::journal::{Journal, JournalError};
 use super::latency::{LatencySummary, LatencyWindow};
 use super::publish::{IpcError, Outputs};
+use crate::base::events;
 use crate::config::Config;
 use crate::orientation::OrientationError;
 use crate::pipeline::{Pipeline, PipelineOptions};
@@ -97,7 +98,7 @@ pub fn run_with(
     };
     let pipeline = Pipeline::resume(config, options, &load.records)?;
     tracing::info!(
-        event = "run_start",
+        event = events::RUN_START,
         journal = %journal_path.display(),
         pairs_reloaded,
         service_root = %config.live.service_root,
@@ -161,7 +162,7 @@ pub fn run_with(
         .map_err(|_| DaemonError::Thread("panicked".into()))??;
     let s = report.status;
     tracing::info!(
-        event = "run_stop",
+        event = events::RUN_STOP,
         pairs = s.pairs,
         frames = s.frames,
         fixes = s.fixes,

@@ -9,6 +9,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use super::journal::{Journal, JournalError};
+use crate::base::events;
 use crate::bearing::Bearing;
 use crate::config::Config;
 use crate::orientation::{Estimate, JournalRecord};
@@ -94,7 +95,7 @@ impl Sink for DaemonSink<'_> {
         // Into the kernel at once: a daemon killed with -9 keeps them.
         if let Err(e) = self.journal.flush() {
             if !self.journal_failed {
-                tracing::error!(event = "journal_write_failed", error = %e, "the run is not being journaled");
+                tracing::error!(event = events::JOURNAL_WRITE_FAILED, error = %e, "the run is not being journaled");
             }
             self.journal_failed = true;
         }
@@ -127,7 +128,7 @@ impl Inputs for DaemonInputs<'_> {
         if now.duration_since(self.last_sync) >= SYNC_EVERY {
             self.last_sync = now;
             if let Err(e) = self.sink.journal.sync() {
-                tracing::warn!(event = "journal_sync_failed", error = %e);
+                tracing::warn!(event = events::JOURNAL_SYNC_FAILED, error = %e);
             }
         }
         self.pipeline.report_counts(&mut self.sink);

@@ -30,6 +30,7 @@ use crate::config::{ArrayConfig, Config, Method, OrientationConfig, Side};
 pub use crate::orientation::JournalRecord;
 
 mod line;
+use crate::base::events;
 pub use line::crc32;
 use line::{checked, parse_record, record_text, with_crc};
 
@@ -206,7 +207,7 @@ impl Journal {
             let renamed = state_dir.join(format!("{JOURNAL_FILE}.{stamp}"));
             std::fs::rename(&path, &renamed).map_err(io("renaming it for --reset"))?;
             tracing::info!(
-                event = "journal_reset",
+                event = events::JOURNAL_RESET,
                 old = %renamed.display(),
                 "previous calibration run kept"
             );
@@ -308,7 +309,7 @@ impl Journal {
         }
         if load.truncated > 0 || load.skipped > 0 {
             tracing::warn!(
-                event = "journal_damaged",
+                event = events::JOURNAL_DAMAGED,
                 journal = %path.display(),
                 truncated = load.truncated,
                 skipped = load.skipped,

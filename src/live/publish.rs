@@ -14,6 +14,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
+use crate::base::events;
 use crate::config::LiveConfig;
 use crate::pipeline::Counts;
 use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
@@ -80,7 +81,7 @@ fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(
     )?;
     if factory.static_config().history_size() < history {
         tracing::warn!(
-            event = "service_without_history",
+            event = events::SERVICE_WITHOUT_HISTORY,
             service = name,
             "service was created elsewhere without history; late subscribers miss the current value"
         );
@@ -104,7 +105,10 @@ impl Outputs {
         // A daemon killed before still holds ports in the services: free them first.
         let cleaned = node.try_cleanup_dead_nodes();
         if cleaned.cleanups > 0 {
-            tracing::info!(event = "dead_nodes_cleaned", cleaned = cleaned.cleanups);
+            tracing::info!(
+                event = events::DEAD_NODES_CLEANED,
+                cleaned = cleaned.cleanups
+            );
         }
         let bearings_name = live.service("bearings");
         let orientation_name = live.service("orientation");
@@ -130,7 +134,7 @@ impl Outputs {
         if let Err(error) = outcome {
             if self.send_failures % 100 == 0 {
                 tracing::warn!(
-                    event = "publish_failed",
+                    event = events::PUBLISH_FAILED,
                     output = what,
                     %error,
                     failures = self.send_failures + 1

@@ -10,6 +10,7 @@ use std::time::Instant;
 use super::fix_gate::{FixFilter, FixFilterStats, FixRejection};
 use super::sequence::{SequenceEvent, SequenceTracker, Throttle};
 use super::sink::{Arrival, Counts, FrameInput, Sink};
+use crate::base::events;
 use crate::base::fix::Fix;
 use crate::base::frame::FrameView;
 use crate::base::geo::EnuFrame;
@@ -135,7 +136,7 @@ impl Pipeline {
         }
         if refused > 0 {
             tracing::warn!(
-                event = "journal_records_refused",
+                event = events::JOURNAL_RECORDS_REFUSED,
                 refused,
                 "journal records outside the config were skipped"
             );
@@ -254,7 +255,7 @@ impl Pipeline {
         }
         if let Some(count) = self.frame_warnings[reason.index()].hit(Instant::now()) {
             tracing::warn!(
-                event = "frame_rejected",
+                event = events::FRAME_REJECTED,
                 reason = reason.name(),
                 count,
                 sequence,
@@ -271,13 +272,13 @@ impl Pipeline {
             SequenceEvent::InOrder => false,
             SequenceEvent::Gap(n) => {
                 self.counts.sequence_gaps += n;
-                tracing::debug!(event = "sequence_gap", lost = n, sequence);
+                tracing::debug!(event = events::SEQUENCE_GAP, lost = n, sequence);
                 false
             }
             SequenceEvent::Restart => {
                 self.counts.stream_restarts += 1;
                 tracing::info!(
-                    event = "stream_restart",
+                    event = events::STREAM_RESTART,
                     sequence,
                     "frame stream restarted (new or restarted publisher)"
                 );
@@ -310,7 +311,7 @@ impl Pipeline {
             match BearingProcessor::new(&self.config.array, &self.config.bearing, fs) {
                 Ok(p) => {
                     tracing::info!(
-                        event = "stream_rate",
+                        event = events::STREAM_RATE,
                         sample_rate_hz = fs,
                         "bearing chain set up"
                     );
@@ -380,7 +381,7 @@ impl Pipeline {
         }
         if let Some(count) = self.fix_warnings[fix_index(reason)].hit(Instant::now()) {
             tracing::warn!(
-                event = "fix_rejected",
+                event = events::FIX_REJECTED,
                 reason = ?reason,
                 count,
                 timestamp_ns = fix.timestamp_ns,

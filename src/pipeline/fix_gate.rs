@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use crate::base::events;
 use crate::base::fix::{Fix, LocalFix};
 use crate::base::geo::EnuFrame;
 
@@ -161,7 +162,7 @@ impl FixFilter {
                 }
                 self.stats.reanchored += 1;
                 tracing::warn!(
-                    event = "fix_reanchored",
+                    event = events::FIX_REANCHORED,
                     refused = self.refused_in_a_row,
                     timestamp_ns = fix.timestamp_ns,
                     "GPS fixes consistently far from the last accepted one; following them"

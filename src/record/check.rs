@@ -11,6 +11,7 @@ use super::index::{
     NMEA_FILE,
 };
 use super::manifest::{Chunk, Manifest};
+use crate::base::events;
 use crate::base::time::sample_time_ns;
 use crate::config::Config;
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
@@ -37,7 +38,7 @@ pub(crate) fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingErr
     let manifest_path = Manifest::path(dir);
     if !manifest.complete {
         tracing::warn!(
-            event = "recording_incomplete",
+            event = events::RECORDING_INCOMPLETE,
             dir = %dir.display(),
             updated_utc = %manifest.updated_utc,
             "the recording was not finalised (recorder killed?): replaying up to its last \
@@ -138,7 +139,7 @@ pub(crate) fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingErr
             });
         }
         tracing::warn!(
-            event = "fixes_from_nmea",
+            event = events::FIXES_FROM_NMEA,
             path = %nmea_path.display(),
             "fixes.csv is missing: using fixes.nmea (positions and times rounded, arrival \
              order rebuilt from the times), so the result may differ from the daemon's"

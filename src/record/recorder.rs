@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 use super::error::RecordingError;
 use super::manifest::Manifest;
 use super::writer::RecordingWriter;
+use crate::base::events;
 use crate::config::Config;
 use crate::sources::iceoryx2::{self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
@@ -134,7 +135,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         .spawn(move || write_loop(writer, rx))
         .map_err(|e| RecordingError::Thread(e.to_string()))?;
     tracing::info!(
-        event = "record_start",
+        event = events::RECORD_START,
         dir = %dir.display(),
         frames = %config.live.service("frames"),
         gps = %config.live.service("gps"),
@@ -161,7 +162,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
     let c = &manifest.counts;
     if c.frames_lost > 0 {
         tracing::error!(
-            event = "frames_lost",
+            event = events::FRAMES_LOST,
             lost = c.frames_lost,
             gaps = c.sequence_gaps,
             dir = %dir.display(),
@@ -171,7 +172,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         );
     }
     tracing::info!(
-        event = "record_stop",
+        event = events::RECORD_STOP,
         stopped_by = %stopped_by,
         frames = c.frames_received,
         fixes = c.fixes_received,
@@ -232,7 +233,7 @@ fn write_loop(
     })();
     if let Err(e) = result {
         tracing::error!(
-            event = "record_write_failed",
+            event = events::RECORD_WRITE_FAILED,
             dir = %writer.dir().display(),
             error = %e,
             "recording stopped: the files hold what the last checkpoint described"

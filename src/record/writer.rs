@@ -13,6 +13,7 @@ use super::index::{
     NMEA_FILE,
 };
 use super::manifest::{Chunk, ChunkStart, Counts, Gap, Manifest, FORMAT, MANIFEST_FILE, VERSION};
+use crate::base::events;
 use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::bearing::DISCONTINUITY_TOLERANCE_NS;
 use crate::config::Config;
@@ -193,7 +194,7 @@ impl RecordingWriter {
             counts.skipped.add(reason);
             if let Some(count) = self.skip_warning.hit(Instant::now()) {
                 tracing::warn!(
-                    event = "frame_skipped",
+                    event = events::FRAME_SKIPPED,
                     reason = reason.name(),
                     count,
                     sequence = header.sequence,
@@ -245,7 +246,7 @@ impl RecordingWriter {
                         found_ns: header.timestamp_ns,
                     });
                     tracing::warn!(
-                        event = "time_jump",
+                        event = events::TIME_JUMP,
                         expected_ns = expected,
                         found_ns = header.timestamp_ns,
                         "frame timestamp does not continue the previous frame: new chunk"
@@ -315,7 +316,7 @@ impl RecordingWriter {
                 });
                 if let Some(gaps) = self.lost_warning.hit(Instant::now()) {
                     tracing::error!(
-                        event = "frames_lost",
+                        event = events::FRAMES_LOST,
                         lost,
                         sequence = header.sequence,
                         gaps,
@@ -335,7 +336,7 @@ impl RecordingWriter {
                     sequence: header.sequence,
                 });
                 tracing::info!(
-                    event = "stream_restart",
+                    event = events::STREAM_RESTART,
                     sequence = header.sequence,
                     "frame stream restarted (new or restarted publisher): new chunk"
                 );
@@ -366,7 +367,7 @@ impl RecordingWriter {
                 source,
             })?;
         tracing::info!(
-            event = "chunk_started",
+            event = events::CHUNK_STARTED,
             file = %file,
             started_by = ?reason,
             first_sample_ns = header.timestamp_ns,

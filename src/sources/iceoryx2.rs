@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 
+use crate::base::events;
 use crate::config::Config;
 use crate::pipeline::Throttle;
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
@@ -161,12 +162,12 @@ pub fn receive(
             last_frame = now;
             if silent {
                 silent = false;
-                tracing::info!(event = "acquisition_resumed", "frames arrive again");
+                tracing::info!(event = events::ACQUISITION_RESUMED, "frames arrive again");
             }
         } else if !silent && now.duration_since(last_frame) >= deadline {
             silent = true;
             tracing::warn!(
-                event = "acquisition_silent",
+                event = events::ACQUISITION_SILENT,
                 deadline_s = config.live.frame_deadline_s,
                 "no frame for {:.1} s: acquisition silent",
                 now.duration_since(last_frame).as_secs_f64()
@@ -178,7 +179,7 @@ pub fn receive(
             if state.cleanups > 0 || state.failed_cleanups > 0 {
                 report.dead_nodes_cleaned += state.cleanups;
                 tracing::info!(
-                    event = "dead_nodes_cleaned",
+                    event = events::DEAD_NODES_CLEANED,
                     cleaned = state.cleanups,
                     failed = state.failed_cleanups,
                     "removed the resources of dead iceoryx2 nodes (a killed publisher)"
@@ -211,7 +212,7 @@ fn drain(
                 Ok(None) => break,
                 Err(e) => {
                     if warning.hit(Instant::now()).is_some() {
-                        tracing::warn!(event = "receive_failed", service = "gps", error = ?e);
+                        tracing::warn!(event = events::RECEIVE_FAILED, service = "gps", error = ?e);
                     }
                     break;
                 }
@@ -232,7 +233,7 @@ fn drain(
             Ok(None) => break,
             Err(e) => {
                 if warning.hit(Instant::now()).is_some() {
-                    tracing::warn!(event = "receive_failed", service = "frames", error = ?e);
+                    tracing::warn!(event = events::RECEIVE_FAILED, service = "frames", error = ?e);
                 }
                 break;
             }
@@ -253,7 +254,7 @@ pub fn open_ports(
             let _ = ready.send(Ok(()));
             ready_flag.store(true, Ordering::Relaxed);
             tracing::info!(
-                event = "listening",
+                event = events::LISTENING,
                 frames = %config.live.service("frames"),
                 gps = %config.live.service("gps"),
                 "input services open"
@@ -280,7 +281,7 @@ pub async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>, stop: &Atom
         signal(SignalKind::interrupt()),
     ) else {
         tracing::error!(
-            event = "signals_unavailable",
+            event = events::SIGNALS_UNAVAILABLE,
             "cannot install signal handlers"
         );
         tokio::select! {
@@ -342,7 +343,10 @@ impl Ports {
         // A daemon killed before still holds ports in the services: free them first.
         let cleaned = node.try_cleanup_dead_nodes();
         if cleaned.cleanups > 0 {
-            tracing::info!(event = "dead_nodes_cleaned", cleaned = cleaned.cleanups);
+            tracing::info!(
+                event = events::DEAD_NODES_CLEANED,
+                cleaned = cleaned.cleanups
+            );
         }
         let live = &config.live;
         let frames_name = live.service("frames");
@@ -396,7 +400,7 @@ impl Ports {
             .create()
             .map_err(|e| sub_fail(&gps_name, &e))?;
         tracing::info!(
-            event = "ingest_ready",
+            event = events::INGEST_READY,
             frames = %frames_name,
             frame_buffer = frames_factory.static_config().subscriber_max_buffer_size(),
             gps = %gps_name,

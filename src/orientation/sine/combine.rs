@@ -3,6 +3,7 @@
 //! beyond their uncertainties.
 
 use crate::base::angle::wrap_deg;
+use crate::base::events;
 
 /// chi-square with one degree of freedom at 99.9%: a frequency this many variances away
 /// from the combination of the others is left out.
@@ -126,7 +127,7 @@ pub fn combine(entries: &[Entry]) -> Option<Combined> {
             break;
         }
         tracing::debug!(
-            event = "frequency_left_out",
+            event = events::FREQUENCY_LEFT_OUT,
             index = worst.1,
             chi2 = worst.0,
             "a frequency disagrees with the others"

@@ -12,6 +12,8 @@
 //! nothing allocated once built. Its journal is its own run (`SineRecord`): re-applied it
 //! rebuilds the same state, refits included.
 
+use crate::base::events;
+
 mod combine;
 mod frequency_fit;
 mod lag;
@@ -401,7 +403,7 @@ impl SineEstimator {
         self.combined = combine(&self.entries);
         if let Some(c) = &self.combined {
             tracing::debug!(
-                event = "sine_refit",
+                event = events::SINE_REFIT,
                 orientation_deg = c.alpha_deg,
                 sigma_deg = c.sigma_deg,
                 "sine-space fit refreshed"

@@ -1,0 +1,77 @@
+//! The names of the telemetry events, in one place: every `tracing` event sonorient
+//! logs carries one of these as its `event` field, so operators and tests can match on
+//! it. The level is the one it is logged at; an error means data was lost or an operator
+//! must act.
+
+/// Frames arrive again after acquisition_silent (info).
+pub const ACQUISITION_RESUMED: &str = "acquisition_resumed";
+/// No frame for live.frame_deadline_s: the acquisition stopped or its link is down (warn).
+pub const ACQUISITION_SILENT: &str = "acquisition_silent";
+/// An update gave no bearing at one frequency: a silent or non-finite covariance (warn).
+pub const BEARING_FAILED: &str = "bearing_failed";
+/// The recorder opened a new WAV chunk (info).
+pub const CHUNK_STARTED: &str = "chunk_started";
+/// Iceoryx2 resources of dead processes removed at start (info; warn when some could not be).
+pub const DEAD_NODES_CLEANED: &str = "dead_nodes_cleaned";
+/// The fix gate moved its reference after repeated speed refusals (warn).
+pub const FIX_REANCHORED: &str = "fix_reanchored";
+/// GPS fixes refused by the fix gate, by reason, throttled with counts (warn).
+pub const FIX_REJECTED: &str = "fix_rejected";
+/// A recording without fixes.csv: its fixes taken from fixes.nmea (info).
+pub const FIXES_FROM_NMEA: &str = "fixes_from_nmea";
+/// A frame timestamp jump: the update window and covariance memory restarted (warn).
+pub const FRAME_DISCONTINUITY: &str = "frame_discontinuity";
+/// Frames refused by the pipeline, by reason, throttled with counts (warn).
+pub const FRAME_REJECTED: &str = "frame_rejected";
+/// The recorder skipped a frame it cannot store (warn).
+pub const FRAME_SKIPPED: &str = "frame_skipped";
+/// Sequence gaps while recording: frames lost before they reached the recorder (error).
+pub const FRAMES_LOST: &str = "frames_lost";
+/// A frequency beyond chi-square(1) 99.9% of the others left out of the combination (info).
+pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
+/// The daemon subscribed to its inputs (info).
+pub const INGEST_READY: &str = "ingest_ready";
+/// Damaged journal records skipped or a torn tail cut at start (warn).
+pub const JOURNAL_DAMAGED: &str = "journal_damaged";
+/// Journal records outside the config skipped at a restart (warn).
+pub const JOURNAL_RECORDS_REFUSED: &str = "journal_records_refused";
+/// The journal renamed for a fresh run (--reset) (info).
+pub const JOURNAL_RESET: &str = "journal_reset";
+/// The journal could not be synced to disk (warn).
+pub const JOURNAL_SYNC_FAILED: &str = "journal_sync_failed";
+/// The journal cannot be written: the run would not survive a restart (error).
+pub const JOURNAL_WRITE_FAILED: &str = "journal_write_failed";
+/// The input services are open (info).
+pub const LISTENING: &str = "listening";
+/// An output could not be published (warn).
+pub const PUBLISH_FAILED: &str = "publish_failed";
+/// An iceoryx2 receive failed (warn).
+pub const RECEIVE_FAILED: &str = "receive_failed";
+/// The recorder started (info).
+pub const RECORD_START: &str = "record_start";
+/// The recorder stopped, with its counts (info).
+pub const RECORD_STOP: &str = "record_stop";
+/// The recorder cannot write: data is being lost (error).
+pub const RECORD_WRITE_FAILED: &str = "record_write_failed";
+/// A recording ends without its last checkpoint (a killed recorder) (warn).
+pub const RECORDING_INCOMPLETE: &str = "recording_incomplete";
+/// The daemon starts or continues a calibration run (info).
+pub const RUN_START: &str = "run_start";
+/// The daemon stopped, with its counts (info).
+pub const RUN_STOP: &str = "run_stop";
+/// Frames lost between two of one publisher (debug; counted in the status).
+pub const SEQUENCE_GAP: &str = "sequence_gap";
+/// An output service opened without history: late subscribers miss the last value (warn).
+pub const SERVICE_WITHOUT_HISTORY: &str = "service_without_history";
+/// SIGINT/SIGTERM handlers could not be installed (warn).
+pub const SIGNALS_UNAVAILABLE: &str = "signals_unavailable";
+/// One refit of the sine fit, with its time (debug).
+pub const SINE_REFIT: &str = "sine_refit";
+/// Snapshots far from the recent power level left out of an update (warn).
+pub const SNAPSHOTS_REJECTED: &str = "snapshots_rejected";
+/// The bearing chain set up for a stream sample rate (info).
+pub const STREAM_RATE: &str = "stream_rate";
+/// A new or restarted frame publisher (info).
+pub const STREAM_RESTART: &str = "stream_restart";
+/// The recorder saw a frame timestamp jump and started a new chunk (warn).
+pub const TIME_JUMP: &str = "time_jump";
