@@ -64,7 +64,10 @@ pub struct BenchReport {
     pub frames: u64,
     pub updates: u64,
     pub bearings: u64,
+    /// The estimator's inputs: the paper's pairs, the sine fit's bearings.
     pub pairs: u64,
+    /// The method whose inputs `pairs` counts.
+    pub method: crate::config::Method,
     pub stages: Vec<StageTime>,
     /// VmHWM of the process, MiB (Linux; None elsewhere).
     pub peak_rss_mib: Option<f64>,
@@ -106,6 +109,7 @@ impl BenchReport {
             updates,
             bearings: counts[2],
             pairs: counts[3],
+            method: config.orientation.method,
             stages: stages.iter().map(stage).collect(),
             peak_rss_mib: peak_rss_mib(),
             estimate,

@@ -74,8 +74,14 @@ pub fn summary(report: &BenchReport) -> String {
     let _ = writeln!(s, "workload   {}", r.workload);
     let _ = writeln!(
         s,
-        "data       {:.1} s of {} ch at {} Hz: {} frames, {} updates, {} bearings, {} pairs",
-        r.data_s, r.channels, r.sample_rate_hz, r.frames, r.updates, r.bearings, r.pairs
+        "data       {:.1} s of {} ch at {} Hz: {} frames, {} updates, {} bearings, {}",
+        r.data_s,
+        r.channels,
+        r.sample_rate_hz,
+        r.frames,
+        r.updates,
+        r.bearings,
+        super::summary::inputs_text(r.method, r.pairs)
     );
     let _ = writeln!(
         s,

@@ -75,8 +75,11 @@ pub fn live_summary(report: &LiveDemoReport, frequencies_hz: &[f64]) -> String {
     );
     let _ = writeln!(
         s,
-        "daemon     {} bearings, {} pairs over all lags, {} sequence gaps, {} stream restarts",
-        d.bearings, d.pairs, d.sequence_gaps, d.stream_restarts
+        "daemon     {} bearings, {}, {} sequence gaps, {} stream restarts",
+        d.bearings,
+        super::summary::inputs_text(e.method, d.pairs),
+        d.sequence_gaps,
+        d.stream_restarts
     );
     if d.latency_bearings > 0 {
         let _ = writeln!(

@@ -25,6 +25,15 @@ pub fn estimate_lines(
     }
 }
 
+/// How many inputs an estimate of `method` holds, in that method's words: the paper's
+/// pairs, the sine fit's bearings.
+pub fn inputs_text(method: Method, inputs: u64) -> String {
+    match method {
+        Method::Paper => format!("{inputs} pairs over all lags"),
+        Method::Sine => format!("{inputs} bearings in the fit"),
+    }
+}
+
 /// One line of the estimate (`bench` on a recording).
 pub fn estimate_brief(e: &Estimate) -> String {
     match e.method {
