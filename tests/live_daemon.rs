@@ -717,3 +717,94 @@ fn a_publisher_replaced_mid_run_is_a_stream_restart_and_the_run_goes_on() {
         o.orientation_deg
     );
 }
+
+/// A daemon killed with SIGKILL mid-run resumes the exact state its journal holds, under
+/// either method: its first estimate is the last one before the kill, bit for bit, its
+/// status counts the journal's inputs, and the run goes on. (That it then ends where an
+/// uninterrupted run of the same inputs ends, to the bit, is `live::tests` on the
+/// pipeline: between two processes the interleaving of frames and fixes on arrival varies,
+/// and with it where the sine fit refits, by about 1e-4 deg even without a restart.)
+#[test]
+fn a_killed_daemon_resumes_its_exact_state_under_either_method() {
+    const KILL_S: usize = 60;
+    for method in [Method::Sine, Method::Paper] {
+        let env = Env::new(method);
+        let mut source;
+        let last;
+        {
+            let mut daemon = start_daemon(&env, &[]);
+            let mut readout = Readout::open(&env, &daemon);
+            source = Source::open(&env, 0);
+            source.play(0, KILL_S);
+            // The estimate that has seen the last fix, and nothing after it.
+            final_orientation(&mut readout, &daemon, KILL_S as f64 - 0.5);
+            std::thread::sleep(Duration::from_millis(300));
+            readout.poll();
+            last = readout
+                .latest_orientation
+                .expect("an estimate before the kill");
+            daemon.kill();
+        }
+        let journaled = env.journal_records() as u64;
+        // 60 s of 1 s updates at one frequency: a bearing each (the paper: a pair per lag
+        // of each).
+        assert!(journaled >= 50, "{method:?}: {journaled}");
+        if method == Method::Sine {
+            let text = std::fs::read_to_string(env.journal()).unwrap();
+            let refits = text.lines().filter(|l| l.starts_with("R ")).count();
+            assert!(refits > 10, "{method:?}: {refits} refits journaled");
+        }
+        let started_ns = now_ns();
+        let mut daemon = start_daemon(&env, &[]);
+        let mut readout = Readout::open(&env, &daemon);
+        let first = readout.status_until(&daemon, "a status", |s| s.timestamp_ns >= started_ns);
+        assert_eq!(first.pairs, journaled, "{method:?}: {first:?}");
+        // The continued run's first estimate: the last one before the kill, to the bit.
+        let start = Instant::now();
+        while readout.latest_orientation.is_none_or(|o| o.sequence != 1) {
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "{method:?}: no continued estimate; log:\n{}",
+                daemon.log()
+            );
+            readout.poll();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let resumed = readout.latest_orientation.unwrap();
+        assert_eq!(
+            (
+                resumed.orientation_deg.to_bits(),
+                resumed.lag_s.to_bits(),
+                resumed.eta.to_bits(),
+                resumed.pairs
+            ),
+            (
+                last.orientation_deg.to_bits(),
+                last.lag_s.to_bits(),
+                last.eta.to_bits(),
+                last.pairs
+            ),
+            "{method:?}: {} after the restart, {} before",
+            resumed.orientation_deg,
+            last.orientation_deg
+        );
+        // And the run goes on from there.
+        source.play(KILL_S, PASS_S);
+        let o = final_orientation(&mut readout, &daemon, PASS_S as f64 - 0.5);
+        assert!(o.pairs > last.pairs, "{method:?}");
+        // The same bound as the uninterrupted passes above (sine 0.02 deg on the point
+        // source, the paper's 0.5 deg on its plane wave).
+        let tolerance = match method {
+            Method::Paper => 0.5,
+            Method::Sine => 0.02,
+        };
+        assert!(
+            angle_error_deg(o.orientation_deg, ALPHA_DEG) < tolerance,
+            "{method:?}: {}",
+            o.orientation_deg
+        );
+        daemon.signal("-TERM");
+        let exit = daemon.wait_timeout(Duration::from_secs(10));
+        assert!(exit.is_some_and(|e| e.success()), "{method:?}: {exit:?}");
+    }
+}
