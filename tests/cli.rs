@@ -37,20 +37,9 @@ fn default_run() -> &'static Run {
 }
 
 fn replay_json(run: &Path, start: &str, extra: &[&str]) -> Output {
-    let wav = run.join("frames.wav");
-    let gps = run.join("track.nmea");
-    let mut args = vec![
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        start,
-        "--gps",
-        gps.to_str().unwrap(),
-        "--json",
-    ];
+    let mut args = vec!["--json"];
     args.extend_from_slice(extra);
-    sonorient(&args)
+    common::replay_run(run, start, &args)
 }
 
 /// The command failed, and its message says every one of `needles` (a file, a key...).
@@ -173,17 +162,7 @@ fn the_paper_method_replays_the_default_scenario() {
 fn replay_summary_is_for_people() {
     let run = default_run();
     let start = run.truth["start_utc"].as_str().unwrap();
-    let wav = run.path.join("frames.wav");
-    let gps = run.path.join("track.nmea");
-    let o = sonorient(&[
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        start,
-        "--gps",
-        gps.to_str().unwrap(),
-    ]);
+    let o = common::replay_run(&run.path, start, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -361,19 +340,7 @@ fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
 /// The summary `replay` prints (no --json) of the default run.
 fn replay_summary(run: &Run, extra: &[&str]) -> String {
     let start = run.truth["start_utc"].as_str().unwrap();
-    let wav = run.path.join("frames.wav");
-    let gps = run.path.join("track.nmea");
-    let mut args = vec![
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        start,
-        "--gps",
-        gps.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let o = sonorient(&args);
+    let o = common::replay_run(&run.path, start, extra);
     assert!(o.status.success(), "{}", stderr(&o));
     String::from_utf8_lossy(&o.stdout).into_owned()
 }

@@ -126,25 +126,14 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
     let start = truth["start_utc"].as_str().unwrap();
-    let wav = run.join("frames.wav");
-    let gps = run.join("track.nmea");
-    let file_args = [
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        start,
-        "--gps",
-        gps.to_str().unwrap(),
-        "--json",
-    ];
-
     // The WAV form: the same estimate with and without --report.
-    let plain = ok(&sonorient(&file_args));
+    let plain = ok(&common::replay_run(&run, start, &["--json"]));
     let dir = tmp.path().join("report-wav");
-    let mut args = file_args.to_vec();
-    args.extend(["--report", dir.to_str().unwrap()]);
-    let with_report = ok(&sonorient(&args));
+    let with_report = ok(&common::replay_run(
+        &run,
+        start,
+        &["--json", "--report", dir.to_str().unwrap()],
+    ));
     assert_eq!(plain["per_frequency"], with_report["per_frequency"]);
     assert_eq!(plain["orientation_deg"], with_report["orientation_deg"]);
     let report = check_report(&dir, &with_report);
@@ -182,9 +171,7 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     let blocker = tmp.path().join("file");
     std::fs::write(&blocker, "not a directory").unwrap();
     let bad = blocker.join("report");
-    let mut args = file_args.to_vec();
-    args.extend(["--report", bad.to_str().unwrap()]);
-    let o = sonorient(&args);
+    let o = common::replay_run(&run, start, &["--json", "--report", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

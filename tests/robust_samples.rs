@@ -11,18 +11,7 @@ use common::{sonorient, stderr};
 use serde_json::Value;
 
 fn replay(run: &Path, start: &str) -> Value {
-    let wav = run.join("frames.wav");
-    let gps = run.join("track.nmea");
-    let o = sonorient(&[
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        start,
-        "--gps",
-        gps.to_str().unwrap(),
-        "--json",
-    ]);
+    let o = common::replay_run(run, start, &["--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&o.stdout).unwrap()
 }

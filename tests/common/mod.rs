@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use sonorient::config::Config;
 
-pub use process::{bin, checked_python, sonorient, stderr, ChildGuard};
+pub use process::{bin, checked_python, replay_run, sonorient, stderr, ChildGuard};
 pub use scene::{Noise, ToneField};
 
 /// A directory of the test's own, removed when the returned value is dropped.

@@ -19,6 +19,23 @@ pub fn sonorient(args: &[&str]) -> Output {
         .expect("the sonorient binary runs")
 }
 
+/// `sonorient replay` of a simulated run's directory (its frames.wav and track.nmea from
+/// `start`, RFC 3339), with `extra` arguments (`--json`, `--report DIR`, ...).
+pub fn replay_run(run: &Path, start: &str, extra: &[&str]) -> Output {
+    let (wav, gps) = (run.join("frames.wav"), run.join("track.nmea"));
+    let mut args = vec![
+        "replay",
+        "--wav",
+        wav.to_str().expect("a UTF-8 path"),
+        "--start",
+        start,
+        "--gps",
+        gps.to_str().expect("a UTF-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    sonorient(&args)
+}
+
 /// A command's stderr as text.
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
