@@ -41,7 +41,8 @@ pub struct RecordingReplayReport {
     pub fixes: u64,
     pub recording: RecordingSummary,
     /// The pipeline's counters, as the daemon's status carries them.
-    pub ingest: IngestCounts,
+    /// The pipeline's counters, as the daemon's status carries them.
+    pub ingest: Counts,
     pub bearing_stats: Option<BearingStats>,
     pub pairing: EstimatorStats,
     /// Only when the fixes came from fixes.nmea.
@@ -70,50 +71,6 @@ pub struct RecordingSummary {
     pub frames_skipped: u64,
     /// `fixes.csv` (exact), or `fixes.nmea` (rounded, arrival order rebuilt from times).
     pub fixes_from: String,
-}
-
-/// The daemon's status counters after the replay.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct IngestCounts {
-    pub frames: u64,
-    pub frames_rejected_channels: u64,
-    pub frames_rejected_sample_rate: u64,
-    pub frames_rejected_non_finite: u64,
-    pub frames_rejected_empty: u64,
-    pub frames_rejected_malformed: u64,
-    pub fixes: u64,
-    pub fixes_rejected_quality: u64,
-    pub fixes_rejected_range: u64,
-    pub fixes_rejected_backwards: u64,
-    pub fixes_rejected_speed: u64,
-    pub fixes_rejected_malformed: u64,
-    pub sequence_gaps: u64,
-    pub stream_restarts: u64,
-    pub bearings: u64,
-    pub pairs: u64,
-}
-
-impl From<&Counts> for IngestCounts {
-    fn from(s: &Counts) -> Self {
-        IngestCounts {
-            frames: s.frames,
-            frames_rejected_channels: s.frames_rejected_channels,
-            frames_rejected_sample_rate: s.frames_rejected_sample_rate,
-            frames_rejected_non_finite: s.frames_rejected_non_finite,
-            frames_rejected_empty: s.frames_rejected_empty,
-            frames_rejected_malformed: s.frames_rejected_malformed,
-            fixes: s.fixes,
-            fixes_rejected_quality: s.fixes_rejected_quality,
-            fixes_rejected_range: s.fixes_rejected_range,
-            fixes_rejected_backwards: s.fixes_rejected_backwards,
-            fixes_rejected_speed: s.fixes_rejected_speed,
-            fixes_rejected_malformed: s.fixes_rejected_malformed,
-            sequence_gaps: s.sequence_gaps,
-            stream_restarts: s.stream_restarts,
-            bearings: s.bearings,
-            pairs: s.pairs,
-        }
-    }
 }
 
 /// A line of the `--bearings` file: the published bearing (serde_json prints floats
@@ -288,7 +245,7 @@ fn replay_inner(
         frames: source.frames(),
         fixes: source.fixes(),
         recording: summary,
-        ingest: IngestCounts::from(&counts),
+        ingest: counts,
         bearing_stats: pipeline.bearing_stats().cloned(),
         timing,
         pairing: pipeline.pairing_stats().clone(),
