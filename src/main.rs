@@ -225,7 +225,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("sonorient: error: {}", describe(&error));
+            cli::print_stderr(&format!("sonorient: error: {}", describe(&error)));
             ExitCode::FAILURE
         }
     }

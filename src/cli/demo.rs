@@ -35,7 +35,7 @@ pub fn run(config: &Config, scenario: &Scenario, options: &DemoOptions) -> Resul
     };
     let frequencies_hz = &config.bearing.frequencies_hz;
     if options.offline {
-        eprintln!("simulating the calibration run into {}", dir.display());
+        crate::note!("simulating the calibration run into {}", dir.display());
         let progress = Progress::new("demo");
         let report = crate::demo::run(config, scenario, &dir, &mut |stage, d, t| {
             progress.stage(stage);
@@ -44,7 +44,7 @@ pub fn run(config: &Config, scenario: &Scenario, options: &DemoOptions) -> Resul
         progress.finish();
         super::print_stdout(&offline_summary(&report, frequencies_hz))
     } else {
-        eprintln!(
+        crate::note!(
             "playing the calibration run live at {}x into the daemon (journal in {})",
             options.speed,
             dir.display()

@@ -124,6 +124,21 @@ pub(crate) fn print_stdout(text: &str) -> Result<(), CliError> {
     }
 }
 
+/// Writes one line to stderr. A stderr that cannot take it (closed, a full disk) leaves
+/// nowhere to say so: the line is dropped, never a panic (`eprintln!` panics there).
+pub fn print_stderr(text: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{text}").and_then(|()| err.flush());
+}
+
+/// `print_stderr` with `format!` arguments: the commands' notes on stderr.
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {
+        $crate::cli::print_stderr(&format!($($arg)*))
+    };
+}
+
 /// Prints `value` as exactly one JSON object on one line of stdout (`--json`).
 pub(crate) fn print_json<T: serde::Serialize>(value: &T) -> Result<(), CliError> {
     let mut text = serde_json::to_string(value)?;

@@ -9,7 +9,7 @@ use crate::config::Config;
 pub fn run(config: &Config, out: &Path) -> Result<(), CliError> {
     let report = crate::record::record(config, out)?;
     let c = &report.manifest.counts;
-    eprintln!(
+    crate::note!(
         "sonorient record: stopped by {}: {} frames ({} lost, {} skipped) in {} chunks, \
          {} fixes in {}",
         report.stopped_by,

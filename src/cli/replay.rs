@@ -39,8 +39,8 @@ pub fn run(config: &Config, input: Recorded, outputs: &ReplayOutputs) -> Result<
     }
     if outputs.json {
         match &replayed {
-            Replayed::Wav(r) => super::print_json(r),
-            Replayed::Recording(r) => super::print_json(r),
+            Replayed::Wav(r) => super::print_json(&WithWarnings::of(r.as_ref(), &r.estimate)),
+            Replayed::Recording(r) => super::print_json(&WithWarnings::of(r.as_ref(), &r.estimate)),
         }
     } else {
         let frequencies_hz = &config.bearing.frequencies_hz;
@@ -48,6 +48,24 @@ pub fn run(config: &Config, input: Recorded, outputs: &ReplayOutputs) -> Result<
             Replayed::Wav(r) => wav_summary(r, frequencies_hz),
             Replayed::Recording(r) => recording_summary(r, frequencies_hz),
         })
+    }
+}
+
+/// A report's JSON with the estimate's warnings at the end: `"warnings": []` for a sound
+/// estimate, else `[{"code": ..., "message": ...}]` (INTERFACE.md's codes).
+#[derive(serde::Serialize)]
+struct WithWarnings<'a, T: serde::Serialize> {
+    #[serde(flatten)]
+    report: &'a T,
+    warnings: Vec<crate::orientation::warnings::Warning>,
+}
+
+impl<'a, T: serde::Serialize> WithWarnings<'a, T> {
+    fn of(report: &'a T, estimate: &crate::orientation::Estimate) -> Self {
+        WithWarnings {
+            report,
+            warnings: crate::orientation::warnings::warnings(estimate),
+        }
     }
 }
 
@@ -96,7 +114,7 @@ fn replay(
 /// Writes a `--report` directory and says where on stderr (stdout may be `--json`).
 fn write_report(dir: &std::path::Path, data: &ReportData) -> Result<(), CliError> {
     crate::report::write_report(dir, data)?;
-    eprintln!(
+    crate::note!(
         "sonorient replay: report written to {} (track.svg, bearings.svg, surface.svg, \
          residuals.svg, report.json)",
         dir.display()

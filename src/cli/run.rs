@@ -8,7 +8,7 @@ use crate::live::daemon::DaemonOptions;
 /// under a timestamped name).
 pub fn run(config: &Config, reset: bool) -> Result<(), CliError> {
     let report = crate::live::daemon::run(config, &DaemonOptions { reset })?;
-    eprintln!(
+    crate::note!(
         "sonorient run: stopped by {}: {} pairs ({} reloaded) in {}",
         report.stopped_by,
         report.pairs,

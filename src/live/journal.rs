@@ -128,8 +128,17 @@ pub struct JournalLoad {
     pub records: Vec<JournalRecord>,
     /// A torn or damaged last record, cut away.
     pub truncated: u64,
-    /// Damaged records before the last one, skipped (left in the file).
+    /// Damaged lines before the last one, skipped (left in the file). A damaged span that
+    /// took line ends with it (a zeroed block) is one line here, however many records it
+    /// held: see `damaged_bytes` and `lost_records_estimate`.
     pub skipped: u64,
+    /// The bytes of the skipped and cut lines (newlines included): what is lost, counted
+    /// exactly.
+    pub damaged_bytes: u64,
+    /// About how many records the damaged bytes held, at the good records' mean length
+    /// (rounded; at least one a damaged line). An estimate: the records themselves cannot
+    /// be counted once their line ends are gone.
+    pub lost_records_estimate: u64,
     /// Where an old journal went (`--reset`).
     pub renamed_to: Option<PathBuf>,
 }
@@ -233,9 +242,21 @@ impl Journal {
         // Complete lines only; a tail without its newline is a torn write.
         let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
         let mut keep = complete;
+        // The raw byte count of each damaged line, newline included.
+        let mut damaged: Vec<u64> = Vec::new();
         if complete < bytes.len() {
             load.truncated += 1;
+            damaged.push((bytes.len() - complete) as u64);
         }
+        // The raw length of each complete line (the lossy text below may differ: an
+        // invalid byte there is 3), one for one with `lines`.
+        let raw_len: Vec<u64> = match complete {
+            0 => Vec::new(),
+            _ => bytes[..complete - 1]
+                .split(|&b| b == b'\n')
+                .map(|l| l.len() as u64 + 1)
+                .collect(),
+        };
         let text = String::from_utf8_lossy(&bytes[..complete]);
         let mut lines: Vec<&str> = text.split_terminator('\n').collect();
         // A damaged last complete record is torn too (written partly, then a newline of a
@@ -243,6 +264,7 @@ impl Journal {
         // Offsets in the raw bytes, not the lossy text (an invalid byte there is 3 bytes).
         if lines.len() > 1 && lines.last().and_then(|l| checked(l)).is_none() {
             lines.pop();
+            damaged.push(raw_len.get(lines.len()).copied().unwrap_or(0));
             keep = bytes[..complete - 1]
                 .iter()
                 .rposition(|&b| b == b'\n')
@@ -295,12 +317,29 @@ impl Journal {
                 true
             }
         };
-        for line in lines.iter().skip(1) {
+        let mut good_bytes = 0u64;
+        for (i, line) in lines.iter().enumerate().skip(1) {
+            let len = raw_len.get(i).copied().unwrap_or(0);
             match checked(line).and_then(parse_record) {
-                Some(r) => load.records.push(r),
-                None => load.skipped += 1,
+                Some(r) => {
+                    load.records.push(r);
+                    good_bytes += len;
+                }
+                None => {
+                    load.skipped += 1;
+                    damaged.push(len);
+                }
             }
         }
+        load.damaged_bytes = damaged.iter().sum();
+        let mean = match load.records.len() as u64 {
+            0 => None,
+            n => Some(good_bytes as f64 / n as f64),
+        };
+        load.lost_records_estimate = damaged
+            .iter()
+            .map(|&b| mean.map_or(1, |m| ((b as f64 / m).round() as u64).max(1)))
+            .sum();
         if keep < bytes.len() || !header_ok {
             let keep = if header_ok { keep } else { 0 };
             file.set_len(keep as u64)
@@ -312,9 +351,15 @@ impl Journal {
                 event = events::JOURNAL_DAMAGED,
                 journal = %path.display(),
                 truncated = load.truncated,
-                skipped = load.skipped,
+                skipped_lines = load.skipped,
+                damaged_bytes = load.damaged_bytes,
+                lost_records_estimate = load.lost_records_estimate,
                 kept = load.records.len(),
-                "journal had torn or damaged records; they were dropped"
+                "journal had torn or damaged lines ({} bytes, about {} records at the mean \
+                 record length; a damaged span that took its line ends cannot be counted \
+                 exactly); they were dropped",
+                load.damaged_bytes,
+                load.lost_records_estimate
             );
         }
         let mut journal = Journal {
@@ -457,6 +502,40 @@ mod tests {
         let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
         assert_eq!(load.records, vec![record(0), record(2)]);
         assert_eq!((load.truncated, load.skipped), (0, 1));
+    }
+
+    /// Issue 11 item 15: 40 kB zeroed in the middle took their line ends with them, so one
+    /// damaged line hides many records; the load says the bytes and about how many.
+    #[test]
+    fn a_zeroed_block_counts_its_bytes_and_about_its_records() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = Config::default();
+        write(dir.path(), &config, 1218);
+        let path = dir.path().join(JOURNAL_FILE);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let from = bytes.len() / 3;
+        bytes[from..from + 40_000].fill(0);
+        std::fs::write(&path, &bytes).unwrap();
+        let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+        let lost = 1218 - load.records.len() as u64;
+        eprintln!(
+            "zeroed 40000 bytes: {lost} records lost, {} bytes damaged, estimate {}",
+            load.damaged_bytes, load.lost_records_estimate
+        );
+        assert_eq!((load.truncated, load.skipped), (0, 1));
+        assert!(lost > 100, "lost {lost}");
+        // The damaged line: the 40 kB and the two records they cut into.
+        assert!(
+            (40_000..40_000 + 200).contains(&load.damaged_bytes),
+            "{}",
+            load.damaged_bytes
+        );
+        // Within a record or two of the truth (the records are of similar length).
+        assert!(
+            load.lost_records_estimate.abs_diff(lost) <= 2,
+            "estimate {} of {lost} lost",
+            load.lost_records_estimate
+        );
     }
 
     #[test]

@@ -11,6 +11,7 @@ pub mod journal_record;
 pub mod paper;
 pub mod sine;
 pub mod stats;
+pub mod warnings;
 
 #[cfg(test)]
 mod tests;

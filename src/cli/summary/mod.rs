@@ -19,10 +19,21 @@ pub fn estimate_lines(
     counts: Option<&EstimatorStats>,
     frequencies_hz: &[f64],
 ) -> String {
-    match e.method {
+    let mut s = match e.method {
         Method::Paper => paper::lines(e, counts, frequencies_hz),
         Method::Sine => sine::lines(e, counts, frequencies_hz),
+    };
+    s.push_str(&warning_lines(e));
+    s
+}
+
+/// "warning     code: sentence", one line per warning of the estimate; empty when sound.
+pub fn warning_lines(e: &Estimate) -> String {
+    let mut s = String::new();
+    for w in crate::orientation::warnings::warnings(e) {
+        let _ = writeln!(s, "warning     {}: {}", w.code, w.message);
     }
+    s
 }
 
 /// One line of the estimate (`bench` on a recording).
