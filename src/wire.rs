@@ -129,6 +129,11 @@ pub struct SonorientOrientation {
     /// 95% interval of orientation_deg, degrees; NaN when there is none.
     pub ci95_lo_deg: f64,
     pub ci95_hi_deg: f64,
+    /// What is wrong with the estimate, one bit per code (`orientation::warnings::CODES`:
+    /// 1 eta out of range, 2 interval wider than 10 deg); 0 for a sound estimate.
+    pub warnings: u32,
+    /// 0; reserved (keeps the layout free of padding).
+    pub reserved: u32,
     pub per_frequency: [SonorientFrequencyEstimate; MAX_FREQUENCIES],
 }
 

@@ -73,7 +73,7 @@ typedef struct SonorientFrequencyEstimate {
     double ci95_hi_deg;
 } SonorientFrequencyEstimate;
 
-/* iceoryx2 type name: "SonorientOrientation"; 1112 bytes. History 1: a late subscriber
+/* iceoryx2 type name: "SonorientOrientation"; 1128 bytes. History 1: a late subscriber
  * receives the current estimate. */
 typedef struct SonorientOrientation {
     uint32_t layout_version; /* 1 */
@@ -90,6 +90,9 @@ typedef struct SonorientOrientation {
     uint64_t sequence; /* +1 per estimate published by one daemon run */
     double ci95_lo_deg; /* 95% interval of orientation_deg; NaN when none */
     double ci95_hi_deg;
+    uint32_t warnings; /* what is wrong with the estimate, a bit per code; 0 when sound:
+                          1 eta_out_of_range, 2 wide_interval (INTERFACE.md section 6) */
+    uint32_t reserved; /* 0 */
     SonorientFrequencyEstimate per_frequency[SONORIENT_MAX_FREQUENCIES];
 } SonorientOrientation;
 

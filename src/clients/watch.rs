@@ -84,6 +84,8 @@ pub struct EstimateLine {
     pub pairs: u64,
     /// 95% interval of orientation_deg (null when the estimate has none).
     pub ci95_deg: Option<[f64; 2]>,
+    /// The codes of the wire's `warnings` bits (INTERFACE.md section 6); empty when sound.
+    pub warnings: Vec<&'static str>,
     /// Bearings computed by the daemon (its status) or, before a status arrives, received.
     pub bearings: u64,
     /// Bearings this readout received.
@@ -123,6 +125,7 @@ impl Readout {
             delta_deg: o.delta_deg,
             pairs: o.pairs,
             ci95_deg: interval(o.ci95_lo_deg, o.ci95_hi_deg),
+            warnings: crate::orientation::warnings::codes(o.warnings).collect(),
             bearings: status.map_or(self.bearings_seen, |s| s.bearings),
             bearings_seen: self.bearings_seen,
             frames: status.map(|s| s.frames),
@@ -155,14 +158,15 @@ impl Readout {
     /// A one-line summary of an estimate, for a pipe.
     fn summary(&self, o: &SonorientOrientation) -> String {
         format!(
-            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
+            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}",
             format_rfc3339_ns(o.timestamp_ns),
             o.orientation_deg,
             interval_text(o.ci95_lo_deg, o.ci95_hi_deg),
             o.delta_deg,
             o.lag_s,
             o.eta,
-            o.pairs
+            o.pairs,
+            warning_text(o.warnings)
         )
     }
 
@@ -191,6 +195,14 @@ impl Readout {
                     "             Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
                     o.delta_deg, o.lag_s, o.eta, o.pairs
                 ));
+                if o.warnings != 0 {
+                    let codes: Vec<&str> =
+                        crate::orientation::warnings::codes(o.warnings).collect();
+                    line(format!(
+                        "WARNING      {} (the estimate is not to be trusted)",
+                        codes.join(", ")
+                    ));
+                }
                 for f in o.frequencies() {
                     line(format!(
                         "  {:>7.1} Hz  alpha {:+8.2} deg{}  Delta {:.3} deg  lag {:>5.1} s  eta {:.3}  {} pairs",
@@ -442,6 +454,17 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
     result
 }
 
+/// "  WARNING eta_out_of_range, wide_interval" for the wire's `warnings` bits; empty
+/// when there are none.
+fn warning_text(bits: u32) -> String {
+    let codes: Vec<&str> = crate::orientation::warnings::codes(bits).collect();
+    if codes.is_empty() {
+        String::new()
+    } else {
+        format!("  WARNING {}", codes.join(", "))
+    }
+}
+
 fn draw(
     out: &mut impl std::io::Write,
     readout: &Readout,
@@ -579,6 +602,8 @@ mod tests {
             sequence: 9,
             ci95_lo_deg: -35.5,
             ci95_hi_deg: -35.25,
+            warnings: 0,
+            reserved: 0,
             per_frequency,
         }
     }
@@ -626,6 +651,38 @@ mod tests {
         assert_eq!(per[1]["lag_s"], 4.0);
         assert_eq!(per[1]["pairs"], 5);
         assert_eq!(per[0]["delta_deg"], 0.125);
+    }
+
+    /// Issue 11 deliverable 4: the wire's `warnings` bits are said on the screen, in the
+    /// pipe's line and in `--json`, not only carried; a sound estimate says none.
+    #[test]
+    fn warnings_on_the_wire_are_said_on_screen_line_and_json() {
+        let r = Readout::default();
+        let sound = orientation();
+        assert_eq!(
+            serde_json::to_value(r.line(&sound)).unwrap()["warnings"],
+            serde_json::json!([])
+        );
+        assert!(!r.summary(&sound).contains("WARNING"));
+        let mut o = orientation();
+        o.warnings = 3;
+        let v = serde_json::to_value(r.line(&o)).unwrap();
+        assert_eq!(
+            v["warnings"],
+            serde_json::json!(["eta_out_of_range", "wide_interval"])
+        );
+        assert!(r
+            .summary(&o)
+            .ends_with("  WARNING eta_out_of_range, wide_interval"));
+        let r = Readout {
+            orientation: Some(o),
+            ..Readout::default()
+        };
+        let s = r.screen("root", Instant::now());
+        assert!(
+            s.contains("WARNING      eta_out_of_range, wide_interval"),
+            "{s}"
+        );
     }
 
     #[test]

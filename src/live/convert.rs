@@ -89,6 +89,8 @@ impl SonorientOrientation {
             sequence,
             ci95_lo_deg: e.ci95_deg.map_or(f64::NAN, |c| c[0]),
             ci95_hi_deg: e.ci95_deg.map_or(f64::NAN, |c| c[1]),
+            warnings: crate::orientation::warnings::bits_of(e),
+            reserved: 0,
             per_frequency,
         }
     }

@@ -26,13 +26,36 @@ pub const ETA_OUT_OF_RANGE: &str = "eta_out_of_range";
 /// The 95% interval is wider than [`WIDE_INTERVAL_DEG`]: no geometry to fit.
 pub const WIDE_INTERVAL: &str = "wide_interval";
 
+fn eta_bad(f: &super::FrequencyEstimate) -> bool {
+    !f.eta_in_range || !f.eta.is_finite()
+}
+
+fn interval_wide(e: &Estimate) -> Option<f64> {
+    let [lo, hi] = e.ci95_deg?;
+    let width = hi - lo;
+    (!(width <= WIDE_INTERVAL_DEG)).then_some(width)
+}
+
+/// The wire's `warnings` bits of `e` (as `bits(&warnings(e))`, without allocating: the
+/// daemon publishes every estimate).
+pub fn bits_of(e: &Estimate) -> u32 {
+    let mut bits = 0;
+    if e.per_frequency.iter().any(eta_bad) {
+        bits |= 1;
+    }
+    if interval_wide(e).is_some() {
+        bits |= 2;
+    }
+    bits
+}
+
 /// What is wrong with `e`, in the order of `CODES`; empty for a sound estimate.
 pub fn warnings(e: &Estimate) -> Vec<Warning> {
     let mut out = Vec::new();
     let bad_eta: Vec<String> = e
         .per_frequency
         .iter()
-        .filter(|f| !f.eta_in_range || !f.eta.is_finite())
+        .filter(|f| eta_bad(f))
         .map(|f| format!("{} Hz eta {:.3}", f.frequency_hz, f.eta))
         .collect();
     if !bad_eta.is_empty() {
@@ -46,18 +69,15 @@ pub fn warnings(e: &Estimate) -> Vec<Warning> {
             ),
         });
     }
-    if let Some([lo, hi]) = e.ci95_deg {
-        let width = hi - lo;
-        if !(width <= WIDE_INTERVAL_DEG) {
-            out.push(Warning {
-                code: WIDE_INTERVAL,
-                message: format!(
-                    "the 95% interval is {width:.1} deg wide (more than {WIDE_INTERVAL_DEG}): \
-                     the track gives the fit too little geometry (a ship that holds station \
-                     or bearings from a narrow span of directions)"
-                ),
-            });
-        }
+    if let Some(width) = interval_wide(e) {
+        out.push(Warning {
+            code: WIDE_INTERVAL,
+            message: format!(
+                "the 95% interval is {width:.1} deg wide (more than {WIDE_INTERVAL_DEG}): \
+                 the track gives the fit too little geometry (a ship that holds station \
+                 or bearings from a narrow span of directions)"
+            ),
+        });
     }
     out
 }

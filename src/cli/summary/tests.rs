@@ -163,3 +163,34 @@ fn the_paper_summary_gives_k_delta_pairs_and_cells() {
     assert!(text.contains("95% interval -35.30 to -35.10 deg"), "{text}");
     assert!(!text.contains("cells tied"), "{text}");
 }
+
+/// Issue 11 deliverable 4: eta out of range and a wide interval are warning lines, with
+/// the wire's bits agreeing; a sound estimate has neither.
+#[test]
+fn estimates_outside_their_range_are_warning_lines() {
+    use crate::orientation::warnings::{bits, bits_of, warnings};
+    let sound = estimate(
+        Method::Sine,
+        vec![sine_frequency(444.0, -35.2, 0.002, 190, 1)],
+    );
+    assert!(warnings(&sound).is_empty());
+    assert_eq!(bits_of(&sound), 0);
+    assert!(!estimate_lines(&sound, None, &[444.0]).contains("warning"));
+
+    let mut spiked = sine_frequency(444.0, 75.2, 0.002, 190, 1);
+    spiked.eta = 0.425;
+    spiked.eta_in_range = false;
+    let mut e = estimate(Method::Sine, vec![spiked]);
+    e.ci95_deg = Some([-19.2, 1.6]);
+    let text = estimate_lines(&e, None, &[444.0]);
+    assert!(
+        text.contains("warning     eta_out_of_range: eta outside [orientation.eta_min, eta_max] (444 Hz eta 0.425)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("warning     wide_interval: the 95% interval is 20.8 deg wide"),
+        "{text}"
+    );
+    assert_eq!(bits_of(&e), 3);
+    assert_eq!(bits(&warnings(&e)), 3);
+}
