@@ -31,7 +31,7 @@ pub const FRAMES_LOST: &str = "frames_lost";
 pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
 /// The daemon subscribed to its inputs (info).
 pub const INGEST_READY: &str = "ingest_ready";
-/// Damaged journal records skipped or a torn tail cut at start (warn).
+/// Damaged journal lines skipped or a torn tail cut at start, with the bytes and an estimate of the records lost (warn).
 pub const JOURNAL_DAMAGED: &str = "journal_damaged";
 /// Journal records outside the config skipped at a restart (warn).
 pub const JOURNAL_RECORDS_REFUSED: &str = "journal_records_refused";
