@@ -23,7 +23,7 @@ use crate::base::events;
 use crate::config::Config;
 use crate::orientation::OrientationError;
 use crate::pipeline::{Pipeline, PipelineOptions};
-use crate::sources::iceoryx2::wait_for_stop;
+use crate::sources::iceoryx2::{wait_for_stop, StopSignals};
 use crate::wire::SonorientStatus;
 
 /// Outputs queued between the ingest thread and the publishing task.
@@ -88,6 +88,17 @@ pub fn run_with(
     options: &DaemonOptions,
     shared: Arc<Shared>,
 ) -> Result<DaemonReport, DaemonError> {
+    // The signal handlers first (issue 11 item 4): a SIGTERM while the journal is read or
+    // iceoryx2 opened is kept and stops the daemon cleanly once it is up.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(DaemonError::Runtime)?;
+    let signals = {
+        let _context = runtime.enter();
+        StopSignals::install()
+    };
     crate::live::publish::quiet_iceoryx2_logs();
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
@@ -106,11 +117,6 @@ pub fn run_with(
         if pairs_reloaded > 0 { "continues" } else { "starts" }
     );
 
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(DaemonError::Runtime)?;
     let outputs = Outputs::open(&config.live)?;
 
     // The first status already carries the reloaded run.
@@ -150,7 +156,7 @@ pub fn run_with(
 
     let (stopped_by, latency) = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
-        let stopped_by = wait_for_stop(done_rx, &shared.stop).await;
+        let stopped_by = wait_for_stop(signals, done_rx, &shared.stop).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.

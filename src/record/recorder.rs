@@ -20,7 +20,9 @@ use super::manifest::Manifest;
 use super::writer::RecordingWriter;
 use crate::base::events;
 use crate::config::Config;
-use crate::sources::iceoryx2::{self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs};
+use crate::sources::iceoryx2::{
+    self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs, StopSignals,
+};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 
 /// How often the files are made readable (chunk header, logs, manifest).
@@ -88,6 +90,15 @@ impl Inputs for Queue<'_> {
 
 /// Records into `dir` until SIGINT or SIGTERM; see the module documentation.
 pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingError> {
+    // The signal handlers first (issue 11 item 4): a stop during the start is clean.
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(RecordingError::Runtime)?;
+    let signals = {
+        let _context = runtime.enter();
+        StopSignals::install()
+    };
     quiet_iceoryx2_logs();
     // A directory holding a recording is refused before anything starts; the files are
     // made once the services are open, so a failure there leaves nothing behind.
@@ -143,11 +154,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         "recording"
     );
 
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(RecordingError::Runtime)?;
-    let stopped_by = runtime.block_on(wait_for_stop(done_rx, &shared.stop));
+    let stopped_by = runtime.block_on(wait_for_stop(signals, done_rx, &shared.stop));
     shared.stop.store(true, Ordering::Relaxed);
     let received = receive_thread
         .join()

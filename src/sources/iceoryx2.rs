@@ -268,28 +268,56 @@ pub fn open_ports(
     }
 }
 
+/// SIGINT and SIGTERM handlers, installed first thing by the daemon and the recorder
+/// (inside their tokio runtime, before the journal, the recording or iceoryx2 are opened)
+/// so that a signal at any moment of the start stops them cleanly instead of killing them
+/// with the default disposition (issue 11 item 4). A signal that arrives before
+/// [`wait_for_stop`] runs is kept and ends the wait at once.
+pub struct StopSignals {
+    handlers: Option<(tokio::signal::unix::Signal, tokio::signal::unix::Signal)>,
+}
+
+impl StopSignals {
+    /// Installs the handlers; call within the runtime's context (`Runtime::enter`).
+    pub fn install() -> StopSignals {
+        use tokio::signal::unix::{signal, SignalKind};
+        let handlers = match (
+            signal(SignalKind::terminate()),
+            signal(SignalKind::interrupt()),
+        ) {
+            (Ok(term), Ok(int)) => Some((term, int)),
+            (term, int) => {
+                tracing::error!(
+                    event = events::SIGNALS_UNAVAILABLE,
+                    error = ?term.err().or(int.err()),
+                    "cannot install signal handlers"
+                );
+                None
+            }
+        };
+        StopSignals { handlers }
+    }
+}
+
 /// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
-pub async fn wait_for_stop(done: tokio::sync::oneshot::Receiver<()>, stop: &AtomicBool) -> String {
+pub async fn wait_for_stop(
+    signals: StopSignals,
+    done: tokio::sync::oneshot::Receiver<()>,
+    stop: &AtomicBool,
+) -> String {
     let requested = async {
         while !stop.load(Ordering::Relaxed) {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     };
-    use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut term), Ok(mut int)) = (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-    ) else {
-        tracing::error!(
-            event = events::SIGNALS_UNAVAILABLE,
-            "cannot install signal handlers"
-        );
+    let Some((mut term, mut int)) = signals.handlers else {
         tokio::select! {
             _ = done => return "ingest end".into(),
             _ = requested => return "stop request".into(),
         }
     };
     tokio::select! {
+        biased;
         _ = term.recv() => "SIGTERM".into(),
         _ = int.recv() => "SIGINT".into(),
         _ = done => "ingest end".into(),

@@ -1,0 +1,53 @@
+//! The daemon against hostile starts (issue 11): a SIGTERM at any moment of the start is a
+//! clean stop, and a second daemon on one service root is refused.
+
+mod common;
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use common::{bin, ChildGuard};
+
+/// `sonorient run` on the shipped default config of the test's own, stderr in a file.
+fn daemon_command(config: &std::path::Path, log: &std::path::Path) -> std::process::Command {
+    let mut c = bin();
+    c.args(["--log", "info", "run", "--config"])
+        .arg(config)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).expect("the log file"));
+    c
+}
+
+/// Issue 11 item 4: SIGTERM 0, 5, 20 and 50 ms after the spawn. Before the fix the
+/// handlers came after the journal and iceoryx2 were opened and SIGTERM within ~20 ms
+/// killed the daemon (rc 143). Now every case exits 0 (the stop is kept and taken once
+/// the daemon is up). The 0 ms case may reach the process before `main` (the dynamic
+/// loader's ~1 ms, which no code of ours can cover): there only a death by SIGTERM is
+/// allowed besides exit 0, and the case is reported.
+#[test]
+fn sigterm_at_any_moment_of_the_start_is_a_clean_stop() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = common::scratch();
+    let (config, _root) = common::default_config_file(dir.path(), "early-term");
+    for (round, delay_ms) in [5u64, 20, 50, 0, 5, 20, 50].into_iter().enumerate() {
+        let log = dir.path().join(format!("daemon-{round}.log"));
+        let spawned = Instant::now();
+        let mut daemon = ChildGuard::spawn(&mut daemon_command(&config, &log));
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        daemon.signal("-TERM");
+        let status = daemon
+            .wait_timeout(Duration::from_secs(20))
+            .unwrap_or_else(|| panic!("{delay_ms} ms: no exit 20 s after SIGTERM"));
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let sent_after = spawned.elapsed();
+        if delay_ms == 0 && status.signal() == Some(15) {
+            eprintln!("0 ms: SIGTERM reached the process before main ({sent_after:?})");
+            continue;
+        }
+        assert!(
+            status.success(),
+            "SIGTERM {delay_ms} ms after the spawn: {status:?}\n{text}"
+        );
+        assert!(text.contains("stopped by SIGTERM"), "{delay_ms} ms: {text}");
+    }
+}
