@@ -13,6 +13,9 @@ pub const BEARING_FAILED: &str = "bearing_failed";
 pub const CHUNK_STARTED: &str = "chunk_started";
 /// Iceoryx2 resources of dead processes removed at start (info; warn when some could not be).
 pub const DEAD_NODES_CLEANED: &str = "dead_nodes_cleaned";
+/// Iceoryx2 resources of dead processes that could not be removed: another user's files,
+/// or another process removing them at the same moment (warn, once per change of count).
+pub const DEAD_NODES_CLEANUP_FAILED: &str = "dead_nodes_cleanup_failed";
 /// The fix gate moved its reference after repeated speed refusals (warn).
 pub const FIX_REANCHORED: &str = "fix_reanchored";
 /// GPS fixes refused by the fix gate, by reason, throttled with counts (warn).

@@ -23,7 +23,7 @@ use crate::base::events;
 use crate::config::Config;
 use crate::orientation::OrientationError;
 use crate::pipeline::{Pipeline, PipelineOptions};
-use crate::sources::iceoryx2::{wait_for_stop, StopSignals};
+use crate::sources::iceoryx2::{wait_for_stop, StartWait, StopSignals, STOP_GRACE};
 use crate::wire::SonorientStatus;
 
 /// Outputs queued between the ingest thread and the publishing task.
@@ -73,6 +73,14 @@ pub enum DaemonError {
     Thread(String),
     #[error("tokio runtime: {0}")]
     Runtime(std::io::Error),
+    #[error(
+        "stopped by {signal} while the input services were still being opened ({}s after \
+         the signal): iceoryx2 waits on a service that a process killed while making it \
+         left half made; `iox2 service list` shows it, and removing its files under \
+         /tmp/iceoryx2 (with no sonorient running) frees it",
+        STOP_GRACE.as_secs()
+    )]
+    StoppedDuringStart { signal: String },
 }
 
 /// Runs the daemon until SIGINT or SIGTERM; then stops cleanly (journal synced, a last
@@ -95,7 +103,7 @@ pub fn run_with(
         .enable_all()
         .build()
         .map_err(DaemonError::Runtime)?;
-    let signals = {
+    let mut signals = {
         let _context = runtime.enter();
         StopSignals::install()
     };
@@ -147,16 +155,25 @@ pub fn run_with(
             result
         })
         .map_err(|e| DaemonError::Thread(e.to_string()))?;
-    if let Ok(Err(e)) = ready_rx.recv() {
-        return Err(match ingest_thread.join() {
-            Ok(Err(error)) => error.into(),
-            _ => DaemonError::Thread(e),
-        });
+    let mut stopped_by = None;
+    match signals.wait_ready(&runtime, &ready_rx, &shared.stop, &mut stopped_by) {
+        StartWait::Ready(Ok(())) | StartWait::ThreadGone => {}
+        StartWait::Ready(Err(e)) => {
+            return Err(match ingest_thread.join() {
+                Ok(Err(error)) => error.into(),
+                _ => DaemonError::Thread(e),
+            });
+        }
+        StartWait::Stopped(signal) => {
+            // The ingest thread is stuck in iceoryx2: leave it to the process's end.
+            runtime.shutdown_background();
+            return Err(DaemonError::StoppedDuringStart { signal });
+        }
     }
 
     let (stopped_by, latency) = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
-        let stopped_by = wait_for_stop(signals, done_rx, &shared.stop).await;
+        let stopped_by = wait_for_stop(signals, stopped_by, done_rx, &shared.stop).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.

@@ -103,13 +103,7 @@ impl Outputs {
             .create::<ipc_threadsafe::Service>()
             .map_err(|e| IpcError::Node(format!("{e:?}")))?;
         // A daemon killed before still holds ports in the services: free them first.
-        let cleaned = node.try_cleanup_dead_nodes();
-        if cleaned.cleanups > 0 {
-            tracing::info!(
-                event = events::DEAD_NODES_CLEANED,
-                cleaned = cleaned.cleanups
-            );
-        }
+        crate::sources::iceoryx2::log_cleanup(node.try_cleanup_dead_nodes(), &mut 0);
         let bearings_name = live.service("bearings");
         let orientation_name = live.service("orientation");
         let status_name = live.service("status");

@@ -8,10 +8,16 @@ use crate::base::events;
 use crate::base::fix::{Fix, LocalFix};
 use crate::base::geo::EnuFrame;
 
-/// After this many fixes in a row refused for speed, two of which agree with each other,
-/// the accepted reference was the glitch (or the ship really jumped, e.g. a GPS restarted
-/// elsewhere): the newest fix becomes the reference.
+/// The reference moves to the refused fixes (the accepted reference was the glitch, or the
+/// ship really jumped, e.g. a GPS restarted elsewhere) only after at least this many fixes
+/// in a row refused for speed, each reachable at a ship's speed from the one before it...
 pub const REANCHOR_AFTER: u32 = 5;
+/// ...and spanning at least this long (issue 11 item 6): a glitch of a few fixes, even one
+/// consistent with itself (a receiver's position jump for 5 s), is never followed; a jump
+/// that persists this long is the track. Judged by persistence and self-consistency
+/// together: self-consistency alone is what a glitch that shifts every fix by the same
+/// offset has, so it cannot tell a glitch from the track.
+pub const REANCHOR_AFTER_NS: i64 = 30_000_000_000;
 /// A fix stamped further than this ahead of the acquisition's newest frame is a GPS time
 /// glitch (rejected as out of range): accepted, it would make every later fix "backwards".
 pub const MAX_AHEAD_OF_FRAMES_NS: i64 = 3_600_000_000_000;
@@ -67,8 +73,10 @@ pub struct FixFilter {
     origin: EnuFrame,
     max_speed_mps: f64,
     last: Option<Point>,
-    /// Speed refusals since the last accepted fix, and the newest of them.
+    /// The current run of speed refusals, each reachable from the one before: its length,
+    /// its first fix's time and its newest fix.
     refused_in_a_row: u32,
+    run_start_ns: i64,
     last_refused: Option<Point>,
     /// UTC ns of the newest frame seen, once frames flow.
     frame_clock_ns: Option<i64>,
@@ -83,6 +91,7 @@ impl FixFilter {
             max_speed_mps,
             last: None,
             refused_in_a_row: 0,
+            run_start_ns: 0,
             last_refused: None,
             frame_clock_ns: None,
             stats: FixFilterStats::default(),
@@ -155,9 +164,17 @@ impl FixFilter {
                 let agrees_with_previous_refusal = self
                     .last_refused
                     .is_some_and(|r| r.speed_to(&point) <= self.max_speed_mps);
-                self.refused_in_a_row += 1;
+                if agrees_with_previous_refusal {
+                    self.refused_in_a_row += 1;
+                } else {
+                    self.refused_in_a_row = 1;
+                    self.run_start_ns = point.timestamp_ns;
+                }
                 self.last_refused = Some(point);
-                if !(self.refused_in_a_row >= REANCHOR_AFTER && agrees_with_previous_refusal) {
+                let span_ns = i128::from(point.timestamp_ns) - i128::from(self.run_start_ns);
+                if !(self.refused_in_a_row >= REANCHOR_AFTER
+                    && span_ns >= i128::from(REANCHOR_AFTER_NS))
+                {
                     return Err(FixRejection::Speed);
                 }
                 self.stats.reanchored += 1;
@@ -274,30 +291,64 @@ mod tests {
     #[test]
     fn a_glitched_reference_is_left_after_consistent_refusals() {
         let mut f = filter();
-        // The first fix is a glitch 5 km away; the real track starts at 0 m, 10 m/s.
+        // The first fix is a glitch 5 km away; the real track starts at 0 m, 10 m/s, one
+        // fix a second: refused until the run spans REANCHOR_AFTER_NS.
         f.check(&fix(0.0, 5000.0)).unwrap();
-        for i in 1..REANCHOR_AFTER {
+        let n = (REANCHOR_AFTER_NS / S) as u32 + 1;
+        for i in 1..n {
             assert_eq!(
                 f.check(&fix(i as f64, 10.0 * i as f64)),
                 Err(FixRejection::Speed),
                 "{i}"
             );
         }
-        let n = REANCHOR_AFTER as f64;
+        let n = n as f64;
         let back = f.check(&fix(n, 10.0 * n)).unwrap();
         assert!((back.y_m - 10.0 * n).abs() < 0.1);
         f.check(&fix(n + 1.0, 10.0 * (n + 1.0))).unwrap();
         assert_eq!(f.stats().reanchored, 1);
-        assert_eq!(f.stats().speed, u64::from(REANCHOR_AFTER) - 1);
+        assert_eq!(f.stats().speed, n as u64 - 1);
 
         // Scattered glitches never agree with each other: no re-anchoring on them.
         let mut g = filter();
         g.check(&fix(0.0, 0.0)).unwrap();
-        for i in 1..20 {
+        for i in 1..100 {
             let glitch = if i % 2 == 0 { 3000.0 } else { -3000.0 };
             assert_eq!(g.check(&fix(i as f64, glitch)), Err(FixRejection::Speed));
         }
         assert_eq!(g.stats().reanchored, 0);
+    }
+
+    /// Issue 11 item 6: a short run of jumped fixes that agree with each other (the whole
+    /// track shifted 10 km or 900 m for 3, 5 or 20 fixes at 1 Hz) is refused whole and
+    /// never re-anchored onto (before, the 5th of 5 was accepted and the track after it
+    /// refused); the true track is accepted again at once after it.
+    #[test]
+    fn a_short_consistent_jump_is_refused_whole() {
+        for (count, jump_m) in [(3, 10_000.0), (5, 10_000.0), (5, 900.0), (20, 10_000.0)] {
+            let mut f = filter();
+            for i in 0..10 {
+                f.check(&fix(i as f64, 10.0 * i as f64)).unwrap();
+            }
+            for i in 10..10 + count {
+                let t = i as f64;
+                assert_eq!(
+                    f.check(&fix(t, 10.0 * t + jump_m)),
+                    Err(FixRejection::Speed),
+                    "{count} fixes moved {jump_m} m: fix {i}"
+                );
+            }
+            for i in 10 + count..60 {
+                let t = i as f64;
+                assert!(f.check(&fix(t, 10.0 * t)).is_ok(), "{count}/{jump_m}: {i}");
+            }
+            let s = f.stats();
+            assert_eq!(
+                (s.speed, s.reanchored, s.accepted),
+                (count as u64, 0, 60 - count as u64),
+                "{count} fixes moved {jump_m} m"
+            );
+        }
     }
 
     #[test]

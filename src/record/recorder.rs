@@ -21,7 +21,7 @@ use super::writer::RecordingWriter;
 use crate::base::events;
 use crate::config::Config;
 use crate::sources::iceoryx2::{
-    self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs, StopSignals,
+    self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs, StartWait, StopSignals,
 };
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 
@@ -95,7 +95,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         .enable_all()
         .build()
         .map_err(RecordingError::Runtime)?;
-    let signals = {
+    let mut signals = {
         let _context = runtime.enter();
         StopSignals::install()
     };
@@ -125,11 +125,22 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
             result
         })
         .map_err(|e| RecordingError::Thread(e.to_string()))?;
-    if let Ok(Err(e)) = ready_rx.recv() {
-        return Err(match receive_thread.join() {
-            Ok(Err(error)) => error.into(),
-            _ => RecordingError::Thread(e),
-        });
+    let mut stopped_by = None;
+    match signals.wait_ready(&runtime, &ready_rx, &shared.stop, &mut stopped_by) {
+        StartWait::Ready(Ok(())) | StartWait::ThreadGone => {}
+        StartWait::Ready(Err(e)) => {
+            return Err(match receive_thread.join() {
+                Ok(Err(error)) => error.into(),
+                _ => RecordingError::Thread(e),
+            });
+        }
+        StartWait::Stopped(signal) => {
+            runtime.shutdown_background();
+            return Err(RecordingError::Thread(format!(
+                "stopped by {signal} while the input services were still being opened \
+                 (iceoryx2 waits on a service left half made by a killed process)"
+            )));
+        }
     }
     // Inputs received meanwhile wait in the queue.
     let writer = match RecordingWriter::create(dir, config) {
@@ -154,7 +165,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         "recording"
     );
 
-    let stopped_by = runtime.block_on(wait_for_stop(signals, done_rx, &shared.stop));
+    let stopped_by = runtime.block_on(wait_for_stop(signals, stopped_by, done_rx, &shared.stop));
     shared.stop.store(true, Ordering::Relaxed);
     let received = receive_thread
         .join()

@@ -142,6 +142,7 @@ pub fn receive(
     let mut last_cleanup = Instant::now();
     let mut report = ReceiveReport::default();
     let mut warning = Throttle::default();
+    let mut cleanup_failures = 0;
     while !stop.load(Ordering::Relaxed) {
         waitset
             .wait_and_process_once(|id| {
@@ -176,15 +177,8 @@ pub fn receive(
         if now.duration_since(last_cleanup) >= CLEANUP_EVERY {
             last_cleanup = now;
             let state = ports.node.try_cleanup_dead_nodes();
-            if state.cleanups > 0 || state.failed_cleanups > 0 {
-                report.dead_nodes_cleaned += state.cleanups;
-                tracing::info!(
-                    event = events::DEAD_NODES_CLEANED,
-                    cleaned = state.cleanups,
-                    failed = state.failed_cleanups,
-                    "removed the resources of dead iceoryx2 nodes (a killed publisher)"
-                );
-            }
+            report.dead_nodes_cleaned += state.cleanups;
+            log_cleanup(state, &mut cleanup_failures);
         }
         inputs.round();
     }
@@ -299,27 +293,123 @@ impl StopSignals {
     }
 }
 
-/// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns).
+/// Logs a dead-node cleanup (issue 11 item 16): what was removed at info; what could not
+/// be at warn, with why and what to do, once per change of the failed count
+/// (`last_failed`, kept by the caller: the cleanup runs every [`CLEANUP_EVERY`]).
+pub fn log_cleanup(state: iceoryx2::node::CleanupState, last_failed: &mut u64) {
+    if state.cleanups > 0 {
+        tracing::info!(
+            event = events::DEAD_NODES_CLEANED,
+            cleaned = state.cleanups,
+            "removed the resources of {} dead iceoryx2 node(s) (a killed process)",
+            state.cleanups
+        );
+    }
+    if state.failed_cleanups > 0 && state.failed_cleanups != *last_failed {
+        tracing::warn!(
+            event = events::DEAD_NODES_CLEANUP_FAILED,
+            failed = state.failed_cleanups,
+            "could not remove the resources of {} dead iceoryx2 node(s): their files belong \
+             to another user (no permission) or another process was removing them; they \
+             hold no data of this run and the services work on, but the ports they held stay \
+             counted against the service limits: run the daemon as the user that ran the \
+             dead process, or, with no iceoryx2 process running, remove the dead nodes' files \
+             (under /tmp/iceoryx2 by default)",
+            state.failed_cleanups
+        );
+    }
+    *last_failed = state.failed_cleanups;
+}
+
+/// How the wait for a receive thread's ports ended.
+#[derive(Debug)]
+pub enum StartWait {
+    /// The thread's report: its ports are open, or why not.
+    Ready(Result<(), String>),
+    /// The thread ended without a word.
+    ThreadGone,
+    /// A signal came first, and the ports were still not open [`STOP_GRACE`] after it
+    /// (iceoryx2 waits on a service that a process killed while making it left half made).
+    Stopped(String),
+}
+
+/// How long a stop during the start waits for the ports before giving up on them.
+pub const STOP_GRACE: Duration = Duration::from_secs(3);
+
+impl StopSignals {
+    /// The next SIGTERM or SIGINT (never, without handlers).
+    pub async fn recv(&mut self) -> String {
+        match &mut self.handlers {
+            Some((term, int)) => tokio::select! {
+                biased;
+                _ = term.recv() => "SIGTERM".into(),
+                _ = int.recv() => "SIGINT".into(),
+            },
+            None => std::future::pending().await,
+        }
+    }
+
+    /// Waits for the receive thread's `ready` while watching the signals. A signal sets
+    /// `stop` and is kept in `stopped_by`; the ports then get [`STOP_GRACE`] to open (the
+    /// run then stops at once, cleanly) before the wait gives up.
+    pub fn wait_ready(
+        &mut self,
+        runtime: &tokio::runtime::Runtime,
+        ready: &std::sync::mpsc::Receiver<Result<(), String>>,
+        stop: &AtomicBool,
+        stopped_by: &mut Option<String>,
+    ) -> StartWait {
+        use std::sync::mpsc::TryRecvError;
+        runtime.block_on(async {
+            let mut deadline: Option<Instant> = None;
+            loop {
+                match ready.try_recv() {
+                    Ok(r) => return StartWait::Ready(r),
+                    Err(TryRecvError::Disconnected) => return StartWait::ThreadGone,
+                    Err(TryRecvError::Empty) => {}
+                }
+                if let (Some(d), Some(signal)) = (deadline, stopped_by.as_ref()) {
+                    if Instant::now() >= d {
+                        return StartWait::Stopped(signal.clone());
+                    }
+                }
+                let tick = tokio::time::sleep(Duration::from_millis(5));
+                if stopped_by.is_some() {
+                    tick.await;
+                    continue;
+                }
+                tokio::select! {
+                    signal = self.recv() => {
+                        stop.store(true, Ordering::Relaxed);
+                        *stopped_by = Some(signal);
+                        deadline = Some(Instant::now() + STOP_GRACE);
+                    }
+                    _ = tick => {}
+                }
+            }
+        })
+    }
+}
+
+/// SIGINT, SIGTERM, or the ingest thread ending by itself (an error it returns); a signal
+/// already taken during the start (`stopped_by`) ends it at once.
 pub async fn wait_for_stop(
-    signals: StopSignals,
+    mut signals: StopSignals,
+    stopped_by: Option<String>,
     done: tokio::sync::oneshot::Receiver<()>,
     stop: &AtomicBool,
 ) -> String {
+    if let Some(signal) = stopped_by {
+        return signal;
+    }
     let requested = async {
         while !stop.load(Ordering::Relaxed) {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     };
-    let Some((mut term, mut int)) = signals.handlers else {
-        tokio::select! {
-            _ = done => return "ingest end".into(),
-            _ = requested => return "stop request".into(),
-        }
-    };
     tokio::select! {
         biased;
-        _ = term.recv() => "SIGTERM".into(),
-        _ = int.recv() => "SIGINT".into(),
+        signal = signals.recv() => signal,
         _ = done => "ingest end".into(),
         _ = requested => "stop request".into(),
     }
@@ -369,13 +459,7 @@ impl Ports {
             .create::<ipc::Service>()
             .map_err(|e| IpcError::Node(format!("{e:?}")))?;
         // A daemon killed before still holds ports in the services: free them first.
-        let cleaned = node.try_cleanup_dead_nodes();
-        if cleaned.cleanups > 0 {
-            tracing::info!(
-                event = events::DEAD_NODES_CLEANED,
-                cleaned = cleaned.cleanups
-            );
-        }
+        log_cleanup(node.try_cleanup_dead_nodes(), &mut 0);
         let live = &config.live;
         let frames_name = live.service("frames");
         let gps_name = live.service("gps");
