@@ -56,6 +56,9 @@ pub const RECORD_START: &str = "record_start";
 pub const RECORD_STOP: &str = "record_stop";
 /// The recorder cannot write: data is being lost (error).
 pub const RECORD_WRITE_FAILED: &str = "record_write_failed";
+/// A recording's `[array]` geometry (position, sensors, spacing, sound speed) differs from
+/// the config's: the replay uses the config's, and says each field (warn).
+pub const RECORDING_ARRAY_DIFFERS: &str = "recording_array_differs";
 /// A recording ends without its last checkpoint (a killed recorder) (warn).
 pub const RECORDING_INCOMPLETE: &str = "recording_incomplete";
 /// The daemon starts or continues a calibration run (info).

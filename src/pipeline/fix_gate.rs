@@ -304,7 +304,12 @@ mod tests {
         }
         let n = n as f64;
         let back = f.check(&fix(n, 10.0 * n)).unwrap();
-        assert!((back.y_m - 10.0 * n).abs() < 0.1);
+        // ENU against the 111.4 km a degree of `fix`: < 0.2 %.
+        assert!(
+            (back.y_m - 10.0 * n).abs() < 0.002 * 10.0 * n,
+            "{}",
+            back.y_m
+        );
         f.check(&fix(n + 1.0, 10.0 * (n + 1.0))).unwrap();
         assert_eq!(f.stats().reanchored, 1);
         assert_eq!(f.stats().speed, n as u64 - 1);

@@ -93,6 +93,8 @@ pub(crate) fn check(config: &Config, dir: &Path) -> Result<Checked, RecordingErr
         });
     }
     check_index(&manifest, &read.rows, &frames_path)?;
+    check_times(&manifest, &read.rows, &manifest_path, &frames_path)?;
+    check_array(&manifest, config, &manifest_path)?;
     for c in &manifest.chunks {
         check_chunk(dir, c, manifest.complete)?;
     }
@@ -262,6 +264,143 @@ fn check_index(m: &Manifest, rows: &[FrameRow], path: &Path) -> Result<(), Recor
                 ),
             });
         }
+    }
+    Ok(())
+}
+
+/// The manifest's times agree with the index (issue 11 item 11): every chunk's
+/// `first_sample_ns` is the timestamp of its first row in `frames.csv`, its
+/// `first_sample_utc` the same instant, and the chunks follow each other in time. A
+/// reordered `chunks[]`, a shifted or extreme time, or a wrong date is an error naming
+/// the key.
+fn check_times(
+    m: &Manifest,
+    rows: &[FrameRow],
+    manifest_path: &Path,
+    frames_path: &Path,
+) -> Result<(), RecordingError> {
+    let bad = |key: String, message: String| RecordingError::Manifest {
+        path: manifest_path.to_path_buf(),
+        message: format!("key `{key}`: {message}"),
+    };
+    let mut first_row: Vec<Option<usize>> = vec![None; m.chunks.len()];
+    for (i, row) in rows.iter().enumerate() {
+        if let Placement::Chunk(k) = row.placement {
+            if let Some(slot) = first_row.get_mut(k) {
+                slot.get_or_insert(i);
+            }
+        }
+    }
+    let mut previous: Option<i64> = None;
+    for (k, c) in m.chunks.iter().enumerate() {
+        match crate::base::time::parse_rfc3339_ns(&c.first_sample_utc) {
+            Ok(ns) if ns == c.first_sample_ns => {}
+            Ok(ns) => {
+                return Err(bad(
+                    format!("chunks[{k}].first_sample_utc"),
+                    format!(
+                        "\"{}\" is {ns} ns, but first_sample_ns is {}",
+                        c.first_sample_utc, c.first_sample_ns
+                    ),
+                ))
+            }
+            Err(e) => {
+                return Err(bad(
+                    format!("chunks[{k}].first_sample_utc"),
+                    format!("\"{}\": {e}", c.first_sample_utc),
+                ))
+            }
+        }
+        if let Some(i) = first_row[k] {
+            let stamped = rows[i].header.timestamp_ns;
+            if stamped != c.first_sample_ns {
+                return Err(bad(
+                    format!("chunks[{k}].first_sample_ns"),
+                    format!(
+                        "{} ({}), but the chunk's first frame in {} (line {}) is stamped {stamped} \
+                         ({}): the manifest does not describe these frames (chunks reordered or \
+                         times edited?)",
+                        c.first_sample_ns,
+                        c.first_sample_utc,
+                        frames_path.display(),
+                        i + 2,
+                        crate::base::time::format_rfc3339_ns(stamped)
+                    ),
+                ));
+            }
+        }
+        if let Some(p) = previous {
+            if c.first_sample_ns <= p {
+                return Err(bad(
+                    format!("chunks[{k}].first_sample_ns"),
+                    format!(
+                        "{} is not after the previous chunk's {p}: chunks are in recording order",
+                        c.first_sample_ns
+                    ),
+                ));
+            }
+        }
+        previous = Some(c.first_sample_ns);
+    }
+    Ok(())
+}
+
+/// The manifest's `[array]` against the config's (issue 11 item 11): `channels` is the
+/// layout of the recorded frames, so a difference is an error; the geometry (position,
+/// first_channel, sensors, spacing, sound speed) is a description a replay may rightly
+/// correct (a surveyed position or spacing), so a difference is a warning naming each
+/// field and both values, and the config's is used.
+fn check_array(m: &Manifest, config: &Config, manifest_path: &Path) -> Result<(), RecordingError> {
+    let (rec, cfg) = (&m.array, &config.array);
+    if rec.channels != cfg.channels {
+        return Err(RecordingError::Manifest {
+            path: manifest_path.to_path_buf(),
+            message: format!(
+                "key `array.channels`: the recording was made with {} channels, the config \
+                 says {}",
+                rec.channels, cfg.channels
+            ),
+        });
+    }
+    let mut differs = Vec::new();
+    let mut field = |name: &str, a: String, b: String| {
+        if a != b {
+            differs.push(format!("{name}: recorded {a}, config {b}"));
+        }
+    };
+    field(
+        "latitude_deg",
+        rec.latitude_deg.to_string(),
+        cfg.latitude_deg.to_string(),
+    );
+    field(
+        "longitude_deg",
+        rec.longitude_deg.to_string(),
+        cfg.longitude_deg.to_string(),
+    );
+    field(
+        "first_channel",
+        rec.first_channel.to_string(),
+        cfg.first_channel.to_string(),
+    );
+    field("sensors", rec.sensors.to_string(), cfg.sensors.to_string());
+    field(
+        "spacing_m",
+        rec.spacing_m.to_string(),
+        cfg.spacing_m.to_string(),
+    );
+    field(
+        "sound_speed_mps",
+        rec.sound_speed_mps.to_string(),
+        cfg.sound_speed_mps.to_string(),
+    );
+    if !differs.is_empty() {
+        tracing::warn!(
+            event = events::RECORDING_ARRAY_DIFFERS,
+            manifest = %manifest_path.display(),
+            "the recording's [array] differs from the config's, which the replay uses: {}",
+            differs.join("; ")
+        );
     }
     Ok(())
 }

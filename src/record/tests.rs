@@ -623,3 +623,71 @@ fn errors_name_the_file_for_every_kind() {
     };
     assert_eq!(e.to_string(), "r/frames.csv, line 3, column `chunk`: x");
 }
+
+/// Issue 11 item 11: the manifest is checked against frames.csv in time. Before, reversed
+/// `chunks[]` replayed (+48.94 deg on the default scenario) and shifted, extreme or
+/// wrongly dated chunk times were accepted; each is now an error naming the manifest key.
+#[test]
+fn the_manifest_is_checked_against_the_index_in_time() {
+    let rec = record_a_run(8.0);
+    let good = rec.dir.path();
+    let m = Manifest::load(good).unwrap();
+    assert!(m.chunks.len() >= 3, "{:?}", m.chunks);
+    let work = tempfile::tempdir().unwrap();
+    let case = |name: &str, edit: &dyn Fn(&mut Manifest)| -> String {
+        let d = work.path().join(name);
+        copy_dir(good, &d);
+        let mut m = Manifest::load(&d).unwrap();
+        edit(&mut m);
+        m.save(&d).unwrap();
+        replay_error(&d)
+    };
+    let err = case("reversed", &|m| m.chunks.reverse());
+    assert!(
+        err.contains(MANIFEST_FILE) && err.contains("chunks[0].first_sample_ns"),
+        "{err}"
+    );
+    const HOUR: i64 = 3_600_000_000_000;
+    for (name, ns) in [
+        ("hour", m.chunks[1].first_sample_ns + HOUR),
+        ("max", i64::MAX),
+        ("min", i64::MIN),
+    ] {
+        let err = case(name, &|m| {
+            m.chunks[1].first_sample_ns = ns;
+            m.chunks[1].first_sample_utc = crate::base::time::format_rfc3339_ns(ns);
+        });
+        assert!(
+            err.contains("key `chunks[1].first_sample_ns`"),
+            "{name}: {err}"
+        );
+        // The time alone (the text left as it was) is named too.
+        let err = case(&format!("{name}-ns"), &|m| m.chunks[1].first_sample_ns = ns);
+        assert!(
+            err.contains("key `chunks[1].first_sample_utc`"),
+            "{name}: {err}"
+        );
+    }
+    let err = case("1999", &|m| {
+        m.chunks[0].first_sample_utc = "1999-01-01T00:00:00Z".into()
+    });
+    assert!(err.contains("key `chunks[0].first_sample_utc`"), "{err}");
+    let err = case("array-channels", &|m| m.array.channels += 1);
+    assert!(err.contains("key `array.channels`"), "{err}");
+    // A geometry difference is a warning: the replay runs, on the config's array.
+    let d = work.path().join("array-spacing");
+    copy_dir(good, &d);
+    let mut edited = Manifest::load(&d).unwrap();
+    edited.array.latitude_deg += 1e-7;
+    edited.save(&d).unwrap();
+    // (8 s hold too few pairs for an estimate: the feed got past every check.)
+    match replay_recording(
+        &config(),
+        &d,
+        &RecordingReplayOptions::default(),
+        &mut |_, _| {},
+    ) {
+        Ok(_) | Err(RecordingError::NoPairs { .. }) => {}
+        Err(e) => panic!("a geometry difference is refused: {e}"),
+    }
+}
