@@ -51,3 +51,46 @@ fn sigterm_at_any_moment_of_the_start_is_a_clean_stop() {
         assert!(text.contains("stopped by SIGTERM"), "{delay_ms} ms: {text}");
     }
 }
+
+/// Issue 11 item 12: a second daemon on the same service root with a state dir of its
+/// own is refused at start, naming the root (before, both ran and both published); the
+/// first runs on and stops cleanly.
+#[test]
+fn a_second_daemon_on_one_service_root_is_refused() {
+    let dir = common::scratch();
+    let (config, root) = common::default_config_file(dir.path(), "two-daemons");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let other_state = dir.path().join("other-state");
+    let second_config = dir.path().join("second.toml");
+    std::fs::write(
+        &second_config,
+        text.replace(
+            &format!("state_dir = \"{}\"", dir.path().join("state").display()),
+            &format!("state_dir = \"{}\"", other_state.display()),
+        ),
+    )
+    .unwrap();
+    assert_ne!(std::fs::read_to_string(&second_config).unwrap(), text);
+    let first = ChildGuard::spawn_logged(
+        dir.path(),
+        "first",
+        &["run", "--config", config.to_str().unwrap()],
+    );
+    first.wait_for_event("ingest_ready");
+    let second = common::sonorient(&["run", "--config", second_config.to_str().unwrap()]);
+    let err = common::stderr(&second);
+    assert_eq!(second.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "service_root \"{root}\" is in use by another sonorient daemon"
+        )),
+        "{err}"
+    );
+    assert!(
+        !other_state.join("pairs.journal").exists(),
+        "the second opened its journal"
+    );
+    let mut first = first;
+    let status = first.terminate(Duration::from_secs(20));
+    assert!(status.success(), "{status:?}: {}", first.log());
+}

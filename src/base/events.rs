@@ -36,6 +36,9 @@ pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
 pub const INGEST_READY: &str = "ingest_ready";
 /// Damaged journal records skipped or a torn tail cut at start (warn).
 pub const JOURNAL_DAMAGED: &str = "journal_damaged";
+/// Inputs not newer than the journal's at a restart skipped as the same run fed again
+/// (issue 11 item 12), throttled with counts (warn).
+pub const INPUT_DUPLICATE: &str = "input_duplicate";
 /// Journal records outside the config skipped at a restart (warn).
 pub const JOURNAL_RECORDS_REFUSED: &str = "journal_records_refused";
 /// The journal renamed for a fresh run (--reset) (info).

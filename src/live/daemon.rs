@@ -69,6 +69,8 @@ pub enum DaemonError {
     Ipc(#[from] IpcError),
     #[error(transparent)]
     Ingest(#[from] IngestError),
+    #[error(transparent)]
+    ServiceLock(#[from] super::service_lock::ServiceLockError),
     #[error("ingest thread: {0}")]
     Thread(String),
     #[error("tokio runtime: {0}")]
@@ -108,6 +110,8 @@ pub fn run_with(
         StopSignals::install()
     };
     crate::live::publish::quiet_iceoryx2_logs();
+    // One daemon per service root, before anything of the run is touched (issue 11 item 12).
+    let _service_lock = super::service_lock::acquire(&config.live.service_root)?;
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;

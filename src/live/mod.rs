@@ -10,6 +10,7 @@ pub mod ingest;
 pub mod journal;
 pub mod latency;
 pub mod publish;
+pub mod service_lock;
 
 #[cfg(test)]
 mod tests;

@@ -110,6 +110,66 @@ pub struct Pipeline {
     bearings: Vec<Bearing>,
     /// The estimator's journal records since the last input, for the sink.
     journal: Vec<JournalRecord>,
+    /// What the journal already held at a restart (issue 11 item 12).
+    resumed: ResumeHorizon,
+    duplicate_warning: Throttle,
+}
+
+/// The newest inputs the journal held at a restart: a fix at or before `fix_ns`, or a
+/// bearing at or before its frequency's `bearing_ns`, is the same run fed again (a
+/// replayed source, a recorder played twice) and is skipped and counted, not added twice.
+#[derive(Debug, Clone, Default)]
+struct ResumeHorizon {
+    fix_ns: Option<i64>,
+    bearing_ns: Vec<Option<i64>>,
+}
+
+impl ResumeHorizon {
+    fn see_fix(&mut self, t: i64) {
+        self.fix_ns = Some(self.fix_ns.map_or(t, |n| n.max(t)));
+    }
+
+    fn see_bearing(&mut self, frequency_index: usize, t: i64) {
+        if self.bearing_ns.len() <= frequency_index {
+            self.bearing_ns.resize(frequency_index + 1, None);
+        }
+        let slot = &mut self.bearing_ns[frequency_index];
+        *slot = Some(slot.map_or(t, |n| n.max(t)));
+    }
+
+    fn see(&mut self, record: &JournalRecord) {
+        use crate::orientation::journal_record::{PaperRecord, SineRecord};
+        match record {
+            JournalRecord::Paper(PaperRecord::Pair(p)) => {
+                self.see_fix(p.pair.fix_time_ns);
+                self.see_bearing(p.frequency_index, p.pair.bearing_time_ns);
+            }
+            JournalRecord::Paper(PaperRecord::Fix(f)) | JournalRecord::Sine(SineRecord::Fix(f)) => {
+                self.see_fix(f.timestamp_ns)
+            }
+            JournalRecord::Paper(PaperRecord::Bearing {
+                frequency_index,
+                t_ns,
+                ..
+            }) => self.see_bearing(*frequency_index, *t_ns),
+            JournalRecord::Sine(SineRecord::Bearing(b)) => {
+                self.see_bearing(b.frequency_index, b.t_ns)
+            }
+            _ => {}
+        }
+    }
+
+    fn fix_is_duplicate(&self, t: i64) -> bool {
+        self.fix_ns.is_some_and(|n| t <= n)
+    }
+
+    fn bearing_is_duplicate(&self, frequency_index: usize, t: i64) -> bool {
+        self.bearing_ns
+            .get(frequency_index)
+            .copied()
+            .flatten()
+            .is_some_and(|n| t <= n)
+    }
 }
 
 impl Pipeline {
@@ -129,7 +189,9 @@ impl Pipeline {
         // The estimator calls of the restart, in one place.
         let mut estimator = crate::orientation::from_config(config)?;
         let mut refused = 0u64;
+        let mut resumed = ResumeHorizon::default();
         for record in records {
+            resumed.see(record);
             if estimator.restore(record).is_err() {
                 refused += 1;
             }
@@ -166,6 +228,8 @@ impl Pipeline {
             fix_warnings: Default::default(),
             bearings: Vec::with_capacity(2 * config.bearing.frequencies_hz.len()),
             journal: Vec::new(),
+            resumed,
+            duplicate_warning: Throttle::default(),
         })
     }
 
@@ -361,12 +425,33 @@ impl Pipeline {
             sink.bearing(index as u32, b);
             self.counts.bearings += 1;
             self.newest_ns = self.newest_ns.max(b.timestamp_ns);
+            if self.resumed.bearing_is_duplicate(index, b.timestamp_ns) {
+                self.counts.bearings_duplicate += 1;
+                self.warn_duplicate("bearing", b.timestamp_ns);
+                continue;
+            }
             formed += self.estimator.add_bearing(b);
         }
         self.bearings = bearings;
         self.journal_records(sink);
         if formed > 0 {
             self.refined(sink);
+        }
+    }
+
+    /// An input the journal already held at the restart: counted, logged throttled.
+    fn warn_duplicate(&mut self, kind: &'static str, timestamp_ns: i64) {
+        if let Some(count) = self.duplicate_warning.hit(Instant::now()) {
+            tracing::warn!(
+                event = events::INPUT_DUPLICATE,
+                kind,
+                count,
+                timestamp_ns,
+                fixes = self.counts.fixes_duplicate,
+                bearings = self.counts.bearings_duplicate,
+                "inputs not newer than the journal's at the restart skipped (the same run fed \
+                 again?): {count} since the last report"
+            );
         }
     }
 
@@ -394,6 +479,10 @@ impl Pipeline {
 
     /// One GPS fix, through the fix gate; the refined estimate if it formed pairs.
     pub fn on_fix(&mut self, fix: &Fix, sink: &mut dyn Sink) {
+        if self.resumed.fix_is_duplicate(fix.timestamp_ns) {
+            self.counts.fixes_duplicate += 1;
+            return self.warn_duplicate("fix", fix.timestamp_ns);
+        }
         let local = match self.fixes.check(fix) {
             Ok(local) => local,
             Err(reason) => return self.reject_fix(reason, fix),

@@ -86,6 +86,10 @@ pub struct Counts {
     pub bearings: u64,
     /// Pairs of this calibration run, restored ones included.
     pub pairs: u64,
+    /// Inputs skipped after a restart as not newer than the journal's (the same run fed
+    /// again): fixes by time, bearings by time per frequency.
+    pub fixes_duplicate: u64,
+    pub bearings_duplicate: u64,
 }
 
 impl Counts {
