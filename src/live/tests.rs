@@ -196,3 +196,48 @@ fn a_restarted_pipeline_ends_with_the_estimate_of_an_uninterrupted_one() {
         assert_ne!(before, end, "{method:?}");
     }
 }
+
+/// Issue 11 item 12: a restarted daemon fed the same run again (a source replayed from
+/// its start) skips every input the journal already held and counts them, under either
+/// method: the pairs and the estimate stay those of the first pass. Before, every input
+/// was counted twice (1217 reloaded plus 1218 new pairs on the default scenario).
+#[test]
+fn the_same_run_fed_again_after_a_restart_is_skipped_and_counted() {
+    for method in [Method::Sine, Method::Paper] {
+        let dir = tempfile::tempdir().unwrap();
+        let config = small_array(method, dir.path());
+        let (inputs, _) = scene(&config, 120.0, 1e9, 0.0);
+        let fixes = inputs.iter().filter(|i| matches!(i, Input::Fix(_))).count() as u64;
+        let (mut first, mut first_sink, _) = daemon(&config, dir.path());
+        feed(&mut first, &mut first_sink, &inputs);
+        let before = first.estimate().cloned().expect("an estimate");
+        let (pairs, bearings) = (first.counts().pairs, first.counts().bearings);
+        drop((first, first_sink));
+
+        let (mut second, mut second_sink, _) = daemon(&config, dir.path());
+        // The reloaded inputs: the first pass's, and under sine up to two a frequency
+        // that were journaled as taken but not yet counted.
+        let reloaded = second.counts().pairs;
+        let ahead = 2 * config.bearing.frequencies_hz.len() as u64;
+        assert!(
+            (pairs..=pairs + ahead).contains(&reloaded),
+            "{method:?}: {reloaded} {pairs}"
+        );
+        feed(&mut second, &mut second_sink, &inputs);
+        let c = second.counts();
+        assert_eq!(c.pairs, reloaded, "{method:?}: the pairs counted twice");
+        assert_eq!(c.fixes_duplicate, fixes, "{method:?}");
+        assert_eq!(c.fixes, 0, "{method:?}");
+        // Every bearing of the second pass is at or before its frequency's newest
+        // journaled one (the first bearings of a chain may differ in number by one).
+        assert!(
+            c.bearings_duplicate + 2 >= bearings && c.bearings_duplicate <= c.bearings,
+            "{method:?}: {} of {} bearings skipped, {bearings} in the first pass",
+            c.bearings_duplicate,
+            c.bearings
+        );
+        second.publish_current_estimate(&mut second_sink);
+        let after = second_sink.published.last().cloned().expect("an estimate");
+        assert_eq!(after.orientation_deg, before.orientation_deg, "{method:?}");
+    }
+}
