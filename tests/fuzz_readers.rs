@@ -1,5 +1,6 @@
 //! Issue 11, deliverable 8: arbitrary and mutated bytes fed to the readers of files a user
-//! hands sonorient (WAV, NMEA, config). Each case must end in a value or an error, never a
+//! hands sonorient (WAV, NMEA, config, and a recording's manifest, frames.csv, fixes.csv
+//! and the daemon's journal). Each case must end in a value or an error, never a
 //! panic, and allocate a bounded amount whatever sizes the bytes claim.
 //!
 //! CI runs proptest's default case count; a longer run by hand:
@@ -237,4 +238,153 @@ proptest! {
             Err(e) => prop_assert!(e.to_string().contains("fuzz.toml"), "{e}"),
         }
     }
+}
+
+// ---- The recording's files and the journal (issue 11 deliverable 8, part E) ----
+
+use sonorient::live::journal::Journal;
+use sonorient::orientation::journal_record::SineRecord;
+use sonorient::orientation::JournalRecord;
+use sonorient::record::{manifest::MANIFEST_FILE, RecordingWriter};
+use sonorient::replay::recording::{replay_recording, RecordingReplayOptions};
+use sonorient::wire::{SonorientFrameHeader, SonorientGpsFix, LAYOUT_VERSION};
+
+const RECORDED_FILES: [&str; 3] = [MANIFEST_FILE, "frames.csv", "fixes.csv"];
+
+/// A small valid recording of the default config: 12 frames of 256 samples, 3 fixes; the
+/// bytes of its manifest, frames.csv and fixes.csv, and the chunk files as they are.
+fn valid_recording() -> (tempfile::TempDir, Config) {
+    let config = Config::default();
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = RecordingWriter::create(dir.path(), &config).unwrap();
+    let channels = config.array.channels;
+    let t0 = 1_700_000_000_000_000_000i64;
+    for k in 0..12u64 {
+        if k % 4 == 0 {
+            w.fix(&SonorientGpsFix {
+                layout_version: LAYOUT_VERSION,
+                quality: 1,
+                timestamp_ns: t0 + k as i64 * 125_000_000,
+                latitude_deg: config.array.latitude_deg + 0.01,
+                longitude_deg: config.array.longitude_deg,
+                hdop: f32::NAN,
+                source_id: 0,
+            })
+            .unwrap();
+        }
+        let header = SonorientFrameHeader {
+            layout_version: LAYOUT_VERSION,
+            channels: channels as u32,
+            samples_per_channel: 256,
+            flags: 0,
+            sequence: k,
+            timestamp_ns: t0 + k as i64 * 125_000_000,
+            sample_rate_hz: 2048.0,
+        };
+        let payload: Vec<f32> = (0..channels * 256)
+            .map(|i| (i as f32 * 0.1).sin())
+            .collect();
+        w.frame(&header, &payload, 7).unwrap();
+    }
+    w.finish().unwrap();
+    (dir, config)
+}
+
+/// A valid journal of the default config holding a few sine records.
+fn valid_journal() -> (tempfile::TempDir, Config) {
+    let config = Config::default();
+    let dir = tempfile::tempdir().unwrap();
+    let (mut journal, _) = Journal::open(dir.path(), &config, false).unwrap();
+    for k in 0..20 {
+        journal.append(&JournalRecord::Sine(SineRecord::Fix(
+            sonorient::base::fix::LocalFix {
+                timestamp_ns: 1_700_000_000_000_000_000 + k * 1_000_000_000,
+                x_m: 10.0 * k as f64,
+                y_m: -3.5,
+            },
+        )));
+    }
+    journal.flush().unwrap();
+    (dir, config)
+}
+
+proptest! {
+
+    /// A recording with one of its files mutated replays or is refused with an error
+    /// naming the recording (its directory or the file), within the allocation bound.
+    #[test]
+    fn mutated_recording_files_replay_or_name_the_file(
+        which in 0..RECORDED_FILES.len(),
+        edits in edits(),
+    ) {
+        let (dir, config) = valid_recording();
+        let path = dir.path().join(RECORDED_FILES[which]);
+        let bytes = apply(std::fs::read(&path).unwrap(), &edits);
+        std::fs::write(&path, &bytes).unwrap();
+        let (outcome, peak) = peak_of(|| {
+            replay_recording(&config, dir.path(), &RecordingReplayOptions::default(), &mut |_, _| {})
+        });
+        prop_assert!(peak < BOUND, "{peak} bytes");
+        if let Err(e) = outcome {
+            let text = e.to_string();
+            prop_assert!(text.contains(&dir.path().display().to_string()), "{text}");
+        }
+    }
+
+    /// Arbitrary bytes as one of the recording's files: the same.
+    #[test]
+    fn arbitrary_recording_files_are_refused_naming_the_file(
+        which in 0..RECORDED_FILES.len(),
+        bytes in proptest::collection::vec(any::<u8>(), 0..1024),
+    ) {
+        let (dir, config) = valid_recording();
+        std::fs::write(dir.path().join(RECORDED_FILES[which]), &bytes).unwrap();
+        let (outcome, peak) = peak_of(|| {
+            replay_recording(&config, dir.path(), &RecordingReplayOptions::default(), &mut |_, _| {})
+        });
+        prop_assert!(peak < BOUND, "{peak} bytes");
+        if let Err(e) = outcome {
+            let text = e.to_string();
+            prop_assert!(text.contains(&dir.path().display().to_string()), "{text}");
+        }
+    }
+
+    /// A mutated journal reloads (damage cut or skipped, and counted) or is refused with
+    /// an error naming it; never more records than were written.
+    #[test]
+    fn mutated_journals_reload_or_name_the_file(edits in edits()) {
+        let (dir, config) = valid_journal();
+        let path = dir.path().join("pairs.journal");
+        let bytes = apply(std::fs::read(&path).unwrap(), &edits);
+        std::fs::write(&path, &bytes).unwrap();
+        let (outcome, peak) = peak_of(|| Journal::open(dir.path(), &config, false));
+        prop_assert!(peak < BOUND, "{peak} bytes");
+        match outcome {
+            Ok((_, load)) => prop_assert!(load.records.len() <= 20, "{}", load.records.len()),
+            Err(e) => prop_assert!(e.to_string().contains("pairs.journal"), "{e}"),
+        }
+    }
+}
+
+/// The unmutated inputs of the cases above pass every check (the recording gets as far as
+/// "no pairs", 1.5 s being too short for an estimate; the journal reloads whole), so the
+/// mutations are what the readers judge.
+#[test]
+fn the_valid_recording_and_journal_pass_their_checks() {
+    let (dir, config) = valid_recording();
+    match replay_recording(
+        &config,
+        dir.path(),
+        &RecordingReplayOptions::default(),
+        &mut |_, _| {},
+    ) {
+        Ok(_) | Err(sonorient::record::RecordingError::NoPairs { .. }) => {}
+        Err(e) => panic!("the valid recording is refused: {e}"),
+    }
+    let (dir, config) = valid_journal();
+    let (_, load) = Journal::open(dir.path(), &config, false).unwrap();
+    assert_eq!(
+        (load.records.len(), load.skipped, load.truncated),
+        (20, 0, 0)
+    );
 }
