@@ -528,3 +528,66 @@ impl Ports {
         })
     }
 }
+
+#[cfg(test)]
+mod cleanup_log_tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    #[derive(Clone, Default)]
+    struct Captured(Arc<Mutex<Vec<u8>>>);
+
+    impl std::io::Write for Captured {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// Issue 11 item 16: "cleaned=0 failed=2" at info said nothing of what failed or what
+    /// to do. A failed cleanup is now a warning with its cause and remedy, once per change
+    /// of the count (the cleanup runs every 3 s); successes stay at info.
+    #[test]
+    fn a_failed_cleanup_is_a_warning_that_says_what_to_do_once() {
+        let captured = Captured::default();
+        let writer = captured.clone();
+        let subscriber = tracing_subscriber::fmt()
+            .with_writer(move || writer.clone())
+            .with_ansi(false)
+            .finish();
+        tracing::subscriber::with_default(subscriber, || {
+            let mut last = 0;
+            let failed = iceoryx2::node::CleanupState {
+                cleanups: 0,
+                failed_cleanups: 2,
+            };
+            log_cleanup(failed, &mut last);
+            log_cleanup(failed, &mut last);
+            log_cleanup(
+                iceoryx2::node::CleanupState {
+                    cleanups: 1,
+                    failed_cleanups: 0,
+                },
+                &mut last,
+            );
+        });
+        let text = String::from_utf8(captured.0.lock().unwrap().clone()).unwrap();
+        let warnings: Vec<&str> = text.lines().filter(|l| l.contains("WARN")).collect();
+        assert_eq!(warnings.len(), 1, "{text}");
+        assert!(
+            warnings[0].contains(events::DEAD_NODES_CLEANUP_FAILED)
+                && warnings[0].contains("could not remove the resources of 2 dead iceoryx2")
+                && warnings[0].contains("another user")
+                && warnings[0].contains("run the daemon as the user"),
+            "{text}"
+        );
+        assert!(
+            text.lines()
+                .any(|l| l.contains("INFO") && l.contains("removed the resources of 1 dead")),
+            "{text}"
+        );
+    }
+}
