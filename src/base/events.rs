@@ -13,6 +13,9 @@ pub const BEARING_FAILED: &str = "bearing_failed";
 pub const CHUNK_STARTED: &str = "chunk_started";
 /// Iceoryx2 resources of dead processes removed at start (info; warn when some could not be).
 pub const DEAD_NODES_CLEANED: &str = "dead_nodes_cleaned";
+/// Iceoryx2 resources of dead processes that could not be removed: another user's files,
+/// or another process removing them at the same moment (warn, once per change of count).
+pub const DEAD_NODES_CLEANUP_FAILED: &str = "dead_nodes_cleanup_failed";
 /// The fix gate moved its reference after repeated speed refusals (warn).
 pub const FIX_REANCHORED: &str = "fix_reanchored";
 /// GPS fixes refused by the fix gate, by reason, throttled with counts (warn).
@@ -33,6 +36,9 @@ pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
 pub const INGEST_READY: &str = "ingest_ready";
 /// Damaged journal lines skipped or a torn tail cut at start, with the bytes and an estimate of the records lost (warn).
 pub const JOURNAL_DAMAGED: &str = "journal_damaged";
+/// Inputs not newer than the journal's at a restart skipped as the same run fed again
+/// (issue 11 item 12), throttled with counts (warn).
+pub const INPUT_DUPLICATE: &str = "input_duplicate";
 /// Journal records outside the config skipped at a restart (warn).
 pub const JOURNAL_RECORDS_REFUSED: &str = "journal_records_refused";
 /// The journal renamed for a fresh run (--reset) (info).
@@ -53,6 +59,9 @@ pub const RECORD_START: &str = "record_start";
 pub const RECORD_STOP: &str = "record_stop";
 /// The recorder cannot write: data is being lost (error).
 pub const RECORD_WRITE_FAILED: &str = "record_write_failed";
+/// A recording's `[array]` geometry (position, sensors, spacing, sound speed) differs from
+/// the config's: the replay uses the config's, and says each field (warn).
+pub const RECORDING_ARRAY_DIFFERS: &str = "recording_array_differs";
 /// A recording ends without its last checkpoint (a killed recorder) (warn).
 pub const RECORDING_INCOMPLETE: &str = "recording_incomplete";
 /// The daemon starts or continues a calibration run (info).

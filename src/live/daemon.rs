@@ -23,7 +23,7 @@ use crate::base::events;
 use crate::config::Config;
 use crate::orientation::OrientationError;
 use crate::pipeline::{Pipeline, PipelineOptions};
-use crate::sources::iceoryx2::wait_for_stop;
+use crate::sources::iceoryx2::{wait_for_stop, StartWait, StopSignals, STOP_GRACE};
 use crate::wire::SonorientStatus;
 
 /// Outputs queued between the ingest thread and the publishing task.
@@ -69,10 +69,20 @@ pub enum DaemonError {
     Ipc(#[from] IpcError),
     #[error(transparent)]
     Ingest(#[from] IngestError),
+    #[error(transparent)]
+    ServiceLock(#[from] super::service_lock::ServiceLockError),
     #[error("ingest thread: {0}")]
     Thread(String),
     #[error("tokio runtime: {0}")]
     Runtime(std::io::Error),
+    #[error(
+        "stopped by {signal} while the input services were still being opened ({}s after \
+         the signal): iceoryx2 waits on a service that a process killed while making it \
+         left half made; `iox2 service list` shows it, and removing its files under \
+         /tmp/iceoryx2 (with no sonorient running) frees it",
+        STOP_GRACE.as_secs()
+    )]
+    StoppedDuringStart { signal: String },
 }
 
 /// Runs the daemon until SIGINT or SIGTERM; then stops cleanly (journal synced, a last
@@ -88,7 +98,20 @@ pub fn run_with(
     options: &DaemonOptions,
     shared: Arc<Shared>,
 ) -> Result<DaemonReport, DaemonError> {
+    // The signal handlers first (issue 11 item 4): a SIGTERM while the journal is read or
+    // iceoryx2 opened is kept and stops the daemon cleanly once it is up.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(DaemonError::Runtime)?;
+    let mut signals = {
+        let _context = runtime.enter();
+        StopSignals::install()
+    };
     crate::live::publish::quiet_iceoryx2_logs();
+    // One daemon per service root, before anything of the run is touched (issue 11 item 12).
+    let _service_lock = super::service_lock::acquire(&config.live.service_root)?;
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;
@@ -106,11 +129,6 @@ pub fn run_with(
         if pairs_reloaded > 0 { "continues" } else { "starts" }
     );
 
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(DaemonError::Runtime)?;
     let outputs = Outputs::open(&config.live)?;
 
     // The first status already carries the reloaded run.
@@ -141,16 +159,25 @@ pub fn run_with(
             result
         })
         .map_err(|e| DaemonError::Thread(e.to_string()))?;
-    if let Ok(Err(e)) = ready_rx.recv() {
-        return Err(match ingest_thread.join() {
-            Ok(Err(error)) => error.into(),
-            _ => DaemonError::Thread(e),
-        });
+    let mut stopped_by = None;
+    match signals.wait_ready(&runtime, &ready_rx, &shared.stop, &mut stopped_by) {
+        StartWait::Ready(Ok(())) | StartWait::ThreadGone => {}
+        StartWait::Ready(Err(e)) => {
+            return Err(match ingest_thread.join() {
+                Ok(Err(error)) => error.into(),
+                _ => DaemonError::Thread(e),
+            });
+        }
+        StartWait::Stopped(signal) => {
+            // The ingest thread is stuck in iceoryx2: leave it to the process's end.
+            runtime.shutdown_background();
+            return Err(DaemonError::StoppedDuringStart { signal });
+        }
     }
 
     let (stopped_by, latency) = runtime.block_on(async {
         let publishing = tokio::spawn(publish(outputs, rx, Arc::clone(&shared)));
-        let stopped_by = wait_for_stop(done_rx, &shared.stop).await;
+        let stopped_by = wait_for_stop(signals, stopped_by, done_rx, &shared.stop).await;
         shared.stop.store(true, Ordering::Relaxed);
         // The ingest thread ends within one WaitSet interval and drops its sender; the
         // publishing task then drains the queue and sends the final status.

@@ -20,7 +20,9 @@ use super::manifest::Manifest;
 use super::writer::RecordingWriter;
 use crate::base::events;
 use crate::config::Config;
-use crate::sources::iceoryx2::{self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs};
+use crate::sources::iceoryx2::{
+    self as ingest, quiet_iceoryx2_logs, wait_for_stop, Inputs, StartWait, StopSignals,
+};
 use crate::wire::{SonorientFrameHeader, SonorientGpsFix};
 
 /// How often the files are made readable (chunk header, logs, manifest).
@@ -88,6 +90,15 @@ impl Inputs for Queue<'_> {
 
 /// Records into `dir` until SIGINT or SIGTERM; see the module documentation.
 pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingError> {
+    // The signal handlers first (issue 11 item 4): a stop during the start is clean.
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(RecordingError::Runtime)?;
+    let mut signals = {
+        let _context = runtime.enter();
+        StopSignals::install()
+    };
     quiet_iceoryx2_logs();
     // A directory holding a recording is refused before anything starts; the files are
     // made once the services are open, so a failure there leaves nothing behind.
@@ -114,11 +125,22 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
             result
         })
         .map_err(|e| RecordingError::Thread(e.to_string()))?;
-    if let Ok(Err(e)) = ready_rx.recv() {
-        return Err(match receive_thread.join() {
-            Ok(Err(error)) => error.into(),
-            _ => RecordingError::Thread(e),
-        });
+    let mut stopped_by = None;
+    match signals.wait_ready(&runtime, &ready_rx, &shared.stop, &mut stopped_by) {
+        StartWait::Ready(Ok(())) | StartWait::ThreadGone => {}
+        StartWait::Ready(Err(e)) => {
+            return Err(match receive_thread.join() {
+                Ok(Err(error)) => error.into(),
+                _ => RecordingError::Thread(e),
+            });
+        }
+        StartWait::Stopped(signal) => {
+            runtime.shutdown_background();
+            return Err(RecordingError::Thread(format!(
+                "stopped by {signal} while the input services were still being opened \
+                 (iceoryx2 waits on a service left half made by a killed process)"
+            )));
+        }
     }
     // Inputs received meanwhile wait in the queue.
     let writer = match RecordingWriter::create(dir, config) {
@@ -143,11 +165,7 @@ pub fn record(config: &Config, dir: &Path) -> Result<RecordReport, RecordingErro
         "recording"
     );
 
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(RecordingError::Runtime)?;
-    let stopped_by = runtime.block_on(wait_for_stop(done_rx, &shared.stop));
+    let stopped_by = runtime.block_on(wait_for_stop(signals, stopped_by, done_rx, &shared.stop));
     shared.stop.store(true, Ordering::Relaxed);
     let received = receive_thread
         .join()
