@@ -411,3 +411,39 @@ fn the_paper_summary_shows_k_delta_and_the_cells() {
     assert_eq!(k2, 3, "{text}");
     assert!(!text.contains("residual rms"), "{text}");
 }
+
+/// Issue 11, item 13: "the recording is shorter than a few updates or the track misses
+/// it" was said whatever the cause; each cause is now named.
+#[test]
+fn a_replay_without_an_estimate_says_why() {
+    let run = default_run();
+    let start = run.truth["start_utc"].as_str().unwrap();
+    let dir = common::scratch();
+    let text = sonorient::config::DEFAULT_CONFIG_TOML;
+    for (from, to, reason) in [
+        // The array in the other hemisphere: the track is thousands of km away.
+        (
+            "latitude_deg = 54.6",
+            "latitude_deg = -54.6",
+            "km to the array: check array.latitude_deg",
+        ),
+        // Bearings that barely move: every input is in, the fit has no solution.
+        (
+            "remembering_factor = 0.4",
+            "remembering_factor = 0.999999",
+            "no frequency's fit has a solution",
+        ),
+    ] {
+        let changed = text.replace(from, to);
+        assert_ne!(changed, text, "{from}");
+        let config = dir.path().join("c.toml");
+        std::fs::write(&config, changed).unwrap();
+        let o = common::replay_run(&run.path, start, &["--config", config.to_str().unwrap()]);
+        assert_refused(&o, &["no estimate", reason]);
+        assert!(
+            !stderr(&o).contains("shorter than a few updates"),
+            "{}",
+            stderr(&o)
+        );
+    }
+}

@@ -110,6 +110,9 @@ pub struct Pipeline {
     bearings: Vec<Bearing>,
     /// The estimator's journal records since the last input, for the sink.
     journal: Vec<JournalRecord>,
+    /// The accepted fix nearest the array, metres (infinite before the first): a track
+    /// hundreds of km away is a wrong array position, not a short run.
+    nearest_fix_m: f64,
     /// What the journal already held at a restart (issue 11 item 12).
     resumed: ResumeHorizon,
     duplicate_warning: Throttle,
@@ -228,6 +231,7 @@ impl Pipeline {
             fix_warnings: Default::default(),
             bearings: Vec::with_capacity(2 * config.bearing.frequencies_hz.len()),
             journal: Vec::new(),
+            nearest_fix_m: f64::INFINITY,
             resumed,
             duplicate_warning: Throttle::default(),
         })
@@ -248,6 +252,53 @@ impl Pipeline {
                 self.reject_fix(reason, fix);
             }
         }
+    }
+
+    /// Why there is no estimate yet, in words an operator can act on (issue 11, item 13:
+    /// "the recording is shorter than a few updates or the track misses it" was said
+    /// whatever the cause).
+    pub fn no_estimate_reason(&self) -> String {
+        let c = &self.counts;
+        let g = self.fixes.stats();
+        if c.bearings == 0 {
+            return format!(
+                "no bearing was computed ({} frames accepted, {} refused): the frames are \
+                 shorter than one update (bearing.update_s) or were refused",
+                c.frames,
+                c.frames_rejected()
+            );
+        }
+        if c.fixes == 0 {
+            return format!(
+                "no fix passed the fix gate ({} refused: quality {}, out of range {}, \
+                 backwards {}, too fast {})",
+                c.fixes_rejected(),
+                g.quality,
+                g.range,
+                g.backwards,
+                g.speed
+            );
+        }
+        if self.nearest_fix_m > 100e3 {
+            return format!(
+                "the track comes no nearer than {:.0} km to the array: check \
+                 array.latitude_deg and array.longitude_deg against the track",
+                self.nearest_fix_m / 1e3
+            );
+        }
+        let inputs = self.estimator.input_count();
+        if inputs == 0 {
+            return "the track never meets the bearings at a lag the config allows: check \
+                    --start, the clocks and orientation.lag_min_updates .. lag_max_updates"
+                .to_string();
+        }
+        format!(
+            "{inputs} inputs reached the {:?} estimator but no frequency's fit has a \
+             solution: the bearings do not move along the track (a ship holding station, \
+             a remembering factor near 1), or eta falls outside orientation.eta_min .. \
+             eta_max",
+            self.estimator.method()
+        )
     }
 
     /// The counters.
@@ -488,6 +539,7 @@ impl Pipeline {
             Err(reason) => return self.reject_fix(reason, fix),
         };
         sink.accepted_fix(&local);
+        self.nearest_fix_m = self.nearest_fix_m.min(local.x_m.hypot(local.y_m));
         self.counts.fixes += 1;
         self.counts.last_fix_ns = fix.timestamp_ns;
         self.newest_ns = self.newest_ns.max(fix.timestamp_ns);

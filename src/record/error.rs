@@ -48,8 +48,8 @@ pub enum RecordingError {
         found: String,
     },
     #[error(
-        "{dir}: no frequency has the two pairs an estimate needs ({frames} frames, {bearings} \
-         bearings, {fixes} fixes accepted, {pairs} pairs)"
+        "{dir}: no estimate ({frames} frames, {bearings} bearings, {fixes} fixes accepted, \
+         {pairs} inputs in the estimator): {reason}"
     )]
     NoPairs {
         dir: PathBuf,
@@ -57,6 +57,7 @@ pub enum RecordingError {
         bearings: u64,
         fixes: u64,
         pairs: u64,
+        reason: String,
     },
     #[error("recorder thread: {0}")]
     Thread(String),

@@ -83,8 +83,9 @@ pub fn replay_for_report(
         wav: input.wav.clone(),
         gps: input.gps.clone(),
         bearings: report.bearings,
-        fixes: report.fixes,
+        fixes: report.fix_gate.accepted,
         pairs: report.estimate.pairs,
+        reason: "the replay kept no report data".to_string(),
     })?;
     Ok((report, data))
 }
@@ -142,8 +143,9 @@ fn replay_inner(
             wav: input.wav.clone(),
             gps: input.gps.clone(),
             bearings: bearing_stats.bearings,
-            fixes,
+            fixes: pipeline.counts().fixes,
             pairs: pipeline.pairing_stats().inputs,
+            reason: pipeline.no_estimate_reason(),
         })?;
     let data = collect.then(|| ReportData {
         source: input.wav.display().to_string(),

@@ -125,6 +125,7 @@ pub fn replay_recording_for_report(
         bearings: report.bearings,
         fixes: report.ingest.fixes,
         pairs: report.ingest.pairs,
+        reason: "the replay kept no report data".to_string(),
     })?;
     Ok((report, data))
 }
@@ -219,6 +220,7 @@ fn replay_inner(
             bearings: counts.bearings,
             fixes: counts.fixes,
             pairs: counts.pairs,
+            reason: pipeline.no_estimate_reason(),
         })?;
     let manifest = source.manifest();
     let data = sink.accepted.take().map(|track| ReportData {

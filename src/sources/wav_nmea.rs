@@ -62,16 +62,16 @@ pub enum ReplayError {
         lag_max_s: f64,
     },
     #[error(
-        "{wav} with {gps}: no frequency has the two pairs an estimate needs ({bearings} \
-         bearings, {fixes} fixes, {pairs} pairs): the recording is shorter than a few \
-         updates or the track misses it"
+        "{wav} with {gps}: no estimate ({bearings} bearings, {fixes} fixes accepted, \
+         {pairs} inputs in the estimator): {reason}"
     )]
     NoPairs {
         wav: PathBuf,
         gps: PathBuf,
         bearings: u64,
-        fixes: usize,
+        fixes: u64,
         pairs: u64,
+        reason: String,
     },
     #[error(
         "--start {start}: a recording of {duration_s} s with the config's lags comes \
