@@ -212,3 +212,20 @@ fn journal_records_re_applied_resume_the_run_bit_for_bit() {
         ));
     }
 }
+
+/// Issue 11, item 2: a grid the sine method does not search (1000 lags x 95239 etas)
+/// passes validation under sine, but the paper view of the report refuses it by name
+/// instead of aborting on a 10 GB allocation.
+#[test]
+fn the_paper_view_of_a_huge_grid_is_refused_by_name() {
+    let text = crate::config::DEFAULT_CONFIG_TOML
+        .replace("lag_max_updates = 6", "lag_max_updates = 999")
+        .replace("eta_step = 0.001", "eta_step = 2.1e-6");
+    let config = Config::from_toml_str(&text, "t.toml").unwrap();
+    let sine = from_config(&config).unwrap();
+    let err = sine.paper_view().unwrap_err().to_string();
+    assert!(
+        err.contains("orientation.eta_step") && err.contains("95239000 cells"),
+        "{err}"
+    );
+}

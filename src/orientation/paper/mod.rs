@@ -136,6 +136,19 @@ impl PaperEstimator {
                 ),
             ));
         }
+        // The same memory budget config holds the paper method to; the sine method's
+        // on-demand paper view (the report's fig. 5) meets it here.
+        let cells = o.paper_grid_cells();
+        if cells > crate::config::MAX_PAPER_GRID_CELLS {
+            return Err(invalid(
+                "orientation.eta_step",
+                format!(
+                    "the paper's grid of {cells} cells per frequency exceeds the memory \
+                     budget of {} cells (about 1 GB)",
+                    crate::config::MAX_PAPER_GRID_CELLS
+                ),
+            ));
+        }
         let lags = o.lags_updates();
         let etas = o.etas();
         // k U need not fit in i64 ns for an unvalidated config (1e6 updates of 1e6 s).
