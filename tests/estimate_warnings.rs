@@ -24,23 +24,10 @@ fn simulate_and_replay(dir: &Path, scenario: Option<&Path>) -> (Value, String) {
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
     let start = truth["start_utc"].as_str().unwrap().to_string();
-    let wav = out.join("frames.wav");
-    let gps = out.join("track.nmea");
-    let base = [
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
-        &start,
-        "--gps",
-        gps.to_str().unwrap(),
-    ];
-    let o = sonorient(&base);
+    let o = common::replay_run(&out, &start, &[]);
     assert!(o.status.success(), "replay: {}", stderr(&o));
     let summary = String::from_utf8(o.stdout).unwrap();
-    let mut json_args = base.to_vec();
-    json_args.push("--json");
-    let o = sonorient(&json_args);
+    let o = common::replay_run(&out, &start, &["--json"]);
     assert!(o.status.success(), "replay --json: {}", stderr(&o));
     (serde_json::from_slice(&o.stdout).unwrap(), summary)
 }
