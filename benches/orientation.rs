@@ -31,20 +31,12 @@ fn pair_update(c: &mut Criterion) {
                     let x = -500.0 + 0.5 * (i % 2000) as f64;
                     let y = 600.0;
                     let xi = (alpha.sin() * x + alpha.cos() * y) / x.hypot(y);
-                    let formed = estimator.add_bearing(&Bearing {
-                        timestamp_ns: t,
-                        frequency_hz: 444.0,
-                        xi,
-                        peak_over_floor_db: 30.0,
-                        eigen_ratio_db: 30.0,
-                        snapshots: 16,
-                        signal_power: 1.0,
-                        other_peaks: Default::default(),
-                    }) + estimator.add_fix(LocalFix {
-                        timestamp_ns: t,
-                        x_m: x,
-                        y_m: y,
-                    });
+                    let formed = estimator.add_bearing(&Bearing::clean(t, 444.0, xi))
+                        + estimator.add_fix(LocalFix {
+                            timestamp_ns: t,
+                            x_m: x,
+                            y_m: y,
+                        });
                     i += 1;
                     formed
                 })

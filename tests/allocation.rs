@@ -129,16 +129,7 @@ fn feed_update(estimator: &mut dyn Estimator, i: i64, frequencies: &[f64]) -> us
     let t = 1_700_000_000_000_000_000 + i * U_NS;
     let mut formed = 0;
     for &f in frequencies {
-        formed += estimator.add_bearing(&Bearing {
-            timestamp_ns: t,
-            frequency_hz: f,
-            xi,
-            peak_over_floor_db: 30.0,
-            eigen_ratio_db: 30.0,
-            snapshots: 16,
-            signal_power: 1.0,
-            other_peaks: Default::default(),
-        });
+        formed += estimator.add_bearing(&Bearing::clean(t, f, xi));
     }
     formed
         + estimator.add_fix(LocalFix {

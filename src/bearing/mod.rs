@@ -25,6 +25,24 @@ pub struct Bearing {
     pub other_peaks: OtherPeaks,
 }
 
+impl Bearing {
+    /// A bearing of good quality (30 dB peak and eigen ratio, 16 snapshots, unit power, no
+    /// other peaks) at `xi`: what estimator tests and benches feed when only the direction
+    /// matters.
+    pub fn clean(timestamp_ns: i64, frequency_hz: f64, xi: f64) -> Bearing {
+        Bearing {
+            timestamp_ns,
+            frequency_hz,
+            xi,
+            peak_over_floor_db: 30.0,
+            eigen_ratio_db: 30.0,
+            snapshots: 16,
+            signal_power: 1.0,
+            other_peaks: OtherPeaks::default(),
+        }
+    }
+}
+
 /// Up to [`MAX_OTHER_PEAKS`] peaks, in a fixed array (a bearing stays `Copy` and the chain
 /// allocates nothing).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]

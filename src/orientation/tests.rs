@@ -25,16 +25,7 @@ fn pass(config: &Config) -> (Vec<LocalFix>, Vec<Bearing>) {
         if i % 2 == 0 {
             let xi = (x * u + y * v) / x.hypot(y);
             for &f in &config.bearing.frequencies_hz {
-                bearings.push(Bearing {
-                    timestamp_ns: t,
-                    frequency_hz: f,
-                    xi,
-                    peak_over_floor_db: 30.0,
-                    eigen_ratio_db: 30.0,
-                    snapshots: 16,
-                    signal_power: 1.0,
-                    other_peaks: Default::default(),
-                });
+                bearings.push(Bearing::clean(t, f, xi));
             }
         }
     }

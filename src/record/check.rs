@@ -362,38 +362,39 @@ fn check_array(m: &Manifest, config: &Config, manifest_path: &Path) -> Result<()
             ),
         });
     }
-    let mut differs = Vec::new();
-    let mut field = |name: &str, a: String, b: String| {
-        if a != b {
-            differs.push(format!("{name}: recorded {a}, config {b}"));
-        }
-    };
-    field(
-        "latitude_deg",
-        rec.latitude_deg.to_string(),
-        cfg.latitude_deg.to_string(),
-    );
-    field(
-        "longitude_deg",
-        rec.longitude_deg.to_string(),
-        cfg.longitude_deg.to_string(),
-    );
-    field(
-        "first_channel",
-        rec.first_channel.to_string(),
-        cfg.first_channel.to_string(),
-    );
-    field("sensors", rec.sensors.to_string(), cfg.sensors.to_string());
-    field(
-        "spacing_m",
-        rec.spacing_m.to_string(),
-        cfg.spacing_m.to_string(),
-    );
-    field(
-        "sound_speed_mps",
-        rec.sound_speed_mps.to_string(),
-        cfg.sound_speed_mps.to_string(),
-    );
+    let fields = [
+        (
+            "latitude_deg",
+            rec.latitude_deg.to_string(),
+            cfg.latitude_deg.to_string(),
+        ),
+        (
+            "longitude_deg",
+            rec.longitude_deg.to_string(),
+            cfg.longitude_deg.to_string(),
+        ),
+        (
+            "first_channel",
+            rec.first_channel.to_string(),
+            cfg.first_channel.to_string(),
+        ),
+        ("sensors", rec.sensors.to_string(), cfg.sensors.to_string()),
+        (
+            "spacing_m",
+            rec.spacing_m.to_string(),
+            cfg.spacing_m.to_string(),
+        ),
+        (
+            "sound_speed_mps",
+            rec.sound_speed_mps.to_string(),
+            cfg.sound_speed_mps.to_string(),
+        ),
+    ];
+    let differs: Vec<String> = fields
+        .iter()
+        .filter(|(_, a, b)| a != b)
+        .map(|(name, a, b)| format!("{name}: recorded {a}, config {b}"))
+        .collect();
     if !differs.is_empty() {
         tracing::warn!(
             event = events::RECORDING_ARRAY_DIFFERS,

@@ -302,16 +302,11 @@ fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData 
         }
         if let Some(j) = bearing {
             let b = &bearings[j];
-            estimator.add_bearing(&crate::bearing::Bearing {
-                timestamp_ns: b.timestamp_ns,
-                frequency_hz: b.frequency_hz,
-                xi: b.xi,
-                peak_over_floor_db: 30.0,
-                eigen_ratio_db: 30.0,
-                snapshots: 16,
-                signal_power: 1.0,
-                other_peaks: Default::default(),
-            });
+            estimator.add_bearing(&crate::bearing::Bearing::clean(
+                b.timestamp_ns,
+                b.frequency_hz,
+                b.xi,
+            ));
         }
     }
     let estimate = estimator.estimate().expect("an estimate");

@@ -52,16 +52,7 @@ fn centre_run(alpha_deg: f64) -> (Vec<LocalFix>, Vec<Bearing>) {
             x_m: x,
             y_m: y,
         });
-        bearings.push(Bearing {
-            timestamp_ns: t,
-            frequency_hz: 444.0,
-            xi: xi_from(11.0, n, x, y),
-            peak_over_floor_db: 30.0,
-            eigen_ratio_db: 30.0,
-            snapshots: 16,
-            signal_power: 1.0,
-            other_peaks: Default::default(),
-        });
+        bearings.push(Bearing::clean(t, 444.0, xi_from(11.0, n, x, y)));
     }
     (fixes, bearings)
 }

@@ -17,16 +17,7 @@ fn feed(config: &Config, e: &mut PaperEstimator, mut after: impl FnMut(&mut Pape
         let (x, y) = (along * u + 700.0 * v, along * v - 700.0 * u);
         let xi = (x * u + y * v) / x.hypot(y);
         for &f in &config.bearing.frequencies_hz {
-            e.add_bearing(&Bearing {
-                timestamp_ns: t,
-                frequency_hz: f,
-                xi,
-                peak_over_floor_db: 30.0,
-                eigen_ratio_db: 30.0,
-                snapshots: 16,
-                signal_power: 1.0,
-                other_peaks: Default::default(),
-            });
+            e.add_bearing(&Bearing::clean(t, f, xi));
         }
         e.add_fix(LocalFix {
             timestamp_ns: t,
