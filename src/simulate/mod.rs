@@ -13,13 +13,15 @@ mod scenario;
 mod signal;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_scenes;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use scenario::{Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
+pub use scenario::{Interferer, Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
 
 pub(crate) use run::{ScenarioRun, TrackFix};
 
@@ -84,6 +86,9 @@ pub struct Truth {
     /// The random phase of each tonal, radians, in scenario order: a tonal emitted at GPS
     /// time t_e (seconds from start_utc) is A cos(2 pi f t_e + phase).
     pub tonal_phases_rad: Vec<f64>,
+    /// The same for each interferer's tonals, in scenario order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub interferer_phases_rad: Vec<Vec<f64>>,
     pub scenario: Scenario,
 }
 

@@ -1,6 +1,9 @@
 //! The ship's route: a polyline in the local East-North frame travelled at constant speed,
 //! starting at the first waypoint at GPS time 0 (start_utc) and held at both ends.
 
+/// Half the distance along the route over which the heading turns through a waypoint.
+pub const HEADING_SPAN_M: f64 = 5.0;
+
 pub struct Route {
     points: Vec<[f64; 2]>,
     /// Distance along the route to each waypoint; `cumulative[0] = 0`.
@@ -48,7 +51,11 @@ impl Route {
 
     /// East, North metres at GPS time `t_s` (seconds from start_utc).
     pub fn position(&self, t_s: f64) -> [f64; 2] {
-        let s = (self.speed_mps * t_s).clamp(0.0, self.length());
+        self.position_at_distance((self.speed_mps * t_s).clamp(0.0, self.length()))
+    }
+
+    /// East, North metres at distance `s` in [0, length] along the route.
+    fn position_at_distance(&self, s: f64) -> [f64; 2] {
         match self.segment(s) {
             None if s > 0.0 => self.points[self.points.len() - 1],
             None => self.points[0],
@@ -60,6 +67,32 @@ impl Route {
                 [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
             }
         }
+    }
+
+    /// The unit heading [East, North] at GPS time `t_s`, for the lever arm: the direction
+    /// from the point `HEADING_SPAN_M` behind to the point as far ahead along the route
+    /// (ends held), so that it turns continuously through a waypoint (over twice that
+    /// distance) and is the leg's direction elsewhere. None on a route without length.
+    pub fn heading(&self, t_s: f64) -> Option<[f64; 2]> {
+        if self.length() <= 0.0 {
+            return None;
+        }
+        let s = (self.speed_mps * t_s).clamp(0.0, self.length());
+        let at = |s: f64| self.position_at_distance(s.clamp(0.0, self.length()));
+        let (a, b) = (at(s - HEADING_SPAN_M), at(s + HEADING_SPAN_M));
+        let (de, dn) = (b[0] - a[0], b[1] - a[1]);
+        let norm = (de * de + dn * dn).sqrt();
+        if norm > 1e-6 {
+            return Some([de / norm, dn / norm]);
+        }
+        // An exact reversal at a waypoint: the leg's own direction.
+        let i = self
+            .segment(s.max(1e-9))
+            .unwrap_or(1)
+            .min(self.points.len() - 1);
+        let (p, q) = (self.points[i - 1], self.points[i]);
+        let len = (q[0] - p[0]).hypot(q[1] - p[1]);
+        (len > 0.0).then(|| [(q[0] - p[0]) / len, (q[1] - p[1]) / len])
     }
 
     /// Velocity [East, North] m/s at GPS time `t_s`; zero while held at an end.
@@ -96,6 +129,26 @@ mod tests {
         assert_eq!(r.velocity(12.0), [0.0, -5.0]);
         assert_eq!(r.velocity(-1.0), [0.0, 0.0]);
         assert_eq!(r.velocity(100.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn heading_follows_the_legs_and_turns_continuously() {
+        let r = Route::new(&[[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]], 10.0);
+        let close = |h: Option<[f64; 2]>, e: [f64; 2]| {
+            let h = h.expect("a heading");
+            (h[0] - e[0]).abs() < 1e-12 && (h[1] - e[1]).abs() < 1e-12
+        };
+        assert!(close(r.heading(-5.0), [1.0, 0.0]));
+        assert!(close(r.heading(5.0), [1.0, 0.0]));
+        // At the corner: half way between east and north.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(close(r.heading(10.0), [h, h]));
+        assert!(close(r.heading(15.0), [0.0, 1.0]));
+        assert!(close(r.heading(100.0), [0.0, 1.0]));
+        assert_eq!(Route::new(&[[7.0, 8.0]], 5.0).heading(1.0), None);
+        // An exact reversal keeps a heading.
+        let u = Route::new(&[[0.0, 0.0], [100.0, 0.0], [0.0, 0.0]], 10.0);
+        assert!(u.heading(10.0).is_some());
     }
 
     #[test]

@@ -7,8 +7,8 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
 use super::route::Route;
-use super::signal::{Geometry, SignalGenerator, ToneSource};
-use super::{Scenario, SimulateError, Truth, SIMULATED_HDOP};
+use super::signal::{Elevation, Emitter, Geometry, SignalGenerator, ToneSource};
+use super::{Scenario, SimulateError, Tonal, Truth, SIMULATED_HDOP};
 use crate::base::fix::Fix;
 use crate::base::geo::EnuFrame;
 use crate::config::Config;
@@ -35,6 +35,7 @@ pub(crate) struct ScenarioRun {
     pub channels: usize,
     pub sample_rate_hz: f64,
     tonal_phases_rad: Vec<f64>,
+    interferer_phases_rad: Vec<Vec<f64>>,
     scenario: Scenario,
 }
 
@@ -44,9 +45,13 @@ impl ScenarioRun {
         config.validate("(simulate)")?;
         scenario.validate("(simulate)")?;
         let array = &config.array;
-        // The source is held at elevation psi above the array, so it moves at up to
-        // v / cos(psi); at a tenth of c the emission-time iteration still converges fast.
-        let source_speed = scenario.ship.speed_mps / scenario.elevation_deg.to_radians().cos();
+        // A source held at elevation psi moves at up to v / cos(psi); at a tenth of c the
+        // emission-time iteration still converges fast. (The lever arm is checked below.)
+        let tilt = match scenario.source_height_m {
+            Some(_) => 1.0,
+            None => scenario.elevation_deg.to_radians().cos(),
+        };
+        let source_speed = scenario.ship.speed_mps / tilt;
         if source_speed > 0.1 * array.sound_speed_mps {
             return Err(SimulateError::Unsupported {
                 key: "ship.speed_mps".into(),
@@ -66,39 +71,78 @@ impl ScenarioRun {
         let noise_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(1));
         let gps_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(2));
 
-        let tones: Vec<ToneSource> = scenario
-            .tonals
-            .iter()
-            .map(|t| ToneSource {
-                frequency_hz: t.frequency_hz,
-                amplitude_at_1km: std::f64::consts::SQRT_2
-                    * scenario.noise_rms
-                    * 10f64.powf(t.snr_db_at_1km / 20.0),
-                phase_rad: phase_rng.random_range(0.0..std::f64::consts::TAU),
-            })
-            .collect();
-        let tonal_phases_rad = tones.iter().map(|t| t.phase_rad).collect();
+        // The ship's phases are drawn first, so that interferers leave them as they were.
+        let mut tones = |tonals: &[Tonal]| -> Vec<ToneSource> {
+            tonals
+                .iter()
+                .map(|t| ToneSource {
+                    frequency_hz: t.frequency_hz,
+                    amplitude_at_1km: std::f64::consts::SQRT_2
+                        * scenario.noise_rms
+                        * 10f64.powf(t.snr_db_at_1km / 20.0),
+                    phase_rad: phase_rng.random_range(0.0..std::f64::consts::TAU),
+                })
+                .collect()
+        };
+        let ship_tones = tones(&scenario.tonals);
+        let tonal_phases_rad = ship_tones.iter().map(|t| t.phase_rad).collect();
+        let elevation = |psi_deg: f64, height: Option<f64>| match height {
+            Some(h) => Elevation::Height(h),
+            None => Elevation::Constant(psi_deg.to_radians()),
+        };
+        let mut emitters = vec![Emitter {
+            route: Route::new(&scenario.ship.route_m, scenario.ship.speed_mps),
+            offset_m: scenario.ship.source_offset_m,
+            elevation: elevation(scenario.elevation_deg, scenario.source_height_m),
+            tones: ship_tones,
+        }];
+        let mut interferer_phases_rad = Vec::with_capacity(scenario.interferers.len());
+        for f in &scenario.interferers {
+            let tones = tones(&f.tonals);
+            interferer_phases_rad.push(tones.iter().map(|t| t.phase_rad).collect());
+            emitters.push(Emitter {
+                route: Route::new(&f.route_m, f.speed_mps),
+                offset_m: [0.0, 0.0],
+                elevation: elevation(f.elevation_deg, f.source_height_m),
+                tones,
+            });
+        }
         let alpha = scenario.orientation_deg.to_radians();
         let geometry = Geometry {
             axis: [alpha.sin(), alpha.cos()],
-            elevation_rad: scenario.elevation_deg.to_radians(),
             spacing_m: array.spacing_m,
             sound_speed_mps: array.sound_speed_mps,
             channels: array.channels,
             first_channel: array.first_channel,
         };
-        let route = || Route::new(&scenario.ship.route_m, scenario.ship.speed_mps);
         let generator = SignalGenerator::new(
-            route(),
+            emitters,
             geometry,
-            tones,
             scenario.sample_rate_hz,
             scenario.clock_offset_s,
             scenario.noise_rms,
             noise_rng,
         );
         let samples = scenario.samples();
-        let fixes = track_fixes(config, scenario, &route(), start_ns, samples, gps_rng);
+        // Every source (a constant elevation lifts it with range, a lever arm swings it
+        // through turns) must stay below a tenth of c, where the emission-time iteration
+        // converges fast; sampled over the recording's emission times.
+        let c = array.sound_speed_mps;
+        let last_s = samples as f64 / scenario.sample_rate_hz - scenario.clock_offset_s;
+        let first_s = -scenario.clock_offset_s - 1.0e6 / c;
+        let step = ((last_s - first_s) / 1.0e6).max(0.05);
+        let source_speed = generator.max_source_speed(first_s, last_s, step);
+        if source_speed > 0.1 * c {
+            return Err(SimulateError::Unsupported {
+                key: "ship.speed_mps".into(),
+                message: format!(
+                    "a source moves at {source_speed:.1} m/s (its speed, elevation model and \
+                     lever arm), more than a tenth of the sound speed {c} m/s"
+                ),
+            });
+        }
+        let route = Route::new(&scenario.ship.route_m, scenario.ship.speed_mps);
+        let fixes = track_fixes(config, scenario, &route, start_ns, samples, gps_rng);
         Ok(ScenarioRun {
             generator,
             fixes,
@@ -107,6 +151,7 @@ impl ScenarioRun {
             channels: array.channels,
             sample_rate_hz: scenario.sample_rate_hz,
             tonal_phases_rad,
+            interferer_phases_rad,
             scenario: scenario.clone(),
         })
     }
@@ -148,6 +193,7 @@ impl ScenarioRun {
             travel_time_max_s: travel.max_s,
             fixes: self.fixes.len(),
             tonal_phases_rad: self.tonal_phases_rad.clone(),
+            interferer_phases_rad: self.interferer_phases_rad.clone(),
             scenario: scenario.clone(),
         }
     }

@@ -39,8 +39,14 @@ pub struct Scenario {
     pub sample_rate_hz: f64,
     /// True orientation alpha of the array axis n, degrees clockwise from North.
     pub orientation_deg: f64,
-    /// Elevation psi of the arriving wave, degrees (eta = cos psi).
+    /// Elevation psi of the arriving wave at sensor 0, degrees (eta = cos psi), held
+    /// wherever the ship is; 0 when `source_height_m` is given.
     pub elevation_deg: f64,
+    /// The other elevation model: the source at this fixed height, metres, above the
+    /// array's (horizontal) plane, so that the elevation falls with range (a seafloor
+    /// array under a surface ship). None: the constant `elevation_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_height_m: Option<f64>,
     /// Acquisition clock minus GPS time, seconds.
     pub clock_offset_s: f64,
     /// RMS of the white Gaussian noise of each channel; positive, as the tonals' SNR is
@@ -52,6 +58,26 @@ pub struct Scenario {
     pub gps_noise_m: f64,
     pub ship: Ship,
     pub tonals: Vec<Tonal>,
+    /// Other sources heard by the array, with no GPS track.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub interferers: Vec<Interferer>,
+}
+
+/// Another source: its own route, speed, elevation model and tonals; no fixes written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Interferer {
+    /// Speed along the route, m/s (0, or one waypoint: fixed).
+    pub speed_mps: f64,
+    /// Waypoints [East, North], metres from subarray sensor 0.
+    pub route_m: Vec<[f64; 2]>,
+    /// As the scenario's: the constant elevation at sensor 0, degrees.
+    #[serde(default)]
+    pub elevation_deg: f64,
+    /// As the scenario's: a fixed height above the array's plane instead.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_height_m: Option<f64>,
+    pub tonals: Vec<Tonal>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,8 +85,17 @@ pub struct Scenario {
 pub struct Ship {
     /// Speed along the route, m/s.
     pub speed_mps: f64,
-    /// Waypoints [East, North], metres from subarray sensor 0.
+    /// Waypoints [East, North], metres from subarray sensor 0, of the GPS antenna (the
+    /// fixes written are its positions).
     pub route_m: Vec<[f64; 2]>,
+    /// Where the noise source sits from the antenna, [forward, starboard] metres along the
+    /// ship's heading (the lever arm); needs a route with length to have a heading.
+    #[serde(default, skip_serializing_if = "is_zero_offset")]
+    pub source_offset_m: [f64; 2],
+}
+
+fn is_zero_offset(offset: &[f64; 2]) -> bool {
+    *offset == [0.0, 0.0]
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -148,6 +183,19 @@ impl Scenario {
         }
         in_range("orientation_deg", self.orientation_deg, -180.0, 180.0)?;
         in_range("elevation_deg", self.elevation_deg, -89.0, 89.0)?;
+        if let Some(h) = self.source_height_m {
+            in_range("source_height_m", h, -MAX_HEIGHT_M, MAX_HEIGHT_M)?;
+            if self.elevation_deg != 0.0 {
+                return Err(bad(
+                    "source_height_m",
+                    format!(
+                        "is given, so elevation_deg must be 0 (it is {}): the elevation \
+                         follows from the height",
+                        self.elevation_deg
+                    ),
+                ));
+            }
+        }
         in_range("clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)?;
         // The tonal amplitudes are set relative to the noise (snr_db_at_1km): zero noise
         // would silence them. A near noise-free run takes a small noise and a high SNR.
@@ -163,38 +211,104 @@ impl Scenario {
         in_range("fix_interval_s", self.fix_interval_s, 1.0e-3, 3600.0)?;
         in_range("gps_noise_m", self.gps_noise_m, 0.0, 1.0e4)?;
         in_range("ship.speed_mps", self.ship.speed_mps, 0.0, 100.0)?;
-        if self.ship.route_m.is_empty() {
-            return Err(bad("ship.route_m", "has no waypoint".into()));
+        validate_route(&self.ship.route_m, "ship.route_m", origin)?;
+        let offset = self.ship.source_offset_m;
+        for (k, x) in offset.iter().enumerate() {
+            in_range(&format!("ship.source_offset_m[{k}]"), *x, -1000.0, 1000.0)?;
         }
-        for (i, p) in self.ship.route_m.iter().enumerate() {
-            if !(p[0].is_finite() && p[1].is_finite() && p[0].hypot(p[1]) <= 1.0e6) {
-                return Err(bad(
-                    "ship.route_m",
-                    format!("waypoint {i} {p:?} is not within 1000 km"),
-                ));
-            }
+        if offset != [0.0, 0.0] && route_length(&self.ship.route_m) <= 0.0 {
+            return Err(bad(
+                "ship.source_offset_m",
+                "needs a route with two distinct waypoints: a ship without a route has no \
+                 heading to set the lever arm along"
+                    .into(),
+            ));
         }
         if self.tonals.is_empty() {
             return Err(bad("tonals", "lists no tonal".into()));
         }
+        self.validate_tonals(&self.tonals, "tonals", origin)?;
+        for (j, f) in self.interferers.iter().enumerate() {
+            let key = |k: &str| format!("interferers[{j}].{k}");
+            in_range(&key("speed_mps"), f.speed_mps, 0.0, 100.0)?;
+            in_range(&key("elevation_deg"), f.elevation_deg, -89.0, 89.0)?;
+            if let Some(h) = f.source_height_m {
+                in_range(&key("source_height_m"), h, -MAX_HEIGHT_M, MAX_HEIGHT_M)?;
+                if f.elevation_deg != 0.0 {
+                    return Err(bad(
+                        &key("source_height_m"),
+                        "is given, so elevation_deg must be 0".into(),
+                    ));
+                }
+            }
+            validate_route(&f.route_m, &key("route_m"), origin)?;
+            if f.tonals.is_empty() {
+                return Err(bad(&key("tonals"), "lists no tonal".into()));
+            }
+            self.validate_tonals(&f.tonals, &key("tonals"), origin)?;
+        }
+        Ok(())
+    }
+
+    /// Frequencies below Nyquist, SNRs in range; `key` names the list in errors.
+    fn validate_tonals(
+        &self,
+        tonals: &[Tonal],
+        key: &str,
+        origin: &str,
+    ) -> Result<(), ScenarioError> {
+        let bad = |key: String, message: String| ScenarioError::Invalid {
+            origin: origin.to_string(),
+            key,
+            message,
+        };
         let nyquist = self.sample_rate_hz / 2.0;
-        for (i, t) in self.tonals.iter().enumerate() {
+        for (i, t) in tonals.iter().enumerate() {
             if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0 && t.frequency_hz < nyquist) {
                 return Err(bad(
-                    &format!("tonals[{i}].frequency_hz"),
+                    format!("{key}[{i}].frequency_hz"),
                     format!(
                         "{} Hz is not in (0, {nyquist}) (half the sample rate)",
                         t.frequency_hz
                     ),
                 ));
             }
-            in_range(
-                &format!("tonals[{i}].snr_db_at_1km"),
-                t.snr_db_at_1km,
-                -100.0,
-                200.0,
-            )?;
+            if !(t.snr_db_at_1km.is_finite() && (-100.0..=200.0).contains(&t.snr_db_at_1km)) {
+                return Err(bad(
+                    format!("{key}[{i}].snr_db_at_1km"),
+                    format!("{} is not in [-100, 200]", t.snr_db_at_1km),
+                ));
+            }
         }
         Ok(())
     }
+}
+
+/// The largest |source_height_m|, metres.
+const MAX_HEIGHT_M: f64 = 10_000.0;
+
+/// The length of a polyline, metres.
+pub(super) fn route_length(points: &[[f64; 2]]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum()
+}
+
+/// At least one waypoint, each within 1000 km.
+fn validate_route(points: &[[f64; 2]], key: &str, origin: &str) -> Result<(), ScenarioError> {
+    let bad = |message: String| ScenarioError::Invalid {
+        origin: origin.to_string(),
+        key: key.to_string(),
+        message,
+    };
+    if points.is_empty() {
+        return Err(bad("has no waypoint".into()));
+    }
+    for (i, p) in points.iter().enumerate() {
+        if !(p[0].is_finite() && p[1].is_finite() && p[0].hypot(p[1]) <= 1.0e6) {
+            return Err(bad(format!("waypoint {i} {p:?} is not within 1000 km")));
+        }
+    }
+    Ok(())
 }

@@ -3,10 +3,15 @@
 //! white noise. Far from the array this is the convention's plane wave: sensor m, at
 //! m d n, is reached earlier than sensor 0 by m d xi / c with xi = cos(psi) n.e.
 //!
-//! Elevation: the array lies in a horizontal plane and the source is held at height
-//! rho tan(psi) above it, rho being the ship's horizontal range to subarray sensor 0, so
-//! that the wave reaches sensor 0 at elevation psi wherever the ship is. Hence the slant
-//! range to sensor 0 is rho / cos(psi), and the source moves at up to v / cos(psi).
+//! Elevation: the array lies in a horizontal plane. Either the source is held at height
+//! rho tan(psi) above it, rho being the source's horizontal range to subarray sensor 0, so
+//! that the wave reaches sensor 0 at elevation psi wherever the source is (the slant range
+//! to sensor 0 is rho / cos(psi), and the source moves at up to v / cos(psi)); or it sits
+//! at a fixed height h above the plane, so the elevation falls with range.
+//!
+//! The ship's noise source sits at its lever arm from the route (the GPS antenna's):
+//! forward along the route's heading and to starboard of it. Interferers are further
+//! sources with their own routes and tonals; every source's samples add at each sensor.
 
 use std::f64::consts::TAU;
 
@@ -26,12 +31,29 @@ pub struct ToneSource {
     pub phase_rad: f64,
 }
 
+/// How a source's height above the array's plane is set.
+#[derive(Debug, Clone, Copy)]
+pub enum Elevation {
+    /// Held at elevation psi (radians) seen from sensor 0: height rho tan(psi).
+    Constant(f64),
+    /// A fixed height, metres.
+    Height(f64),
+}
+
+/// One source as the generator moves it: the route of its reference point (the GPS
+/// antenna for the ship), its lever arm and elevation model, and its tonals.
+pub struct Emitter {
+    pub route: Route,
+    /// [forward, starboard] metres from the route's point along its heading.
+    pub offset_m: [f64; 2],
+    pub elevation: Elevation,
+    pub tones: Vec<ToneSource>,
+}
+
 /// The array geometry and propagation the generator needs.
 pub struct Geometry {
     /// Array axis n = [sin alpha, cos alpha].
     pub axis: [f64; 2],
-    /// Elevation psi of the arrival at sensor 0, radians.
-    pub elevation_rad: f64,
     pub spacing_m: f64,
     pub sound_speed_mps: f64,
     pub channels: usize,
@@ -47,12 +69,10 @@ pub struct TravelTime {
     pub count: u64,
 }
 
-/// The ship's path in three dimensions and the travel times to points on the array axis.
+/// A source's path in three dimensions and the travel times to points on the array axis.
 pub struct Propagation {
-    route: Route,
+    emitter: Emitter,
     axis: [f64; 2],
-    tan_elevation: f64,
-    cos_elevation: f64,
     sound_speed_mps: f64,
 }
 
@@ -64,34 +84,49 @@ const MIN_RANGE_M: f64 = 1.0;
 const MAX_STEPS: usize = 40;
 
 impl Propagation {
-    pub fn new(route: Route, geometry: &Geometry) -> Self {
+    pub fn new(emitter: Emitter, geometry: &Geometry) -> Self {
         Propagation {
-            route,
+            emitter,
             axis: geometry.axis,
-            tan_elevation: geometry.elevation_rad.tan(),
-            cos_elevation: geometry.elevation_rad.cos(),
             sound_speed_mps: geometry.sound_speed_mps,
         }
     }
 
-    /// Slant range, metres, from the ship at GPS time `t_s` to the point `along_m` metres
-    /// along n from sensor 0.
-    pub fn range(&self, along_m: f64, t_s: f64) -> f64 {
-        let p = self.route.position(t_s);
-        // sqrt rather than hypot: 4x faster, and waypoints lie within 1000 km.
-        let height = (p[0] * p[0] + p[1] * p[1]).sqrt() * self.tan_elevation;
-        let east = p[0] - along_m * self.axis[0];
-        let north = p[1] - along_m * self.axis[1];
-        (east * east + north * north + height * height).sqrt()
+    /// The source [East, North, Up], metres from sensor 0, at GPS time `t_s`.
+    pub fn source(&self, t_s: f64) -> [f64; 3] {
+        let e = &self.emitter;
+        let mut p = e.route.position(t_s);
+        if e.offset_m != [0.0, 0.0] {
+            if let Some(h) = e.route.heading(t_s) {
+                // Starboard is the heading turned 90 degrees clockwise: [h_n, -h_e].
+                p[0] += e.offset_m[0] * h[0] + e.offset_m[1] * h[1];
+                p[1] += e.offset_m[0] * h[1] - e.offset_m[1] * h[0];
+            }
+        }
+        let up = match e.elevation {
+            // sqrt rather than hypot: 4x faster, and waypoints lie within 1000 km.
+            Elevation::Constant(psi) => (p[0] * p[0] + p[1] * p[1]).sqrt() * psi.tan(),
+            Elevation::Height(h) => h,
+        };
+        [p[0], p[1], up]
     }
 
-    /// The elevation-scaled bearing xi = cos(psi) n.p / |p| of the ship at GPS time `t_s`
-    /// seen from sensor 0 (0 right above it).
+    /// Slant range, metres, from the source at GPS time `t_s` to the point `along_m`
+    /// metres along n from sensor 0.
+    pub fn range(&self, along_m: f64, t_s: f64) -> f64 {
+        let p = self.source(t_s);
+        let east = p[0] - along_m * self.axis[0];
+        let north = p[1] - along_m * self.axis[1];
+        (east * east + north * north + p[2] * p[2]).sqrt()
+    }
+
+    /// xi = n.p / |p| of the source at GPS time `t_s` seen from sensor 0 (0 right above
+    /// it): the direction cosine of the arrival on the axis.
     pub fn bearing(&self, t_s: f64) -> f64 {
-        let p = self.route.position(t_s);
-        let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
-        if rho > 0.0 {
-            self.cos_elevation * (self.axis[0] * p[0] + self.axis[1] * p[1]) / rho
+        let p = self.source(t_s);
+        let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        if r > 0.0 {
+            (self.axis[0] * p[0] + self.axis[1] * p[1]) / r
         } else {
             0.0
         }
@@ -120,8 +155,8 @@ impl Propagation {
 
 /// Generates interleaved blocks of samples; built once, allocation-free per block.
 pub struct SignalGenerator {
-    propagation: Propagation,
-    tones: Vec<ToneSource>,
+    /// The ship first (its travel times are the statistics), then the interferers.
+    sources: Vec<Propagation>,
     sample_rate_hz: f64,
     clock_offset_s: f64,
     noise_rms: f64,
@@ -135,10 +170,10 @@ pub struct SignalGenerator {
 }
 
 impl SignalGenerator {
+    /// `emitters`: the ship first, then the interferers.
     pub fn new(
-        route: Route,
+        emitters: Vec<Emitter>,
         geometry: Geometry,
-        tones: Vec<ToneSource>,
         sample_rate_hz: f64,
         clock_offset_s: f64,
         noise_rms: f64,
@@ -148,8 +183,10 @@ impl SignalGenerator {
             .map(|ch| (ch as f64 - geometry.first_channel as f64) * geometry.spacing_m)
             .collect();
         SignalGenerator {
-            propagation: Propagation::new(route, &geometry),
-            tones,
+            sources: emitters
+                .into_iter()
+                .map(|e| Propagation::new(e, &geometry))
+                .collect(),
             sample_rate_hz,
             clock_offset_s,
             noise_rms,
@@ -202,34 +239,56 @@ impl SignalGenerator {
     /// Computes `samples` samples from `first_sample` on, handing each sample's channels
     /// (f64, before the one rounding to f32) to `put` in order.
     fn generate(&mut self, first_sample: u64, samples: usize, mut put: impl FnMut(usize, &[f64])) {
-        let prop = &self.propagation;
-        let c = prop.sound_speed_mps;
         for k in 0..samples {
             let t_acquisition = (first_sample + k as u64) as f64 / self.sample_rate_hz;
             // The acquisition clock runs clock_offset_s ahead of GPS time.
             let arrival = t_acquisition - self.clock_offset_s;
-            let t_e0 = prop.emission_time(0.0, arrival, arrival - prop.range(0.0, arrival) / c);
-            let travel = arrival - t_e0;
-            self.travel.sum_s += travel;
-            self.travel.min_s = self.travel.min_s.min(travel);
-            self.travel.max_s = self.travel.max_s.max(travel);
-            self.travel.count += 1;
-            // The plane-wave delay starts each sensor's iteration close to its solution.
-            let xi = prop.bearing(t_e0);
-
-            for (a, &along) in self.accumulator.iter_mut().zip(&self.along_m) {
-                let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c);
-                let spreading = 1000.0 / prop.range(along, t_e).max(MIN_RANGE_M);
+            for a in self.accumulator.iter_mut() {
                 let n: f64 = self.rng.sample(StandardNormal);
                 *a = self.noise_rms * n;
-                for tone in &self.tones {
-                    // Reduced to one cycle first, so that cos sees a small argument.
-                    let cycles = tone.frequency_hz * t_e;
-                    let phase = TAU * (cycles - cycles.floor()) + tone.phase_rad;
-                    *a += tone.amplitude_at_1km * spreading * phase.cos();
+            }
+            for (index, prop) in self.sources.iter().enumerate() {
+                let c = prop.sound_speed_mps;
+                let t_e0 = prop.emission_time(0.0, arrival, arrival - prop.range(0.0, arrival) / c);
+                if index == 0 {
+                    let travel = arrival - t_e0;
+                    self.travel.sum_s += travel;
+                    self.travel.min_s = self.travel.min_s.min(travel);
+                    self.travel.max_s = self.travel.max_s.max(travel);
+                    self.travel.count += 1;
+                }
+                // The plane-wave delay starts each sensor's iteration close to its solution.
+                let xi = prop.bearing(t_e0);
+                for (a, &along) in self.accumulator.iter_mut().zip(&self.along_m) {
+                    let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c);
+                    let spreading = 1000.0 / prop.range(along, t_e).max(MIN_RANGE_M);
+                    for tone in &prop.emitter.tones {
+                        // Reduced to one cycle first, so that cos sees a small argument.
+                        let cycles = tone.frequency_hz * t_e;
+                        let phase = TAU * (cycles - cycles.floor()) + tone.phase_rad;
+                        *a += tone.amplitude_at_1km * spreading * phase.cos();
+                    }
                 }
             }
             put(k, &self.accumulator);
         }
+    }
+
+    /// The largest speed, m/s, of any source (3-D, lever arm included) sampled every
+    /// `step_s` over GPS times [`from_s`, `to_s`].
+    pub fn max_source_speed(&self, from_s: f64, to_s: f64, step_s: f64) -> f64 {
+        let mut fastest = 0.0f64;
+        for prop in &self.sources {
+            let mut t = from_s;
+            let mut p = prop.source(t);
+            while t < to_s {
+                let q = prop.source(t + step_s);
+                let d =
+                    ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                fastest = fastest.max(d / step_s);
+                (t, p) = (t + step_s, q);
+            }
+        }
+        fastest
     }
 }

@@ -12,7 +12,7 @@ const START_NS: i64 = (20_605 * 86_400 + 10 * 3600) * 1_000_000_000;
 
 /// The default array cut to 6 channels with subarray sensor 0 on channel 1, so that
 /// channel 0 sits at m = -1 (d = 1 m, c = 1480 m/s from the default config).
-fn small_config() -> Config {
+pub(super) fn small_config() -> Config {
     let mut config = Config::default();
     config.array.channels = 6;
     config.array.first_channel = 1;
@@ -23,7 +23,7 @@ fn small_config() -> Config {
 }
 
 /// Two seconds at 4096 Hz of the default scenario.
-fn short_scenario() -> Scenario {
+pub(super) fn short_scenario() -> Scenario {
     Scenario {
         duration_s: 2.0,
         sample_rate_hz: 4096.0,
@@ -33,7 +33,7 @@ fn short_scenario() -> Scenario {
 
 /// Amplitude at 1 km of a tonal, from the scenario's definition of SNR: A^2 / 2 over
 /// noise_rms^2 is 10^(snr / 10).
-fn amplitude_at_1km(s: &Scenario, tonal: usize) -> f64 {
+pub(super) fn amplitude_at_1km(s: &Scenario, tonal: usize) -> f64 {
     (2.0 * s.noise_rms.powi(2) * 10f64.powf(s.tonals[tonal].snr_db_at_1km / 10.0)).sqrt()
 }
 
@@ -48,7 +48,7 @@ fn slant_range(p: [f64; 2], along_m: f64, alpha_deg: f64, psi_deg: f64) -> f64 {
 
 /// Emission time t with t + r(t) / c = arrival, by bisection (t + r/c increases in t
 /// while the source is slower than sound).
-fn emission_by_bisection(range_at: impl Fn(f64) -> f64, arrival: f64, c: f64) -> f64 {
+pub(super) fn emission_by_bisection(range_at: impl Fn(f64) -> f64, arrival: f64, c: f64) -> f64 {
     let (mut lo, mut hi) = (arrival - 100.0, arrival);
     loop {
         let mid = 0.5 * (lo + hi);
@@ -418,7 +418,7 @@ fn same_seed_same_files_other_seed_other_noise() {
     assert!(correlation(&channel(&xa, 6, 2), &channel(&xc, 6, 2)).abs() < 0.05);
 }
 
-fn invalid_key(e: &ScenarioError) -> &str {
+pub(super) fn invalid_key(e: &ScenarioError) -> &str {
     match e {
         ScenarioError::Invalid { key, .. } => key,
         other => panic!("expected an invalid value, got {other}"),

@@ -33,6 +33,7 @@ pub fn reference_scenario() -> Scenario {
         ship: crate::simulate::Ship {
             route_m: vec![[500.0, 750.0]],
             speed_mps: 0.0,
+            source_offset_m: [0.0, 0.0],
         },
         ..Scenario::default()
     }
