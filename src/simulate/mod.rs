@@ -7,6 +7,7 @@
 //! The ship is at `route_m[0]` at GPS time `start_utc`.
 
 pub mod bearing_level;
+pub mod families;
 mod route;
 mod run;
 mod scenario;
