@@ -27,6 +27,7 @@ pub mod config;
 pub mod demo;
 pub mod demo_live;
 pub mod dsp;
+pub mod evaluate;
 pub mod formats;
 pub mod live;
 pub mod orientation;

@@ -171,6 +171,28 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The accuracy benchmark: N time-domain runs per route family of randomised scenes
+    /// (orientation, range 300 m to 5 km, clock offset -20 to +20 s, SNR, GPS noise and
+    /// rate, constant elevation or fixed height, lever arm), each replayed with the
+    /// default config; a table per family, or --json.
+    Evaluate {
+        /// Seed of the whole evaluation: same seed, same scenes.
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        seed: u64,
+        /// Runs per route family.
+        #[arg(long, value_name = "N", default_value_t = 20)]
+        runs: usize,
+        /// Only these families (straight, l-turn, u-turn, loiter, endfire); repeat or
+        /// separate with commas. Default: all.
+        #[arg(long, value_name = "NAME")]
+        family: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        threads: usize,
+        /// Print exactly one JSON object (the per-run records and the summaries).
+        #[arg(long)]
+        json: bool,
+    },
     /// Record the live inputs ({service_root}/frames and /gps) into a directory: WAV
     /// chunks, frame index, exact and NMEA fix logs, manifest; stops cleanly on
     /// SIGINT/SIGTERM.
@@ -313,6 +335,21 @@ fn run(cli: Cli) -> Result<()> {
                 json,
             };
             cli::bench::run(config.as_deref(), input, &options)?;
+        }
+        Command::Evaluate {
+            seed,
+            runs,
+            family,
+            threads,
+            json,
+        } => {
+            let options = sonorient::evaluate::EvaluateOptions {
+                seed,
+                runs_per_family: runs,
+                families: cli::evaluate::families(&family)?,
+                threads,
+            };
+            cli::evaluate::run(&options, json)?;
         }
         Command::Record { out, config } => {
             cli::record::run(&load_config(config.as_deref())?, &out)?

@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod demo;
+pub mod evaluate;
 pub mod input;
 pub mod progress;
 pub mod record;

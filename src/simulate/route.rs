@@ -9,7 +9,13 @@ pub struct Route {
     /// Distance along the route to each waypoint; `cumulative[0] = 0`.
     cumulative: Vec<f64>,
     speed_mps: f64,
+    /// The segment of the last look-up: the generator asks for nearby distances, so that
+    /// a route of many waypoints (turns drawn as arcs) is searched only on a miss.
+    hint: std::cell::Cell<usize>,
 }
+
+/// Segments either side of the hint tried before a binary search.
+const HINT_REACH: usize = 4;
 
 impl Route {
     /// `points` must not be empty (the scenario is validated before).
@@ -31,6 +37,7 @@ impl Route {
             points,
             cumulative,
             speed_mps,
+            hint: std::cell::Cell::new(1),
         }
     }
 
@@ -43,10 +50,24 @@ impl Route {
         if !(s > 0.0 && s <= self.length()) {
             return None;
         }
+        // The segment i holds s when cumulative[i - 1] < s <= cumulative[i].
+        let holds = |i: usize| self.cumulative[i - 1] < s && s <= self.cumulative[i];
+        let n = self.points.len();
+        let h = self.hint.get();
+        for i in h.saturating_sub(HINT_REACH).max(1)..(h + HINT_REACH + 1).min(n) {
+            if holds(i) {
+                self.hint.set(i);
+                return Some(i);
+            }
+        }
         // First waypoint at or beyond s: i >= 1 since cumulative[0] = 0 < s, and
         // i < len since cumulative[len - 1] = length >= s.
         let i = self.cumulative.partition_point(|&c| c < s);
-        (i >= 1 && i < self.points.len()).then_some(i)
+        let found = (i >= 1 && i < n).then_some(i);
+        if let Some(i) = found {
+            self.hint.set(i);
+        }
+        found
     }
 
     /// East, North metres at GPS time `t_s` (seconds from start_utc).

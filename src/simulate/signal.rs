@@ -72,6 +72,8 @@ pub struct TravelTime {
 /// A source's path in three dimensions and the travel times to points on the array axis.
 pub struct Propagation {
     emitter: Emitter,
+    /// tan(psi) of a constant elevation (0 for a fixed height).
+    tan_elevation: f64,
     axis: [f64; 2],
     sound_speed_mps: f64,
 }
@@ -85,8 +87,13 @@ const MAX_STEPS: usize = 40;
 
 impl Propagation {
     pub fn new(emitter: Emitter, geometry: &Geometry) -> Self {
+        let tan_elevation = match emitter.elevation {
+            Elevation::Constant(psi) => psi.tan(),
+            Elevation::Height(_) => 0.0,
+        };
         Propagation {
             emitter,
+            tan_elevation,
             axis: geometry.axis,
             sound_speed_mps: geometry.sound_speed_mps,
         }
@@ -105,7 +112,7 @@ impl Propagation {
         }
         let up = match e.elevation {
             // sqrt rather than hypot: 4x faster, and waypoints lie within 1000 km.
-            Elevation::Constant(psi) => (p[0] * p[0] + p[1] * p[1]).sqrt() * psi.tan(),
+            Elevation::Constant(_) => (p[0] * p[0] + p[1] * p[1]).sqrt() * self.tan_elevation,
             Elevation::Height(h) => h,
         };
         [p[0], p[1], up]
@@ -133,16 +140,21 @@ impl Propagation {
     }
 
     /// Emission time t_e (GPS seconds from start_utc) of the wave reaching the point
-    /// `along_m` along n at GPS time `arrival_s`, solving arrival = t_e + r(t_e) / c by
-    /// fixed-point iteration from `guess`.
-    pub fn emission_time(&self, along_m: f64, arrival_s: f64, guess: f64) -> f64 {
+    /// `along_m` along n at GPS time `arrival_s`: arrival = t_e + r(t_e) / c solved from
+    /// `guess` by steps of g(t) = t + r(t) / c - arrival over the slope 1 + `range_rate` /
+    /// c (`range_rate` an estimate of dr/dt near the solution; 0 gives the plain
+    /// fixed-point iteration). Each step leaves at
+    /// most |r' - range_rate| / (c - |range_rate|) of the error, below 0.25 for sources
+    /// slower than c / 10 and ~1e-4 with the previous sample's rate.
+    pub fn emission_time(&self, along_m: f64, arrival_s: f64, guess: f64, range_rate: f64) -> f64 {
         let c = self.sound_speed_mps;
-        // The error left after a step is at most a tenth of the step: 1e-11 s, i.e.
-        // < 1e-7 rad at 1 kHz. The relative floor stops at f64 resolution.
+        let slope = 1.0 + range_rate.clamp(-0.1 * c, 0.1 * c) / c;
+        // The error left after a step is at most a quarter of the step: < 3e-11 s, i.e.
+        // < 2e-7 rad at 1 kHz. The relative floor stops at f64 resolution.
         let tolerance = 1e-10f64.max(arrival_s.abs() * 1e-15);
         let mut t_e = guess;
         for _ in 0..MAX_STEPS {
-            let next = arrival_s - self.range(along_m, t_e) / c;
+            let next = t_e - (t_e + self.range(along_m, t_e) / c - arrival_s) / slope;
             let step = (next - t_e).abs();
             t_e = next;
             if step <= tolerance {
@@ -157,6 +169,9 @@ impl Propagation {
 pub struct SignalGenerator {
     /// The ship first (its travel times are the statistics), then the interferers.
     sources: Vec<Propagation>,
+    /// Per source, the previous sample's emission time and range at sensor 0, for the
+    /// range rate that speeds up the next sample's solutions.
+    previous: Vec<Option<(f64, f64, f64)>>,
     sample_rate_hz: f64,
     clock_offset_s: f64,
     noise_rms: f64,
@@ -183,6 +198,7 @@ impl SignalGenerator {
             .map(|ch| (ch as f64 - geometry.first_channel as f64) * geometry.spacing_m)
             .collect();
         SignalGenerator {
+            previous: vec![None; emitters.len()],
             sources: emitters
                 .into_iter()
                 .map(|e| Propagation::new(e, &geometry))
@@ -249,7 +265,18 @@ impl SignalGenerator {
             }
             for (index, prop) in self.sources.iter().enumerate() {
                 let c = prop.sound_speed_mps;
-                let t_e0 = prop.emission_time(0.0, arrival, arrival - prop.range(0.0, arrival) / c);
+                let (guess, rate) = match self.previous[index] {
+                    // The previous sample's range, and its rate.
+                    Some((_, r_prev, rate)) => (arrival - r_prev / c, rate),
+                    None => (arrival - prop.range(0.0, arrival) / c, 0.0),
+                };
+                let t_e0 = prop.emission_time(0.0, arrival, guess, rate);
+                let r0 = prop.range(0.0, t_e0);
+                let rate = match self.previous[index] {
+                    Some((t_prev, r_prev, _)) if t_e0 != t_prev => (r0 - r_prev) / (t_e0 - t_prev),
+                    _ => rate,
+                };
+                self.previous[index] = Some((t_e0, r0, rate));
                 if index == 0 {
                     let travel = arrival - t_e0;
                     self.travel.sum_s += travel;
@@ -260,7 +287,7 @@ impl SignalGenerator {
                 // The plane-wave delay starts each sensor's iteration close to its solution.
                 let xi = prop.bearing(t_e0);
                 for (a, &along) in self.accumulator.iter_mut().zip(&self.along_m) {
-                    let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c);
+                    let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c, rate);
                     let spreading = 1000.0 / prop.range(along, t_e).max(MIN_RANGE_M);
                     for tone in &prop.emitter.tones {
                         // Reduced to one cycle first, so that cos sees a small argument.
