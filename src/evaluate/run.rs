@@ -253,3 +253,48 @@ mod tests {
         assert!(!c.covered);
     }
 }
+
+#[cfg(test)]
+mod feed_tests {
+    use super::super::scene::{user_config, Scene, SceneParams};
+    use super::*;
+    use crate::simulate::Scenario;
+
+    /// The shipped scenario (three legs, clock 2.1 s ahead) at 2048 Hz on the 23 sensors,
+    /// fed in memory: the demo's replay of it finds -35.21 deg (error -0.011 deg).
+    #[test]
+    fn the_shipped_scenario_fed_in_memory_gives_the_replays_answer() {
+        let scenario = Scenario {
+            sample_rate_hz: 2048.0,
+            ..Scenario::default()
+        };
+        let frequencies: Vec<f64> = scenario.tonals.iter().map(|t| t.frequency_hz).collect();
+        let params = SceneParams {
+            orientation_deg: scenario.orientation_deg,
+            duration_s: scenario.duration_s,
+            clock_offset_s: scenario.clock_offset_s,
+            frequencies_hz: frequencies.clone(),
+            snr_db_at_1km: scenario.tonals.iter().map(|t| t.snr_db_at_1km).collect(),
+            gps_noise_m: scenario.gps_noise_m,
+            fix_rate_hz: 1.0 / scenario.fix_interval_s,
+            elevation_deg: Some(scenario.elevation_deg),
+            source_height_m: None,
+            lever_arm_m: 0.0,
+            lever_arm_configured: false,
+            speed_mps: scenario.ship.speed_mps,
+            min_range_m: 0.0,
+            max_range_m: 0.0,
+        };
+        let scene = Scene {
+            params,
+            config: user_config(&frequencies, None),
+            scenario,
+        };
+        let r = run_scene(RouteFamily::LTurn, 0, 7, Some(scene));
+        let e = r.estimate.as_ref().expect("an estimate");
+        assert_eq!(r.checkpoints.len(), CHECKPOINTS);
+        eprintln!("shipped scenario in memory: {e:?}");
+        assert!(e.error_deg.abs() < 0.05, "{e:?}");
+        assert!(e.lag_error_s.abs() < 0.2, "{e:?}");
+    }
+}
