@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 mod validate;
-pub use validate::{MAX_CHANNELS, MAX_PAPER_GRID_CELLS, MAX_SENSORS};
+pub use validate::{MAX_CHANNELS, MAX_PAPER_GRID_CELLS, MAX_SENSORS, MAX_SOURCE_HEIGHT_M};
 
 /// The most frequencies `bearing.frequencies_hz` may list: the orientation message has
 /// this many per-frequency slots (the edge checks at compile time that the wire layout
@@ -234,6 +234,76 @@ pub struct OrientationConfig {
     pub max_ship_accel_mps2: f64,
     /// Sine method: the robust loss of the reweighted fit.
     pub robust_loss: RobustLoss,
+    /// Sine method: the lags searched, [smallest, largest] seconds (the clock offset, of
+    /// either sign: the fit models travel time and memory). The paper method keeps its
+    /// `lag_*_updates` grid.
+    #[serde(deserialize_with = "exactly_two_lags")]
+    pub lag_window_s: [f64; 2],
+    /// Sine method: step of the coarse lag search over the whole window, seconds.
+    pub lag_coarse_step_s: f64,
+    /// Sine method: the elevation model ("constant", "height" or "auto").
+    pub elevation: ElevationModel,
+    /// Sine method, elevation "height" or "auto": the source's height above the array's
+    /// horizontal plane, "fit" or metres.
+    pub source_height_m: SourceHeight,
+}
+
+/// The sine method's elevation model (`orientation.elevation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ElevationModel {
+    /// The paper's: one elevation psi at sensor 0 for every bearing, eta = cos psi = |m|.
+    Constant,
+    /// The source at a fixed height h above the array's plane: each bearing's elevation
+    /// from its own slant geometry.
+    Height,
+    /// Both fitted; the height model when the residuals support it (`sine::elevation`).
+    Auto,
+}
+
+/// `orientation.source_height_m`: "fit", or a height in metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SourceHeight {
+    Fit,
+    Metres(f64),
+}
+
+impl Serialize for SourceHeight {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            SourceHeight::Fit => s.serialize_str("fit"),
+            SourceHeight::Metres(h) => s.serialize_f64(*h),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for SourceHeight {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = SourceHeight;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"fit\" or a height in metres")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SourceHeight, E> {
+                if v == "fit" {
+                    Ok(SourceHeight::Fit)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<SourceHeight, E> {
+                Ok(SourceHeight::Metres(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<SourceHeight, E> {
+                Ok(SourceHeight::Metres(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<SourceHeight, E> {
+                Ok(SourceHeight::Metres(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Parses TOML text into `T` (which denies unknown fields); the error is toml's message,
@@ -255,6 +325,14 @@ fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Er
     let v = Vec::<f64>::deserialize(d)?;
     <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
         serde::de::Error::invalid_length(v.len(), &"two numbers, [forward, starboard]")
+    })
+}
+
+/// A pair of numbers, [smallest, largest] (as `exactly_two`).
+fn exactly_two_lags<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::invalid_length(v.len(), &"two numbers, [smallest, largest] seconds")
     })
 }
 

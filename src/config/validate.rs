@@ -12,6 +12,8 @@ pub const MAX_PAPER_GRID_CELLS: usize = 10_000_000;
 pub const MAX_CHANNELS: usize = 65_535;
 /// The most subarray sensors: MUSIC's eigendecomposition is O(M^3) per update.
 pub const MAX_SENSORS: usize = 1024;
+/// The largest source height the sine method's height model fits or takes, metres.
+pub const MAX_SOURCE_HEIGHT_M: f64 = 2000.0;
 
 impl Config {
     /// Checks every value's range and the relations between keys.
@@ -351,6 +353,44 @@ impl Config {
                 "more than 1000 lags in the grid".into(),
             ));
         }
+        let [lag_lo, lag_hi] = o.lag_window_s;
+        if !(lag_lo.is_finite()
+            && lag_hi.is_finite()
+            && lag_lo.abs() <= 3600.0
+            && lag_hi.abs() <= 3600.0)
+        {
+            return Err(bad(
+                "orientation.lag_window_s",
+                format!("[{lag_lo}, {lag_hi}] s is not within [-3600, 3600] s"),
+            ));
+        }
+        if lag_hi < lag_lo {
+            return Err(bad(
+                "orientation.lag_window_s",
+                format!("largest {lag_hi} s is below smallest {lag_lo} s"),
+            ));
+        }
+        let step = o.lag_coarse_step_s;
+        if !(step.is_finite() && step > 0.0) {
+            return Err(bad(
+                "orientation.lag_coarse_step_s",
+                format!("{step} s is not positive"),
+            ));
+        }
+        if (lag_hi - lag_lo) / step > 1000.0 {
+            return Err(bad(
+                "orientation.lag_coarse_step_s",
+                format!("{step} s gives more than 1000 lags over lag_window_s"),
+            ));
+        }
+        if let SourceHeight::Metres(h) = o.source_height_m {
+            if !(h.is_finite() && (0.0..=MAX_SOURCE_HEIGHT_M).contains(&h)) {
+                return Err(bad(
+                    "orientation.source_height_m",
+                    format!("{h} m is not \"fit\" or in [0, {MAX_SOURCE_HEIGHT_M}] m"),
+                ));
+            }
+        }
         if !(o.eta_step.is_finite() && o.eta_step > 0.0) {
             return Err(bad(
                 "orientation.eta_step",
@@ -438,6 +478,42 @@ mod tests {
                 "frequencies_hz = [444.0, 4.0]",
                 "bearing.frequencies_hz",
             ),
+            (
+                "lag_window_s = [-30.0, 30.0]",
+                "lag_window_s = [30.0, -30.0]",
+                "orientation.lag_window_s",
+            ),
+            (
+                "lag_window_s = [-30.0, 30.0]",
+                "lag_window_s = [-1e9, 30.0]",
+                "orientation.lag_window_s",
+            ),
+            (
+                "lag_window_s = [-30.0, 30.0]",
+                "lag_window_s = [-30.0]",
+                "lag_window_s",
+            ),
+            (
+                "lag_coarse_step_s = 2.0",
+                "lag_coarse_step_s = 0.0",
+                "orientation.lag_coarse_step_s",
+            ),
+            (
+                "lag_coarse_step_s = 2.0",
+                "lag_coarse_step_s = 0.001",
+                "orientation.lag_coarse_step_s",
+            ),
+            (
+                "source_height_m = \"fit\"",
+                "source_height_m = -5.0",
+                "orientation.source_height_m",
+            ),
+            (
+                "source_height_m = \"fit\"",
+                "source_height_m = \"guess\"",
+                "source_height_m",
+            ),
+            ("elevation = \"auto\"", "elevation = \"flat\"", "elevation"),
         ] {
             let err = error_of(from, to);
             assert!(err.contains(key), "{to}: {err}");

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::base::angle::wrap_deg;
-use crate::config::{Method, Side};
+use crate::config::{ElevationModel, Method, Side};
 
 /// The estimate of one frequency.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,7 +73,26 @@ pub enum FrequencyDetail {
         bearings_used: u64,
         /// Bearings the robust loss gave less than half their weight.
         bearings_downweighted: u64,
+        /// The elevation model of the fit: "constant" (eta, psi = acos eta, at sensor 0)
+        /// or "height" (`orientation.elevation`).
+        #[serde(default = "constant_model")]
+        elevation_model: ElevationModel,
+        /// The height model's source height above the array's plane, metres.
+        #[serde(default)]
+        source_height_m: Option<f64>,
+        /// Its 1 sigma, metres (0 when given).
+        #[serde(default)]
+        sigma_source_height_m: Option<f64>,
+        /// `orientation.elevation = "auto"`: this frequency's likelihood-ratio statistic of
+        /// the height model over the constant one (the choice is on their mean, see the
+        /// estimate's).
+        #[serde(default)]
+        elevation_evidence: Option<f64>,
     },
+}
+
+fn constant_model() -> ElevationModel {
+    ElevationModel::Constant
 }
 
 /// The combined estimate.
@@ -123,6 +142,18 @@ pub enum EstimateDetail {
         /// Bearings where a weaker MUSIC peak was taken (another ship louder).
         bearings_other_peak: u64,
         refits: u64,
+        /// The elevation model of the frequencies combined; "auto" when they chose
+        /// differently.
+        #[serde(default = "constant_model")]
+        elevation_model: ElevationModel,
+        /// The mean source height of the frequencies combined on the height model, metres.
+        #[serde(default)]
+        source_height_m: Option<f64>,
+        /// `orientation.elevation = "auto"`: the mean over the frequencies of the height
+        /// model's likelihood-ratio statistic, on which the model was chosen (the height
+        /// model above chi-square(1) 99.9% = 10.83 with h fitted, above 0 with h given).
+        #[serde(default)]
+        elevation_evidence: Option<f64>,
     },
 }
 

@@ -82,6 +82,7 @@ impl ScenarioRun {
         let geometry = Geometry {
             axis: [alpha.sin(), alpha.cos()],
             elevation_rad: scenario.elevation_deg.to_radians(),
+            source_height_m: scenario.source_height_m,
             spacing_m: array.spacing_m,
             sound_speed_mps: array.sound_speed_mps,
             channels: array.channels,

@@ -43,6 +43,12 @@ pub struct Scenario {
     pub elevation_deg: f64,
     /// Acquisition clock minus GPS time, seconds.
     pub clock_offset_s: f64,
+    /// The source at this fixed height above the array's horizontal plane, metres (a
+    /// seafloor array under a surface ship: each sensor's elevation from its own slant
+    /// geometry); `elevation_deg` must then be 0. None: the height rho tan(psi) that
+    /// holds the elevation psi at sensor 0.
+    #[serde(default)]
+    pub source_height_m: Option<f64>,
     /// RMS of the white Gaussian noise of each channel; positive, as the tonals' SNR is
     /// relative to it.
     pub noise_rms: f64,
@@ -149,6 +155,18 @@ impl Scenario {
         in_range("orientation_deg", self.orientation_deg, -180.0, 180.0)?;
         in_range("elevation_deg", self.elevation_deg, -89.0, 89.0)?;
         in_range("clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)?;
+        if let Some(h) = self.source_height_m {
+            in_range("source_height_m", h, 0.0, 1.0e4)?;
+            if self.elevation_deg != 0.0 {
+                return Err(bad(
+                    "source_height_m",
+                    format!(
+                        "is given, so elevation_deg must be 0 (it is {})",
+                        self.elevation_deg
+                    ),
+                ));
+            }
+        }
         // The tonal amplitudes are set relative to the noise (snr_db_at_1km): zero noise
         // would silence them. A near noise-free run takes a small noise and a high SNR.
         if !(self.noise_rms.is_finite() && self.noise_rms > 0.0 && self.noise_rms <= 1.0e6) {

@@ -6,7 +6,9 @@
 //! Elevation: the array lies in a horizontal plane and the source is held at height
 //! rho tan(psi) above it, rho being the ship's horizontal range to subarray sensor 0, so
 //! that the wave reaches sensor 0 at elevation psi wherever the ship is. Hence the slant
-//! range to sensor 0 is rho / cos(psi), and the source moves at up to v / cos(psi).
+//! range to sensor 0 is rho / cos(psi), and the source moves at up to v / cos(psi). Or,
+//! with a source height h (`Scenario::source_height_m`), the source is h above the plane
+//! wherever the ship is, and every sensor sees it at its own elevation.
 
 use std::f64::consts::TAU;
 
@@ -32,6 +34,8 @@ pub struct Geometry {
     pub axis: [f64; 2],
     /// Elevation psi of the arrival at sensor 0, radians.
     pub elevation_rad: f64,
+    /// Or the source's fixed height above the array's plane, metres (psi is then 0).
+    pub source_height_m: Option<f64>,
     pub spacing_m: f64,
     pub sound_speed_mps: f64,
     pub channels: usize,
@@ -53,6 +57,7 @@ pub struct Propagation {
     axis: [f64; 2],
     tan_elevation: f64,
     cos_elevation: f64,
+    source_height_m: Option<f64>,
     sound_speed_mps: f64,
 }
 
@@ -70,6 +75,7 @@ impl Propagation {
             axis: geometry.axis,
             tan_elevation: geometry.elevation_rad.tan(),
             cos_elevation: geometry.elevation_rad.cos(),
+            source_height_m: geometry.source_height_m,
             sound_speed_mps: geometry.sound_speed_mps,
         }
     }
@@ -79,7 +85,10 @@ impl Propagation {
     pub fn range(&self, along_m: f64, t_s: f64) -> f64 {
         let p = self.route.position(t_s);
         // sqrt rather than hypot: 4x faster, and waypoints lie within 1000 km.
-        let height = (p[0] * p[0] + p[1] * p[1]).sqrt() * self.tan_elevation;
+        let height = match self.source_height_m {
+            Some(h) => h,
+            None => (p[0] * p[0] + p[1] * p[1]).sqrt() * self.tan_elevation,
+        };
         let east = p[0] - along_m * self.axis[0];
         let north = p[1] - along_m * self.axis[1];
         (east * east + north * north + height * height).sqrt()
@@ -90,8 +99,12 @@ impl Propagation {
     pub fn bearing(&self, t_s: f64) -> f64 {
         let p = self.route.position(t_s);
         let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        let cos_elevation = match self.source_height_m {
+            Some(h) => rho / rho.hypot(h),
+            None => self.cos_elevation,
+        };
         if rho > 0.0 {
-            self.cos_elevation * (self.axis[0] * p[0] + self.axis[1] * p[1]) / rho
+            cos_elevation * (self.axis[0] * p[0] + self.axis[1] * p[1]) / rho
         } else {
             0.0
         }

@@ -17,6 +17,7 @@ fn fit_of(f: &FrequencyEstimate) -> (f64, u64, u64) {
             residual_rms_xi,
             bearings_used,
             bearings_downweighted,
+            ..
         } => (residual_rms_xi, bearings_used, bearings_downweighted),
         // Not a sine estimate: nothing of the fit to show.
         FrequencyDetail::Paper { .. } => (f64::NAN, 0, 0),

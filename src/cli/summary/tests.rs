@@ -43,6 +43,10 @@ fn sine_frequency(
             residual_rms_xi: rms,
             bearings_used: used,
             bearings_downweighted: downweighted,
+            elevation_model: crate::config::ElevationModel::Constant,
+            source_height_m: None,
+            sigma_source_height_m: None,
+            elevation_evidence: None,
         },
         ..frequency(hz, alpha, rms.asin().to_degrees(), used, 0)
     }
@@ -75,6 +79,9 @@ fn estimate(method: Method, per_frequency: Vec<FrequencyEstimate>) -> Estimate {
                 bearings_downweighted: 4,
                 bearings_other_peak: 0,
                 refits: 1,
+                elevation_model: crate::config::ElevationModel::Constant,
+                source_height_m: None,
+                elevation_evidence: None,
             },
         },
     }

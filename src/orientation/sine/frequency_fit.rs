@@ -2,13 +2,15 @@
 //! is a 2 x 2 weighted least-squares solve; the lag is searched on the weighted residual,
 //! the subarray centre follows n over a few passes and the weights are robustly revised.
 
-use super::lag::{search, Geometry, TRAVEL_MARGIN_S};
+use super::lag::{search, search_to, Elevation, Geometry};
 use super::memory::{self, MemoryModel};
 use super::smoothed_track::Track;
 use super::uncertainty::{self, Uncertainty};
 use super::weights::gps_variance;
 pub use super::workspace::{Stored, Workspace};
-use crate::config::{RobustLoss, Side};
+use crate::config::{ElevationModel, RobustLoss, Side, SourceHeight};
+
+pub use super::staged_fit::fit_frequency;
 
 /// Passes of (lag search, reweighting, n for the subarray centre); the centre moves q by
 /// (M - 1) d / (2 r) ~ 1e-2 rad, so each pass shrinks the error by about that factor.
@@ -21,26 +23,19 @@ const HUBER_SKIP: f64 = 10.0;
 const TUKEY_C: f64 = 4.685;
 /// Later passes refine the lag within this fraction of the coarse step around the last.
 const NARROW_FRACTION: f64 = 0.5;
+/// The height model's search of h: a grid of this step over [0, MAX_SOURCE_HEIGHT_M] in
+/// the first pass, then golden section within this either side of the last (metres), to
+/// `HEIGHT_TOLERANCE_M`.
+const HEIGHT_STEP_M: f64 = 100.0;
+const HEIGHT_NARROW_M: f64 = 25.0;
+const HEIGHT_TOLERANCE_M: f64 = 0.05;
 /// The robust start: trims of the largest standardised residuals, keeping this fraction.
 const TRIM_ITERATIONS: usize = 3;
 const TRIM_KEEP: f64 = 0.8;
 /// Fewest bearings for a fit (three parameters and a residual).
-const MIN_BEARINGS: usize = 4;
+pub(super) const MIN_BEARINGS: usize = 4;
 
-/// The solution the stored shifts were computed at.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ShiftBasis {
-    pub lag_s: f64,
-    pub m: [f64; 2],
-}
-
-impl ShiftBasis {
-    /// Whether shifts computed at `self` still hold at (lag, m): the shift (~5e-4 in xi)
-    /// moves by ~1e-6 for 0.1 s of lag or 0.01 deg of alpha.
-    fn holds_at(&self, lag_s: f64, m: [f64; 2]) -> bool {
-        (self.lag_s - lag_s).abs() < 0.1 && (self.m[0] - m[0]).hypot(self.m[1] - m[1]) < 2e-4
-    }
-}
+pub use super::staged_fit::ShiftBasis;
 
 /// The fit's configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,6 +49,19 @@ pub struct Settings {
     pub gps_sigma_m: f64,
     pub robust: RobustLoss,
     pub update_s: f64,
+    pub elevation: ElevationModel,
+    pub source_height: SourceHeight,
+}
+
+/// How one fit treats the elevation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Model {
+    /// The paper's constant eta = |m|.
+    Constant,
+    /// The source at a fixed height, searched.
+    FitHeight,
+    /// The source at this fixed height, metres.
+    GivenHeight(f64),
 }
 
 /// The result of one frequency.
@@ -71,6 +79,11 @@ pub struct FrequencyFit {
     pub downweighted: u64,
     pub side: Side,
     pub eta_in_range: bool,
+    /// The elevation of the sights: the model the fit took, with its eta or height.
+    pub elevation: Elevation,
+    /// `orientation.elevation = "auto"`: the height model's drop of the robust chi-square
+    /// from the constant model's, over its variance factor (`staged_fit`); NaN otherwise.
+    pub evidence: f64,
 }
 
 /// The weighted least-squares solution for m over the valid sights in `ws`.
@@ -110,10 +123,17 @@ pub fn wls(ws: &Workspace) -> Option<Wls> {
 /// Fills the sights of every bearing in `ws` at `lag` with the centre along `n`, as the
 /// chain's memory averages them (`Geometry::remember`); a bearing the track does not
 /// cover gets NaN.
-pub fn sights(ws: &mut Workspace, track: &Track, g: &Geometry, lag: f64, n: [f64; 2], eta: f64) {
+pub fn sights(
+    ws: &mut Workspace,
+    track: &Track,
+    g: &Geometry,
+    lag: f64,
+    n: [f64; 2],
+    elevation: Elevation,
+) {
     let mut cursor = 0;
     for i in 0..ws.t.len() {
-        match g.sight(track, &mut cursor, ws.t[i], lag, n, eta, ws.r[i]) {
+        match g.sight(track, &mut cursor, ws.t[i], lag, n, elevation, ws.r[i]) {
             Some(s) => {
                 ws.qx[i] = s.qx;
                 ws.qy[i] = s.qy;
@@ -146,7 +166,7 @@ pub fn memory_shifts(
     update_s: f64,
     lag: f64,
     n: [f64; 2],
-    eta: f64,
+    elevation: Elevation,
     m: [f64; 2],
     from: usize,
 ) {
@@ -157,8 +177,10 @@ pub fn memory_shifts(
     let predict = |s: Option<super::lag::Sight>| s.map_or(f64::NAN, |s| m[0] * s.qx + m[1] * s.qy);
     for i in from.saturating_sub(depth)..ws.t.len() {
         let t = ws.t[i];
-        ws.window_a[i] = predict(g.sight(track, &mut c1, t + offsets[0], lag, n, eta, ws.r[i]));
-        ws.window_b[i] = predict(g.sight(track, &mut c2, t + offsets[1], lag, n, eta, ws.r[i]));
+        ws.window_a[i] =
+            predict(g.sight(track, &mut c1, t + offsets[0], lag, n, elevation, ws.r[i]));
+        ws.window_b[i] =
+            predict(g.sight(track, &mut c2, t + offsets[1], lag, n, elevation, ws.r[i]));
     }
     let mut x = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
     let mut w = [0.0; memory::MAX_UPDATES * memory::POINTS_PER_UPDATE];
@@ -195,7 +217,7 @@ pub fn memory_shifts(
 }
 
 /// Each bearing's variance at the current sights: its CRB plus the GPS error's share.
-fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f64; 2]) {
+pub(super) fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f64; 2]) {
     // The memory averages the GPS errors of successive updates, which share fixes
     // through the track's smoothing (`track::memory_noise_factor`).
     let memory = g.gps_memory_factor;
@@ -213,16 +235,17 @@ fn variances(ws: &mut Workspace, g: &Geometry, gps_sigma_m: f64, eta: f64, n: [f
 /// sights: the track's noise factor varies with where the emission times fall among the
 /// fixes (much less since the track is smoothed), and with each lag's own variances every
 /// term has expectation 1 whatever the lag.
-fn objective(
+pub(super) fn objective(
     ws: &mut Workspace,
     track: &Track,
     g: &Geometry,
     lag: f64,
     n: [f64; 2],
     gps_sigma_m: f64,
+    elevation: Elevation,
     eta: f64,
 ) -> f64 {
-    sights(ws, track, g, lag, n, eta);
+    sights(ws, track, g, lag, n, elevation);
     variances(ws, g, gps_sigma_m, eta, n);
     wls(ws).map_or(f64::INFINITY, |w| w.chi2)
 }
@@ -256,7 +279,7 @@ fn robust_weight(loss: RobustLoss, z: f64) -> f64 {
 }
 
 /// Residuals into `ws.resid`, standardised ones into `ws.tmp`.
-fn residuals(ws: &mut Workspace, m: [f64; 2]) {
+pub(super) fn residuals(ws: &mut Workspace, m: [f64; 2]) {
     for i in 0..ws.xi.len() {
         let r = ws.xi[i] - (m[0] * ws.qx[i] + m[1] * ws.qy[i]);
         ws.resid[i] = r;
@@ -265,7 +288,7 @@ fn residuals(ws: &mut Workspace, m: [f64; 2]) {
 }
 
 /// The `q` quantile of |standardised residual| over the valid ones. Reorders `ws.tmp`.
-fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
+pub(super) fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
     let mut k = 0;
     for i in 0..ws.tmp.len() {
         let z = ws.tmp[i];
@@ -304,75 +327,6 @@ pub fn unit(m: [f64; 2]) -> [f64; 2] {
     }
 }
 
-/// Fits one frequency's bearings (time order) against `track`. `prev` (the last fit)
-/// starts n, eta and the lag, and gives the memory's shifts of the peaks; without one the
-/// fit runs twice, the second time with the shifts of the first. None when fewer than
-/// `MIN_BEARINGS` bearings are covered by the track or they do not determine m.
-#[allow(clippy::too_many_arguments)]
-pub fn fit_frequency(
-    bearings: &mut [Stored],
-    epoch_ns: i64,
-    track: &Track,
-    s: &Settings,
-    ws: &mut Workspace,
-    model: &mut MemoryModel,
-    basis: &mut Option<ShiftBasis>,
-    prev: Option<&FrequencyFit>,
-) -> Option<FrequencyFit> {
-    let (first, last) = track.span()?;
-    let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
-    // The bearings the track covers at every lag searched: one fixed set, so that the
-    // residuals of different lags compare.
-    let start = first - super::smoothed_track::EXTEND_S;
-    let lo = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_hi_s - TRAVEL_MARGIN_S < start);
-    let hi = bearings.partition_point(|b| to_s(b.t_ns) - s.lag_lo_s <= last);
-    if hi < lo + MIN_BEARINGS {
-        return None;
-    }
-    let held = &mut bearings[lo..hi];
-    if basis.is_none() {
-        held.iter_mut().for_each(|b| b.shift = f64::NAN);
-    }
-    ws.load(held, epoch_ns);
-    let start = match prev {
-        Some(p) => *p,
-        None => fit_pass(ws, track, s, None)?,
-    };
-    // Shifts already computed near this solution are kept (their bearings' memories have
-    // not changed); the new bearings' are computed. Otherwise all of them, here.
-    let from = match basis {
-        Some(b) if b.holds_at(start.lag_s, start.m) => held
-            .iter()
-            .position(|b| !b.shift.is_finite())
-            .unwrap_or(held.len()),
-        _ => {
-            *basis = Some(ShiftBasis {
-                lag_s: start.lag_s,
-                m: start.m,
-            });
-            0
-        }
-    };
-    let n = unit(start.m);
-    let g = &s.geometry;
-    memory_shifts(
-        ws,
-        track,
-        g,
-        model,
-        s.update_s,
-        start.lag_s,
-        n,
-        start.eta,
-        start.m,
-        from,
-    );
-    for (b, &shift) in held.iter_mut().zip(&ws.shift) {
-        b.shift = shift;
-    }
-    fit_pass(ws, track, s, Some(&start))
-}
-
 /// The bearings `fit` predicts for `bearings` (its own inputs), in `out` as (time,
 /// xi): m . q remembered, plus the memory's shift of the peak, at the fit's lag, n and
 /// eta; NaN where the track does not reach. For pictures: allocates.
@@ -391,9 +345,18 @@ pub fn predictions(
     let n = unit(fit.m);
     let g = &s.geometry;
     memory_shifts(
-        &mut ws, track, g, model, s.update_s, fit.lag_s, n, fit.eta, fit.m, 0,
+        &mut ws,
+        track,
+        g,
+        model,
+        s.update_s,
+        fit.lag_s,
+        n,
+        fit.elevation,
+        fit.m,
+        0,
     );
-    sights(&mut ws, track, g, fit.lag_s, n, fit.eta);
+    sights(&mut ws, track, g, fit.lag_s, n, fit.elevation);
     out.clear();
     for (i, b) in bearings.iter().enumerate() {
         out.push((
@@ -427,31 +390,52 @@ pub fn lag_curve(
     (0..points)
         .map(|k| {
             let lag = s.lag_lo_s + k as f64 * step;
-            let chi2 = objective(&mut ws, track, &s.geometry, lag, n, s.gps_sigma_m, fit.eta);
+            let chi2 = objective(
+                &mut ws,
+                track,
+                &s.geometry,
+                lag,
+                n,
+                s.gps_sigma_m,
+                fit.elevation,
+                fit.eta,
+            );
             (lag, chi2)
         })
         .collect()
 }
 
-/// One fit of the bearings loaded in `ws` (with their current shifts).
-fn fit_pass(
+/// One fit of the bearings loaded in `ws` (with their current shifts), the lag searched
+/// over `window` from `lag_start` (grid of the coarse step, then golden section), the
+/// elevation as `model` says (a fitted height searched after the lag in each pass).
+/// `prev` starts n and the elevation.
+pub(super) fn fit_pass(
     ws: &mut Workspace,
     track: &Track,
     s: &Settings,
     prev: Option<&FrequencyFit>,
+    lag_start: f64,
+    window: [f64; 2],
+    model: Model,
 ) -> Option<FrequencyFit> {
     let g = &s.geometry;
     let mut n = prev.map_or([0.0, 0.0], |p| unit(p.m));
     let mut eta = prev.map_or(1.0, |p| p.eta);
-    let mut lag = prev.map_or(0.5 * (s.lag_lo_s + s.lag_hi_s), |p| p.lag_s);
+    let mut elevation = match (model, prev.map(|p| p.elevation)) {
+        (Model::Constant, _) => Elevation::Constant(eta),
+        (Model::FitHeight, Some(Elevation::Height(h))) => Elevation::Height(h),
+        (Model::FitHeight, _) => Elevation::Height(0.0),
+        (Model::GivenHeight(h), _) => Elevation::Height(h),
+    };
+    let mut lag = lag_start.clamp(window[0], window[1]);
     let mut m = [0.0, 0.0];
     // A robust start before any lag search: glitched or wrong-ship bearings (residuals of
     // order 0.5) would otherwise steer the first lag search and leave the reweighting
     // starting from a polluted m with an inflated scale, from which Huber converges slowly
     // (measured: -1.3 deg with 5% glitches). Trimming the largest fifth of the
-    // standardised residuals a few times at the starting lag removes them; a wrong
-    // starting lag only adds residuals of order xi rate x lag error (~0.05), far smaller.
-    sights(ws, track, g, lag, n, eta);
+    // standardised residuals a few times at the starting lag removes them; the starting
+    // lag is the coarse stage's (`staged_fit`), within a coarse step of the best.
+    sights(ws, track, g, lag, n, elevation);
     variances(ws, g, s.gps_sigma_m, eta, n);
     for _ in 0..TRIM_ITERATIONS {
         m = wls(ws)?.m;
@@ -462,19 +446,35 @@ fn fit_pass(
             ws.rob[i] = if ws.tmp[i].abs() <= cut { 1.0 } else { 0.0 };
         }
     }
-    // Every refit searches the whole lag grid first: an early fit on a few bearings can
-    // sit in a wrong local minimum, and a refit that only looked near it stayed there
-    // (measured: -1.3 deg in the live demo). The previous fit only starts n and eta.
+    // Every refit searches the refinement window's grid first: an early fit on a few
+    // bearings can sit in a wrong local minimum, and a refit that only looked near it
+    // stayed there (measured: -1.3 deg in the live demo).
     for pass in 0..PASSES {
         let around = (pass > 0).then_some((lag, NARROW_FRACTION * s.lag_step_s));
         lag = search(
-            |l| objective(ws, track, g, l, n, s.gps_sigma_m, eta),
-            s.lag_lo_s,
-            s.lag_hi_s,
+            |l| objective(ws, track, g, l, n, s.gps_sigma_m, elevation, eta),
+            window[0],
+            window[1],
             s.lag_step_s,
             around,
         );
-        sights(ws, track, g, lag, n, eta);
+        if model == Model::FitHeight {
+            let last = elevation.height_m().unwrap_or(0.0);
+            let around = (pass > 0).then_some((last, HEIGHT_NARROW_M));
+            let h = search_to(
+                |h| {
+                    let e = Elevation::Height(h);
+                    objective(ws, track, g, lag, n, s.gps_sigma_m, e, eta)
+                },
+                0.0,
+                crate::config::MAX_SOURCE_HEIGHT_M,
+                HEIGHT_STEP_M,
+                around,
+                HEIGHT_TOLERANCE_M,
+            );
+            elevation = Elevation::Height(h);
+        }
+        sights(ws, track, g, lag, n, elevation);
         for _ in 0..IRLS_ITERATIONS {
             variances(ws, g, s.gps_sigma_m, eta, n);
             m = wls(ws)?.m;
@@ -494,16 +494,20 @@ fn fit_pass(
                 };
             }
         }
+        if model == Model::Constant {
+            elevation = Elevation::Constant(eta);
+        }
         n = unit(m);
     }
     // Final: the sights with the final n, m once more.
-    sights(ws, track, g, lag, n, eta);
+    sights(ws, track, g, lag, n, elevation);
     variances(ws, g, s.gps_sigma_m, eta, n);
     let w = wls(ws)?;
     m = w.m;
     eta = m[0].hypot(m[1]);
     residuals(ws, m);
-    let unc = uncertainty::covariance(ws, track, g, lag, n, m, s.lag_lo_s, s.lag_hi_s)?;
+    let fit_height = model == Model::FitHeight;
+    let unc = uncertainty::covariance(ws, track, g, lag, n, m, elevation, fit_height, window)?;
     let (mut used, mut down, mut right, mut left) = (0u64, 0u64, 0u64, 0u64);
     let (mut sum_r2, mut sum_w) = (0.0, 0.0);
     let nn = unit(m);
@@ -544,5 +548,7 @@ fn fit_pass(
         downweighted: down,
         side,
         eta_in_range: (s.eta_min..=s.eta_max).contains(&eta),
+        elevation,
+        evidence: f64::NAN,
     })
 }

@@ -7,9 +7,6 @@ use super::smoothed_track::{SourcePoint, Track};
 const RANGE_ITERATIONS: usize = 2;
 /// Golden-section tolerance on the lag, seconds.
 const LAG_TOLERANCE_S: f64 = 1e-3;
-/// Seconds of travel time allowed for beyond the largest lag when deciding which bearings
-/// the track covers at every lag searched (6 km at 1500 m/s: farther ships are not heard).
-pub const TRAVEL_MARGIN_S: f64 = 4.0;
 
 /// The fixed geometry: where MUSIC measures the bearing, how fast sound goes and how the
 /// chain remembers.
@@ -94,17 +91,40 @@ pub struct Sight {
     pub interp: f64,
 }
 
+/// The elevation of the sights (`orientation.elevation`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Elevation {
+    /// The paper's: the wave arrives at one elevation psi at sensor 0, eta = cos psi.
+    Constant(f64),
+    /// The source at this many metres above the array's horizontal plane.
+    Height(f64),
+}
+
+impl Elevation {
+    /// The source's height of the height model, metres (None for the constant model).
+    pub fn height_m(&self) -> Option<f64> {
+        match *self {
+            Elevation::Constant(_) => None,
+            Elevation::Height(h) => Some(h),
+        }
+    }
+}
+
 impl Geometry {
     /// The direction, as MUSIC at the subarray centre (`centre_m` along `n`) sees it, of
     /// the source of the sound received at `t_b - lag` (seconds since the epoch): the
     /// track is read at the emission time t_b - lag - r / c, r iterated from `r_guess`
-    /// (<= 0: none). The returned q satisfies xi = eta (n . q) for the elevation factor
-    /// `eta` of the current fit: the wave arrives at one elevation psi at sensor 0 (the
+    /// (<= 0: none). The returned q satisfies xi = m . q for the fit's m.
+    ///
+    /// `Elevation::Constant(eta)`: the wave arrives at one elevation psi at sensor 0 (the
     /// paper's assumption, INTERFACE.md's origin), so the source is rho0 tan(psi) above the
     /// array's plane (rho0 its horizontal range from sensor 0) and from the centre, 11 m
     /// along n, the elevation differs a little (measured 5e-4 in xi at 1 km on the default
-    /// pass, where psi = 12.6 deg: 0.15 deg of alpha through the lag). The slant range
-    /// sets the travel time and the Doppler.
+    /// pass, where psi = 12.6 deg: 0.15 deg of alpha through the lag); q is scaled by
+    /// 1 / eta so that m = eta n. `Elevation::Height(h)`: the source h above the plane, so
+    /// each bearing's elevation is its own, q = (dx, dy) / sqrt(dx^2 + dy^2 + h^2) from
+    /// the centre, and m = n (|m| = 1 for a perfect array). The slant range sets the
+    /// travel time and the Doppler in both.
     #[allow(clippy::too_many_arguments)]
     pub fn sight(
         &self,
@@ -113,21 +133,27 @@ impl Geometry {
         t_b: f64,
         lag: f64,
         n: [f64; 2],
-        eta: f64,
+        elevation: Elevation,
         r_guess: f64,
     ) -> Option<Sight> {
         let (cx, cy) = (self.centre_m * n[0], self.centre_m * n[1]);
-        let eta = if eta.is_finite() && eta > 0.0 {
-            eta.min(1.0)
-        } else {
-            1.0
+        // (1 / eta, tan^2(psi) at sensor 0, h^2): one of the last two is zero.
+        let (inv_eta, tan2, h2) = match elevation {
+            Elevation::Constant(eta) => {
+                let eta = if eta.is_finite() && eta > 0.0 {
+                    eta.min(1.0)
+                } else {
+                    1.0
+                };
+                // eta > 1 (noise) is taken as no elevation.
+                (1.0 / eta, 1.0 / (eta * eta) - 1.0, 0.0)
+            }
+            Elevation::Height(h) => (1.0, 0.0, if h.is_finite() { h * h } else { 0.0 }),
         };
-        // tan^2(psi); eta > 1 (noise) is taken as no elevation.
-        let tan2 = 1.0 / (eta * eta) - 1.0;
         let slant = |p: &SourcePoint| {
-            let h2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
+            let d2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
             let rho0_2 = p.x * p.x + p.y * p.y;
-            (h2 + rho0_2 * tan2).sqrt()
+            (d2 + rho0_2 * tan2 + h2).sqrt()
         };
         let mut r = r_guess;
         if r <= 0.0 {
@@ -146,17 +172,18 @@ impl Geometry {
         }
         let (dx, dy) = (p.x - cx, p.y - cy);
         // Doppler: the tonal arrives at f c / (c + v_r) (v_r the slant range rate, > 0
-        // going away; the source's height follows rho0) while MUSIC steers at f, so it
-        // reports xi scaled by the same factor (up to 0.5% at 7 m/s, which the lag would
-        // otherwise absorb: measured 0.75 s and +0.26 deg on the time-domain default).
+        // going away; the constant model's height follows rho0, the height model's is
+        // fixed) while MUSIC steers at f, so it reports xi scaled by the same factor (up
+        // to 0.5% at 7 m/s, which the lag would otherwise absorb: measured 0.75 s and
+        // +0.26 deg on the time-domain default).
         let vr = (dx * p.vx + dy * p.vy + tan2 * (p.x * p.vx + p.y * p.vy)) / r;
         let doppler = if vr.is_finite() {
             self.sound_speed_mps / (self.sound_speed_mps + vr)
         } else {
             1.0
         };
-        // xi = n . (p - c) / r = eta n . q with q = (p - c) / (eta r).
-        let scale = doppler / (eta * r);
+        // Constant: xi = n . (p - c) / r = eta n . q with q = (p - c) / (eta r).
+        let scale = doppler * inv_eta / r;
         Some(Sight {
             qx: dx * scale,
             qy: dy * scale,
@@ -170,43 +197,61 @@ impl Geometry {
 /// section within a step either side of the best grid point. With `around = Some((c, w))`
 /// the grid is skipped and the golden section runs on [c - w, c + w] (within [lo, hi]).
 pub fn search(
-    mut f: impl FnMut(f64) -> f64,
+    f: impl FnMut(f64) -> f64,
     lo: f64,
     hi: f64,
     step: f64,
     around: Option<(f64, f64)>,
 ) -> f64 {
+    search_to(f, lo, hi, step, around, LAG_TOLERANCE_S)
+}
+
+/// The best point of the grid lo, lo + step, ..., hi of `f` (the first of equal ones).
+pub fn grid_best(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64, step: f64) -> f64 {
+    let steps = if step > 0.0 {
+        ((hi - lo) / step).round().max(0.0) as usize
+    } else {
+        0
+    };
+    let mut best = (f64::INFINITY, lo);
+    for k in 0..=steps {
+        let x = (lo + k as f64 * step).min(hi);
+        let v = f(x);
+        if v < best.0 {
+            best = (v, x);
+        }
+    }
+    best.1
+}
+
+/// [`search`] to the tolerance `tol` (in the units of the argument).
+pub fn search_to(
+    mut f: impl FnMut(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    step: f64,
+    around: Option<(f64, f64)>,
+    tol: f64,
+) -> f64 {
     let (a, b) = match around {
         Some((c, w)) => ((c - w).max(lo), (c + w).min(hi)),
         None => {
-            let steps = if step > 0.0 {
-                ((hi - lo) / step).round().max(0.0) as usize
-            } else {
-                0
-            };
-            let mut best = (f64::INFINITY, lo);
-            for k in 0..=steps {
-                let lag = (lo + k as f64 * step).min(hi);
-                let v = f(lag);
-                if v < best.0 {
-                    best = (v, lag);
-                }
-            }
-            ((best.1 - step).max(lo), (best.1 + step).min(hi))
+            let best = grid_best(&mut f, lo, hi, step);
+            ((best - step).max(lo), (best + step).min(hi))
         }
     };
-    golden(&mut f, a, b)
+    golden(&mut f, a, b, tol)
 }
 
-/// Golden-section minimisation of `f` on [a, b] to `LAG_TOLERANCE_S`; a non-finite value
-/// counts as +infinity.
-fn golden(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+/// Golden-section minimisation of `f` on [a, b] to `tol`; a non-finite value counts as
+/// +infinity.
+fn golden(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f64 {
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let val = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);
     let (mut fc, mut fd) = (val(f(c)), val(f(d)));
-    while b - a > LAG_TOLERANCE_S {
+    while b - a > tol {
         if fc <= fd {
             b = d;
             d = c;
@@ -261,7 +306,9 @@ mod tests {
         };
         let n = [0.0, 1.0];
         let mut c = 0;
-        let s = g.sight(&track, &mut c, 20.0, 2.0, n, 1.0, 0.0).unwrap();
+        let s = g
+            .sight(&track, &mut c, 20.0, 2.0, n, Elevation::Constant(1.0), 0.0)
+            .unwrap();
         // Emission at t_e = 18 - r / c with r ~ 1489 m from (0, 11): x(t_e) = -150 + 10 t_e.
         let mut te = 18.0;
         for _ in 0..20 {

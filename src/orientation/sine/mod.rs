@@ -20,6 +20,7 @@ mod lag;
 pub mod memory;
 mod resume;
 mod smoothed_track;
+mod staged_fit;
 mod uncertainty;
 mod weights;
 mod workspace;
@@ -31,7 +32,7 @@ use std::collections::VecDeque;
 
 use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
-use crate::config::{Config, Method};
+use crate::config::{Config, ElevationModel, Method};
 use crate::orientation::error::OrientationError;
 use crate::orientation::estimate::{
     frequency_index, Estimate, EstimateDetail, FrequencyDetail, FrequencyEstimate,
@@ -45,7 +46,7 @@ use smoothed_track as track;
 pub use crate::orientation::stats::SineStats;
 pub use combine::{combine, Combined, Entry, CHI2_1_999};
 pub use frequency_fit::{FrequencyFit, Settings, Stored};
-pub use lag::Geometry;
+pub use lag::{Elevation, Geometry};
 pub use memory::MemoryModel;
 pub use smoothed_track::{Track, TrackStats};
 pub use uncertainty::{Uncertainty, Z95};
@@ -73,6 +74,11 @@ pub struct SineEstimator {
     memory: Vec<MemoryModel>,
     shift_basis: Vec<Option<fit::ShiftBasis>>,
     fits: Vec<Option<FrequencyFit>>,
+    /// `orientation.elevation = "auto"`: each frequency's height-model fit beside the
+    /// constant one in `fits`, until the choice.
+    alternatives: Vec<Option<FrequencyFit>>,
+    /// The mean evidence of the last choice (NaN unless auto).
+    elevation_evidence: f64,
     entries: Vec<Entry>,
     entry_index: Vec<usize>,
     combined: Option<Combined>,
@@ -80,10 +86,9 @@ pub struct SineEstimator {
     fix_order: FixOrder,
     stats: EstimatorStats,
     sine_stats: SineStats,
-    /// The newest fix the track took, ns (bearings up to it plus the shortest lag are in
-    /// the fit).
+    /// The newest fix the track took, ns (bearings up to it plus the entry lag are in
+    /// the fit, `entry_lag_ns`).
     newest_fix_ns: Option<i64>,
-    lag_lo_ns: i64,
     /// The steps of the run since the last [`Self::drain_journal`], when journaling.
     journal: Vec<SineRecord>,
     journaling: bool,
@@ -103,7 +108,6 @@ impl SineEstimator {
         let smoothed = a.sensors.saturating_sub(b.smoothing_subarrays) + 1;
         let lambda = b.remembering_factor;
         let centre_m = config.bearing_origin_m();
-        let step = o.lag_step_updates.max(1) as f64 * b.update_s;
         let settings = Settings {
             geometry: Geometry {
                 centre_m,
@@ -113,14 +117,17 @@ impl SineEstimator {
                 // GPS fixes at 1 Hz (INTERFACE.md section 3); other rates change it little.
                 gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
             },
-            lag_lo_s: o.lag_min_updates as f64 * b.update_s,
-            lag_hi_s: o.lag_max_updates as f64 * b.update_s,
-            lag_step_s: step,
+            // The sine lag is the clock offset alone, of either sign (issue 12).
+            lag_lo_s: o.lag_window_s[0],
+            lag_hi_s: o.lag_window_s[1],
+            lag_step_s: o.lag_coarse_step_s,
             eta_min: o.eta_min,
             eta_max: o.eta_max,
             gps_sigma_m: o.gps_sigma_m,
             robust: o.robust_loss,
             update_s: b.update_s,
+            elevation: o.elevation,
+            source_height: o.source_height_m,
         };
         let k = b.frequencies_hz.len();
         Ok(SineEstimator {
@@ -169,6 +176,8 @@ impl SineEstimator {
                 .collect(),
             shift_basis: vec![None; k],
             fits: vec![None; k],
+            alternatives: vec![None; k],
+            elevation_evidence: f64::NAN,
             entries: Vec::with_capacity(k),
             entry_index: Vec::with_capacity(k),
             combined: None,
@@ -177,7 +186,6 @@ impl SineEstimator {
             stats: EstimatorStats::new(StatsDetail::Sine(SineStats::default())),
             sine_stats: SineStats::default(),
             newest_fix_ns: None,
-            lag_lo_ns: (o.lag_min_updates as f64 * b.update_s * 1e9).round() as i64,
             journal: Vec::new(),
             journaling: false,
             config: config.clone(),
@@ -236,10 +244,31 @@ impl SineEstimator {
         usize::from(self.covered(bearing.timestamp_ns))
     }
 
-    /// Whether the track reaches a bearing at `t_ns` at the shortest lag.
+    /// Whether the track reaches a bearing at `t_ns` at the entry lag.
     fn covered(&self, t_ns: i64) -> bool {
+        let lag = self.entry_lag_ns();
         self.newest_fix_ns
-            .is_some_and(|f| t_ns.saturating_sub(self.lag_lo_ns) <= f)
+            .is_some_and(|f| t_ns.saturating_sub(lag) <= f)
+    }
+
+    /// The lag at which a bearing enters the fit, ns: a bearing at t is fitted once the
+    /// track reaches t - lag. Before any fit, the largest lag of the window (the coarse
+    /// stage scores each lag on the bearings the track covers there, so a bearing counts
+    /// as soon as one lag reaches it); after, below the low end of the refinement's range
+    /// (three coarse steps below the smallest fitted lag, within the window), where the fit's
+    /// fixed set of bearings ends. With a window of [-30, 30] s this keeps a bearing from
+    /// waiting 30 s for the track whatever the clock's offset.
+    fn entry_lag_ns(&self) -> i64 {
+        let s = &self.settings;
+        let lag = self
+            .fits
+            .iter()
+            .flatten()
+            .map(|f| f.lag_s - 3.0 * s.lag_step_s)
+            .reduce(f64::min)
+            .map_or(s.lag_hi_s, |l| l.clamp(s.lag_lo_s, s.lag_hi_s));
+        // Validated within +-3600 s: no overflow.
+        (lag * 1e9).round() as i64
     }
 
     /// Stores a bearing accepted (now, or from the journal).
@@ -291,7 +320,7 @@ impl SineEstimator {
             t,
             fit.lag_s,
             n,
-            fit.eta,
+            fit.elevation,
             0.0,
         ) else {
             return bearing.xi;
@@ -332,7 +361,7 @@ impl SineEstimator {
         if self.fits.iter().all(Option::is_none) {
             self.dirty = true;
         }
-        let (Some(now), lag) = (self.newest_fix_ns, self.lag_lo_ns) else {
+        let (Some(now), lag) = (self.newest_fix_ns, self.entry_lag_ns()) else {
             return 0;
         };
         // Bearings with before < t - lag <= now: reached by this fix.
@@ -386,8 +415,10 @@ impl SineEstimator {
                 &mut self.memory[i],
                 &mut self.shift_basis[i],
                 prev.as_ref(),
+                &mut self.alternatives[i],
             );
         }
+        self.choose_elevation();
         self.entries.clear();
         self.entry_index.clear();
         for (i, f) in self.fits.iter().enumerate() {
@@ -408,6 +439,35 @@ impl SineEstimator {
                 sigma_deg = c.sigma_deg,
                 "sine-space fit refreshed"
             );
+        }
+    }
+
+    /// `orientation.elevation = "auto"`: one model for every frequency, by the mean
+    /// evidence of those with both fits (`staged_fit::height_chosen`).
+    fn choose_elevation(&mut self) {
+        self.elevation_evidence = f64::NAN;
+        if self.settings.elevation != ElevationModel::Auto {
+            return;
+        }
+        let (mut sum, mut k) = (0.0, 0.0);
+        for (f, a) in self.fits.iter().zip(&self.alternatives) {
+            if let (Some(f), Some(_)) = (f, a) {
+                if f.evidence.is_finite() {
+                    sum += f.evidence;
+                    k += 1.0;
+                }
+            }
+        }
+        if k == 0.0 {
+            return;
+        }
+        self.elevation_evidence = sum / k;
+        if staged_fit::height_chosen(self.elevation_evidence, self.settings.source_height) {
+            for (f, a) in self.fits.iter_mut().zip(self.alternatives.iter_mut()) {
+                if let Some(a) = a.take() {
+                    *f = Some(a);
+                }
+            }
         }
     }
 
@@ -480,6 +540,13 @@ impl SineEstimator {
                 residual_rms_xi: f.rms_xi,
                 bearings_used: f.used,
                 bearings_downweighted: f.downweighted,
+                elevation_model: match f.elevation {
+                    Elevation::Constant(_) => ElevationModel::Constant,
+                    Elevation::Height(_) => ElevationModel::Height,
+                },
+                source_height_m: f.elevation.height_m(),
+                sigma_source_height_m: f.elevation.height_m().map(|_| f.unc.sigma_height_m),
+                elevation_evidence: f.evidence.is_finite().then_some(f.evidence),
             },
         })
     }
@@ -504,6 +571,9 @@ impl SineEstimator {
             bearings_downweighted: 0,
             bearings_other_peak: s.bearings_other_peak,
             refits: s.refits,
+            elevation_model: self.settings.elevation,
+            source_height_m: None,
+            elevation_evidence: None,
         };
         let mut e = out.take().unwrap_or_else(|| {
             Estimate::empty(Method::Sine, SINE_COMBINATION, self.fits.len(), detail)
@@ -511,18 +581,32 @@ impl SineEstimator {
         e.per_frequency.clear();
         let (mut lag, mut eta, mut delta, mut rms, mut kept) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut pairs, mut down) = (0, 0);
+        // The elevation models of the frequencies combined: one, or "auto" when they
+        // differ; the mean height of those on the height model.
+        let (mut model, mut height, mut heights) = (None, 0.0, 0.0);
         for (k, &i) in self.entry_index.iter().enumerate() {
             let inside = c.included & (1 << k) != 0;
             if let Some(fe) = self.frequency_estimate(i, inside) {
                 if let FrequencyDetail::Sine {
                     residual_rms_xi,
                     bearings_downweighted,
+                    elevation_model,
+                    source_height_m,
                     ..
                 } = fe.detail
                 {
                     down += bearings_downweighted;
                     if inside {
                         rms += residual_rms_xi;
+                        model = match model {
+                            None => Some(elevation_model),
+                            Some(m) if m == elevation_model => Some(m),
+                            Some(_) => Some(ElevationModel::Auto),
+                        };
+                        if let Some(h) = source_height_m {
+                            height += h;
+                            heights += 1.0;
+                        }
                     }
                 }
                 if inside {
@@ -541,6 +625,12 @@ impl SineEstimator {
             bearings_downweighted: down,
             bearings_other_peak: s.bearings_other_peak,
             refits: s.refits,
+            elevation_model: model.unwrap_or(self.settings.elevation),
+            source_height_m: (heights > 0.0).then(|| height / heights),
+            elevation_evidence: self
+                .elevation_evidence
+                .is_finite()
+                .then_some(self.elevation_evidence),
         };
         let (u, v) = c.alpha_deg.to_radians().sin_cos();
         let half = Z95 * c.sigma_deg;

@@ -105,6 +105,8 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     cfg.orientation.robust_loss = RobustLoss::None;
     cfg.orientation.gps_sigma_m = 0.0;
     cfg.orientation.bearings_from_subarray_centre = from_centre;
+    // The brute force is of the constant model.
+    cfg.orientation.elevation = crate::config::ElevationModel::Constant;
     // Bearings from single updates here (the memory has its own test).
     cfg.bearing.remembering_factor = 0.0;
     let (alpha0, eta0, lag0) = (25.0f64, 0.97, 1.7);
@@ -212,7 +214,10 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     let at_fit = cost(f.orientation_deg, f.eta, f.lag_s);
     assert!(
         at_fit <= brute * (1.0 + 1e-3),
-        "fit {at_fit} vs grid {brute}"
+        "fit {at_fit} vs grid {brute}: fit (alpha, eta, lag) {} {} {}, grid {a} {h} {l}",
+        f.orientation_deg,
+        f.eta,
+        f.lag_s
     );
     assert!(
         (wrap_deg(f.orientation_deg - a)).abs() < tolerance_deg,

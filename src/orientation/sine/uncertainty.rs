@@ -1,13 +1,17 @@
-//! The uncertainty of one frequency's fit: the Gauss-Newton covariance of (m_x, m_y, lag)
-//! from the weighted least squares, scaled by the residuals (reduced chi-square) and by the
+//! The uncertainty of one frequency's fit: the Gauss-Newton covariance of (m_x, m_y, lag,
+//! and the source's height when the height model fits it) from the weighted least squares, scaled by the residuals (reduced chi-square) and by the
 //! serial correlation of successive bearings, then the delta method to alpha and eta.
 
-use super::lag::Geometry;
+use super::lag::{Elevation, Geometry};
 use super::smoothed_track::Track;
 use super::workspace::Workspace;
 
 /// Step of the numerical derivative of the prediction in the lag, seconds.
 const LAG_STEP_S: f64 = 0.05;
+/// Step of the numerical derivative of the prediction in the source's height, metres.
+const HEIGHT_STEP_M: f64 = 1.0;
+/// Parameters: m_x, m_y, lag, height.
+const P: usize = 4;
 /// Largest lag-1 correlation of the residuals used (the inflation is then 39).
 const MAX_RHO: f64 = 0.95;
 /// Residual autocorrelations summed for the long-run variance (20 s of 2 s updates).
@@ -23,6 +27,8 @@ pub struct Uncertainty {
     pub sigma_alpha_deg: f64,
     pub sigma_eta: f64,
     pub sigma_lag_s: f64,
+    /// 1 sigma of the source's height, metres (0 unless the height model fits it).
+    pub sigma_height_m: f64,
     /// sum W r^2 / (sum of robust weights - 3).
     pub reduced_chi2: f64,
     /// Lag-1 correlation of successive standardised residuals (clamped to [0, 0.95]).
@@ -53,51 +59,68 @@ pub fn covariance(
     lag: f64,
     n: [f64; 2],
     m: [f64; 2],
-    lag_lo: f64,
-    lag_hi: f64,
+    elevation: Elevation,
+    fit_height: bool,
+    window: [f64; 2],
 ) -> Option<Uncertainty> {
     let (a, b) = (
-        (lag - LAG_STEP_S).max(lag_lo),
-        (lag + LAG_STEP_S).min(lag_hi),
+        (lag - LAG_STEP_S).max(window[0]),
+        (lag + LAG_STEP_S).min(window[1]),
     );
     // The derivative of m . q in the lag, into ws.tmp (ws.r keeps the solution's ranges:
-    // the derivative's sights start from them and do not overwrite the solution's q).
-    let mut cursor_a = 0;
-    let mut cursor_b = 0;
+    // the derivative's sights start from them and do not overwrite the solution's q); in
+    // the height (one side at h = 0), into ws.window_a (free after the memory's shifts).
+    let height = elevation.height_m().filter(|_| fit_height);
+    let (ha, hb) = height.map_or((0.0, 0.0), |h| {
+        ((h - HEIGHT_STEP_M).max(0.0), h + HEIGHT_STEP_M)
+    });
+    let (mut cursor_a, mut cursor_b, mut cursor_c, mut cursor_d) = (0, 0, 0, 0);
     for i in 0..ws.t.len() {
         ws.tmp[i] = f64::NAN;
-        if b <= a {
-            continue;
+        ws.window_a[i] = f64::NAN;
+        if b > a {
+            let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, elevation, ws.r[i]);
+            let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, elevation, ws.r[i]);
+            if let (Some(sa), Some(sb)) = (sa, sb) {
+                ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b - a);
+            }
         }
-        let eta = m[0].hypot(m[1]);
-        let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, eta, ws.r[i]);
-        let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, eta, ws.r[i]);
-        if let (Some(sa), Some(sb)) = (sa, sb) {
-            ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b - a);
+        if height.is_some() {
+            let ea = Elevation::Height(ha);
+            let eb = Elevation::Height(hb);
+            let sa = g.sight(track, &mut cursor_c, ws.t[i], lag, n, ea, ws.r[i]);
+            let sb = g.sight(track, &mut cursor_d, ws.t[i], lag, n, eb, ws.r[i]);
+            if let (Some(sa), Some(sb)) = (sa, sb) {
+                ws.window_a[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (hb - ha);
+            }
         }
     }
     // The derivative of the remembered prediction is the remembered derivative (linear).
     remember_one(g, &ws.t, &ws.power, &mut ws.tmp, &mut ws.interp);
-    let mut f = [[0.0f64; 3]; 3];
+    if height.is_some() {
+        remember_one(g, &ws.t, &ws.power, &mut ws.window_a, &mut ws.window_b);
+    }
+    let mut f = [[0.0f64; P]; P];
     // sum W^2 var_gps J J^T: the GPS part of the sandwich F^-1 G F^-1.
-    let mut gg = [[0.0f64; 3]; 3];
+    let mut gg = [[0.0f64; P]; P];
     let (mut chi2, mut sum_rob) = (0.0, 0.0);
     let (mut num, mut den, mut prev): (f64, f64, Option<f64>) = (0.0, 0.0, None);
+    let finite_or_zero = |x: f64| if x.is_finite() { x } else { 0.0 };
     for i in 0..ws.t.len() {
         if !ws.qx[i].is_finite() {
             prev = None;
             continue;
         }
         let w = ws.rob[i] / ws.var[i];
-        let d = if ws.tmp[i].is_finite() {
-            ws.tmp[i]
+        let dh = if height.is_some() {
+            finite_or_zero(ws.window_a[i])
         } else {
             0.0
         };
-        let j = [ws.qx[i], ws.qy[i], d];
+        let j = [ws.qx[i], ws.qy[i], finite_or_zero(ws.tmp[i]), dh];
         let w_gps = w * w * (ws.var[i] - ws.var_crb[i]).max(0.0);
-        for r in 0..3 {
-            for c in 0..3 {
+        for r in 0..P {
+            for c in 0..P {
                 f[r][c] += w * j[r] * j[c];
                 gg[r][c] += w_gps * j[r] * j[c];
             }
@@ -111,7 +134,8 @@ pub fn covariance(
         den += u * u;
         prev = Some(u);
     }
-    let dof = sum_rob - 3.0;
+    let parameters = if height.is_some() { 4.0 } else { 3.0 };
+    let dof = sum_rob - parameters;
     if dof <= 0.0 {
         return None;
     }
@@ -145,18 +169,25 @@ pub fn covariance(
     }
     let ar1 = (1.0 + rho) / (1.0 - rho);
     let inflation = reduced_chi2 * long_run.max(ar1).min(MAX_LONG_RUN);
-    // Without lag information (derivative zero, or the range is one point) the lag row is
-    // singular: fall back to m alone.
-    let cov = invert3(&f).or_else(|| {
-        let det = f[0][0] * f[1][1] - f[0][1] * f[1][0];
-        (det > 0.0).then(|| {
-            [
-                [f[1][1] / det, -f[0][1] / det, 0.0],
-                [-f[1][0] / det, f[0][0] / det, 0.0],
-                [0.0, 0.0, 0.0],
-            ]
-        })
-    })?;
+    // Without height or lag information (derivative zero, or the range is one point)
+    // their rows are singular: fall back to fewer parameters (a unit diagonal in their
+    // place leaves m's block as it is).
+    let reduced = |f: &[[f64; P]; P], keep: usize| {
+        let mut r = *f;
+        for k in keep..P {
+            for c in 0..P {
+                r[k][c] = 0.0;
+                r[c][k] = 0.0;
+            }
+            r[k][k] = 1.0;
+        }
+        r
+    };
+    let full = if height.is_some() { P } else { 3 };
+    let (cov, kept) = invert(&reduced(&f, full))
+        .map(|c| (c, full))
+        .or_else(|| invert(&reduced(&f, 3)).map(|c| (c, 3)))
+        .or_else(|| invert(&reduced(&f, 2)).map(|c| (c, 2)))?;
     let e2 = m[0] * m[0] + m[1] * m[1];
     // alpha = atan2(m_x, m_y): d alpha / d m = (m_y, -m_x) / |m|^2.
     let ga = [m[1] / e2, -m[0] / e2];
@@ -170,7 +201,8 @@ pub fn covariance(
     };
     let e = e2.sqrt();
     let var_eta = inflation * quad(&cov, [m[0] / e, m[1] / e]);
-    let var_lag = inflation * cov[2][2];
+    let var_lag = if kept > 2 { inflation * cov[2][2] } else { 0.0 };
+    let var_height = if kept > 3 { inflation * cov[3][3] } else { 0.0 };
     if !(var_alpha.is_finite() && var_alpha >= 0.0) {
         return None;
     }
@@ -178,6 +210,7 @@ pub fn covariance(
         sigma_alpha_deg: var_alpha.sqrt().to_degrees(),
         sigma_eta: var_eta.max(0.0).sqrt(),
         sigma_lag_s: var_lag.max(0.0).sqrt(),
+        sigma_height_m: var_height.max(0.0).sqrt(),
         reduced_chi2,
         rho,
         inflation,
@@ -185,21 +218,71 @@ pub fn covariance(
     })
 }
 
-/// A G A for symmetric 3 x 3 matrices.
-fn sandwich(a: &[[f64; 3]; 3], g: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut ag = [[0.0; 3]; 3];
-    for r in 0..3 {
-        for c in 0..3 {
-            ag[r][c] = (0..3).map(|k| a[r][k] * g[k][c]).sum();
+/// A G A for symmetric P x P matrices.
+fn sandwich(a: &[[f64; P]; P], g: &[[f64; P]; P]) -> [[f64; P]; P] {
+    let mut ag = [[0.0; P]; P];
+    for r in 0..P {
+        for c in 0..P {
+            ag[r][c] = (0..P).map(|k| a[r][k] * g[k][c]).sum();
         }
     }
-    let mut out = [[0.0; 3]; 3];
-    for r in 0..3 {
-        for c in 0..3 {
-            out[r][c] = (0..3).map(|k| ag[r][k] * a[k][c]).sum();
+    let mut out = [[0.0; P]; P];
+    for r in 0..P {
+        for c in 0..P {
+            out[r][c] = (0..P).map(|k| ag[r][k] * a[k][c]).sum();
         }
     }
     out
+}
+
+/// The inverse of a symmetric positive definite P x P matrix (Gauss-Jordan on its
+/// diagonally scaled form, so parameters of different units compare), None when it is
+/// (numerically) singular.
+pub fn invert(a: &[[f64; P]; P]) -> Option<[[f64; P]; P]> {
+    let mut d = [0.0; P];
+    for k in 0..P {
+        if !(a[k][k] > 0.0 && a[k][k].is_finite()) {
+            return None;
+        }
+        d[k] = 1.0 / a[k][k].sqrt();
+    }
+    // The scaled matrix has a unit diagonal; its inverse, rescaled, is a's.
+    let mut m = [[0.0; P]; P];
+    let mut inv = [[0.0; P]; P];
+    for r in 0..P {
+        for c in 0..P {
+            m[r][c] = a[r][c] * d[r] * d[c];
+        }
+        inv[r][r] = 1.0;
+    }
+    for k in 0..P {
+        let pivot = (k..P).max_by(|&x, &y| m[x][k].abs().total_cmp(&m[y][k].abs()))?;
+        if !(m[pivot][k].abs() > 1e-10) {
+            return None;
+        }
+        m.swap(k, pivot);
+        inv.swap(k, pivot);
+        let p = m[k][k];
+        for c in 0..P {
+            m[k][c] /= p;
+            inv[k][c] /= p;
+        }
+        for r in 0..P {
+            if r != k {
+                let factor = m[r][k];
+                for c in 0..P {
+                    m[r][c] -= factor * m[k][c];
+                    inv[r][c] -= factor * inv[k][c];
+                }
+            }
+        }
+    }
+    for r in 0..P {
+        for c in 0..P {
+            inv[r][c] *= d[r] * d[c];
+        }
+    }
+    Some(inv)
 }
 
 /// `Geometry::remember` of one series (the second is scratch: the derivative's series is
@@ -211,39 +294,8 @@ fn remember_one(g: &Geometry, t: &[f64], power: &[f64], x: &mut [f64], scratch: 
     g.remember(t, power, x, scratch);
 }
 
-fn quad(c: &[[f64; 3]; 3], g: [f64; 2]) -> f64 {
+fn quad(c: &[[f64; P]; P], g: [f64; 2]) -> f64 {
     g[0] * g[0] * c[0][0] + 2.0 * g[0] * g[1] * c[0][1] + g[1] * g[1] * c[1][1]
-}
-
-/// The inverse of a symmetric positive definite 3 x 3 matrix (cofactors), None when it is
-/// (numerically) singular.
-pub fn invert3(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    let det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
-    let scale = a[0][0] * a[1][1] * a[2][2];
-    if !(det > 1e-12 * scale && det.is_finite()) {
-        return None;
-    }
-    let inv = [
-        [
-            c00 / det,
-            (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det,
-            (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det,
-        ],
-        [
-            c01 / det,
-            (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det,
-            (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det,
-        ],
-        [
-            c02 / det,
-            (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det,
-            (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det,
-        ],
-    ];
-    Some(inv)
 }
 
 #[cfg(test)]
@@ -251,15 +303,29 @@ mod tests {
     use super::*;
 
     #[test]
-    fn invert3_inverts() {
-        let a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
-        let inv = invert3(&a).unwrap();
-        for r in 0..3 {
-            for c in 0..3 {
-                let p: f64 = (0..3).map(|k| a[r][k] * inv[k][c]).sum();
-                assert!((p - if r == c { 1.0 } else { 0.0 }).abs() < 1e-12);
+    fn invert_inverts() {
+        let a = [
+            [4.0, 1.0, 0.5, 0.1],
+            [1.0, 3.0, 0.2, 0.0],
+            [0.5, 0.2, 2.0, 0.3],
+            [0.1, 0.0, 0.3, 1e-4],
+        ];
+        let inv = invert(&a).unwrap();
+        for r in 0..P {
+            for c in 0..P {
+                let p: f64 = (0..P).map(|k| a[r][k] * inv[k][c]).sum();
+                assert!(
+                    (p - if r == c { 1.0 } else { 0.0 }).abs() < 1e-9,
+                    "{r} {c} {p}"
+                );
             }
         }
-        assert!(invert3(&[[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
+        let singular = [
+            [1.0, 1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        assert!(invert(&singular).is_none());
     }
 }
