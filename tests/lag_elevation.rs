@@ -93,48 +93,48 @@ fn clock_case(offset_s: f64, alpha_bound_deg: f64, lag_bound_s: f64) {
     );
 }
 
-// Measured (seeded scene, 3 frequencies): see each bound. The old [0, 12] s window put
-// the fit of a clock behind GPS on its edge (issue 12: -0.71 deg at -2.4 s).
+// Measured (seeded scene, 3 frequencies): errors -0.016, +0.001, -0.013, -0.015, -0.010
+// deg and lags off by +0.025, -0.010, +0.024, +0.038, +0.024 s at -20, -2.4, 0, +7.3,
+// +25 s; the default scene's constant-model evidence 0.9 to 5.6 (mean over the
+// frequencies). The old [0, 12] s window put the fit of a clock behind GPS on its edge
+// (issue 12: -0.71 deg at -2.4 s).
 #[test]
 fn a_clock_20_s_behind_gps_is_found() {
-    clock_case(-20.0, 0.05, 0.3);
+    clock_case(-20.0, 0.05, 0.1);
 }
 
 #[test]
 fn a_clock_2_4_s_behind_gps_is_found() {
-    clock_case(-2.4, 0.05, 0.3);
+    clock_case(-2.4, 0.05, 0.1);
 }
 
 #[test]
 fn a_clock_on_gps_is_found() {
-    clock_case(0.0, 0.05, 0.3);
+    clock_case(0.0, 0.05, 0.1);
 }
 
 #[test]
 fn a_clock_7_3_s_ahead_of_gps_is_found() {
-    clock_case(7.3, 0.05, 0.3);
+    clock_case(7.3, 0.05, 0.1);
 }
 
 #[test]
 fn a_clock_25_s_ahead_of_gps_is_found() {
-    clock_case(25.0, 0.05, 0.3);
+    clock_case(25.0, 0.05, 0.1);
 }
 
 /// A seafloor array under a surface ship: the source 55 m above the array's plane, the
-/// ship 300 to 1300 m off, so the elevation runs from 10 deg to 2.5 deg.
+/// ship 320 to 1280 m off, so the elevation runs from 10 deg to 2.5 deg: South past the
+/// array's West side, then West, 293 s at 7 m/s.
 fn seafloor() -> Scenario {
     let mut s = Scenario {
         elevation_deg: 0.0,
         source_height_m: Some(55.0),
         clock_offset_s: -2.4,
+        duration_s: 300.0,
         ..Scenario::default()
     };
-    s.ship.route_m = vec![
-        [-400.0, 1200.0],
-        [200.0, 300.0],
-        [1000.0, 200.0],
-        [1200.0, -400.0],
-    ];
+    s.ship.route_m = vec![[-200.0, 1250.0], [-200.0, 250.0], [-1250.0, 250.0]];
     s
 }
 
@@ -151,13 +151,19 @@ fn auto_takes_the_height_model_on_a_seafloor_array() {
          evidence {:?}",
         per_frequency_evidence(&e[0])
     );
-    eprintln!("seafloor, constant: error {err_c:+.4} deg, lag off {lag_err_c:+.3} s");
+    eprintln!(
+        "seafloor, constant: error {err_c:+.4} deg, lag off {lag_err_c:+.3} s; auto 95% {:?}",
+        e[0].ci95_deg
+    );
+    // Measured: height, h 54.6 m, error -0.029 deg, lag off -0.18 s, evidence 1500 to
+    // 5000 per frequency; the constant model forced: -0.19 deg, lag off -1.2 s.
     assert_eq!(model, ElevationModel::Height);
     let h = h.unwrap();
-    assert!((h - 55.0).abs() < 20.0, "h {h} m");
+    assert!((h - 55.0).abs() < 2.0, "h {h} m");
     assert!(err.abs() < 0.05, "error {err} deg");
+    assert!(lag_err.abs() < 0.5, "lag off {lag_err} s");
     // The constant model, forced, is what the issue measured.
-    assert!(err_c.abs() > 0.05, "constant model: error {err_c} deg");
+    assert!(err_c.abs() > 0.1, "constant model: error {err_c} deg");
 }
 
 #[test]

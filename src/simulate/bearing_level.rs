@@ -42,8 +42,11 @@ pub struct BearingScenario {
     pub seed: u64,
     /// True alpha, degrees clockwise from North.
     pub orientation_deg: f64,
-    /// True eta = cos(psi).
+    /// True eta = cos(psi) at sensor 0 (with `source_height_m` None).
     pub eta: f64,
+    /// Or the source at this fixed height above the array's plane, metres (each bearing
+    /// then has its own elevation; `eta` is not used).
+    pub source_height_m: Option<f64>,
     /// Acquisition clock minus GPS time, s.
     pub clock_offset_s: f64,
     pub duration_s: f64,
@@ -72,6 +75,7 @@ impl Default for BearingScenario {
             seed: 1,
             orientation_deg: -35.2,
             eta: 0.976,
+            source_height_m: None,
             clock_offset_s: 2.1,
             duration_s: 400.0,
             fix_interval_s: 1.0,
@@ -135,11 +139,16 @@ fn xi_at(
     centre: f64,
     c: f64,
     eta: f64,
+    height_m: Option<f64>,
 ) -> (f64, f64) {
     let (cx, cy) = (centre * n[0], centre * n[1]);
-    let tan2 = 1.0 / (eta * eta) - 1.0;
+    // The constant elevation at sensor 0 (height rho0 tan psi), or a fixed height.
+    let (tan2, h2) = match height_m {
+        Some(h) => (0.0, h * h),
+        None => (1.0 / (eta * eta) - 1.0, 0.0),
+    };
     let slant = |s: [f64; 2]| {
-        ((s[0] - cx).powi(2) + (s[1] - cy).powi(2) + tan2 * (s[0] * s[0] + s[1] * s[1])).sqrt()
+        ((s[0] - cx).powi(2) + (s[1] - cy).powi(2) + tan2 * (s[0] * s[0] + s[1] * s[1]) + h2).sqrt()
     };
     let mut te = t;
     for _ in 0..6 {
@@ -207,7 +216,16 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
         let mut r_mid = 0.0;
         for (p, xp) in points.iter_mut().enumerate() {
             let t = start + (p as f64 + 0.5) * u_s / WINDOW_POINTS as f64;
-            let (xi, r) = xi_at(&route, s.source_offset_m, t, n, centre, c, s.eta);
+            let (xi, r) = xi_at(
+                &route,
+                s.source_offset_m,
+                t,
+                n,
+                centre,
+                c,
+                s.eta,
+                s.source_height_m,
+            );
             *xp = xi;
             r_mid += r / WINDOW_POINTS as f64;
         }
@@ -254,7 +272,17 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                         }]);
                     }
                     let t = start + 0.5 * u_s;
-                    xi = xi_at(route_i, [0.0, 0.0], t, n, centre, c, s.eta).0 + sigma * e;
+                    xi = xi_at(
+                        route_i,
+                        [0.0, 0.0],
+                        t,
+                        n,
+                        centre,
+                        c,
+                        s.eta,
+                        s.source_height_m,
+                    )
+                    .0 + sigma * e;
                 }
             }
             if rng.random::<f64>() < s.glitch_probability {

@@ -6,6 +6,7 @@
 use std::fmt::Write;
 
 use super::{by_frequency, interval, orientation_line};
+use crate::config::ElevationModel;
 use crate::orientation::{
     Estimate, EstimateDetail, EstimatorStats, FrequencyDetail, FrequencyEstimate,
 };
@@ -38,6 +39,19 @@ pub(super) fn lines(
         "            eta {:.3}, lag {:.2} s (the clock offset: travel time and covariance memory are modelled)",
         e.eta, e.lag_s
     );
+    if let EstimateDetail::Sine {
+        elevation_model,
+        source_height_m,
+        elevation_evidence,
+        ..
+    } = e.detail
+    {
+        let _ = writeln!(
+            s,
+            "            elevation {}",
+            elevation_line(e.eta, elevation_model, source_height_m, elevation_evidence)
+        );
+    }
     if let EstimateDetail::Sine {
         residual_rms_xi,
         bearings_used,
@@ -86,10 +100,47 @@ pub(super) fn lines(
             verdict.push_str("; eta outside orientation.eta_min .. eta_max");
         }
         let (rms, used, downweighted) = fit_of(f);
+        let height = match f.detail {
+            FrequencyDetail::Sine {
+                source_height_m: Some(h),
+                sigma_source_height_m,
+                ..
+            } => format!(
+                "  h {h:.1} m (+-{:.1})",
+                sigma_source_height_m.unwrap_or(0.0)
+            ),
+            _ => String::new(),
+        };
         let _ = writeln!(
             s,
-            "  {:>7.1} Hz  alpha {:+8.2} deg ({ci})  eta {:.3}  lag {:>5.2} s  rms {rms:.5}  {used} used, {downweighted} downweighted  {verdict}",
+            "  {:>7.1} Hz  alpha {:+8.2} deg ({ci})  eta {:.3}{height}  lag {:>5.2} s  rms {rms:.5}  {used} used, {downweighted} downweighted  {verdict}",
             f.frequency_hz, f.orientation_deg, f.eta, f.lag_s,
+        );
+    }
+    s
+}
+
+/// The elevation model of the estimate, its parameter and (auto) the evidence.
+fn elevation_line(
+    eta: f64,
+    model: ElevationModel,
+    height_m: Option<f64>,
+    evidence: Option<f64>,
+) -> String {
+    let mut s = match (model, height_m) {
+        (ElevationModel::Height, Some(h)) => {
+            format!("height: the source {h:.1} m above the array's plane")
+        }
+        (ElevationModel::Auto, _) => "mixed: the frequencies took different models".into(),
+        _ => format!(
+            "constant: psi {:.1} deg at sensor 0 (eta {eta:.3})",
+            eta.min(1.0).acos().to_degrees()
+        ),
+    };
+    if let Some(v) = evidence {
+        let _ = write!(
+            s,
+            "; auto: evidence {v:.1} (the height model above chi-square(1) 99.9% = 10.83)"
         );
     }
     s

@@ -27,6 +27,8 @@ mod workspace;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_lag_elevation;
 
 use std::collections::VecDeque;
 

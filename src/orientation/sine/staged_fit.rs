@@ -55,7 +55,7 @@ impl ShiftBasis {
 /// The trimmed weighted residual per degree of freedom at `lag` over the bearings the
 /// track covers there, and their count. `ws.rob` is left with the trim's weights.
 #[allow(clippy::too_many_arguments)]
-fn coarse_score(
+pub(super) fn coarse_score(
     ws: &mut Workspace,
     track: &Track,
     s: &Settings,
@@ -154,13 +154,6 @@ pub fn fit_frequency(
     let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
     ws.load(bearings, epoch_ns);
     let lag0 = coarse_lag(ws, track, s, prev)?;
-    if std::env::var("A_DEBUG").is_ok() {
-        eprintln!(
-            "DBG n {} last {last:.1} lag0 {lag0} prev {:?}",
-            bearings.len(),
-            prev.map(|p| (p.lag_s, p.alpha_deg))
-        );
-    }
     // The refinement's range, and the bearings the track covers at every lag of it: one
     // fixed set, so that the residuals of its lags compare.
     let reach = REFINE_STEPS * s.lag_step_s;

@@ -525,13 +525,17 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     let err = error_deg(&est, s.orientation_deg);
     let down: u64 = est.per_frequency.iter().map(|f| f.excluded()).sum();
     eprintln!("two sources: error {err:+.3} deg, {taken} weaker peaks taken of {with_peaks}, {down} downweighted");
-    // All but the bearings before the first fit.
+    // All but the bearings before the first fit, and those while the first fits' lag is
+    // still free over the whole -30 to +30 s window (with [0, 12] s it was held near; at
+    // 30 s of track the lag is undetermined): measured 142 of 165.
     assert!(
-        taken as f64 > 0.9 * with_peaks as f64,
+        taken as f64 > 0.8 * with_peaks as f64,
         "{taken} of {with_peaks}"
     );
     assert!(err.abs() < 0.1, "error {err} deg");
-    assert!(down < 20, "{down} downweighted");
+    // Measured 21: the wrong-ship bearings of the early fits above, left to the robust
+    // loss.
+    assert!(down < 30, "{down} downweighted");
 
     // One source: no weaker peaks, the wrong bearings are left to the robust loss.
     let one = sine_config(&s);
