@@ -105,6 +105,8 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     cfg.orientation.robust_loss = RobustLoss::None;
     cfg.orientation.gps_sigma_m = 0.0;
     cfg.orientation.bearings_from_subarray_centre = from_centre;
+    // The brute force is of the constant model.
+    cfg.orientation.elevation = crate::config::ElevationModel::Constant;
     // Bearings from single updates here (the memory has its own test).
     cfg.bearing.remembering_factor = 0.0;
     let (alpha0, eta0, lag0) = (25.0f64, 0.97, 1.7);
@@ -212,7 +214,10 @@ fn brute_force_case(from_centre: bool, tolerance_deg: f64) {
     let at_fit = cost(f.orientation_deg, f.eta, f.lag_s);
     assert!(
         at_fit <= brute * (1.0 + 1e-3),
-        "fit {at_fit} vs grid {brute}"
+        "fit {at_fit} vs grid {brute}: fit (alpha, eta, lag) {} {} {}, grid {a} {h} {l}",
+        f.orientation_deg,
+        f.eta,
+        f.lag_s
     );
     assert!(
         (wrap_deg(f.orientation_deg - a)).abs() < tolerance_deg,
@@ -520,13 +525,17 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     let err = error_deg(&est, s.orientation_deg);
     let down: u64 = est.per_frequency.iter().map(|f| f.excluded()).sum();
     eprintln!("two sources: error {err:+.3} deg, {taken} weaker peaks taken of {with_peaks}, {down} downweighted");
-    // All but the bearings before the first fit.
+    // All but the bearings before the first fit, and those while the first fits' lag is
+    // still free over the whole -30 to +30 s window (with [0, 12] s it was held near; at
+    // 30 s of track the lag is undetermined): measured 142 of 165.
     assert!(
-        taken as f64 > 0.9 * with_peaks as f64,
+        taken as f64 > 0.8 * with_peaks as f64,
         "{taken} of {with_peaks}"
     );
     assert!(err.abs() < 0.1, "error {err} deg");
-    assert!(down < 20, "{down} downweighted");
+    // Measured 21: the wrong-ship bearings of the early fits above, left to the robust
+    // loss.
+    assert!(down < 30, "{down} downweighted");
 
     // One source: no weaker peaks, the wrong bearings are left to the robust loss.
     let one = sine_config(&s);
