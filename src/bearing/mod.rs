@@ -20,8 +20,10 @@ pub struct Bearing {
     /// trace(Rhat) / M less the noise power, >= 0. The remembered covariance weighs each
     /// update's direction by it, which the sine method's model of the memory needs.
     pub signal_power: f64,
-    /// Weaker MUSIC peaks of the same update (another ship), strongest first; there are
-    /// none with `bearing.sources = 1`, where MUSIC shows one lobe.
+    /// Weaker MUSIC peaks of the same update (another ship), strongest first: every lobe
+    /// of the pseudospectrum besides the highest, each with its own power; there are none
+    /// with `bearing.sources = 1` (or where "auto" finds one source), where MUSIC shows
+    /// one lobe.
     pub other_peaks: OtherPeaks,
 }
 
@@ -77,15 +79,20 @@ use snapshot_gate::{mean_square, SnapshotGate};
 
 use crate::base::events;
 use crate::base::frame::FrameView;
-use crate::config::{ArrayConfig, BearingConfig};
+use crate::config::{ArrayConfig, BearingConfig, Sources, MAX_AUTO_SOURCES};
 use crate::dsp::covariance::{CovarianceError, CovarianceStage};
-use crate::dsp::music::{MusicError, MusicScanner, Peak, MAX_OTHER_PEAKS};
+use crate::dsp::music::{MusicError, MusicScanner, SourceOrder};
+pub use crate::dsp::music::{Peak, MAX_OTHER_PEAKS};
 use crate::dsp::spectrum::{SnapshotSpectrum, SpectrumError};
 use crate::dsp::C64;
 
 /// A frame whose timestamp differs from the one continuity predicts by more than this
 /// starts a new stream: the partial window is dropped and the covariance memory reset.
 pub const DISCONTINUITY_TOLERANCE_NS: i64 = 1_000_000;
+
+/// The snapshot count the source-count estimate (MDL) is given, per effective snapshot of
+/// the remembered covariance (`CovarianceStage::effective_snapshots`). See below.
+pub const ORDER_SNAPSHOT_FACTOR: f64 = 1.0;
 
 /// Samples (all sensors) of the largest snapshot held: 2 GiB of f64.
 pub const MAX_SNAPSHOT_SAMPLES: usize = 1 << 28;
@@ -161,6 +168,11 @@ pub struct BearingStats {
     /// Snapshots left out of the covariance by the snapshot gate (spikes, dropouts,
     /// transients: `bearing::snapshot_gate`).
     pub snapshots_rejected: u64,
+    /// Bearings by the source count MUSIC used: element k counts those where the
+    /// estimate (`bearing.sources = "auto"`: MDL, then lobes closer than half a beam
+    /// taken as one source, `dsp::music::RESOLVED_BEAMS`) found k sources (0: noise
+    /// alone, then scanned with one), or the fixed count was k.
+    pub sources_found: [u64; MAX_AUTO_SOURCES + 1],
 }
 
 /// Time spent in each stage of the chain, for `sonorient bench` and the replay report.
@@ -283,9 +295,15 @@ impl BearingProcessor {
                 },
                 source,
             })?;
-            let scanner = MusicScanner::new(
+            let order = match bearing.sources {
+                Sources::Fixed(n) => SourceOrder::Fixed(n),
+                Sources::Auto => SourceOrder::Mdl {
+                    cap: bearing.max_sources(sensors),
+                },
+            };
+            let scanner = MusicScanner::with_order(
                 stage.smoothed_size(),
-                bearing.sources,
+                order,
                 f,
                 array.spacing_m,
                 array.sound_speed_mps,
@@ -532,12 +550,22 @@ impl BearingProcessor {
             if !updated {
                 continue;
             }
-            let estimate = scanner.estimate(stage.smoothed());
+            let estimate = scanner.estimate_with_snapshots(
+                stage.smoothed(),
+                stage.effective_snapshots()
+                    * std::env::var("SONO_ORDER_F")
+                        .ok()
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(ORDER_SNAPSHOT_FACTOR),
+            );
             let update_power = stage.update_power();
             self.times.music_ns += ns_between(updated_at, Instant::now());
             match estimate {
                 Ok(e) => {
                     self.stats.bearings += 1;
+                    let found = if e.order == 0 { 0 } else { e.sources };
+                    let found = found.min(MAX_AUTO_SOURCES);
+                    self.stats.sources_found[found] += 1;
                     out.push(Bearing {
                         timestamp_ns,
                         frequency_hz: self.frequencies_hz[f],
@@ -580,3 +608,7 @@ fn all_finite(samples: &[f32]) -> bool {
 
 #[cfg(test)]
 mod tests;
+
+// Time-domain runs with a second ship (the interferer's samples added to the frames).
+#[cfg(test)]
+mod scene_tests;

@@ -160,6 +160,17 @@ pub fn wav_summary(report: &ReplayReport, frequencies_hz: &[f64]) -> String {
         g.range,
         p.fixes_out_of_order + p.fixes_duplicate + p.fixes_invalid,
     );
+    let found = &report.bearing_stats.sources_found;
+    let _ = writeln!(
+        s,
+        "music      bearings by the sources MUSIC found (bearing.sources): {}",
+        found
+            .iter()
+            .enumerate()
+            .map(|(k, n)| format!("{k}: {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     s + &estimate_lines(&report.estimate, Some(p), frequencies_hz)
 }
 

@@ -137,6 +137,50 @@ impl<'de> Deserialize<'de> for FftLen {
     }
 }
 
+/// The most sources `bearing.sources = "auto"` finds in one update, and so the most MUSIC
+/// peaks a bearing carries (the strongest and the others).
+pub const MAX_AUTO_SOURCES: usize = 3;
+
+/// MUSIC's signal-subspace dimension: estimated per update or given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sources {
+    /// Estimated from the eigenvalues of each update's covariance by MDL (Wax & Kailath),
+    /// capped at [`BearingConfig::max_auto_sources`].
+    Auto,
+    /// A fixed number, at least 1.
+    Fixed(usize),
+}
+
+impl Serialize for Sources {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Sources::Auto => s.serialize_str("auto"),
+            Sources::Fixed(n) => s.serialize_u64(*n as u64),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Sources {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Text(String),
+            Number(i64),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Text(t) if t == "auto" => Ok(Sources::Auto),
+            Raw::Text(t) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a positive integer, found \"{t}\""
+            ))),
+            Raw::Number(n) if n > 0 => Ok(Sources::Fixed(n as usize)),
+            Raw::Number(n) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a positive integer, found {n}"
+            ))),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BearingConfig {
@@ -154,8 +198,9 @@ pub struct BearingConfig {
     pub forward_backward: bool,
     /// Spatial smoothing rank L (number of overlapping subarrays); 1 = none.
     pub smoothing_subarrays: usize,
-    /// Number of sources (signal-subspace dimension) assumed by MUSIC.
-    pub sources: usize,
+    /// Sources (signal-subspace dimension) of MUSIC: "auto" (estimated per update by MDL
+    /// from the covariance eigenvalues) or a fixed integer.
+    pub sources: Sources,
     /// Step of the coarse MUSIC scan in xi over [-1, 1].
     pub scan_step: f64,
     /// Peak refinement tolerance in xi.
@@ -329,6 +374,26 @@ impl BearingConfig {
         self.update_samples(sample_rate_hz) / self.snapshots_per_update()
     }
 
+    /// The largest signal-subspace dimension MUSIC may use on `sensors` sensors: the
+    /// fixed `sources`, or under "auto" the cap of the estimate: the smoothed size less one
+    /// (a noise eigenvalue must remain), the rank smoothing restores for coherent sources
+    /// (L, 2L with forward-backward averaging) and [`MAX_AUTO_SOURCES`] (the peaks a
+    /// bearing carries), whichever is smallest.
+    pub fn max_sources(&self, sensors: usize) -> usize {
+        match self.sources {
+            Sources::Fixed(n) => n,
+            Sources::Auto => {
+                let smoothed = sensors.saturating_sub(self.smoothing_subarrays) + 1;
+                let rank = self.smoothing_subarrays * if self.forward_backward { 2 } else { 1 };
+                smoothed
+                    .saturating_sub(1)
+                    .min(rank)
+                    .min(MAX_AUTO_SOURCES)
+                    .max(1)
+            }
+        }
+    }
+
     /// FFT length at `sample_rate_hz`.
     pub fn fft_samples(&self, sample_rate_hz: f64) -> usize {
         let snap = self.snapshot_samples(sample_rate_hz);
@@ -486,5 +551,32 @@ mod tests {
         let text = DEFAULT_CONFIG_TOML.replace("fft_len = \"auto\"", "fft_len = \"big\"");
         let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
         assert!(err.contains("fft_len"), "{err}");
+    }
+
+    #[test]
+    fn sources_accepts_auto_or_a_valid_integer() {
+        let c = Config::default();
+        assert_eq!(c.bearing.sources, Sources::Auto);
+        // 19 x 19 smoothed, rank 10 with forward-backward: the cap is MAX_AUTO_SOURCES.
+        assert_eq!(c.bearing.max_sources(c.array.sensors), MAX_AUTO_SOURCES);
+        // A 3-sensor array with L = 2, no FB: smoothed 2 x 2, so one source at most.
+        let mut small = c.bearing.clone();
+        small.smoothing_subarrays = 2;
+        small.forward_backward = false;
+        assert_eq!(small.max_sources(3), 1);
+        let text = DEFAULT_CONFIG_TOML.replace("sources = \"auto\"", "sources = 2");
+        let c = Config::from_toml_str(&text, "t").unwrap();
+        assert_eq!(c.bearing.sources, Sources::Fixed(2));
+        assert_eq!(c.bearing.max_sources(23), 2);
+        for bad in [
+            "sources = \"many\"",
+            "sources = 0",
+            "sources = 19",
+            "sources = 11",
+        ] {
+            let text = DEFAULT_CONFIG_TOML.replace("sources = \"auto\"", bad);
+            let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+            assert!(err.contains("sources"), "{bad}: {err}");
+        }
     }
 }

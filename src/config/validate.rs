@@ -187,24 +187,25 @@ impl Config {
             ));
         }
         let smoothed = a.sensors - b.smoothing_subarrays + 1;
-        if b.sources == 0 || b.sources >= smoothed {
-            return Err(bad(
-                "bearing.sources",
-                format!(
-                    "{} must be at least 1 and less than the smoothed size {smoothed}",
-                    b.sources
-                ),
-            ));
-        }
-        let rank = b.smoothing_subarrays * if b.forward_backward { 2 } else { 1 };
-        if b.sources > rank && b.sources > 1 {
-            return Err(bad(
-                "bearing.sources",
-                format!(
-                    "{} coherent sources need smoothing rank >= sources; smoothing gives {rank}",
-                    b.sources
-                ),
-            ));
+        if let Sources::Fixed(sources) = b.sources {
+            if sources == 0 || sources >= smoothed {
+                return Err(bad(
+                    "bearing.sources",
+                    format!(
+                        "{sources} must be at least 1 and less than the smoothed size {smoothed}"
+                    ),
+                ));
+            }
+            let rank = b.smoothing_subarrays * if b.forward_backward { 2 } else { 1 };
+            if sources > rank && sources > 1 {
+                return Err(bad(
+                    "bearing.sources",
+                    format!(
+                        "{sources} coherent sources need smoothing rank >= sources; smoothing \
+                         gives {rank}"
+                    ),
+                ));
+            }
         }
         if !(b.scan_step.is_finite() && b.scan_step > 0.0 && b.scan_step <= 0.1) {
             return Err(bad(

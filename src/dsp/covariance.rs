@@ -127,6 +127,10 @@ pub struct CovarianceStage {
     remembering_factor: f64,
     /// trace(Rhat) / M of the last finished update alone (before the memory).
     update_power: f64,
+    /// The sum of the squared weights of the snapshots in R_t (each of update t's
+    /// (1 - lambda) / S_t, times lambda per update since): 1 / it is the effective
+    /// snapshot count.
+    weight_sq: f64,
     subarrays: usize,
     forward_backward: bool,
 }
@@ -156,6 +160,7 @@ impl CovarianceStage {
             smoothed: DMatrix::zeros(k, k),
             remembering_factor,
             update_power: 0.0,
+            weight_sq: 0.0,
             subarrays,
             forward_backward,
         })
@@ -209,11 +214,14 @@ impl CovarianceStage {
             for (r, s) in self.remembered.iter_mut().zip(self.sum.iter()) {
                 *r = *r * lambda + *s * new_weight;
             }
+            self.weight_sq =
+                lambda * lambda * self.weight_sq + (1.0 - lambda) * (1.0 - lambda) * inv_s;
         } else {
             for (r, s) in self.remembered.iter_mut().zip(self.sum.iter()) {
                 *r = *s * inv_s;
             }
             self.has_remembered = true;
+            self.weight_sq = inv_s;
         }
         self.sum.fill(C64::new(0.0, 0.0));
         self.snapshots = 0;
@@ -231,6 +239,18 @@ impl CovarianceStage {
     /// stage hands it on for the estimators' model of the memory.
     pub fn update_power(&self) -> f64 {
         self.update_power
+    }
+
+    /// The effective number of snapshots in R_t, 1 / sum of their squared weights: S on
+    /// the first update, S (1 + lambda) / (1 - lambda) in the steady state of S a
+    /// window (0 before the first update). Forward-backward averaging and smoothing do
+    /// not add to it: they average the same snapshots.
+    pub fn effective_snapshots(&self) -> f64 {
+        if self.weight_sq > 0.0 {
+            1.0 / self.weight_sq
+        } else {
+            0.0
+        }
     }
 
     /// R_t after the last [`finish_update`](Self::finish_update).
@@ -255,6 +275,7 @@ impl CovarianceStage {
         self.remembered.fill(C64::new(0.0, 0.0));
         self.smoothed.fill(C64::new(0.0, 0.0));
         self.has_remembered = false;
+        self.weight_sq = 0.0;
     }
 
     /// Whether a remembered covariance exists.
@@ -397,6 +418,9 @@ mod tests {
             m
         };
         let (r1, r2) = (rhat(&updates[0]), rhat(&updates[1]));
+        // Weights lambda / 3 and (1 - lambda) / 3 per snapshot: 1 / (3 (0.16 + 0.36) / 9).
+        let n_eff = 9.0 / (3.0 * (lambda * lambda + (1.0 - lambda) * (1.0 - lambda)));
+        assert!((stage.effective_snapshots() - n_eff).abs() < 1e-12);
         for i in 0..n {
             for j in 0..n {
                 let expected = r1[i][j] * lambda + r2[i][j] * (1.0 - lambda);
@@ -422,6 +446,7 @@ mod tests {
             !stage.finish_update(),
             "an update without snapshots is refused"
         );
+        assert_eq!(stage.effective_snapshots(), 3.0, "one update of 3");
         assert!(!stage.add_snapshot(&[C64::new(0.0, 0.0); 3]));
     }
 }

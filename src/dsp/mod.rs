@@ -7,6 +7,7 @@ pub mod covariance;
 pub mod eigen;
 pub mod kernels;
 pub mod music;
+pub mod order;
 pub mod spectrum;
 
 // Tests across the stages (steering vector, covariance, MUSIC together); each stage's own

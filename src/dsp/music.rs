@@ -6,6 +6,7 @@ use nalgebra::DMatrix;
 
 use super::eigen::{EigenError, HermitianEigen};
 use super::kernels::accumulate_conj_product;
+use super::order::mdl_order;
 use super::{steering_vector, C64};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -30,6 +31,28 @@ pub enum MusicError {
     Degenerate,
     #[error("eigendecomposition did not converge")]
     NoConvergence,
+    #[error("the source count is estimated but the effective snapshot count {0} is not > 1")]
+    Snapshots(f64),
+}
+
+/// How the scanner sets the signal-subspace dimension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SourceOrder {
+    /// Always this many (>= 1).
+    Fixed(usize),
+    /// Per update, by MDL (`dsp::order`) on the covariance's eigenvalues, from 1 (an order
+    /// of 0, noise alone, still scans one) to `cap`.
+    Mdl { cap: usize },
+}
+
+impl SourceOrder {
+    /// The largest dimension it may use.
+    pub fn max(self) -> usize {
+        match self {
+            SourceOrder::Fixed(n) => n,
+            SourceOrder::Mdl { cap } => cap,
+        }
+    }
 }
 
 /// One MUSIC estimate.
@@ -43,6 +66,11 @@ pub struct MusicEstimate {
     pub eigen_ratio_db: f64,
     /// The mean of the noise eigenvalues: the noise power per sensor (>= 0).
     pub noise_power: f64,
+    /// The signal-subspace dimension used: the fixed count, or MDL's (at least 1), reduced
+    /// to 1 where no weaker peak is [`RESOLVED_BEAMS`] from the highest.
+    pub sources: usize,
+    /// The order estimate: MDL's (0 when it finds noise alone), or the fixed count.
+    pub order: usize,
     /// Weaker peaks (another source: a second ship), strongest first; the first
     /// `other_peaks_len` are set.
     pub other_peaks: [Peak; MAX_OTHER_PEAKS],
@@ -55,10 +83,27 @@ pub struct Peak {
     pub xi: f64,
     /// 10 log10(P(xi) / median of P over the coarse scan).
     pub peak_over_floor_db: f64,
+    /// The eigen ratio a lone source of this peak's power would give, 10 log10(1 + M_s
+    /// P / noise) (P from [`source_power`]): what its Cramer-Rao variance needs. 0 when
+    /// not known.
+    #[serde(default)]
+    pub eigen_ratio_db: f64,
+    /// Its source's power over the strongest peak's, both from [`source_power`]: the
+    /// share of the update's tonal power that is its. 0 when not known.
+    #[serde(default)]
+    pub relative_power: f64,
 }
 
-/// Weaker peaks reported besides the highest.
-pub const MAX_OTHER_PEAKS: usize = 2;
+/// A weaker peak closer to the highest than this many beamwidths (c / (f d M_s) in xi, the
+/// Rayleigh width of the smoothed subarray) is the same source's lobe split, not another
+/// source: measured 0.02 to 0.05 in xi (0.15 to 0.45 beams) on the default time-domain
+/// run, a ship moving through the covariance's memory, where MDL finds 2 sources in 64% of
+/// the updates.
+pub const RESOLVED_BEAMS: f64 = 0.5;
+
+/// Weaker peaks reported besides the highest: every peak of the most sources "auto"
+/// finds.
+pub const MAX_OTHER_PEAKS: usize = crate::config::MAX_AUTO_SOURCES - 1;
 /// A weaker peak is reported when it stands this far above the scan's median...
 pub const OTHER_PEAK_MIN_DB: f64 = 6.0;
 /// ...and the pseudospectrum dips this far below it on the way to the highest peak (a lobe
@@ -70,6 +115,8 @@ pub const OTHER_PEAK_DIP_DB: f64 = 3.0;
 /// allocates nothing.
 pub struct MusicScanner {
     size: usize,
+    order: SourceOrder,
+    /// The dimension of the last estimate.
     sources: usize,
     frequency_hz: f64,
     spacing_m: f64,
@@ -89,8 +136,11 @@ pub struct MusicScanner {
     /// Pseudospectrum over the grid, and a copy for the median.
     scan: Vec<f64>,
     scan_sorted: Vec<f64>,
-    /// Eigenvectors of the `sources` largest eigenvalues, as columns.
+    /// Eigenvectors of the largest eigenvalues, as columns (`order.max()` of them; the
+    /// first `sources` are the last estimate's).
     signal: DMatrix<C64>,
+    /// l_s - noise of the first `sources` eigenvalues (for [`source_power`]).
+    excess: Vec<f64>,
     eigen: HermitianEigen,
     trial: Vec<C64>,
 }
@@ -107,6 +157,28 @@ impl MusicScanner {
         scan_step: f64,
         refine_tolerance: f64,
     ) -> Result<Self, MusicError> {
+        Self::with_order(
+            size,
+            SourceOrder::Fixed(sources),
+            frequency_hz,
+            spacing_m,
+            sound_speed_mps,
+            scan_step,
+            refine_tolerance,
+        )
+    }
+
+    /// As [`Self::new`] with the dimension fixed or estimated per update.
+    pub fn with_order(
+        size: usize,
+        order: SourceOrder,
+        frequency_hz: f64,
+        spacing_m: f64,
+        sound_speed_mps: f64,
+        scan_step: f64,
+        refine_tolerance: f64,
+    ) -> Result<Self, MusicError> {
+        let sources = order.max();
         if sources == 0 || sources >= size {
             return Err(MusicError::Sources { size, sources });
         }
@@ -144,6 +216,7 @@ impl MusicScanner {
         }
         Ok(MusicScanner {
             size,
+            order,
             sources,
             frequency_hz,
             spacing_m,
@@ -158,6 +231,7 @@ impl MusicScanner {
             projection_re: vec![0.0; points],
             projection_im: vec![0.0; points],
             signal: DMatrix::zeros(size, sources),
+            excess: vec![0.0; sources],
             eigen: HermitianEigen::new(size),
             trial: vec![C64::new(0.0, 0.0); size],
         })
@@ -174,13 +248,25 @@ impl MusicScanner {
     }
 
     /// The signal subspace (eigenvectors of the largest eigenvalues) of the last estimate.
-    pub fn signal_subspace(&self) -> &DMatrix<C64> {
-        &self.signal
+    pub fn signal_subspace(&self) -> nalgebra::DMatrixView<'_, C64> {
+        self.signal.columns(0, self.sources)
     }
 
     /// Estimates the bearing of the strongest peak of `covariance` (Hermitian,
-    /// `size` x `size`).
+    /// `size` x `size`) with a fixed source count (an estimated one needs
+    /// [`Self::estimate_with_snapshots`]).
     pub fn estimate(&mut self, covariance: &DMatrix<C64>) -> Result<MusicEstimate, MusicError> {
+        self.estimate_with_snapshots(covariance, f64::NAN)
+    }
+
+    /// Estimates the bearing of the strongest peak of `covariance`, with the source count
+    /// estimated for a covariance of `effective_snapshots` (`CovarianceStage::
+    /// effective_snapshots`) where the order is [`SourceOrder::Mdl`].
+    pub fn estimate_with_snapshots(
+        &mut self,
+        covariance: &DMatrix<C64>,
+        effective_snapshots: f64,
+    ) -> Result<MusicEstimate, MusicError> {
         let k = self.size;
         if covariance.nrows() != k || covariance.ncols() != k {
             return Err(MusicError::Shape {
@@ -196,7 +282,7 @@ impl MusicScanner {
             return Err(MusicError::NonFinite);
         }
         self.eigen
-            .decompose(covariance, self.sources)
+            .decompose(covariance, self.order.max())
             .map_err(|e| match e {
                 EigenError::NonFinite => MusicError::NonFinite,
                 _ => MusicError::NoConvergence,
@@ -206,12 +292,62 @@ impl MusicScanner {
         if !(largest > 0.0) {
             return Err(MusicError::Degenerate);
         }
+        let order = match self.order {
+            SourceOrder::Fixed(n) => n,
+            SourceOrder::Mdl { cap } => {
+                if !(effective_snapshots.is_finite() && effective_snapshots > 1.0) {
+                    return Err(MusicError::Snapshots(effective_snapshots));
+                }
+                mdl_order(values, effective_snapshots, cap)
+            }
+        };
+        let mut estimate = self.scan_with(order.max(1), order);
+        let estimated = matches!(self.order, SourceOrder::Mdl { .. });
+        let resolved = self.resolved(&estimate);
+        if estimated && resolved < estimate.sources {
+            // Some dimensions hold one source spread (a ship moving through the memory of
+            // the covariance splits its lobe by a fraction of the beam), not another ship:
+            // one dimension per source resolved, as the chain's model of the memory
+            // expects.
+            estimate = self.scan_with(resolved, order);
+        }
+        Ok(estimate)
+    }
+
+    /// The sources `estimate`'s peaks resolve: peaks closer than [`RESOLVED_BEAMS`]
+    /// beamwidths (c / (f d M_s) in xi) to a stronger one are its lobe split, not sources
+    /// of their own. At least 1.
+    fn resolved(&self, estimate: &MusicEstimate) -> usize {
+        let beam = self.sound_speed_mps / (self.frequency_hz * self.spacing_m * self.size as f64);
+        let apart = RESOLVED_BEAMS * beam;
+        let others = &estimate.other_peaks[..estimate.other_peaks_len];
+        let mut heads = [estimate.xi; MAX_OTHER_PEAKS + 1];
+        let mut count = 1;
+        for p in others {
+            if heads[..count].iter().all(|h| (p.xi - h).abs() >= apart) {
+                heads[count] = p.xi;
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// The scan, the highest peak and the weaker ones with a signal subspace of `sources`
+    /// eigenvectors of the last decomposition (`order` is reported as the estimate).
+    fn scan_with(&mut self, sources: usize, order: usize) -> MusicEstimate {
+        let k = self.size;
+        let values = self.eigen.values();
+        let largest = values[0];
+        self.sources = sources;
         for s in 0..self.sources {
             if let Some(v) = self.eigen.vector(s) {
                 self.signal.column_mut(s).copy_from_slice(v);
             }
         }
         let noise_mean = values[self.sources..].iter().sum::<f64>() / (k - self.sources) as f64;
+        for (e, &l) in self.excess.iter_mut().zip(values) {
+            *e = l - noise_mean;
+        }
         // Noise eigenvalues of a rank-deficient matrix may round to <= 0.
         let noise_floor = noise_mean.max(largest * f64::EPSILON);
         let eigen_ratio_db = 10.0 * (largest / noise_floor).log10();
@@ -266,11 +402,24 @@ impl MusicScanner {
             peak_over_floor_db: 10.0 * (peak / median).log10(),
             eigen_ratio_db,
             noise_power: noise_mean.max(0.0),
+            sources: self.sources,
+            order,
             other_peaks: [Peak::default(); MAX_OTHER_PEAKS],
             other_peaks_len: 0,
         };
+        let strongest_power = self.source_power(xi);
         self.other_peaks(best, median, &mut estimate);
-        Ok(estimate)
+        let noise = noise_floor;
+        for p in &mut estimate.other_peaks[..estimate.other_peaks_len] {
+            let power = self.source_power(p.xi);
+            p.eigen_ratio_db = 10.0 * (1.0 + k as f64 * power / noise).log10();
+            p.relative_power = if strongest_power > 0.0 {
+                power / strongest_power
+            } else {
+                0.0
+            };
+        }
+        estimate
     }
 
     /// The weaker lobes of the coarse scan (local maxima OTHER_PEAK_MIN_DB over the median
@@ -312,6 +461,7 @@ impl MusicScanner {
             estimate.other_peaks[i] = Peak {
                 xi: xi.clamp(-1.0, 1.0),
                 peak_over_floor_db: 10.0 * (p / median).log10(),
+                ..Peak::default()
             };
         }
         estimate.other_peaks_len = count;
@@ -330,7 +480,37 @@ impl MusicScanner {
             *x = a;
             a *= step;
         }
-        pseudospectrum(&self.signal, &self.trial)
+        pseudospectrum(&self.signal, self.sources, &self.trial)
+    }
+
+    /// The power per sensor of a source at `xi` as the last estimate's signal subspace
+    /// holds it: 1 / sum_s |e_s^H a|^2 / (l_s - noise) (for one source R = P a a^H +
+    /// noise I this is P; for several well apart, each one's P). 0 where it is not
+    /// defined.
+    pub fn source_power(&mut self, xi: f64) -> f64 {
+        steering_vector(
+            xi,
+            self.frequency_hz,
+            self.spacing_m,
+            self.sound_speed_mps,
+            &mut self.trial,
+        );
+        let mut inverse = 0.0;
+        for s in 0..self.sources {
+            let mut dot = C64::new(0.0, 0.0);
+            for (e, a) in self.signal.column(s).iter().zip(&self.trial) {
+                dot += e.conj() * a;
+            }
+            let excess = self.excess[s];
+            if excess > 0.0 {
+                inverse += dot.norm_sqr() / excess;
+            }
+        }
+        if inverse > 0.0 {
+            1.0 / inverse
+        } else {
+            0.0
+        }
     }
 
     /// Golden-section search for the maximum of P on [lo, hi], to the refine tolerance.
@@ -370,10 +550,10 @@ impl MusicScanner {
 
 /// P = 1 / (a^H a - ||Es^H a||^2) = 1 / (a^H En En^H a) for orthonormal eigenvectors,
 /// guarded against a denominator that rounds to <= 0 at an exact peak.
-fn pseudospectrum(signal: &DMatrix<C64>, a: &[C64]) -> f64 {
+fn pseudospectrum(signal: &DMatrix<C64>, columns: usize, a: &[C64]) -> f64 {
     let norm2: f64 = a.iter().map(|x| x.norm_sqr()).sum();
     let mut projected = 0.0;
-    for s in 0..signal.ncols() {
+    for s in 0..columns.min(signal.ncols()) {
         let e = signal.column(s);
         let mut dot = C64::new(0.0, 0.0);
         for (ei, ai) in e.iter().zip(a) {

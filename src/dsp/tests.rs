@@ -47,7 +47,8 @@ fn exact_rank_one_plus_noise_gives_the_true_bearing() {
         assert!((est.xi - xi0).abs() < 1e-6, "xi {} vs {xi0}", est.xi);
         // The signal eigenvector is a / |a|: the noise subspace is orthogonal to a, i.e.
         // |e^H a|^2 = a^H a = K.
-        let e = scanner.signal_subspace().column(0);
+        let subspace = scanner.signal_subspace();
+        let e = subspace.column(0);
         let dot: C64 = e.iter().zip(&a).map(|(e, a)| e.conj() * a).sum();
         assert!(
             (dot.norm_sqr() - k as f64).abs() < 1e-9,

@@ -143,9 +143,20 @@ pub struct SineStats {
     pub bearings_out_of_order: u64,
     /// Bearings with a non-finite xi (left out).
     pub bearings_invalid: u64,
-    /// Bearings where MUSIC's strongest peak was not the one nearest the current fit's
-    /// prediction, so a weaker one was taken (another ship louder for a while).
+    /// Bearings where MUSIC's strongest peak was not the calibration ship's, so a weaker
+    /// one was taken (another ship louder for a while: `sine::peak_choice`).
     pub bearings_other_peak: u64,
+    /// Bearings none of whose peaks was the calibration ship's (outside the gate of the
+    /// combined estimate's prediction, or agreeing with no other frequency): left out.
+    #[serde(default)]
+    pub bearings_no_peak: u64,
+    /// Bearings whose peak was chosen by the combined estimate's prediction (the others by
+    /// the agreement of the frequencies of their update).
+    #[serde(default)]
+    pub peaks_by_prediction: u64,
+    /// Updates in which two or more frequencies agreed on a peak.
+    #[serde(default)]
+    pub updates_agreed: u64,
     pub refits: u64,
 }
 

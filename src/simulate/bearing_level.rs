@@ -247,10 +247,11 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                     // The other ship is louder for this update: MUSIC's strongest peak is
                     // its, and with `bearing.sources` >= 2 the ship calibrated on is the
                     // weaker peak (with one source it is not reported at all).
-                    if b.sources >= 2 {
+                    if b.max_sources(config.array.sensors) >= 2 {
                         other_peaks = OtherPeaks::from_slice(&[Peak {
                             xi: xi.clamp(-1.0, 1.0),
                             peak_over_floor_db: 15.0,
+                            ..Peak::default()
                         }]);
                     }
                     let t = start + 0.5 * u_s;

@@ -55,11 +55,15 @@ pub(super) fn lines(
         let _ = writeln!(
             s,
             "fit         {} fixes in the track ({} jumps and {} out of order left out), {} \
-             bearings on a weaker MUSIC peak, {} dropped as the oldest",
+             bearings on a weaker MUSIC peak, {} left out (no peak of the calibration ship: \
+             {} chosen by the combined estimate, the rest by the frequencies' agreement), {} \
+             dropped as the oldest",
             t.accepted,
             t.rejected_jump,
             t.rejected_order,
             b.bearings_other_peak,
+            b.bearings_no_peak,
+            b.peaks_by_prediction,
             b.bearings_dropped_oldest
         );
     }

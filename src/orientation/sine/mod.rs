@@ -18,6 +18,7 @@ mod combine;
 mod frequency_fit;
 mod lag;
 pub mod memory;
+mod peak_choice;
 mod resume;
 mod smoothed_track;
 mod uncertainty;
@@ -89,6 +90,11 @@ pub struct SineEstimator {
     journaling: bool,
     /// The config, for the paper's view built on demand ([`Self::paper_view`]).
     config: Config,
+    /// The bearings of the update being received, and the choice's buffers (one per
+    /// frequency): which MUSIC peak is the calibration ship's is decided per update.
+    pending: peak_choice::Pending,
+    candidates: Vec<Option<peak_choice::Candidates>>,
+    choice: Vec<Option<usize>>,
 }
 
 impl SineEstimator {
@@ -181,6 +187,9 @@ impl SineEstimator {
             journal: Vec::new(),
             journaling: false,
             config: config.clone(),
+            pending: peak_choice::Pending::new(k),
+            candidates: vec![None; k],
+            choice: vec![None; k],
         })
     }
 
@@ -194,9 +203,12 @@ impl SineEstimator {
     }
 
     /// Adds a bearing (each frequency's in time order; an older one, or one with a
-    /// non-finite xi, is counted and left out). Returns 1 when it enters the fit at once
-    /// (the track reaches its time less the shortest lag), else 0: then the fix that
-    /// reaches it will say so.
+    /// non-finite xi, is counted and left out). Its MUSIC peak is chosen with the other
+    /// frequencies of its update (`peak_choice`), so it is held until the update is
+    /// complete: its last frequency, or the first bearing of a newer update (or a refit).
+    /// Returns the number of bearings decided now that enter the fit at once (the track
+    /// reaches their time less the shortest lag); the fix that reaches the others will
+    /// say so.
     pub fn add_bearing(&mut self, bearing: &Bearing) -> usize {
         let Some(i) = frequency_index(&self.frequencies_hz, bearing.frequency_hz) else {
             self.stats.bearings_unknown_frequency += 1;
@@ -210,30 +222,128 @@ impl SineEstimator {
             self.sync_stats();
             return 0;
         }
-        if list.back().is_some_and(|b| b.t_ns >= bearing.timestamp_ns) {
+        let held = self.pending.slots.get(i).copied().flatten();
+        if list.back().is_some_and(|b| b.t_ns >= bearing.timestamp_ns)
+            || held.is_some_and(|b| b.timestamp_ns >= bearing.timestamp_ns)
+        {
             self.sine_stats.bearings_out_of_order += 1;
             self.sync_stats();
             return 0;
         }
-        let xi = self.nearest_peak(i, bearing);
-        let var = self.crb.variance(
-            bearing.frequency_hz,
-            bearing.eigen_ratio_db,
-            bearing.snapshots,
-        );
-        let taken = SineBearing {
-            frequency_index: i,
-            t_ns: bearing.timestamp_ns,
-            xi,
-            strongest_xi: bearing.xi,
-            var,
-            power: bearing.signal_power,
-        };
-        self.take_bearing(&taken);
-        if self.journaling {
-            self.journal.push(SineRecord::Bearing(taken));
+        let mut entered = 0;
+        if self.pending.ends_with(i, bearing) {
+            entered += self.decide_pending();
         }
-        usize::from(self.covered(bearing.timestamp_ns))
+        self.pending.put(i, bearing);
+        if self.pending.is_full() {
+            entered += self.decide_pending();
+        }
+        entered
+    }
+
+    /// Chooses the peak of every bearing of the update held and takes them (a bearing
+    /// with no peak passing is counted and left out). Returns how many enter the fit at
+    /// once.
+    fn decide_pending(&mut self) -> usize {
+        if self.pending.is_empty() {
+            return 0;
+        }
+        self.pending.t_ns = None;
+        let crb = self.crb;
+        for (c, slot) in self.candidates.iter_mut().zip(&self.pending.slots) {
+            *c = slot.map(|b| {
+                peak_choice::Candidates::of(&b, |ratio| {
+                    crb.variance(b.frequency_hz, ratio, b.snapshots)
+                })
+            });
+        }
+        let agreed = peak_choice::agree(&self.candidates, &mut self.choice);
+        let mut by_prediction = 0;
+        if self.combined.is_some() {
+            for i in 0..self.candidates.len() {
+                let Some(c) = self.candidates[i] else {
+                    continue;
+                };
+                let t_ns = self.pending.slots[i].map_or(0, |b| b.timestamp_ns);
+                if let Some(p) = self.predict(i, t_ns) {
+                    self.choice[i] = peak_choice::nearest_within(&c, p);
+                    by_prediction += 1;
+                }
+            }
+        }
+        let mut entered = 0;
+        for i in 0..self.choice.len() {
+            let Some(b) = self.pending.slots[i].take() else {
+                continue;
+            };
+            let (Some(k), Some(c)) = (self.choice[i], self.candidates[i]) else {
+                self.sine_stats.bearings_no_peak += 1;
+                continue;
+            };
+            let peak = c.peaks[k];
+            let taken = SineBearing {
+                frequency_index: i,
+                t_ns: b.timestamp_ns,
+                xi: peak.xi,
+                strongest_xi: b.xi,
+                var: peak.var,
+                power: b.signal_power * peak.power_share,
+            };
+            self.take_bearing(&taken);
+            if self.journaling {
+                self.journal.push(SineRecord::Bearing(taken));
+            }
+            entered += usize::from(self.covered(b.timestamp_ns));
+        }
+        self.sine_stats.peaks_by_prediction += by_prediction;
+        if agreed {
+            self.sine_stats.updates_agreed += 1;
+        }
+        self.sync_stats();
+        entered
+    }
+
+    /// The bearing the combined estimate predicts for frequency `i` at `t_ns`
+    /// (`peak_choice::predict`), with the mean elevation, lag and residual of the fits in
+    /// the combination: a frequency's own fit may be the one gone wrong (its bearings
+    /// taken from the other ship before the combination existed), and a gate on its own
+    /// prediction would keep it wrong.
+    fn predict(&mut self, i: usize, t_ns: i64) -> Option<peak_choice::Prediction> {
+        let c = self.combined?;
+        let epoch = self.epoch_ns?;
+        let _ = i;
+        let (mut n, mut eta, mut lag, mut rms, mut s_lag, mut s_eta) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, &j) in self.entry_index.iter().enumerate() {
+            if let (true, Some(f)) = (c.included & (1 << k) != 0, self.fits[j]) {
+                n += 1.0;
+                eta += f.eta;
+                lag += f.lag_s;
+                rms += f.rms_xi;
+                s_lag += f.unc.sigma_lag_s;
+                s_eta += f.unc.sigma_eta;
+            }
+        }
+        if n == 0.0 {
+            return None;
+        }
+        let (eta, lag, rms) = (eta / n, lag / n, rms / n);
+        self.track.contiguous();
+        peak_choice::predict(
+            &self.settings.geometry,
+            &self.track,
+            &mut self.track_cursor,
+            (t_ns - epoch) as f64 * 1e-9,
+            self.update_s,
+            c.alpha_deg,
+            c.sigma_deg.to_radians(),
+            eta,
+            lag,
+            rms,
+            self.settings.gps_sigma_m,
+            s_lag / n,
+            s_eta / n,
+        )
     }
 
     /// Whether the track reaches a bearing at `t_ns` at the shortest lag.
@@ -266,44 +376,6 @@ impl SineEstimator {
         self.epoch(b.t_ns);
         self.dirty = true;
         self.sync_stats();
-    }
-
-    /// MUSIC's peak of `bearing` nearest the bearing the last fit of frequency `i`
-    /// predicts for its time: with another ship in the water MUSIC may put it first for a
-    /// while, and the ship being calibrated on is then among the weaker peaks. The strongest
-    /// until there is a fit, or when the track does not reach the bearing's time yet.
-    fn nearest_peak(&mut self, i: usize, bearing: &Bearing) -> f64 {
-        let others = bearing.other_peaks.as_slice();
-        let (Some(Some(fit)), Some(epoch)) = (self.fits.get(i), self.epoch_ns) else {
-            return bearing.xi;
-        };
-        if others.is_empty() {
-            return bearing.xi;
-        }
-        let fit = *fit;
-        self.track.contiguous();
-        let t = (bearing.timestamp_ns - epoch) as f64 * 1e-9;
-        let n = fit::unit(fit.m);
-        let geometry = &self.settings.geometry;
-        let Some(s) = geometry.sight(
-            &self.track,
-            &mut self.track_cursor,
-            t,
-            fit.lag_s,
-            n,
-            fit.eta,
-            0.0,
-        ) else {
-            return bearing.xi;
-        };
-        let predicted = fit.m[0] * s.qx + fit.m[1] * s.qy;
-        let mut best = bearing.xi;
-        for p in others {
-            if (p.xi - predicted).abs() < (best - predicted).abs() {
-                best = p.xi;
-            }
-        }
-        best
     }
 
     /// Adds a fix (time order; older, repeated and non-finite ones are counted and left
@@ -357,6 +429,8 @@ impl SineEstimator {
 
     /// Refits every frequency if bearings came since the last refit.
     pub fn refit(&mut self) {
+        // The update held is complete as far as this fit goes.
+        self.decide_pending();
         if !self.dirty {
             return;
         }

@@ -505,7 +505,7 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
         ..BearingScenario::default()
     };
     let mut two = sine_config(&s);
-    two.bearing.sources = 2;
+    two.bearing.sources = crate::config::Sources::Fixed(2);
     let run = simulate_bearings(&two, &s);
     let with_peaks = run
         .bearings
@@ -529,7 +529,8 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     assert!(down < 20, "{down} downweighted");
 
     // One source: no weaker peaks, the wrong bearings are left to the robust loss.
-    let one = sine_config(&s);
+    let mut one = sine_config(&s);
+    one.bearing.sources = crate::config::Sources::Fixed(1);
     let run1 = simulate_bearings(&one, &s);
     let est1 = estimate_run(&one, &run1).unwrap().unwrap();
     let down1: u64 = est1.per_frequency.iter().map(|f| f.excluded()).sum();

@@ -1,0 +1,220 @@
+//! Time-domain runs with another ship (issue 12 item 3): the calibration ship of the
+//! default scene (`simulate::ScenarioRun`: every sensor at its own 3-D distance and
+//! retarded time) and an interferer louder on one of the three frequencies, simulated as
+//! a second `ScenarioRun` of its own route, tonal and seed whose samples are added to the
+//! first's before the pipeline sees them (its fixes are not given: it carries no GPS).
+//! Its own noise is a millionth of the first's, so the sum has the first's noise.
+
+use crate::base::fix::Fix;
+use crate::base::frame::FrameView;
+use crate::bearing::Bearing;
+use crate::config::{Config, Sources, MAX_AUTO_SOURCES};
+use crate::pipeline::{FrameInput, Pipeline, PipelineOptions, Refine, Sink};
+
+/// The bearings of the first pipeline.
+#[derive(Default)]
+struct Bearings(Vec<Bearing>);
+
+impl Sink for Bearings {
+    fn bearing(&mut self, _i: u32, b: &Bearing) {
+        self.0.push(*b);
+    }
+}
+use crate::simulate::{Scenario, ScenarioRun, Ship, Tonal};
+
+const FRAME_SAMPLES: usize = 4096;
+/// The interferer's noise: its tonal's SNR is given over it, so 80 dB is added.
+const QUIET_NOISE: f64 = 1e-6;
+
+/// The calibration run's config: the default with only the subarray's 23 channels
+/// generated.
+fn config() -> Config {
+    let mut c = Config::default();
+    c.array.channels = c.array.sensors;
+    c
+}
+
+/// A ship without GPS at `route_m` (one waypoint: holding station) at `speed_mps`, heard
+/// on `frequency_hz` `louder_db` above what the calibration ship's tonals are at 1 km.
+fn interferer(
+    route_m: Vec<[f64; 2]>,
+    speed_mps: f64,
+    frequency_hz: f64,
+    louder_db: f64,
+) -> Scenario {
+    let base = Scenario::default();
+    let over_quiet = 20.0 * (base.noise_rms / QUIET_NOISE).log10();
+    Scenario {
+        seed: 1234,
+        elevation_deg: 4.0,
+        noise_rms: QUIET_NOISE,
+        gps_noise_m: 0.0,
+        ship: Ship { speed_mps, route_m },
+        tonals: vec![Tonal {
+            frequency_hz,
+            snr_db_at_1km: base.tonals[0].snr_db_at_1km + louder_db + over_quiet,
+        }],
+        ..base
+    }
+}
+
+/// Feeds the default scene plus `others` to one pipeline per option set, in arrival
+/// order (a fix before the frame that ends after it).
+fn run(
+    config: &Config,
+    others: &[Scenario],
+    options: &[PipelineOptions],
+) -> (Vec<Pipeline>, Vec<Bearing>) {
+    let scene = Scenario::default();
+    let mut main = ScenarioRun::new(config, &scene).unwrap();
+    let mut extra: Vec<ScenarioRun> = others
+        .iter()
+        .map(|s| ScenarioRun::new(config, s).unwrap())
+        .collect();
+    let mut pipelines: Vec<Pipeline> = options
+        .iter()
+        .map(|o| Pipeline::new(config, *o).unwrap())
+        .collect();
+    let (fs, channels, start_ns) = (main.sample_rate_hz, main.channels, main.start_ns);
+    let at = |sample: u64| start_ns + (sample as f64 * 1e9 / fs).round() as i64;
+    let fixes: Vec<Fix> = main.fixes.iter().map(|f| f.fix).collect();
+    let mut sink = crate::pipeline::Discard;
+    let mut first = Bearings::default();
+    let (mut done, mut next_fix, mut sequence) = (0u64, 0usize, 0u64);
+    let mut interleaved = vec![0f32; FRAME_SAMPLES * channels];
+    let mut other = vec![0f32; FRAME_SAMPLES * channels];
+    let mut payload = vec![0f32; FRAME_SAMPLES * channels];
+    while done < main.samples {
+        let n = (main.samples - done).min(FRAME_SAMPLES as u64) as usize;
+        let end = at(done + n as u64);
+        while let Some(f) = fixes.get(next_fix).filter(|f| f.timestamp_ns <= end) {
+            for (k, p) in pipelines.iter_mut().enumerate() {
+                if k == 0 {
+                    p.on_fix(f, &mut first);
+                } else {
+                    p.on_fix(f, &mut sink);
+                }
+            }
+            next_fix += 1;
+        }
+        let samples = &mut interleaved[..n * channels];
+        main.fill(done, samples);
+        for e in &mut extra {
+            e.fill(done, &mut other[..n * channels]);
+            for (s, o) in samples.iter_mut().zip(&other) {
+                *s += o;
+            }
+        }
+        for (s, sample) in samples.chunks_exact(channels).enumerate() {
+            for (c, &x) in sample.iter().enumerate() {
+                payload[c * n + s] = x;
+            }
+        }
+        let frame = FrameInput {
+            view: FrameView {
+                timestamp_ns: at(done),
+                sample_rate_hz: fs,
+                channels,
+                samples_per_channel: n,
+                samples: &payload[..n * channels],
+            },
+            publisher: 1,
+            sequence,
+        };
+        for (k, p) in pipelines.iter_mut().enumerate() {
+            if k == 0 {
+                p.on_frame(&frame, &mut first);
+            } else {
+                p.on_frame(&frame, &mut sink);
+            }
+        }
+        sequence += 1;
+        done += n as u64;
+    }
+    for p in &mut pipelines {
+        p.finish(&mut sink);
+    }
+    (pipelines, first.0)
+}
+
+/// The fraction of bearings by source count MUSIC found.
+fn source_counts(p: &Pipeline) -> [f64; MAX_AUTO_SOURCES + 1] {
+    let found = p.bearing_stats().unwrap().sources_found;
+    let total: u64 = found.iter().sum();
+    found.map(|n| n as f64 / total.max(1) as f64)
+}
+
+const REPLAY: PipelineOptions = PipelineOptions {
+    refine: Refine::AtEnd,
+    journal: false,
+};
+const DAEMON: PipelineOptions = PipelineOptions {
+    refine: Refine::AfterNewPairs,
+    journal: false,
+};
+
+#[test]
+#[ignore = "measures: cargo test --lib scene_tests::measure -- --ignored --nocapture"]
+fn measure() {
+    let config = config();
+    let fixed = interferer(vec![[-2500.0, -1500.0]], 0.0, 666.0, 15.0);
+    let which = std::env::var("SCENE").unwrap_or_default();
+    for (name, others) in [("clean", vec![]), ("fixed interferer", vec![fixed])] {
+        if !which.is_empty() && !name.starts_with(&which) {
+            continue;
+        }
+        let (mut ps, bearings) = run(&config, &others, &[REPLAY, DAEMON]);
+        for b in bearings
+            .iter()
+            .filter(|b| !b.other_peaks.as_slice().is_empty())
+            .step_by(7)
+        {
+            let o: Vec<String> = b
+                .other_peaks
+                .as_slice()
+                .iter()
+                .map(|p| {
+                    format!(
+                        "d {:+.4} ratio {:.1} rel {:.3} pof {:.1}",
+                        p.xi - b.xi,
+                        p.eigen_ratio_db,
+                        p.relative_power,
+                        p.peak_over_floor_db
+                    )
+                })
+                .collect();
+            eprintln!(
+                "{} t {:.0} xi {:+.4} er {:.1} pof {:.1}: {o:?}",
+                b.frequency_hz,
+                (b.timestamp_ns - bearings[0].timestamp_ns) as f64 * 1e-9,
+                b.xi,
+                b.eigen_ratio_db,
+                b.peak_over_floor_db
+            );
+        }
+        for (mode, p) in ["replay", "daemon"].iter().zip(&mut ps) {
+            let counts = source_counts(p);
+            p.publish_estimate(&mut crate::pipeline::Discard);
+            let e = p.estimate().cloned();
+            let stats = *p.pairing_stats().sine().unwrap();
+            eprintln!("{name} {mode}: sources {counts:?} stats {stats:?}");
+            if let Some(e) = e {
+                eprintln!(
+                    "  orientation {:+.4} error {:+.4}",
+                    e.orientation_deg,
+                    e.orientation_deg - Scenario::default().orientation_deg
+                );
+                for f in &e.per_frequency {
+                    eprintln!(
+                        "  {} Hz {:+.4} kept {} pairs {}",
+                        f.frequency_hz,
+                        f.orientation_deg - Scenario::default().orientation_deg,
+                        f.in_combination,
+                        f.pairs
+                    );
+                }
+            }
+        }
+    }
+    let _ = Sources::Auto;
+}
