@@ -91,7 +91,13 @@ use crate::dsp::C64;
 pub const DISCONTINUITY_TOLERANCE_NS: i64 = 1_000_000;
 
 /// The snapshot count the source-count estimate (MDL) is given, per effective snapshot of
-/// the remembered covariance (`CovarianceStage::effective_snapshots`). See below.
+/// the remembered covariance (`CovarianceStage::effective_snapshots`: S (1 + lambda) /
+/// (1 - lambda) in the steady state, 37 by default). Forward-backward averaging and
+/// smoothing average the same snapshots again, so they add none: counting their 2L copies
+/// would make the noise eigenvalues' spread look significant. On the default time-domain
+/// run MDL with this count finds one source in 30% of the updates and two in 64% (the
+/// ship's lobe split by its motion through the memory, merged afterwards:
+/// `dsp::music::RESOLVED_BEAMS`), so the count is not what limits it.
 pub const ORDER_SNAPSHOT_FACTOR: f64 = 1.0;
 
 /// Samples (all sensors) of the largest snapshot held: 2 GiB of f64.
@@ -552,11 +558,7 @@ impl BearingProcessor {
             }
             let estimate = scanner.estimate_with_snapshots(
                 stage.smoothed(),
-                stage.effective_snapshots()
-                    * std::env::var("SONO_ORDER_F")
-                        .ok()
-                        .and_then(|v| v.parse().ok())
-                        .unwrap_or(ORDER_SNAPSHOT_FACTOR),
+                stage.effective_snapshots() * ORDER_SNAPSHOT_FACTOR,
             );
             let update_power = stage.update_power();
             self.times.music_ns += ns_between(updated_at, Instant::now());

@@ -8,7 +8,7 @@
 use crate::base::fix::Fix;
 use crate::base::frame::FrameView;
 use crate::bearing::Bearing;
-use crate::config::{Config, Sources, MAX_AUTO_SOURCES};
+use crate::config::{Config, MAX_AUTO_SOURCES};
 use crate::pipeline::{FrameInput, Pipeline, PipelineOptions, Refine, Sink};
 
 /// The bearings of the first pipeline.
@@ -153,68 +153,84 @@ const DAEMON: PipelineOptions = PipelineOptions {
     journal: false,
 };
 
+/// The error of frequency `hz`'s estimate and whether it is in the combination, and the
+/// combined error, degrees.
+fn errors(p: &mut Pipeline, hz: f64) -> (f64, bool, f64) {
+    p.publish_estimate(&mut crate::pipeline::Discard);
+    let truth = Scenario::default().orientation_deg;
+    let e = p.estimate().expect("an estimate").clone();
+    let f = e
+        .per_frequency
+        .iter()
+        .find(|f| f.frequency_hz == hz)
+        .expect("a fit of the frequency");
+    (
+        crate::base::angle::wrap_deg(f.orientation_deg - truth),
+        f.in_combination,
+        crate::base::angle::wrap_deg(e.orientation_deg - truth),
+    )
+}
+
 #[test]
-#[ignore = "measures: cargo test --lib scene_tests::measure -- --ignored --nocapture"]
-fn measure() {
-    let config = config();
-    let fixed = interferer(vec![[-2500.0, -1500.0]], 0.0, 666.0, 15.0);
-    let which = std::env::var("SCENE").unwrap_or_default();
-    for (name, others) in [("clean", vec![]), ("fixed interferer", vec![fixed])] {
-        if !which.is_empty() && !name.starts_with(&which) {
-            continue;
-        }
-        let (mut ps, bearings) = run(&config, &others, &[REPLAY, DAEMON]);
-        for b in bearings
-            .iter()
-            .filter(|b| !b.other_peaks.as_slice().is_empty())
-            .step_by(7)
-        {
-            let o: Vec<String> = b
-                .other_peaks
-                .as_slice()
-                .iter()
-                .map(|p| {
-                    format!(
-                        "d {:+.4} ratio {:.1} rel {:.3} pof {:.1}",
-                        p.xi - b.xi,
-                        p.eigen_ratio_db,
-                        p.relative_power,
-                        p.peak_over_floor_db
-                    )
-                })
-                .collect();
-            eprintln!(
-                "{} t {:.0} xi {:+.4} er {:.1} pof {:.1}: {o:?}",
-                b.frequency_hz,
-                (b.timestamp_ns - bearings[0].timestamp_ns) as f64 * 1e-9,
-                b.xi,
-                b.eigen_ratio_db,
-                b.peak_over_floor_db
-            );
-        }
-        for (mode, p) in ["replay", "daemon"].iter().zip(&mut ps) {
-            let counts = source_counts(p);
-            p.publish_estimate(&mut crate::pipeline::Discard);
-            let e = p.estimate().cloned();
-            let stats = *p.pairing_stats().sine().unwrap();
-            eprintln!("{name} {mode}: sources {counts:?} stats {stats:?}");
-            if let Some(e) = e {
-                eprintln!(
-                    "  orientation {:+.4} error {:+.4}",
-                    e.orientation_deg,
-                    e.orientation_deg - Scenario::default().orientation_deg
-                );
-                for f in &e.per_frequency {
-                    eprintln!(
-                        "  {} Hz {:+.4} kept {} pairs {}",
-                        f.frequency_hz,
-                        f.orientation_deg - Scenario::default().orientation_deg,
-                        f.in_combination,
-                        f.pairs
-                    );
-                }
-            }
-        }
+fn on_a_clean_run_auto_finds_one_source() {
+    // Measured: 99.3% of the 600 bearings with one source, 0.7% with two (MDL alone: 30%
+    // one, 64% two: the ship's lobe split by its motion through the memory).
+    let (ps, _) = run(&config(), &[], &[REPLAY]);
+    let counts = source_counts(&ps[0]);
+    eprintln!("clean: bearings by sources found {counts:?}");
+    assert!(counts[1] >= 0.97, "{counts:?}");
+}
+
+/// Another ship 15 dB louder at 1 km than the calibration ship's tonals, on 666 Hz
+/// only, 2.3 to 2.9 km away (the calibration ship 0.6 to 1.1 km): 6 dB louder at the
+/// array. With `sources = 1` it takes 666 Hz's peak (158 deg off, left out of the
+/// combination); with "auto" the calibration ship's peak is chosen.
+fn louder_ship_on_one_frequency(interferer: Scenario, name: &str) {
+    let (mut ps, bearings) = run(&config(), &[interferer], &[REPLAY, DAEMON]);
+    let counts = source_counts(&ps[0]);
+    let others = bearings
+        .iter()
+        .filter(|b| b.frequency_hz == 666.0 && !b.other_peaks.as_slice().is_empty())
+        .count();
+    for (mode, p) in ["replay", "daemon"].iter().zip(&mut ps) {
+        let stats = *p.pairing_stats().sine().unwrap();
+        let (err, kept, combined) = errors(p, 666.0);
+        eprintln!(
+            "{name} ({mode}): 666 Hz {err:+.3} deg (kept {kept}), combined {combined:+.3} \
+             deg; sources {counts:?}; {others} of 200 with other peaks; {} weaker peaks \
+             taken, {} left out",
+            stats.bearings_other_peak, stats.bearings_no_peak
+        );
+        // The issue's target is 0.2 deg; measured 0.015 to 0.024.
+        assert!(err.abs() < 0.075, "{mode}: 666 Hz off by {err} deg");
+        assert!(kept, "{mode}: 666 Hz left out of the combination");
+        assert!(
+            combined.abs() < 0.06,
+            "{mode}: combined off by {combined} deg"
+        );
+        // Measured 171 to 190 weaker peaks taken, 6 to 10 bearings left out.
+        assert!(stats.bearings_other_peak > 90, "{mode}: {stats:?}");
+        assert!(stats.bearings_no_peak < 30, "{mode}: {stats:?}");
     }
-    let _ = Sources::Auto;
+}
+
+#[test]
+fn a_louder_ship_holding_station_on_one_frequency() {
+    louder_ship_on_one_frequency(
+        interferer(vec![[-2500.0, -1500.0]], 0.0, 666.0, 15.0),
+        "fixed",
+    );
+}
+
+#[test]
+fn a_louder_ship_moving_on_one_frequency() {
+    louder_ship_on_one_frequency(
+        interferer(
+            vec![[-3000.0, -500.0], [-1000.0, -2500.0]],
+            6.0,
+            666.0,
+            15.0,
+        ),
+        "moving",
+    );
 }
