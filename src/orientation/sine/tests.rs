@@ -388,9 +388,17 @@ fn glitches_and_gps_jumps_are_counted() {
     assert!((5..=20).contains(&jumps), "{jumps} jumps rejected");
     let (_, s, _) = &all[4];
     let run = simulate_bearings(&Config::default(), s);
-    let est2 = estimate_run(&sine_config(s), &run).unwrap().unwrap();
+    let mut e2 = crate::orientation::from_config(&sine_config(s)).unwrap();
+    crate::simulate::bearing_level::feed_run(e2.as_mut(), &run, false);
+    let est2 = e2.estimate().unwrap();
     let down: u64 = est2.per_frequency.iter().map(|f| f.excluded()).sum();
-    assert!(down >= 15, "{down} bearings downweighted");
+    // A glitch agrees with no other frequency of its update: the peak choice leaves it
+    // out (`bearings_no_peak`) before the robust loss would downweight it.
+    let left_out = e2.stats().sine().unwrap().bearings_no_peak;
+    assert!(
+        down + left_out >= 15,
+        "{down} bearings downweighted, {left_out} left out"
+    );
     assert!(est
         .per_frequency
         .iter()
@@ -532,11 +540,20 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     let mut one = sine_config(&s);
     one.bearing.sources = crate::config::Sources::Fixed(1);
     let run1 = simulate_bearings(&one, &s);
-    let est1 = estimate_run(&one, &run1).unwrap().unwrap();
+    let mut e1 = crate::orientation::from_config(&one).unwrap();
+    crate::simulate::bearing_level::feed_run(e1.as_mut(), &run1, false);
+    let est1 = e1.estimate().unwrap();
     let down1: u64 = est1.per_frequency.iter().map(|f| f.excluded()).sum();
+    // The other ship's bearings agree with no other frequency of their update (it is
+    // louder on each frequency independently here): left out by the peak choice, or
+    // downweighted by the robust loss.
+    let left_out1 = e1.stats().sine().unwrap().bearings_no_peak;
     eprintln!(
-        "one source: error {:+.3} deg, {down1} downweighted",
+        "one source: error {:+.3} deg, {down1} downweighted, {left_out1} left out",
         error_deg(&est1, s.orientation_deg)
     );
-    assert!(down1 > 100, "{down1} downweighted");
+    assert!(
+        down1 + left_out1 > 100,
+        "{down1} downweighted, {left_out1} left out"
+    );
 }
