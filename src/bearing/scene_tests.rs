@@ -65,8 +65,17 @@ fn run(
     others: &[Scenario],
     options: &[PipelineOptions],
 ) -> (Vec<Pipeline>, Vec<Bearing>) {
-    let scene = Scenario::default();
-    let mut main = ScenarioRun::new(config, &scene).unwrap();
+    run_scene(config, &Scenario::default(), others, options)
+}
+
+/// As [`run`] with `scene` as the calibration ship's.
+fn run_scene(
+    config: &Config,
+    scene: &Scenario,
+    others: &[Scenario],
+    options: &[PipelineOptions],
+) -> (Vec<Pipeline>, Vec<Bearing>) {
+    let mut main = ScenarioRun::new(config, scene).unwrap();
     let mut extra: Vec<ScenarioRun> = others
         .iter()
         .map(|s| ScenarioRun::new(config, s).unwrap())
@@ -233,4 +242,52 @@ fn a_louder_ship_moving_on_one_frequency() {
         ),
         "moving",
     );
+}
+
+#[test]
+#[ignore = "measures the source count on clean runs: cargo test --lib \
+            scene_tests::source_count_on_clean_scenes -- --ignored --nocapture"]
+fn source_count_on_clean_scenes() {
+    let base = Scenario::default();
+    let louder = |db: f64| {
+        let mut s = base.clone();
+        for t in &mut s.tonals {
+            t.snr_db_at_1km += db;
+        }
+        s
+    };
+    let scenes = [
+        (
+            "default, seed 8",
+            Scenario {
+                seed: 8,
+                ..base.clone()
+            },
+        ),
+        ("default +20 dB", louder(20.0)),
+        ("default -10 dB", louder(-10.0)),
+        (
+            "3x farther, 12 m/s",
+            Scenario {
+                ship: Ship {
+                    speed_mps: 12.0,
+                    route_m: base
+                        .ship
+                        .route_m
+                        .iter()
+                        .map(|p| [3.0 * p[0], 3.0 * p[1]])
+                        .collect(),
+                },
+                duration_s: 600.0,
+                ..base.clone()
+            },
+        ),
+    ];
+    for (name, scene) in scenes {
+        let (ps, _) = run_scene(&config(), &scene, &[], &[REPLAY]);
+        eprintln!(
+            "{name}: bearings by sources found {:?}",
+            source_counts(&ps[0])
+        );
+    }
 }

@@ -11,8 +11,7 @@
 //!
 //! MDL is the one used: it is consistent (the order is right with probability -> 1 as N
 //! grows), while AIC's penalty does not grow with N and it overestimates the order by a
-//! source now and then at any N (`aic_overestimates_where_mdl_does_not` measures it on the
-//! chain's own covariances). Here a second, false, source would put a spurious peak
+//! source now and then at any N (`aic_overestimates_where_mdl_does_not` measures it). Here a second, false, source would put a spurious peak
 //! beside every bearing; a weak second ship missed costs only what `sources = 1` costs.
 
 /// The order in 0..=`max` (and < the number of eigenvalues) minimising MDL for the
@@ -180,5 +179,22 @@ mod tests {
         // not a larger number.
         let values = eigenvalues(8, &[(0.2, 1.0), (-0.5, 0.05)], 20, 3);
         assert_eq!(mdl_order(&values, 20.0, 4), 1, "{values:?}");
+    }
+
+    #[test]
+    fn aic_overestimates_where_mdl_does_not() {
+        // One wave at -3 dB per sensor on 8 sensors, 100 snapshots, 200 seeds.
+        let (mut aic_over, mut mdl_over, mut mdl_right) = (0, 0, 0);
+        for seed in 0..200 {
+            let values = eigenvalues(8, &[(0.2, 0.7)], 100, 1000 + seed);
+            aic_over += usize::from(aic_order(&values, 100.0, 4) > 1);
+            let mdl = mdl_order(&values, 100.0, 4);
+            mdl_over += usize::from(mdl > 1);
+            mdl_right += usize::from(mdl == 1);
+        }
+        eprintln!("of 200: AIC over {aic_over}, MDL over {mdl_over}, MDL right {mdl_right}");
+        assert!(aic_over >= 3, "AIC over {aic_over}");
+        assert_eq!(mdl_over, 0);
+        assert_eq!(mdl_right, 200);
     }
 }
