@@ -241,6 +241,9 @@ mod tests {
                 bearings_downweighted: 0,
                 bearings_other_peak: 0,
                 refits: 0,
+                elevation_model: crate::config::ElevationModel::Constant,
+                source_height_m: None,
+                elevation_evidence: None,
             },
         );
         e.orientation_deg = 179.9;
