@@ -149,8 +149,14 @@ pub fn run_scene(family: RouteFamily, index: usize, seed: u64, scene: Option<Sce
     record
 }
 
+/// Samples between the simulator's exactly solved emission times (linear between): 8 ms
+/// at 2048 Hz, an error of ~1e-9 s in the emission time (`set_knot_samples`) for a
+/// tenth of the cost.
+const KNOT_SAMPLES: usize = 16;
+
 fn feed(scene: &Scene, record: &mut RunRecord) -> Result<(), String> {
     let mut run = ScenarioRun::new(&scene.config, &scene.scenario).map_err(|e| e.to_string())?;
+    run.set_knot_samples(KNOT_SAMPLES);
     let options = PipelineOptions {
         refine: Refine::AtEnd,
         journal: false,

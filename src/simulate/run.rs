@@ -167,6 +167,12 @@ impl ScenarioRun {
         self.generator.fill_channel_major(first_sample, out)
     }
 
+    /// Solves the emission times every `samples` samples and interpolates between
+    /// (`SignalGenerator::set_knot_samples`; 1, the default, solves every sample).
+    pub fn set_knot_samples(&mut self, samples: usize) {
+        self.generator.set_knot_samples(samples);
+    }
+
     /// Writes interleaved samples from `first_sample` on into `out` (`out.len() /
     /// channels` of each channel); same blocking rule as `fill_channel_major`.
     pub fn fill(&mut self, first_sample: u64, out: &mut [f32]) {
@@ -176,7 +182,7 @@ impl ScenarioRun {
     /// The truth; its travel-time statistics cover the samples generated so far.
     pub fn truth(&self) -> Truth {
         let scenario = &self.scenario;
-        let travel = self.generator.travel;
+        let travel = *self.generator.travel();
         Truth {
             orientation_deg: scenario.orientation_deg,
             elevation_deg: scenario.elevation_deg,

@@ -169,19 +169,72 @@ impl Propagation {
 pub struct SignalGenerator {
     /// The ship first (its travel times are the statistics), then the interferers.
     sources: Vec<Propagation>,
-    /// Per source, the previous sample's emission time and range at sensor 0, for the
-    /// range rate that speeds up the next sample's solutions.
+    noise_rms: f64,
+    rng: Xoshiro256PlusPlus,
+    /// Per-channel accumulator of one sample, f64 so that the sum of tonals rounds once.
+    accumulator: Vec<f64>,
+    solver: Solver,
+    /// Per source, the solved (emission time, spreading) of every channel at the knots
+    /// around the current sample.
+    knots: Vec<Knots>,
+    /// Samples between solved knots (`set_knot_samples`).
+    knot_samples: usize,
+}
+
+/// The solved emission times and spreadings of every channel at two knots.
+struct Knots {
+    /// The sample of `left` (`right` is `knot_samples` later).
+    s0: Option<u64>,
+    left: Vec<(f64, f64)>,
+    right: Vec<(f64, f64)>,
+}
+
+/// Solves each channel's emission time at one sample, exactly.
+struct Solver {
+    /// Per source, the previous solution's emission time and range at sensor 0, and the
+    /// range rate, which speed up the next solutions.
     previous: Vec<Option<(f64, f64, f64)>>,
     sample_rate_hz: f64,
     clock_offset_s: f64,
-    noise_rms: f64,
-    rng: Xoshiro256PlusPlus,
     /// Position of each channel along n, metres from sensor 0 (negative before the
     /// subarray: the channels continue the line at spacing d).
     along_m: Vec<f64>,
-    /// Per-channel accumulator of one sample, f64 so that the sum of tonals rounds once.
-    accumulator: Vec<f64>,
-    pub travel: TravelTime,
+    travel: TravelTime,
+}
+
+impl Solver {
+    /// (emission time, 1000 / slant range) of every channel for `sample`, into `out`.
+    fn solve(&mut self, prop: &Propagation, index: usize, sample: u64, out: &mut [(f64, f64)]) {
+        let t_acquisition = sample as f64 / self.sample_rate_hz;
+        // The acquisition clock runs clock_offset_s ahead of GPS time.
+        let arrival = t_acquisition - self.clock_offset_s;
+        let c = prop.sound_speed_mps;
+        let (guess, rate) = match self.previous[index] {
+            // The previous solution's range, and its rate.
+            Some((_, r_prev, rate)) => (arrival - r_prev / c, rate),
+            None => (arrival - prop.range(0.0, arrival) / c, 0.0),
+        };
+        let t_e0 = prop.emission_time(0.0, arrival, guess, rate);
+        let r0 = prop.range(0.0, t_e0);
+        let rate = match self.previous[index] {
+            Some((t_prev, r_prev, _)) if t_e0 != t_prev => (r0 - r_prev) / (t_e0 - t_prev),
+            _ => rate,
+        };
+        self.previous[index] = Some((t_e0, r0, rate));
+        if index == 0 {
+            let travel = arrival - t_e0;
+            self.travel.sum_s += travel;
+            self.travel.min_s = self.travel.min_s.min(travel);
+            self.travel.max_s = self.travel.max_s.max(travel);
+            self.travel.count += 1;
+        }
+        // The plane-wave delay starts each sensor's iteration close to its solution.
+        let xi = prop.bearing(t_e0);
+        for (o, &along) in out.iter_mut().zip(&self.along_m) {
+            let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c, rate);
+            *o = (t_e, 1000.0 / prop.range(along, t_e).max(MIN_RANGE_M));
+        }
+    }
 }
 
 impl SignalGenerator {
@@ -197,25 +250,41 @@ impl SignalGenerator {
         let along_m = (0..geometry.channels)
             .map(|ch| (ch as f64 - geometry.first_channel as f64) * geometry.spacing_m)
             .collect();
+        let channels = geometry.channels;
         SignalGenerator {
-            previous: vec![None; emitters.len()],
+            knots: (0..emitters.len())
+                .map(|_| Knots {
+                    s0: None,
+                    left: vec![(0.0, 0.0); channels],
+                    right: vec![(0.0, 0.0); channels],
+                })
+                .collect(),
+            solver: Solver {
+                previous: vec![None; emitters.len()],
+                sample_rate_hz,
+                clock_offset_s,
+                along_m,
+                travel: TravelTime {
+                    sum_s: 0.0,
+                    min_s: f64::INFINITY,
+                    max_s: f64::NEG_INFINITY,
+                    count: 0,
+                },
+            },
+            knot_samples: 1,
             sources: emitters
                 .into_iter()
                 .map(|e| Propagation::new(e, &geometry))
                 .collect(),
-            sample_rate_hz,
-            clock_offset_s,
             noise_rms,
             rng,
-            along_m,
-            accumulator: vec![0.0; geometry.channels],
-            travel: TravelTime {
-                sum_s: 0.0,
-                min_s: f64::INFINITY,
-                max_s: f64::NEG_INFINITY,
-                count: 0,
-            },
+            accumulator: vec![0.0; channels],
         }
+    }
+
+    /// The ship's travel times to sensor 0 over the solved samples.
+    pub fn travel(&self) -> &TravelTime {
+        &self.solver.travel
     }
 
     /// Fills `out` (interleaved, `out.len() / channels` samples) with the samples from
@@ -255,40 +324,42 @@ impl SignalGenerator {
     /// Computes `samples` samples from `first_sample` on, handing each sample's channels
     /// (f64, before the one rounding to f32) to `put` in order.
     fn generate(&mut self, first_sample: u64, samples: usize, mut put: impl FnMut(usize, &[f64])) {
+        let every = self.knot_samples.max(1) as u64;
         for k in 0..samples {
-            let t_acquisition = (first_sample + k as u64) as f64 / self.sample_rate_hz;
-            // The acquisition clock runs clock_offset_s ahead of GPS time.
-            let arrival = t_acquisition - self.clock_offset_s;
+            let sample = first_sample + k as u64;
             for a in self.accumulator.iter_mut() {
                 let n: f64 = self.rng.sample(StandardNormal);
                 *a = self.noise_rms * n;
             }
-            for (index, prop) in self.sources.iter().enumerate() {
-                let c = prop.sound_speed_mps;
-                let (guess, rate) = match self.previous[index] {
-                    // The previous sample's range, and its rate.
-                    Some((_, r_prev, rate)) => (arrival - r_prev / c, rate),
-                    None => (arrival - prop.range(0.0, arrival) / c, 0.0),
-                };
-                let t_e0 = prop.emission_time(0.0, arrival, guess, rate);
-                let r0 = prop.range(0.0, t_e0);
-                let rate = match self.previous[index] {
-                    Some((t_prev, r_prev, _)) if t_e0 != t_prev => (r0 - r_prev) / (t_e0 - t_prev),
-                    _ => rate,
-                };
-                self.previous[index] = Some((t_e0, r0, rate));
-                if index == 0 {
-                    let travel = arrival - t_e0;
-                    self.travel.sum_s += travel;
-                    self.travel.min_s = self.travel.min_s.min(travel);
-                    self.travel.max_s = self.travel.max_s.max(travel);
-                    self.travel.count += 1;
+            for index in 0..self.sources.len() {
+                let s0 = sample / every * every;
+                let frac = (sample - s0) as f64 / every as f64;
+                let knots = &mut self.knots[index];
+                if knots.s0 != Some(s0) {
+                    if every > 1 && knots.s0 == Some(s0.wrapping_sub(every)) {
+                        std::mem::swap(&mut knots.left, &mut knots.right);
+                    } else {
+                        self.solver
+                            .solve(&self.sources[index], index, s0, &mut knots.left);
+                    }
+                    if every > 1 {
+                        self.solver.solve(
+                            &self.sources[index],
+                            index,
+                            s0 + every,
+                            &mut knots.right,
+                        );
+                    }
+                    knots.s0 = Some(s0);
                 }
-                // The plane-wave delay starts each sensor's iteration close to its solution.
-                let xi = prop.bearing(t_e0);
-                for (a, &along) in self.accumulator.iter_mut().zip(&self.along_m) {
-                    let t_e = prop.emission_time(along, arrival, t_e0 + along * xi / c, rate);
-                    let spreading = 1000.0 / prop.range(along, t_e).max(MIN_RANGE_M);
+                let prop = &self.sources[index];
+                for (c, a) in self.accumulator.iter_mut().enumerate() {
+                    let (t_e, spreading) = if every > 1 {
+                        let (l, r) = (knots.left[c], knots.right[c]);
+                        (l.0 + frac * (r.0 - l.0), l.1 + frac * (r.1 - l.1))
+                    } else {
+                        knots.left[c]
+                    };
                     for tone in &prop.emitter.tones {
                         // Reduced to one cycle first, so that cos sees a small argument.
                         let cycles = tone.frequency_hz * t_e;
@@ -298,6 +369,18 @@ impl SignalGenerator {
                 }
             }
             put(k, &self.accumulator);
+        }
+    }
+
+    /// Solve the emission times exactly every `samples` samples and interpolate them
+    /// (and the spreading) linearly between: for the evaluation's many runs. The error
+    /// is t_e'' h^2 / 8 for knots h apart: with a ship at 7 m/s 300 m off (r'' = v^2 / r)
+    /// and h = 8 ms, 1e-9 s (6e-6 rad at 1 kHz); at a waypoint's corner, where r' jumps,
+    /// up to |dr'| h / (4 c) over one interval. 1 (the default) solves every sample.
+    pub fn set_knot_samples(&mut self, samples: usize) {
+        self.knot_samples = samples.max(1);
+        for k in &mut self.knots {
+            k.s0 = None;
         }
     }
 

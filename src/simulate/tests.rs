@@ -479,3 +479,63 @@ fn bad_scenario_keys_are_named() {
         "{e}"
     );
 }
+
+#[test]
+fn interpolated_emission_times_match_the_exact_ones_through_a_corner() {
+    // The evaluation's knots (`set_knot_samples(16)`): emission times solved every 16
+    // samples and interpolated between, against emission times solved here by
+    // bisection, on a route that turns 90 degrees in the middle of the run (where the
+    // range rate jumps and the interpolation is worst).
+    let config = small_config();
+    let mut s = short_scenario();
+    s.orientation_deg = -35.2;
+    s.elevation_deg = 12.0;
+    s.clock_offset_s = -0.9;
+    s.noise_rms = 1e-7;
+    s.ship.speed_mps = 10.0;
+    s.ship.route_m = vec![[-200.0, 500.0], [-186.0, 500.0], [-186.0, 530.0]];
+    s.tonals = vec![Tonal {
+        frequency_hz: 700.0,
+        snr_db_at_1km: 160.0,
+    }];
+    let mut run = ScenarioRun::new(&config, &s).unwrap();
+    run.set_knot_samples(16);
+    let samples = run.samples as usize;
+    let mut x = vec![0f32; samples * 6];
+    run.fill(0, &mut x);
+    let phase = run.truth().tonal_phases_rad[0];
+    let a = amplitude_at_1km(&s, 0);
+    let ship = |t: f64| {
+        let d = 10.0 * t.clamp(0.0, 4.4);
+        if d <= 14.0 {
+            [-200.0 + d, 500.0]
+        } else {
+            [-186.0, 500.0 + d - 14.0]
+        }
+    };
+    // (away from the corner, within 10 ms of its emission time)
+    let (mut worst, mut worst_corner) = (0.0f64, 0.0f64);
+    for ch in 0..6 {
+        let along = ch as f64 - 1.0;
+        let range = |t: f64| slant_range(ship(t), along, -35.2, 12.0);
+        for k in (0..samples).step_by(7) {
+            let arrival = k as f64 / 4096.0 + 0.9;
+            let t_e = emission_by_bisection(range, arrival, 1480.0);
+            let spreading = 1000.0 / range(t_e);
+            let expected = a * spreading * (TAU * 700.0 * t_e + phase).cos();
+            let got = f64::from(x[k * 6 + ch]);
+            let e = (got - expected).abs() / (a * spreading);
+            if (t_e - 1.4).abs() < 0.01 {
+                worst_corner = worst_corner.max(e);
+            } else {
+                worst = worst.max(e);
+            }
+        }
+    }
+    // Relative to the tonal's amplitude, i.e. radians of phase at 700 Hz. Measured: 9.7e-7
+    // elsewhere (the interpolation's t_e'' h^2 / 8 and the f32 rounding), 0.023 within 4 ms of the corner, where the range
+    // rate jumps by 10 m/s: |dr'| h / (4 c) = 6.6e-6 s of emission time for knots
+    // h = 3.9 ms apart.
+    assert!(worst < 3e-6, "worst relative error {worst}");
+    assert!(worst_corner < 0.07, "at the corner {worst_corner}");
+}
