@@ -11,6 +11,9 @@ pub mod run;
 pub mod scene;
 pub mod summary;
 
+#[cfg(test)]
+mod model_terms_tests;
+
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 

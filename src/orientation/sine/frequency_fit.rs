@@ -209,7 +209,11 @@ pub fn memory_shifts(
         } else {
             0.0
         };
-        ws.shift[i] = if shift.is_finite() { shift } else { 0.0 };
+        ws.shift[i] = if g.terms.memory_shift && shift.is_finite() {
+            shift
+        } else {
+            0.0
+        };
     }
     for i in 0..ws.t.len() {
         ws.xi[i] = ws.raw[i] - ws.shift[i];

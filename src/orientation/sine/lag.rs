@@ -22,6 +22,8 @@ pub struct Geometry {
     /// Var of a remembered bearing's GPS error over one update's
     /// (`track::memory_noise_factor`).
     pub gps_memory_factor: f64,
+    /// The model terms in use (all, but for tests that show what each is worth).
+    pub terms: super::terms::ModelTerms,
 }
 
 impl Geometry {
@@ -150,9 +152,10 @@ impl Geometry {
             }
             Elevation::Height(h) => (1.0, 0.0, if h.is_finite() { h * h } else { 0.0 }),
         };
+        let at_sensor0 = self.terms.elevation_at_sensor0;
         let slant = |p: &SourcePoint| {
             let d2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
-            let rho0_2 = p.x * p.x + p.y * p.y;
+            let rho0_2 = if at_sensor0 { p.x * p.x + p.y * p.y } else { d2 };
             (d2 + rho0_2 * tan2 + h2).sqrt()
         };
         let mut r = r_guess;
@@ -176,8 +179,13 @@ impl Geometry {
         // fixed) while MUSIC steers at f, so it reports xi scaled by the same factor (up
         // to 0.5% at 7 m/s, which the lag would otherwise absorb: measured 0.75 s and
         // +0.26 deg on the time-domain default).
-        let vr = (dx * p.vx + dy * p.vy + tan2 * (p.x * p.vx + p.y * p.vy)) / r;
-        let doppler = if vr.is_finite() {
+        let rho_rate = if at_sensor0 {
+            p.x * p.vx + p.y * p.vy
+        } else {
+            dx * p.vx + dy * p.vy
+        };
+        let vr = (dx * p.vx + dy * p.vy + tan2 * rho_rate) / r;
+        let doppler = if self.terms.doppler && vr.is_finite() {
             self.sound_speed_mps / (self.sound_speed_mps + vr)
         } else {
             1.0
@@ -303,6 +311,7 @@ mod tests {
             remembering_factor: 0.0,
             gap_s: 3.0,
             gps_memory_factor: 1.0,
+            terms: crate::orientation::sine::terms::ModelTerms::ALL,
         };
         let n = [0.0, 1.0];
         let mut c = 0;

@@ -22,6 +22,7 @@ mod peak_choice;
 mod resume;
 mod smoothed_track;
 mod staged_fit;
+pub mod terms;
 mod uncertainty;
 mod weights;
 mod workspace;
@@ -105,6 +106,18 @@ pub struct SineEstimator {
 }
 
 impl SineEstimator {
+    /// The estimator of `config` with only the model `terms` given
+    /// (`terms::ModelTerms`; [`Self::from_config`] uses them all): for tests that show
+    /// what each term is worth.
+    pub fn with_terms(
+        config: &Config,
+        terms: terms::ModelTerms,
+    ) -> Result<SineEstimator, OrientationError> {
+        let mut estimator = SineEstimator::from_config(config)?;
+        estimator.settings.geometry.terms = terms;
+        Ok(estimator)
+    }
+
     /// The sine estimator of a (validated) config.
     pub fn from_config(config: &Config) -> Result<SineEstimator, OrientationError> {
         let o = &config.orientation;
@@ -124,6 +137,7 @@ impl SineEstimator {
                 gap_s: 1.5 * b.update_s,
                 // GPS fixes at 1 Hz (INTERFACE.md section 3); other rates change it little.
                 gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
+                terms: terms::ModelTerms::ALL,
             },
             // The sine lag is the clock offset alone, of either sign (issue 12).
             lag_lo_s: o.lag_window_s[0],
@@ -297,7 +311,11 @@ impl SineEstimator {
                 xi: peak.xi,
                 strongest_xi: b.xi,
                 var: peak.var,
-                power: b.signal_power * peak.power_share,
+                power: if self.settings.geometry.terms.power_weights {
+                    b.signal_power * peak.power_share
+                } else {
+                    f64::NAN
+                },
             };
             self.take_bearing(&taken);
             if self.journaling {

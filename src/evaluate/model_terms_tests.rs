@@ -1,0 +1,183 @@
+//! Issue 12 item 6: every model term the README says matters, switched off in turn on a
+//! time-domain run (the simulator: every sensor at its own 3-D distance and retarded
+//! time, nothing of the estimator's model), must make the error grow; with them all the
+//! error stays small. The bearings and fixes of each scene are computed once by the
+//! pipeline and fed again to an estimator of each variant.
+
+use std::sync::OnceLock;
+
+use crate::base::fix::LocalFix;
+use crate::bearing::Bearing;
+use crate::config::{Config, ElevationModel};
+use crate::orientation::sine::terms::ModelTerms;
+use crate::orientation::sine::SineEstimator;
+use crate::orientation::Estimator;
+use crate::pipeline::{Pipeline, PipelineOptions, Refine, Sink};
+use crate::simulate::{Scenario, Ship};
+use crate::sources::generated::GeneratedSource;
+use crate::sources::Source;
+
+/// What the estimator was fed, in order.
+#[derive(Clone, Copy)]
+enum Input {
+    Fix(LocalFix),
+    Bearing(Bearing),
+}
+
+#[derive(Default)]
+struct Recorder(Vec<Input>);
+
+impl Sink for Recorder {
+    fn bearing(&mut self, _frequency_index: u32, bearing: &Bearing) {
+        self.0.push(Input::Bearing(*bearing));
+    }
+    fn accepted_fix(&mut self, fix: &LocalFix) {
+        self.0.push(Input::Fix(*fix));
+    }
+}
+
+/// The shipped config on the simulated 23-channel subarray.
+fn config() -> Config {
+    let mut config = Config::default();
+    config.array.channels = 23;
+    config
+}
+
+/// The default scenario's first two legs (200 s, one turn, where the lag and alpha
+/// trade against each other, so that terms of 1e-4 in xi show) at 2048 Hz with 30 dB
+/// tonals and no GPS noise: alpha -35.2 deg, psi 12.6 deg, clock 2.1 s.
+fn clean_scenario() -> Scenario {
+    let mut s = Scenario {
+        sample_rate_hz: 2048.0,
+        gps_noise_m: 0.0,
+        duration_s: 200.0,
+        ..Scenario::default()
+    };
+    for t in &mut s.tonals {
+        t.snr_db_at_1km = 30.0;
+    }
+    s
+}
+
+/// The estimator's inputs of `scenario` replayed through the pipeline with `config`.
+fn inputs(config: &Config, scenario: &Scenario) -> Vec<Input> {
+    let mut source = GeneratedSource::new(config, scenario, scenario.duration_s, scenario.duration_s)
+        .expect("the scenario simulates");
+    let options = PipelineOptions {
+        refine: Refine::AtEnd,
+        journal: false,
+    };
+    let mut pipeline = Pipeline::new(config, options).expect("the config builds");
+    let mut recorder = Recorder::default();
+    while let Ok(Some(arrival)) = source.next_arrival() {
+        pipeline.on_arrival(&arrival, &mut recorder);
+    }
+    recorder.0
+}
+
+/// The error, degrees, of the sine estimate of `inputs` with `config` and `terms`.
+fn error_deg(inputs: &[Input], config: &Config, terms: ModelTerms, truth_deg: f64) -> f64 {
+    let mut estimator = SineEstimator::with_terms(config, terms).expect("the config builds");
+    for input in inputs {
+        match input {
+            Input::Fix(f) => {
+                estimator.add_fix(*f);
+            }
+            Input::Bearing(b) => {
+                estimator.add_bearing(b);
+            }
+        }
+    }
+    let e = Estimator::estimate(&mut estimator).expect("an estimate");
+    eprintln!("DETAIL lag {} eta {} {}", e.lag_s, e.eta, serde_json::to_string(&e.detail).unwrap());
+    crate::base::angle::diff_deg(e.orientation_deg, truth_deg)
+}
+
+fn clean_inputs() -> &'static [Input] {
+    static INPUTS: OnceLock<Vec<Input>> = OnceLock::new();
+    INPUTS.get_or_init(|| inputs(&config(), &clean_scenario()))
+}
+
+fn without(f: impl FnOnce(&mut ModelTerms)) -> ModelTerms {
+    let mut terms = ModelTerms::ALL;
+    f(&mut terms);
+    terms
+}
+
+#[test]
+fn every_chain_term_matters_on_a_clean_time_domain_run() {
+    let (inputs, config, truth) = (clean_inputs(), config(), clean_scenario().orientation_deg);
+    let all = error_deg(inputs, &config, ModelTerms::ALL, truth);
+    let shift = error_deg(inputs, &config, without(|t| t.memory_shift = false), truth);
+    let power = error_deg(inputs, &config, without(|t| t.power_weights = false), truth);
+    let origin = error_deg(
+        inputs,
+        &config,
+        without(|t| t.elevation_at_sensor0 = false),
+        truth,
+    );
+    let doppler = error_deg(inputs, &config, without(|t| t.doppler = false), truth);
+    let mut centre = config.clone();
+    centre.orientation.bearings_from_subarray_centre = false;
+    let centre = error_deg(inputs, &centre, ModelTerms::ALL, truth);
+    let mut c2 = config.clone();
+    c2.orientation.elevation = ElevationModel::Constant;
+    let constant = error_deg(inputs, &c2, ModelTerms::ALL, truth);
+    c2.orientation.lag_window_s = [0.0, 12.0];
+    let constant_old = error_deg(inputs, &c2, ModelTerms::ALL, truth);
+    eprintln!("MEASURE constant {constant:+.4} constant_old_window {constant_old:+.4}");
+    let mut one = config.clone();
+    one.bearing.sources = crate::config::Sources::Fixed(1);
+    let one_inputs = self::inputs(&one, &clean_scenario());
+    let one_err = error_deg(&one_inputs, &one, ModelTerms::ALL, truth);
+    eprintln!("MEASURE sources1 {one_err:+.4}");
+    eprintln!(
+        "MEASURE all {all:+.4} shift {shift:+.4} power {power:+.4} origin {origin:+.4} \
+         doppler {doppler:+.4} centre {centre:+.4}"
+    );
+    panic!("measuring");
+}
+
+#[test]
+fn the_lever_arm_elevation_model_and_lag_window_matter() {
+    // A 40 m lever arm aft, configured or not, on the whole default route (three legs,
+    // 293 s at 7 m/s; the run ends before the ship stops: see the note in `Track`).
+    let mut s = clean_scenario();
+    s.duration_s = 290.0;
+    s.ship.source_offset_m = [-40.0, 0.0];
+    let mut with_arm = config();
+    with_arm.orientation.source_offset_m = [-40.0, 0.0];
+    let inputs_arm = inputs(&with_arm, &s);
+    let arm = error_deg(&inputs_arm, &with_arm, ModelTerms::ALL, s.orientation_deg);
+    let no_arm = error_deg(&inputs_arm, &config(), ModelTerms::ALL, s.orientation_deg);
+
+    // A seafloor array under a surface ship 380 to 1270 m off, 53 m above the array's
+    // plane (the elevation from 8 to 2.4 deg), the acquisition clock 2.4 s behind GPS.
+    let seafloor = Scenario {
+        orientation_deg: 20.0,
+        elevation_deg: 0.0,
+        source_height_m: Some(53.0),
+        clock_offset_s: -2.4,
+        duration_s: 360.0,
+        ship: Ship {
+            speed_mps: 7.0,
+            route_m: vec![[-900.0, 500.0], [300.0, 350.0], [700.0, -300.0], [1200.0, -400.0]],
+            source_offset_m: [0.0, 0.0],
+        },
+        ..clean_scenario()
+    };
+    let inputs_floor = inputs(&config(), &seafloor);
+    let truth = seafloor.orientation_deg;
+    let auto = error_deg(&inputs_floor, &config(), ModelTerms::ALL, truth);
+    let mut constant = config();
+    constant.orientation.elevation = ElevationModel::Constant;
+    let constant = error_deg(&inputs_floor, &constant, ModelTerms::ALL, truth);
+    let mut old_window = config();
+    old_window.orientation.lag_window_s = [0.0, 12.0];
+    let old_window = error_deg(&inputs_floor, &old_window, ModelTerms::ALL, truth);
+    eprintln!(
+        "MEASURE arm {arm:+.4} no_arm {no_arm:+.4} auto {auto:+.4} constant {constant:+.4} \
+         old_window {old_window:+.4}"
+    );
+    panic!("measuring");
+}
