@@ -182,8 +182,10 @@ fn errors(p: &mut Pipeline, hz: f64) -> (f64, bool, f64) {
 
 #[test]
 fn on_a_clean_run_auto_finds_one_source() {
-    // Measured: 99.3% of the 600 bearings with one source, 0.7% with two (MDL alone: 30%
-    // one, 64% two: the ship's lobe split by its motion through the memory).
+    // Measured: 600 of the 600 bearings with one source (MDL alone: 30% one, 64% two, 6%
+    // three: the ship's lobe split by its motion through the memory, merged by
+    // `dsp::music::RESOLVED_BEAMS`; without the merge this fails). Other clean scenes
+    // (`source_count_on_clean_scenes`): seed 8, -10 dB and 3x farther 100%, +20 dB 99.8%.
     let (ps, _) = run(&config(), &[], &[REPLAY]);
     let counts = source_counts(&ps[0]);
     eprintln!("clean: bearings by sources found {counts:?}");

@@ -303,12 +303,15 @@ impl MusicScanner {
         };
         let mut estimate = self.scan_with(order.max(1), order);
         let estimated = matches!(self.order, SourceOrder::Mdl { .. });
-        let resolved = self.resolved(&estimate);
-        if estimated && resolved < estimate.sources {
-            // Some dimensions hold one source spread (a ship moving through the memory of
-            // the covariance splits its lobe by a fraction of the beam), not another ship:
-            // one dimension per source resolved, as the chain's model of the memory
-            // expects.
+        // Some dimensions may hold one source spread (a ship moving through the memory of
+        // the covariance splits its lobe by a fraction of the beam), not another ship: one
+        // dimension per source resolved, as the chain's model of the memory expects; again
+        // on the new scan, whose lobes may split in turn (the dimension only falls).
+        while estimated && estimate.sources > 1 {
+            let resolved = self.resolved(&estimate);
+            if resolved >= estimate.sources {
+                break;
+            }
             estimate = self.scan_with(resolved, order);
         }
         Ok(estimate)
