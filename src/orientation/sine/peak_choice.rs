@@ -24,7 +24,9 @@
 use super::lag::Geometry;
 use super::smoothed_track::Track;
 use super::weights::gps_variance;
+use super::{SineEstimator, SineRecord};
 use crate::bearing::{Bearing, MAX_OTHER_PEAKS};
+use crate::orientation::journal_record::SineBearing;
 
 /// Peaks a bearing carries: the strongest and the others.
 pub const MAX_PEAKS: usize = MAX_OTHER_PEAKS + 1;
@@ -273,6 +275,109 @@ pub fn predict(
         xi: xi.clamp(-1.0, 1.0),
         var,
     })
+}
+
+impl SineEstimator {
+    /// Chooses the peak of every bearing of the update held and takes them (a bearing
+    /// with no peak passing is counted and left out). Returns how many enter the fit at
+    /// once.
+    pub(super) fn decide_pending(&mut self) -> usize {
+        if self.pending.is_empty() {
+            return 0;
+        }
+        self.pending.t_ns = None;
+        let crb = self.crb;
+        for (c, slot) in self.candidates.iter_mut().zip(&self.pending.slots) {
+            *c = slot.map(|b| {
+                Candidates::of(&b, |ratio| crb.variance(b.frequency_hz, ratio, b.snapshots))
+            });
+        }
+        let agreed = agree(&self.candidates, &mut self.choice);
+        let mut by_prediction = 0;
+        if self.combined.is_some() {
+            for i in 0..self.candidates.len() {
+                let Some(c) = self.candidates[i] else {
+                    continue;
+                };
+                let t_ns = self.pending.slots[i].map_or(0, |b| b.timestamp_ns);
+                if let Some(p) = self.combined_prediction(t_ns) {
+                    self.choice[i] = nearest_within(&c, p);
+                    by_prediction += 1;
+                }
+            }
+        }
+        let mut entered = 0;
+        for i in 0..self.choice.len() {
+            let Some(b) = self.pending.slots[i].take() else {
+                continue;
+            };
+            let (Some(k), Some(c)) = (self.choice[i], self.candidates[i]) else {
+                self.sine_stats.bearings_no_peak += 1;
+                continue;
+            };
+            let peak = c.peaks[k];
+            let taken = SineBearing {
+                frequency_index: i,
+                t_ns: b.timestamp_ns,
+                xi: peak.xi,
+                strongest_xi: b.xi,
+                var: peak.var,
+                power: b.signal_power * peak.power_share,
+            };
+            self.take_bearing(&taken);
+            if self.journaling {
+                self.journal.push(SineRecord::Bearing(taken));
+            }
+            entered += usize::from(self.covered(b.timestamp_ns));
+        }
+        self.sine_stats.peaks_by_prediction += by_prediction;
+        if agreed {
+            self.sine_stats.updates_agreed += 1;
+        }
+        self.sync_stats();
+        entered
+    }
+
+    /// The bearing the combined estimate predicts at `t_ns` ([`predict`]), with the mean
+    /// elevation, lag and residual of the fits in the combination: a frequency's own fit
+    /// may be the one gone wrong (its bearings taken from the other ship before the
+    /// combination existed), and a gate on its own prediction would keep it wrong.
+    fn combined_prediction(&mut self, t_ns: i64) -> Option<Prediction> {
+        let c = self.combined?;
+        let epoch = self.epoch_ns?;
+        let (mut n, mut eta, mut lag, mut rms, mut s_lag, mut s_eta) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, &j) in self.entry_index.iter().enumerate() {
+            if let (true, Some(f)) = (c.included & (1 << k) != 0, self.fits[j]) {
+                n += 1.0;
+                eta += f.eta;
+                lag += f.lag_s;
+                rms += f.rms_xi;
+                s_lag += f.unc.sigma_lag_s;
+                s_eta += f.unc.sigma_eta;
+            }
+        }
+        if n == 0.0 {
+            return None;
+        }
+        let (eta, lag, rms) = (eta / n, lag / n, rms / n);
+        self.track.contiguous();
+        predict(
+            &self.settings.geometry,
+            &self.track,
+            &mut self.track_cursor,
+            (t_ns - epoch) as f64 * 1e-9,
+            self.update_s,
+            c.alpha_deg,
+            c.sigma_deg.to_radians(),
+            eta,
+            lag,
+            rms,
+            self.settings.gps_sigma_m,
+            s_lag / n,
+            s_eta / n,
+        )
+    }
 }
 
 #[cfg(test)]
