@@ -385,11 +385,9 @@ impl BearingConfig {
             Sources::Auto => {
                 let smoothed = sensors.saturating_sub(self.smoothing_subarrays) + 1;
                 let rank = self.smoothing_subarrays * if self.forward_backward { 2 } else { 1 };
-                smoothed
-                    .saturating_sub(1)
-                    .min(rank)
-                    .min(MAX_AUTO_SOURCES)
-                    .max(1)
+                // Not clamp: an unvalidated config may give an upper bound of 0.
+                let cap = smoothed.saturating_sub(1).min(rank).min(MAX_AUTO_SOURCES);
+                std::cmp::max(cap, 1)
             }
         }
     }
