@@ -6,12 +6,13 @@
 
 use std::sync::OnceLock;
 
+use crate::base::angle::diff_deg;
 use crate::base::fix::LocalFix;
 use crate::bearing::Bearing;
 use crate::config::{Config, ElevationModel};
 use crate::orientation::sine::terms::ModelTerms;
 use crate::orientation::sine::SineEstimator;
-use crate::orientation::Estimator;
+use crate::orientation::{Estimate, EstimateDetail, Estimator};
 use crate::pipeline::{Pipeline, PipelineOptions, Refine, Sink};
 use crate::simulate::{Scenario, Ship};
 use crate::sources::generated::GeneratedSource;
@@ -61,8 +62,9 @@ fn clean_scenario() -> Scenario {
 
 /// The estimator's inputs of `scenario` replayed through the pipeline with `config`.
 fn inputs(config: &Config, scenario: &Scenario) -> Vec<Input> {
-    let mut source = GeneratedSource::new(config, scenario, scenario.duration_s, scenario.duration_s)
-        .expect("the scenario simulates");
+    let mut source =
+        GeneratedSource::new(config, scenario, scenario.duration_s, scenario.duration_s)
+            .expect("the scenario simulates");
     let options = PipelineOptions {
         refine: Refine::AtEnd,
         journal: false,
@@ -75,8 +77,8 @@ fn inputs(config: &Config, scenario: &Scenario) -> Vec<Input> {
     recorder.0
 }
 
-/// The error, degrees, of the sine estimate of `inputs` with `config` and `terms`.
-fn error_deg(inputs: &[Input], config: &Config, terms: ModelTerms, truth_deg: f64) -> f64 {
+/// The sine estimate of `inputs` with `config` and `terms`.
+fn estimate(inputs: &[Input], config: &Config, terms: ModelTerms) -> Estimate {
     let mut estimator = SineEstimator::with_terms(config, terms).expect("the config builds");
     for input in inputs {
         match input {
@@ -88,9 +90,12 @@ fn error_deg(inputs: &[Input], config: &Config, terms: ModelTerms, truth_deg: f6
             }
         }
     }
-    let e = Estimator::estimate(&mut estimator).expect("an estimate");
-    eprintln!("DETAIL lag {} eta {} {}", e.lag_s, e.eta, serde_json::to_string(&e.detail).unwrap());
-    crate::base::angle::diff_deg(e.orientation_deg, truth_deg)
+    Estimator::estimate(&mut estimator).expect("an estimate")
+}
+
+/// The error, degrees, of the sine estimate of `inputs` with `config` and `terms`.
+fn error_deg(inputs: &[Input], config: &Config, terms: ModelTerms, truth_deg: f64) -> f64 {
+    diff_deg(estimate(inputs, config, terms).orientation_deg, truth_deg)
 }
 
 fn clean_inputs() -> &'static [Input] {
@@ -98,58 +103,51 @@ fn clean_inputs() -> &'static [Input] {
     INPUTS.get_or_init(|| inputs(&config(), &clean_scenario()))
 }
 
-fn without(f: impl FnOnce(&mut ModelTerms)) -> ModelTerms {
-    let mut terms = ModelTerms::ALL;
-    f(&mut terms);
-    terms
-}
-
 #[test]
 fn every_chain_term_matters_on_a_clean_time_domain_run() {
     let (inputs, config, truth) = (clean_inputs(), config(), clean_scenario().orientation_deg);
     let all = error_deg(inputs, &config, ModelTerms::ALL, truth);
-    let shift = error_deg(inputs, &config, without(|t| t.memory_shift = false), truth);
-    let power = error_deg(inputs, &config, without(|t| t.power_weights = false), truth);
-    let origin = error_deg(
-        inputs,
-        &config,
-        without(|t| t.elevation_at_sensor0 = false),
-        truth,
-    );
-    let doppler = error_deg(inputs, &config, without(|t| t.doppler = false), truth);
-    let mut centre = config.clone();
-    centre.orientation.bearings_from_subarray_centre = false;
-    let centre = error_deg(inputs, &centre, ModelTerms::ALL, truth);
-    let mut c2 = config.clone();
-    c2.orientation.elevation = ElevationModel::Constant;
-    let constant = error_deg(inputs, &c2, ModelTerms::ALL, truth);
-    c2.orientation.lag_window_s = [0.0, 12.0];
-    let constant_old = error_deg(inputs, &c2, ModelTerms::ALL, truth);
-    eprintln!("MEASURE constant {constant:+.4} constant_old_window {constant_old:+.4}");
-    let mut one = config.clone();
-    one.bearing.sources = crate::config::Sources::Fixed(1);
-    let one_inputs = self::inputs(&one, &clean_scenario());
-    let one_err = error_deg(&one_inputs, &one, ModelTerms::ALL, truth);
-    eprintln!("MEASURE sources1 {one_err:+.4}");
-    eprintln!(
-        "MEASURE all {all:+.4} shift {shift:+.4} power {power:+.4} origin {origin:+.4} \
-         doppler {doppler:+.4} centre {centre:+.4}"
-    );
-    panic!("measuring");
+    // Measured +0.0096 deg with every term.
+    assert!(all.abs() < 0.015, "every term: {all}");
+    let off = |f: fn(&mut ModelTerms)| {
+        let mut terms = ModelTerms::ALL;
+        f(&mut terms);
+        error_deg(inputs, &config, terms, truth)
+    };
+    // Measured without each: the memory's shift of the peak +0.078, the tonal-power
+    // weights +0.028, the elevation held at sensor 0 -0.061, the Doppler +0.58.
+    let shift = off(|t| t.memory_shift = false);
+    assert!(shift.abs() > 0.04, "without the memory shift: {shift}");
+    let power = off(|t| t.power_weights = false);
+    assert!(power.abs() > 0.02, "without the power weights: {power}");
+    let origin = off(|t| t.elevation_at_sensor0 = false);
+    assert!(origin.abs() > 0.03, "elevation at the centre: {origin}");
+    let doppler = off(|t| t.doppler = false);
+    assert!(doppler.abs() > 0.2, "without the Doppler: {doppler}");
+    // The subarray centre, a config key (the paper's point array when false): -0.024.
+    let mut point_array = config.clone();
+    point_array.orientation.bearings_from_subarray_centre = false;
+    let centre = error_deg(inputs, &point_array, ModelTerms::ALL, truth);
+    assert!(centre.abs() > 0.016, "the bearings at sensor 0: {centre}");
 }
 
 #[test]
 fn the_lever_arm_elevation_model_and_lag_window_matter() {
     // A 40 m lever arm aft, configured or not, on the whole default route (three legs,
-    // 293 s at 7 m/s; the run ends before the ship stops: see the note in `Track`).
+    // 293 s at 7 m/s; the run ends before the ship stops: the track has no course, and so
+    // no lever arm, for a stopped ship, while the simulator keeps the last heading).
     let mut s = clean_scenario();
     s.duration_s = 290.0;
     s.ship.source_offset_m = [-40.0, 0.0];
     let mut with_arm = config();
     with_arm.orientation.source_offset_m = [-40.0, 0.0];
     let inputs_arm = inputs(&with_arm, &s);
+    // Measured +0.038 configured, +0.080 not (the lag takes most of it: 7.63 s, the
+    // clock's 2.1 s and 40 m at 7 m/s).
     let arm = error_deg(&inputs_arm, &with_arm, ModelTerms::ALL, s.orientation_deg);
+    assert!(arm.abs() < 0.055, "the lever arm configured: {arm}");
     let no_arm = error_deg(&inputs_arm, &config(), ModelTerms::ALL, s.orientation_deg);
+    assert!(no_arm.abs() > 0.065, "the lever arm left out: {no_arm}");
 
     // A seafloor array under a surface ship 380 to 1270 m off, 53 m above the array's
     // plane (the elevation from 8 to 2.4 deg), the acquisition clock 2.4 s behind GPS.
@@ -161,23 +159,43 @@ fn the_lever_arm_elevation_model_and_lag_window_matter() {
         duration_s: 360.0,
         ship: Ship {
             speed_mps: 7.0,
-            route_m: vec![[-900.0, 500.0], [300.0, 350.0], [700.0, -300.0], [1200.0, -400.0]],
+            route_m: vec![
+                [-900.0, 500.0],
+                [300.0, 350.0],
+                [700.0, -300.0],
+                [1200.0, -400.0],
+            ],
             source_offset_m: [0.0, 0.0],
         },
         ..clean_scenario()
     };
     let inputs_floor = inputs(&config(), &seafloor);
     let truth = seafloor.orientation_deg;
-    let auto = error_deg(&inputs_floor, &config(), ModelTerms::ALL, truth);
+    // `elevation = "auto"` (the default) chooses the height model: measured -0.0012 deg,
+    // h 53.5 m, the lag -2.398 s.
+    let auto = estimate(&inputs_floor, &config(), ModelTerms::ALL);
+    let error = diff_deg(auto.orientation_deg, truth);
+    assert!(error.abs() < 0.005, "auto: {error}");
+    assert!((auto.lag_s + 2.4).abs() < 0.05, "lag {}", auto.lag_s);
+    let EstimateDetail::Sine {
+        elevation_model,
+        source_height_m,
+        ..
+    } = auto.detail
+    else {
+        panic!("a sine estimate: {:?}", auto.detail);
+    };
+    assert_eq!(elevation_model, ElevationModel::Height);
+    let h = source_height_m.expect("the fitted height");
+    assert!((h - 53.0).abs() < 2.0, "h {h}");
+    // The paper's constant eta instead: -0.025 deg.
     let mut constant = config();
     constant.orientation.elevation = ElevationModel::Constant;
     let constant = error_deg(&inputs_floor, &constant, ModelTerms::ALL, truth);
+    assert!(constant.abs() > 0.015, "constant elevation: {constant}");
+    // The old lag window, [0, 12] s: the lag sits on its edge at 0, -0.35 deg.
     let mut old_window = config();
     old_window.orientation.lag_window_s = [0.0, 12.0];
     let old_window = error_deg(&inputs_floor, &old_window, ModelTerms::ALL, truth);
-    eprintln!(
-        "MEASURE arm {arm:+.4} no_arm {no_arm:+.4} auto {auto:+.4} constant {constant:+.4} \
-         old_window {old_window:+.4}"
-    );
-    panic!("measuring");
+    assert!(old_window.abs() > 0.2, "lag window [0, 12] s: {old_window}");
 }

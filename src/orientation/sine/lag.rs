@@ -155,7 +155,11 @@ impl Geometry {
         let at_sensor0 = self.terms.elevation_at_sensor0;
         let slant = |p: &SourcePoint| {
             let d2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
-            let rho0_2 = if at_sensor0 { p.x * p.x + p.y * p.y } else { d2 };
+            let rho0_2 = if at_sensor0 {
+                p.x * p.x + p.y * p.y
+            } else {
+                d2
+            };
             (d2 + rho0_2 * tan2 + h2).sqrt()
         };
         let mut r = r_guess;
