@@ -7,4 +7,5 @@ pub mod events;
 pub mod fix;
 pub mod frame;
 pub mod geo;
+pub mod gps_noise;
 pub mod time;
