@@ -15,8 +15,9 @@
 //!   recorder and its recordings (a source too).
 //! - [`live`]: the daemon (iceoryx2 ingest on its thread, tokio, publishing, journal);
 //!   [`clients`]: programs beside it (the player of `simulate --live`, `watch`).
-//! - [`report`] (SVG figures), [`replay`], [`benchmark`], [`demo`], [`demo_live`]: the
-//!   jobs; [`cli`]: the commands of the binary, each with its printing.
+//! - [`report`] (SVG figures), [`replay`], [`benchmark`], [`evaluate`] (accuracy on
+//!   randomised time-domain scenes), [`demo`], [`demo_live`]: the jobs; [`cli`]: the
+//!   commands of the binary, each with its printing.
 
 pub mod base;
 pub mod bearing;

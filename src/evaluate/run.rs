@@ -43,6 +43,8 @@ pub struct Checkpoint {
     /// Fraction of the run's frames fed.
     pub fraction: f64,
     pub fixes: u64,
+    /// Fixes the fix gate refused so far (a noisy GPS at a high rate looks too fast).
+    pub fixes_rejected: u64,
     pub bearings: u64,
     pub estimate: Option<CheckpointEstimate>,
 }
@@ -208,6 +210,7 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<(), String> {
             record.checkpoints.push(Checkpoint {
                 fraction: fed as f64 / frames as f64,
                 fixes: counts.fixes,
+                fixes_rejected: counts.fixes_rejected(),
                 bearings: counts.bearings,
                 estimate: pipeline
                     .estimate()
