@@ -164,3 +164,47 @@ pub fn user_config(frequencies_hz: &[f64], lever_arm_m: Option<f64>) -> Config {
     }
     config
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenes_are_seeded_within_their_bands_and_both_elevation_models_occur() {
+        let mut heights = 0;
+        for seed in 0..60u64 {
+            let family = RouteFamily::ALL[(seed % 5) as usize];
+            let scene = draw(family, seed).expect("a route in the band");
+            let again = draw(family, seed).expect("the same");
+            assert_eq!(scene.scenario, again.scenario, "seeded");
+            let p = &scene.params;
+            let inside = |x: f64, band: [f64; 2]| (band[0]..=band[1]).contains(&x);
+            assert!(inside(p.clock_offset_s, CLOCK_OFFSET_S));
+            assert!(inside(p.fix_rate_hz, FIX_RATE_HZ));
+            assert!(inside(p.gps_noise_m, GPS_NOISE_M));
+            assert!(inside(p.lever_arm_m, LEVER_ARM_M));
+            assert!(p.min_range_m >= RANGE_M[0] && p.max_range_m <= RANGE_M[1]);
+            assert!(p.frequencies_hz.iter().all(|&f| inside(f, FREQUENCY_HZ)));
+            assert_eq!(p.elevation_deg.is_some(), p.source_height_m.is_none());
+            heights += usize::from(p.source_height_m.is_some());
+            // The config is the default but for what a user sets.
+            let c = &scene.config;
+            assert_eq!(c.bearing.frequencies_hz, p.frequencies_hz);
+            assert_eq!((c.array.channels, c.array.sensors), (SENSORS, SENSORS));
+            let offset = if p.lever_arm_configured {
+                p.lever_arm_m
+            } else {
+                0.0
+            };
+            assert_eq!(c.orientation.source_offset_m, [offset, 0.0]);
+            let mut d = Config::default();
+            d.array = c.array.clone();
+            d.bearing.frequencies_hz = c.bearing.frequencies_hz.clone();
+            d.orientation.source_offset_m = c.orientation.source_offset_m;
+            assert_eq!(&d, c);
+            assert_eq!(scene.scenario.ship.source_offset_m, [p.lever_arm_m, 0.0]);
+            scene.scenario.validate("test").expect("a valid scenario");
+        }
+        assert!((15..=45).contains(&heights), "about half: {heights} of 60");
+    }
+}
