@@ -109,19 +109,17 @@ fn checkpoint_estimate(e: &Estimate, truth_deg: f64, clock_offset_s: f64) -> Che
     }
 }
 
-/// The estimate's own word on its elevation model: a top-level string field whose name
-/// starts with "elevation", if it has one.
+/// The elevation model the sine estimate chose ("constant" or "height").
 fn elevation_model(e: &Estimate) -> Option<String> {
-    let value = serde_json::to_value(e).ok()?;
-    value.as_object()?.iter().find_map(|(k, v)| {
-        (k.starts_with("elevation"))
-            .then(|| {
-                v.as_str()
-                    .map(str::to_string)
-                    .or_else(|| v.get("model")?.as_str().map(str::to_string))
-            })
-            .flatten()
-    })
+    match e.detail {
+        crate::orientation::EstimateDetail::Sine {
+            elevation_model, ..
+        } => serde_json::to_value(elevation_model)
+            .ok()?
+            .as_str()
+            .map(str::to_string),
+        _ => None,
+    }
 }
 
 /// Runs `scene` (drawn for `family`, run `index`, `seed`); never panics on a failed run.

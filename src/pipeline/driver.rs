@@ -222,7 +222,11 @@ impl Pipeline {
             stream_rate_hz: 0.0,
             estimator,
             latest: None,
-            fixes: FixFilter::new(origin, config.live.max_ship_speed_mps),
+            fixes: FixFilter::new(
+                origin,
+                config.live.max_ship_speed_mps,
+                config.orientation.gps_sigma_m,
+            ),
             sequences: SequenceTracker::default(),
             counts,
             newest_ns: 0,

@@ -7,6 +7,7 @@ use serde::Serialize;
 use crate::base::events;
 use crate::base::fix::{Fix, LocalFix};
 use crate::base::geo::EnuFrame;
+use crate::base::gps_noise::GpsNoise;
 
 /// The reference moves to the refused fixes (the accepted reference was the glitch, or the
 /// ship really jumped, e.g. a GPS restarted elsewhere) only after at least this many fixes
@@ -59,19 +60,35 @@ struct Point {
 }
 
 impl Point {
-    /// Speed from `self` to `later`, m/s (infinite for no time between).
-    fn speed_to(&self, later: &Point) -> f64 {
+    fn t_s(&self) -> f64 {
+        self.timestamp_ns as f64 * 1e-9
+    }
+
+    /// Whether a ship at `max_speed_mps` reaches `later` from `self`, with the GPS noise
+    /// of both fixes allowed for (`NOISE_SIGMAS` sigma of their difference): at 5 Hz and
+    /// 5 m of noise the noise alone "moves" a fix at 35 m/s (1 sigma), so a bare speed
+    /// test refused a third of such fixes and kept those whose noise agreed with the
+    /// previous one.
+    fn reaches(&self, later: &Point, max_speed_mps: f64, sigma_m: f64) -> bool {
         // i128: timestamps are data and may sit at the ends of i64.
         let dt_s = (i128::from(later.timestamp_ns) - i128::from(self.timestamp_ns)) as f64 * 1e-9;
-        (later.x_m - self.x_m).hypot(later.y_m - self.y_m) / dt_s
+        let distance = (later.x_m - self.x_m).hypot(later.y_m - self.y_m);
+        distance <= max_speed_mps * dt_s + NOISE_SIGMAS * std::f64::consts::SQRT_2 * sigma_m
     }
 }
+
+/// Sigmas of GPS noise allowed between two fixes (Gaussian: once in 1.7 million).
+const NOISE_SIGMAS: f64 = 5.0;
 
 /// The filter: holds the last accepted fix.
 #[derive(Debug, Clone)]
 pub struct FixFilter {
     origin: EnuFrame,
     max_speed_mps: f64,
+    /// The configured GPS sigma (`orientation.gps_sigma_m`), and the one the accepted
+    /// fixes show: the larger is allowed for.
+    gps_sigma_m: f64,
+    noise: GpsNoise,
     last: Option<Point>,
     /// The current run of speed refusals, each reachable from the one before: its length,
     /// its first fix's time and its newest fix.
@@ -85,10 +102,12 @@ pub struct FixFilter {
 
 impl FixFilter {
     /// Fixes are placed in the local frame of `origin` (the array's reference point).
-    pub fn new(origin: EnuFrame, max_speed_mps: f64) -> Self {
+    pub fn new(origin: EnuFrame, max_speed_mps: f64, gps_sigma_m: f64) -> Self {
         FixFilter {
             origin,
             max_speed_mps,
+            gps_sigma_m,
+            noise: GpsNoise::default(),
             last: None,
             refused_in_a_row: 0,
             run_start_ns: 0,
@@ -160,10 +179,11 @@ impl FixFilter {
             y_m,
         };
         if let Some(last) = self.last {
-            if last.speed_to(&point) > self.max_speed_mps {
+            let (v, sigma) = (self.max_speed_mps, self.noise.at_least(self.gps_sigma_m));
+            if !last.reaches(&point, v, sigma) {
                 let agrees_with_previous_refusal = self
                     .last_refused
-                    .is_some_and(|r| r.speed_to(&point) <= self.max_speed_mps);
+                    .is_some_and(|r| r.reaches(&point, v, sigma));
                 if agrees_with_previous_refusal {
                     self.refused_in_a_row += 1;
                 } else {
@@ -187,6 +207,7 @@ impl FixFilter {
             }
         }
         self.last = Some(point);
+        self.noise.observe(point.t_s(), x_m, y_m);
         self.refused_in_a_row = 0;
         self.last_refused = None;
         Ok(LocalFix {
@@ -207,7 +228,7 @@ mod tests {
     const LON: f64 = 18.8;
 
     fn filter() -> FixFilter {
-        FixFilter::new(EnuFrame::new(LAT, LON, 0.0), 30.0)
+        FixFilter::new(EnuFrame::new(LAT, LON, 0.0), 30.0, 1.0)
     }
 
     /// A fix `north_m` north of the origin at T0 + `t_s` (1 deg of latitude is about
@@ -277,15 +298,41 @@ mod tests {
     }
 
     #[test]
-    fn speed_is_judged_against_the_threshold() {
-        // 29 m in 1 s passes, 31 m in 1 s does not (30 m/s limit; ENU vs. the 111.4 km
-        // per degree approximation differ by < 0.2 %).
+    fn speed_is_judged_against_the_threshold_and_the_gps_noise() {
+        // 30 m/s and 1 m of GPS noise configured: 5 sqrt(2) sigma = 7.07 m of noise
+        // allowed between two fixes. 36.5 m in 1 s passes, 37.5 m does not (ENU vs. the
+        // 111.4 km per degree approximation differ by < 0.2 %).
         let mut f = filter();
         f.check(&fix(0.0, 0.0)).unwrap();
-        f.check(&fix(1.0, 29.0)).unwrap();
-        assert_eq!(f.check(&fix(2.0, 29.0 + 31.0)), Err(FixRejection::Speed));
-        // 2 s later the same 31 m is 15.5 m/s.
-        f.check(&fix(3.0, 29.0 + 31.0)).unwrap();
+        f.check(&fix(1.0, 36.5)).unwrap();
+        assert_eq!(f.check(&fix(2.0, 36.5 + 37.5)), Err(FixRejection::Speed));
+        // 2 s later the same 37.5 m is within 60 m + 7.07 m.
+        f.check(&fix(3.0, 36.5 + 37.5)).unwrap();
+    }
+
+    #[test]
+    fn noisy_fixes_at_a_high_rate_are_kept_and_a_glitch_is_not() {
+        // A ship at 7 m/s with 5 m of GPS noise at 5 Hz, the config saying 1 m: the noise
+        // alone implies 35 m/s (1 sigma) between fixes. Measured from the fixes, the
+        // noise is allowed for: none refused (a bare 30 m/s test refused about a third).
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let mut f = filter();
+        let mut refused = 0;
+        for k in 0..600 {
+            let t = 0.2 * f64::from(k);
+            let (e, n): (f64, f64) = (StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
+            let mut noisy = fix(t, 7.0 * t + 5.0 * n);
+            noisy.longitude_deg += 5.0 * e / (111_400.0 * LAT.to_radians().cos());
+            if f.check(&noisy).is_err() {
+                refused += 1;
+            }
+        }
+        // Measured 2 of 600 (before the noise is measured; a bare 30 m/s test: 264).
+        assert!(refused <= 6, "{refused} of 600 refused");
+        // A 400 m jump is still a glitch.
+        assert_eq!(f.check(&fix(120.2, 7.0 * 120.2 + 400.0)), Err(FixRejection::Speed));
     }
 
     #[test]

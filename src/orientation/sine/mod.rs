@@ -386,6 +386,9 @@ impl SineEstimator {
             return;
         };
         self.track.contiguous();
+        // The GPS noise as the fixes show it, when more than configured (the weights, the
+        // interval and the peak gate all rest on it).
+        self.settings.gps_sigma_m = self.track.gps_sigma_m();
         self.sine_stats.refits += 1;
         self.sync_stats();
         for (i, list) in self.bearings.iter_mut().enumerate() {

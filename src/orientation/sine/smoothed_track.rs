@@ -4,6 +4,8 @@
 
 use std::collections::VecDeque;
 
+use crate::base::gps_noise::GpsNoise;
+
 pub use crate::orientation::stats::TrackStats;
 
 /// Fixes on each side of a segment whose chord gives the course over ground: the segment
@@ -57,6 +59,8 @@ pub struct Track {
     max_speed_mps: f64,
     max_accel_mps2: f64,
     gps_sigma_m: f64,
+    /// The GPS noise the accepted fixes show (the larger of it and `gps_sigma_m` is used).
+    noise: GpsNoise,
     /// [forward, starboard], metres.
     offset_m: [f64; 2],
     rejected_in_a_row: u32,
@@ -90,11 +94,18 @@ impl Track {
             max_speed_mps,
             max_accel_mps2,
             gps_sigma_m,
+            noise: GpsNoise::default(),
             offset_m,
             rejected_in_a_row: 0,
             since_anchor: 0,
             stats: TrackStats::default(),
         }
+    }
+
+    /// The GPS sigma the fit uses, metres: the configured one, or the noise the accepted
+    /// fixes show when that is larger (`base::gps_noise`).
+    pub fn gps_sigma_m(&mut self) -> f64 {
+        self.noise.at_least(self.gps_sigma_m)
     }
 
     pub fn stats(&self) -> &TrackStats {
@@ -122,7 +133,8 @@ impl Track {
                 self.stats.rejected_order += 1;
                 return false;
             }
-            if self.is_jump(t, x, y) {
+            let sigma = self.noise.at_least(self.gps_sigma_m);
+            if self.is_jump(t, x, y, sigma) {
                 self.stats.rejected_jump += 1;
                 self.rejected_in_a_row += 1;
                 if self.rejected_in_a_row < REANCHOR_AFTER {
@@ -140,6 +152,7 @@ impl Track {
             self.stats.dropped_oldest += 1;
         }
         self.fixes.push_back(Fix { t, x, y });
+        self.noise.observe(t, x, y);
         self.since_anchor += 1;
         self.stats.accepted += 1;
         true
@@ -148,14 +161,14 @@ impl Track {
     /// A fix is a jump when it implies more than the maximum speed from the newest fix, or
     /// more than the maximum acceleration from the velocity of the two before it (with the
     /// acceleration GPS noise alone produces: 4 sigma of sqrt(6) gps_sigma / dt^2).
-    fn is_jump(&self, t: f64, x: f64, y: f64) -> bool {
+    fn is_jump(&self, t: f64, x: f64, y: f64, gps_sigma_m: f64) -> bool {
         let n = self.fixes.len();
         let Some(&p1) = self.fixes.back() else {
             return false;
         };
         let dt = t - p1.t;
         let (vx, vy) = ((x - p1.x) / dt, (y - p1.y) / dt);
-        let noise_speed = 4.0 * std::f64::consts::SQRT_2 * self.gps_sigma_m / dt;
+        let noise_speed = 4.0 * std::f64::consts::SQRT_2 * gps_sigma_m / dt;
         if vx.hypot(vy) > self.max_speed_mps + noise_speed {
             return true;
         }
@@ -167,7 +180,7 @@ impl Track {
         let (ux, uy) = ((p1.x - p0.x) / dt0, (p1.y - p0.y) / dt0);
         let dt_mid = 0.5 * (dt + dt0);
         let accel = (vx - ux).hypot(vy - uy) / dt_mid;
-        let noise_accel = 4.0 * 6f64.sqrt() * self.gps_sigma_m / (dt * dt0);
+        let noise_accel = 4.0 * 6f64.sqrt() * gps_sigma_m / (dt * dt0);
         accel > self.max_accel_mps2 + noise_accel
     }
 
