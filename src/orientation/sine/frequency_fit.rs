@@ -28,7 +28,7 @@ const NARROW_FRACTION: f64 = 0.5;
 /// `HEIGHT_TOLERANCE_M`.
 const HEIGHT_STEP_M: f64 = 100.0;
 const HEIGHT_NARROW_M: f64 = 25.0;
-const HEIGHT_TOLERANCE_M: f64 = 0.05;
+const HEIGHT_TOLERANCE_M: f64 = 0.5;
 /// The robust start: trims of the largest standardised residuals, keeping this fraction.
 const TRIM_ITERATIONS: usize = 3;
 const TRIM_KEEP: f64 = 0.8;
@@ -427,6 +427,7 @@ pub(super) fn fit_pass(
         (Model::FitHeight, _) => Elevation::Height(0.0),
         (Model::GivenHeight(h), _) => Elevation::Height(h),
     };
+    let prev_height = prev.and_then(|p| p.elevation.height_m());
     let mut lag = lag_start.clamp(window[0], window[1]);
     let mut m = [0.0, 0.0];
     // A robust start before any lag search: glitched or wrong-ship bearings (residuals of
@@ -460,7 +461,13 @@ pub(super) fn fit_pass(
         );
         if model == Model::FitHeight {
             let last = elevation.height_m().unwrap_or(0.0);
-            let around = (pass > 0).then_some((last, HEIGHT_NARROW_M));
+            // The whole range on a first fit; within a grid step of the last fit's h on
+            // a refit (its first pass), then narrower.
+            let around = match (pass, prev_height) {
+                (0, None) => None,
+                (0, Some(h)) => Some((h, HEIGHT_STEP_M)),
+                _ => Some((last, HEIGHT_NARROW_M)),
+            };
             let h = search_to(
                 |h| {
                     let e = Elevation::Height(h);

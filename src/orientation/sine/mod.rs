@@ -76,8 +76,8 @@ pub struct SineEstimator {
     memory: Vec<MemoryModel>,
     shift_basis: Vec<Option<fit::ShiftBasis>>,
     fits: Vec<Option<FrequencyFit>>,
-    /// `orientation.elevation = "auto"`: each frequency's height-model fit beside the
-    /// constant one in `fits`, until the choice.
+    /// `orientation.elevation = "auto"`: each frequency's fit of the model not chosen
+    /// (that in `fits`), which starts that model's next fit.
     alternatives: Vec<Option<FrequencyFit>>,
     /// The mean evidence of the last choice (NaN unless auto).
     elevation_evidence: f64,
@@ -465,9 +465,11 @@ impl SineEstimator {
         }
         self.elevation_evidence = sum / k;
         if staged_fit::height_chosen(self.elevation_evidence, self.settings.source_height) {
+            // The height fits in `fits`, the constant ones kept beside them to start the
+            // next refit's.
             for (f, a) in self.fits.iter_mut().zip(self.alternatives.iter_mut()) {
-                if let Some(a) = a.take() {
-                    *f = Some(a);
+                if a.is_some() {
+                    std::mem::swap(f, a);
                 }
             }
         }

@@ -234,6 +234,9 @@ impl Track {
 /// tricube weights over the fixes within `SMOOTH_S`, and its noise factor sum l_k^2 (l the
 /// fit's equivalent weights). Fewer than three fixes in reach: the straight line between
 /// the two nearest.
+/// Fixes of one smoothing window whose weights `smoothed` keeps (2 SMOOTH_S of 5 Hz fixes).
+const WEIGHTS_KEPT: usize = 64;
+
 fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
     let (mut lo, mut hi) = (i, i + 1);
     while lo > 0 && t - a[lo - 1].t < SMOOTH_S {
@@ -250,9 +253,15 @@ fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
             0.0
         }
     };
+    // The weights of the first fixes, kept for the second sum (this is the sine fit's
+    // innermost loop: every sight reads the track two or three times).
+    let mut kept = [0.0; WEIGHTS_KEPT];
     let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
-    for f in &a[lo..=hi] {
+    for (k, f) in a[lo..=hi].iter().enumerate() {
         let (w, d) = (weight(f), f.t - t);
+        if let Some(slot) = kept.get_mut(k) {
+            *slot = w;
+        }
         s0 += w;
         s1 += w * d;
         s2 += w * d * d;
@@ -265,8 +274,9 @@ fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
         return (p.x + w * (q.x - p.x), p.y + w * (q.y - p.y), interp);
     }
     let (mut x, mut y, mut interp) = (0.0, 0.0, 0.0);
-    for f in &a[lo..=hi] {
-        let l = weight(f) * (s2 - s1 * (f.t - t)) / det;
+    for (k, f) in a[lo..=hi].iter().enumerate() {
+        let w = kept.get(k).copied().unwrap_or_else(|| weight(f));
+        let l = w * (s2 - s1 * (f.t - t)) / det;
         x += l * f.x;
         y += l * f.y;
         interp += l * l;

@@ -133,7 +133,8 @@ fn coarse_lag(
 /// Fits one frequency's bearings (time order) against `track`: the coarse lag, then the
 /// refinement near it. With `orientation.elevation = "auto"` the constant model's fit is
 /// returned and the height model's goes into `alternative`, both with the evidence
-/// (`evidence`); the estimator chooses over all frequencies (`choose`). `prev` (the last fit) starts n and the elevation, and gives the
+/// (`evidence`); the estimator chooses over all frequencies (`height_chosen`). On entry
+/// `alternative` holds the last refit's fit of the model not chosen. `prev` (the last fit) starts n and the elevation, and gives the
 /// memory's shifts of the peaks when its lag is near the coarse one; otherwise the fit
 /// runs twice, the second time with the shifts of the first. None when fewer than
 /// `MIN_BEARINGS` bearings are covered by the track or they do not determine m.
@@ -149,7 +150,8 @@ pub fn fit_frequency(
     prev: Option<&FrequencyFit>,
     alternative: &mut Option<FrequencyFit>,
 ) -> Option<FrequencyFit> {
-    *alternative = None;
+    let prev_alternative = alternative.take();
+    let prev_alternative = prev_alternative.as_ref();
     let (first, last) = track.span()?;
     let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
     ws.load(bearings, epoch_ns);
@@ -210,11 +212,28 @@ pub fn fit_frequency(
     for (b, &shift) in held.iter_mut().zip(&ws.shift) {
         b.shift = shift;
     }
+    // Each model starts from its own last fit when it is near (the height's h then is
+    // refined near the last rather than searched over its whole range).
+    let own = |is_height: bool| {
+        [
+            prev,
+            prev_alternative.filter(|p| (p.lag_s - lag0).abs() <= reach),
+        ]
+        .into_iter()
+        .flatten()
+        .find(|p| p.elevation.height_m().is_some() == is_height)
+        .copied()
+        .unwrap_or(start)
+    };
     match models {
-        (only, None) => fit_pass(ws, track, s, Some(&start), start.lag_s, window, only),
+        (only, None) => {
+            let p = own(only != Model::Constant);
+            fit_pass(ws, track, s, Some(&p), start.lag_s, window, only)
+        }
         (constant, Some(height)) => {
-            let c = fit_pass(ws, track, s, Some(&start), start.lag_s, window, constant);
-            let h = fit_pass(ws, track, s, Some(&start), start.lag_s, window, height);
+            let (pc, ph) = (own(false), own(true));
+            let c = fit_pass(ws, track, s, Some(&pc), start.lag_s, window, constant);
+            let h = fit_pass(ws, track, s, Some(&ph), start.lag_s, window, height);
             match (c, h) {
                 (Some(mut c), Some(mut h)) => {
                     let e = evidence(ws, track, s, &c, &h);
