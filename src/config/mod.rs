@@ -356,15 +356,22 @@ impl Config {
         }
     }
 
-    /// The farthest apart in time a pair's fix and bearing can be, ns: the widest lag of
-    /// `orientation` plus one update (a bearing's window), saturating.
-    pub fn lag_reach_ns(&self) -> i64 {
+    /// The lags the configured method searches, [smallest, largest] seconds: the sine
+    /// method's `lag_window_s`, the paper method's `lag_*_updates` times `update_s`.
+    pub fn lag_range_s(&self) -> [f64; 2] {
         let o = &self.orientation;
-        let widest = o
-            .lag_min_updates
-            .unsigned_abs()
-            .max(o.lag_max_updates.unsigned_abs());
-        let seconds = (widest as f64 + 1.0) * self.bearing.update_s;
+        let u = self.bearing.update_s;
+        match o.method {
+            Method::Sine => o.lag_window_s,
+            Method::Paper => [o.lag_min_updates as f64 * u, o.lag_max_updates as f64 * u],
+        }
+    }
+
+    /// The farthest apart in time a pair's fix and bearing can be, ns: the widest lag of
+    /// the method (`lag_range_s`) plus one update (a bearing's window), saturating.
+    pub fn lag_reach_ns(&self) -> i64 {
+        let [lo, hi] = self.lag_range_s();
+        let seconds = lo.abs().max(hi.abs()) + self.bearing.update_s;
         // `as` saturates at the ends of i64.
         (seconds * 1e9).ceil() as i64
     }

@@ -289,7 +289,8 @@ impl Pipeline {
         let inputs = self.estimator.input_count();
         if inputs == 0 {
             return "the track never meets the bearings at a lag the config allows: check \
-                    --start, the clocks and orientation.lag_min_updates .. lag_max_updates"
+                    --start, the clocks and orientation.lag_window_s (sine) or \
+                    lag_min_updates .. lag_max_updates (paper)"
                 .to_string();
         }
         format!(

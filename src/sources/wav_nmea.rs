@@ -298,8 +298,7 @@ fn check_overlap(
         return Ok(()); // read_nmea_file already refuses a log without fixes
     };
     let u = config.bearing.update_s;
-    let lag_min_s = config.orientation.lag_min_updates as f64 * u;
-    let lag_max_s = config.orientation.lag_max_updates as f64 * u;
+    let [lag_min_s, lag_max_s] = config.lag_range_s();
     // A fix at t meets bearings stamped t + lag; bearings lie within the recording.
     let s_to_ns = |s: f64| (s * 1e9) as i64;
     let earliest = input.start_ns.saturating_sub(s_to_ns(lag_max_s + u));
@@ -325,12 +324,12 @@ mod tests {
     use crate::simulate::{simulate, Scenario};
 
     /// The span checked against the ends of the i64 time base is the recording plus the
-    /// config's widest lag and one update (default: lags 0..=6 updates of 2 s, so 14 s),
-    /// not the widest lag any config could hold.
+    /// config's widest lag and one update (default: the sine method's lags -30..=30 s and
+    /// updates of 2 s, so 32 s), not the widest lag any config could hold.
     #[test]
     fn the_start_is_checked_with_the_configs_own_lags() {
         let config = Config::default();
-        assert_eq!(config.lag_reach_ns(), 14_000_000_000);
+        assert_eq!(config.lag_reach_ns(), 32_000_000_000);
         let scenario = Scenario {
             duration_s: 4.0,
             ..Scenario::default()
@@ -342,13 +341,13 @@ mod tests {
             start_ns,
             gps: sim.track_path.clone(),
         };
-        let span_ns = 4_000_000_000 + 14_000_000_000;
+        let span_ns = 4_000_000_000 + 32_000_000_000;
         // Just fits: refused later, for the track far away in time, not for the range.
         let fits = WavNmeaSource::open(&config, &at(i64::MAX - span_ns));
         assert!(matches!(fits, Err(ReplayError::NoOverlap { .. })));
         let late = WavNmeaSource::open(&config, &at(i64::MAX - span_ns + 1_000_000_000));
         assert!(matches!(late, Err(ReplayError::StartOutOfRange { .. })));
-        let early = WavNmeaSource::open(&config, &at(i64::MIN + 13_000_000_000));
+        let early = WavNmeaSource::open(&config, &at(i64::MIN + 31_000_000_000));
         assert!(matches!(early, Err(ReplayError::StartOutOfRange { .. })));
     }
 }

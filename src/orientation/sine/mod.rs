@@ -15,9 +15,11 @@
 use crate::base::events;
 
 mod combine;
+mod estimate_out;
 mod frequency_fit;
 mod lag;
 pub mod memory;
+mod pictures;
 mod resume;
 mod smoothed_track;
 mod staged_fit;
@@ -520,134 +522,5 @@ impl SineEstimator {
 
     pub fn stats(&self) -> &EstimatorStats {
         &self.stats
-    }
-
-    fn frequency_estimate(&self, i: usize, in_combination: bool) -> Option<FrequencyEstimate> {
-        let f = self.fit(i)?;
-        let (u, v) = f.alpha_deg.to_radians().sin_cos();
-        let half = Z95 * f.unc.sigma_alpha_deg;
-        Some(FrequencyEstimate {
-            frequency_hz: *self.frequencies_hz.get(i)?,
-            orientation_deg: f.alpha_deg,
-            u,
-            v,
-            lag_updates: (f.lag_s / self.update_s).round() as i64,
-            lag_s: f.lag_s,
-            eta: f.eta,
-            delta_deg: f.rms_xi.min(1.0).asin().to_degrees(),
-            pairs: f.used,
-            side: f.side,
-            ci95_deg: Some([f.alpha_deg - half, f.alpha_deg + half]),
-            eta_in_range: f.eta_in_range,
-            in_combination,
-            detail: FrequencyDetail::Sine {
-                residual_rms_xi: f.rms_xi,
-                bearings_used: f.used,
-                bearings_downweighted: f.downweighted,
-                elevation_model: match f.elevation {
-                    Elevation::Constant(_) => ElevationModel::Constant,
-                    Elevation::Height(_) => ElevationModel::Height,
-                },
-                source_height_m: f.elevation.height_m(),
-                sigma_source_height_m: f.elevation.height_m().map(|_| f.unc.sigma_height_m),
-                elevation_evidence: f.evidence.is_finite().then_some(f.evidence),
-            },
-        })
-    }
-
-    /// Refits if bearings came since the last refit, and puts the estimate into `out`
-    /// (its per-frequency list reused: nothing allocated once it held every frequency).
-    pub fn estimate_into(&mut self, out: &mut Option<Estimate>) {
-        self.refit();
-        self.last_estimate_into(out);
-    }
-
-    /// The estimate of the last refit into `out`.
-    pub fn last_estimate_into(&self, out: &mut Option<Estimate>) {
-        let Some(c) = self.combined else {
-            *out = None;
-            return;
-        };
-        let s = &self.sine_stats;
-        let detail = EstimateDetail::Sine {
-            residual_rms_xi: 0.0,
-            bearings_used: 0,
-            bearings_downweighted: 0,
-            bearings_other_peak: s.bearings_other_peak,
-            refits: s.refits,
-            elevation_model: self.settings.elevation,
-            source_height_m: None,
-            elevation_evidence: None,
-        };
-        let mut e = out.take().unwrap_or_else(|| {
-            Estimate::empty(Method::Sine, SINE_COMBINATION, self.fits.len(), detail)
-        });
-        e.per_frequency.clear();
-        let (mut lag, mut eta, mut delta, mut rms, mut kept) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        let (mut pairs, mut down) = (0, 0);
-        // The elevation models of the frequencies combined: one, or "auto" when they
-        // differ; the mean height of those on the height model.
-        let (mut model, mut height, mut heights) = (None, 0.0, 0.0);
-        for (k, &i) in self.entry_index.iter().enumerate() {
-            let inside = c.included & (1 << k) != 0;
-            if let Some(fe) = self.frequency_estimate(i, inside) {
-                if let FrequencyDetail::Sine {
-                    residual_rms_xi,
-                    bearings_downweighted,
-                    elevation_model,
-                    source_height_m,
-                    ..
-                } = fe.detail
-                {
-                    down += bearings_downweighted;
-                    if inside {
-                        rms += residual_rms_xi;
-                        model = match model {
-                            None => Some(elevation_model),
-                            Some(m) if m == elevation_model => Some(m),
-                            Some(_) => Some(ElevationModel::Auto),
-                        };
-                        if let Some(h) = source_height_m {
-                            height += h;
-                            heights += 1.0;
-                        }
-                    }
-                }
-                if inside {
-                    lag += fe.lag_s;
-                    eta += fe.eta;
-                    delta += fe.delta_deg;
-                    kept += 1.0;
-                }
-                pairs += fe.pairs;
-                e.per_frequency.push(fe);
-            }
-        }
-        e.detail = EstimateDetail::Sine {
-            residual_rms_xi: rms / kept,
-            bearings_used: pairs,
-            bearings_downweighted: down,
-            bearings_other_peak: s.bearings_other_peak,
-            refits: s.refits,
-            elevation_model: model.unwrap_or(self.settings.elevation),
-            source_height_m: (heights > 0.0).then(|| height / heights),
-            elevation_evidence: self
-                .elevation_evidence
-                .is_finite()
-                .then_some(self.elevation_evidence),
-        };
-        let (u, v) = c.alpha_deg.to_radians().sin_cos();
-        let half = Z95 * c.sigma_deg;
-        e.orientation_deg = c.alpha_deg;
-        e.u = u;
-        e.v = v;
-        e.lag_s = lag / kept;
-        e.eta = eta / kept;
-        e.delta_deg = delta / kept;
-        e.pairs = pairs;
-        e.combination = std::borrow::Cow::Borrowed(SINE_COMBINATION);
-        e.method = Method::Sine;
-        e.ci95_deg = Some([c.alpha_deg - half, c.alpha_deg + half]);
-        *out = Some(e);
     }
 }

@@ -8,8 +8,8 @@
 
 use super::combine::CHI2_1_999;
 use super::frequency_fit::{
-    fit_pass, objective, quantile_abs, residuals, unit, variances, wls, FrequencyFit, Model,
-    Settings, MIN_BEARINGS,
+    fit_pass, objective, quantile_abs, residuals, sights, unit, variances, wls, FrequencyFit,
+    Model, Settings, MIN_BEARINGS,
 };
 use super::lag::{grid_best, Elevation};
 use super::memory::MemoryModel;
@@ -66,8 +66,8 @@ pub(super) fn coarse_score(
 ) -> (f64, usize) {
     let g = &s.geometry;
     ws.rob.iter_mut().for_each(|r| *r = 1.0);
-    // Sights and variances of this lag (the objective's), the rob weights all 1.
-    objective(ws, track, g, lag, n, s.gps_sigma_m, elevation, eta);
+    // Sights and variances of this lag, the rob weights all 1.
+    sights(ws, track, g, lag, n, elevation);
     variances(ws, g, s.gps_sigma_m, eta, n);
     for _ in 0..COARSE_TRIMS {
         let Some(w) = wls(ws) else {
