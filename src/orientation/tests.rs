@@ -87,8 +87,8 @@ fn the_sine_method_forms_no_pairs_and_builds_the_paper_view_on_demand() {
     // takes the range over c (700 to 1300 m at 1500 m/s: 0.47 to 0.87 s).
     let e = sine.estimate().unwrap();
     assert!((0.45..0.87).contains(&e.lag_s), "{e:?}");
-    // The sine fit's lag curve (built on demand) has its least residual at the fitted lag
-    // (within its spacing, a quarter of the 2 s lag step).
+    // The sine fit's lag curve (built on demand) has its least score next to the fitted
+    // lag.
     let fitted = SineEstimator::from_config(&{
         let mut c = config.clone();
         c.orientation.method = Method::Sine;
@@ -107,10 +107,12 @@ fn the_sine_method_forms_no_pairs_and_builds_the_paper_view_on_demand() {
     })
     .unwrap();
     let curve = fitted.lag_curve(0);
-    assert_eq!(curve.len(), 6 * 4 + 1);
+    // The whole window, -30 to +30 s, at a quarter of the 2 s coarse step.
+    assert_eq!(curve.len(), 30 * 4 + 1);
     let least = curve.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
     let lag0 = fitted.fit(0).unwrap().lag_s;
-    assert!((least.0 - lag0).abs() <= 0.5, "{least:?} vs {lag0}");
+    // The coarse score's least within a coarse step of the refined lag.
+    assert!((least.0 - lag0).abs() <= 2.0, "{least:?} vs {lag0}");
     assert!(matches!(e.detail, EstimateDetail::Sine { .. }));
 }
 

@@ -502,7 +502,7 @@ impl SineEstimator {
     }
 
     /// The lag curve of configured frequency `i` at its last fit (`frequency_fit::
-    /// lag_curve`): (lag s, weighted residual); empty without a fit. For pictures.
+    /// lag_curve`): (lag s, the coarse score); empty without a fit. For pictures.
     pub fn lag_curve(&self, i: usize) -> Vec<(f64, f64)> {
         let (Some(Some(fit)), Some(list), Some(epoch)) =
             (self.fits.get(i), self.bearings.get(i), self.epoch_ns)

@@ -1,9 +1,10 @@
 //! What the pictures draw of one frequency's fit: its predictions and its lag curve.
 //! Allocating: for reports, not the refit.
 
-use super::frequency_fit::{memory_shifts, objective, sights, unit, FrequencyFit, Settings};
+use super::frequency_fit::{memory_shifts, sights, unit, FrequencyFit, Settings};
 use super::memory::MemoryModel;
 use super::smoothed_track::Track;
+use super::staged_fit::coarse_score;
 use super::workspace::{Stored, Workspace};
 
 /// The bearings `fit` predicts for `bearings` (its own inputs), in `out` as (time,
@@ -48,9 +49,11 @@ pub fn predictions(
 /// Points of the lag curve per step of the lag grid.
 const CURVE_POINTS_PER_STEP: usize = 4;
 
-/// The weighted residual of the best m against the lag over the searched range, at
-/// `fit`'s n and eta, the bearings with their stored memory shifts and unit robust
-/// weights: the curve the lag is chosen on, as (lag s, chi2). For pictures: allocates.
+/// The coarse stage's score against the lag over the whole window (`staged_fit::
+/// coarse_score`: the trimmed weighted residual per degree of freedom over the bearings
+/// the track covers at each lag, so that lags compare), at `fit`'s n and elevation, the
+/// bearings with their stored memory shifts: the curve the lag is found on, as (lag s,
+/// score), a quarter of the coarse step apart. For pictures: allocates.
 pub fn lag_curve(
     bearings: &[Stored],
     epoch_ns: i64,
@@ -60,26 +63,14 @@ pub fn lag_curve(
 ) -> Vec<(f64, f64)> {
     let mut ws = Workspace::with_capacity(bearings.len());
     ws.load(bearings, epoch_ns);
-    for i in 0..ws.xi.len() {
-        ws.xi[i] = ws.raw[i] - ws.shift[i];
-    }
     let n = unit(fit.m);
     let step = s.lag_step_s / CURVE_POINTS_PER_STEP as f64;
     let points = ((s.lag_hi_s - s.lag_lo_s) / step).round().max(0.0) as usize + 1;
     (0..points)
         .map(|k| {
-            let lag = s.lag_lo_s + k as f64 * step;
-            let chi2 = objective(
-                &mut ws,
-                track,
-                &s.geometry,
-                lag,
-                n,
-                s.gps_sigma_m,
-                fit.elevation,
-                fit.eta,
-            );
-            (lag, chi2)
+            let lag = (s.lag_lo_s + k as f64 * step).min(s.lag_hi_s);
+            let (score, _) = coarse_score(&mut ws, track, s, lag, n, fit.elevation, fit.eta);
+            (lag, score)
         })
         .collect()
 }
