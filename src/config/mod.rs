@@ -196,11 +196,11 @@ pub struct OrientationConfig {
     /// "sine": weighted least squares in m = eta n over every bearing with a continuous
     /// lag (the default); "paper": Henclik's closed form on the (k, eta) grid.
     pub method: Method,
-    /// Smallest lag searched, in update periods (the paper's k).
+    /// Paper method: smallest lag of its grid, in update periods (the paper's k).
     pub lag_min_updates: i64,
-    /// Largest lag searched, in update periods.
+    /// Paper method: largest lag of its grid, in update periods.
     pub lag_max_updates: i64,
-    /// Lag step, in update periods.
+    /// Paper method: lag step, in update periods.
     pub lag_step_updates: i64,
     /// Largest elevation factor eta = cos(psi) searched.
     pub eta_max: f64,

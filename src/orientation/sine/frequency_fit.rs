@@ -84,6 +84,9 @@ pub struct FrequencyFit {
     /// `orientation.elevation = "auto"`: the height model's drop of the robust chi-square
     /// from the constant model's, over its variance factor (`staged_fit`); NaN otherwise.
     pub evidence: f64,
+    /// The oldest and newest bearing times, ns, when the lag was last searched over the
+    /// whole window (`staged_fit`).
+    pub coarse_span_ns: [i64; 2],
 }
 
 /// The weighted least-squares solution for m over the valid sights in `ws`.
@@ -481,5 +484,6 @@ pub(super) fn fit_pass(
         eta_in_range: (s.eta_min..=s.eta_max).contains(&eta),
         elevation,
         evidence: f64::NAN,
+        coarse_span_ns: [0, 0],
     })
 }

@@ -5,8 +5,8 @@ use super::smoothed_track::{SourcePoint, Track};
 
 /// Iterations of range -> emission time -> range (from the previous evaluation's range).
 const RANGE_ITERATIONS: usize = 2;
-/// Golden-section tolerance on the lag, seconds.
-const LAG_TOLERANCE_S: f64 = 1e-3;
+/// Golden-section tolerance on the lag, seconds (its sigma is 20 to 50 ms on a 400 s run).
+const LAG_TOLERANCE_S: f64 = 3e-3;
 
 /// The fixed geometry: where MUSIC measures the bearing, how fast sound goes and how the
 /// chain remembers.

@@ -34,6 +34,12 @@ const COARSE_MIN_SHARE: f64 = 0.5;
 /// 0 s, refined 2.19 s on a straight pass with a 2 s step), so one step either side
 /// could leave the minimum outside.
 const REFINE_STEPS: f64 = 2.0;
+/// The coarse search over the whole window is repeated once the newest bearing is this
+/// fraction of the run (oldest to newest bearing at the last search) past the last search,
+/// and on every first fit: about log(n) searches over a run of n bearings rather than n
+/// (on the refits between, the refinement starts from the last lag). Early in a run, when
+/// an undetermined lag may move far, that is every update or two.
+const COARSE_GROWTH: f64 = 0.1;
 /// The most lags of the coarse grid (config validation holds it).
 const MAX_COARSE_LAGS: usize = 1001;
 
@@ -154,8 +160,18 @@ pub fn fit_frequency(
     let prev_alternative = prev_alternative.as_ref();
     let (first, last) = track.span()?;
     let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
-    ws.load(bearings, epoch_ns);
-    let lag0 = coarse_lag(ws, track, s, prev)?;
+    let span = [bearings.first()?.t_ns, bearings.last()?.t_ns];
+    let recent = prev.filter(|p| {
+        let [a, b] = p.coarse_span_ns;
+        span[1] >= b && (span[1] - b) as f64 <= COARSE_GROWTH * (b - a) as f64
+    });
+    let (lag0, coarse_span_ns) = match recent {
+        Some(p) => (p.lag_s, p.coarse_span_ns),
+        None => {
+            ws.load(bearings, epoch_ns);
+            (coarse_lag(ws, track, s, prev)?, span)
+        }
+    };
     // The refinement's range, and the bearings the track covers at every lag of it: one
     // fixed set, so that the residuals of its lags compare.
     let reach = REFINE_STEPS * s.lag_step_s;
@@ -225,15 +241,37 @@ pub fn fit_frequency(
         .copied()
         .unwrap_or(start)
     };
+    let stamp = |f: Option<FrequencyFit>| {
+        f.map(|mut f| {
+            f.coarse_span_ns = coarse_span_ns;
+            f
+        })
+    };
     match models {
         (only, None) => {
             let p = own(only != Model::Constant);
-            fit_pass(ws, track, s, Some(&p), start.lag_s, window, only)
+            stamp(fit_pass(ws, track, s, Some(&p), start.lag_s, window, only))
         }
         (constant, Some(height)) => {
             let (pc, ph) = (own(false), own(true));
-            let c = fit_pass(ws, track, s, Some(&pc), start.lag_s, window, constant);
-            let h = fit_pass(ws, track, s, Some(&ph), start.lag_s, window, height);
+            let c = stamp(fit_pass(
+                ws,
+                track,
+                s,
+                Some(&pc),
+                start.lag_s,
+                window,
+                constant,
+            ));
+            let h = stamp(fit_pass(
+                ws,
+                track,
+                s,
+                Some(&ph),
+                start.lag_s,
+                window,
+                height,
+            ));
             match (c, h) {
                 (Some(mut c), Some(mut h)) => {
                     let e = evidence(ws, track, s, &c, &h);
