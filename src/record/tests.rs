@@ -26,6 +26,10 @@ fn config() -> Config {
     c.array.sensors = 5;
     c.bearing.smoothing_subarrays = 2;
     c.record.chunk_s = 1.0;
+    // Runs of 40 s: over the sine method's default -30 to +30 s window their lag is not
+    // determined (issue 12: measured -30.7 deg live and -57.5 deg replayed from NMEA, lags
+    // -6.8 and +27.4 s); the scene's clock is 2.1 s, so a window known to hold it.
+    c.orientation.lag_window_s = [0.0, 12.0];
     c.validate("test").unwrap();
     c
 }
@@ -527,7 +531,14 @@ fn without_the_exact_fixes_replay_falls_back_to_the_nmea_log() {
     // Bearings come from the frames alone: the same; the estimate is close, not exact.
     assert_eq!(r.bearing_track, rec.bearings);
     let live = rec.estimate.as_ref().expect("the run gives an estimate");
-    assert!((r.estimate.orientation_deg - live.orientation_deg).abs() < 0.01);
+    assert!(
+        (r.estimate.orientation_deg - live.orientation_deg).abs() < 0.01,
+        "replayed {} (lag {}), live {} (lag {})",
+        r.estimate.orientation_deg,
+        r.estimate.lag_s,
+        live.orientation_deg,
+        live.lag_s
+    );
 }
 
 #[test]
