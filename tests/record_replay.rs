@@ -113,6 +113,10 @@ fn setup(dir: &Path, method: Method) -> (Config, PathBuf, PathBuf) {
     common::small_array(&mut config);
     config.record.chunk_s = CHUNK_S;
     config.orientation.method = method;
+    // A short run: over the sine method's default -30 to +30 s window its lag is not
+    // determined (issue 12: measured lags of +7.0, -20.6 and -18.6 s, 42 bearings in the
+    // fit); the scene's clock is 2.1 s, so a window known to hold it.
+    config.orientation.lag_window_s = [0.0, 12.0];
     common::isolate(&mut config, dir, "record");
     let config_path = common::write_config(dir, &config);
     let scenario = Scenario {
