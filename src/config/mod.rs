@@ -241,11 +241,11 @@ pub struct OrientationConfig {
     /// "sine": weighted least squares in m = eta n over every bearing with a continuous
     /// lag (the default); "paper": Henclik's closed form on the (k, eta) grid.
     pub method: Method,
-    /// Smallest lag searched, in update periods (the paper's k).
+    /// Paper method: smallest lag of its grid, in update periods (the paper's k).
     pub lag_min_updates: i64,
-    /// Largest lag searched, in update periods.
+    /// Paper method: largest lag of its grid, in update periods.
     pub lag_max_updates: i64,
-    /// Lag step, in update periods.
+    /// Paper method: lag step, in update periods.
     pub lag_step_updates: i64,
     /// Largest elevation factor eta = cos(psi) searched.
     pub eta_max: f64,
@@ -401,15 +401,22 @@ impl Config {
         }
     }
 
-    /// The farthest apart in time a pair's fix and bearing can be, ns: the widest lag of
-    /// `orientation` plus one update (a bearing's window), saturating.
-    pub fn lag_reach_ns(&self) -> i64 {
+    /// The lags the configured method searches, [smallest, largest] seconds: the sine
+    /// method's `lag_window_s`, the paper method's `lag_*_updates` times `update_s`.
+    pub fn lag_range_s(&self) -> [f64; 2] {
         let o = &self.orientation;
-        let widest = o
-            .lag_min_updates
-            .unsigned_abs()
-            .max(o.lag_max_updates.unsigned_abs());
-        let seconds = (widest as f64 + 1.0) * self.bearing.update_s;
+        let u = self.bearing.update_s;
+        match o.method {
+            Method::Sine => o.lag_window_s,
+            Method::Paper => [o.lag_min_updates as f64 * u, o.lag_max_updates as f64 * u],
+        }
+    }
+
+    /// The farthest apart in time a pair's fix and bearing can be, ns: the widest lag of
+    /// the method (`lag_range_s`) plus one update (a bearing's window), saturating.
+    pub fn lag_reach_ns(&self) -> i64 {
+        let [lo, hi] = self.lag_range_s();
+        let seconds = lo.abs().max(hi.abs()) + self.bearing.update_s;
         // `as` saturates at the ends of i64.
         (seconds * 1e9).ceil() as i64
     }

@@ -28,7 +28,7 @@ const NARROW_FRACTION: f64 = 0.5;
 /// `HEIGHT_TOLERANCE_M`.
 const HEIGHT_STEP_M: f64 = 100.0;
 const HEIGHT_NARROW_M: f64 = 25.0;
-const HEIGHT_TOLERANCE_M: f64 = 0.05;
+const HEIGHT_TOLERANCE_M: f64 = 0.5;
 /// The robust start: trims of the largest standardised residuals, keeping this fraction.
 const TRIM_ITERATIONS: usize = 3;
 const TRIM_KEEP: f64 = 0.8;
@@ -84,6 +84,9 @@ pub struct FrequencyFit {
     /// `orientation.elevation = "auto"`: the height model's drop of the robust chi-square
     /// from the constant model's, over its variance factor (`staged_fit`); NaN otherwise.
     pub evidence: f64,
+    /// The oldest and newest bearing times, ns, when the lag was last searched over the
+    /// whole window (`staged_fit`).
+    pub coarse_span_ns: [i64; 2],
 }
 
 /// The weighted least-squares solution for m over the valid sights in `ws`.
@@ -331,83 +334,7 @@ pub fn unit(m: [f64; 2]) -> [f64; 2] {
     }
 }
 
-/// The bearings `fit` predicts for `bearings` (its own inputs), in `out` as (time,
-/// xi): m . q remembered, plus the memory's shift of the peak, at the fit's lag, n and
-/// eta; NaN where the track does not reach. For pictures: allocates.
-#[allow(clippy::too_many_arguments)]
-pub fn predictions(
-    bearings: &[Stored],
-    epoch_ns: i64,
-    track: &Track,
-    s: &Settings,
-    model: &mut MemoryModel,
-    fit: &FrequencyFit,
-    out: &mut Vec<(i64, f64)>,
-) {
-    let mut ws = Workspace::with_capacity(bearings.len());
-    ws.load(bearings, epoch_ns);
-    let n = unit(fit.m);
-    let g = &s.geometry;
-    memory_shifts(
-        &mut ws,
-        track,
-        g,
-        model,
-        s.update_s,
-        fit.lag_s,
-        n,
-        fit.elevation,
-        fit.m,
-        0,
-    );
-    sights(&mut ws, track, g, fit.lag_s, n, fit.elevation);
-    out.clear();
-    for (i, b) in bearings.iter().enumerate() {
-        out.push((
-            b.t_ns,
-            fit.m[0] * ws.qx[i] + fit.m[1] * ws.qy[i] + ws.shift[i],
-        ));
-    }
-}
-
-/// Points of the lag curve per step of the lag grid.
-const CURVE_POINTS_PER_STEP: usize = 4;
-
-/// The weighted residual of the best m against the lag over the searched range, at
-/// `fit`'s n and eta, the bearings with their stored memory shifts and unit robust
-/// weights: the curve the lag is chosen on, as (lag s, chi2). For pictures: allocates.
-pub fn lag_curve(
-    bearings: &[Stored],
-    epoch_ns: i64,
-    track: &Track,
-    s: &Settings,
-    fit: &FrequencyFit,
-) -> Vec<(f64, f64)> {
-    let mut ws = Workspace::with_capacity(bearings.len());
-    ws.load(bearings, epoch_ns);
-    for i in 0..ws.xi.len() {
-        ws.xi[i] = ws.raw[i] - ws.shift[i];
-    }
-    let n = unit(fit.m);
-    let step = s.lag_step_s / CURVE_POINTS_PER_STEP as f64;
-    let points = ((s.lag_hi_s - s.lag_lo_s) / step).round().max(0.0) as usize + 1;
-    (0..points)
-        .map(|k| {
-            let lag = s.lag_lo_s + k as f64 * step;
-            let chi2 = objective(
-                &mut ws,
-                track,
-                &s.geometry,
-                lag,
-                n,
-                s.gps_sigma_m,
-                fit.elevation,
-                fit.eta,
-            );
-            (lag, chi2)
-        })
-        .collect()
-}
+pub use super::pictures::{lag_curve, predictions};
 
 /// One fit of the bearings loaded in `ws` (with their current shifts), the lag searched
 /// over `window` from `lag_start` (grid of the coarse step, then golden section), the
@@ -431,6 +358,7 @@ pub(super) fn fit_pass(
         (Model::FitHeight, _) => Elevation::Height(0.0),
         (Model::GivenHeight(h), _) => Elevation::Height(h),
     };
+    let prev_height = prev.and_then(|p| p.elevation.height_m());
     let mut lag = lag_start.clamp(window[0], window[1]);
     let mut m = [0.0, 0.0];
     // A robust start before any lag search: glitched or wrong-ship bearings (residuals of
@@ -464,7 +392,13 @@ pub(super) fn fit_pass(
         );
         if model == Model::FitHeight {
             let last = elevation.height_m().unwrap_or(0.0);
-            let around = (pass > 0).then_some((last, HEIGHT_NARROW_M));
+            // The whole range on a first fit; within a grid step of the last fit's h on
+            // a refit (its first pass), then narrower.
+            let around = match (pass, prev_height) {
+                (0, None) => None,
+                (0, Some(h)) => Some((h, HEIGHT_STEP_M)),
+                _ => Some((last, HEIGHT_NARROW_M)),
+            };
             let h = search_to(
                 |h| {
                     let e = Elevation::Height(h);
@@ -554,5 +488,6 @@ pub(super) fn fit_pass(
         eta_in_range: (s.eta_min..=s.eta_max).contains(&eta),
         elevation,
         evidence: f64::NAN,
+        coarse_span_ns: [0, 0],
     })
 }

@@ -8,8 +8,8 @@
 
 use super::combine::CHI2_1_999;
 use super::frequency_fit::{
-    fit_pass, objective, quantile_abs, residuals, unit, variances, wls, FrequencyFit, Model,
-    Settings, MIN_BEARINGS,
+    fit_pass, objective, quantile_abs, residuals, sights, unit, variances, wls, FrequencyFit,
+    Model, Settings, MIN_BEARINGS,
 };
 use super::lag::{grid_best, Elevation};
 use super::memory::MemoryModel;
@@ -34,6 +34,12 @@ const COARSE_MIN_SHARE: f64 = 0.5;
 /// 0 s, refined 2.19 s on a straight pass with a 2 s step), so one step either side
 /// could leave the minimum outside.
 const REFINE_STEPS: f64 = 2.0;
+/// The coarse search over the whole window is repeated once the newest bearing is this
+/// fraction of the run (oldest to newest bearing at the last search) past the last search,
+/// and on every first fit: about log(n) searches over a run of n bearings rather than n
+/// (on the refits between, the refinement starts from the last lag). Early in a run, when
+/// an undetermined lag may move far, that is every update or two.
+const COARSE_GROWTH: f64 = 0.1;
 /// The most lags of the coarse grid (config validation holds it).
 const MAX_COARSE_LAGS: usize = 1001;
 
@@ -66,8 +72,8 @@ pub(super) fn coarse_score(
 ) -> (f64, usize) {
     let g = &s.geometry;
     ws.rob.iter_mut().for_each(|r| *r = 1.0);
-    // Sights and variances of this lag (the objective's), the rob weights all 1.
-    objective(ws, track, g, lag, n, s.gps_sigma_m, elevation, eta);
+    // Sights and variances of this lag, the rob weights all 1.
+    sights(ws, track, g, lag, n, elevation);
     variances(ws, g, s.gps_sigma_m, eta, n);
     for _ in 0..COARSE_TRIMS {
         let Some(w) = wls(ws) else {
@@ -133,7 +139,8 @@ fn coarse_lag(
 /// Fits one frequency's bearings (time order) against `track`: the coarse lag, then the
 /// refinement near it. With `orientation.elevation = "auto"` the constant model's fit is
 /// returned and the height model's goes into `alternative`, both with the evidence
-/// (`evidence`); the estimator chooses over all frequencies (`choose`). `prev` (the last fit) starts n and the elevation, and gives the
+/// (`evidence`); the estimator chooses over all frequencies (`height_chosen`). On entry
+/// `alternative` holds the last refit's fit of the model not chosen. `prev` (the last fit) starts n and the elevation, and gives the
 /// memory's shifts of the peaks when its lag is near the coarse one; otherwise the fit
 /// runs twice, the second time with the shifts of the first. None when fewer than
 /// `MIN_BEARINGS` bearings are covered by the track or they do not determine m.
@@ -149,11 +156,22 @@ pub fn fit_frequency(
     prev: Option<&FrequencyFit>,
     alternative: &mut Option<FrequencyFit>,
 ) -> Option<FrequencyFit> {
-    *alternative = None;
+    let prev_alternative = alternative.take();
+    let prev_alternative = prev_alternative.as_ref();
     let (first, last) = track.span()?;
     let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
-    ws.load(bearings, epoch_ns);
-    let lag0 = coarse_lag(ws, track, s, prev)?;
+    let span = [bearings.first()?.t_ns, bearings.last()?.t_ns];
+    let recent = prev.filter(|p| {
+        let [a, b] = p.coarse_span_ns;
+        span[1] >= b && (span[1] - b) as f64 <= COARSE_GROWTH * (b - a) as f64
+    });
+    let (lag0, coarse_span_ns) = match recent {
+        Some(p) => (p.lag_s, p.coarse_span_ns),
+        None => {
+            ws.load(bearings, epoch_ns);
+            (coarse_lag(ws, track, s, prev)?, span)
+        }
+    };
     // The refinement's range, and the bearings the track covers at every lag of it: one
     // fixed set, so that the residuals of its lags compare.
     let reach = REFINE_STEPS * s.lag_step_s;
@@ -210,11 +228,50 @@ pub fn fit_frequency(
     for (b, &shift) in held.iter_mut().zip(&ws.shift) {
         b.shift = shift;
     }
+    // Each model starts from its own last fit when it is near (the height's h then is
+    // refined near the last rather than searched over its whole range).
+    let own = |is_height: bool| {
+        [
+            prev,
+            prev_alternative.filter(|p| (p.lag_s - lag0).abs() <= reach),
+        ]
+        .into_iter()
+        .flatten()
+        .find(|p| p.elevation.height_m().is_some() == is_height)
+        .copied()
+        .unwrap_or(start)
+    };
+    let stamp = |f: Option<FrequencyFit>| {
+        f.map(|mut f| {
+            f.coarse_span_ns = coarse_span_ns;
+            f
+        })
+    };
     match models {
-        (only, None) => fit_pass(ws, track, s, Some(&start), start.lag_s, window, only),
+        (only, None) => {
+            let p = own(only != Model::Constant);
+            stamp(fit_pass(ws, track, s, Some(&p), start.lag_s, window, only))
+        }
         (constant, Some(height)) => {
-            let c = fit_pass(ws, track, s, Some(&start), start.lag_s, window, constant);
-            let h = fit_pass(ws, track, s, Some(&start), start.lag_s, window, height);
+            let (pc, ph) = (own(false), own(true));
+            let c = stamp(fit_pass(
+                ws,
+                track,
+                s,
+                Some(&pc),
+                start.lag_s,
+                window,
+                constant,
+            ));
+            let h = stamp(fit_pass(
+                ws,
+                track,
+                s,
+                Some(&ph),
+                start.lag_s,
+                window,
+                height,
+            ));
             match (c, h) {
                 (Some(mut c), Some(mut h)) => {
                     let e = evidence(ws, track, s, &c, &h);
