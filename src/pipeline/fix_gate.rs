@@ -322,7 +322,10 @@ mod tests {
         let mut refused = 0;
         for k in 0..600 {
             let t = 0.2 * f64::from(k);
-            let (e, n): (f64, f64) = (StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
+            let (e, n): (f64, f64) = (
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            );
             let mut noisy = fix(t, 7.0 * t + 5.0 * n);
             noisy.longitude_deg += 5.0 * e / (111_400.0 * LAT.to_radians().cos());
             if f.check(&noisy).is_err() {
@@ -332,7 +335,10 @@ mod tests {
         // Measured 2 of 600 (before the noise is measured; a bare 30 m/s test: 264).
         assert!(refused <= 6, "{refused} of 600 refused");
         // A 400 m jump is still a glitch.
-        assert_eq!(f.check(&fix(120.2, 7.0 * 120.2 + 400.0)), Err(FixRejection::Speed));
+        assert_eq!(
+            f.check(&fix(120.2, 7.0 * 120.2 + 400.0)),
+            Err(FixRejection::Speed)
+        );
     }
 
     #[test]

@@ -101,7 +101,8 @@ pub fn covariance(
         remember_one(g, &ws.t, &ws.power, &mut ws.window_a, &mut ws.window_b);
     }
     let mut f = [[0.0f64; P]; P];
-    // sum W^2 var_gps J J^T: the GPS part of the sandwich F^-1 G F^-1.
+    // sum W^2 var_gps J J^T: the GPS part of the sandwich F^-1 G F^-1, as if each
+    // bearing's GPS error were its own.
     let mut gg = [[0.0f64; P]; P];
     let (mut chi2, mut sum_rob) = (0.0, 0.0);
     let (mut num, mut den, mut prev): (f64, f64, Option<f64>) = (0.0, 0.0, None);
@@ -191,18 +192,33 @@ pub fn covariance(
     let e2 = m[0] * m[0] + m[1] * m[1];
     // alpha = atan2(m_x, m_y): d alpha / d m = (m_y, -m_x) / |m|^2.
     let ga = [m[1] / e2, -m[0] / e2];
-    let var_alpha = inflation * quad(&cov, ga);
-    let cov_gps = sandwich(&cov, &gg);
-    let total = quad(&cov, ga);
-    let gps_share = if total > 0.0 {
-        (quad(&cov_gps, ga) / total).clamp(0.0, 1.0)
+    // The GPS errors of neighbouring bearings are one error: they read the same fixes
+    // through the smoothed track and the chain's memory. The weights treat them as
+    // independent; the sandwich with their correlation adds what that leaves out.
+    let correlated = correlated_gps(ws, &gg, height.is_some(), track_reach_s(g));
+    let extra = sandwich(&cov, &correlated);
+    let independent = sandwich(&cov, &gg);
+    let added = |r: usize, c: usize| (extra[r][c] - independent[r][c]).max(0.0);
+    let var_alpha =
+        inflation * quad(&cov, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
+    let gps_share = if var_alpha > 0.0 {
+        (quad(&extra, ga) / var_alpha).clamp(0.0, 1.0)
     } else {
         0.0
     };
     let e = e2.sqrt();
-    let var_eta = inflation * quad(&cov, [m[0] / e, m[1] / e]);
-    let var_lag = if kept > 2 { inflation * cov[2][2] } else { 0.0 };
-    let var_height = if kept > 3 { inflation * cov[3][3] } else { 0.0 };
+    let ge = [m[0] / e, m[1] / e];
+    let var_eta = inflation * quad(&cov, ge) + (quad(&extra, ge) - quad(&independent, ge)).max(0.0);
+    let var_lag = if kept > 2 {
+        inflation * cov[2][2] + added(2, 2)
+    } else {
+        0.0
+    };
+    let var_height = if kept > 3 {
+        inflation * cov[3][3] + added(3, 3)
+    } else {
+        0.0
+    };
     if !(var_alpha.is_finite() && var_alpha >= 0.0) {
         return None;
     }
@@ -216,6 +232,63 @@ pub fn covariance(
         inflation,
         gps_share,
     })
+}
+
+/// How far apart in time two bearings' GPS errors are correlated, seconds: the smoothed
+/// track's window (+-`SMOOTH_S`) and the chain's memory (lambda / (1 - lambda) updates
+/// behind, either side).
+fn track_reach_s(g: &Geometry) -> f64 {
+    let l = g.remembering_factor.clamp(0.0, 0.95);
+    2.0 * super::smoothed_track::SMOOTH_S + 2.0 * g.gap_s / 1.5 * l / (1.0 - l)
+}
+
+/// sum_i sum_j W_i W_j rho_ij sqrt(v_i v_j) J_i J_j^T over bearings within `reach_s` of
+/// each other, v the GPS share of each bearing's variance and rho_ij = 1 - |t_i - t_j| /
+/// reach_s (the overlap of their windows on the track); the diagonal is `gg`. The
+/// Jacobian rows are rebuilt from `ws` as `covariance` built them.
+fn correlated_gps(
+    ws: &Workspace,
+    gg: &[[f64; P]; P],
+    has_height: bool,
+    reach_s: f64,
+) -> [[f64; P]; P] {
+    let mut out = *gg;
+    let n = ws.t.len();
+    let finite_or_zero = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let row = |i: usize| -> Option<([f64; P], f64)> {
+        if !ws.qx[i].is_finite() {
+            return None;
+        }
+        let w = ws.rob[i] / ws.var[i];
+        let v = (ws.var[i] - ws.var_crb[i]).max(0.0);
+        let dh = if has_height {
+            finite_or_zero(ws.window_a[i])
+        } else {
+            0.0
+        };
+        let j = [ws.qx[i], ws.qy[i], finite_or_zero(ws.tmp[i]), dh];
+        Some((j, w * v.sqrt()))
+    };
+    for i in 0..n {
+        let Some((ji, si)) = row(i) else { continue };
+        if si == 0.0 {
+            continue;
+        }
+        for k in i + 1..n {
+            let dt = ws.t[k] - ws.t[i];
+            if !(dt < reach_s) {
+                break;
+            }
+            let Some((jk, sk)) = row(k) else { continue };
+            let c = (1.0 - dt / reach_s) * si * sk;
+            for r in 0..P {
+                for q in 0..P {
+                    out[r][q] += c * (ji[r] * jk[q] + jk[r] * ji[q]);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// A G A for symmetric P x P matrices.
