@@ -71,9 +71,10 @@ fn a_small_evaluation_records_every_run_and_sums_up() {
             (f(e, "orientation_deg") - f(r, "truth_deg") + 540.0).rem_euclid(360.0) - 180.0;
         assert!((error - wrapped).abs() < 1e-9);
         assert!((f(e, "lag_error_s") - (f(e, "lag_s") - f(scene, "clock_offset_s"))).abs() < 1e-9);
-        // Measured with the estimator of issue 12's start (lag window 0 to 12 s): the
-        // largest |error| of these four runs is 6.7 deg (a clock 18 s behind).
-        assert!(error.abs() < 20.0, "{e}");
+        // Measured: the largest |error| of these four runs is 0.076 deg (6.7 deg with the
+        // estimator of issue 12's start, whose lag window [0, 12] s missed a clock 18 s
+        // behind).
+        assert!(error.abs() < 0.2, "{e}");
     }
 
     let summaries = report["summaries"].as_array().expect("summaries");
