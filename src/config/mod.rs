@@ -109,31 +109,46 @@ pub enum FftLen {
 
 impl Serialize for FftLen {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            FftLen::Auto => s.serialize_str("auto"),
-            FftLen::Fixed(n) => s.serialize_u64(*n as u64),
-        }
+        serialize_auto_or(
+            match self {
+                FftLen::Auto => None,
+                FftLen::Fixed(n) => Some(*n),
+            },
+            s,
+        )
     }
 }
 
 impl<'de> Deserialize<'de> for FftLen {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Text(String),
-            Number(i64),
-        }
-        match Raw::deserialize(d)? {
-            Raw::Text(t) if t == "auto" => Ok(FftLen::Auto),
-            Raw::Text(t) => Err(serde::de::Error::custom(format!(
-                "expected \"auto\" or a positive integer, found \"{t}\""
-            ))),
-            Raw::Number(n) if n > 0 => Ok(FftLen::Fixed(n as usize)),
-            Raw::Number(n) => Err(serde::de::Error::custom(format!(
-                "expected \"auto\" or a positive integer, found {n}"
-            ))),
-        }
+        Ok(auto_or_positive(d)?.map_or(FftLen::Auto, FftLen::Fixed))
+    }
+}
+
+/// `"auto"` (None) or a positive integer, for the keys that take either.
+fn auto_or_positive<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Raw {
+        Text(String),
+        Number(i64),
+    }
+    match Raw::deserialize(d)? {
+        Raw::Text(t) if t == "auto" => Ok(None),
+        Raw::Text(t) => Err(serde::de::Error::custom(format!(
+            "expected \"auto\" or a positive integer, found \"{t}\""
+        ))),
+        Raw::Number(n) if n > 0 => Ok(Some(n as usize)),
+        Raw::Number(n) => Err(serde::de::Error::custom(format!(
+            "expected \"auto\" or a positive integer, found {n}"
+        ))),
+    }
+}
+
+fn serialize_auto_or<S: serde::Serializer>(value: Option<usize>, s: S) -> Result<S::Ok, S::Error> {
+    match value {
+        None => s.serialize_str("auto"),
+        Some(n) => s.serialize_u64(n as u64),
     }
 }
 
@@ -153,31 +168,19 @@ pub enum Sources {
 
 impl Serialize for Sources {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            Sources::Auto => s.serialize_str("auto"),
-            Sources::Fixed(n) => s.serialize_u64(*n as u64),
-        }
+        serialize_auto_or(
+            match self {
+                Sources::Auto => None,
+                Sources::Fixed(n) => Some(*n),
+            },
+            s,
+        )
     }
 }
 
 impl<'de> Deserialize<'de> for Sources {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Text(String),
-            Number(i64),
-        }
-        match Raw::deserialize(d)? {
-            Raw::Text(t) if t == "auto" => Ok(Sources::Auto),
-            Raw::Text(t) => Err(serde::de::Error::custom(format!(
-                "expected \"auto\" or a positive integer, found \"{t}\""
-            ))),
-            Raw::Number(n) if n > 0 => Ok(Sources::Fixed(n as usize)),
-            Raw::Number(n) => Err(serde::de::Error::custom(format!(
-                "expected \"auto\" or a positive integer, found {n}"
-            ))),
-        }
+        Ok(auto_or_positive(d)?.map_or(Sources::Auto, Sources::Fixed))
     }
 }
 

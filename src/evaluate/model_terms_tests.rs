@@ -107,19 +107,19 @@ fn clean_inputs() -> &'static [Input] {
 fn every_chain_term_matters_on_a_clean_time_domain_run() {
     let (inputs, config, truth) = (clean_inputs(), config(), clean_scenario().orientation_deg);
     let all = error_deg(inputs, &config, ModelTerms::ALL, truth);
-    // Measured +0.0096 deg with every term.
-    assert!(all.abs() < 0.015, "every term: {all}");
+    // Measured +0.0095 deg with every term.
+    assert!(all.abs() < 0.012, "every term: {all}");
     let off = |f: fn(&mut ModelTerms)| {
         let mut terms = ModelTerms::ALL;
         f(&mut terms);
         error_deg(inputs, &config, terms, truth)
     };
-    // Measured without each: the memory's shift of the peak +0.078, the tonal-power
-    // weights +0.028, the elevation held at sensor 0 -0.061, the Doppler +0.58.
+    // Measured without each: the memory's shift of the peak +0.097, the tonal-power
+    // weights +0.018, the elevation held at sensor 0 -0.060, the Doppler +0.58.
     let shift = off(|t| t.memory_shift = false);
-    assert!(shift.abs() > 0.04, "without the memory shift: {shift}");
+    assert!(shift.abs() > 0.05, "without the memory shift: {shift}");
     let power = off(|t| t.power_weights = false);
-    assert!(power.abs() > 0.02, "without the power weights: {power}");
+    assert!(power.abs() > 0.014, "without the power weights: {power}");
     let origin = off(|t| t.elevation_at_sensor0 = false);
     assert!(origin.abs() > 0.03, "elevation at the centre: {origin}");
     let doppler = off(|t| t.doppler = false);

@@ -201,8 +201,13 @@ pub fn covariance(
     let added = |r: usize, c: usize| (extra[r][c] - independent[r][c]).max(0.0);
     let var_alpha =
         inflation * quad(&cov, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
-    let gps_share = if var_alpha > 0.0 {
-        (quad(&extra, ga) / var_alpha).clamp(0.0, 1.0)
+    // The share the combination over frequencies treats as common, as the weights see it
+    // (the correlated part's share would be near 1 when the GPS dominates, and a GLS mean
+    // of nearly identical own variances extrapolates: measured 0.09 deg off on a clean
+    // run whose three frequencies agree to 0.004 deg).
+    let total = quad(&cov, ga);
+    let gps_share = if total > 0.0 {
+        (quad(&independent, ga) / total).clamp(0.0, 1.0)
     } else {
         0.0
     };
