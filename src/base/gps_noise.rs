@@ -107,8 +107,10 @@ mod tests {
     fn the_measured_sigma_is_the_simulated_one() {
         for (sigma, seed) in [(0.5, 1), (1.0, 2), (5.0, 3)] {
             let s = measured(sigma, seed);
-            // The median of 128 values: about 10% (1 sigma) of scatter.
-            assert!((s / sigma - 1.0).abs() < 0.3, "{sigma} m measured as {s}");
+            // Measured 0.573, 0.951 and 5.45 m (the median of 128 values scatters by about
+            // 10%); without the chord's 1 + a^2 + b^2 they would be 22% larger, with a mean
+            // in place of the median the glitches would dominate.
+            assert!((s / sigma - 1.0).abs() < 0.2, "{sigma} m measured as {s}");
         }
         let mut n = GpsNoise::default();
         // Seven fixes: 2 x 5 deviations, too few.

@@ -26,6 +26,26 @@ fn distance(p: [f64; 3], along_m: f64, alpha_deg: f64) -> f64 {
     (dx * dx + dy * dy + p[2] * p[2]).sqrt()
 }
 
+/// Every checked sample of the 6 channels of `x` (interleaved) is the sum over `tonals` of
+/// the wave from `source`, to 1e-4 of the tonals' amplitude there.
+fn assert_samples_from(
+    x: &[f32],
+    source: impl Fn(f64) -> [f64; 3] + Copy,
+    tonals: &[(f64, f64, f64)],
+    s: &Scenario,
+) {
+    for ch in 0..6 {
+        for k in SAMPLES_CHECKED {
+            let (expected, scale) = expected_sample(source, tonals, s, ch, k);
+            let got = f64::from(x[k * 6 + ch]);
+            assert!(
+                (got - expected).abs() < 1e-4 * scale,
+                "channel {ch} sample {k}: {got} vs {expected}"
+            );
+        }
+    }
+}
+
 /// The sum of `tonals` (amplitudes at 1 km, frequencies, phases) emitted by a source at
 /// `source(t)` heard by channel `ch` (small config: along = ch - 1) at sample `k`.
 fn expected_sample(
@@ -87,16 +107,7 @@ fn fixed_height_source_matches_explicit_3d_distances_per_sensor() {
     let tonals = ship_tonals(&s, &truth.tonal_phases_rad);
     // The antenna 10 m/s east from (-300, 400), the source 150 m above the array's plane.
     let source = |t: f64| [-300.0 + 10.0 * t.clamp(0.0, 100.0), 400.0, 150.0];
-    for ch in 0..6 {
-        for k in SAMPLES_CHECKED {
-            let (expected, scale) = expected_sample(source, &tonals, &s, ch, k);
-            let got = f64::from(x[k * 6 + ch]);
-            assert!(
-                (got - expected).abs() < 1e-4 * scale,
-                "channel {ch} sample {k}: {got} vs {expected}"
-            );
-        }
-    }
+    assert_samples_from(&x, source, &tonals, &s);
 }
 
 #[test]
@@ -175,16 +186,7 @@ fn the_lever_arm_moves_the_source_not_the_fixes() {
         let e = -300.0 + 10.0 * t.clamp(0.0, 100.0) + 30.0;
         [e, 410.0, e.hypot(410.0) * tan]
     };
-    for ch in 0..6 {
-        for k in SAMPLES_CHECKED {
-            let (expected, scale) = expected_sample(source, &tonals, &s, ch, k);
-            let got = f64::from(x[k * 6 + ch]);
-            assert!(
-                (got - expected).abs() < 1e-4 * scale,
-                "channel {ch} sample {k}: {got} vs {expected}"
-            );
-        }
-    }
+    assert_samples_from(&x, source, &tonals, &s);
 }
 
 #[test]

@@ -22,6 +22,10 @@ pub struct Geometry {
     /// Var of a remembered bearing's GPS error over one update's
     /// (`track::memory_noise_factor`).
     pub gps_memory_factor: f64,
+    /// How far apart in time two bearings' GPS errors are correlated, seconds: they read
+    /// the same fixes through the smoothed track's window (+-`SMOOTH_S`) and the chain's
+    /// memory (lambda / (1 - lambda) updates behind, either side).
+    pub gps_correlation_s: f64,
     /// The model terms in use (all, but for tests that show what each is worth).
     pub terms: super::terms::ModelTerms,
 }
@@ -315,6 +319,7 @@ mod tests {
             remembering_factor: 0.0,
             gap_s: 3.0,
             gps_memory_factor: 1.0,
+            gps_correlation_s: 10.0,
             terms: crate::orientation::sine::terms::ModelTerms::ALL,
         };
         let n = [0.0, 1.0];

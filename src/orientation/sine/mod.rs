@@ -139,6 +139,8 @@ impl SineEstimator {
                 gap_s: 1.5 * b.update_s,
                 // GPS fixes at 1 Hz (INTERFACE.md section 3); other rates change it little.
                 gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
+                gps_correlation_s: 2.0 * track::SMOOTH_S
+                    + 2.0 * b.update_s * lambda / (1.0 - lambda),
                 terms: terms::ModelTerms::ALL,
             },
             // The sine lag is the clock offset alone, of either sign (issue 12).

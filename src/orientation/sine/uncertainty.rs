@@ -195,7 +195,7 @@ pub fn covariance(
     // The GPS errors of neighbouring bearings are one error: they read the same fixes
     // through the smoothed track and the chain's memory. The weights treat them as
     // independent; the sandwich with their correlation adds what that leaves out.
-    let correlated = correlated_gps(ws, &gg, height.is_some(), track_reach_s(g));
+    let correlated = correlated_gps(ws, &gg, height.is_some(), g.gps_correlation_s);
     let extra = sandwich(&cov, &correlated);
     let independent = sandwich(&cov, &gg);
     let added = |r: usize, c: usize| (extra[r][c] - independent[r][c]).max(0.0);
@@ -237,14 +237,6 @@ pub fn covariance(
         inflation,
         gps_share,
     })
-}
-
-/// How far apart in time two bearings' GPS errors are correlated, seconds: the smoothed
-/// track's window (+-`SMOOTH_S`) and the chain's memory (lambda / (1 - lambda) updates
-/// behind, either side).
-fn track_reach_s(g: &Geometry) -> f64 {
-    let l = g.remembering_factor.clamp(0.0, 0.95);
-    2.0 * super::smoothed_track::SMOOTH_S + 2.0 * g.gap_s / 1.5 * l / (1.0 - l)
 }
 
 /// sum_i sum_j W_i W_j rho_ij sqrt(v_i v_j) J_i J_j^T over bearings within `reach_s` of
