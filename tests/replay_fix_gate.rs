@@ -1,10 +1,11 @@
 //! Issue 11 item 6: the WAV replay gates fixes as the daemon does. Runs of 3 or 5 fixes
 //! jumped 10 km or 900 m (consistent with each other) on the default scenario leave the
-//! estimate within a few thousandths of a degree of the clean replay (-35.2104; truth
+//! estimate within a few thousandths of a degree of the clean replay (-35.2063; truth
 //! -35.20). Before the gate, 5 fixes moved 10 km gave -38.54 deg.
 //!
-//! Measured (debug build): clean -35.210436; 5 x 10 km -35.209293; 3 x 10 km -35.210602;
-//! 5 x 900 m -35.209293. The bound, 0.0035 deg, is 3x the largest shift (0.00114 deg: the
+//! Measured (debug build, before the course velocity was smoothed, issue 12): clean
+//! -35.210436; 5 x 10 km -35.209293; 3 x 10 km -35.210602; 5 x 900 m -35.209293. Clean
+//! since: -35.206254. The bound, 0.0035 deg, is 3x the largest shift (0.00114 deg: the
 //! refused fixes leave a 5 s hole in the track).
 
 mod common;
@@ -66,7 +67,7 @@ fn short_runs_of_jumped_fixes_do_not_move_the_file_replay() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let track = std::fs::read_to_string(dir.join("track.nmea")).unwrap();
     let clean = replay(dir, &dir.join("track.nmea"));
-    assert!((clean - -35.2104).abs() < 1e-3, "{clean}");
+    assert!((clean - -35.2063).abs() < 1e-3, "{clean}");
     for (count, north_m) in [(5, 10_000.0), (3, 10_000.0), (5, 900.0)] {
         let gps = dir.join(format!("jump-{count}-{north_m}.nmea"));
         std::fs::write(&gps, jumped(&track, 200, count, north_m)).unwrap();

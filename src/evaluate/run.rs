@@ -154,7 +154,7 @@ pub fn run_scene(family: RouteFamily, index: usize, seed: u64, scene: Option<Sce
 /// tenth of the cost.
 const KNOT_SAMPLES: usize = 16;
 
-fn feed(scene: &Scene, record: &mut RunRecord) -> Result<(), String> {
+pub(crate) fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
     let mut run = ScenarioRun::new(&scene.config, &scene.scenario).map_err(|e| e.to_string())?;
     run.set_knot_samples(KNOT_SAMPLES);
     let options = PipelineOptions {
@@ -223,10 +223,10 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<(), String> {
             next_checkpoint += 1;
         }
     }
-    if pipeline.estimate().is_none() {
-        return Err(pipeline.no_estimate_reason());
-    }
-    Ok(())
+    pipeline
+        .estimate()
+        .cloned()
+        .ok_or_else(|| pipeline.no_estimate_reason())
 }
 
 #[cfg(test)]

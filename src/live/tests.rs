@@ -215,10 +215,19 @@ fn the_same_run_fed_again_after_a_restart_is_skipped_and_counted() {
         drop((first, first_sink));
 
         let (mut second, mut second_sink, _) = daemon(&config, dir.path());
-        // The reloaded inputs: the first pass's, and under sine up to two a frequency
-        // that were journaled as taken but not yet counted.
+        // The reloaded inputs: the first pass's, and under sine those journaled as taken
+        // but not yet counted: a bearing enters the fit once the track reaches it less
+        // the entry lag (the smallest fitted lag less three coarse steps), so the newest
+        // (entry lag / update) of each frequency wait for fixes, one more for rounding.
         let reloaded = second.counts().pairs;
-        let ahead = 2 * config.bearing.frequencies_hz.len() as u64;
+        let smallest_lag = before
+            .per_frequency
+            .iter()
+            .map(|f| f.lag_s)
+            .fold(f64::INFINITY, f64::min);
+        let entry_s = (3.0 * config.orientation.lag_coarse_step_s - smallest_lag).max(0.0);
+        let waiting = (entry_s / config.bearing.update_s).ceil() as u64 + 1;
+        let ahead = waiting * config.bearing.frequencies_hz.len() as u64;
         assert!(
             (pairs..=pairs + ahead).contains(&reloaded),
             "{method:?}: {reloaded} {pairs}"

@@ -324,6 +324,8 @@ impl Pipeline {
     /// Refines the estimate now and hands it to `sink`, if there is one.
     pub fn publish_estimate(&mut self, sink: &mut dyn Sink) {
         self.estimator.estimate_into(&mut self.latest);
+        // The refinement may refit (sine): its inputs are those counted.
+        self.counts.pairs = self.estimator.input_count();
         self.hand_estimate(sink);
         // The sine fit journals its refits: they are its state.
         self.journal_records(sink);

@@ -66,39 +66,39 @@ fn own_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
     (sw > 0.0).then(|| (wrap_deg(r + swx / sw), 1.0 / sw))
 }
 
-/// The generalised least-squares mean over `mask` for the covariance D + s s^T (own
-/// variances D, common sigmas s), by Sherman-Morrison: Sigma^-1 1 = D^-1 1 - D^-1 s
-/// (s^T D^-1 1) / (1 + s^T D^-1 s); the mean's variance is 1 / (1^T Sigma^-1 1).
-fn gls_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
-    let r = reference(entries, mask)?;
-    let (mut sa, mut sb, mut sbs) = (0.0, 0.0, 0.0);
-    let (mut xa, mut xb) = (0.0, 0.0);
+/// The mean over `mask` weighted by the own variances D, and its variance for the
+/// covariance D + s s^T (own variances D, common sigmas s): sum w_i^2 d_i + (sum w_i
+/// s_i)^2 with the weights normalised. Not the generalised least-squares mean of that
+/// covariance: when the common part is most of each variance, GLS weights the small
+/// differences of the own parts against each other and extrapolates (measured 0.09 deg
+/// outside three frequencies that agreed to 0.004 deg); a weighted mean stays among
+/// them, and its variance keeps the common part whole.
+fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
+    let (alpha, _) = own_mean(entries, mask)?;
+    let sw: f64 = entries
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .map(|(_, e)| 1.0 / e.own_var())
+        .sum();
+    let (mut own, mut common) = (0.0, 0.0);
     for (i, e) in entries.iter().enumerate() {
-        if mask & (1 << i) == 0 {
-            continue;
+        if mask & (1 << i) != 0 {
+            let w = 1.0 / e.own_var() / sw;
+            own += w * w * e.own_var();
+            common += w * e.common_sigma();
         }
-        let d = e.own_var();
-        let s = e.common_sigma();
-        let x = wrap_deg(e.alpha_deg - r);
-        sa += 1.0 / d;
-        sb += s / d;
-        sbs += s * s / d;
-        xa += x / d;
-        xb += x * s / d;
     }
-    let k = sb / (1.0 + sbs);
-    // 1^T Sigma^-1 1 and 1^T Sigma^-1 x.
-    let den = sa - sb * k;
-    let num = xa - xb * k;
-    (den > 0.0).then(|| (wrap_deg(r + num / den), 1.0 / den))
+    (sw > 0.0).then_some((alpha, own + common * common))
 }
 
 /// Combines up to 64 frequencies. With three or more, the frequency most at odds with the
 /// others is left out when its chi-square (on their own variances: the common part cancels
 /// in the difference) exceeds `CHI2_1_999`, and again while one does (two cannot say
-/// which is wrong: both stay). The combination is the GLS mean with the common part
-/// correlated across frequencies (it does not average out); the spread of those kept
-/// scales its sigma when it exceeds their own sigmas (Birge ratio).
+/// which is wrong: both stay). The combination is the mean weighted by the own
+/// variances, its variance with the common part correlated across frequencies (it does
+/// not average out: `mean_with_common`); the spread of those kept scales its sigma when it
+/// exceeds their own sigmas (Birge ratio).
 pub fn combine(entries: &[Entry]) -> Option<Combined> {
     let k = entries.len().min(64);
     let entries = &entries[..k];
@@ -134,7 +134,7 @@ pub fn combine(entries: &[Entry]) -> Option<Combined> {
         );
         mask &= !(1 << worst.1);
     }
-    let (alpha, var) = gls_mean(entries, mask)?;
+    let (alpha, var) = mean_with_common(entries, mask)?;
     let kept = mask.count_ones();
     let mut birge = 1.0f64;
     if kept >= 2 {

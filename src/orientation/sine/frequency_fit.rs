@@ -445,7 +445,7 @@ pub(super) fn fit_pass(
     eta = m[0].hypot(m[1]);
     residuals(ws, m);
     let fit_height = model == Model::FitHeight;
-    let unc = uncertainty::covariance(ws, track, g, lag, n, m, elevation, fit_height, window)?;
+    let unc = uncertainty::covariance(ws, track, g, lag, n, m, elevation, fit_height)?;
     let (mut used, mut down, mut right, mut left) = (0u64, 0u64, 0u64, 0u64);
     let (mut sum_r2, mut sum_w) = (0.0, 0.0);
     let nn = unit(m);

@@ -8,9 +8,19 @@ use crate::base::gps_noise::GpsNoise;
 
 pub use crate::orientation::stats::TrackStats;
 
-/// Fixes on each side of a segment whose chord gives the course over ground: the segment
-/// alone (1 s of 1 m GPS noise) would turn a 40 m lever arm by metres.
+/// Fixes the track's extension before its first fix takes its course from (their chord).
 const COURSE_SPAN_FIXES: usize = 10;
+/// Half-width of the tricube-weighted local linear fit whose slope is the course velocity
+/// (the lever arm's heading, the Doppler's range rate), seconds. Smooth in time: the
+/// chord over ten fixes either side that it replaces jumped at every fix (by ~1 m/s with
+/// 5 m of GPS noise at 3 Hz), and through the Doppler and the lever arm those jumps gave
+/// the prediction sub-second steps, which the lag's numerical derivative read as
+/// information: measured on a straight pass at 2.5 km, the lag's sigma 0.04 s where a
+/// noiseless track gave 7 s, and the interval of alpha a tenth of its error. Wider than
+/// the position's `SMOOTH_S`: the slope's noise falls as the window's 3/2 power (0.3 m/s
+/// at 5 m and 1 Hz, a 40 m lever arm turned by 1.7 m), and a symmetric window does not
+/// delay the heading in a turn.
+const COURSE_S: f64 = 10.0;
 /// Below this speed the ship is taken as stopped: no course, no lever arm.
 const STOPPED_MPS: f64 = 0.3;
 /// The track is extended this far before its first fix along its initial course, so that
@@ -216,10 +226,7 @@ impl Track {
         }
         *cursor = i;
         let (x, y, interp) = smoothed(a, i, t);
-        let lo = i.saturating_sub(COURSE_SPAN_FIXES - 1);
-        let hi = (i + COURSE_SPAN_FIXES).min(n - 1);
-        let dt = a[hi].t - a[lo].t;
-        let (vx, vy) = ((a[hi].x - a[lo].x) / dt, (a[hi].y - a[lo].y) / dt);
+        let (vx, vy) = course(a, i, t);
         Some(self.with_offset(x, y, vx, vy, interp))
     }
 
@@ -295,6 +302,57 @@ fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
         interp += l * l;
     }
     (x, y, interp)
+}
+
+/// The course velocity at `t` (between fixes `i` and `i + 1`): the slope of the local
+/// linear fit with tricube weights over the fixes within `COURSE_S`. Fewer than three
+/// fixes in reach (fixes far apart): the chord of the two nearest.
+fn course(a: &[Fix], i: usize, t: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (i, i + 1);
+    while lo > 0 && t - a[lo - 1].t < COURSE_S {
+        lo -= 1;
+    }
+    while hi + 1 < a.len() && a[hi + 1].t - t < COURSE_S {
+        hi += 1;
+    }
+    let weight = |f: &Fix| {
+        let u = ((f.t - t) / COURSE_S).abs();
+        if u < 1.0 {
+            (1.0 - u * u * u).powi(3)
+        } else {
+            0.0
+        }
+    };
+    // Weighted means first, then the slope about them (one pass each; no allocation).
+    let (mut s0, mut st, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0);
+    for f in &a[lo..=hi] {
+        let w = weight(f);
+        s0 += w;
+        st += w * f.t;
+        sx += w * f.x;
+        sy += w * f.y;
+    }
+    let chord = || {
+        let (p, q) = (a[i], a[i + 1]);
+        let dt = q.t - p.t;
+        ((q.x - p.x) / dt, (q.y - p.y) / dt)
+    };
+    if hi - lo < 2 || !(s0 > 0.0) {
+        return chord();
+    }
+    let (tm, xm, ym) = (st / s0, sx / s0, sy / s0);
+    let (mut stt, mut stx, mut sty) = (0.0, 0.0, 0.0);
+    for f in &a[lo..=hi] {
+        let w = weight(f);
+        let d = f.t - tm;
+        stt += w * d * d;
+        stx += w * d * (f.x - xm);
+        sty += w * d * (f.y - ym);
+    }
+    if !(stt > 1e-9 * s0 * COURSE_S * COURSE_S) {
+        return chord();
+    }
+    (stx / stt, sty / stt)
 }
 
 /// Var of a remembered bearing's GPS error over that of one update's, for fixes every

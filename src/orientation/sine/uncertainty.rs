@@ -7,7 +7,7 @@ use super::smoothed_track::Track;
 use super::workspace::Workspace;
 
 /// Step of the numerical derivative of the prediction in the lag, seconds.
-const LAG_STEP_S: f64 = 0.05;
+const LAG_STEP_S: f64 = 5.0;
 /// Step of the numerical derivative of the prediction in the source's height, metres.
 const HEIGHT_STEP_M: f64 = 1.0;
 /// Parameters: m_x, m_y, lag, height.
@@ -36,14 +36,15 @@ pub struct Uncertainty {
     /// The variance factor applied: reduced_chi2 times the residuals' long-run variance
     /// factor (at least the AR(1) one, (1 + rho) / (1 - rho)).
     pub inflation: f64,
-    /// The share of alpha's variance due to the GPS error, which every frequency's fit
-    /// shares (the same fixes): the combination treats it as common to all.
+    /// The share of alpha's variance due to the GPS error (correlated along the track),
+    /// which every frequency's fit shares (the same fixes): the combination treats it as
+    /// common to all.
     pub gps_share: f64,
 }
 
 /// The covariance at the solution (`ws` holds the sights and residuals of `lag`, `n`,
-/// `m`). The lag is a parameter beside m (its derivative by central differences; one side
-/// at the ends of the range), so the interval of alpha includes what the lag's
+/// `m`). The lag is a parameter beside m (its derivative by central differences over
+/// `LAG_STEP_S` either side; one side near the track's ends), so the interval of alpha includes what the lag's
 /// uncertainty does to it. Why the inflations: the CRB fixes the weights only up to a
 /// common factor (the bound is for independent snapshots of an ideal array, and the GPS
 /// error is a guess), which the reduced chi-square measures; successive bearings share
@@ -61,12 +62,8 @@ pub fn covariance(
     m: [f64; 2],
     elevation: Elevation,
     fit_height: bool,
-    window: [f64; 2],
 ) -> Option<Uncertainty> {
-    let (a, b) = (
-        (lag - LAG_STEP_S).max(window[0]),
-        (lag + LAG_STEP_S).min(window[1]),
-    );
+    let (a, b) = (lag - LAG_STEP_S, lag + LAG_STEP_S);
     // The derivative of m . q in the lag, into ws.tmp (ws.r keeps the solution's ranges:
     // the derivative's sights start from them and do not overwrite the solution's q); in
     // the height (one side at h = 0), into ws.window_a (free after the memory's shifts).
@@ -75,15 +72,27 @@ pub fn covariance(
         ((h - HEIGHT_STEP_M).max(0.0), h + HEIGHT_STEP_M)
     });
     let (mut cursor_a, mut cursor_b, mut cursor_c, mut cursor_d) = (0, 0, 0, 0);
+    let mut cursor_0 = 0;
     for i in 0..ws.t.len() {
         ws.tmp[i] = f64::NAN;
         ws.window_a[i] = f64::NAN;
-        if b > a {
-            let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, elevation, ws.r[i]);
-            let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, elevation, ws.r[i]);
-            if let (Some(sa), Some(sb)) = (sa, sb) {
-                ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b - a);
+        let sa = g.sight(track, &mut cursor_a, ws.t[i], a, n, elevation, ws.r[i]);
+        let sb = g.sight(track, &mut cursor_b, ws.t[i], b, n, elevation, ws.r[i]);
+        // Within a step of the track's ends: one side, from the solution's own lag.
+        let (sa, a_i, sb, b_i) = match (sa, sb) {
+            (Some(sa), Some(sb)) => (Some(sa), a, Some(sb), b),
+            (Some(sa), None) => {
+                let s0 = g.sight(track, &mut cursor_0, ws.t[i], lag, n, elevation, ws.r[i]);
+                (Some(sa), a, s0, lag)
             }
+            (None, Some(sb)) => {
+                let s0 = g.sight(track, &mut cursor_0, ws.t[i], lag, n, elevation, ws.r[i]);
+                (s0, lag, Some(sb), b)
+            }
+            (None, None) => (None, a, None, b),
+        };
+        if let (Some(sa), Some(sb)) = (sa, sb) {
+            ws.tmp[i] = (m[0] * (sb.qx - sa.qx) + m[1] * (sb.qy - sa.qy)) / (b_i - a_i);
         }
         if height.is_some() {
             let ea = Elevation::Height(ha);
@@ -201,13 +210,11 @@ pub fn covariance(
     let added = |r: usize, c: usize| (extra[r][c] - independent[r][c]).max(0.0);
     let var_alpha =
         inflation * quad(&cov, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
-    // The share the combination over frequencies treats as common, as the weights see it
-    // (the correlated part's share would be near 1 when the GPS dominates, and a GLS mean
-    // of nearly identical own variances extrapolates: measured 0.09 deg off on a clean
-    // run whose three frequencies agree to 0.004 deg).
-    let total = quad(&cov, ga);
-    let gps_share = if total > 0.0 {
-        (quad(&independent, ga) / total).clamp(0.0, 1.0)
+    // The share the combination over frequencies treats as common: the GPS error of the
+    // one track, with its correlation along the track (the sandwich `extra`), of alpha's
+    // whole variance. The combination's mean does not extrapolate on it (`combine`).
+    let gps_share = if var_alpha > 0.0 {
+        (quad(&extra, ga) / var_alpha).clamp(0.0, 1.0)
     } else {
         0.0
     };
