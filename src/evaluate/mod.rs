@@ -12,6 +12,8 @@ pub mod scene;
 pub mod summary;
 
 #[cfg(test)]
+mod elevation_interval_tests;
+#[cfg(test)]
 mod model_terms_tests;
 
 use std::sync::atomic::{AtomicUsize, Ordering};

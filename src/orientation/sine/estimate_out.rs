@@ -129,7 +129,16 @@ impl SineEstimator {
         e.pairs = pairs;
         e.combination = std::borrow::Cow::Borrowed(SINE_COMBINATION);
         e.method = Method::Sine;
-        e.ci95_deg = Some([c.alpha_deg - half, c.alpha_deg + half]);
+        // Under auto with the constant model chosen, the hull of its interval and the
+        // height model's (`height_combined`): the interval holds under either model.
+        let (mut lo, mut hi) = (-half, half);
+        if let Some(h) = self.height_combined {
+            let d = crate::base::angle::wrap_deg(h.alpha_deg - c.alpha_deg);
+            let half_h = Z95 * h.sigma_deg;
+            lo = lo.min(d - half_h);
+            hi = hi.max(d + half_h);
+        }
+        e.ci95_deg = Some([c.alpha_deg + lo, c.alpha_deg + hi]);
         *out = Some(e);
     }
 }

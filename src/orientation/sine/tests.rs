@@ -411,7 +411,8 @@ fn glitches_and_gps_jumps_are_counted() {
 }
 
 /// The share of 100 seeded runs of the default pass (orientations spread over +-20 deg)
-/// whose 95% interval holds the truth, with `gps_noise_m` of GPS noise (configured too).
+/// whose 95% interval holds the truth, with `gps_noise_m` of GPS noise (configured too),
+/// under the constant elevation model.
 fn coverage(gps_noise_m: f64) -> f64 {
     let runs = 100;
     let mut inside = 0;
@@ -425,6 +426,10 @@ fn coverage(gps_noise_m: f64) -> f64 {
         let run = simulate_bearings(&Config::default(), &s);
         let mut c = sine_config(&s);
         c.orientation.gps_sigma_m = gps_noise_m;
+        // The covariance of one model against the simulator's own error model; `auto`'s
+        // interval also covers the height model's (99% and 100% here: these scenes are
+        // all constant elevation), measured on time-domain runs instead (`evaluate`).
+        c.orientation.elevation = crate::config::ElevationModel::Constant;
         let e = estimate_run(&c, &run).unwrap().unwrap();
         let [lo, hi] = e.ci95_deg.unwrap();
         let t = e.orientation_deg + wrap_deg(s.orientation_deg - e.orientation_deg);
@@ -437,7 +442,8 @@ fn coverage(gps_noise_m: f64) -> f64 {
 
 #[test]
 fn the_95_percent_interval_covers_the_truth_88_to_99_percent_of_the_time_without_gps_noise() {
-    // 100 runs, seeded; measured 92%.
+    // 100 runs, seeded; measured 94% (92% before the lag's derivative was taken over
+    // +-5 s).
     let pct = coverage(0.0);
     eprintln!("coverage without GPS noise {pct:.0}%");
     assert!((88.0..=99.0).contains(&pct), "coverage {pct}%");
@@ -445,7 +451,8 @@ fn the_95_percent_interval_covers_the_truth_88_to_99_percent_of_the_time_without
 
 #[test]
 fn with_1_m_of_gps_noise_the_interval_covers_88_to_99_percent_of_the_time() {
-    // 100 runs, seeded; measured 94%. It was 85% while the track was the straight lines
+    // 100 runs, seeded; measured 98% (94% before the lag's derivative was taken over
+    // +-5 s). It was 85% while the track was the straight lines
     // between fixes: their kinks made the residual a wiggly function of the lag with
     // minima where emission times fall on fix times, which no covariance sees; the
     // smoothed track (`track::SMOOTH_S`) is smooth in the lag.
