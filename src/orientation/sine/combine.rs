@@ -1,5 +1,5 @@
-//! The combination over frequencies: the inverse-variance weighted mean of the
-//! per-frequency orientations, leaving out a frequency that disagrees with the others
+//! The combination over frequencies: the mean of the per-frequency orientations weighted
+//! by their own (not common) variances, leaving out a frequency that disagrees with the others
 //! beyond their uncertainties.
 
 use crate::base::angle::wrap_deg;
@@ -68,12 +68,12 @@ fn own_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
 
 /// The mean over `mask` weighted by the own variances D, and its variance for the
 /// covariance D + s s^T (own variances D, common sigmas s): sum w_i^2 d_i + (sum w_i
-/// s_i)^2 with the weights normalised. Not the generalised least-squares mean of that
+/// s_i)^2 with the weights normalised, returned as its own and its common part. Not the generalised least-squares mean of that
 /// covariance: when the common part is most of each variance, GLS weights the small
 /// differences of the own parts against each other and extrapolates (measured 0.09 deg
 /// outside three frequencies that agreed to 0.004 deg); a weighted mean stays among
 /// them, and its variance keeps the common part whole.
-fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
+fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64, f64)> {
     let (alpha, _) = own_mean(entries, mask)?;
     let sw: f64 = entries
         .iter()
@@ -89,7 +89,7 @@ fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
             common += w * e.common_sigma();
         }
     }
-    (sw > 0.0).then_some((alpha, own + common * common))
+    (sw > 0.0).then_some((alpha, own, common * common))
 }
 
 /// Combines up to 64 frequencies. With three or more, the frequency most at odds with the
@@ -97,8 +97,8 @@ fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
 /// in the difference) exceeds `CHI2_1_999`, and again while one does (two cannot say
 /// which is wrong: both stay). The combination is the mean weighted by the own
 /// variances, its variance with the common part correlated across frequencies (it does
-/// not average out: `mean_with_common`); the spread of those kept scales its sigma when it
-/// exceeds their own sigmas (Birge ratio).
+/// not average out: `mean_with_common`); the spread of those kept scales its own part when
+/// it exceeds their own sigmas (Birge ratio; the common part does not show in the spread).
 pub fn combine(entries: &[Entry]) -> Option<Combined> {
     let k = entries.len().min(64);
     let entries = &entries[..k];
@@ -134,7 +134,7 @@ pub fn combine(entries: &[Entry]) -> Option<Combined> {
         );
         mask &= !(1 << worst.1);
     }
-    let (alpha, var) = mean_with_common(entries, mask)?;
+    let (alpha, own_var, common_var) = mean_with_common(entries, mask)?;
     let kept = mask.count_ones();
     let mut birge = 1.0f64;
     if kept >= 2 {
@@ -149,7 +149,7 @@ pub fn combine(entries: &[Entry]) -> Option<Combined> {
     }
     Some(Combined {
         alpha_deg: alpha,
-        sigma_deg: (var * birge).sqrt(),
+        sigma_deg: (own_var * birge + common_var).sqrt(),
         included: mask,
     })
 }

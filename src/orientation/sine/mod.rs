@@ -6,7 +6,7 @@
 //! weighted least-squares solve (`frequency_fit`); the lag is refined continuously on the weighted
 //! residual (`lag`); weights are the bearings' Cramer-Rao variances (`weights`) revised by a
 //! robust loss; the interval comes from the covariance of (m, lag) (`uncertainty`); the
-//! frequencies are combined by inverse variance (`combine`). No side is needed: xi does
+//! frequencies are combined weighted by their own variances (`combine`). No side is needed: xi does
 //! not depend on it. The estimator keeps every bearing and fix (up to the configured caps,
 //! allocated at start) and refits when asked after new bearings: pure and synchronous,
 //! nothing allocated once built. Its journal is its own run (`SineRecord`): re-applied it

@@ -8,8 +8,6 @@ use crate::base::gps_noise::GpsNoise;
 
 pub use crate::orientation::stats::TrackStats;
 
-/// Fixes the track's extension before its first fix takes its course from (their chord).
-const COURSE_SPAN_FIXES: usize = 10;
 /// Half-width of the tricube-weighted local linear fit whose slope is the course velocity
 /// (the lever arm's heading, the Doppler's range rate), seconds. Smooth in time: the
 /// chord over ten fixes either side that it replaces jumped at every fix (by ~1 m/s with
@@ -51,7 +49,7 @@ struct Fix {
 }
 
 /// A source position: where the noise is, the course velocity (East, North m/s; the
-/// chord over a few fixes) and the GPS noise factor of the position: the sum of the
+/// slope of the local linear fit over `COURSE_S`) and the GPS noise factor of the position: the sum of the
 /// squared weights of the fixes in it (1 at a fix read alone).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SourcePoint {
@@ -209,10 +207,9 @@ impl Track {
             return None;
         }
         if t < a[0].t {
-            // Before the first fix: along the chord of the first fixes.
-            let k = COURSE_SPAN_FIXES.min(n - 1);
-            let dt = a[k].t - a[0].t;
-            let (vx, vy) = ((a[k].x - a[0].x) / dt, (a[k].y - a[0].y) / dt);
+            // Before the first fix: along the course at the first fix (the same velocity
+            // as from the first fix on: no step there).
+            let (vx, vy) = course(a, 0, a[0].t);
             *cursor = 0;
             let (x, y) = (a[0].x + vx * (t - a[0].t), a[0].y + vy * (t - a[0].t));
             return Some(self.with_offset(x, y, vx, vy, 1.0));
@@ -315,44 +312,32 @@ fn course(a: &[Fix], i: usize, t: f64) -> (f64, f64) {
     while hi + 1 < a.len() && a[hi + 1].t - t < COURSE_S {
         hi += 1;
     }
-    let weight = |f: &Fix| {
-        let u = ((f.t - t) / COURSE_S).abs();
-        if u < 1.0 {
-            (1.0 - u * u * u).powi(3)
-        } else {
-            0.0
-        }
-    };
-    // Weighted means first, then the slope about them (one pass each; no allocation).
-    let (mut s0, mut st, mut sx, mut sy) = (0.0, 0.0, 0.0, 0.0);
+    // One pass of weighted sums in d = t_k - t (within +-COURSE_S: no cancellation).
+    let (mut s0, mut sd, mut sdd, mut sx, mut sy, mut sdx, mut sdy) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for f in &a[lo..=hi] {
-        let w = weight(f);
+        let d = f.t - t;
+        let u = (d / COURSE_S).abs();
+        if u >= 1.0 {
+            continue;
+        }
+        let w = (1.0 - u * u * u).powi(3);
         s0 += w;
-        st += w * f.t;
+        sd += w * d;
+        sdd += w * d * d;
         sx += w * f.x;
         sy += w * f.y;
+        sdx += w * d * f.x;
+        sdy += w * d * f.y;
     }
-    let chord = || {
+    let det = s0 * sdd - sd * sd;
+    if hi - lo < 2 || !(det > 1e-9 * s0 * s0 * COURSE_S * COURSE_S) {
+        // Fewer than three fixes in reach: the chord of the two nearest.
         let (p, q) = (a[i], a[i + 1]);
         let dt = q.t - p.t;
-        ((q.x - p.x) / dt, (q.y - p.y) / dt)
-    };
-    if hi - lo < 2 || !(s0 > 0.0) {
-        return chord();
+        return ((q.x - p.x) / dt, (q.y - p.y) / dt);
     }
-    let (tm, xm, ym) = (st / s0, sx / s0, sy / s0);
-    let (mut stt, mut stx, mut sty) = (0.0, 0.0, 0.0);
-    for f in &a[lo..=hi] {
-        let w = weight(f);
-        let d = f.t - tm;
-        stt += w * d * d;
-        stx += w * d * (f.x - xm);
-        sty += w * d * (f.y - ym);
-    }
-    if !(stt > 1e-9 * s0 * COURSE_S * COURSE_S) {
-        return chord();
-    }
-    (stx / stt, sty / stt)
+    ((s0 * sdx - sd * sx) / det, (s0 * sdy - sd * sy) / det)
 }
 
 /// Var of a remembered bearing's GPS error over that of one update's, for fixes every

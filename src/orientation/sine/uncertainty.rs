@@ -179,7 +179,7 @@ pub fn covariance(
     }
     let ar1 = (1.0 + rho) / (1.0 - rho);
     let inflation = reduced_chi2 * long_run.max(ar1).min(MAX_LONG_RUN);
-    // Without height or lag information (derivative zero, or the range is one point)
+    // Without height or lag information (a derivative zero)
     // their rows are singular: fall back to fewer parameters (a unit diagonal in their
     // place leaves m's block as it is).
     let reduced = |f: &[[f64; P]; P], keep: usize| {
@@ -211,10 +211,14 @@ pub fn covariance(
     let var_alpha =
         inflation * quad(&cov, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
     // The share the combination over frequencies treats as common: the GPS error of the
-    // one track, with its correlation along the track (the sandwich `extra`), of alpha's
-    // whole variance. The combination's mean does not extrapolate on it (`combine`).
+    // one track, as var_alpha counts it (its independent part scaled like the rest, its
+    // correlation along the track from the sandwich), of alpha's whole variance. Below 1
+    // while anything else is in it (a share of 1 would leave the frequencies no own
+    // variance to compare). The combination's mean does not extrapolate on it (`combine`).
+    let gps_var =
+        inflation * quad(&independent, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
     let gps_share = if var_alpha > 0.0 {
-        (quad(&extra, ga) / var_alpha).clamp(0.0, 1.0)
+        (gps_var / var_alpha).clamp(0.0, 1.0)
     } else {
         0.0
     };
