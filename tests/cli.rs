@@ -166,7 +166,7 @@ fn replay_summary_is_for_people() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("orientation") && text.contains("inverse-variance weighted mean"),
+        text.contains("orientation") && text.contains("weighted by their own variances"),
         "{text}"
     );
 }

@@ -168,12 +168,18 @@ impl Geometry {
         };
         let mut r = r_guess;
         if r <= 0.0 {
-            let p = track.source_at(t_b - lag, cursor)?;
+            let p = track.position_at(t_b - lag, cursor)?;
             r = slant(&p);
         }
         let mut last = None;
-        for _ in 0..RANGE_ITERATIONS {
-            let p = track.source_at(t_b - lag - r / self.sound_speed_mps, cursor)?;
+        for k in 0..RANGE_ITERATIONS {
+            // The velocity (the Doppler's) only of the last.
+            let te = t_b - lag - r / self.sound_speed_mps;
+            let p = if k + 1 == RANGE_ITERATIONS {
+                track.source_at(te, cursor)?
+            } else {
+                track.position_at(te, cursor)?
+            };
             r = slant(&p);
             last = Some(p);
         }

@@ -59,8 +59,9 @@ pub use uncertainty::{Uncertainty, Z95};
 pub use weights::CrbModel;
 
 /// How the sine method combines frequencies.
-pub const SINE_COMBINATION: &str = "inverse-variance weighted mean of per-frequency \
-    orientations; a frequency beyond chi-square(1) 99.9% of the others is left out";
+pub const SINE_COMBINATION: &str = "mean of per-frequency orientations weighted by their \
+    own variances, the GPS share common; a frequency beyond chi-square(1) 99.9% of the \
+    others is left out";
 
 #[derive(Debug, Clone)]
 pub struct SineEstimator {

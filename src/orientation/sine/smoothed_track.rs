@@ -201,6 +201,18 @@ impl Track {
     /// lever arm along the course. `cursor` is the segment to start looking from (calls in
     /// time order walk forward). None outside the track.
     pub fn source_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
+        self.source_at_for(t, cursor, true)
+    }
+
+    /// `source_at` where the velocity is needed only for the position (the lever arm):
+    /// without a lever arm the course is not computed and `vx`, `vy` are NaN (the range
+    /// iterations of a sight read only the position; the course is a second pass over
+    /// +-`COURSE_S` of fixes).
+    pub fn position_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
+        self.source_at_for(t, cursor, false)
+    }
+
+    fn source_at_for(&self, t: f64, cursor: &mut usize, velocity: bool) -> Option<SourcePoint> {
         let (a, _) = self.fixes.as_slices();
         let n = a.len();
         if n < 2 || t < a[0].t - EXTEND_S || t > a[n - 1].t || self.fixes.len() != n {
@@ -223,7 +235,11 @@ impl Track {
         }
         *cursor = i;
         let (x, y, interp) = smoothed(a, i, t);
-        let (vx, vy) = course(a, i, t);
+        let (vx, vy) = if velocity || self.offset_m != [0.0, 0.0] {
+            course(a, i, t)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
         Some(self.with_offset(x, y, vx, vy, interp))
     }
 
