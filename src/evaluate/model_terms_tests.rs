@@ -107,7 +107,9 @@ fn clean_inputs() -> &'static [Input] {
 fn every_chain_term_matters_on_a_clean_time_domain_run() {
     let (inputs, config, truth) = (clean_inputs(), config(), clean_scenario().orientation_deg);
     let all = error_deg(inputs, &config, ModelTerms::ALL, truth);
-    // Measured +0.0095 deg with every term.
+    eprintln!("all: {all:+.4} deg");
+    // Measured +0.0095 deg with every term; +0.0116 since the course is smoothed (issue
+    // 12, the interval's fixes).
     assert!(all.abs() < 0.012, "every term: {all}");
     let off = |f: fn(&mut ModelTerms)| {
         let mut terms = ModelTerms::ALL;
@@ -115,19 +117,26 @@ fn every_chain_term_matters_on_a_clean_time_domain_run() {
         error_deg(inputs, &config, terms, truth)
     };
     // Measured without each: the memory's shift of the peak +0.097, the tonal-power
-    // weights +0.018, the elevation held at sensor 0 -0.060, the Doppler +0.58.
+    // weights +0.018, the elevation held at sensor 0 -0.060, the Doppler +0.58; since
+    // the course is smoothed +0.082, +0.025, -0.055, +0.58.
     let shift = off(|t| t.memory_shift = false);
+    eprintln!("shift: {shift:+.4} deg");
     assert!(shift.abs() > 0.05, "without the memory shift: {shift}");
     let power = off(|t| t.power_weights = false);
+    eprintln!("power: {power:+.4} deg");
     assert!(power.abs() > 0.014, "without the power weights: {power}");
     let origin = off(|t| t.elevation_at_sensor0 = false);
+    eprintln!("origin: {origin:+.4} deg");
     assert!(origin.abs() > 0.03, "elevation at the centre: {origin}");
     let doppler = off(|t| t.doppler = false);
+    eprintln!("doppler: {doppler:+.4} deg");
     assert!(doppler.abs() > 0.2, "without the Doppler: {doppler}");
-    // The subarray centre, a config key (the paper's point array when false): -0.024.
+    // The subarray centre, a config key (the paper's point array when false): -0.024;
+    // -0.043 since the course is smoothed.
     let mut point_array = config.clone();
     point_array.orientation.bearings_from_subarray_centre = false;
     let centre = error_deg(inputs, &point_array, ModelTerms::ALL, truth);
+    eprintln!("centre: {centre:+.4} deg");
     assert!(centre.abs() > 0.016, "the bearings at sensor 0: {centre}");
 }
 
@@ -143,10 +152,12 @@ fn the_lever_arm_elevation_model_and_lag_window_matter() {
     with_arm.orientation.source_offset_m = [-40.0, 0.0];
     let inputs_arm = inputs(&with_arm, &s);
     // Measured +0.038 configured, +0.080 not (the lag takes most of it: 7.63 s, the
-    // clock's 2.1 s and 40 m at 7 m/s).
+    // clock's 2.1 s and 40 m at 7 m/s); +0.040 and +0.069 since the course is smoothed.
     let arm = error_deg(&inputs_arm, &with_arm, ModelTerms::ALL, s.orientation_deg);
+    eprintln!("arm: {arm:+.4} deg");
     assert!(arm.abs() < 0.055, "the lever arm configured: {arm}");
     let no_arm = error_deg(&inputs_arm, &config(), ModelTerms::ALL, s.orientation_deg);
+    eprintln!("no_arm: {no_arm:+.4} deg");
     assert!(no_arm.abs() > 0.065, "the lever arm left out: {no_arm}");
 
     // A seafloor array under a surface ship 380 to 1270 m off, 53 m above the array's
@@ -175,6 +186,7 @@ fn the_lever_arm_elevation_model_and_lag_window_matter() {
     // h 53.5 m, the lag -2.398 s.
     let auto = estimate(&inputs_floor, &config(), ModelTerms::ALL);
     let error = diff_deg(auto.orientation_deg, truth);
+    eprintln!("seafloor auto: {error:+.4} deg, lag {:.3} s", auto.lag_s);
     assert!(error.abs() < 0.005, "auto: {error}");
     assert!((auto.lag_s + 2.4).abs() < 0.05, "lag {}", auto.lag_s);
     let EstimateDetail::Sine {
@@ -192,10 +204,12 @@ fn the_lever_arm_elevation_model_and_lag_window_matter() {
     let mut constant = config();
     constant.orientation.elevation = ElevationModel::Constant;
     let constant = error_deg(&inputs_floor, &constant, ModelTerms::ALL, truth);
+    eprintln!("constant: {constant:+.4} deg");
     assert!(constant.abs() > 0.015, "constant elevation: {constant}");
     // The old lag window, [0, 12] s: the lag sits on its edge at 0, -0.35 deg.
     let mut old_window = config();
     old_window.orientation.lag_window_s = [0.0, 12.0];
     let old_window = error_deg(&inputs_floor, &old_window, ModelTerms::ALL, truth);
+    eprintln!("old_window: {old_window:+.4} deg");
     assert!(old_window.abs() > 0.2, "lag window [0, 12] s: {old_window}");
 }
