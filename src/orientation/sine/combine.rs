@@ -1,5 +1,5 @@
-//! The combination over frequencies: the mean of the per-frequency orientations weighted
-//! by their own (not common) variances, leaving out a frequency that disagrees with the others
+//! The combination over frequencies: the mean of the per-frequency orientations weighted by
+//! their own (not common) variances, leaving out a frequency that disagrees with the others
 //! beyond their uncertainties.
 
 use crate::base::angle::wrap_deg;
@@ -67,12 +67,12 @@ fn own_mean(entries: &[Entry], mask: u64) -> Option<(f64, f64)> {
 }
 
 /// The mean over `mask` weighted by the own variances D, and its variance for the
-/// covariance D + s s^T (own variances D, common sigmas s): sum w_i^2 d_i + (sum w_i
-/// s_i)^2 with the weights normalised, returned as its own and its common part. Not the generalised least-squares mean of that
-/// covariance: when the common part is most of each variance, GLS weights the small
-/// differences of the own parts against each other and extrapolates (measured 0.09 deg
-/// outside three frequencies that agreed to 0.004 deg); a weighted mean stays among
-/// them, and its variance keeps the common part whole.
+/// covariance D + s s^T (own variances D, common sigmas s): sum w_i^2 d_i + (sum w_i s_i)^2
+/// with the weights normalised, returned as its own and its common part. Not the
+/// generalised least-squares mean of that covariance: when the common part is most of each
+/// variance, GLS weights the small differences of the own parts against each other and
+/// extrapolates (measured 0.09 deg outside three frequencies that agreed to 0.004 deg); a
+/// weighted mean stays among them, and its variance keeps the common part whole.
 fn mean_with_common(entries: &[Entry], mask: u64) -> Option<(f64, f64, f64)> {
     let (alpha, _) = own_mean(entries, mask)?;
     let sw: f64 = entries

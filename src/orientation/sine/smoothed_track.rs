@@ -48,9 +48,9 @@ struct Fix {
     y: f64,
 }
 
-/// A source position: where the noise is, the course velocity (East, North m/s; the
-/// slope of the local linear fit over `COURSE_S`) and the GPS noise factor of the position: the sum of the
-/// squared weights of the fixes in it (1 at a fix read alone).
+/// A source position: where the noise is, the course velocity (East, North m/s; the slope
+/// of the local linear fit over `COURSE_S`) and the GPS noise factor of the position: the
+/// sum of the squared weights of the fixes in it (1 at a fix read alone).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SourcePoint {
     pub x: f64,
