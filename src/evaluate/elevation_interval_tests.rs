@@ -4,7 +4,7 @@
 //! where the elevation changes too little for the evidence to pass its threshold): the
 //! constant fit's interval alone misses the truth, the published one holds it.
 
-use super::run::{feed, RunRecord};
+use super::run::final_estimate;
 use super::run_seed;
 use super::scene::draw;
 use crate::base::angle::diff_deg;
@@ -21,18 +21,7 @@ fn run(elevation: ElevationModel) -> (Estimate, f64) {
         "a fixed-height scene"
     );
     scene.config.orientation.elevation = elevation;
-    let mut record = RunRecord {
-        family,
-        run: 72,
-        seed,
-        scene: None,
-        truth_deg: None,
-        estimate: None,
-        checkpoints: Vec::new(),
-        failure: None,
-        seconds: 0.0,
-    };
-    let e = feed(&scene, &mut record).expect("an estimate");
+    let e = final_estimate(&scene, family).expect("an estimate");
     (e, scene.params.orientation_deg)
 }
 

@@ -149,12 +149,29 @@ pub fn run_scene(family: RouteFamily, index: usize, seed: u64, scene: Option<Sce
     record
 }
 
+/// The estimate at the end of `scene` (its checkpoints discarded), or why there is none.
+#[cfg(test)]
+pub(crate) fn final_estimate(scene: &Scene, family: RouteFamily) -> Result<Estimate, String> {
+    let mut scratch = RunRecord {
+        family,
+        run: 0,
+        seed: 0,
+        scene: None,
+        truth_deg: None,
+        estimate: None,
+        checkpoints: Vec::with_capacity(CHECKPOINTS),
+        failure: None,
+        seconds: 0.0,
+    };
+    feed(scene, &mut scratch)
+}
+
 /// Samples between the simulator's exactly solved emission times (linear between): 8 ms
 /// at 2048 Hz, an error of ~1e-9 s in the emission time (`set_knot_samples`) for a
 /// tenth of the cost.
 const KNOT_SAMPLES: usize = 16;
 
-pub(crate) fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
+fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
     let mut run = ScenarioRun::new(&scene.config, &scene.scenario).map_err(|e| e.to_string())?;
     run.set_knot_samples(KNOT_SAMPLES);
     let options = PipelineOptions {

@@ -216,18 +216,25 @@ fn stationary_far_tonal_matches_the_closed_form_per_sensor() {
     }
 }
 
+/// The short scenario, nearly noiseless, the ship at 10 m/s, the acquisition 0.9 s behind
+/// GPS (its route and tonals the caller's).
+fn quiet_fast_scenario() -> Scenario {
+    let mut s = short_scenario();
+    s.orientation_deg = -35.2;
+    s.elevation_deg = 12.0;
+    s.clock_offset_s = -0.9;
+    s.noise_rms = 1e-7;
+    s.ship.speed_mps = 10.0;
+    s
+}
+
 #[test]
 fn moving_ship_matches_emission_times_solved_here() {
     let dir = tempfile::tempdir().unwrap();
     let config = small_config();
-    let mut s = short_scenario();
-    s.orientation_deg = -35.2;
-    s.elevation_deg = 12.0;
     // Acquisition 0.9 s behind GPS: the emission times fall on the moving leg, and a
     // wrong sign of the offset would put them 1.8 s off (18 m of ship motion).
-    s.clock_offset_s = -0.9;
-    s.noise_rms = 1e-7;
-    s.ship.speed_mps = 10.0;
+    let mut s = quiet_fast_scenario();
     s.ship.route_m = vec![[-200.0, 500.0], [600.0, 500.0]];
     s.tonals = vec![
         Tonal {
@@ -487,12 +494,7 @@ fn interpolated_emission_times_match_the_exact_ones_through_a_corner() {
     // bisection, on a route that turns 90 degrees in the middle of the run (where the
     // range rate jumps and the interpolation is worst).
     let config = small_config();
-    let mut s = short_scenario();
-    s.orientation_deg = -35.2;
-    s.elevation_deg = 12.0;
-    s.clock_offset_s = -0.9;
-    s.noise_rms = 1e-7;
-    s.ship.speed_mps = 10.0;
+    let mut s = quiet_fast_scenario();
     s.ship.route_m = vec![[-200.0, 500.0], [-186.0, 500.0], [-186.0, 530.0]];
     s.tonals = vec![Tonal {
         frequency_hz: 700.0,

@@ -271,21 +271,8 @@ impl Track {
 const WEIGHTS_KEPT: usize = 64;
 
 fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
-    let (mut lo, mut hi) = (i, i + 1);
-    while lo > 0 && t - a[lo - 1].t < SMOOTH_S {
-        lo -= 1;
-    }
-    while hi + 1 < a.len() && a[hi + 1].t - t < SMOOTH_S {
-        hi += 1;
-    }
-    let weight = |f: &Fix| {
-        let u = ((f.t - t) / SMOOTH_S).abs();
-        if u < 1.0 {
-            (1.0 - u * u * u).powi(3)
-        } else {
-            0.0
-        }
-    };
+    let (lo, hi) = reach(a, i, t, SMOOTH_S);
+    let weight = |f: &Fix| tricube(f.t - t, SMOOTH_S);
     // The weights of the first fixes, kept for the second sum (this is the sine fit's
     // innermost loop: every sight reads the track two or three times).
     let mut kept = [0.0; WEIGHTS_KEPT];
@@ -317,27 +304,44 @@ fn smoothed(a: &[Fix], i: usize, t: f64) -> (f64, f64, f64) {
     (x, y, interp)
 }
 
+/// The fixes within `half` s of `t` (between fixes `i` and `i + 1`, which are always in),
+/// as the index range `lo..=hi`.
+fn reach(a: &[Fix], i: usize, t: f64, half: f64) -> (usize, usize) {
+    let (mut lo, mut hi) = (i, i + 1);
+    while lo > 0 && t - a[lo - 1].t < half {
+        lo -= 1;
+    }
+    while hi + 1 < a.len() && a[hi + 1].t - t < half {
+        hi += 1;
+    }
+    (lo, hi)
+}
+
+/// The tricube weight (1 - |d / half|^3)^3 of a fix `d` s from the time asked, 0 beyond
+/// `half`.
+fn tricube(d: f64, half: f64) -> f64 {
+    let u = (d / half).abs();
+    if u < 1.0 {
+        (1.0 - u * u * u).powi(3)
+    } else {
+        0.0
+    }
+}
+
 /// The course velocity at `t` (between fixes `i` and `i + 1`): the slope of the local
 /// linear fit with tricube weights over the fixes within `COURSE_S`. Fewer than three
 /// fixes in reach (fixes far apart): the chord of the two nearest.
 fn course(a: &[Fix], i: usize, t: f64) -> (f64, f64) {
-    let (mut lo, mut hi) = (i, i + 1);
-    while lo > 0 && t - a[lo - 1].t < COURSE_S {
-        lo -= 1;
-    }
-    while hi + 1 < a.len() && a[hi + 1].t - t < COURSE_S {
-        hi += 1;
-    }
+    let (lo, hi) = reach(a, i, t, COURSE_S);
     // One pass of weighted sums in d = t_k - t (within +-COURSE_S: no cancellation).
     let (mut s0, mut sd, mut sdd, mut sx, mut sy, mut sdx, mut sdy) =
         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for f in &a[lo..=hi] {
         let d = f.t - t;
-        let u = (d / COURSE_S).abs();
-        if u >= 1.0 {
+        let w = tricube(d, COURSE_S);
+        if w == 0.0 {
             continue;
         }
-        let w = (1.0 - u * u * u).powi(3);
         s0 += w;
         sd += w * d;
         sdd += w * d * d;
