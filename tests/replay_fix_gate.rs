@@ -67,7 +67,8 @@ fn short_runs_of_jumped_fixes_do_not_move_the_file_replay() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let track = std::fs::read_to_string(dir.join("track.nmea")).unwrap();
     let clean = replay(dir, &dir.join("track.nmea"));
-    assert!((clean - -35.2063).abs() < 1e-3, "{clean}");
+    // Against the truth, -35.20 deg: measured -0.006 deg off (-35.2063).
+    assert!((clean - -35.20).abs() < 0.02, "{clean}");
     for (count, north_m) in [(5, 10_000.0), (3, 10_000.0), (5, 900.0)] {
         let gps = dir.join(format!("jump-{count}-{north_m}.nmea"));
         std::fs::write(&gps, jumped(&track, 200, count, north_m)).unwrap();
