@@ -132,8 +132,10 @@ pub struct SonorientOrientation {
     /// What is wrong with the estimate, one bit per code (`orientation::warnings::CODES`:
     /// 1 eta out of range, 2 interval wider than 10 deg); 0 for a sound estimate.
     pub warnings: u32,
-    /// 0; reserved (keeps the layout free of padding).
-    pub reserved: u32,
+    /// Where the run stands (`orientation::progress`): bit 4 assessed (the sine method; 0
+    /// for the paper's), bit 1 the lag determined, bit 2 the target met (the lag
+    /// determined and the half-width within `orientation.target_ci_deg`).
+    pub progress: u32,
     pub per_frequency: [SonorientFrequencyEstimate; MAX_FREQUENCIES],
 }
 

@@ -472,8 +472,14 @@ fn a_pass_gives_the_true_orientation_and_pairs_grow() {
         o.ci95_hi_deg
     );
     assert!(o.ci95_hi_deg - o.ci95_lo_deg < 0.3, "{o:?}");
-    // A sound estimate carries no warning bits on the wire (INTERFACE.md section 6).
-    assert_eq!((o.warnings, o.reserved), (0, 0), "{o:?}");
+    // A sound estimate carries no warning bits on the wire (INTERFACE.md section 6), and
+    // a pass past the broadside has determined the lag (the progress bit 1).
+    assert_eq!(o.warnings, 0, "{o:?}");
+    assert_eq!(
+        o.progress & sonorient::orientation::progress::LAG_DETERMINED_BIT,
+        sonorient::orientation::progress::LAG_DETERMINED_BIT,
+        "{o:?}"
+    );
     assert!(lag.abs() < 0.015, "lag {lag}");
     assert!((o.eta - 1.0).abs() <= 0.0005, "eta {}", o.eta);
 }

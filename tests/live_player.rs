@@ -319,7 +319,7 @@ fn watch_json_prints_the_published_estimate() {
         ci95_lo_deg: -36.0,
         ci95_hi_deg: -35.0,
         warnings: 0,
-        reserved: 0,
+        progress: 0,
         per_frequency,
     };
     let current = SonorientOrientation {

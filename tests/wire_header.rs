@@ -32,7 +32,7 @@ fn the_c_header_has_the_rust_layouts() {
         SonorientGpsFix { layout_version, quality, timestamp_ns, latitude_deg, longitude_deg, hdop, source_id }
         SonorientBearing { layout_version, frequency_index, timestamp_ns, frequency_hz, xi, peak_over_floor_db, eigen_ratio_db, snapshots, flags }
         SonorientFrequencyEstimate { frequency_hz, orientation_deg, lag_s, eta, delta_deg, pairs, ci95_lo_deg, ci95_hi_deg }
-        SonorientOrientation { layout_version, frequencies, timestamp_ns, orientation_deg, u, v, lag_s, eta, delta_deg, pairs, sequence, ci95_lo_deg, ci95_hi_deg, warnings, reserved, per_frequency }
+        SonorientOrientation { layout_version, frequencies, timestamp_ns, orientation_deg, u, v, lag_s, eta, delta_deg, pairs, sequence, ci95_lo_deg, ci95_hi_deg, warnings, progress, per_frequency }
         SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts, latency_median_us, latency_p99_us, latency_bearings }
     };
     // INTERFACE.md section 6 fixes the inputs at 40 bytes each.

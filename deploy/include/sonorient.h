@@ -92,7 +92,10 @@ typedef struct SonorientOrientation {
     double ci95_hi_deg;
     uint32_t warnings; /* what is wrong with the estimate, a bit per code; 0 when sound:
                           1 eta_out_of_range, 2 wide_interval (INTERFACE.md section 6) */
-    uint32_t reserved; /* 0 */
+    uint32_t progress; /* where the run stands: 4 assessed (the sine method; 0 for the
+                          paper's), 1 the lag determined, 2 the target met: the lag
+                          determined and the half-width within orientation.target_ci_deg
+                          (INTERFACE.md section 6) */
     SonorientFrequencyEstimate per_frequency[SONORIENT_MAX_FREQUENCIES];
 } SonorientOrientation;
 

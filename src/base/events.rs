@@ -32,6 +32,8 @@ pub const FRAME_SKIPPED: &str = "frame_skipped";
 pub const FRAMES_LOST: &str = "frames_lost";
 /// A frequency beyond chi-square(1) 99.9% of the others left out of the combination (info).
 pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
+/// A frequency's refined lag sat on its refinement range's edge: the range moved (debug).
+pub const LAG_RANGE_MOVED: &str = "lag_range_moved";
 /// The daemon subscribed to its inputs (info).
 pub const INGEST_READY: &str = "ingest_ready";
 /// Damaged journal lines skipped or a torn tail cut at start, with the bytes and an estimate of the records lost (warn).

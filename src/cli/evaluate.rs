@@ -88,6 +88,23 @@ pub fn table(report: &EvaluateReport) -> String {
         }
         let _ = writeln!(out);
     }
+    let _ = writeln!(
+        out,
+        "\nthe readout: share saying the lag is determined / coverage of those, at each \
+         checkpoint; runs ending with the target met (within the target):"
+    );
+    for s in &report.summaries {
+        let _ = write!(out, "{:<9}", s.family.name());
+        for c in &s.checkpoints {
+            let cell = format!(
+                "{}/{}",
+                opt(c.lag_determined, 100.0, 0),
+                opt(c.coverage_lag_determined, 100.0, 0)
+            );
+            let _ = write!(out, " {cell:>13}");
+        }
+        let _ = writeln!(out, "   met {} ({})", s.target_met, s.target_met_within);
+    }
     out
 }
 

@@ -86,6 +86,10 @@ pub struct EstimateLine {
     pub ci95_deg: Option<[f64; 2]>,
     /// The codes of the wire's `warnings` bits (INTERFACE.md section 6); empty when sound.
     pub warnings: Vec<&'static str>,
+    /// The wire's `progress` bits (INTERFACE.md section 6): the lag determined, the
+    /// target half-width (`orientation.target_ci_deg`) met; null for the paper method.
+    pub lag_determined: Option<bool>,
+    pub target_met: Option<bool>,
     /// Bearings computed by the daemon (its status) or, before a status arrives, received.
     pub bearings: u64,
     /// Bearings this readout received.
@@ -126,6 +130,8 @@ impl Readout {
             pairs: o.pairs,
             ci95_deg: interval(o.ci95_lo_deg, o.ci95_hi_deg),
             warnings: crate::orientation::warnings::codes(o.warnings).collect(),
+            lag_determined: crate::orientation::progress::from_bits(o.progress).map(|p| p.0),
+            target_met: crate::orientation::progress::from_bits(o.progress).map(|p| p.1),
             bearings: status.map_or(self.bearings_seen, |s| s.bearings),
             bearings_seen: self.bearings_seen,
             frames: status.map(|s| s.frames),
@@ -158,7 +164,7 @@ impl Readout {
     /// A one-line summary of an estimate, for a pipe.
     fn summary(&self, o: &SonorientOrientation) -> String {
         format!(
-            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}",
+            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}{}",
             format_rfc3339_ns(o.timestamp_ns),
             o.orientation_deg,
             interval_text(o.ci95_lo_deg, o.ci95_hi_deg),
@@ -166,6 +172,7 @@ impl Readout {
             o.lag_s,
             o.eta,
             o.pairs,
+            progress_text(o.progress),
             warning_text(o.warnings)
         )
     }
@@ -195,6 +202,21 @@ impl Readout {
                     "             Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
                     o.delta_deg, o.lag_s, o.eta, o.pairs
                 ));
+                if let Some((lag, met)) = crate::orientation::progress::from_bits(o.progress) {
+                    line(format!(
+                        "run          {}; {}",
+                        if lag {
+                            "the lag is determined"
+                        } else {
+                            "the lag is NOT yet determined (turn onto another course)"
+                        },
+                        if met {
+                            "the target half-width is MET: the run can stop"
+                        } else {
+                            "the target half-width is not yet met"
+                        }
+                    ));
+                }
                 if o.warnings != 0 {
                     let codes: Vec<&str> =
                         crate::orientation::warnings::codes(o.warnings).collect();
@@ -454,6 +476,15 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
     result
 }
 
+/// The progress bits for a pipe: the target met, or the lag still open.
+fn progress_text(bits: u32) -> &'static str {
+    match crate::orientation::progress::from_bits(bits) {
+        Some((_, true)) => "  TARGET MET",
+        Some((false, false)) => "  lag not yet determined",
+        _ => "",
+    }
+}
+
 /// "  WARNING eta_out_of_range, wide_interval" for the wire's `warnings` bits; empty
 /// when there are none.
 fn warning_text(bits: u32) -> String {
@@ -603,7 +634,7 @@ mod tests {
             ci95_lo_deg: -35.5,
             ci95_hi_deg: -35.25,
             warnings: 0,
-            reserved: 0,
+            progress: 0,
             per_frequency,
         }
     }

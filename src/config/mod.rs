@@ -274,9 +274,16 @@ pub struct OrientationConfig {
     /// [forward, starboard] metres along the course over ground.
     #[serde(deserialize_with = "exactly_two")]
     pub source_offset_m: [f64; 2],
+    /// Sine method: how well `source_offset_m` is known, 1 sigma [forward, starboard]
+    /// metres; the interval widens by what that uncertainty does to the orientation.
+    #[serde(deserialize_with = "exactly_two")]
+    pub source_offset_sigma_m: [f64; 2],
     /// Sine method: GPS position error (1 sigma, East and North), metres; enters each
     /// bearing's variance with its range.
     pub gps_sigma_m: f64,
+    /// Sine method: the 95% half-width, degrees, at which the run is done (the readout's
+    /// "target met", with the lag determined).
+    pub target_ci_deg: f64,
     /// Sine method: a fix implying more acceleration than this from its predecessors is a
     /// GPS jump and is rejected (the speed limit is `live.max_ship_speed_mps`).
     pub max_ship_accel_mps2: f64,

@@ -235,6 +235,19 @@ impl Config {
             }
         }
         if !o
+            .source_offset_sigma_m
+            .iter()
+            .all(|x| x.is_finite() && (0.0..=1000.0).contains(x))
+        {
+            return Err(bad(
+                "orientation.source_offset_sigma_m",
+                format!(
+                    "{:?} is not a pair of uncertainties between 0 and 1000 m",
+                    o.source_offset_sigma_m
+                ),
+            ));
+        }
+        if !o
             .source_offset_m
             .iter()
             .all(|x| x.is_finite() && x.abs() <= 1000.0)
@@ -251,6 +264,12 @@ impl Config {
             return Err(bad(
                 "orientation.gps_sigma_m",
                 format!("{} is not in [0, 1000] m", o.gps_sigma_m),
+            ));
+        }
+        if !(o.target_ci_deg.is_finite() && o.target_ci_deg > 0.0 && o.target_ci_deg <= 90.0) {
+            return Err(bad(
+                "orientation.target_ci_deg",
+                format!("{} is not a half-width in (0, 90] deg", o.target_ci_deg),
             ));
         }
         if !(o.max_ship_accel_mps2.is_finite() && o.max_ship_accel_mps2 > 0.0) {
@@ -473,6 +492,16 @@ mod tests {
                 "source_offset_m = [0.0, 0.0]",
                 "source_offset_m = [0.0]",
                 "source_offset_m",
+            ),
+            (
+                "target_ci_deg = 0.1",
+                "target_ci_deg = 0.0",
+                "orientation.target_ci_deg",
+            ),
+            (
+                "source_offset_sigma_m = [25.0, 5.0]",
+                "source_offset_sigma_m = [-1.0, 5.0]",
+                "orientation.source_offset_sigma_m",
             ),
             (
                 "frequencies_hz = [444.0, 666.0, 702.0]",

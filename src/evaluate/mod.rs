@@ -14,6 +14,8 @@ pub mod summary;
 #[cfg(test)]
 mod elevation_interval_tests;
 #[cfg(test)]
+mod lever_arm_interval_tests;
+#[cfg(test)]
 mod model_terms_tests;
 
 use std::sync::atomic::{AtomicUsize, Ordering};

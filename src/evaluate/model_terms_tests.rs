@@ -152,13 +152,23 @@ fn the_lever_arm_elevation_model_and_lag_window_matter() {
     with_arm.orientation.source_offset_m = [-40.0, 0.0];
     let inputs_arm = inputs(&with_arm, &s);
     // Measured +0.038 configured, +0.080 not (the lag takes most of it: 7.63 s, the
-    // clock's 2.1 s and 40 m at 7 m/s); +0.040 and +0.069 since the course is smoothed.
+    // clock's 2.1 s and 40 m at 7 m/s); +0.040 and +0.069 since the course is smoothed;
+    // -0.022 and +0.069 since the refinement's range follows its minimum (configured, the
+    // lag had stopped at 1.999 s on the range's edge).
     let arm = error_deg(&inputs_arm, &with_arm, ModelTerms::ALL, s.orientation_deg);
     eprintln!("arm: {arm:+.4} deg");
     assert!(arm.abs() < 0.055, "the lever arm configured: {arm}");
     let no_arm = error_deg(&inputs_arm, &config(), ModelTerms::ALL, s.orientation_deg);
     eprintln!("no_arm: {no_arm:+.4} deg");
     assert!(no_arm.abs() > 0.065, "the lever arm left out: {no_arm}");
+    // 20 m off: the coarse lag is 5.5 s from the refined one, beyond the refinement's
+    // range, which moves after its minimum (`staged_fit`). Measured +0.0245; +0.40 while
+    // the refinement stopped on its range's edge.
+    let mut off_20 = config();
+    off_20.orientation.source_offset_m = [-20.0, 0.0];
+    let arm_off = error_deg(&inputs_arm, &off_20, ModelTerms::ALL, s.orientation_deg);
+    eprintln!("arm 20 m off: {arm_off:+.4} deg");
+    assert!(arm_off.abs() < 0.05, "the lever arm 20 m off: {arm_off}");
 
     // A seafloor array under a surface ship 380 to 1270 m off, 53 m above the array's
     // plane (the elevation from 8 to 2.4 deg), the acquisition clock 2.4 s behind GPS.

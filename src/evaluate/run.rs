@@ -36,6 +36,9 @@ pub struct CheckpointEstimate {
     pub eta: f64,
     /// The elevation model the estimate reports choosing, when it says.
     pub elevation_model: Option<String>,
+    /// Where the run stood by the estimate's own readout (issue 17 item 3).
+    #[serde(default)]
+    pub progress: Option<crate::orientation::Progress>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,6 +109,7 @@ fn checkpoint_estimate(e: &Estimate, truth_deg: f64, clock_offset_s: f64) -> Che
         lag_error_s: e.lag_s - clock_offset_s,
         eta: e.eta,
         elevation_model: elevation_model(e),
+        progress: e.progress,
     }
 }
 

@@ -152,7 +152,8 @@ pub fn draw(family: RouteFamily, seed: u64) -> Option<Scene> {
 }
 
 /// `Config::default()` changed only where a user would: the array as simulated (its 23
-/// sensors are the channels recorded), the ship's frequencies, a known lever arm.
+/// sensors are the channels recorded), the ship's frequencies, a known lever arm (and
+/// then its uncertainty: none, the simulator's is exact).
 pub fn user_config(frequencies_hz: &[f64], lever_arm_m: Option<f64>) -> Config {
     let mut config = Config::default();
     config.array.channels = SENSORS;
@@ -161,6 +162,7 @@ pub fn user_config(frequencies_hz: &[f64], lever_arm_m: Option<f64>) -> Config {
     config.bearing.frequencies_hz = frequencies_hz.to_vec();
     if let Some(forward) = lever_arm_m {
         config.orientation.source_offset_m = [forward, 0.0];
+        config.orientation.source_offset_sigma_m = [0.0, 0.0];
     }
     config
 }
@@ -201,6 +203,10 @@ mod tests {
             d.array = c.array.clone();
             d.bearing.frequencies_hz = c.bearing.frequencies_hz.clone();
             d.orientation.source_offset_m = c.orientation.source_offset_m;
+            d.orientation.source_offset_sigma_m = c.orientation.source_offset_sigma_m;
+            if p.lever_arm_configured {
+                assert_eq!(c.orientation.source_offset_sigma_m, [0.0, 0.0]);
+            }
             assert_eq!(&d, c);
             assert_eq!(scene.scenario.ship.source_offset_m, [p.lever_arm_m, 0.0]);
             scene.scenario.validate("test").expect("a valid scenario");

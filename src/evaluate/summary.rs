@@ -14,6 +14,12 @@ pub struct CheckpointSummary {
     /// Over the runs with an estimate at this checkpoint; None without any.
     pub coverage: Option<f64>,
     pub rms_deg: Option<f64>,
+    /// The share of the estimates whose readout says the lag is determined, and the
+    /// coverage of those alone (issue 17: an estimate not yet pinned says so).
+    #[serde(default)]
+    pub lag_determined: Option<f64>,
+    #[serde(default)]
+    pub coverage_lag_determined: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +38,12 @@ pub struct FamilySummary {
     /// Mean wall time per run, seconds.
     pub seconds_per_run: f64,
     pub checkpoints: Vec<CheckpointSummary>,
+    /// Runs whose last estimate says the target is met, and of those the ones whose error
+    /// is within the target.
+    #[serde(default)]
+    pub target_met: usize,
+    #[serde(default)]
+    pub target_met_within: usize,
 }
 
 fn median(mut x: Vec<f64>) -> Option<f64> {
@@ -79,16 +91,38 @@ pub fn summarise<'a>(
                 .filter_map(|r| r.checkpoints.get(k)?.estimate.as_ref())
                 .collect();
             let (_, rms_deg, _, coverage) = stats(&at);
+            let determined: Vec<&CheckpointEstimate> = at
+                .iter()
+                .copied()
+                .filter(|e| e.progress.is_some_and(|p| p.lag_determined))
+                .collect();
+            let (_, _, _, coverage_lag_determined) = stats(&determined);
             CheckpointSummary {
                 fraction: (k + 1) as f64 / CHECKPOINTS as f64,
                 estimates: at.len(),
                 coverage,
                 rms_deg,
+                lag_determined: (!at.is_empty()).then(|| determined.len() as f64 / at.len() as f64),
+                coverage_lag_determined,
             }
         })
         .collect();
+    let met: Vec<&CheckpointEstimate> = finals
+        .iter()
+        .copied()
+        .filter(|e| e.progress.is_some_and(|p| p.target_met))
+        .collect();
+    let within = met
+        .iter()
+        .filter(|e| {
+            e.progress
+                .is_some_and(|p| e.error_deg.abs() <= p.target_ci_deg)
+        })
+        .count();
     FamilySummary {
         family,
+        target_met: met.len(),
+        target_met_within: within,
         runs: runs.len(),
         no_estimate: runs.len() - finals.len(),
         error_mean_deg,

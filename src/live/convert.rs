@@ -90,7 +90,7 @@ impl SonorientOrientation {
             ci95_lo_deg: e.ci95_deg.map_or(f64::NAN, |c| c[0]),
             ci95_hi_deg: e.ci95_deg.map_or(f64::NAN, |c| c[1]),
             warnings: crate::orientation::warnings::bits_of(e),
-            reserved: 0,
+            progress: e.progress.map_or(0, |p| p.bits()),
             per_frequency,
         }
     }

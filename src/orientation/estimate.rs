@@ -120,6 +120,10 @@ pub struct Estimate {
     pub ci95_deg: Option<[f64; 2]>,
     /// The method's own numbers.
     pub detail: EstimateDetail,
+    /// Where the run stands against `orientation.target_ci_deg` (sine method; None for
+    /// the paper's, which has no lag interval).
+    #[serde(default)]
+    pub progress: Option<super::Progress>,
 }
 
 /// The combined estimate's numbers that only one method has.
@@ -178,6 +182,7 @@ impl Estimate {
             method,
             ci95_deg: None,
             detail,
+            progress: None,
         }
     }
 }

@@ -9,6 +9,7 @@ pub mod error;
 pub mod estimate;
 pub mod journal_record;
 pub mod paper;
+pub mod progress;
 pub mod sine;
 pub mod stats;
 pub mod warnings;
@@ -27,6 +28,7 @@ pub use journal_record::{
     JournalRecord, JournaledPair, Pair, PaperRecord, SineBearing, SineRecord,
 };
 pub use paper::{PaperEstimator, COMBINATION};
+pub use progress::Progress;
 pub use sine::SineEstimator;
 pub use stats::{EstimatorStats, FrequencyPairingStats, PairingStats, SineStats, StatsDetail};
 

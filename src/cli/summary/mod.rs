@@ -23,7 +23,34 @@ pub fn estimate_lines(
         Method::Paper => paper::lines(e, counts, frequencies_hz),
         Method::Sine => sine::lines(e, counts, frequencies_hz),
     };
+    s.push_str(&progress_lines(e));
     s.push_str(&warning_lines(e));
+    s
+}
+
+/// "run         ..." lines: the half-width against the target, the lag, what would help
+/// most (`orientation::progress`); empty for an estimate without a progress (paper).
+pub fn progress_lines(e: &Estimate) -> String {
+    let Some(p) = e.progress else {
+        return String::new();
+    };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "run         +-{:.3} deg against the target +-{:.3} deg ({}); lag +-{:.2} s ({}); \
+         the lever arm's share +-{:.3} deg",
+        p.half_width_deg,
+        p.target_ci_deg,
+        if p.target_met { "met" } else { "not met" },
+        p.lag_ci95_s,
+        if p.lag_determined {
+            "determined"
+        } else {
+            "not yet determined"
+        },
+        p.arm_ci95_deg
+    );
+    let _ = writeln!(s, "            {}", p.advice());
     s
 }
 

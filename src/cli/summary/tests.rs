@@ -84,6 +84,10 @@ fn estimate(method: Method, per_frequency: Vec<FrequencyEstimate>) -> Estimate {
                 elevation_evidence: None,
             },
         },
+        progress: match method {
+            Method::Paper => None,
+            Method::Sine => Some(crate::orientation::Progress::new(0.04, 0.1, 3.5, 0.01)),
+        },
     }
 }
 
@@ -98,6 +102,13 @@ fn the_sine_summary_gives_the_interval_rms_and_each_frequency_verdict() {
     let e = estimate(Method::Sine, vec![kept, left_out]);
     let text = estimate_lines(&e, None, &[444.0, 666.0, 702.0]);
     assert!(text.contains("method      sine: the combination"), "{text}");
+    // Narrow, but the lag open: the readout says so and what to do.
+    assert!(
+        text.contains("+-0.040 deg against the target +-0.100 deg (not met)")
+            && text.contains("lag +-3.50 s (not yet determined)")
+            && text.contains("turn onto another course"),
+        "{text}"
+    );
     assert!(
         text.contains("orientation -35.21 deg, 95% interval -35.25 to -35.17 deg"),
         "{text}"

@@ -2,6 +2,7 @@
 //! sine detail (the elevation model, h and the evidence included), and the combination.
 
 use super::*;
+use crate::orientation::Progress;
 
 impl SineEstimator {
     fn frequency_estimate(&self, i: usize, in_combination: bool) -> Option<FrequencyEstimate> {
@@ -35,6 +36,33 @@ impl SineEstimator {
                 elevation_evidence: f.evidence.is_finite().then_some(f.evidence),
             },
         })
+    }
+
+    /// Where the run stands: the lag's 95% half-width the median over the frequencies
+    /// combined (`included`, bits over `entry_index`), the lever arm's share their mean.
+    fn progress(&self, half_width_deg: f64, included: u64) -> Progress {
+        // At most 64 frequencies are combined (`combine`): no allocation.
+        let mut lags = [f64::NAN; 64];
+        let (mut k, mut arm) = (0, 0.0);
+        for (j, &i) in self.entry_index.iter().enumerate().take(64) {
+            if included & (1 << j) == 0 {
+                continue;
+            }
+            if let Some(f) = self.fit(i) {
+                lags[k] = Z95 * f.unc.sigma_lag_s;
+                arm += Z95 * f.unc.sigma_arm_deg;
+                k += 1;
+            }
+        }
+        let lags = &mut lags[..k];
+        lags.sort_by(f64::total_cmp);
+        let lag = match k {
+            0 => f64::NAN,
+            _ if k % 2 == 1 => lags[k / 2],
+            _ => 0.5 * (lags[k / 2 - 1] + lags[k / 2]),
+        };
+        let arm = if k > 0 { arm / k as f64 } else { 0.0 };
+        Progress::new(half_width_deg, self.target_ci_deg, lag, arm)
     }
 
     /// Refits if bearings came since the last refit, and puts the estimate into `out`
@@ -139,6 +167,7 @@ impl SineEstimator {
             hi = hi.max(d + half_h);
         }
         e.ci95_deg = Some([c.alpha_deg + lo, c.alpha_deg + hi]);
+        e.progress = Some(self.progress((hi - lo) / 2.0, c.included));
         *out = Some(e);
     }
 }

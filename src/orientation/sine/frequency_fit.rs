@@ -336,10 +336,20 @@ pub fn unit(m: [f64; 2]) -> [f64; 2] {
 
 pub use super::pictures::{lag_curve, predictions};
 
+fn rms_xi(sum_r2: f64, sum_w: f64) -> f64 {
+    if sum_w > 0.0 {
+        (sum_r2 / sum_w).sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// One fit of the bearings loaded in `ws` (with their current shifts), the lag searched
 /// over `window` from `lag_start` (grid of the coarse step, then golden section), the
 /// elevation as `model` says (a fitted height searched after the lag in each pass).
-/// `prev` starts n and the elevation.
+/// `prev` starts n and the elevation. `lever_arm`: the interval has the lever arm's share
+/// (`arm_response`; not for a starting fit whose interval is not used).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn fit_pass(
     ws: &mut Workspace,
     track: &Track,
@@ -348,6 +358,7 @@ pub(super) fn fit_pass(
     lag_start: f64,
     window: [f64; 2],
     model: Model,
+    lever_arm: bool,
 ) -> Option<FrequencyFit> {
     let g = &s.geometry;
     let mut n = prev.map_or([0.0, 0.0], |p| unit(p.m));
@@ -471,17 +482,21 @@ pub(super) fn fit_pass(
         (0, _) => Side::Left,
         _ => Side::Auto,
     };
+    let alpha_deg = crate::orientation::estimate::orientation_deg(m[0], m[1]);
+    let unc = if lever_arm {
+        unc.with_lever_arm(super::arm_response::arm_response(
+            ws, track, s, lag, n, elevation, eta, window, alpha_deg,
+        ))
+    } else {
+        unc
+    };
     Some(FrequencyFit {
-        alpha_deg: crate::orientation::estimate::orientation_deg(m[0], m[1]),
+        alpha_deg,
         m,
         eta,
         lag_s: lag,
         unc,
-        rms_xi: if sum_w > 0.0 {
-            (sum_r2 / sum_w).sqrt()
-        } else {
-            0.0
-        },
+        rms_xi: rms_xi(sum_r2, sum_w),
         used,
         downweighted: down,
         side,

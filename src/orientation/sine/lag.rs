@@ -26,6 +26,13 @@ pub struct Geometry {
     /// the same fixes through the smoothed track's window (+-`SMOOTH_S`) and the chain's
     /// memory (lambda / (1 - lambda) updates behind, either side).
     pub gps_correlation_s: f64,
+    /// How well the lever arm is known, 1 sigma [forward, starboard], metres
+    /// (`orientation.source_offset_sigma_m`): the interval's share for it
+    /// (`arm_response`).
+    pub lever_arm_sigma_m: [f64; 2],
+    /// The lever arm's change from the track's, [forward, starboard] metres: [0, 0] but
+    /// for the refits that measure what an error in it does (`Track::locate`).
+    pub arm_change_m: [f64; 2],
     /// The model terms in use (all, but for tests that show what each is worth).
     pub terms: super::terms::ModelTerms,
 }
@@ -142,6 +149,7 @@ impl Geometry {
         elevation: Elevation,
         r_guess: f64,
     ) -> Option<Sight> {
+        let arm_change_m = self.arm_change_m;
         let (cx, cy) = (self.centre_m * n[0], self.centre_m * n[1]);
         // (1 / eta, tan^2(psi) at sensor 0, h^2): one of the last two is zero.
         let (inv_eta, tan2, h2) = match elevation {
@@ -168,18 +176,14 @@ impl Geometry {
         };
         let mut r = r_guess;
         if r <= 0.0 {
-            let p = track.position_at(t_b - lag, cursor)?;
+            let p = track.locate(t_b - lag, cursor, false, arm_change_m)?;
             r = slant(&p);
         }
         let mut last = None;
         for k in 0..RANGE_ITERATIONS {
-            // The velocity (the Doppler's) only of the last.
             let te = t_b - lag - r / self.sound_speed_mps;
-            let p = if k + 1 == RANGE_ITERATIONS {
-                track.source_at(te, cursor)?
-            } else {
-                track.position_at(te, cursor)?
-            };
+            // The velocity (the Doppler's) only of the last.
+            let p = track.locate(te, cursor, k + 1 == RANGE_ITERATIONS, arm_change_m)?;
             r = slant(&p);
             last = Some(p);
         }
@@ -326,6 +330,8 @@ mod tests {
             gap_s: 3.0,
             gps_memory_factor: 1.0,
             gps_correlation_s: 10.0,
+            lever_arm_sigma_m: [0.0, 0.0],
+            arm_change_m: [0.0, 0.0],
             terms: crate::orientation::sine::terms::ModelTerms::ALL,
         };
         let n = [0.0, 1.0];

@@ -5,7 +5,8 @@
 //! trial lag every bearing's q_i comes from the track at its emission time, and m is a 2 x 2
 //! weighted least-squares solve (`frequency_fit`); the lag is refined continuously on the weighted
 //! residual (`lag`); weights are the bearings' Cramer-Rao variances (`weights`) revised by a
-//! robust loss; the interval comes from the covariance of (m, lag) (`uncertainty`); the
+//! robust loss; the interval comes from the covariance of (m, lag) (`uncertainty`) and
+//! the lever arm's uncertainty (`arm_response`); the
 //! frequencies are combined weighted by their own variances (`combine`). No side is needed: xi does
 //! not depend on it. The estimator keeps every bearing and fix (up to the configured caps,
 //! allocated at start) and refits when asked after new bearings: pure and synchronous,
@@ -14,6 +15,7 @@
 
 use crate::base::events;
 
+mod arm_response;
 mod combine;
 mod estimate_out;
 mod frequency_fit;
@@ -60,7 +62,7 @@ pub use weights::CrbModel;
 
 /// How the sine method combines frequencies.
 pub const SINE_COMBINATION: &str = "mean of per-frequency orientations weighted by their \
-    own variances, the GPS share common; a frequency beyond chi-square(1) 99.9% of the \
+    own variances, the GPS and lever-arm share common; a frequency beyond chi-square(1) 99.9% of the \
     others is left out";
 
 #[derive(Debug, Clone)]
@@ -68,6 +70,8 @@ pub struct SineEstimator {
     settings: Settings,
     crb: CrbModel,
     update_s: f64,
+    /// `orientation.target_ci_deg` (the estimate's `progress`).
+    target_ci_deg: f64,
     frequencies_hz: Vec<f64>,
     bearings: Vec<VecDeque<Stored>>,
     bearings_kept: usize,
@@ -147,6 +151,8 @@ impl SineEstimator {
                 gps_memory_factor: track::memory_noise_factor(lambda, b.update_s, 1.0),
                 gps_correlation_s: 2.0 * track::SMOOTH_S
                     + 2.0 * b.update_s * lambda / (1.0 - lambda),
+                lever_arm_sigma_m: o.source_offset_sigma_m,
+                arm_change_m: [0.0, 0.0],
                 terms: terms::ModelTerms::ALL,
             },
             // The sine lag is the clock offset alone, of either sign (issue 12).
@@ -170,6 +176,7 @@ impl SineEstimator {
                 memory_gain: (1.0 + lambda) / (1.0 - lambda),
             },
             update_s: b.update_s,
+            target_ci_deg: o.target_ci_deg,
             frequencies_hz: b.frequencies_hz.clone(),
             bearings: (0..k)
                 .map(|_| {
@@ -426,7 +433,7 @@ impl SineEstimator {
                 self.entries.push(Entry {
                     alpha_deg: f.alpha_deg,
                     sigma_deg: f.unc.sigma_alpha_deg,
-                    common_share: f.unc.gps_share,
+                    common_share: f.unc.common_share,
                 });
                 self.entry_index.push(i);
             }
@@ -443,7 +450,7 @@ impl SineEstimator {
                 self.model_entries.push(Entry {
                     alpha_deg: f.alpha_deg,
                     sigma_deg: f.unc.sigma_alpha_deg,
-                    common_share: f.unc.gps_share,
+                    common_share: f.unc.common_share,
                 });
             }
         }

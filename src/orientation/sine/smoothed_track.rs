@@ -201,7 +201,7 @@ impl Track {
     /// lever arm along the course. `cursor` is the segment to start looking from (calls in
     /// time order walk forward). None outside the track.
     pub fn source_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
-        self.source_at_for(t, cursor, true)
+        self.locate(t, cursor, true, [0.0, 0.0])
     }
 
     /// `source_at` where the velocity is needed only for the position (the lever arm):
@@ -209,10 +209,23 @@ impl Track {
     /// iterations of a sight read only the position; the course is a second pass over
     /// +-`COURSE_S` of fixes).
     pub fn position_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
-        self.source_at_for(t, cursor, false)
+        self.locate(t, cursor, false, [0.0, 0.0])
     }
 
-    fn source_at_for(&self, t: f64, cursor: &mut usize, velocity: bool) -> Option<SourcePoint> {
+    /// `source_at` (`velocity`) or `position_at` with the lever arm changed by
+    /// `arm_change_m` ([forward, starboard], metres): what the lever arm's uncertainty does
+    /// to a sight (`arm_response`).
+    pub fn locate(
+        &self,
+        t: f64,
+        cursor: &mut usize,
+        velocity: bool,
+        arm_change_m: [f64; 2],
+    ) -> Option<SourcePoint> {
+        let arm = [
+            self.offset_m[0] + arm_change_m[0],
+            self.offset_m[1] + arm_change_m[1],
+        ];
         let (a, _) = self.fixes.as_slices();
         let n = a.len();
         if n < 2 || t < a[0].t - EXTEND_S || t > a[n - 1].t || self.fixes.len() != n {
@@ -224,7 +237,7 @@ impl Track {
             let (vx, vy) = course(a, 0, a[0].t);
             *cursor = 0;
             let (x, y) = (a[0].x + vx * (t - a[0].t), a[0].y + vy * (t - a[0].t));
-            return Some(self.with_offset(x, y, vx, vy, 1.0));
+            return Some(with_offset(arm, x, y, vx, vy, 1.0));
         }
         let mut i = (*cursor).min(n - 2);
         while i + 2 < n && t >= a[i + 1].t {
@@ -235,31 +248,39 @@ impl Track {
         }
         *cursor = i;
         let (x, y, interp) = smoothed(a, i, t);
-        let (vx, vy) = if velocity || self.offset_m != [0.0, 0.0] {
+        let (vx, vy) = if velocity || arm != [0.0, 0.0] {
             course(a, i, t)
         } else {
             (f64::NAN, f64::NAN)
         };
-        Some(self.with_offset(x, y, vx, vy, interp))
+        Some(with_offset(arm, x, y, vx, vy, interp))
     }
+}
 
-    /// The antenna position (x, y) moved by the lever arm along the course (vx, vy).
-    fn with_offset(&self, mut x: f64, mut y: f64, vx: f64, vy: f64, interp: f64) -> SourcePoint {
-        let [forward, starboard] = self.offset_m;
-        let speed = vx.hypot(vy);
-        if (forward != 0.0 || starboard != 0.0) && speed > STOPPED_MPS && speed.is_finite() {
-            let (hx, hy) = (vx / speed, vy / speed);
-            // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
-            x += forward * hx + starboard * hy;
-            y += forward * hy - starboard * hx;
-        }
-        SourcePoint {
-            x,
-            y,
-            vx,
-            vy,
-            interp,
-        }
+/// The antenna position (x, y) moved by the lever arm `arm` ([forward, starboard]) along
+/// the course (vx, vy).
+fn with_offset(
+    arm: [f64; 2],
+    mut x: f64,
+    mut y: f64,
+    vx: f64,
+    vy: f64,
+    interp: f64,
+) -> SourcePoint {
+    let [forward, starboard] = arm;
+    let speed = vx.hypot(vy);
+    if (forward != 0.0 || starboard != 0.0) && speed > STOPPED_MPS && speed.is_finite() {
+        let (hx, hy) = (vx / speed, vy / speed);
+        // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
+        x += forward * hx + starboard * hy;
+        y += forward * hy - starboard * hx;
+    }
+    SourcePoint {
+        x,
+        y,
+        vx,
+        vy,
+        interp,
     }
 }
 

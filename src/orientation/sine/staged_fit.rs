@@ -159,128 +159,240 @@ pub fn fit_frequency(
     let prev_alternative = alternative.take();
     let prev_alternative = prev_alternative.as_ref();
     let (first, last) = track.span()?;
-    let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
     let span = [bearings.first()?.t_ns, bearings.last()?.t_ns];
     let recent = prev.filter(|p| {
         let [a, b] = p.coarse_span_ns;
         span[1] >= b && (span[1] - b) as f64 <= COARSE_GROWTH * (b - a) as f64
     });
-    let (lag0, coarse_span_ns) = match recent {
+    let (mut lag0, coarse_span_ns) = match recent {
         Some(p) => (p.lag_s, p.coarse_span_ns),
         None => {
             ws.load(bearings, epoch_ns);
             (coarse_lag(ws, track, s, prev)?, span)
         }
     };
-    // The refinement's range, and the bearings the track covers at every lag of it: one
-    // fixed set, so that the residuals of its lags compare.
-    let reach = REFINE_STEPS * s.lag_step_s;
-    let window = [
-        (lag0 - reach).max(s.lag_lo_s),
-        (lag0 + reach).min(s.lag_hi_s),
-    ];
-    let start = first - EXTEND_S;
-    let lo = bearings.partition_point(|b| to_s(b.t_ns) - window[1] - TRAVEL_MARGIN_S < start);
-    let hi = bearings.partition_point(|b| to_s(b.t_ns) - window[0] <= last);
-    if hi < lo + MIN_BEARINGS {
-        return None;
-    }
-    let held = &mut bearings[lo..hi];
-    let prev = prev.filter(|p| (p.lag_s - lag0).abs() <= reach);
-    if basis.is_none() || prev.is_none() {
-        held.iter_mut().for_each(|b| b.shift = f64::NAN);
-        *basis = None;
-    }
-    ws.load(held, epoch_ns);
-    let models = models(s);
-    let start = match prev {
-        Some(p) => *p,
-        None => fit_pass(ws, track, s, None, lag0, window, models.0)?,
-    };
-    // Shifts already computed near this solution are kept (their bearings' memories have
-    // not changed); the new bearings' are computed. Otherwise all of them, here.
-    let from = match basis {
-        Some(b) if b.holds_at(start.lag_s, start.m) => held
-            .iter()
-            .position(|b| !b.shift.is_finite())
-            .unwrap_or(held.len()),
-        _ => {
-            *basis = Some(ShiftBasis {
-                lag_s: start.lag_s,
-                m: start.m,
-            });
-            0
-        }
-    };
-    let n = unit(start.m);
-    super::frequency_fit::memory_shifts(
-        ws,
+    let fits = Fits {
+        epoch_ns,
         track,
-        &s.geometry,
-        model,
-        s.update_s,
-        start.lag_s,
-        n,
-        start.elevation,
-        start.m,
-        from,
-    );
-    for (b, &shift) in held.iter_mut().zip(&ws.shift) {
-        b.shift = shift;
+        s,
+        prev,
+        prev_alternative,
+        coarse_span_ns,
+        first,
+        last,
+    };
+    // The refinement's minimum on its range's edge (not the lag window's) lies beyond it:
+    // the range moves there and the fit runs again. The coarse score's minimum can be
+    // farther from the refined one than `REFINE_STEPS` allows: it is scored at eta = 1 and
+    // without the memory's shifts (measured 5.5 s apart on a clean three-leg run with the
+    // lever arm 10 m off, where the fit stopped on the edge 0.64 deg off).
+    let reach = REFINE_STEPS * s.lag_step_s;
+    let mut fit = None;
+    for _ in 0..=MAX_RECENTRES {
+        let window = [
+            (lag0 - reach).max(s.lag_lo_s),
+            (lag0 + reach).min(s.lag_hi_s),
+        ];
+        let last_alternative = alternative.take();
+        let Some(f) = fits.refine(bearings, ws, model, basis, alternative, lag0, window) else {
+            // A moved range that does not fit (too few bearings there) keeps the last
+            // range's fit; None when the first range does not fit.
+            *alternative = last_alternative;
+            return fit;
+        };
+        fit = Some(f);
+        let on_edge = |lag: f64| {
+            (window[0] > s.lag_lo_s && lag - window[0] < EDGE_S)
+                || (window[1] < s.lag_hi_s && window[1] - lag < EDGE_S)
+        };
+        // The fit returned, or the other elevation model's (the estimator may choose it).
+        let moved_to = [Some(f.lag_s), alternative.as_ref().map(|a| a.lag_s)]
+            .into_iter()
+            .flatten()
+            .find(|&lag| on_edge(lag));
+        let Some(to) = moved_to else { break };
+        tracing::debug!(
+            event = crate::base::events::LAG_RANGE_MOVED,
+            lag_s = to,
+            from_s = lag0,
+            "the refined lag is on its range's edge: the range moves"
+        );
+        lag0 = to;
     }
-    // Each model starts from its own last fit when it is near (the height's h then is
-    // refined near the last rather than searched over its whole range).
-    let own = |is_height: bool| {
-        [
+    fit
+}
+
+/// How many times the refinement's range may move after its minimum (`fit_frequency`).
+const MAX_RECENTRES: usize = 4;
+/// A refined lag this near its range's edge is on it, seconds (the golden section stops
+/// within `lag::LAG_TOLERANCE_S` of it).
+const EDGE_S: f64 = 0.02;
+
+/// What one frequency's refinement holds fixed while its range moves.
+struct Fits<'a> {
+    epoch_ns: i64,
+    track: &'a Track,
+    s: &'a Settings,
+    prev: Option<&'a FrequencyFit>,
+    prev_alternative: Option<&'a FrequencyFit>,
+    coarse_span_ns: [i64; 2],
+    first: f64,
+    last: f64,
+}
+
+impl Fits<'_> {
+    /// The refinement over the lags of `window` from `lag0`.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &self,
+        bearings: &mut [Stored],
+        ws: &mut Workspace,
+        model: &mut MemoryModel,
+        basis: &mut Option<ShiftBasis>,
+        alternative: &mut Option<FrequencyFit>,
+        lag0: f64,
+        window: [f64; 2],
+    ) -> Option<FrequencyFit> {
+        let Fits {
+            epoch_ns,
+            track,
+            s,
             prev,
-            prev_alternative.filter(|p| (p.lag_s - lag0).abs() <= reach),
-        ]
-        .into_iter()
-        .flatten()
-        .find(|p| p.elevation.height_m().is_some() == is_height)
-        .copied()
-        .unwrap_or(start)
-    };
-    let stamp = |f: Option<FrequencyFit>| {
-        f.map(|mut f| {
-            f.coarse_span_ns = coarse_span_ns;
-            f
-        })
-    };
-    match models {
-        (only, None) => {
-            let p = own(only != Model::Constant);
-            stamp(fit_pass(ws, track, s, Some(&p), start.lag_s, window, only))
+            prev_alternative,
+            coarse_span_ns,
+            first,
+            last,
+        } = *self;
+        // A fit of the model not returned is this window's alone.
+        *alternative = None;
+        let to_s = |t_ns: i64| (t_ns - epoch_ns) as f64 * 1e-9;
+        let reach = REFINE_STEPS * s.lag_step_s;
+        // The bearings the track covers at every lag of the window: one fixed set, so that
+        // the residuals of its lags compare.
+        let start = first - EXTEND_S;
+        let lo = bearings.partition_point(|b| to_s(b.t_ns) - window[1] - TRAVEL_MARGIN_S < start);
+        let hi = bearings.partition_point(|b| to_s(b.t_ns) - window[0] <= last);
+        if hi < lo + MIN_BEARINGS {
+            return None;
         }
-        (constant, Some(height)) => {
-            let (pc, ph) = (own(false), own(true));
-            let c = stamp(fit_pass(
-                ws,
-                track,
-                s,
-                Some(&pc),
-                start.lag_s,
-                window,
-                constant,
-            ));
-            let h = stamp(fit_pass(
-                ws,
-                track,
-                s,
-                Some(&ph),
-                start.lag_s,
-                window,
-                height,
-            ));
-            match (c, h) {
-                (Some(mut c), Some(mut h)) => {
-                    let e = evidence(ws, track, s, &c, &h);
-                    c.evidence = e;
-                    h.evidence = e;
-                    *alternative = Some(h);
-                    Some(c)
+        let prev = prev.filter(|p| (p.lag_s - lag0).abs() <= reach);
+        // Shifts of another basis are stale for every bearing, held or not (a later range
+        // may hold those outside this one).
+        if basis.is_none() || prev.is_none() {
+            bearings.iter_mut().for_each(|b| b.shift = f64::NAN);
+            *basis = None;
+        }
+        let held = &mut bearings[lo..hi];
+        ws.load(held, epoch_ns);
+        let models = models(s);
+        let start = match prev {
+            Some(p) => *p,
+            None => fit_pass(ws, track, s, None, lag0, window, models.0, false)?,
+        };
+        // Shifts already computed near this solution are kept (their bearings' memories have
+        // not changed); the new bearings' are computed. Otherwise all of them, here.
+        let (from, rebased) = match basis {
+            Some(b) if b.holds_at(start.lag_s, start.m) => (
+                held.iter()
+                    .position(|b| !b.shift.is_finite())
+                    .unwrap_or(held.len()),
+                false,
+            ),
+            _ => {
+                *basis = Some(ShiftBasis {
+                    lag_s: start.lag_s,
+                    m: start.m,
+                });
+                (0, true)
+            }
+        };
+        let n = unit(start.m);
+        super::frequency_fit::memory_shifts(
+            ws,
+            track,
+            &s.geometry,
+            model,
+            s.update_s,
+            start.lag_s,
+            n,
+            start.elevation,
+            start.m,
+            from,
+        );
+        for (b, &shift) in held.iter_mut().zip(&ws.shift) {
+            b.shift = shift;
+        }
+        if rebased {
+            let (before, rest) = bearings.split_at_mut(lo);
+            for b in before.iter_mut().chain(rest[hi - lo..].iter_mut()) {
+                b.shift = f64::NAN;
+            }
+        }
+        // Each model starts from its own last fit when it is near (the height's h then is
+        // refined near the last rather than searched over its whole range).
+        let own = |is_height: bool| {
+            [
+                prev,
+                prev_alternative.filter(|p| (p.lag_s - lag0).abs() <= reach),
+            ]
+            .into_iter()
+            .flatten()
+            .find(|p| p.elevation.height_m().is_some() == is_height)
+            .copied()
+            .unwrap_or(start)
+        };
+        let stamp = |f: Option<FrequencyFit>| {
+            f.map(|mut f| {
+                f.coarse_span_ns = coarse_span_ns;
+                f
+            })
+        };
+        match models {
+            (only, None) => {
+                let p = own(only != Model::Constant);
+                stamp(fit_pass(
+                    ws,
+                    track,
+                    s,
+                    Some(&p),
+                    start.lag_s,
+                    window,
+                    only,
+                    true,
+                ))
+            }
+            (constant, Some(height)) => {
+                let (pc, ph) = (own(false), own(true));
+                let c = stamp(fit_pass(
+                    ws,
+                    track,
+                    s,
+                    Some(&pc),
+                    start.lag_s,
+                    window,
+                    constant,
+                    true,
+                ));
+                let h = stamp(fit_pass(
+                    ws,
+                    track,
+                    s,
+                    Some(&ph),
+                    start.lag_s,
+                    window,
+                    height,
+                    true,
+                ));
+                match (c, h) {
+                    (Some(mut c), Some(mut h)) => {
+                        let e = evidence(ws, track, s, &c, &h);
+                        c.evidence = e;
+                        h.evidence = e;
+                        *alternative = Some(h);
+                        Some(c)
+                    }
+                    (c, h) => c.or(h),
                 }
-                (c, h) => c.or(h),
             }
         }
     }

@@ -337,6 +337,8 @@ fn scenarios() -> Vec<(&'static str, BearingScenario, Side)> {
 fn sine_config(s: &BearingScenario) -> Config {
     let mut c = config(Method::Sine);
     c.orientation.source_offset_m = s.source_offset_m;
+    // The simulated lever arm, known exactly.
+    c.orientation.source_offset_sigma_m = [0.0, 0.0];
     c
 }
 
@@ -571,5 +573,59 @@ fn with_two_sources_the_peak_nearest_the_prediction_is_taken() {
     assert!(
         down1 + left_out1 > 100,
         "{down1} downweighted, {left_out1} left out"
+    );
+}
+
+/// Issue 17 item 3: on the first straight leg of the default pass (80 s) the lag is not
+/// yet determined and the readout says to turn; after the turns it is determined, and with
+/// the lever arm known the 0.1 deg target is met; with the default uncertainty of an
+/// unmeasured arm it is not, and the readout says to measure the arm.
+#[test]
+fn the_readout_says_turn_on_the_first_leg_then_met_or_measure_the_lever_arm() {
+    let s = BearingScenario::default();
+    let run = simulate_bearings(&Config::default(), &s);
+    let known = sine_config(&s);
+    let t0 = run.bearings[0].timestamp_ns;
+    let before = |t_ns: i64| t_ns - t0 < 80_000_000_000;
+    let first_leg = crate::simulate::bearing_level::BearingRun {
+        bearings: run
+            .bearings
+            .iter()
+            .filter(|b| before(b.timestamp_ns))
+            .cloned()
+            .collect(),
+        fixes: run
+            .fixes
+            .iter()
+            .filter(|f| before(f.timestamp_ns))
+            .copied()
+            .collect(),
+        true_lag_s: run.true_lag_s,
+    };
+    let progress = |c: &Config, r| {
+        estimate_run(c, r)
+            .unwrap()
+            .unwrap()
+            .progress
+            .expect("a sine estimate has a progress")
+    };
+    let early = progress(&known, &first_leg);
+    let end = progress(&known, &run);
+    let mut unmeasured = known.clone();
+    unmeasured.orientation.source_offset_sigma_m =
+        Config::default().orientation.source_offset_sigma_m;
+    let end_unmeasured = progress(&unmeasured, &run);
+    eprintln!("first leg {early:?}\nend {end:?}\nend, arm unmeasured {end_unmeasured:?}");
+    assert!(!early.lag_determined && !early.target_met, "{early:?}");
+    assert!(early.advice().contains("turn"), "{}", early.advice());
+    assert!(end.lag_determined && end.target_met, "{end:?}");
+    assert!(
+        end_unmeasured.lag_determined && !end_unmeasured.target_met,
+        "{end_unmeasured:?}"
+    );
+    assert!(
+        end_unmeasured.advice().contains("lever arm"),
+        "{}",
+        end_unmeasured.advice()
     );
 }

@@ -44,10 +44,30 @@ pub struct Uncertainty {
     /// The variance factor applied: reduced_chi2 times the residuals' long-run variance
     /// factor (at least the AR(1) one, (1 + rho) / (1 - rho)).
     pub inflation: f64,
-    /// The share of alpha's variance due to the GPS error (correlated along the track),
-    /// which every frequency's fit shares (the same fixes): the combination treats it as
-    /// common to all.
-    pub gps_share: f64,
+    /// The share of alpha's variance that every frequency's fit shares: the GPS error
+    /// (correlated along the track; the same fixes) and the lever arm's (the same ship,
+    /// `with_lever_arm`). The combination treats it as common to all.
+    pub common_share: f64,
+    /// 1 sigma of alpha from the lever arm's uncertainty alone, degrees (included in
+    /// `sigma_alpha_deg`; 0 until `with_lever_arm`).
+    pub sigma_arm_deg: f64,
+}
+
+impl Uncertainty {
+    /// With `sigma_arm_deg` of alpha from the lever arm's uncertainty added, common to
+    /// every frequency.
+    pub fn with_lever_arm(mut self, sigma_arm_deg: f64) -> Uncertainty {
+        if !(sigma_arm_deg.is_finite() && sigma_arm_deg > 0.0) {
+            return self;
+        }
+        let own = self.sigma_alpha_deg.powi(2);
+        let arm = sigma_arm_deg.powi(2);
+        let total = own + arm;
+        self.common_share = (self.common_share * own + arm) / total;
+        self.sigma_alpha_deg = total.sqrt();
+        self.sigma_arm_deg = sigma_arm_deg;
+        self
+    }
 }
 
 /// The covariance at the solution (`ws` holds the sights and residuals of `lag`, `n`,
@@ -225,7 +245,7 @@ pub fn covariance(
     // variance to compare). The combination's mean does not extrapolate on it (`combine`).
     let gps_var =
         inflation * quad(&independent, ga) + (quad(&extra, ga) - quad(&independent, ga)).max(0.0);
-    let gps_share = if var_alpha > 0.0 {
+    let common_share = if var_alpha > 0.0 {
         (gps_var / var_alpha).clamp(0.0, 1.0)
     } else {
         0.0
@@ -254,7 +274,8 @@ pub fn covariance(
         reduced_chi2,
         rho,
         inflation,
-        gps_share,
+        common_share,
+        sigma_arm_deg: 0.0,
     })
 }
 
