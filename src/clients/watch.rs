@@ -117,6 +117,7 @@ struct Readout {
 impl Readout {
     fn line(&self, o: &SonorientOrientation) -> EstimateLine {
         let status = self.status.as_ref().map(|(s, _)| s);
+        let progress = crate::orientation::progress::from_bits(o.progress);
         EstimateLine {
             timestamp_ns: o.timestamp_ns,
             timestamp_utc: format_rfc3339_ns(o.timestamp_ns),
@@ -130,8 +131,8 @@ impl Readout {
             pairs: o.pairs,
             ci95_deg: interval(o.ci95_lo_deg, o.ci95_hi_deg),
             warnings: crate::orientation::warnings::codes(o.warnings).collect(),
-            lag_determined: crate::orientation::progress::from_bits(o.progress).map(|p| p.0),
-            target_met: crate::orientation::progress::from_bits(o.progress).map(|p| p.1),
+            lag_determined: progress.map(|p| p.0),
+            target_met: progress.map(|p| p.1),
             bearings: status.map_or(self.bearings_seen, |s| s.bearings),
             bearings_seen: self.bearings_seen,
             frames: status.map(|s| s.frames),

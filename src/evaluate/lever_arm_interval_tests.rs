@@ -2,7 +2,8 @@
 //! error of the prediction, which the bearings' own scatter does not show; the interval
 //! widens by what an error of `orientation.source_offset_sigma_m` would do. A run of
 //! `evaluate`'s own where the lever arm is not configured (loiter 44 of seed 1: 33.6 m
-//! forward, 390 to 1150 m off): with its uncertainty taken as zero the interval misses the
+//! forward, 390 to 1150 m off; found among the unconfigured runs of `evaluate --json`
+//! with an arm above 28 m): with its uncertainty taken as zero the interval misses the
 //! truth, with the default it holds it.
 
 use super::run::final_estimate;
@@ -34,34 +35,6 @@ fn holds(e: &Estimate, truth: f64) -> bool {
 
 fn half_width(e: &Estimate) -> f64 {
     e.ci95_deg.map_or(f64::NAN, |[lo, hi]| (hi - lo) / 2.0)
-}
-
-#[test]
-#[ignore = "finds the runs for the test below: cargo test --release --lib lever_arm_scan -- --ignored --nocapture"]
-fn lever_arm_scan() {
-    use RouteFamily::{Loiter, UTurn};
-    for (family, index) in [
-        (Loiter, 38),
-        (Loiter, 98),
-        (Loiter, 44),
-        (Loiter, 21),
-        (UTurn, 109),
-        (UTurn, 169),
-        (UTurn, 46),
-        (UTurn, 184),
-    ] {
-        let (exact, truth, arm) = run(family, index, Some([0.0, 0.0]));
-        let (default, _, _) = run(family, index, None);
-        eprintln!(
-            "{family:?} {index}: arm {arm:.1} m, error {:+.4}, exact +-{:.4} {}, \
-             default +-{:.4} {}",
-            diff_deg(default.orientation_deg, truth),
-            half_width(&exact),
-            holds(&exact, truth),
-            half_width(&default),
-            holds(&default, truth)
-        );
-    }
 }
 
 #[test]

@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 /// The lag counts as determined when its 95% half-width is within this, seconds. On one
 /// straight leg the lag and the orientation trade at about 0.44 deg per second, so an
 /// undetermined lag leaves the orientation open whatever the bearings' own scatter; a
-/// turn separates them, and the lag's interval falls to a fraction of a second (0.2 s at
-/// the end of the default scenario).
+/// turn separates them, and the lag's interval falls to a fraction of a second (+-0.09 s
+/// at the end of the demo).
 pub const LAG_DETERMINED_S: f64 = 1.0;
 /// The wire's `progress` bits (`SonorientOrientation::progress`); `ASSESSED_BIT` says the
 /// estimate carries a progress at all (the sine method's; the paper's has none).

@@ -204,17 +204,11 @@ impl Track {
         self.locate(t, cursor, true, [0.0, 0.0])
     }
 
-    /// `source_at` where the velocity is needed only for the position (the lever arm):
-    /// without a lever arm the course is not computed and `vx`, `vy` are NaN (the range
-    /// iterations of a sight read only the position; the course is a second pass over
-    /// +-`COURSE_S` of fixes).
-    pub fn position_at(&self, t: f64, cursor: &mut usize) -> Option<SourcePoint> {
-        self.locate(t, cursor, false, [0.0, 0.0])
-    }
-
-    /// `source_at` (`velocity`) or `position_at` with the lever arm changed by
-    /// `arm_change_m` ([forward, starboard], metres): what the lever arm's uncertainty does
-    /// to a sight (`arm_response`).
+    /// `source_at` with the lever arm changed by `arm_change_m` ([forward, starboard],
+    /// metres: what the lever arm's uncertainty does to a sight, `arm_response`). Without
+    /// `velocity` and without a lever arm the course is not computed and `vx`, `vy` are
+    /// NaN (the range iterations of a sight read only the position; the course is a
+    /// second pass over +-`COURSE_S` of fixes).
     pub fn locate(
         &self,
         t: f64,
