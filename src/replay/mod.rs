@@ -48,6 +48,8 @@ pub struct ReplayTiming {
     pub stages: StageTimes,
     /// Fixes and bearings into the estimator, and the estimate.
     pub estimator_ns: u64,
+    /// Of which the estimate at the end of the run (one refit over every bearing).
+    pub final_estimate_ns: u64,
     pub wall_ns: u64,
 }
 
@@ -132,6 +134,7 @@ fn replay_inner(
         read_ns: source.read_ns(),
         stages,
         estimator_ns: driven.pipeline_ns.saturating_sub(chain),
+        final_estimate_ns: driven.finish_ns,
         wall_ns,
     };
     let bearing_stats = pipeline.bearing_stats().cloned().unwrap_or_default();
@@ -182,3 +185,6 @@ fn replay_inner(
     };
     Ok((report, data))
 }
+
+#[cfg(test)]
+mod bit_exact_tests;

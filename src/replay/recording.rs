@@ -207,6 +207,7 @@ fn replay_inner(
         read_ns: source.read_ns(),
         stages,
         estimator_ns: driven.pipeline_ns.saturating_sub(chain),
+        final_estimate_ns: driven.finish_ns,
         wall_ns: crate::sources::ns_since(started),
     };
 

@@ -28,6 +28,9 @@ pub trait Source {
 pub struct Driven {
     /// Wall time inside the pipeline (chain and estimator), ns.
     pub pipeline_ns: u64,
+    /// Of which [`Pipeline::finish`]: under [`crate::pipeline::Refine::AtEnd`], the one
+    /// refit of the whole run.
+    pub finish_ns: u64,
 }
 
 /// Every input of `source` through `pipeline` to `sink`, then [`Pipeline::finish`];
@@ -54,7 +57,8 @@ pub fn drive<S: Source + ?Sized>(
     }
     let t = Instant::now();
     pipeline.finish(sink);
-    driven.pipeline_ns += ns_since(t);
+    driven.finish_ns = ns_since(t);
+    driven.pipeline_ns += driven.finish_ns;
     Ok(driven)
 }
 
