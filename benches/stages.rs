@@ -132,6 +132,7 @@ fn whole_update(c: &mut Criterion) {
                     timestamp_ns: t,
                     sample_rate_hz: fs,
                     channels,
+                    first_channel: 0,
                     samples_per_channel: samples,
                     samples: &data,
                 };

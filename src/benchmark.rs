@@ -73,6 +73,82 @@ pub struct BenchReport {
     pub peak_rss_mib: Option<f64>,
     /// The final estimate where the data is a real run (a recording).
     pub estimate: Option<Estimate>,
+    /// A WAV replay beside a plain read of the same file (`--wav`).
+    pub read_limit: Option<ReadLimit>,
+}
+
+/// A WAV replay beside a plain read of its file, alternating, `rounds` times each: the
+/// read limit a replay can approach. Medians, as the machine's other work shifts single
+/// runs by tens of percent.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReadLimit {
+    pub file_bytes: u64,
+    /// Reading the whole file into one reused 1 MiB buffer (as `dd bs=1M`), seconds.
+    pub read_s: f64,
+    /// The whole replay (opening the files, the chain, the estimate at the end), seconds.
+    pub replay_s: f64,
+    /// replay_s / read_s.
+    pub ratio: f64,
+    pub rounds: u32,
+}
+
+/// Seconds to read `path` whole into a reused 1 MiB buffer, and its length in bytes.
+pub fn read_file(path: &std::path::Path) -> std::io::Result<(f64, u64)> {
+    use std::io::Read;
+    let started = Instant::now();
+    let mut file = std::fs::File::open(path)?;
+    let mut buffer = vec![0u8; 1 << 20];
+    let mut bytes = 0u64;
+    loop {
+        match file.read(&mut buffer) {
+            Ok(0) => break,
+            Ok(n) => bytes += n as u64,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((started.elapsed().as_secs_f64(), bytes))
+}
+
+/// `rounds` (at least 1) of a plain read of the WAV then its replay; the last replay's
+/// report and the medians.
+pub fn replay_beside_read(
+    config: &Config,
+    input: &crate::replay::ReplayInput,
+    rounds: u32,
+) -> Result<(crate::replay::ReplayReport, ReadLimit), crate::replay::ReplayError> {
+    let read_err = |source| crate::formats::wav::WavError::Io {
+        path: input.wav.clone(),
+        source,
+    };
+    let rounds = rounds.max(1);
+    let round = || -> Result<_, crate::replay::ReplayError> {
+        let (read_s, bytes) = read_file(&input.wav).map_err(read_err)?;
+        let started = Instant::now();
+        let report = crate::replay::replay(config, input, &mut |_, _| {})?;
+        Ok((read_s, bytes, started.elapsed().as_secs_f64(), report))
+    };
+    let (read_s, file_bytes, replay_s, mut report) = round()?;
+    let (mut reads, mut replays) = (vec![read_s], vec![replay_s]);
+    for _ in 1..rounds {
+        let (read_s, _, replay_s, last) = round()?;
+        reads.push(read_s);
+        replays.push(replay_s);
+        report = last;
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (read_s, replay_s) = (median(&mut reads), median(&mut replays));
+    let limit = ReadLimit {
+        file_bytes,
+        read_s,
+        replay_s,
+        ratio: replay_s / read_s,
+        rounds,
+    };
+    Ok((report, limit))
 }
 
 impl BenchReport {
@@ -113,6 +189,7 @@ impl BenchReport {
             stages: stages.iter().map(stage).collect(),
             peak_rss_mib: peak_rss_mib(),
             estimate,
+            read_limit: None,
         }
     }
 }
@@ -223,6 +300,18 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
         ),
         Some(report.estimate.clone()),
     )
+}
+
+/// [`from_replay`] with the read limit beside it.
+pub fn from_replay_beside_read(
+    config: &Config,
+    report: &crate::replay::ReplayReport,
+    limit: ReadLimit,
+) -> BenchReport {
+    let mut out = from_replay(config, report);
+    // The replay's own stage lines stay the last round's; the wall time is the median.
+    out.read_limit = Some(limit);
+    out
 }
 
 /// The report of a replay of a recording made by `sonorient record`, as a benchmark (the

@@ -74,6 +74,14 @@ enum Command {
         /// With --live: samples per channel in each frame.
         #[arg(long, value_name = "N", default_value_t = 1024, requires = "live")]
         frame_samples: usize,
+        /// Sample format of frames.wav (PCM: rounded, clipped samples counted).
+        #[arg(
+            long,
+            value_name = "FORMAT",
+            default_value = "float32",
+            conflicts_with = "live"
+        )]
+        sample_format: sonorient::simulate::SampleFormat,
         /// Scenario TOML (default: config/scenarios/default.toml, built in).
         #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
@@ -167,6 +175,10 @@ enum Command {
         /// NMEA 0183 log of the ship.
         #[arg(long, value_name = "FILE", requires = "wav")]
         gps: Option<PathBuf>,
+        /// With --wav: rounds of a plain read of the file then its replay, alternating;
+        /// the summary gives the medians and their ratio.
+        #[arg(long, value_name = "N", default_value_t = 5, requires = "wav")]
+        rounds: u32,
         /// Print exactly one JSON object on stdout instead of a summary.
         #[arg(long)]
         json: bool,
@@ -279,6 +291,7 @@ fn run(cli: Cli) -> Result<()> {
             live,
             speed,
             frame_samples,
+            sample_format,
             scenario,
             config,
         } => {
@@ -292,7 +305,7 @@ fn run(cli: Cli) -> Result<()> {
                 cli::simulate::live(&config, &scenario, &options, out.as_deref())?;
             } else {
                 let out = out.ok_or_else(|| anyhow::anyhow!("--out is required without --live"))?;
-                cli::simulate::to_files(&config, &scenario, &out)?;
+                cli::simulate::to_files(&config, &scenario, sample_format, &out)?;
             }
         }
         Command::Replay {
@@ -325,6 +338,7 @@ fn run(cli: Cli) -> Result<()> {
             wav,
             start,
             gps,
+            rounds,
             json,
         } => {
             let input = cli::input::recorded(recording, wav, start.as_deref(), gps)?;
@@ -332,6 +346,7 @@ fn run(cli: Cli) -> Result<()> {
                 scenario,
                 duration_s: duration,
                 block_s: block,
+                rounds,
                 json,
             };
             cli::bench::run(config.as_deref(), input, &options)?;

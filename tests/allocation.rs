@@ -91,6 +91,7 @@ fn play(processor: &mut BearingProcessor, block: &[Vec<f32>], t: &mut i64, out: 
             timestamp_ns: *t,
             sample_rate_hz: FS,
             channels: CHANNELS,
+            first_channel: 0,
             samples_per_channel: FRAME,
             samples: frame,
         };

@@ -150,6 +150,13 @@ pub enum FrameError {
     },
     #[error("frame sample {sample} of channel {channel} is not finite")]
     NonFinite { channel: usize, sample: usize },
+    #[error("frame holds channels {held_first}..{held_end}, not the subarray's {first}..{end}")]
+    SubarrayNotHeld {
+        first: usize,
+        end: usize,
+        held_first: usize,
+        held_end: usize,
+    },
 }
 
 /// Counters of the bearing chain, for status and the replay report.
@@ -440,9 +447,10 @@ impl BearingProcessor {
                 let at = self.filled % snap;
                 let count = (snap - at).min(n - taken);
                 for m in 0..self.sensors {
-                    let src = &frame.channel(self.first_channel + m)[taken..taken + count];
+                    // `check` found every subarray channel held.
+                    let held = frame.channel(self.first_channel + m).unwrap_or_default();
                     let dst = &mut self.snapshot[m * snap + at..][..count];
-                    dst.copy_from_slice(src);
+                    dst.copy_from_slice(&held[taken..taken + count]);
                 }
                 if at + count == snap {
                     self.finish_snapshot();
@@ -481,17 +489,25 @@ impl BearingProcessor {
                 found: frame.sample_rate_hz,
             });
         }
-        if frame.samples.len() != frame.channels * frame.samples_per_channel {
+        let Some(held) = frame.held_channels() else {
             return Err(FrameError::Length {
                 channels: frame.channels,
                 samples_per_channel: frame.samples_per_channel,
                 found: frame.samples.len(),
             });
+        };
+        let (first, end) = (self.first_channel, self.first_channel + self.sensors);
+        if held.start > first || held.end < end {
+            return Err(FrameError::SubarrayNotHeld {
+                first,
+                end,
+                held_first: held.start,
+                held_end: held.end,
+            });
         }
         // Only the subarray's channels are used, so only they must be finite.
-        for m in 0..self.sensors {
-            let channel = self.first_channel + m;
-            let samples = frame.channel(channel);
+        for channel in first..end {
+            let samples = frame.channel(channel).unwrap_or_default();
             if !all_finite(samples) {
                 let sample = samples.iter().position(|s| !s.is_finite()).unwrap_or(0);
                 return Err(FrameError::NonFinite { channel, sample });

@@ -128,6 +128,7 @@ fn run_scene(
                 timestamp_ns: at(done),
                 sample_rate_hz: fs,
                 channels,
+                first_channel: 0,
                 samples_per_channel: n,
                 samples: &payload[..n * channels],
             },

@@ -69,8 +69,27 @@ impl SnapshotGate {
 }
 
 /// Mean square of `samples` (f64 accumulation: a sample of 1e30 squares to 1e60).
+///
+/// Eight independent partial sums, folded in a fixed order: one running sum waits on
+/// each addition (four cycles a sample, 30 us per default 64-channel snapshot, more than
+/// its DFT), eight vectorise. Only the gate's 10 dB comparisons read the value, so the
+/// last bits this changes decide nothing.
 pub fn mean_square(samples: &[f32]) -> f64 {
-    let sum: f64 = samples.iter().map(|&s| f64::from(s) * f64::from(s)).sum();
+    const LANES: usize = 8;
+    let mut acc = [0.0f64; LANES];
+    let chunks = samples.chunks_exact(LANES);
+    let tail: f64 = chunks
+        .remainder()
+        .iter()
+        .map(|&s| f64::from(s) * f64::from(s))
+        .sum();
+    for c in chunks {
+        for (a, &s) in acc.iter_mut().zip(c) {
+            *a += f64::from(s) * f64::from(s);
+        }
+    }
+    let [a0, a1, a2, a3, a4, a5, a6, a7] = acc;
+    let sum = ((a0 + a4) + (a2 + a6)) + ((a1 + a5) + (a3 + a7)) + tail;
     sum / samples.len().max(1) as f64
 }
 
@@ -118,5 +137,8 @@ mod tests {
         assert_eq!(mean_square(&[3.0, 4.0]), 12.5);
         assert_eq!(mean_square(&[1e30]), f64::from(1e30f32).powi(2));
         assert_eq!(mean_square(&[]), 0.0);
+        // Every lane and the tail: 1..=19 squared sum to 2470.
+        let v: Vec<f32> = (1..=19).map(|k| k as f32).collect();
+        assert_eq!(mean_square(&v), 2470.0 / 19.0);
     }
 }

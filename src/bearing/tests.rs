@@ -60,6 +60,7 @@ fn run(
             timestamp_ns: T0 + crate::base::time::sample_time_ns(0, start as u64, fs),
             sample_rate_hz: fs,
             channels: ch,
+            first_channel: 0,
             samples_per_channel: n,
             samples: &frame,
         };
@@ -138,6 +139,7 @@ fn the_estimate_sits_within_the_cramer_rao_bound_of_the_bin_snapshots() {
             timestamp_ns: start,
             sample_rate_hz: fs,
             channels: config.array.channels,
+            first_channel: 0,
             samples_per_channel: 8192,
             samples: &data,
         };
@@ -209,6 +211,7 @@ fn bad_frames_are_refused_and_counted() {
             timestamp_ns: T0,
             sample_rate_hz: rate,
             channels,
+            first_channel: 0,
             samples_per_channel: spc,
             samples,
         };
@@ -264,6 +267,7 @@ fn bad_frames_are_refused_and_counted() {
         timestamp_ns: T0,
         sample_rate_hz: fs,
         channels: 26,
+        first_channel: 0,
         samples_per_channel: 10,
         samples: &outside,
     };
@@ -294,6 +298,7 @@ fn a_timestamp_jump_restarts_the_window() {
             timestamp_ns: ts,
             sample_rate_hz: fs,
             channels: 26,
+            first_channel: 0,
             samples_per_channel: 4096,
             samples,
         };
@@ -340,6 +345,7 @@ fn timestamps_at_the_ends_of_i64_do_not_overflow() {
             timestamp_ns: ts,
             sample_rate_hz: fs,
             channels: 26,
+            first_channel: 0,
             samples_per_channel: 8192,
             samples: &data,
         };
@@ -351,4 +357,64 @@ fn timestamps_at_the_ends_of_i64_do_not_overflow() {
     assert_eq!(out.len(), 9);
     assert_eq!(out[0].timestamp_ns, i64::MIN + 1_000_000_000);
     assert_eq!(out.last().unwrap().timestamp_ns, i64::MAX);
+}
+
+/// A frame may hold the subarray's channels alone (a replay decodes no others): the
+/// bearings are those of the whole frame, bit for bit; a frame without one of them is
+/// refused by name.
+#[test]
+fn a_frame_of_the_subarray_alone_gives_the_whole_frames_bearings() {
+    let config = small_config(); // 26 channels, the subarray 2..25
+    let fs = 4096.0;
+    let data = plane_wave(&config, fs, 2 * 8192, &[(444.0, 0.31)], 0.5, 9);
+    let mut whole = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
+    let want = run(&mut whole, &config, fs, &data, 1000);
+    assert_eq!(want.len(), 6);
+
+    let (ch, total, first, m) = (26, 2 * 8192, 2, 23);
+    let mut part = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
+    let mut got = Vec::new();
+    let mut frame = Vec::new();
+    for start in (0..total).step_by(1000) {
+        let n = 1000.min(total - start);
+        frame.clear();
+        for c in first..first + m {
+            frame.extend_from_slice(&data[c * total + start..][..n]);
+        }
+        let view = FrameView {
+            timestamp_ns: T0 + crate::base::time::sample_time_ns(0, start as u64, fs),
+            sample_rate_hz: fs,
+            channels: ch,
+            first_channel: first,
+            samples_per_channel: n,
+            samples: &frame,
+        };
+        part.process(&view, &mut got).unwrap();
+    }
+    assert_eq!(got, want);
+
+    // Channels 3..26 miss subarray channel 2.
+    let frame = vec![0.0f32; m * 1000];
+    let short = FrameView {
+        timestamp_ns: T0,
+        sample_rate_hz: fs,
+        channels: ch,
+        first_channel: 3,
+        samples_per_channel: 1000,
+        samples: &frame[..m * 1000],
+    };
+    let err = part.process(&short, &mut got).unwrap_err();
+    assert_eq!(
+        err,
+        FrameError::SubarrayNotHeld {
+            first: 2,
+            end: 25,
+            held_first: 3,
+            held_end: 26
+        }
+    );
+    assert!(
+        err.to_string().contains("not the subarray's 2..25"),
+        "{err}"
+    );
 }

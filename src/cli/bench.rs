@@ -18,6 +18,8 @@ pub struct BenchOptions {
     /// Seconds of generated data, and the block simulated once and repeated.
     pub duration_s: f64,
     pub block_s: f64,
+    /// `--wav`: rounds of a plain read of the file and its replay, alternating.
+    pub rounds: u32,
     pub json: bool,
 }
 
@@ -44,8 +46,9 @@ pub fn run(
             crate::benchmark::from_recording(&config, &replay)
         }
         Some(Recorded::Wav(input)) => {
-            let replay = crate::replay::replay(&config, &input, &mut |_, _| {})?;
-            crate::benchmark::from_replay(&config, &replay)
+            let (replay, limit) =
+                crate::benchmark::replay_beside_read(&config, &input, options.rounds)?;
+            crate::benchmark::from_replay_beside_read(&config, &replay, limit)
         }
         None => {
             let scenario = match &options.scenario {
@@ -98,6 +101,19 @@ pub fn summary(report: &BenchReport) -> String {
             s,
             "  {:<21} {:>9.1} us  {:>7.3} s",
             st.stage, st.per_update_us, st.seconds
+        );
+    }
+    if let Some(l) = &r.read_limit {
+        let _ = writeln!(
+            s,
+            "read limit {:.3} s to read the file ({:.0} MB, {:.1} GB/s), {:.3} s to replay it: \
+             {:.2}x the read (medians of {} alternating rounds)",
+            l.read_s,
+            l.file_bytes as f64 / 1e6,
+            l.file_bytes as f64 / l.read_s / 1e9,
+            l.replay_s,
+            l.ratio,
+            l.rounds
         );
     }
     match r.peak_rss_mib {

@@ -7,15 +7,27 @@ use super::progress::Progress;
 use super::CliError;
 use crate::clients::player::PlayOptions;
 use crate::config::Config;
-use crate::simulate::Scenario;
+use crate::simulate::{SampleFormat, Scenario};
 
-/// Writes frames.wav, track.nmea and truth.json into `out`.
-pub fn to_files(config: &Config, scenario: &Scenario, out: &Path) -> Result<(), CliError> {
+/// Writes frames.wav (in `format`), track.nmea and truth.json into `out`.
+pub fn to_files(
+    config: &Config,
+    scenario: &Scenario,
+    format: SampleFormat,
+    out: &Path,
+) -> Result<(), CliError> {
     let progress = Progress::new("simulate");
-    let summary = crate::simulate::simulate_with_progress(config, scenario, out, &mut |d, t| {
+    let summary = crate::simulate::simulate_as(config, scenario, out, format, &mut |d, t| {
         progress.tick(d, t)
     })?;
     progress.finish();
+    if summary.clipped_samples > 0 {
+        crate::note!(
+            "sonorient simulate: {} samples outside [-1, 1) clipped to the PCM range; \
+             lower the tonals' snr_db_at_1km or noise_rms, or write float32",
+            summary.clipped_samples
+        );
+    }
     let t = &summary.truth;
     super::print_stdout(&format!(
         "wrote {}, {} and {}: {:.0} s at {} Hz, {} channels, {} fixes; \

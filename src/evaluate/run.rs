@@ -216,6 +216,7 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
                 timestamp_ns: sample_time_ns(run.start_ns, done, fs),
                 sample_rate_hz: fs,
                 channels,
+                first_channel: 0,
                 samples_per_channel: n,
                 samples: &frame[..n * channels],
             },

@@ -85,6 +85,12 @@ pub trait Estimator: Send {
     /// fig. 5): itself for the paper, built on demand for the sine method.
     fn paper_view(&self) -> Result<Cow<'_, PaperEstimator>, OrientationError>;
 
+    /// Whether a refit may use a second thread (the sine fit's frequencies; the same
+    /// results). Off by default: the daemon refits on its one engine thread.
+    fn set_parallel_refit(&mut self, on: bool) {
+        let _ = on;
+    }
+
     /// The bearings the fit predicts for frequency `i`'s inputs, (time, xi), into `out`
     /// (empty for a method without a model of them). For pictures: may allocate.
     fn predictions(&self, i: usize, out: &mut Vec<(i64, f64)>) {
@@ -181,5 +187,8 @@ impl Estimator for SineEstimator {
     }
     fn predictions(&self, i: usize, out: &mut Vec<(i64, f64)>) {
         SineEstimator::predictions(self, i, out)
+    }
+    fn set_parallel_refit(&mut self, on: bool) {
+        SineEstimator::set_parallel_refit(self, on)
     }
 }

@@ -78,7 +78,7 @@ pub fn check_frame(frame: &FrameView, channels: usize) -> Result<(), FrameReject
     if frame.samples.is_empty() || frame.channels == 0 || frame.samples_per_channel == 0 {
         return Err(FrameRejection::Empty);
     }
-    if frame.channels.checked_mul(frame.samples_per_channel) != Some(frame.samples.len()) {
+    if frame.held_channels().is_none() {
         return Err(FrameRejection::Malformed);
     }
     if frame.channels != channels {
@@ -191,6 +191,8 @@ impl Pipeline {
     ) -> Result<Pipeline, OrientationError> {
         // The estimator calls of the restart, in one place.
         let mut estimator = crate::orientation::from_config(config)?;
+        // One refit at the end, when the reading thread's core is free.
+        estimator.set_parallel_refit(options.refine == Refine::AtEnd);
         let mut refused = 0u64;
         let mut resumed = ResumeHorizon::default();
         for record in records {
@@ -461,7 +463,9 @@ impl Pipeline {
                 FrameError::Channels { .. } => FrameRejection::Channels,
                 FrameError::SampleRate { .. } => FrameRejection::SampleRate,
                 FrameError::NonFinite { .. } => FrameRejection::NonFinite,
-                FrameError::Length { .. } => FrameRejection::Malformed,
+                FrameError::Length { .. } | FrameError::SubarrayNotHeld { .. } => {
+                    FrameRejection::Malformed
+                }
             };
             return self.reject_frame(reason, sequence, timestamp_ns, &e.to_string());
         }
@@ -620,6 +624,7 @@ mod tests {
             timestamp_ns: 0,
             sample_rate_hz: 2048.0,
             channels: 8,
+            first_channel: 0,
             samples_per_channel: 256,
             samples: &samples,
         };
@@ -652,5 +657,17 @@ mod tests {
             ..good
         };
         assert!(check_frame(&huge, 8).is_err());
+        // Channels 2..6 of 8 alone are a frame; 6..10 of 8 are not.
+        let part = FrameView {
+            first_channel: 2,
+            samples: &samples[..1024],
+            ..good
+        };
+        assert_eq!(check_frame(&part, 8), Ok(()));
+        let past_end = FrameView {
+            first_channel: 6,
+            ..part
+        };
+        assert_eq!(check_frame(&past_end, 8), Err(FrameRejection::Malformed));
     }
 }

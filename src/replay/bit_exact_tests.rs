@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::bearing::Bearing;
-use crate::simulate::{simulate, Scenario};
+use crate::simulate::{simulate_as, SampleFormat, Scenario};
 
 /// FNV-1a, 64 bits: a digest with no dependency, stable across builds.
 struct Fnv(u64);
@@ -35,37 +35,16 @@ impl Sink for Digest {
     }
 }
 
-/// `wav` (32-bit float) rewritten as `bits`-bit PCM: each sample times 2^(bits-1),
-/// rounded, clamped to the integer range.
-fn to_pcm(wav: &std::path::Path, bits: u16) -> std::path::PathBuf {
-    let mut reader = hound::WavReader::open(wav).unwrap();
-    let spec = hound::WavSpec {
-        bits_per_sample: bits,
-        sample_format: hound::SampleFormat::Int,
-        ..reader.spec()
-    };
-    let out = wav.with_extension(format!("pcm{bits}.wav"));
-    let mut writer = hound::WavWriter::create(&out, spec).unwrap();
-    let full = f64::from(1u32 << (bits - 1));
-    for s in reader.samples::<f32>() {
-        let v = (f64::from(s.unwrap()) * full).round().clamp(-full, full - 1.0);
-        writer.write_sample(v as i32).unwrap();
-    }
-    writer.finalize().unwrap();
-    out
-}
-
-/// The replay of `scenario` simulated for `config`, its WAV as `bits`-bit PCM or left
-/// float (`None`): (bearings, digest of the bearings, digest of the whole estimate).
-fn replayed(config: &Config, scenario: &Scenario, pcm_bits: Option<u16>) -> (u64, u64, u64) {
+/// The replay of `scenario` simulated for `config`, its WAV in `format`: (bearings,
+/// digest of the bearings, digest of the whole estimate). The digests of the PCM files
+/// were taken from float WAVs rewritten with samples x 2^(bits-1), rounded, clamped: the
+/// simulator's PCM, which thus quantises the same way.
+fn replayed(config: &Config, scenario: &Scenario, format: SampleFormat) -> (u64, u64, u64) {
     let dir = tempfile::tempdir().unwrap();
-    let sim = simulate(config, scenario, dir.path()).unwrap();
-    let wav = match pcm_bits {
-        Some(bits) => to_pcm(&sim.frames_path, bits),
-        None => sim.frames_path.clone(),
-    };
+    let sim = simulate_as(config, scenario, dir.path(), format, &mut |_, _| {}).unwrap();
+    assert_eq!(sim.clipped_samples, 0);
     let input = ReplayInput {
-        wav,
+        wav: sim.frames_path.clone(),
         start_ns: sim.truth.start_ns,
         gps: sim.track_path.clone(),
     };
@@ -96,55 +75,54 @@ fn fma_kernels() -> bool {
     }
 }
 
+/// `got` against the digests taken before issue 13's rebuild: all three on an AVX2 + FMA
+/// machine, the bearing count elsewhere.
+fn assert_same_bits(got: (u64, u64, u64), want: (u64, u64, u64)) {
+    if fma_kernels() {
+        assert_eq!(got, want);
+    } else {
+        assert_eq!(got.0, want.0);
+    }
+}
+
 #[test]
 fn the_default_scenario_replays_to_the_same_bits() {
-    let got = replayed(&Config::default(), &Scenario::default(), None);
-    if fma_kernels() {
-        assert_eq!(got, (600, 7_096_622_058_760_863_773, 8_636_525_681_617_797_709));
-    } else {
-        assert_eq!(got.0, 600);
-    }
+    let got = replayed(
+        &Config::default(),
+        &Scenario::default(),
+        SampleFormat::Float32,
+    );
+    assert_same_bits(
+        got,
+        (600, 7_096_622_058_760_863_773, 8_636_525_681_617_797_709),
+    );
+}
+
+/// The bench's 64 channels at 8192 Hz, on the first 60 s of the default run, as
+/// `format`.
+fn reference_run(format: SampleFormat) -> (u64, u64, u64) {
+    let scenario = Scenario {
+        duration_s: 60.0,
+        sample_rate_hz: 8192.0,
+        ..Scenario::default()
+    };
+    replayed(&crate::benchmark::reference_config(), &scenario, format)
 }
 
 #[test]
 fn the_reference_workload_replays_to_the_same_bits() {
-    let got = replayed(&reference_config(), &reference_scenario(), None);
-    if fma_kernels() {
-        assert_eq!(got, (90, 17_754_570_746_102_093_643, 16_614_567_145_550_427_026));
-    } else {
-        assert_eq!(got.0, 90);
-    }
-}
-
-/// The bench's 64 channels at 8192 Hz, on the first 60 s of the default run.
-fn reference_scenario() -> Scenario {
-    Scenario {
-        duration_s: 60.0,
-        sample_rate_hz: 8192.0,
-        ..Scenario::default()
-    }
-}
-
-fn reference_config() -> Config {
-    crate::benchmark::reference_config()
+    let want = (90, 17_754_570_746_102_093_643, 16_614_567_145_550_427_026);
+    assert_same_bits(reference_run(SampleFormat::Float32), want);
 }
 
 #[test]
 fn the_reference_workload_in_16_bit_pcm_replays_to_the_same_bits() {
-    let got = replayed(&reference_config(), &reference_scenario(), Some(16));
-    if fma_kernels() {
-        assert_eq!(got, (90, 7_436_970_194_111_807_310, 3_885_802_758_633_627_005));
-    } else {
-        assert_eq!(got.0, 90);
-    }
+    let want = (90, 7_436_970_194_111_807_310, 3_885_802_758_633_627_005);
+    assert_same_bits(reference_run(SampleFormat::Pcm16), want);
 }
 
 #[test]
 fn the_reference_workload_in_24_bit_pcm_replays_to_the_same_bits() {
-    let got = replayed(&reference_config(), &reference_scenario(), Some(24));
-    if fma_kernels() {
-        assert_eq!(got, (90, 242_440_345_987_818_162, 1_737_225_298_708_142_291));
-    } else {
-        assert_eq!(got.0, 90);
-    }
+    let want = (90, 242_440_345_987_818_162, 1_737_225_298_708_142_291);
+    assert_same_bits(reference_run(SampleFormat::Pcm24), want);
 }

@@ -100,6 +100,30 @@ pub struct SimulationSummary {
     pub track_path: PathBuf,
     pub truth_path: PathBuf,
     pub truth: Truth,
+    /// PCM samples outside [-1, 1) set to the nearest integer in range (0 in float).
+    pub clipped_samples: u64,
+}
+
+/// The sample format of the simulated WAV.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum SampleFormat {
+    /// 32-bit IEEE float, the samples as generated.
+    #[default]
+    Float32,
+    /// 16-bit PCM: each sample times 2^15, rounded to the nearest integer.
+    Pcm16,
+    /// 24-bit PCM: each sample times 2^23, rounded.
+    Pcm24,
+}
+
+impl SampleFormat {
+    fn spec(self) -> (u16, hound::SampleFormat) {
+        match self {
+            SampleFormat::Float32 => (32, hound::SampleFormat::Float),
+            SampleFormat::Pcm16 => (16, hound::SampleFormat::Int),
+            SampleFormat::Pcm24 => (24, hound::SampleFormat::Int),
+        }
+    }
 }
 
 /// Writes `frames.wav`, `track.nmea` and `truth.json` of `scenario` into `out_dir`
@@ -118,6 +142,17 @@ pub fn simulate_with_progress(
     config: &Config,
     scenario: &Scenario,
     out_dir: &Path,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<SimulationSummary, SimulateError> {
+    simulate_as(config, scenario, out_dir, SampleFormat::Float32, progress)
+}
+
+/// As [`simulate_with_progress`], the WAV in `format`.
+pub fn simulate_as(
+    config: &Config,
+    scenario: &Scenario,
+    out_dir: &Path,
+    format: SampleFormat,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<SimulationSummary, SimulateError> {
     config.validate("(simulate)")?;
@@ -143,8 +178,9 @@ pub fn simulate_with_progress(
     })?;
 
     let frames_path = out_dir.join("frames.wav");
-    write_frames(
+    let clipped_samples = write_frames(
         &frames_path,
+        format,
         &mut run.generator,
         channels,
         sample_rate as u32,
@@ -168,42 +204,55 @@ pub fn simulate_with_progress(
         track_path,
         truth_path,
         truth,
+        clipped_samples,
     })
 }
 
-/// 32-bit float WAV, generated and written `BLOCK_SAMPLES` at a time.
+/// The WAV in `format`, generated and written `BLOCK_SAMPLES` at a time; returns the
+/// PCM samples clipped.
 fn write_frames(
     path: &Path,
+    format: SampleFormat,
     generator: &mut SignalGenerator,
     channels: u16,
     sample_rate: u32,
     total: u64,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<(), SimulateError> {
+) -> Result<u64, SimulateError> {
     let wav_err = |source| SimulateError::Wav {
         path: path.to_path_buf(),
         source,
     };
+    let (bits_per_sample, sample_format) = format.spec();
     let spec = hound::WavSpec {
         channels,
         sample_rate,
-        bits_per_sample: 32,
-        sample_format: hound::SampleFormat::Float,
+        bits_per_sample,
+        sample_format,
     };
     let mut writer = hound::WavWriter::create(path, spec).map_err(wav_err)?;
     let mut block = vec![0f32; BLOCK_SAMPLES * usize::from(channels)];
-    let mut done = 0u64;
+    let (mut done, mut clipped) = (0u64, 0u64);
+    let full = f64::from(1u32 << (bits_per_sample - 1));
     while done < total {
         let n = (total - done).min(BLOCK_SAMPLES as u64) as usize;
         let samples = &mut block[..n * usize::from(channels)];
         generator.fill(done, samples);
         for &s in samples.iter() {
-            writer.write_sample(s).map_err(wav_err)?;
+            if format == SampleFormat::Float32 {
+                writer.write_sample(s).map_err(wav_err)?;
+                continue;
+            }
+            let v = (f64::from(s) * full).round();
+            let q = v.clamp(-full, full - 1.0);
+            clipped += u64::from(q != v);
+            writer.write_sample(q as i32).map_err(wav_err)?;
         }
         done += n as u64;
         progress(done, total);
     }
-    writer.finalize().map_err(wav_err)
+    writer.finalize().map_err(wav_err)?;
+    Ok(clipped)
 }
 
 /// RMC then GGA per fix, CRLF.

@@ -196,6 +196,7 @@ impl Source for GeneratedSource {
                 timestamp_ns,
                 sample_rate_hz: fs,
                 channels: self.channels,
+                first_channel: 0,
                 samples_per_channel: n,
                 samples: &self.buffer,
             },

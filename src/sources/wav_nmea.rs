@@ -1,7 +1,9 @@
 //! A WAV of frames (with the UTC time of its first sample) and an NMEA log of the ship as
-//! a source: blocks of the WAV read ahead on a second core, and the fixes in time order,
-//! each entering before the first frame that ends after it, as they would arrive live.
+//! a source: frames of the subarray's channels read and decoded ahead on a second core,
+//! and the fixes in time order, each entering before the first frame that ends after it,
+//! as they would arrive live.
 
+use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::time::Instant;
@@ -16,11 +18,16 @@ use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
 use crate::formats::wav::{WavError, WavFrames};
 use crate::pipeline::{Arrival, FrameInput};
 
-/// Samples per channel read at a time: a quarter second at 4096 Hz. Frames of any length
-/// give the same bearings, so this only trades memory against call overhead.
+/// Samples per channel of a frame: a quarter second at 4096 Hz. Frames of any length
+/// give the same bearings; the fixes enter between frames, so the length is kept.
 const READ_BLOCK: usize = 1024;
-/// Blocks in flight between the reading thread and the chain.
-const BUFFERS: usize = 4;
+/// Frames decoded into one buffer and handed across at once: one wake-up of each thread
+/// per batch, not per frame (the hand-off cost more than the decoding at 1024 samples).
+const BATCH_FRAMES: usize = 8;
+/// Seconds of the recording whose pages are mapped ahead of the reader.
+const PAGE_AHEAD_S: f64 = 2.0;
+/// Batches in flight between the reading thread and the chain.
+const BUFFERS: usize = 3;
 /// The publisher id of a file's frames (one stream, never restarted).
 pub const FILE_PUBLISHER: u128 = 0;
 
@@ -89,7 +96,18 @@ pub struct ReplayInput {
     pub gps: PathBuf,
 }
 
-type Block = Result<(usize, Vec<f32>, u64), WavError>;
+/// Frames of the subarray's channels decoded on the reading thread: `lens[k]` samples
+/// per channel in frame k, each frame `READ_BLOCK * held` samples after the last.
+struct Batch {
+    samples: Vec<f32>,
+    lens: Vec<usize>,
+    /// Time spent reading and decoding it, ns.
+    read_ns: u64,
+}
+
+/// What the reading thread sends: a batch (the last one shorter, or empty at the end),
+/// or the error that stopped it, after the frames read before it.
+type Read = Result<Batch, WavError>;
 
 /// The source; see the module documentation.
 pub struct WavNmeaSource {
@@ -97,16 +115,18 @@ pub struct WavNmeaSource {
     fixes: Vec<Fix>,
     next_fix: usize,
     nmea: NmeaStats,
-    full_rx: Receiver<Block>,
-    empty_tx: SyncSender<Vec<f32>>,
-    /// The next block read, not yet handed out (its fixes go first).
-    next: Option<(usize, Vec<f32>)>,
-    /// The block handed out last, back to the reader at the next call.
-    handed: Option<Vec<f32>>,
+    full_rx: Receiver<Read>,
+    empty_tx: SyncSender<Batch>,
+    /// The batch being handed out, and its next frame (whose fixes go first). Back to
+    /// the reader once every frame is out and the pipeline is done with the last.
+    batch: Option<Batch>,
+    in_batch: usize,
     ended: bool,
     start_ns: i64,
     sample_rate_hz: f64,
     channels: usize,
+    /// The channels decoded: the subarray's (the bearing chain reads no others).
+    held: Range<usize>,
     format: String,
     total: u64,
     done: u64,
@@ -160,21 +180,72 @@ impl WavNmeaSource {
 
         let channels = wav.channels();
         let format = wav.format().to_string();
-        // Reading and decoding run ahead on a second core, in recycled buffers: the WAV
-        // is about half the work of a replay, and the blocks arrive in order.
-        let (full_tx, full_rx) = mpsc::sync_channel::<Block>(BUFFERS);
-        let (empty_tx, empty_rx) = mpsc::sync_channel::<Vec<f32>>(BUFFERS);
+        let first = config.array.first_channel;
+        let held = first..first + config.array.sensors;
+        // Reading and decoding run ahead on a second core, in recycled buffers, and the
+        // batches arrive in order.
+        let (full_tx, full_rx) = mpsc::sync_channel::<Read>(BUFFERS);
+        let (empty_tx, empty_rx) = mpsc::sync_channel::<Batch>(BUFFERS);
+        let frame_len = READ_BLOCK * held.len();
         for _ in 0..BUFFERS {
-            let _ = empty_tx.send(Vec::with_capacity(READ_BLOCK * channels));
+            let _ = empty_tx.send(Batch {
+                samples: vec![0.0; BATCH_FRAMES * frame_len],
+                lens: Vec::with_capacity(BATCH_FRAMES),
+                read_ns: 0,
+            });
         }
+        let decoded = held.clone();
+        // A third thread maps the file's pages ahead of the reader, in the time the chain
+        // waits for frames: the reader is then left the decoding alone.
+        let (position_tx, position_rx) = mpsc::sync_channel::<u64>(BUFFERS);
+        if let Some(pages) = wav.page_ahead() {
+            let ahead = (PAGE_AHEAD_S * fs).ceil() as u64;
+            std::thread::spawn(move || {
+                let mut mapped = 0;
+                while let Ok(read) = position_rx.recv() {
+                    let target = read + ahead;
+                    if target > mapped {
+                        pages.map_samples(mapped, target);
+                        mapped = target;
+                    }
+                }
+            });
+        }
+        let _ = position_tx.try_send(0);
         std::thread::spawn(move || {
-            while let Ok(mut block) = empty_rx.recv() {
+            let mut position = 0u64;
+            while let Ok(mut batch) = empty_rx.recv() {
                 let t0 = Instant::now();
-                let read = wav.read_frame(READ_BLOCK, &mut block);
-                let read_ns = ns_since(t0);
-                let more = matches!(read, Ok(n) if n > 0);
+                batch.lens.clear();
+                let mut failed = None;
+                for out in batch.samples.chunks_exact_mut(frame_len) {
+                    match wav.read_channels_into(READ_BLOCK, decoded.clone(), out) {
+                        Ok(0) => break,
+                        Ok(n) => {
+                            batch.lens.push(n);
+                            position += n as u64;
+                        }
+                        Err(e) => {
+                            failed = Some(e);
+                            break;
+                        }
+                    }
+                }
+                batch.read_ns = ns_since(t0);
+                // Full: the page-ahead thread is behind, and catches up at the next.
+                let _ = position_tx.try_send(position);
+                let more = failed.is_none() && batch.lens.len() == BATCH_FRAMES;
                 // A closed channel means the source is gone: stop too.
-                if full_tx.send(read.map(|n| (n, block, read_ns))).is_err() || !more {
+                let sent = if batch.lens.is_empty() && failed.is_some() {
+                    Ok(())
+                } else {
+                    full_tx.send(Ok(batch))
+                };
+                if let Some(e) = failed {
+                    let _ = full_tx.send(Err(e));
+                    break;
+                }
+                if sent.is_err() || !more {
                     break;
                 }
             }
@@ -185,12 +256,13 @@ impl WavNmeaSource {
             nmea: log.stats,
             full_rx,
             empty_tx,
-            next: None,
-            handed: None,
+            batch: None,
+            in_batch: 0,
             ended: false,
             start_ns: input.start_ns,
             sample_rate_hz: fs,
             channels,
+            held,
             format,
             total,
             done: 0,
@@ -233,46 +305,60 @@ impl Source for WavNmeaSource {
     type Error = ReplayError;
 
     fn next_arrival(&mut self) -> Result<Option<Arrival<'_>>, ReplayError> {
-        if let Some(block) = self.handed.take() {
-            let _ = self.empty_tx.send(block);
+        // The last frame handed out is done with: a spent batch goes back to the reader.
+        if self
+            .batch
+            .as_ref()
+            .is_some_and(|b| self.in_batch >= b.lens.len())
+        {
+            if let Some(spent) = self.batch.take() {
+                let _ = self.empty_tx.send(spent);
+            }
         }
-        if self.next.is_none() && !self.ended {
+        if self.batch.is_none() && !self.ended {
             match self.full_rx.recv() {
-                Ok(read) => {
-                    let (n, block, read_ns) = read?;
-                    self.read_ns += read_ns;
-                    if n == 0 {
+                Ok(Ok(batch)) => {
+                    self.read_ns += batch.read_ns;
+                    if batch.lens.is_empty() {
                         self.ended = true;
                     } else {
-                        self.next = Some((n, block));
+                        self.batch = Some(batch);
+                        self.in_batch = 0;
                     }
+                }
+                Ok(Err(e)) => {
+                    self.ended = true;
+                    return Err(e.into());
                 }
                 Err(_) => self.ended = true,
             }
         }
+        let next_len = self.batch.as_ref().map(|b| b.lens[self.in_batch]);
         // Fixes enter in time order up to the end of the next frame, as they would live.
-        let next_end_ns = self.next.as_ref().map(|(n, _)| {
-            sample_time_ns(self.start_ns, self.done + *n as u64, self.sample_rate_hz)
-        });
+        let next_end_ns = next_len
+            .map(|n| sample_time_ns(self.start_ns, self.done + n as u64, self.sample_rate_hz));
         if let Some(fix) = self.fixes.get(self.next_fix) {
             if next_end_ns.is_none_or(|end| fix.timestamp_ns <= end) {
                 self.next_fix += 1;
                 return Ok(Some(Arrival::Fix(*fix)));
             }
         }
-        let Some((n, block)) = self.next.take() else {
+        let (Some(n), Some(batch)) = (next_len, self.batch.as_ref()) else {
             return Ok(None);
         };
+        let frame_len = READ_BLOCK * self.held.len();
+        let samples = &batch.samples[self.in_batch * frame_len..][..n * self.held.len()];
         let timestamp_ns = sample_time_ns(self.start_ns, self.done, self.sample_rate_hz);
         let sequence = self.frames;
+        self.in_batch += 1;
         self.done += n as u64;
         self.frames += 1;
-        let samples: &[f32] = self.handed.insert(block);
         Ok(Some(Arrival::Frame(FrameInput {
             view: FrameView {
                 timestamp_ns,
                 sample_rate_hz: self.sample_rate_hz,
                 channels: self.channels,
+                first_channel: self.held.start,
                 samples_per_channel: n,
                 samples,
             },

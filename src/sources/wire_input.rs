@@ -24,6 +24,7 @@ pub fn frame_arrival<'a>(
             timestamp_ns: header.timestamp_ns,
             sample_rate_hz: header.sample_rate_hz,
             channels: header.channels as usize,
+            first_channel: 0,
             samples_per_channel: header.samples_per_channel as usize,
             samples: payload,
         },

@@ -80,6 +80,9 @@ pub struct SineEstimator {
     track_cursor: usize,
     epoch_ns: Option<i64>,
     ws: fit::Workspace,
+    /// A second workspace, once [`Self::set_parallel_refit`] asked for refits on two
+    /// threads.
+    spare_ws: Option<fit::Workspace>,
     /// Per frequency: MUSIC's peak of a remembered covariance, and the solution the
     /// bearings' stored shifts were computed at.
     memory: Vec<MemoryModel>,
@@ -208,6 +211,7 @@ impl SineEstimator {
             track_cursor: 0,
             epoch_ns: None,
             ws: fit::Workspace::with_capacity(o.bearings_kept),
+            spare_ws: None,
             memory: b
                 .frequencies_hz
                 .iter()
@@ -399,6 +403,47 @@ impl SineEstimator {
         self.refit_now();
     }
 
+    /// Refits on two threads from now on (each frequency's fit is independent of the
+    /// others', and its result the same bits on either thread): for a replay's one refit
+    /// at the end, when the reading thread's core is free. The daemon refits on its one
+    /// engine thread, allocating nothing.
+    pub fn set_parallel_refit(&mut self, on: bool) {
+        self.spare_ws = on.then(|| fit::Workspace::with_capacity(self.bearings_kept));
+    }
+
+    /// Every frequency's fit, the second half of them on a second thread when a spare
+    /// workspace is there.
+    fn fit_frequencies(&mut self, epoch: i64) {
+        let (track, settings) = (&self.track, &self.settings);
+        let work = self
+            .bearings
+            .iter_mut()
+            .zip(&mut self.memory)
+            .zip(&mut self.shift_basis)
+            .zip(&mut self.fits)
+            .zip(&mut self.alternatives)
+            .map(|((((list, memory), basis), fit), alternative)| Work {
+                list,
+                memory,
+                basis,
+                fit,
+                alternative,
+            });
+        match self.spare_ws.as_mut() {
+            Some(spare) if self.frequencies_hz.len() > 1 => {
+                let mut work: Vec<Work> = work.collect();
+                let half = work.len().div_ceil(2);
+                let (first, second) = work.split_at_mut(half);
+                let ws = &mut self.ws;
+                std::thread::scope(|scope| {
+                    scope.spawn(|| fit_all(second.iter_mut(), epoch, track, settings, spare));
+                    fit_all(first.iter_mut(), epoch, track, settings, ws);
+                });
+            }
+            _ => fit_all(work, epoch, track, settings, &mut self.ws),
+        }
+    }
+
     fn refit_now(&mut self) {
         self.dirty = false;
         let Some(epoch) = self.epoch_ns else {
@@ -410,21 +455,7 @@ impl SineEstimator {
         self.settings.gps_sigma_m = self.track.gps_sigma_m();
         self.sine_stats.refits += 1;
         self.sync_stats();
-        for (i, list) in self.bearings.iter_mut().enumerate() {
-            let slice = list.make_contiguous();
-            let prev = self.fits[i];
-            self.fits[i] = fit::fit_frequency(
-                slice,
-                epoch,
-                &self.track,
-                &self.settings,
-                &mut self.ws,
-                &mut self.memory[i],
-                &mut self.shift_basis[i],
-                prev.as_ref(),
-                &mut self.alternatives[i],
-            );
-        }
+        self.fit_frequencies(epoch);
         self.choose_elevation();
         self.entries.clear();
         self.entry_index.clear();
@@ -545,5 +576,39 @@ impl SineEstimator {
 
     pub fn stats(&self) -> &EstimatorStats {
         &self.stats
+    }
+}
+
+/// One frequency's part of the estimator, for its fit.
+struct Work<'a> {
+    list: &'a mut VecDeque<Stored>,
+    memory: &'a mut MemoryModel,
+    basis: &'a mut Option<fit::ShiftBasis>,
+    fit: &'a mut Option<FrequencyFit>,
+    alternative: &'a mut Option<FrequencyFit>,
+}
+
+/// Fits each of `work` in turn in `ws`.
+fn fit_all<'b, W: std::borrow::BorrowMut<Work<'b>>>(
+    work: impl Iterator<Item = W>,
+    epoch: i64,
+    track: &Track,
+    settings: &Settings,
+    ws: &mut fit::Workspace,
+) {
+    for mut w in work {
+        let w = w.borrow_mut();
+        let prev = *w.fit;
+        *w.fit = fit::fit_frequency(
+            w.list.make_contiguous(),
+            epoch,
+            track,
+            settings,
+            ws,
+            w.memory,
+            w.basis,
+            prev.as_ref(),
+            w.alternative,
+        );
     }
 }

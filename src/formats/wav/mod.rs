@@ -7,10 +7,17 @@
 //! iterator ran at under 400 MB/s, a third of what replay on a 64-channel recording needs
 //! (issue 4: 500x real time). Writing stays with hound (the simulator, the recorder).
 
+pub mod decode;
+
 use std::fmt;
 use std::fs::File;
 use std::io::{self, Read, Seek, SeekFrom};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use decode::{deinterleave, float32, pcm16, pcm24, pcm32};
+use memmap2::{Advice, Mmap, UncheckedAdvice};
 
 /// Longer fmt chunks than this are not a format hound reads (its largest is 40 bytes);
 /// the bound keeps a corrupt length from allocating.
@@ -49,6 +56,13 @@ pub enum WavError {
     },
     #[error("{path}: the data chunk holds no samples ({trailing_bytes} bytes follow its header)")]
     NoSamples { path: PathBuf, trailing_bytes: u64 },
+    #[error("{path}: channels {first}..{end} asked of a file of {channels} channels")]
+    Channels {
+        path: PathBuf,
+        first: usize,
+        end: usize,
+        channels: usize,
+    },
     #[error("{path}: read failed at sample {sample} (per channel) of channel {channel}: {source}")]
     Read {
         path: PathBuf,
@@ -90,19 +104,41 @@ impl fmt::Display for WavFormat {
     }
 }
 
+/// How the data chunk's bytes reach the decoder.
+enum Data {
+    /// The file mapped: a block is decoded straight from the page cache, without the
+    /// copy a read makes (which alone took as long as the whole replay's chain).
+    Mapped {
+        map: Arc<Mmap>,
+        /// Bytes of the map from its start already given back ([`RELEASE_BYTES`]).
+        released: usize,
+    },
+    /// Read into one block's reused buffer, where the file cannot be mapped.
+    Read(Vec<u8>),
+}
+
+/// Pages of the map behind the reads are given back to the kernel this many bytes at a
+/// time: the page cache keeps them, but the process's resident size stays a few MiB
+/// whatever the file's length. A multiple of every page size.
+const RELEASE_BYTES: usize = 8 << 20;
+
 /// A WAV recording read as channel-major frames.
 pub struct WavFrames {
     path: PathBuf,
-    /// Positioned at the next undelivered data byte.
+    /// For reads, positioned at the next undelivered data byte; for a map, its length
+    /// is checked before each block (a page past the end of a file cut short after open
+    /// would end the process with SIGBUS; a cut within the decoding of one block, tens
+    /// of microseconds, still would).
     file: File,
-    /// One block's bytes, reused.
-    bytes: Vec<u8>,
+    data: Data,
+    /// Byte offset of the data chunk's first sample in the file.
+    data_offset: usize,
     block_align: usize,
     format: WavFormat,
     channels: usize,
     sample_rate_hz: f64,
     samples_per_channel: u64,
-    /// Samples per channel already returned by `read_frame`.
+    /// Samples per channel already returned by the reads.
     position: u64,
 }
 
@@ -118,6 +154,37 @@ impl fmt::Debug for WavFrames {
             .finish()
     }
 }
+
+/// Maps the pages of a mapped WAV's samples into the process ahead of the reads.
+pub struct PageAhead {
+    map: Arc<Mmap>,
+    data_offset: usize,
+    block_align: usize,
+}
+
+impl PageAhead {
+    /// Maps samples (per channel) `from..to` of the data chunk; pages past the end of
+    /// the file (a file cut short) are left alone: the kernel refuses them, and the
+    /// reads name the first sample missing.
+    pub fn map_samples(&self, from: u64, to: u64) {
+        let byte = |s: u64| {
+            usize::try_from(s)
+                .ok()
+                .and_then(|s| s.checked_mul(self.block_align))
+                .and_then(|b| b.checked_add(self.data_offset))
+                .map_or(self.map.len(), |b| b.min(self.map.len()))
+        };
+        let (start, end) = (byte(from) / PAGE_ALIGN * PAGE_ALIGN, byte(to));
+        if end > start {
+            let _ = self
+                .map
+                .advise_range(Advice::PopulateRead, start, end - start);
+        }
+    }
+}
+
+/// Ranges given to madvise start on a multiple of every page size.
+const PAGE_ALIGN: usize = 64 << 10;
 
 /// What the chunk walk finds.
 struct Layout {
@@ -178,11 +245,28 @@ impl WavFrames {
 
         file.seek(SeekFrom::Start(layout.data_offset))
             .map_err(io_err)?;
+        let data_offset = usize::try_from(layout.data_offset)
+            .map_err(|_| malformed(format!("data chunk at byte {}", layout.data_offset)))?;
+        // SAFETY: the map is only read, as bytes; a file changed under it changes the
+        // samples read (as a read would), a file cut short is checked for before each
+        // block (above). A file that cannot be mapped is read instead.
+        let data = match unsafe { Mmap::map(&file) } {
+            Ok(map) => {
+                // Readahead for a file not yet in the page cache.
+                let _ = map.advise(Advice::Sequential);
+                Data::Mapped {
+                    map: Arc::new(map),
+                    released: 0,
+                }
+            }
+            Err(_) => Data::Read(Vec::new()),
+        };
 
         Ok(WavFrames {
             path: path.to_path_buf(),
             file,
-            bytes: Vec::new(),
+            data,
+            data_offset,
             block_align: usize::from(fields.block_align),
             format,
             channels: usize::from(fields.channels),
@@ -209,106 +293,157 @@ impl WavFrames {
         self.format
     }
 
-    /// The error for a read that stopped `got` bytes into the block (out cleared).
-    fn read_error(&self, got: usize, source: io::Error, out: &mut Vec<f32>) -> WavError {
-        out.clear();
-        let bytes_per_sample = self.block_align / self.channels.max(1);
-        WavError::Read {
-            path: self.path.clone(),
-            sample: self.position + (got / self.block_align) as u64,
-            channel: (got % self.block_align) / bytes_per_sample.max(1),
-            source,
+    /// For a mapped file, a handle that maps pages ahead of the reads from another
+    /// thread (a page fault per 64 KiB costs a third of decoding a mapped file).
+    pub fn page_ahead(&self) -> Option<PageAhead> {
+        match &self.data {
+            Data::Mapped { map, .. } => Some(PageAhead {
+                map: Arc::clone(map),
+                data_offset: self.data_offset,
+                block_align: self.block_align,
+            }),
+            Data::Read(_) => None,
         }
     }
 
     /// Reads up to `max_samples_per_channel` samples of every channel into `out`
-    /// (cleared, then filled channel-major: sample s of channel c at c*n + s),
-    /// returns n (0 at the end of data, or when 0 samples are asked for).
+    /// (filled channel-major: sample s of channel c at c*n + s), returns n (0 at the end
+    /// of data, or when 0 samples are asked for).
     ///
     /// Integers are scaled by 2^-(bits-1) in f32; 32-bit values within 64 of
-    /// i32::MAX therefore round to 1.0. After an error `out` holds no valid frame and
-    /// the position is undefined.
+    /// i32::MAX therefore round to 1.0. After an error `out` is empty and the position
+    /// is undefined.
     pub fn read_frame(
         &mut self,
         max_samples_per_channel: usize,
         out: &mut Vec<f32>,
     ) -> Result<usize, WavError> {
-        out.clear();
+        self.read_channels(max_samples_per_channel, 0..self.channels, out)
+    }
+
+    /// As [`read_frame`](Self::read_frame), decoding channels `held` alone: `out` holds
+    /// n * held.len() samples. A buffer reused for frames of one length is written once,
+    /// not zeroed first.
+    pub fn read_channels(
+        &mut self,
+        max_samples_per_channel: usize,
+        held: Range<usize>,
+        out: &mut Vec<f32>,
+    ) -> Result<usize, WavError> {
+        let len = self.block_len(max_samples_per_channel) * held.len();
+        if out.len() != len {
+            out.resize(len, 0.0);
+        }
+        match self.read_channels_into(max_samples_per_channel, held, out) {
+            Ok(n) => Ok(n),
+            Err(e) => {
+                out.clear();
+                Err(e)
+            }
+        }
+    }
+
+    /// Samples per channel the next read of at most `max` returns.
+    fn block_len(&self, max: usize) -> usize {
         let remaining = self.samples_per_channel - self.position;
-        let n = usize::try_from(remaining)
-            .map_or(max_samples_per_channel, |r| r.min(max_samples_per_channel));
+        usize::try_from(remaining).map_or(max, |r| r.min(max))
+    }
+
+    /// Reads up to `max_samples_per_channel` samples of channels `held`, as many as
+    /// `out` holds, into the start of `out` (channel-major, n per channel); returns n.
+    pub fn read_channels_into(
+        &mut self,
+        max_samples_per_channel: usize,
+        held: Range<usize>,
+        out: &mut [f32],
+    ) -> Result<usize, WavError> {
+        let count = held.len();
+        if count == 0 || held.end > self.channels {
+            return Err(WavError::Channels {
+                path: self.path.clone(),
+                first: held.start,
+                end: held.end,
+                channels: self.channels,
+            });
+        }
+        let n = self
+            .block_len(max_samples_per_channel)
+            .min(out.len() / count);
         if n == 0 {
             return Ok(0);
         }
-        out.resize(n * self.channels, 0.0);
         let need = n * self.block_align;
-        self.bytes.resize(need, 0);
-        let mut got = 0;
-        while got < need {
-            match self.file.read(&mut self.bytes[got..need]) {
-                Ok(0) => break,
-                Ok(k) => got += k,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(source) => return Err(self.read_error(got, source, out)),
+        let from = self.data_offset + self.position as usize * self.block_align;
+        // The error for a read that stopped `got` bytes into the block.
+        let (path, position, align, channels) =
+            (&self.path, self.position, self.block_align, self.channels);
+        let read_error = |got: usize, source: io::Error| WavError::Read {
+            path: path.clone(),
+            sample: position + (got / align) as u64,
+            channel: (got % align) / (align / channels.max(1)).max(1),
+            source,
+        };
+        let bytes = match &mut self.data {
+            Data::Mapped { map, .. } => {
+                let held = self
+                    .file
+                    .metadata()
+                    .map(|m| m.len())
+                    .map_err(|source| read_error(0, source))?;
+                let got = usize::try_from(held)
+                    .unwrap_or(usize::MAX)
+                    .saturating_sub(from);
+                if got < need {
+                    let source = io::Error::new(io::ErrorKind::UnexpectedEof, "data ended early");
+                    return Err(read_error(got, source));
+                }
+                &map[from..from + need]
             }
-        }
-        if got < need {
-            // The file shrank after open: name the first sample missing.
-            let source = io::Error::new(io::ErrorKind::UnexpectedEof, "data ended early");
-            return Err(self.read_error(got, source, out));
-        }
-        let (channels, bytes) = (self.channels, &self.bytes[..need]);
+            Data::Read(bytes) => {
+                if bytes.len() < need {
+                    bytes.resize(need, 0);
+                }
+                let mut got = 0;
+                while got < need {
+                    match self.file.read(&mut bytes[got..need]) {
+                        Ok(0) => break,
+                        Ok(k) => got += k,
+                        Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                        Err(source) => return Err(read_error(got, source)),
+                    }
+                }
+                if got < need {
+                    // The file shrank after open: name the first sample missing.
+                    let source = io::Error::new(io::ErrorKind::UnexpectedEof, "data ended early");
+                    return Err(read_error(got, source));
+                }
+                &bytes[..need]
+            }
+        };
+        let (channels, out) = (self.channels, &mut out[..n * count]);
         match (self.format.encoding, self.format.bits_per_sample) {
-            (SampleEncoding::Float, _) => {
-                deinterleave::<4>(bytes, n, channels, out, f32::from_le_bytes)
+            (SampleEncoding::Float, _) => deinterleave::<4>(bytes, n, channels, held, out, float32),
+            (SampleEncoding::Pcm, 16) => deinterleave::<2>(bytes, n, channels, held, out, pcm16),
+            (SampleEncoding::Pcm, 24) => deinterleave::<3>(bytes, n, channels, held, out, pcm24),
+            (SampleEncoding::Pcm, _) => deinterleave::<4>(bytes, n, channels, held, out, pcm32),
+        }
+        if let Data::Mapped { map, released } = &mut self.data {
+            let done = (from + need) / RELEASE_BYTES * RELEASE_BYTES;
+            if done > *released {
+                // SAFETY: a shared read-only file map: the pages are dropped from this
+                // process, and read again from the page cache if touched.
+                let _ = unsafe {
+                    map.unchecked_advise_range(
+                        UncheckedAdvice::DontNeed,
+                        *released,
+                        done - *released,
+                    )
+                };
+                *released = done;
             }
-            (SampleEncoding::Pcm, 16) => deinterleave::<2>(bytes, n, channels, out, |b| {
-                f32::from(i16::from_le_bytes(b)) * (1.0 / 32768.0)
-            }),
-            (SampleEncoding::Pcm, 24) => deinterleave::<3>(bytes, n, channels, out, |b| {
-                // Sign-extend from the top byte; 2^-23 is exact in f32.
-                let v = i32::from_le_bytes([0, b[0], b[1], b[2]]) >> 8;
-                v as f32 * (1.0 / 8_388_608.0)
-            }),
-            (SampleEncoding::Pcm, _) => deinterleave::<4>(bytes, n, channels, out, |b| {
-                i32::from_le_bytes(b) as f32 * (1.0 / 2_147_483_648.0)
-            }),
         }
         self.position += n as u64;
         Ok(n)
-    }
-}
-
-/// Writes `n` interleaved frames of `B`-byte samples channel-major into `out`
-/// (length n * channels). Sixteen frames at a time: each channel's 16 outputs fill whole
-/// cache lines, where a frame at a time would write `channels` lines n * 4 bytes apart
-/// (a multiple of 4 KiB for n = 1024, which all fall in the same cache set).
-fn deinterleave<const B: usize>(
-    bytes: &[u8],
-    n: usize,
-    channels: usize,
-    out: &mut [f32],
-    convert: impl Fn([u8; B]) -> f32,
-) {
-    const FRAMES: usize = 16;
-    let stride = B * channels;
-    if bytes.len() < n * stride || out.len() < n * channels {
-        return;
-    }
-    let mut s0 = 0;
-    while s0 < n {
-        let count = FRAMES.min(n - s0);
-        let block = &bytes[s0 * stride..(s0 + count) * stride];
-        for c in 0..channels {
-            let dst = &mut out[c * n + s0..c * n + s0 + count];
-            for (k, d) in dst.iter_mut().enumerate() {
-                let at = k * stride + c * B;
-                let mut b = [0u8; B];
-                b.copy_from_slice(&block[at..at + B]);
-                *d = convert(b);
-            }
-        }
-        s0 += count;
     }
 }
 
@@ -872,5 +1007,55 @@ mod tests {
         assert_eq!(out[5], expected(Kind::Int, 24, 0, 19));
         assert_eq!(out[6], expected(Kind::Int, 24, 1, 14));
         assert_eq!(w.read_frame(0, &mut out).unwrap(), 0);
+    }
+
+    /// Channels 1..3 of 3 alone, in every format: the rows of those channels in the whole
+    /// read, bit for bit; a run outside the file's channels is refused by name.
+    #[test]
+    fn a_run_of_channels_reads_as_those_rows_of_the_whole_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        for (kind, bits) in [
+            (Kind::Int, 16),
+            (Kind::Int, 24),
+            (Kind::Int, 32),
+            (Kind::Float, 32),
+        ] {
+            let path = write(&dir, "run.wav", &wav(kind, bits, false, false));
+            let whole = out_of(&path);
+            let mut w = WavFrames::open(&path).unwrap();
+            let mut out = Vec::new();
+            let mut got = vec![Vec::new(); 2];
+            loop {
+                let n = w.read_channels(7, 1..3, &mut out).unwrap();
+                if n == 0 {
+                    break;
+                }
+                assert_eq!(out.len(), 2 * n);
+                for (j, row) in got.iter_mut().enumerate() {
+                    row.extend_from_slice(&out[j * n..(j + 1) * n]);
+                }
+            }
+            for (j, row) in got.iter().enumerate() {
+                let want = &whole[(j + 1) * FRAMES..(j + 2) * FRAMES];
+                let bits_of = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits_of(row), bits_of(want), "{bits}-bit channel {}", j + 1);
+            }
+            let mut w = WavFrames::open(&path).unwrap();
+            let err = w.read_channels(7, 2..4, &mut out).unwrap_err();
+            assert!(matches!(
+                err,
+                WavError::Channels {
+                    first: 2,
+                    end: 4,
+                    channels: 3,
+                    ..
+                }
+            ));
+            assert!(
+                err.to_string()
+                    .contains("channels 2..4 asked of a file of 3"),
+                "{err}"
+            );
+        }
     }
 }
