@@ -302,18 +302,6 @@ pub fn from_replay(config: &Config, report: &crate::replay::ReplayReport) -> Ben
     )
 }
 
-/// [`from_replay`] with the read limit beside it.
-pub fn from_replay_beside_read(
-    config: &Config,
-    report: &crate::replay::ReplayReport,
-    limit: ReadLimit,
-) -> BenchReport {
-    let mut out = from_replay(config, report);
-    // The replay's own stage lines stay the last round's; the wall time is the median.
-    out.read_limit = Some(limit);
-    out
-}
-
 /// The report of a replay of a recording made by `sonorient record`, as a benchmark (the
 /// pipeline as the daemon runs it, frame by frame as recorded).
 pub fn from_recording(

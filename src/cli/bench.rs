@@ -48,7 +48,10 @@ pub fn run(
         Some(Recorded::Wav(input)) => {
             let (replay, limit) =
                 crate::benchmark::replay_beside_read(&config, &input, options.rounds)?;
-            crate::benchmark::from_replay_beside_read(&config, &replay, limit)
+            // Stages and throughput are the last round's; the read limit the medians.
+            let mut report = crate::benchmark::from_replay(&config, &replay);
+            report.read_limit = Some(limit);
+            report
         }
         None => {
             let scenario = match &options.scenario {
