@@ -28,9 +28,13 @@ pub enum LiveDemoError {
     Play(#[from] PlayError),
     #[error("the daemon {0}")]
     Stalled(String),
+    #[error("the live page: {0}")]
+    Web(#[from] crate::web::WebError),
 }
 
 pub struct LiveDemoReport {
+    /// The live page's server, still serving the finished run (None when not asked for).
+    pub web: Option<crate::web::WebServer>,
     pub truth: Truth,
     pub play: PlayReport,
     pub daemon: DaemonReport,
@@ -39,12 +43,15 @@ pub struct LiveDemoReport {
 }
 
 /// Runs the live pipeline on `scenario` at `speed` times real time; the daemon's journal
-/// goes under `dir`.
+/// goes under `dir`. With `web`, the live page is served on that address (on any free
+/// port when it is taken) from before the first frame; `on_web` gets the address.
 pub fn run(
     config: &Config,
     scenario: &Scenario,
     dir: &Path,
     speed: f64,
+    web: Option<std::net::SocketAddr>,
+    on_web: &mut dyn FnMut(std::net::SocketAddr),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<LiveDemoReport, LiveDemoError> {
     let mut config = config.clone();
@@ -82,6 +89,28 @@ pub fn run(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+
+    let web = match web {
+        Some(address) => {
+            let server = crate::web::start(&config, address).or_else(|e| match e {
+                crate::web::WebError::Listen { .. } => {
+                    crate::web::start(&config, ([127, 0, 0, 1], 0).into())
+                }
+                other => Err(other),
+            });
+            match server {
+                Ok(server) => {
+                    on_web(server.address);
+                    Some(server)
+                }
+                Err(e) => {
+                    let _ = stop_and_join(&shared, daemon);
+                    return Err(e.into());
+                }
+            }
+        }
+        None => None,
+    };
 
     let options = PlayOptions {
         speed,
@@ -133,6 +162,7 @@ pub fn run(
         LiveDemoError::Stalled(format!("made no estimate ({} pairs)", daemon.pairs))
     })?;
     Ok(LiveDemoReport {
+        web,
         truth: play.truth.clone(),
         play,
         daemon,

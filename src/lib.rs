@@ -14,7 +14,8 @@
 //! - [`sources`]: WAV + NMEA, the bench's generated scene, iceoryx2; [`record`]: the
 //!   recorder and its recordings (a source too).
 //! - [`live`]: the daemon (iceoryx2 ingest on its thread, tokio, publishing, journal);
-//!   [`clients`]: programs beside it (the player of `simulate --live`, `watch`).
+//!   [`clients`]: programs beside it (the player of `simulate --live`, `watch`);
+//!   [`web`]: the live page, a server beside the daemon reading its outputs.
 //! - [`report`] (SVG figures), [`replay`], [`benchmark`], [`evaluate`] (accuracy on
 //!   randomised time-domain scenes), [`demo`], [`demo_live`]: the jobs; [`cli`]: the
 //!   commands of the binary, each with its printing.
@@ -38,4 +39,5 @@ pub mod replay;
 pub mod report;
 pub mod simulate;
 pub mod sources;
+pub mod web;
 pub mod wire;

@@ -231,6 +231,18 @@ enum Command {
         #[arg(long, value_name = "S")]
         timeout: Option<f64>,
     },
+    /// Serve the live page of a running daemon (estimate, track, bearings, history,
+    /// ingest health; JSON under /api) until SIGINT/SIGTERM; prints its address.
+    Web {
+        /// Config whose [live] service_root names the services and [web] the server
+        /// (default: built in).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Address and port to listen on (default: web.listen, loopback); port 0 picks a
+        /// free one.
+        #[arg(long, value_name = "ADDR")]
+        listen: Option<String>,
+    },
     /// Simulate a calibration run, estimate its orientation (live through the daemon over
     /// iceoryx2, or --offline from files) and print the estimate beside the truth.
     Demo {
@@ -251,6 +263,13 @@ enum Command {
         /// Live pipeline speed, times real time.
         #[arg(long, value_name = "X", default_value_t = 20.0)]
         speed: f64,
+        /// Do not serve the live page during the live demo (served by default on
+        /// web.listen, or on a free port when that one is taken).
+        #[arg(long)]
+        no_web: bool,
+        /// After the live demo, keep its live page up until Ctrl-C.
+        #[arg(long, conflicts_with_all = ["offline", "no_web"])]
+        hold: bool,
     },
 }
 
@@ -382,12 +401,17 @@ fn run(cli: Cli) -> Result<()> {
             };
             cli::watch::run(&load_config(config.as_deref())?, &options)?;
         }
+        Command::Web { config, listen } => {
+            cli::web::run(&load_config(config.as_deref())?, listen.as_deref())?;
+        }
         Command::Demo {
             config,
             scenario,
             keep,
             offline,
             speed,
+            no_web,
+            hold,
         } => {
             let config = load_config(config.as_deref())?;
             let scenario = load_scenario(scenario.as_deref())?;
@@ -395,6 +419,8 @@ fn run(cli: Cli) -> Result<()> {
                 keep,
                 offline,
                 speed,
+                web: !no_web,
+                hold,
             };
             cli::demo::run(&config, &scenario, &options)?;
         }

@@ -146,6 +146,58 @@ impl SonorientOrientation {
     }
 }
 
+/// One frequency's part in the estimate, beside its `SonorientFrequencyEstimate`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, serde::Serialize)]
+#[type_name("SonorientFrequencyDetail")]
+pub struct SonorientFrequencyDetail {
+    /// `FREQUENCY_*`: in the combined estimate, left out of it (and why), or no estimate.
+    pub state: u32,
+    /// 1 when eta lies within [orientation.eta_min, eta_max].
+    pub eta_in_range: u32,
+    /// +1 the ship on the right of n, -1 on the left, 0 mixed.
+    pub side: i32,
+    pub reserved: u32,
+    /// Inputs in its estimate (paper pairs of the best cell, sine bearings used).
+    pub inputs_used: u64,
+    /// Inputs left out or given less than half their weight (paper: pairs of the best lag
+    /// with |xi / eta| > 1; sine: downweighted by the robust loss).
+    pub inputs_excluded: u64,
+}
+
+/// The frequency is in the combined estimate.
+pub const FREQUENCY_KEPT: u32 = 1;
+/// Left out of the combination: it disagrees with the others beyond chi-square(1) 99.9%.
+pub const FREQUENCY_DISAGREES: u32 = 2;
+
+/// On `{service_root}/estimate_detail` (history 1), after each `SonorientOrientation` of
+/// the same `sequence`: what a person reads beside the numbers (which frequencies were
+/// combined, the method), for `sonorient web` and tools.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientEstimateDetail")]
+pub struct SonorientEstimateDetail {
+    pub layout_version: u32,
+    /// Valid entries at the front of `per_frequency`.
+    pub frequencies: u32,
+    /// The `sequence` of the orientation message it belongs to.
+    pub sequence: u64,
+    /// `METHOD_PAPER` or `METHOD_SINE`.
+    pub method: u32,
+    pub reserved: u32,
+    pub per_frequency: [SonorientFrequencyDetail; MAX_FREQUENCIES],
+}
+
+pub const METHOD_PAPER: u32 = 1;
+pub const METHOD_SINE: u32 = 2;
+
+impl SonorientEstimateDetail {
+    /// The valid per-frequency entries.
+    pub fn frequencies(&self) -> &[SonorientFrequencyDetail] {
+        &self.per_frequency[..(self.frequencies as usize).min(MAX_FREQUENCIES)]
+    }
+}
+
 /// Ingest health on `{service_root}/status`, published by the daemon about once a second
 /// (history 1) for `sonorient watch` and monitoring.
 #[repr(C)]

@@ -295,6 +295,14 @@ fn demo_within_0_2_deg(args: &[&str]) {
             .any(|l| l.starts_with("95% interval ") && l.contains("(truth ")),
         "{text}"
     );
+    // The live demo serves its page and says where (issue 14 item 1).
+    let live = !args.contains(&"--offline");
+    assert_eq!(
+        stderr(&o).contains("live page: http://127.0.0.1:"),
+        live,
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -95,6 +95,7 @@ fn the_sections_are_those_the_code_cites() {
             "## 4. Config keys",
             "## 5. Recordings",
             "## 6. Wire formats",
+            "## 7. The live page (HTTP)",
         ]
     );
     // Every "INTERFACE.md section N" (or "sections N and M") in the source names one.
@@ -201,6 +202,14 @@ fn section_6_has_every_message_field_size_and_service() {
         ),
         ("SonorientOrientation", size_of::<SonorientOrientation>()),
         ("SonorientStatus", size_of::<SonorientStatus>()),
+        (
+            "SonorientFrequencyDetail",
+            size_of::<SonorientFrequencyDetail>(),
+        ),
+        (
+            "SonorientEstimateDetail",
+            size_of::<SonorientEstimateDetail>(),
+        ),
     ];
     let structs = header_structs();
     assert_eq!(
@@ -232,7 +241,14 @@ fn section_6_has_every_message_field_size_and_service() {
         .collect();
     assert_eq!(
         leaves,
-        ["frames", "gps", "bearings", "orientation", "status"]
+        [
+            "frames",
+            "gps",
+            "bearings",
+            "orientation",
+            "status",
+            "estimate_detail"
+        ]
     );
     let services = first_cells(part(wire, "### Services"));
     let expected: Vec<String> = leaves

@@ -34,6 +34,8 @@ fn the_c_header_has_the_rust_layouts() {
         SonorientFrequencyEstimate { frequency_hz, orientation_deg, lag_s, eta, delta_deg, pairs, ci95_lo_deg, ci95_hi_deg }
         SonorientOrientation { layout_version, frequencies, timestamp_ns, orientation_deg, u, v, lag_s, eta, delta_deg, pairs, sequence, ci95_lo_deg, ci95_hi_deg, warnings, progress, per_frequency }
         SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts, latency_median_us, latency_p99_us, latency_bearings }
+        SonorientFrequencyDetail { state, eta_in_range, side, reserved, inputs_used, inputs_excluded }
+        SonorientEstimateDetail { layout_version, frequencies, sequence, method, reserved, per_frequency }
     };
     // INTERFACE.md section 6 fixes the inputs at 40 bytes each.
     assert_eq!(size_of::<SonorientFrameHeader>(), 40);
@@ -98,6 +100,8 @@ fn the_c_header_names_the_iceoryx2_types() {
             SonorientFrequencyEstimate::type_name(),
             SonorientOrientation::type_name(),
             SonorientStatus::type_name(),
+            SonorientFrequencyDetail::type_name(),
+            SonorientEstimateDetail::type_name(),
         ]
     };
     assert_eq!(named, rust);

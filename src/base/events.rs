@@ -86,3 +86,7 @@ pub const STREAM_RATE: &str = "stream_rate";
 pub const STREAM_RESTART: &str = "stream_restart";
 /// The recorder saw a frame timestamp jump and started a new chunk (warn).
 pub const TIME_JUMP: &str = "time_jump";
+/// `sonorient web` serves the live page on an address (info).
+pub const WEB_LISTENING: &str = "web_listening";
+/// A page refused: web.max_pages event streams are open already (warn, throttled).
+pub const WEB_PAGE_REFUSED: &str = "web_page_refused";

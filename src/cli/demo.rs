@@ -22,6 +22,10 @@ pub struct DemoOptions {
     pub offline: bool,
     /// Live pipeline speed, times real time.
     pub speed: f64,
+    /// Serve the live page during the live demo (on `web.listen`, or any free port).
+    pub web: bool,
+    /// After the live demo, keep the page up until Ctrl-C.
+    pub hold: bool,
 }
 
 pub fn run(config: &Config, scenario: &Scenario, options: &DemoOptions) -> Result<(), CliError> {
@@ -50,11 +54,36 @@ pub fn run(config: &Config, scenario: &Scenario, options: &DemoOptions) -> Resul
             dir.display()
         );
         let progress = Progress::new("demo");
-        let report = crate::demo_live::run(config, scenario, &dir, options.speed, &mut |d, t| {
-            progress.tick(d, t)
-        })?;
+        let web = options
+            .web
+            .then(|| config.web.listen.parse().ok())
+            .flatten();
+        let report = crate::demo_live::run(
+            config,
+            scenario,
+            &dir,
+            options.speed,
+            web,
+            &mut |address| {
+                progress.suspend(|| {
+                    crate::note!(
+                        "live page: http://{address}/ (open it in a browser while the run plays)"
+                    )
+                })
+            },
+            &mut |d, t| progress.tick(d, t),
+        )?;
         progress.finish();
-        super::print_stdout(&live_summary(&report, frequencies_hz))
+        super::print_stdout(&live_summary(&report, frequencies_hz))?;
+        if let (true, Some(server)) = (options.hold, report.web) {
+            crate::note!(
+                "the live page stays up on http://{}/ until Ctrl-C",
+                server.address
+            );
+            super::wait_for_interrupt()?;
+            server.stop()?;
+        }
+        Ok(())
     }
 }
 

@@ -14,6 +14,7 @@ pub mod simulate;
 pub mod summary;
 pub mod validate;
 pub mod watch;
+pub mod web;
 
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -53,6 +54,8 @@ pub enum CliError {
     #[error(transparent)]
     Daemon(#[from] crate::live::daemon::DaemonError),
     #[error(transparent)]
+    Web(#[from] crate::web::WebError),
+    #[error(transparent)]
     Demo(Box<crate::demo::DemoError>),
     #[error(transparent)]
     LiveDemo(#[from] crate::demo_live::LiveDemoError),
@@ -62,6 +65,8 @@ pub enum CliError {
     Json(#[from] serde_json::Error),
     #[error("writing to stdout: {0}")]
     Stdout(#[source] std::io::Error),
+    #[error("tokio runtime: {0}")]
+    Runtime(#[source] std::io::Error),
 }
 
 // The replay's errors carry the files' paths and times: boxed, so that every command's
@@ -138,6 +143,28 @@ macro_rules! note {
     ($($arg:tt)*) => {
         $crate::cli::print_stderr(&format!($($arg)*))
     };
+}
+
+/// Blocks until SIGINT or SIGTERM (`demo --hold`).
+pub(crate) fn wait_for_interrupt() -> Result<(), CliError> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(CliError::Runtime)?;
+    runtime.block_on(async {
+        #[cfg(unix)]
+        if let Ok(mut term) =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = tokio::signal::ctrl_c() => {}
+            }
+            return;
+        }
+        let _ = tokio::signal::ctrl_c().await;
+    });
+    Ok(())
 }
 
 /// Prints `value` as exactly one JSON object on one line of stdout (`--json`).

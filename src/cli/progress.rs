@@ -38,6 +38,11 @@ impl Progress {
         self.bar.set_message(label.to_string());
     }
 
+    /// Runs `f` (which prints) with the bar out of the way.
+    pub fn suspend(&self, f: impl FnOnce()) {
+        self.bar.suspend(f)
+    }
+
     /// Clears the bar before the command prints.
     pub fn finish(&self) {
         if !self.bar.is_finished() {

@@ -114,9 +114,14 @@ struct Readout {
     statuses: u64,
 }
 
-impl Readout {
-    fn line(&self, o: &SonorientOrientation) -> EstimateLine {
-        let status = self.status.as_ref().map(|(s, _)| s);
+impl EstimateLine {
+    /// The line of estimate `o`, with the daemon's latest `status` (if any) and the
+    /// bearings the reader received.
+    pub fn from_wire(
+        o: &SonorientOrientation,
+        status: Option<&SonorientStatus>,
+        bearings_seen: u64,
+    ) -> EstimateLine {
         let progress = crate::orientation::progress::from_bits(o.progress);
         EstimateLine {
             timestamp_ns: o.timestamp_ns,
@@ -133,12 +138,18 @@ impl Readout {
             warnings: crate::orientation::warnings::codes(o.warnings).collect(),
             lag_determined: progress.map(|p| p.0),
             target_met: progress.map(|p| p.1),
-            bearings: status.map_or(self.bearings_seen, |s| s.bearings),
-            bearings_seen: self.bearings_seen,
+            bearings: status.map_or(bearings_seen, |s| s.bearings),
+            bearings_seen,
             frames: status.map(|s| s.frames),
             fixes: status.map(|s| s.fixes),
             per_frequency: o.frequencies().to_vec(),
         }
+    }
+}
+
+impl Readout {
+    fn line(&self, o: &SonorientOrientation) -> EstimateLine {
+        EstimateLine::from_wire(o, self.status.as_ref().map(|(s, _)| s), self.bearings_seen)
     }
 
     /// What was seen, for the messages of a watch that did not get what it waited for.
@@ -508,7 +519,10 @@ fn draw(
     out.flush()
 }
 
-fn service_name(live: &crate::config::LiveConfig, leaf: &str) -> Result<ServiceName, WatchError> {
+pub(crate) fn service_name(
+    live: &crate::config::LiveConfig,
+    leaf: &str,
+) -> Result<ServiceName, WatchError> {
     let name = live.service(leaf);
     ServiceName::new(&name).map_err(|e| WatchError::Ipc {
         service: name.clone(),
@@ -520,7 +534,7 @@ fn service_name(live: &crate::config::LiveConfig, leaf: &str) -> Result<ServiceN
 /// The orientation and status services keep their last message (history 1) for late
 /// subscribers: created so if this side creates them. A service some other client made
 /// without history is still opened, with the types only.
-fn open_with_history<T: std::fmt::Debug + ZeroCopySend + 'static>(
+pub(crate) fn open_with_history<T: std::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     live: &crate::config::LiveConfig,
     leaf: &str,
@@ -545,7 +559,7 @@ fn open_with_history<T: std::fmt::Debug + ZeroCopySend + 'static>(
     }
 }
 
-fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static, E>(
+pub(crate) fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static, E>(
     service: &PortFactory<ipc::Service, T, ()>,
     history: Option<usize>,
     err: &E,
@@ -561,7 +575,7 @@ where
     builder.create().map_err(|e| err(&e))
 }
 
-fn listener(
+pub(crate) fn listener(
     node: &Node<ipc::Service>,
     live: &crate::config::LiveConfig,
     leaf: &str,
@@ -581,7 +595,7 @@ fn listener(
 }
 
 /// The wire's interval (NaN for none) as an option.
-fn interval(lo: f64, hi: f64) -> Option<[f64; 2]> {
+pub(crate) fn interval(lo: f64, hi: f64) -> Option<[f64; 2]> {
     (lo.is_finite() && hi.is_finite()).then_some([lo, hi])
 }
 

@@ -1,5 +1,5 @@
 //! Typed configuration: the `[array]` (INTERFACE.md section 4), `[bearing]`,
-//! `[orientation]`, `[live]` and `[record]` tables of the config file, loaded with serde
+//! `[orientation]`, `[live]`, `[record]` and `[web]` tables of the config file, loaded with serde
 //! and validated with errors that name the offending key.
 
 use std::path::{Path, PathBuf};
@@ -42,6 +42,34 @@ pub struct Config {
     pub orientation: OrientationConfig,
     pub live: LiveConfig,
     pub record: RecordConfig,
+    /// Optional in a config file (added after the others): the shipped values.
+    #[serde(default)]
+    pub web: WebConfig,
+}
+
+/// `sonorient web`: the live page of a calibration run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WebConfig {
+    /// Address and port the page is served on (`--listen` overrides it).
+    pub listen: String,
+    /// Items each history (bearings, fixes, estimates) holds before it is thinned to half.
+    pub history_points: usize,
+    /// The most updates a page is sent per second.
+    pub updates_per_s: f64,
+    /// Pages (event streams) served at once; one more is refused with 503.
+    pub max_pages: usize,
+}
+
+impl Default for WebConfig {
+    fn default() -> Self {
+        WebConfig {
+            listen: "127.0.0.1:8090".into(),
+            history_points: 4000,
+            updates_per_s: 2.0,
+            max_pages: 200,
+        }
+    }
 }
 
 /// `sonorient record`: how the recording is cut into WAV chunks.
@@ -634,6 +662,45 @@ mod tests {
         let text = DEFAULT_CONFIG_TOML.replace("chunk_s = 60.0", "chunk_s = 60.0\nchunk = 1");
         let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
         assert!(err.contains("chunk"), "{err}");
+    }
+
+    /// The `[web]` table: optional (a config from before it still loads, with the shipped
+    /// values), each key checked by name, no unknown key.
+    #[test]
+    fn the_web_table_is_optional_and_checked_by_name() {
+        let shipped = Config::default().web;
+        assert_eq!(
+            shipped,
+            WebConfig::default(),
+            "WebConfig::default is the shipped table"
+        );
+        let start = DEFAULT_CONFIG_TOML.find("[web]").unwrap();
+        let without = &DEFAULT_CONFIG_TOML[..start];
+        assert_eq!(Config::from_toml_str(without, "t").unwrap().web, shipped);
+        for (good, bad, key) in [
+            (
+                "listen = \"127.0.0.1:8090\"",
+                "listen = \"localhost\"",
+                "web.listen",
+            ),
+            (
+                "history_points = 4000",
+                "history_points = 3",
+                "web.history_points",
+            ),
+            (
+                "updates_per_s = 2.0",
+                "updates_per_s = 0.0",
+                "web.updates_per_s",
+            ),
+            ("max_pages = 200", "max_pages = 0", "web.max_pages"),
+            ("max_pages = 200", "max_pages = 200\npages = 1", "pages"),
+        ] {
+            let text = DEFAULT_CONFIG_TOML.replace(good, bad);
+            assert_ne!(text, DEFAULT_CONFIG_TOML);
+            let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+            assert!(err.contains(key), "{bad}: {err}");
+        }
     }
 
     #[test]

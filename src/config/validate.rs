@@ -337,6 +337,35 @@ impl Config {
             ));
         }
 
+        let w = &self.web;
+        if w.listen.parse::<std::net::SocketAddr>().is_err() {
+            return Err(bad(
+                "web.listen",
+                format!(
+                    "{:?} is not an address and port such as 127.0.0.1:8090",
+                    w.listen
+                ),
+            ));
+        }
+        if !(16..=10_000_000).contains(&w.history_points) {
+            return Err(bad(
+                "web.history_points",
+                format!("{} is not in [16, 10000000]", w.history_points),
+            ));
+        }
+        if !(w.updates_per_s.is_finite() && (0.1..=20.0).contains(&w.updates_per_s)) {
+            return Err(bad(
+                "web.updates_per_s",
+                format!("{} is not in [0.1, 20]", w.updates_per_s),
+            ));
+        }
+        if !(1..=100_000).contains(&w.max_pages) {
+            return Err(bad(
+                "web.max_pages",
+                format!("{} is not in [1, 100000]", w.max_pages),
+            ));
+        }
+
         let o = &self.orientation;
         if o.lag_step_updates <= 0 {
             return Err(bad(

@@ -5,8 +5,9 @@ use crate::base::fix::Fix;
 use crate::bearing::Bearing;
 use crate::orientation::Estimate;
 use crate::wire::{
-    SonorientBearing, SonorientFrequencyEstimate, SonorientGpsFix, SonorientOrientation,
-    LAYOUT_VERSION, MAX_FREQUENCIES,
+    SonorientBearing, SonorientEstimateDetail, SonorientFrequencyDetail,
+    SonorientFrequencyEstimate, SonorientGpsFix, SonorientOrientation, FREQUENCY_DISAGREES,
+    FREQUENCY_KEPT, LAYOUT_VERSION, MAX_FREQUENCIES, METHOD_PAPER, METHOD_SINE,
 };
 
 // Every frequency config accepts has a slot in the orientation message.
@@ -91,6 +92,42 @@ impl SonorientOrientation {
             ci95_hi_deg: e.ci95_deg.map_or(f64::NAN, |c| c[1]),
             warnings: crate::orientation::warnings::bits_of(e),
             progress: e.progress.map_or(0, |p| p.bits()),
+            per_frequency,
+        }
+    }
+}
+
+impl SonorientEstimateDetail {
+    /// The detail of estimate `e`, published as `sequence`.
+    pub fn new(e: &Estimate, sequence: u64) -> Self {
+        let mut per_frequency = [SonorientFrequencyDetail::default(); MAX_FREQUENCIES];
+        for (slot, f) in per_frequency.iter_mut().zip(&e.per_frequency) {
+            *slot = SonorientFrequencyDetail {
+                state: if f.in_combination {
+                    FREQUENCY_KEPT
+                } else {
+                    FREQUENCY_DISAGREES
+                },
+                eta_in_range: u32::from(f.eta_in_range),
+                side: match f.side {
+                    crate::config::Side::Right => 1,
+                    crate::config::Side::Left => -1,
+                    crate::config::Side::Auto => 0,
+                },
+                reserved: 0,
+                inputs_used: f.pairs,
+                inputs_excluded: f.excluded(),
+            };
+        }
+        SonorientEstimateDetail {
+            layout_version: LAYOUT_VERSION,
+            frequencies: e.per_frequency.len().min(MAX_FREQUENCIES) as u32,
+            sequence,
+            method: match e.method {
+                crate::config::Method::Paper => METHOD_PAPER,
+                crate::config::Method::Sine => METHOD_SINE,
+            },
+            reserved: 0,
             per_frequency,
         }
     }

@@ -232,6 +232,7 @@ async fn publish(
                     latency.record(arrived.elapsed());
                 }
                 Some((Output::Orientation(o), _)) => outputs.orientation(o),
+                Some((Output::Detail(d), _)) => outputs.detail(d),
                 None => break,
             },
             _ = tick.tick() => {

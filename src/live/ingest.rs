@@ -17,7 +17,8 @@ use crate::pipeline::{Counts, Pipeline, Sink};
 use crate::sources::iceoryx2::{open_ports, receive, Inputs, ReceiveError};
 use crate::sources::wire_input::{fix_arrival, frame_arrival};
 use crate::wire::{
-    SonorientBearing, SonorientFrameHeader, SonorientGpsFix, SonorientOrientation, SonorientStatus,
+    SonorientBearing, SonorientEstimateDetail, SonorientFrameHeader, SonorientGpsFix,
+    SonorientOrientation, SonorientStatus,
 };
 
 pub use crate::sources::iceoryx2::{CLEANUP_EVERY, POLL_INTERVAL};
@@ -30,6 +31,8 @@ pub const SYNC_EVERY: Duration = Duration::from_secs(5);
 pub enum Output {
     Bearing(SonorientBearing),
     Orientation(SonorientOrientation),
+    /// Sent right after the orientation of the same sequence.
+    Detail(SonorientEstimateDetail),
 }
 
 /// Shared between the ingest thread and the tokio side.
@@ -79,6 +82,8 @@ impl Sink for DaemonSink<'_> {
     fn estimate(&mut self, estimate: &Estimate, timestamp_ns: i64, sequence: u64) {
         let o = SonorientOrientation::new(estimate, timestamp_ns, sequence);
         (self.send)(Output::Orientation(o), self.arrived);
+        let d = SonorientEstimateDetail::new(estimate, sequence);
+        (self.send)(Output::Detail(d), self.arrived);
     }
 
     /// The status snapshot the publishing task sends every second.

@@ -1,5 +1,6 @@
 //! The daemon's outputs: every bearing on `{root}/bearings`, every refined estimate on
-//! `{root}/orientation` (history 1) and the ingest health on `{root}/status` (history 1),
+//! `{root}/orientation` (history 1) with its detail on `{root}/estimate_detail` (history
+//! 1), and the ingest health on `{root}/status` (history 1),
 //! each followed by a notification on the event service of the same name.
 //!
 //! Threading: these ports are of the `ipc_threadsafe` service type, so that they are `Send`
@@ -17,10 +18,16 @@ use iceoryx2::prelude::*;
 use crate::base::events;
 use crate::config::LiveConfig;
 use crate::pipeline::Counts;
-use crate::wire::{SonorientBearing, SonorientOrientation, SonorientStatus};
+use crate::wire::{
+    SonorientBearing, SonorientEstimateDetail, SonorientOrientation, SonorientStatus,
+};
 
 /// Subscriber buffer of `bearings` when the daemon creates it: bursts at 30x real time.
 const BEARING_BUFFER: usize = 256;
+/// Subscribers of the small services the daemon creates (outputs and GPS): watch,
+/// `sonorient web`, a recorder and spares. Their segments stay small (40-byte fixes,
+/// bearings, one estimate), unlike the frames'.
+pub const CLIENT_SUBSCRIBERS: usize = 8;
 
 pub use crate::sources::iceoryx2::{create_or_open, quiet_iceoryx2_logs, service_name, IpcError};
 
@@ -33,6 +40,8 @@ pub struct Outputs {
     bearings_event: Notifier<ipc_threadsafe::Service>,
     orientation: Out<SonorientOrientation>,
     orientation_event: Notifier<ipc_threadsafe::Service>,
+    detail: Out<SonorientEstimateDetail>,
+    detail_event: Notifier<ipc_threadsafe::Service>,
     status: Out<SonorientStatus>,
     status_event: Notifier<ipc_threadsafe::Service>,
     send_failures: u64,
@@ -75,6 +84,7 @@ fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(
                 .publish_subscribe::<T>()
                 .history_size(history)
                 .subscriber_max_buffer_size(buffer.max(history))
+                .max_subscribers(CLIENT_SUBSCRIBERS)
                 .create()
         },
         || node.service_builder(&sn).publish_subscribe::<T>().open(),
@@ -107,11 +117,14 @@ impl Outputs {
         let bearings_name = live.service("bearings");
         let orientation_name = live.service("orientation");
         let status_name = live.service("status");
+        let detail_name = live.service("estimate_detail");
         Ok(Outputs {
             bearings: publisher(&node, &bearings_name, 0, BEARING_BUFFER)?,
             bearings_event: notifier(&node, &bearings_name)?,
             orientation: publisher(&node, &orientation_name, 1, 2)?,
             orientation_event: notifier(&node, &orientation_name)?,
+            detail: publisher(&node, &detail_name, 1, 2)?,
+            detail_event: notifier(&node, &detail_name)?,
             status: publisher(&node, &status_name, 1, 2)?,
             status_event: notifier(&node, &status_name)?,
             send_failures: 0,
@@ -148,6 +161,11 @@ impl Outputs {
         self.report("orientation", outcome);
     }
 
+    pub fn detail(&mut self, d: SonorientEstimateDetail) {
+        let outcome = send_and_notify(&self.detail, &self.detail_event, d);
+        self.report("estimate_detail", outcome);
+    }
+
     pub fn status(&mut self, s: SonorientStatus) {
         let outcome = send_and_notify(&self.status, &self.status_event, s);
         self.report("status", outcome);
@@ -160,6 +178,12 @@ impl Outputs {
             .map(|_| 0)
             .map_err(|e| format!("update connections: {e:?}"));
         self.report("orientation", updated);
+        let updated = self
+            .detail
+            .update_connections()
+            .map(|_| 0)
+            .map_err(|e| format!("update connections: {e:?}"));
+        self.report("estimate_detail", updated);
     }
 }
 

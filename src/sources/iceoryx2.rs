@@ -490,6 +490,8 @@ impl Ports {
                 node.service_builder(&sn)
                     .publish_subscribe::<SonorientGpsFix>()
                     .subscriber_max_buffer_size(live.fix_buffer)
+                    // Fixes are small: room for the daemon, a recorder, `sonorient web`.
+                    .max_subscribers(crate::live::publish::CLIENT_SUBSCRIBERS)
                     .create()
             },
             || {

@@ -5,6 +5,8 @@
 //! Every binary uses only a part of these, hence the allowances.
 #![allow(dead_code, unused_imports)]
 
+pub mod browser;
+pub mod http;
 pub mod process;
 pub mod scene;
 
