@@ -151,7 +151,7 @@ impl SonorientOrientation {
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, serde::Serialize)]
 #[type_name("SonorientFrequencyDetail")]
 pub struct SonorientFrequencyDetail {
-    /// `FREQUENCY_*`: in the combined estimate, left out of it (and why), or no estimate.
+    /// `FREQUENCY_KEPT` (in the combined estimate) or `FREQUENCY_DISAGREES` (left out).
     pub state: u32,
     /// 1 when eta lies within [orientation.eta_min, eta_max].
     pub eta_in_range: u32,

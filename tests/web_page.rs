@@ -78,8 +78,12 @@ fn the_page_in_a_browser_shows_the_daemons_estimate_track_and_bearings() {
     let dir = common::scratch();
     let (config, _root) = common::default_config_file(dir.path(), "web-page");
     let cfg = config.to_str().unwrap();
-    let mut daemon = start_daemon(dir.path(), cfg);
+    // The server first: it waits for the daemon's services and leaves their sizing to it.
     let (mut web, addr) = start_web(dir.path(), cfg, "127.0.0.1:0");
+    web.wait_for_event("web_waiting");
+    let mut daemon = start_daemon(dir.path(), cfg);
+    assert!(daemon.log().contains("fix_buffer=1024"), "{}", daemon.log());
+    web.wait_for_event("web_subscribed");
     let mut player =
         ChildGuard::spawn(bin().args(["simulate", "--live", "--speed", "15", "--config", cfg]));
     page.open(&format!("http://{addr}/")).unwrap();
@@ -171,6 +175,17 @@ fn the_page_in_a_browser_shows_the_daemons_estimate_track_and_bearings() {
         .eval("+document.getElementById('residual-plot').dataset.points")
         .unwrap();
     assert!(residuals.as_u64().unwrap() > 100, "{residuals}");
+    // A page opened now gets the history so far: the same figures.
+    page.open(&format!("http://{addr}/")).unwrap();
+    page.wait_for(
+        &format!(
+            "+document.getElementById('track-plot').dataset.points === {track} && \
+             +document.getElementById('bearing-plot').dataset.points === {bearings} && \
+             document.getElementById('seq').dataset.sequence === '{sequence}'"
+        ),
+        WAIT,
+    )
+    .unwrap();
     // Per frequency, what the daemon's detail says: all three kept on the default run.
     let detail = &estimate["detail"];
     assert_eq!(detail["method"], "sine", "{estimate}");
@@ -233,16 +248,19 @@ fn stalled_pages_slow_neither_the_daemon_nor_a_reading_page() {
 
     // Read until the page holds the daemon's final estimate and counts.
     let mut last = None;
-    let mut bearings_on_page = 0;
+    let mut bearings_on_page = vec![0usize; 3];
     let deadline = Instant::now() + WAIT;
     while Instant::now() < deadline {
         let Some(u) = reader.next_update(Duration::from_secs(10)) else {
             break;
         };
-        if u["bearings"]["reset"] == Value::Bool(true) {
-            bearings_on_page = 0;
+        // Per frequency: each history is sent on its own.
+        for (f, d) in u["bearings"].as_array().unwrap().iter().enumerate() {
+            if d["reset"] == Value::Bool(true) {
+                bearings_on_page[f] = 0;
+            }
+            bearings_on_page[f] += d["items"].as_array().unwrap().len();
         }
-        bearings_on_page += u["bearings"]["items"].as_array().unwrap().len();
         let done = u["status"]["frames"].as_u64() == Some(played)
             && u["status"]["bearings"].as_u64().is_some_and(|b| b > 0)
             && u["counts"]["bearings"] == u["status"]["bearings"];
@@ -260,9 +278,25 @@ fn stalled_pages_slow_neither_the_daemon_nor_a_reading_page() {
         "every frame played: {status}"
     );
     assert_eq!(last["counts"]["bearings"], status["bearings"], "{last}");
-    assert_eq!(
-        bearings_on_page as u64,
-        status["bearings"].as_u64().unwrap()
+    let on_page: usize = bearings_on_page.iter().sum();
+    assert_eq!(on_page as u64, status["bearings"].as_u64().unwrap());
+    assert!(
+        bearings_on_page.iter().all(|&n| n > 100),
+        "{bearings_on_page:?}"
+    );
+    // Idle, the page gets the heartbeat (one a second) and nothing between: 4 s bring 3
+    // to 5 updates, where an update at every tick of web.updates_per_s (2) would be 8.
+    let start = Instant::now();
+    let mut idle = 0;
+    while start.elapsed() < Duration::from_secs(4) {
+        if reader.next_update(Duration::from_secs(2)).is_some() {
+            idle += 1;
+        }
+    }
+    eprintln!("{idle} updates in 4 s idle");
+    assert!(
+        (2..=6).contains(&idle),
+        "{idle} updates in 4 s of an idle run"
     );
     // The stalled pages were behind: what is queued for them is a small part of what the
     // reading page got (the server stopped writing to them when their buffers filled).

@@ -86,7 +86,13 @@ pub const STREAM_RATE: &str = "stream_rate";
 pub const STREAM_RESTART: &str = "stream_restart";
 /// The recorder saw a frame timestamp jump and started a new chunk (warn).
 pub const TIME_JUMP: &str = "time_jump";
+/// `sonorient web` lost or could not open the daemon's services, and tries again (warn).
+pub const WEB_IPC_FAILED: &str = "web_ipc_failed";
 /// `sonorient web` serves the live page on an address (info).
 pub const WEB_LISTENING: &str = "web_listening";
 /// A page refused: web.max_pages event streams are open already (warn, throttled).
 pub const WEB_PAGE_REFUSED: &str = "web_page_refused";
+/// `sonorient web` subscribed to the daemon's services (info).
+pub const WEB_SUBSCRIBED: &str = "web_subscribed";
+/// `sonorient web` waits for the daemon to create its services (info, once per wait).
+pub const WEB_WAITING: &str = "web_waiting";

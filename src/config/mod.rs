@@ -53,7 +53,8 @@ pub struct Config {
 pub struct WebConfig {
     /// Address and port the page is served on (`--listen` overrides it).
     pub listen: String,
-    /// Items each history (bearings, fixes, estimates) holds before it is thinned to half.
+    /// Items each history (bearings per frequency, fixes, estimates) holds before it is
+    /// thinned to half.
     pub history_points: usize,
     /// The most updates a page is sent per second.
     pub updates_per_s: f64,

@@ -347,10 +347,12 @@ impl Config {
                 ),
             ));
         }
-        if !(16..=10_000_000).contains(&w.history_points) {
+        // The curves of every estimate are computed over the histories under the view's
+        // lock: 100000 keeps that within tens of milliseconds.
+        if !(16..=100_000).contains(&w.history_points) {
             return Err(bad(
                 "web.history_points",
-                format!("{} is not in [16, 10000000]", w.history_points),
+                format!("{} is not in [16, 100000]", w.history_points),
             ));
         }
         if !(w.updates_per_s.is_finite() && (0.1..=20.0).contains(&w.updates_per_s)) {

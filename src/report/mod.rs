@@ -315,8 +315,9 @@ pub fn track_at(track: &[LocalFix], t_ns: i64) -> Option<(f64, f64)> {
         return Some((b.x_m, b.y_m));
     }
     let a = track.get(k - 1)?;
-    let span = (b.timestamp_ns - a.timestamp_ns) as f64;
-    let f = (t_ns - a.timestamp_ns) as f64 / span;
+    // i128: timestamps are data and may sit far apart.
+    let span = (i128::from(b.timestamp_ns) - i128::from(a.timestamp_ns)) as f64;
+    let f = (i128::from(t_ns) - i128::from(a.timestamp_ns)) as f64 / span;
     Some((a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m)))
 }
 

@@ -115,11 +115,9 @@ async fn page() -> Response {
         .into_response()
 }
 
+/// The view; one a panic left poisoned is still read (it only feeds a display).
 fn lock(state: &AppState) -> Result<std::sync::MutexGuard<'_, LiveView>, Response> {
-    state
-        .view
-        .lock()
-        .map_err(|_| error(StatusCode::INTERNAL_SERVER_ERROR, "the view is poisoned"))
+    Ok(state.view.lock().unwrap_or_else(|p| p.into_inner()))
 }
 
 async fn api_estimate(State(state): State<Shared>) -> Response {
@@ -293,16 +291,18 @@ fn warn_refused(state: &AppState) {
 fn updates(stream: PageStream) -> impl Stream<Item = Result<Event, Infallible>> {
     futures_util::stream::unfold(stream, |mut s| async move {
         if let Some(last) = s.last_sent {
-            tokio::time::sleep_until((last + s.state.min_interval).into()).await;
-            let changed = s.changed.clone();
+            tokio::select! {
+                _ = tokio::time::sleep_until((last + s.state.min_interval).into()) => {}
+                _ = s.stopping.wait_for(|stop| *stop) => return None,
+            }
             let fresh = {
-                let v = s.state.view.lock().ok()?;
+                let v = s.state.view.lock().unwrap_or_else(|p| p.into_inner());
                 v.changed_for(&s.cursor)
             };
             if !fresh {
-                let mut changed = changed;
                 tokio::select! {
-                    r = changed.changed() => r.ok()?,
+                    // This page's own receiver: `changed` returns once per new version.
+                    r = s.changed.changed() => r.ok()?,
                     _ = tokio::time::sleep(HEARTBEAT) => {}
                     _ = s.stopping.wait_for(|stop| *stop) => return None,
                 }
@@ -311,9 +311,11 @@ fn updates(stream: PageStream) -> impl Stream<Item = Result<Event, Infallible>> 
                 return None;
             }
         }
+        // Seen: the next wait is for a version after this update's.
+        s.changed.borrow_and_update();
         let now = Instant::now();
         let update = {
-            let mut v = s.state.view.lock().ok()?;
+            let mut v = s.state.view.lock().unwrap_or_else(|p| p.into_inner());
             v.update(&mut s.cursor, now)
         };
         s.last_sent = Some(now);

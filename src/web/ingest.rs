@@ -4,7 +4,9 @@
 //! message waiting, then applies them to the view under one short lock.
 //!
 //! The daemon is not slowed by this reader: its services overflow safely (a subscriber
-//! far behind loses its oldest samples; the publisher never waits).
+//! far behind loses its oldest samples; the publisher never waits). Nor is it resized by
+//! it: the services are only opened, never created here, so they keep the buffers the
+//! daemon gives them (its fix subscriber's `live.fix_buffer` above all).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -14,7 +16,11 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 
 use super::view::LiveView;
-use crate::clients::watch::{listener, open_with_history, service_name, subscriber, WatchError};
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+
+use crate::base::events;
+use crate::clients::watch::{listener, service_name, subscriber, WatchError};
 use crate::config::Config;
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientGpsFix, SonorientOrientation,
@@ -33,8 +39,15 @@ enum Message {
     Status(SonorientStatus),
 }
 
-/// Subscribes (errors name the service), reports readiness on `ready`, then feeds `view`
-/// until `stop` is set; `changed` gets the view's version after each batch.
+/// How often the services are looked for while the daemon has not made them yet, and
+/// retried after a failure.
+const REOPEN: Duration = Duration::from_millis(250);
+
+/// Creates the node (its error is the only one reported on `ready`, which is told at
+/// once), then until `stop` is set: opens the daemon's services (waiting while it has not
+/// created them: a service made here would carry iceoryx2's default buffers instead of
+/// the daemon's), feeds `view`, and on an iceoryx2 failure logs it and subscribes again.
+/// `changed` gets the view's version after each batch.
 pub fn run(
     config: &Config,
     view: &Mutex<LiveView>,
@@ -42,21 +55,78 @@ pub fn run(
     stop: &AtomicBool,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
 ) -> Result<(), WatchError> {
-    let opened = Ports::open(config).and_then(|ports| {
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| ipc_error(config.live.service(""), "create a waitset")(&e))?;
-        Ok((ports, waitset))
-    });
-    let (ports, waitset) = match opened {
-        Ok(p) => p,
+    let live = &config.live;
+    crate::sources::iceoryx2::quiet_iceoryx2_logs();
+    let node = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_error(live.service_root.clone(), "create a node")(&e));
+    let node = match node {
+        Ok(n) => {
+            let _ = ready.send(Ok(()));
+            n
+        }
         Err(e) => {
             let _ = ready.send(Err(e.to_string()));
             return Err(e);
         }
     };
+    let mut waiting = false;
+    while !stop.load(Ordering::Relaxed) {
+        let ports = match Ports::open(&node, config) {
+            Ok(Some(p)) => p,
+            Ok(None) => {
+                if !waiting {
+                    tracing::info!(
+                        event = events::WEB_WAITING,
+                        service_root = %live.service_root,
+                        "waiting for the daemon to create its services"
+                    );
+                    waiting = true;
+                }
+                std::thread::sleep(REOPEN);
+                continue;
+            }
+            Err(e) => {
+                tracing::warn!(event = events::WEB_IPC_FAILED, error = %e, "retrying");
+                std::thread::sleep(REOPEN);
+                continue;
+            }
+        };
+        waiting = false;
+        tracing::info!(
+            event = events::WEB_SUBSCRIBED,
+            service_root = %live.service_root,
+            "subscribed to the daemon's outputs"
+        );
+        match follow(&ports, config, view, changed, stop) {
+            Ok(()) => break,
+            Err(e) => {
+                tracing::warn!(
+                    event = events::WEB_IPC_FAILED,
+                    error = %e,
+                    "lost the daemon's services; subscribing again"
+                );
+                std::thread::sleep(REOPEN);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Feeds `view` from `ports` until `stop` (Ok) or an iceoryx2 failure (Err).
+fn follow(
+    ports: &Ports,
+    config: &Config,
+    view: &Mutex<LiveView>,
+    changed: &tokio::sync::watch::Sender<u64>,
+    stop: &AtomicBool,
+) -> Result<(), WatchError> {
     let err = |action: &'static str| ipc_error(config.live.service_root.clone(), action);
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| err("create a waitset")(&e))?;
     let mut guards = Vec::with_capacity(ports.listeners.len());
     for l in &ports.listeners {
         guards.push(
@@ -68,7 +138,6 @@ pub fn run(
     let tick = waitset
         .attach_interval(POLL)
         .map_err(|e| err("attach an interval")(&e))?;
-    let _ = ready.send(Ok(()));
     let mut batch = Vec::with_capacity(256);
     while !stop.load(Ordering::Relaxed) {
         let run = waitset
@@ -86,9 +155,8 @@ pub fn run(
         }
         let now = Instant::now();
         let version = {
-            let Ok(mut v) = view.lock() else {
-                break; // a handler panicked holding it: the server is going down
-            };
+            // A panic elsewhere poisoned it: the view only feeds a display, go on.
+            let mut v = view.lock().unwrap_or_else(|p| p.into_inner());
             for m in batch.drain(..) {
                 match m {
                     Message::Bearing(b) => v.on_bearing(&b),
@@ -116,8 +184,6 @@ struct Ports {
     status: Sub<SonorientStatus>,
     listeners: Vec<iceoryx2::port::listener::Listener<ipc::Service>>,
     service_root: String,
-    // Last: ports are dropped before their node.
-    _node: Node<ipc::Service>,
 }
 
 fn ipc_error(
@@ -131,45 +197,52 @@ fn ipc_error(
     }
 }
 
+/// Opens an existing publish-subscribe service; None while it does not exist.
+fn open_existing<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    live: &crate::config::LiveConfig,
+    leaf: &str,
+) -> Result<Option<PortFactory<ipc::Service, T, ()>>, WatchError> {
+    match node
+        .service_builder(&service_name(live, leaf)?)
+        .publish_subscribe::<T>()
+        .open()
+    {
+        Ok(f) => Ok(Some(f)),
+        Err(PublishSubscribeOpenError::DoesNotExist) => Ok(None),
+        Err(e) => Err(ipc_error(live.service(leaf), "open")(&e)),
+    }
+}
+
 impl Ports {
-    fn open(config: &Config) -> Result<Ports, WatchError> {
+    /// The subscribers, or None while one of the services does not exist yet.
+    fn open(node: &Node<ipc::Service>, config: &Config) -> Result<Option<Ports>, WatchError> {
         let live = &config.live;
-        crate::sources::iceoryx2::quiet_iceoryx2_logs();
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| ipc_error(live.service_root.clone(), "create a node")(&e))?;
-        let orientation = open_with_history::<SonorientOrientation>(&node, live, "orientation")?;
-        let status = open_with_history::<SonorientStatus>(&node, live, "status")?;
-        let detail = open_with_history::<SonorientEstimateDetail>(&node, live, "estimate_detail")?;
-        let open = |leaf: &str| ipc_error(live.service(leaf), "open or create");
-        let bearings = node
-            .service_builder(&service_name(live, "bearings")?)
-            .publish_subscribe::<SonorientBearing>()
-            .open_or_create()
-            .map_err(|e| open("bearings")(&e))?;
-        let gps = node
-            .service_builder(&service_name(live, "gps")?)
-            .publish_subscribe::<SonorientGpsFix>()
-            .open_or_create()
-            .map_err(|e| open("gps")(&e))?;
+        let (Some(orientation), Some(status), Some(detail), Some(bearings), Some(gps)) = (
+            open_existing::<SonorientOrientation>(node, live, "orientation")?,
+            open_existing::<SonorientStatus>(node, live, "status")?,
+            open_existing::<SonorientEstimateDetail>(node, live, "estimate_detail")?,
+            open_existing::<SonorientBearing>(node, live, "bearings")?,
+            open_existing::<SonorientGpsFix>(node, live, "gps")?,
+        ) else {
+            return Ok(None);
+        };
         let sub = |leaf: &str| ipc_error(live.service(leaf), "subscribe");
-        Ok(Ports {
+        Ok(Some(Ports {
             orientation: subscriber(&orientation, Some(1), &sub("orientation"))?,
             status: subscriber(&status, Some(1), &sub("status"))?,
             detail: subscriber(&detail, Some(1), &sub("estimate_detail"))?,
             bearings: subscriber(&bearings, None, &sub("bearings"))?,
             gps: subscriber(&gps, None, &sub("gps"))?,
             listeners: vec![
-                listener(&node, live, "orientation")?,
-                listener(&node, live, "bearings")?,
-                listener(&node, live, "status")?,
-                listener(&node, live, "gps")?,
-                listener(&node, live, "estimate_detail")?,
+                listener(node, live, "orientation")?,
+                listener(node, live, "bearings")?,
+                listener(node, live, "status")?,
+                listener(node, live, "gps")?,
+                listener(node, live, "estimate_detail")?,
             ],
             service_root: live.service_root.clone(),
-            _node: node,
-        })
+        }))
     }
 
     /// Every message waiting, the wake-ups consumed.

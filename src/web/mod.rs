@@ -186,33 +186,44 @@ fn start_with(
     })
 }
 
-/// Resolves when `stop` is set or (with `signals`) on SIGINT or SIGTERM.
+/// Resolves when `stop` is set or (with `signals`) on SIGINT or SIGTERM. The handlers are
+/// installed once, so a signal between two looks is not lost.
 async fn stopped(stop: &AtomicBool, signals: bool) {
     #[cfg(unix)]
-    let mut term = signals
-        .then(|| tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok())
-        .flatten();
+    let (mut term, mut interrupt) = {
+        use tokio::signal::unix::{signal, SignalKind};
+        if signals {
+            (
+                signal(SignalKind::terminate()).ok(),
+                signal(SignalKind::interrupt()).ok(),
+            )
+        } else {
+            (None, None)
+        }
+    };
+    #[cfg(not(unix))]
+    let _ = signals;
     loop {
         if stop.load(Ordering::Relaxed) {
             return;
         }
         let tick = tokio::time::sleep(Duration::from_millis(50));
         #[cfg(unix)]
-        if let Some(term) = term.as_mut() {
-            tokio::select! {
-                _ = tick => {}
-                _ = term.recv() => return,
-                _ = tokio::signal::ctrl_c() => return,
-            }
-            continue;
+        tokio::select! {
+            _ = tick => {}
+            Some(()) = next(&mut term) => return,
+            Some(()) = next(&mut interrupt) => return,
         }
-        if signals {
-            tokio::select! {
-                _ = tick => {}
-                _ = tokio::signal::ctrl_c() => return,
-            }
-        } else {
-            tick.await;
-        }
+        #[cfg(not(unix))]
+        tick.await;
+    }
+}
+
+/// The next delivery of a signal, or never when there is no handler.
+#[cfg(unix)]
+async fn next(signal: &mut Option<tokio::signal::unix::Signal>) -> Option<()> {
+    match signal {
+        Some(s) => s.recv().await,
+        None => std::future::pending().await,
     }
 }

@@ -15,6 +15,23 @@ use crate::base::geo::EnuFrame;
 use crate::clients::watch::EstimateLine;
 use crate::config::Config;
 use crate::report::{predict_xi, track_at, Model};
+
+/// The ship at `t_ns` between two fixes at most [`MAX_FIX_GAP_NS`] apart (`track` in time
+/// order); None elsewhere.
+fn dense_track_at(track: &[LocalFix], t_ns: i64) -> Option<(f64, f64)> {
+    let k = track.partition_point(|f| f.timestamp_ns < t_ns);
+    let after = track.get(k)?;
+    let before = if after.timestamp_ns == t_ns {
+        after
+    } else {
+        track.get(k.checked_sub(1)?)?
+    };
+    let gap = i128::from(after.timestamp_ns) - i128::from(before.timestamp_ns);
+    if gap > i128::from(MAX_FIX_GAP_NS) {
+        return None;
+    }
+    track_at(&track[k.saturating_sub(1)..=k], t_ns)
+}
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientFrequencyDetail, SonorientGpsFix,
     SonorientOrientation, SonorientStatus, FREQUENCY_DISAGREES, FREQUENCY_KEPT, METHOD_PAPER,
@@ -23,9 +40,16 @@ use crate::wire::{
 
 /// Vertices of each predicted-bearing curve sent to a page.
 pub const MAX_CURVE_POINTS: usize = 600;
+/// A residual needs fixes on both sides of its time within this (a thinned old track,
+/// or a gap in the GPS, would otherwise be interpolated across a turn).
+const MAX_FIX_GAP_NS: i64 = 30_000_000_000;
+/// Timestamps outside 2000..2200 are not a calibration run's: counted, not drawn (the
+/// web takes `/gps` as the receiver sends it, before the daemon's fix gate).
+const PLAUSIBLE_NS: std::ops::Range<i64> = 946_684_800_000_000_000..7_258_118_400_000_000_000;
 
 /// Items in arrival order; past `cap` the history keeps every other item (the newest
-/// always), so memory is bounded and old and new stay evenly thinned.
+/// always), so memory is bounded. Each thinning halves what is there, so the older part
+/// ends up sparser than the newer (a day-long run keeps its last hours dense).
 #[derive(Debug, Clone)]
 pub struct History<T> {
     items: Vec<T>,
@@ -244,7 +268,7 @@ pub struct FrequencyModel {
 /// A reader's position in each history.
 #[derive(Debug, Clone, Default)]
 pub struct Cursor {
-    bearings: (u64, usize),
+    bearings: Vec<(u64, usize)>,
     track: (u64, usize),
     estimates: (u64, usize),
     /// The view's version last sent, and the model revision (None before the first).
@@ -259,7 +283,8 @@ pub struct Update {
     pub meta: Arc<Meta>,
     pub estimate: Option<EstimateView>,
     pub status: Option<StatusView>,
-    pub bearings: Delta<BearingDot>,
+    /// Per configured frequency.
+    pub bearings: Vec<Delta<BearingDot>>,
     pub track: Delta<TrackPoint>,
     pub estimates: Delta<EstimatePoint>,
     /// Sent when the estimate or the data changed since the page's last update.
@@ -292,8 +317,13 @@ pub struct Meta {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Counts {
     pub bearings: u64,
+    /// Bearings not drawn: a frequency index or frequency this config does not have (is
+    /// `sonorient web` given the daemon's config?), a non-finite xi, or a time outside
+    /// 2000..2200.
+    pub bearings_skipped: u64,
     pub fixes: u64,
-    /// Fixes not drawn: quality 0 or a position that is not finite.
+    /// Fixes not drawn: quality 0, a position that is not finite, a time outside
+    /// 2000..2200.
     pub fixes_skipped: u64,
     pub estimates: u64,
     pub statuses: u64,
@@ -305,12 +335,16 @@ pub struct LiveView {
     frame: EnuFrame,
     frame_deadline_s: f64,
     estimate: Option<SonorientOrientation>,
-    detail: Option<SonorientEstimateDetail>,
+    /// The last two details: the one of the estimate shown may be the older (a newer
+    /// detail can arrive in the same batch as the older orientation).
+    details: [Option<SonorientEstimateDetail>; 2],
     status: Option<(SonorientStatus, Instant)>,
     first_status: Option<Instant>,
     frames_grew: Option<Instant>,
     fixes_grew: Option<Instant>,
-    bearings: History<BearingDot>,
+    /// Per configured frequency: thinning one history of all would drop whole
+    /// frequencies (they arrive interleaved).
+    bearings: Vec<History<BearingDot>>,
     track: History<TrackPoint>,
     estimates: History<EstimatePoint>,
     counts: Counts,
@@ -357,13 +391,17 @@ impl LiveView {
             frame: EnuFrame::new(a.latitude_deg, a.longitude_deg, 0.0),
             frame_deadline_s: config.live.frame_deadline_s,
             estimate: None,
-            detail: None,
+            details: [None, None],
             status: None,
             first_status: None,
             frames_grew: None,
             fixes_grew: None,
-            // Bearings come one per frequency per update: their history holds that many.
-            bearings: History::new(points.saturating_mul(config.bearing.frequencies_hz.len())),
+            bearings: config
+                .bearing
+                .frequencies_hz
+                .iter()
+                .map(|_| History::new(points))
+                .collect(),
             track: History::new(points),
             estimates: History::new(points),
             counts: Counts::default(),
@@ -384,10 +422,17 @@ impl LiveView {
     pub fn on_bearing(&mut self, b: &SonorientBearing) {
         self.counts.bearings += 1;
         self.version += 1;
-        if !(b.xi.is_finite() && (b.frequency_index as usize) < self.meta.frequencies_hz.len()) {
+        let configured = self.meta.frequencies_hz.get(b.frequency_index as usize);
+        let same = configured.is_some_and(|&f| (f - b.frequency_hz).abs() <= 1e-9 * f.abs());
+        let Some(history) = self.bearings.get_mut(b.frequency_index as usize) else {
+            self.counts.bearings_skipped += 1;
+            return;
+        };
+        if !(same && b.xi.is_finite() && PLAUSIBLE_NS.contains(&b.timestamp_ns)) {
+            self.counts.bearings_skipped += 1;
             return;
         }
-        self.bearings.push(BearingDot {
+        history.push(BearingDot {
             t_ms: ms(b.timestamp_ns),
             f: b.frequency_index,
             xi: b.xi,
@@ -401,7 +446,8 @@ impl LiveView {
     pub fn on_fix(&mut self, f: &SonorientGpsFix) {
         self.counts.fixes += 1;
         self.version += 1;
-        if f.quality == 0 || !(f.latitude_deg.is_finite() && f.longitude_deg.is_finite()) {
+        let finite = f.latitude_deg.is_finite() && f.longitude_deg.is_finite();
+        if f.quality == 0 || !finite || !PLAUSIBLE_NS.contains(&f.timestamp_ns) {
             self.counts.fixes_skipped += 1;
             return;
         }
@@ -437,7 +483,7 @@ impl LiveView {
 
     pub fn on_detail(&mut self, d: &SonorientEstimateDetail) {
         self.version += 1;
-        self.detail = Some(*d);
+        self.details = [self.details[1], Some(*d)];
     }
 
     pub fn on_status(&mut self, s: &SonorientStatus, now: Instant) {
@@ -470,9 +516,10 @@ impl LiveView {
         Some(EstimateView {
             line: EstimateLine::from_wire(o, status, self.counts.bearings),
             detail: self
-                .detail
-                .as_ref()
-                .filter(|d| d.sequence == o.sequence)
+                .details
+                .iter()
+                .flatten()
+                .find(|d| d.sequence == o.sequence)
                 .map(DetailView::of),
         })
     }
@@ -538,16 +585,16 @@ impl LiveView {
         })
     }
 
-    /// Bearings held stamped after `t_ns`, oldest first.
+    /// Bearings held stamped after `t_ns`, in time order (ties by frequency).
     pub fn bearings_since(&self, t_ns: i64) -> Vec<BearingDot> {
-        let items = self.bearings.items();
-        let from = items.partition_point(|b| b.timestamp_ns <= t_ns);
-        // Arrival order is time order per frequency, not across a restart: filter too.
-        items[from..]
+        // A plain filter: arrival order need not be time order across a stream restart.
+        let mut out: Vec<BearingDot> = self
+            .bearings
             .iter()
-            .filter(|b| b.timestamp_ns > t_ns)
-            .copied()
-            .collect()
+            .flat_map(|h| h.items().iter().filter(|b| b.timestamp_ns > t_ns).copied())
+            .collect();
+        out.sort_by_key(|b| (b.timestamp_ns, b.f));
+        out
     }
 
     pub fn track(&self) -> &[TrackPoint] {
@@ -578,7 +625,14 @@ impl LiveView {
             meta: Arc::clone(&self.meta),
             estimate: self.estimate_line(),
             status: self.status_view(now),
-            bearings: self.bearings.since(&mut cursor.bearings, first),
+            bearings: {
+                cursor.bearings.resize(self.bearings.len(), (0, 0));
+                self.bearings
+                    .iter()
+                    .zip(&mut cursor.bearings)
+                    .map(|(h, at)| h.since(at, first))
+                    .collect()
+            },
             track: self.track.since(&mut cursor.track, first),
             estimates: self.estimates.since(&mut cursor.estimates, first),
             models,
@@ -656,17 +710,15 @@ impl LiveView {
                         Some([ms(t.saturating_add(travel_ns(p.x_m, p.y_m))), xi])
                     })
                     .collect();
-                let residuals: Vec<[f64; 2]> = self
-                    .bearings
+                let residuals: Vec<[f64; 2]> = self.bearings[i]
                     .items()
                     .iter()
-                    .filter(|b| b.f as usize == i)
                     .filter_map(|b| {
                         // The ship where the sound left it: one step of the travel time
                         // from where it was at t - delay is within millimetres.
                         let t = b.timestamp_ns.saturating_sub(delay_ns);
-                        let (x0, y0) = track_at(&track, t)?;
-                        let (x, y) = track_at(&track, t.saturating_sub(travel_ns(x0, y0)))?;
+                        let (x0, y0) = dense_track_at(&track, t)?;
+                        let (x, y) = dense_track_at(&track, t.saturating_sub(travel_ns(x0, y0)))?;
                         Some([b.t_ms, b.xi - predict_xi(&model, origin, x, y)?])
                     })
                     .collect();

@@ -54,7 +54,7 @@ fn orientation(alpha_deg: f64, lag_s: f64, t_ns: i64) -> SonorientOrientation {
     SonorientOrientation {
         layout_version: 1,
         frequencies: 0,
-        timestamp_ns: t_ns,
+        timestamp_ns: T0 + t_ns,
         orientation_deg: alpha_deg,
         u: alpha_deg.to_radians().sin(),
         v: alpha_deg.to_radians().cos(),
@@ -71,6 +71,9 @@ fn orientation(alpha_deg: f64, lag_s: f64, t_ns: i64) -> SonorientOrientation {
     }
 }
 
+/// 2026-06-01T10:00:00Z: times in the tests are after it.
+const T0: i64 = 1_780_308_000_000_000_000;
+
 fn fix_at(view: &LiveView, t_ns: i64, east_m: f64, north_m: f64) -> SonorientGpsFix {
     let (lat, lon, _) = EnuFrame::new(
         view.meta.array_latitude_deg,
@@ -81,7 +84,7 @@ fn fix_at(view: &LiveView, t_ns: i64, east_m: f64, north_m: f64) -> SonorientGps
     SonorientGpsFix {
         layout_version: 1,
         quality: 1,
-        timestamp_ns: t_ns,
+        timestamp_ns: T0 + t_ns,
         latitude_deg: lat,
         longitude_deg: lon,
         hdop: f32::NAN,
@@ -90,11 +93,17 @@ fn fix_at(view: &LiveView, t_ns: i64, east_m: f64, north_m: f64) -> SonorientGps
 }
 
 fn bearing(t_ns: i64, f: u32, xi: f64) -> SonorientBearing {
+    let config = Config::default();
     SonorientBearing {
         layout_version: 1,
         frequency_index: f,
-        timestamp_ns: t_ns,
-        frequency_hz: 0.0,
+        timestamp_ns: T0 + t_ns,
+        frequency_hz: config
+            .bearing
+            .frequencies_hz
+            .get(f as usize)
+            .copied()
+            .unwrap_or(1.0),
         xi,
         peak_over_floor_db: 20.0,
         eigen_ratio_db: 20.0,
@@ -124,18 +133,26 @@ fn predicted_bearings_and_residuals_follow_the_track_with_the_lag() {
     let m = &models[0];
     assert_eq!(m.from, "combined");
     // Predicted at fix time + lag: the fix at 3 s gives the point at 5 s.
-    let p = m.predicted.iter().find(|p| p[0] == 5_000.0).unwrap();
+    let p = m
+        .predicted
+        .iter()
+        .find(|p| p[0] == (T0 + 5 * s) as f64 / 1e6)
+        .unwrap();
     let origin = v.meta.bearing_origin_m;
     let expected = (300.0 - origin) / (300.0 - origin).hypot(1000.0);
     assert!((p[1] - expected).abs() < 2e-4, "{} vs {expected}", p[1]);
     assert_eq!(m.residuals.len(), 1);
+    // The other frequencies are predicted from the combined estimate and have no bearing.
+    assert!(models[1].residuals.is_empty() && models[1].from == "combined");
     assert!((m.residuals[0][1] - (truth + 0.01 - expected)).abs() < 2e-4);
     assert_eq!(u.track.items.len(), 11);
+    assert_eq!(u.bearings.len(), 3);
+    assert_eq!(u.bearings[0].items.len(), 1);
     assert!((u.track.items[3].x_m - 300.0).abs() < 0.01);
     assert!((u.track.items[3].y_m - 1000.0).abs() < 0.01);
     // Nothing new: no curves, no items.
     let again = v.update(&mut cursor, Instant::now());
-    assert!(again.models.is_none() && again.bearings.items.is_empty());
+    assert!(again.models.is_none() && again.bearings.iter().all(|d| d.items.is_empty()));
 }
 
 #[test]
@@ -147,11 +164,21 @@ fn bad_fixes_and_bearings_are_counted_not_drawn() {
     f.quality = 1;
     f.latitude_deg = f64::NAN;
     v.on_fix(&f);
+    let mut early = fix_at(&v, 0, 10.0, 10.0);
+    early.timestamp_ns = i64::MIN;
+    v.on_fix(&early);
     v.on_bearing(&bearing(0, 99, 0.1));
     v.on_bearing(&bearing(0, 0, f64::NAN));
-    assert_eq!(v.counts().fixes, 2);
-    assert_eq!(v.counts().fixes_skipped, 2);
-    assert_eq!(v.counts().bearings, 2);
+    let mut other = bearing(0, 0, 0.1);
+    other.frequency_hz = 123.0; // not this config's first frequency
+    v.on_bearing(&other);
+    let mut late = bearing(0, 0, 0.1);
+    late.timestamp_ns = i64::MAX;
+    v.on_bearing(&late);
+    assert_eq!(v.counts().fixes, 3);
+    assert_eq!(v.counts().fixes_skipped, 3);
+    assert_eq!(v.counts().bearings, 4);
+    assert_eq!(v.counts().bearings_skipped, 4);
     assert!(v.track().is_empty() && v.bearings_since(i64::MIN).is_empty());
 }
 
@@ -162,9 +189,9 @@ fn bearings_since_a_time_are_those_after_it() {
         v.on_bearing(&bearing(k * 10, 0, 0.0));
     }
     let t: Vec<i64> = v
-        .bearings_since(20)
+        .bearings_since(T0 + 20)
         .iter()
-        .map(|b| b.timestamp_ns)
+        .map(|b| b.timestamp_ns - T0)
         .collect();
     assert_eq!(t, vec![30, 40]);
 }
@@ -227,4 +254,76 @@ fn under_the_sine_method_the_prediction_adds_travel_time_and_memory_age() {
     // Without the two terms the residual would be 0.057 away (the ship 133 m on).
     let plain = (300.0 - origin) / (300.0 - origin).hypot(1000.0);
     assert!((plain - expected).abs() > 0.05);
+}
+
+/// Thinning is per frequency: with two frequencies arriving interleaved, one history of
+/// both would keep every other item and so one frequency alone.
+#[test]
+fn thinning_keeps_every_frequency() {
+    let mut config = Config::default();
+    config.web.history_points = 16;
+    config.bearing.frequencies_hz = vec![444.0, 666.0];
+    let mut v = LiveView::new(&config);
+    for k in 0..100 {
+        for f in 0..2u32 {
+            let mut b = bearing(k * 1_000_000_000, f, 0.1);
+            b.frequency_hz = config.bearing.frequencies_hz[f as usize];
+            v.on_bearing(&b);
+        }
+    }
+    let held = v.bearings_since(i64::MIN);
+    for f in 0..2 {
+        let n = held.iter().filter(|b| b.f == f).count();
+        assert!((9..=16).contains(&n), "frequency {f}: {n} of 100 held");
+    }
+}
+
+/// Messages a broken or hostile publisher could send go through an update and its JSON
+/// without a panic: extreme times, NaN everywhere, more frequencies than the wire holds.
+#[test]
+fn hostile_messages_make_an_update_not_a_panic() {
+    let mut v = view_with(crate::config::Method::Sine);
+    for (t, x) in [(0, 0.0), (1_000_000_000, 100.0)] {
+        let f = fix_at(&v, t, x, 1000.0);
+        v.on_fix(&f);
+    }
+    let mut o = orientation(f64::NAN, f64::NAN, i64::MAX - T0);
+    o.frequencies = 1000;
+    o.eta = f64::INFINITY;
+    o.ci95_lo_deg = f64::NEG_INFINITY;
+    o.per_frequency[0].pairs = u64::MAX;
+    o.per_frequency[0].orientation_deg = 1e308;
+    o.per_frequency[0].lag_s = 1e300;
+    o.per_frequency[0].frequency_hz = 444.0;
+    v.on_orientation(&o);
+    v.on_bearing(&bearing(500_000_000, 0, 0.2));
+    let mut status = SonorientStatus {
+        last_frame_ns: i64::MIN,
+        frame_rate_hz: f64::NAN,
+        ..Default::default()
+    };
+    v.on_status(&status, Instant::now());
+    status.frames = u64::MAX;
+    v.on_status(&status, Instant::now());
+    let d = SonorientEstimateDetail {
+        layout_version: 1,
+        frequencies: u32::MAX,
+        sequence: o.sequence,
+        method: 77,
+        reserved: 0,
+        per_frequency: [SonorientFrequencyDetail {
+            state: 9,
+            side: i32::MIN,
+            ..Default::default()
+        }; crate::wire::MAX_FREQUENCIES],
+    };
+    v.on_detail(&d);
+    let u = v.update(&mut Cursor::default(), Instant::now());
+    let json = serde_json::to_string(&u).unwrap();
+    assert!(json.contains("\"method\":\"unknown\""), "{json}");
+    assert_eq!(
+        u.estimate.unwrap().line.per_frequency.len(),
+        crate::wire::MAX_FREQUENCIES
+    );
+    assert!(v.estimate_line().is_some() && v.status_view(Instant::now()).is_some());
 }
