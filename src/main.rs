@@ -74,6 +74,9 @@ enum Command {
         /// With --live: samples per channel in each frame.
         #[arg(long, value_name = "N", default_value_t = 1024, requires = "live")]
         frame_samples: usize,
+        /// With --live: frames only; the fixes come from elsewhere (`gps-forward`).
+        #[arg(long, requires = "live")]
+        no_fixes: bool,
         /// Sample format of frames.wav (PCM: rounded, clipped samples counted).
         #[arg(
             long,
@@ -231,6 +234,35 @@ enum Command {
         #[arg(long, value_name = "S")]
         timeout: Option<f64>,
     },
+    /// Forward a real GPS receiver's fixes onto {service_root}/gps: from gpsd, NMEA 0183
+    /// over UDP or TCP, or a serial port, until SIGINT/SIGTERM.
+    #[command(group(clap::ArgGroup::new("input").required(true).args(["gpsd", "nmea_udp", "nmea_tcp", "serial"])))]
+    GpsForward {
+        /// Config whose [live] service_root names the service (default: built in).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// gpsd's JSON reports (TPV), from HOST or HOST:PORT (port 2947 by default).
+        #[arg(long, value_name = "HOST[:PORT]")]
+        gpsd: Option<String>,
+        /// NMEA 0183 datagrams received on this address (one or more sentences each).
+        #[arg(long, value_name = "ADDR:PORT")]
+        nmea_udp: Option<String>,
+        /// An NMEA 0183 stream from HOST:PORT (reconnected with a backoff).
+        #[arg(long, value_name = "HOST:PORT")]
+        nmea_tcp: Option<String>,
+        /// NMEA 0183 from a serial device.
+        #[arg(long, value_name = "PATH", requires = "baud")]
+        serial: Option<PathBuf>,
+        /// The serial port's speed.
+        #[arg(long, value_name = "N", requires = "serial")]
+        baud: Option<u32>,
+        /// The ship these fixes belong to (SonorientGpsFix.source_id).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        source_id: u32,
+        /// Print the counts as one JSON object at the end.
+        #[arg(long)]
+        json: bool,
+    },
     /// Serve the live page of a running daemon (estimate, track, bearings, history,
     /// ingest health; JSON under /api) until SIGINT/SIGTERM; prints its address.
     Web {
@@ -310,6 +342,7 @@ fn run(cli: Cli) -> Result<()> {
             live,
             speed,
             frame_samples,
+            no_fixes,
             sample_format,
             scenario,
             config,
@@ -320,6 +353,7 @@ fn run(cli: Cli) -> Result<()> {
                 let options = sonorient::clients::player::PlayOptions {
                     speed,
                     frame_samples,
+                    fixes: !no_fixes,
                 };
                 cli::simulate::live(&config, &scenario, &options, out.as_deref())?;
             } else {
@@ -400,6 +434,20 @@ fn run(cli: Cli) -> Result<()> {
                 timeout_s: timeout,
             };
             cli::watch::run(&load_config(config.as_deref())?, &options)?;
+        }
+        Command::GpsForward {
+            config,
+            gpsd,
+            nmea_udp,
+            nmea_tcp,
+            serial,
+            baud,
+            source_id,
+            json,
+        } => {
+            let input = cli::gps_forward::input(gpsd, nmea_udp, nmea_tcp, serial, baud)?;
+            let options = sonorient::clients::gps_forward::ForwardOptions { input, source_id };
+            cli::gps_forward::run(&load_config(config.as_deref())?, &options, json)?;
         }
         Command::Web { config, listen } => {
             cli::web::run(&load_config(config.as_deref())?, listen.as_deref())?;

@@ -32,6 +32,14 @@ pub const FRAME_SKIPPED: &str = "frame_skipped";
 pub const FRAMES_LOST: &str = "frames_lost";
 /// A frequency beyond chi-square(1) 99.9% of the others left out of the combination (info).
 pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
+/// `sonorient gps-forward` stopped, with its counts (info).
+pub const GPS_FORWARD_STOPPED: &str = "gps_forward_stopped";
+/// The GPS forwarder's input (gpsd, TCP, UDP, serial) is open (info).
+pub const GPS_INPUT_CONNECTED: &str = "gps_input_connected";
+/// The GPS forwarder's input cannot be opened or broke; it is retried (warn).
+pub const GPS_INPUT_LOST: &str = "gps_input_lost";
+/// NMEA sentences the GPS forwarder refused, with counts, at most every 10 s (warn).
+pub const GPS_INPUT_REJECTED: &str = "gps_input_rejected";
 /// A frequency's refined lag sat on its refinement range's edge: the range moved (debug).
 pub const LAG_RANGE_MOVED: &str = "lag_range_moved";
 /// The daemon subscribed to its inputs (info).

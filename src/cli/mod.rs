@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod demo;
 pub mod evaluate;
+pub mod gps_forward;
 pub mod input;
 pub mod progress;
 pub mod record;
@@ -55,6 +56,8 @@ pub enum CliError {
     Daemon(#[from] crate::live::daemon::DaemonError),
     #[error(transparent)]
     Web(#[from] crate::web::WebError),
+    #[error(transparent)]
+    GpsForward(#[from] crate::clients::gps_forward::ForwardError),
     #[error(transparent)]
     Demo(Box<crate::demo::DemoError>),
     #[error(transparent)]

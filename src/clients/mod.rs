@@ -1,5 +1,7 @@
 //! Programs that talk to a running daemon over iceoryx2 from outside: the acquisition and
-//! GPS player of `simulate --live` (`player`) and the live readout (`watch`).
+//! GPS player of `simulate --live` (`player`), the live readout (`watch`) and the GPS
+//! forwarder from real receivers (`gps_forward`).
 
+pub mod gps_forward;
 pub mod player;
 pub mod watch;

@@ -30,6 +30,8 @@ pub struct PlayOptions {
     pub speed: f64,
     /// Samples per channel in each frame (the last frame may be shorter).
     pub frame_samples: usize,
+    /// Publish the fixes too (false: frames only, the fixes coming from a GPS forwarder).
+    pub fixes: bool,
 }
 
 impl Default for PlayOptions {
@@ -37,6 +39,7 @@ impl Default for PlayOptions {
         PlayOptions {
             speed: 1.0,
             frame_samples: 1024,
+            fixes: true,
         }
     }
 }
@@ -197,9 +200,11 @@ pub fn play_with_progress(
 
         let frame_end_s = (done + n as u64) as f64 / fs;
         while next_fix < fixes.len() && fix_due_s(&fixes[next_fix]) <= frame_end_s {
-            pacer.wait_until(fix_due_s(&fixes[next_fix]), &sent)?;
-            send_fix(&gps_publisher, &gps_notifier, &fixes[next_fix], &ipc)?;
-            sent.fixes += 1;
+            if options.fixes {
+                pacer.wait_until(fix_due_s(&fixes[next_fix]), &sent)?;
+                send_fix(&gps_publisher, &gps_notifier, &fixes[next_fix], &ipc)?;
+                sent.fixes += 1;
+            }
             next_fix += 1;
         }
         pacer.wait_until(frame_end_s, &sent)?;
@@ -214,7 +219,7 @@ pub fn play_with_progress(
         progress(done, total);
     }
     // The fix grid ends at the last sample, so none is left; this keeps any that would be.
-    for fix in &fixes[next_fix..] {
+    for fix in fixes[next_fix..].iter().filter(|_| options.fixes) {
         pacer.wait_until(fix_due_s(fix), &sent)?;
         send_fix(&gps_publisher, &gps_notifier, fix, &ipc)?;
         sent.fixes += 1;

@@ -1,4 +1,7 @@
-//! File formats read and written: WAV recordings of frames, NMEA 0183 tracks.
+//! File formats read and written: WAV recordings of frames, NMEA 0183 tracks, gpsd's
+//! JSON reports; `lines`, the bounded line splitter the live readers share.
 
+pub mod gpsd;
+pub mod lines;
 pub mod nmea;
 pub mod wav;

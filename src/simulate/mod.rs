@@ -269,7 +269,8 @@ fn write_track(path: &Path, fixes: &[TrackFix]) -> Result<(), SimulateError> {
             Some(f.speed_mps / MPS_PER_KNOT),
             f.course_deg,
         );
-        let gga = nmea_write::gga_sentence(&f.fix);
+        // Ten satellites: a clear sky at sea (the fix's noise is `gps_sigma_m` anyway).
+        let gga = nmea_write::gga_sentence_of_receiver(&f.fix, 10);
         write!(out, "{rmc}\r\n{gga}\r\n").map_err(write_err)?;
     }
     out.flush().map_err(write_err)

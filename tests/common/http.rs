@@ -130,6 +130,12 @@ pub fn stalled_page(addr: SocketAddr) -> TcpStream {
         .expect("the web server accepts");
     let mut s: TcpStream = socket.into();
     write!(s, "GET /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    // The first byte of the reply: the server has taken the page (its place among
+    // web.max_pages), not merely the kernel the connection.
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let mut first = [0u8; 1];
+    s.read_exact(&mut first)
+        .expect("the server answers the page");
     s
 }
 

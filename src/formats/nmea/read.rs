@@ -226,9 +226,9 @@ struct Epoch {
 }
 
 #[derive(Default)]
-struct LogParser {
+pub(super) struct LogParser {
     fixes: Vec<Fix>,
-    stats: NmeaStats,
+    pub(super) stats: NmeaStats,
     /// Date and time of day of the last dated RMC, for dating GGAs.
     last_rmc: Option<(NaiveDate, NaiveTime)>,
     /// The epoch being assembled; RMC and GGA of the same time are merged into it.
@@ -236,9 +236,18 @@ struct LogParser {
 }
 
 impl LogParser {
+    /// The fixes complete so far, moved to `out` (a live stream: an epoch with both its
+    /// RMC and GGA is complete now, not at the next epoch).
+    pub(super) fn complete_fixes(&mut self, out: &mut Vec<Fix>) {
+        if self.pending.is_some_and(|p| p.has_rmc && p.has_gga) {
+            self.flush();
+        }
+        out.append(&mut self.fixes);
+    }
+
     /// A line of a byte stream (its newline removed); `overlong` when it was cut at
     /// [`MAX_LINE_BYTES`], which no sentence reaches.
-    fn line_bytes(&mut self, line: &[u8], overlong: bool) {
+    pub(super) fn line_bytes(&mut self, line: &[u8], overlong: bool) {
         if overlong {
             self.stats.lines += 1;
             self.stats.unparsable += 1;
@@ -369,7 +378,7 @@ impl LogParser {
         self.pending = Some(epoch);
     }
 
-    fn flush(&mut self) {
+    pub(super) fn flush(&mut self) {
         let Some(epoch) = self.pending.take() else {
             return;
         };

@@ -94,7 +94,19 @@ pub fn rmc_sentence_with_motion(
 
 /// GGA: quality from the fix, satellites unknown (empty), hdop (empty when NaN), no
 /// altitude or geoid separation (the ship is at the sea surface; sonorient ignores them).
+/// What the recorder writes: it knows no more of the fix than that.
 pub fn gga_sentence(fix: &Fix) -> String {
+    gga_with(fix, "", "")
+}
+
+/// GGA as a receiver writes it, for the simulator: `satellites` in use and the antenna
+/// at 0.0 m (the sea surface). gpsd takes a GGA without satellites for no fix, and one
+/// without altitude for a 2-D fix; sonorient's reader ignores both fields.
+pub fn gga_sentence_of_receiver(fix: &Fix, satellites: u32) -> String {
+    gga_with(fix, &format!("{satellites:02}"), "0.0")
+}
+
+fn gga_with(fix: &Fix, satellites: &str, altitude: &str) -> String {
     let t = utc(fix);
     let hdop = if fix.hdop.is_finite() {
         format!("{:.1}", fix.hdop)
@@ -102,7 +114,7 @@ pub fn gga_sentence(fix: &Fix) -> String {
         String::new()
     };
     let body = format!(
-        "GPGGA,{},{},{},,{hdop},,M,,M,,",
+        "GPGGA,{},{},{},{satellites},{hdop},{altitude},M,,M,,",
         hhmmss(&t),
         lat_lon(fix),
         fix.quality
