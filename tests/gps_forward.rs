@@ -102,6 +102,18 @@ fn nmea_over_udp_forwards_every_fix_of_the_log() {
     fw.wait_for_event("gps_input_connected");
     let log = std::fs::read_to_string(dir.path().join("run/track.nmea")).unwrap();
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    // First a fix wrongly dated 20 years on (one bad date): the log's, far behind it, must
+    // still go out (the clock taken as jumped back), not be dropped as repeats.
+    let wrong = sonorient::base::fix::Fix {
+        timestamp_ns: fixes[0].timestamp_ns + 631_152_000_000_000_000,
+        ..fixes[0]
+    };
+    let wrong_pair = format!(
+        "{}\r\n{}",
+        sonorient::formats::nmea::write::rmc_sentence(&wrong),
+        sonorient::formats::nmea::write::gga_sentence(&wrong)
+    );
+    socket.send_to(wrong_pair.as_bytes(), &listen).unwrap();
     let lines: Vec<&str> = log.lines().collect();
     for pair in lines.chunks(2) {
         socket
@@ -109,9 +121,10 @@ fn nmea_over_udp_forwards_every_fix_of_the_log() {
             .unwrap();
         std::thread::sleep(Duration::from_micros(300));
     }
-    let got = reader.take(fixes.len(), Duration::from_secs(20));
-    assert_eq!(got.len(), fixes.len());
-    for (g, f) in got.iter().zip(&fixes) {
+    let got = reader.take(fixes.len() + 1, Duration::from_secs(20));
+    assert_eq!(got.len(), fixes.len() + 1);
+    assert_eq!(got[0].timestamp_ns, wrong.timestamp_ns);
+    for (g, f) in got[1..].iter().zip(&fixes) {
         assert_eq!(
             (g.timestamp_ns, g.latitude_deg, g.longitude_deg),
             (f.timestamp_ns, f.latitude_deg, f.longitude_deg)
@@ -119,7 +132,11 @@ fn nmea_over_udp_forwards_every_fix_of_the_log() {
         assert_eq!((g.quality, g.source_id), (f.quality, 3));
     }
     let log = stop(fw);
-    assert!(log.contains("published=400"), "{log}");
+    let published = format!("published={} ", fixes.len() + 1);
+    assert!(
+        log.contains(&published) && log.contains("time_jumps=1 "),
+        "{log}"
+    );
 }
 
 /// A TCP peer that drops mid-log and comes back resending from a little before the cut:
@@ -169,11 +186,17 @@ fn a_tcp_peer_that_drops_and_returns_gets_every_fix_once() {
         .and_then(|v| v.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .unwrap();
-    assert!(peak_kb < 48 * 1024, "peak resident {peak_kb} kB");
+    // Measured: 9.4 MiB (the binary and iceoryx2's mappings); 64 MiB held would show.
+    eprintln!("forwarder peak resident {peak_kb} kB");
+    assert!(peak_kb < 28 * 1024, "peak resident {peak_kb} kB");
     let log = stop(fw);
-    assert!(log.contains("published=400"), "{log}");
-    // Resent: the GGA of epoch 140, then epochs 141 to 150 whole: 11 fixes not newer.
-    assert!(log.contains("not_newer=11"), "{log}");
+    assert!(
+        log.contains(&format!("published={} ", fixes.len())),
+        "{log}"
+    );
+    // Resent: the GGA of epoch 140 (undated now: the break made the reader forget the
+    // date until an RMC), then epochs 141 to 150 whole: 10 fixes not newer.
+    assert!(log.contains("not_newer=10 "), "{log}");
     assert!(
         log.matches("event=\"gps_input_connected\"").count() >= 2,
         "{log}"
@@ -255,7 +278,10 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
         "daemon {alpha} vs replay {expected}"
     );
     let log = stop(fw);
-    assert!(log.contains("published=400"), "{log}");
+    assert!(
+        log.contains(&format!("published={} ", fixes.len())),
+        "{log}"
+    );
     drop(daemon);
 }
 
@@ -346,7 +372,10 @@ fn a_serial_port_forwards_every_fix_of_the_log() {
     let expected: Vec<i64> = fixes.iter().map(|f| f.timestamp_ns).collect();
     assert_eq!(times, expected);
     let log = stop(fw);
-    assert!(log.contains("published=400"), "{log}");
+    assert!(
+        log.contains(&format!("published={} ", fixes.len())),
+        "{log}"
+    );
 }
 
 /// Wrong flags get a message naming them, before anything is opened.

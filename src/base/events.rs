@@ -34,12 +34,17 @@ pub const FRAMES_LOST: &str = "frames_lost";
 pub const FREQUENCY_LEFT_OUT: &str = "frequency_left_out";
 /// `sonorient gps-forward` stopped, with its counts (info).
 pub const GPS_FORWARD_STOPPED: &str = "gps_forward_stopped";
+/// The GPS forwarder waits for the daemon to create the gps service (info, once).
+pub const GPS_FORWARD_WAITING: &str = "gps_forward_waiting";
 /// The GPS forwarder's input (gpsd, TCP, UDP, serial) is open (info).
 pub const GPS_INPUT_CONNECTED: &str = "gps_input_connected";
 /// The GPS forwarder's input cannot be opened or broke; it is retried (warn).
 pub const GPS_INPUT_LOST: &str = "gps_input_lost";
 /// NMEA sentences the GPS forwarder refused, with counts, at most every 10 s (warn).
 pub const GPS_INPUT_REJECTED: &str = "gps_input_rejected";
+/// A fix far older than the last one the forwarder published: the receiver's clock
+/// jumped back, or that fix was dated wrongly; forwarding goes on from it (warn).
+pub const GPS_TIME_JUMP: &str = "gps_time_jump";
 /// A frequency's refined lag sat on its refinement range's edge: the range moved (debug).
 pub const LAG_RANGE_MOVED: &str = "lag_range_moved";
 /// The daemon subscribed to its inputs (info).

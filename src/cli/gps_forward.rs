@@ -31,6 +31,7 @@ pub fn input(
     }
     match (serial, baud) {
         (Some(path), Some(baud)) if baud > 0 => Ok(GpsInput::Serial { path, baud }),
+        (Some(_), Some(_)) => Err(CliError::Flags("--baud: 0 is not a serial speed".into())),
         _ => Err(CliError::Flags(
             "one of --gpsd, --nmea-udp, --nmea-tcp or --serial with --baud N (N > 0)".into(),
         )),
@@ -41,9 +42,14 @@ pub fn run(config: &Config, options: &ForwardOptions, json: bool) -> Result<(), 
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     // The signals on a thread of their own; the forwarder looks at the flag every 200 ms.
-    std::thread::spawn(move || {
-        let _ = super::wait_for_interrupt();
-        flag.store(true, Ordering::Relaxed);
+    std::thread::spawn(move || match super::wait_for_interrupt() {
+        Ok(()) => flag.store(true, Ordering::Relaxed),
+        // No handlers: SIGINT and SIGTERM then end the process the default way.
+        Err(e) => tracing::warn!(
+            event = crate::base::events::SIGNALS_UNAVAILABLE,
+            error = %e,
+            "the forwarder stops only by being killed; its counts will not be printed"
+        ),
     });
     crate::note!(
         "forwarding fixes from {:?} to {}",

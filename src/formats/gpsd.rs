@@ -46,7 +46,7 @@ struct Tpv<'a> {
 }
 
 /// GGA fix quality of a TPV: mode 2 or 3 is a fix; gpsd's status says what kind
-/// (2 DGPS, 3 RTK fixed, 4 RTK float, 5/6 dead reckoning); 0 without a fix.
+/// (2 DGPS, 3 RTK fixed, 4 RTK float, 5/6 dead reckoning, 8 simulated); 0 without a fix.
 fn quality(mode: u32, status: Option<u32>) -> u32 {
     if mode < 2 {
         return 0;
@@ -56,6 +56,7 @@ fn quality(mode: u32, status: Option<u32>) -> u32 {
         Some(3) => 4,
         Some(4) => 5,
         Some(5) | Some(6) => 6,
+        Some(8) => 8, // simulated, as GGA says it
         _ => 1,
     }
 }

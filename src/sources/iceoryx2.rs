@@ -492,6 +492,8 @@ impl Ports {
                     .subscriber_max_buffer_size(live.fix_buffer)
                     // Fixes are small: room for the daemon, a recorder, `sonorient web`.
                     .max_subscribers(crate::live::publish::CLIENT_SUBSCRIBERS)
+                    // Forwarders of two ships, the player, one restarted after a kill.
+                    .max_publishers(4)
                     .create()
             },
             || {

@@ -378,6 +378,12 @@ impl LogParser {
         self.pending = Some(epoch);
     }
 
+    /// Forgets the last RMC's date: after a break in a live stream, a GGA must wait for
+    /// an RMC again rather than take a date from before the break.
+    pub(super) fn forget_date(&mut self) {
+        self.last_rmc = None;
+    }
+
     pub(super) fn flush(&mut self) {
         let Some(epoch) = self.pending.take() else {
             return;

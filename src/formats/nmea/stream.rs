@@ -42,10 +42,11 @@ impl NmeaStream {
     }
 
     /// The stream broke (a reconnection): the partial line is dropped, the epoch in
-    /// progress handed out.
+    /// progress handed out, and the date forgotten until the next RMC.
     pub fn restart(&mut self, out: &mut Vec<Fix>) {
         self.lines.reset();
         self.parser.flush();
+        self.parser.forget_date();
         self.parser.complete_fixes(out);
     }
 
