@@ -16,7 +16,8 @@ use serde_json::Value;
 use sonorient::formats::nmea::read_nmea_file;
 use sonorient::wire::SonorientGpsFix;
 
-use common::{bin, ChildGuard};
+use common::live::{play, settled_estimate, start_daemon, stop};
+use common::ChildGuard;
 
 /// A simulated run of the default scenario in `dir/run`: (its start, the log's fixes).
 fn simulated(dir: &Path) -> (String, Vec<sonorient::base::fix::Fix>) {
@@ -67,13 +68,6 @@ fn forwarder(dir: &Path, cfg: &str, input: &[&str]) -> ChildGuard {
     let mut args = vec!["gps-forward", "--config", cfg, "--source-id", "3"];
     args.extend_from_slice(input);
     ChildGuard::spawn_logged(dir, "forward", &args)
-}
-
-/// The forwarder's final counts (`--json` is not used: its log says them too).
-fn stop(mut child: ChildGuard) -> String {
-    let status = child.terminate(Duration::from_secs(10));
-    assert!(status.success(), "exit {status:?}: {}", child.log());
-    child.log()
 }
 
 fn free_port() -> u16 {
@@ -225,8 +219,7 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
     let replayed: Value = serde_json::from_slice(&replayed.stdout).unwrap();
     let expected = replayed["orientation_deg"].as_f64().unwrap();
 
-    let daemon = ChildGuard::spawn_logged(dir.path(), "daemon", &["run", "--config", cfg]);
-    daemon.wait_for_event("listening");
+    let daemon = start_daemon(dir.path(), cfg);
     let reader = GpsReader::new(&root);
     let port = free_port().to_string();
     let fw = forwarder(dir.path(), cfg, &["--gpsd", &format!("127.0.0.1:{port}")]);
@@ -253,24 +246,8 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
         );
     }
     gpsfake.kill();
-    let play = bin()
-        .args([
-            "simulate",
-            "--live",
-            "--no-fixes",
-            "--speed",
-            "0",
-            "--config",
-            cfg,
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        play.status.success(),
-        "{}",
-        String::from_utf8_lossy(&play.stderr)
-    );
-    let live = settled(cfg);
+    play(cfg, &["--no-fixes", "--speed", "0"]);
+    let live = settled_estimate(cfg);
     let alpha = live["orientation_deg"].as_f64().unwrap();
     eprintln!("gpsd: daemon {alpha} deg, replay {expected} deg");
     assert!(
@@ -291,35 +268,6 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
 /// run's order (all fixes before the frames here; between them, `simulate --live` gives
 /// -35.204329).
 const TOLERANCE_DEG: f64 = 0.003;
-
-/// The daemon's estimate once its pairs stop growing.
-fn settled(cfg: &str) -> Value {
-    let mut last: Option<Value> = None;
-    for _ in 0..60 {
-        let o = bin()
-            .args([
-                "watch",
-                "--config",
-                cfg,
-                "--json",
-                "--until-pairs",
-                "1",
-                "--timeout",
-                "10",
-            ])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let text = String::from_utf8_lossy(&o.stdout);
-        let v: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-        if last.as_ref().is_some_and(|l| l["pairs"] == v["pairs"]) {
-            return v;
-        }
-        last = Some(v);
-        std::thread::sleep(Duration::from_millis(700));
-    }
-    last.unwrap()
-}
 
 /// A serial port: a pseudo-terminal in raw mode that python3 writes the log into, at the
 /// path the forwarder opens (`--serial PATH --baud N`).

@@ -3,54 +3,12 @@
 
 mod common;
 
-use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 
+use common::live::{settled_estimate, start_daemon, stop};
 use common::{angle_error_deg, bin, ChildGuard};
-
-/// Starts `sonorient run` and returns once it listens (its "listening" log event).
-fn start_daemon(dir: &Path, cfg: &str) -> ChildGuard {
-    let daemon = ChildGuard::spawn_logged(dir, "daemon", &["run", "--config", cfg]);
-    daemon.wait_for_event("listening");
-    daemon
-}
-
-/// The daemon's current estimate once its pair count stops growing.
-fn settled_estimate(cfg: &str) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut last: Option<Value> = None;
-    while Instant::now() < deadline {
-        let o = bin()
-            .args([
-                "watch",
-                "--config",
-                cfg,
-                "--json",
-                "--until-pairs",
-                "1",
-                "--timeout",
-                "10",
-            ])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let line = String::from_utf8_lossy(&o.stdout)
-            .lines()
-            .last()
-            .unwrap()
-            .to_string();
-        let v: Value = serde_json::from_str(&line).unwrap();
-        let settled = last.as_ref().is_some_and(|l| l["pairs"] == v["pairs"]);
-        last = Some(v);
-        if settled {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(700));
-    }
-    last.expect("an estimate")
-}
 
 fn assert_truth(v: &Value) {
     let truth = sonorient::simulate::Scenario::default();
@@ -63,11 +21,6 @@ fn assert_truth(v: &Value) {
         "eta {eta}"
     );
     assert!(v["pairs"].as_u64().unwrap() >= 250, "{v}");
-}
-
-fn stop(mut daemon: ChildGuard) {
-    let status = daemon.terminate(Duration::from_secs(15));
-    assert!(status.success(), "daemon exit {status:?}: {}", daemon.log());
 }
 
 #[test]

@@ -12,13 +12,8 @@ use serde_json::Value;
 
 use common::browser::Browser;
 use common::http::{self, EventStream};
+use common::live::{play, start_daemon, stop};
 use common::{bin, ChildGuard};
-
-fn start_daemon(dir: &Path, cfg: &str) -> ChildGuard {
-    let daemon = ChildGuard::spawn_logged(dir, "daemon", &["run", "--config", cfg]);
-    daemon.wait_for_event("listening");
-    daemon
-}
 
 /// Starts `sonorient web` on `listen` and returns it with the address it logged.
 fn start_web(dir: &Path, cfg: &str, listen: &str) -> (ChildGuard, SocketAddr) {
@@ -79,9 +74,9 @@ fn the_page_in_a_browser_shows_the_daemons_estimate_track_and_bearings() {
     let (config, _root) = common::default_config_file(dir.path(), "web-page");
     let cfg = config.to_str().unwrap();
     // The server first: it waits for the daemon's services and leaves their sizing to it.
-    let (mut web, addr) = start_web(dir.path(), cfg, "127.0.0.1:0");
+    let (web, addr) = start_web(dir.path(), cfg, "127.0.0.1:0");
     web.wait_for_event("web_waiting");
-    let mut daemon = start_daemon(dir.path(), cfg);
+    let daemon = start_daemon(dir.path(), cfg);
     assert!(daemon.log().contains("fix_buffer=1024"), "{}", daemon.log());
     web.wait_for_event("web_subscribed");
     let mut player =
@@ -107,8 +102,7 @@ fn the_page_in_a_browser_shows_the_daemons_estimate_track_and_bearings() {
     assert!(shown.as_str().unwrap().ends_with('\u{b0}'), "{shown}");
 
     // The server goes away and comes back on the same address: the page reconnects.
-    let status = web.terminate(Duration::from_secs(10));
-    assert!(status.success(), "web exit {status:?}: {}", web.log());
+    stop(web);
     page.wait_for(
         "document.getElementById('link').textContent !== 'live'",
         WAIT,
@@ -197,8 +191,7 @@ fn the_page_in_a_browser_shows_the_daemons_estimate_track_and_bearings() {
         .eval("document.getElementById('page-error').hidden")
         .unwrap();
     assert_eq!(error, Value::Bool(true), "the page shows a script error");
-    let status = daemon.terminate(Duration::from_secs(15));
-    assert!(status.success(), "{}", daemon.log());
+    stop(daemon);
 }
 
 /// Issue 14 item 4: a hundred stalled pages (connected, never reading) and one page over
@@ -213,7 +206,7 @@ fn stalled_pages_slow_neither_the_daemon_nor_a_reading_page() {
         .replace("max_pages = 200", "max_pages = 101");
     std::fs::write(&config, text).unwrap();
     let cfg = config.to_str().unwrap();
-    let mut daemon = start_daemon(dir.path(), cfg);
+    let daemon = start_daemon(dir.path(), cfg);
     let (mut web, addr) = start_web(dir.path(), cfg, "127.0.0.1:0");
     let mut stalled: Vec<_> = (0..100).map(|_| http::stalled_page(addr)).collect();
     let mut reader = EventStream::open(addr);
@@ -225,15 +218,7 @@ fn stalled_pages_slow_neither_the_daemon_nor_a_reading_page() {
     );
     drop(refused);
 
-    let play = bin()
-        .args(["simulate", "--live", "--speed", "0", "--config", cfg])
-        .output()
-        .unwrap();
-    assert!(
-        play.status.success(),
-        "{}",
-        String::from_utf8_lossy(&play.stderr)
-    );
+    let play = play(cfg, &["--speed", "0"]);
     let said = format!(
         "{}{}",
         String::from_utf8_lossy(&play.stdout),
@@ -320,10 +305,8 @@ fn stalled_pages_slow_neither_the_daemon_nor_a_reading_page() {
     let estimate = json(addr, "/api/estimate");
     assert_eq!(estimate["sequence"], last["estimate"]["sequence"]);
     drop(stalled);
-    let status = web.terminate(Duration::from_secs(10));
-    assert!(status.success(), "{}", web.log());
-    let status = daemon.terminate(Duration::from_secs(15));
-    assert!(status.success(), "{}", daemon.log());
+    stop(web);
+    stop(daemon);
 }
 
 /// Issue 14 item 4: wrong requests get 4xx with a reason, and the server goes on.
@@ -376,6 +359,5 @@ fn bad_requests_get_4xx_and_the_server_goes_on() {
         "the web server died: {}",
         web.log()
     );
-    let status = web.terminate(Duration::from_secs(10));
-    assert!(status.success(), "{}", web.log());
+    stop(web);
 }

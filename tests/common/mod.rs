@@ -7,6 +7,7 @@
 
 pub mod browser;
 pub mod http;
+pub mod live;
 pub mod process;
 pub mod scene;
 
