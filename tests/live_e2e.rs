@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use serde_json::Value;
 
-use common::live::{settled_estimate, start_daemon, stop};
+use common::live::{play, settled_estimate, start_daemon, stop};
 use common::{angle_error_deg, bin, ChildGuard};
 
 fn assert_truth(v: &Value) {
@@ -29,15 +29,7 @@ fn simulator_to_daemon_to_estimate_within_0_2_deg() {
     let (config, _root) = common::default_config_file(dir.path(), "e2e");
     let cfg = config.to_str().unwrap();
     let daemon = start_daemon(dir.path(), cfg);
-    let play = bin()
-        .args(["simulate", "--live", "--speed", "0", "--config", cfg])
-        .output()
-        .unwrap();
-    assert!(
-        play.status.success(),
-        "{}",
-        String::from_utf8_lossy(&play.stderr)
-    );
+    play(cfg, &["--speed", "0"]);
     assert_truth(&settled_estimate(cfg));
     stop(daemon);
 }

@@ -169,15 +169,14 @@ fn record_and_replay(method: Method) -> Recorded {
     recorder.wait_for_event("listening");
     let mut outputs = Outputs::open(&config.live.service_root);
 
-    let play = bin()
-        .args(["simulate", "--live", "--speed", "30", "--config", cfg])
-        .args(["--scenario", scenario_path.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        play.status.success(),
-        "{}",
-        String::from_utf8_lossy(&play.stderr)
+    let play = common::live::play(
+        cfg,
+        &[
+            "--speed",
+            "30",
+            "--scenario",
+            scenario_path.to_str().unwrap(),
+        ],
     );
     let (frames, fixes) = played(&String::from_utf8_lossy(&play.stdout));
     assert_eq!(frames, (DURATION_S * 4096.0 / 1024.0) as u64);

@@ -198,8 +198,10 @@ impl Output {
     /// [`REPEAT_WINDOW_NS`] behind it is a repeat (a reconnection) and is counted, not
     /// sent; one further behind is a receiver's clock that jumped back (or a last fix
     /// dated wrongly, into the future): it is sent, and the newest time starts afresh.
-    fn publish(&mut self, fixes: &mut Vec<Fix>) -> Result<(), ForwardError> {
-        for fix in fixes.drain(..) {
+    /// The fixes go out as the forwarder's ship, `source_id` (the parsers know none).
+    fn publish(&mut self, fixes: &mut Vec<Fix>, source_id: u32) -> Result<(), ForwardError> {
+        for mut fix in fixes.drain(..) {
+            fix.source_id = source_id;
             if let Some(last) = self.last_ns {
                 let behind = i128::from(last) - i128::from(fix.timestamp_ns);
                 if behind >= 0 && behind <= i128::from(REPEAT_WINDOW_NS) {
@@ -410,14 +412,26 @@ fn connect(address: &str) -> Result<TcpStream, String> {
 
 /// The input, checked for its form before anything is opened.
 enum Prepared {
-    Udp(SocketAddr),
-    Tcp { address: String, gpsd: bool },
-    Serial { path: PathBuf, baud: u32 },
+    /// Bound here: a port in use is an error before anything else is opened.
+    Udp(UdpSocket),
+    Tcp {
+        address: String,
+        gpsd: bool,
+    },
+    Serial {
+        path: PathBuf,
+        baud: u32,
+    },
 }
 
 fn prepare(input: &GpsInput) -> Result<Prepared, ForwardError> {
     Ok(match input {
-        GpsInput::NmeaUdp(a) => Prepared::Udp(*a),
+        GpsInput::NmeaUdp(a) => {
+            Prepared::Udp(UdpSocket::bind(a).map_err(|source| ForwardError::Listen {
+                address: *a,
+                source,
+            })?)
+        }
         GpsInput::NmeaTcp(a) => Prepared::Tcp {
             address: host_port("--nmea-tcp", a, None)?,
             gpsd: false,
@@ -493,17 +507,6 @@ pub fn forward(
     stop: &AtomicBool,
 ) -> Result<ForwardReport, ForwardError> {
     let prepared = prepare(&options.input)?;
-    let udp = match &prepared {
-        Prepared::Udp(address) => {
-            Some(
-                UdpSocket::bind(address).map_err(|source| ForwardError::Listen {
-                    address: *address,
-                    source,
-                })?,
-            )
-        }
-        _ => None,
-    };
     let Some(mut out) = Output::open_when_there(config, stop)? else {
         return Ok(ForwardReport::default()); // stopped while waiting
     };
@@ -517,8 +520,8 @@ pub fn forward(
         last_report: Instant::now(),
     };
     let what = format!("{:?}", options.input);
-    match (&prepared, udp) {
-        (Prepared::Udp(_), Some(socket)) => {
+    match &prepared {
+        Prepared::Udp(socket) => {
             let _ = socket.set_read_timeout(Some(READ_TIMEOUT));
             out.report.connections = 1;
             tracing::info!(event = events::GPS_INPUT_CONNECTED, input = %what, "receiving fixes");
@@ -527,12 +530,11 @@ pub fn forward(
                 if let Ok(n) = socket.recv(&mut buf) {
                     r.nmea.push_datagram(&buf[..n], &mut fixes);
                 }
-                tag(&mut fixes, options.source_id);
-                out.publish(&mut fixes)?;
+                out.publish(&mut fixes, options.source_id)?;
                 r.report();
             }
         }
-        (Prepared::Tcp { address, gpsd }, _) => {
+        Prepared::Tcp { address, gpsd } => {
             let mut peer = Reopen::new();
             while !stop.load(Ordering::Relaxed) {
                 let opened = peer.get(
@@ -568,12 +570,11 @@ pub fn forward(
                     r.gpsd_lines.reset();
                     r.nmea.restart(&mut fixes);
                 }
-                tag(&mut fixes, options.source_id);
-                out.publish(&mut fixes)?;
+                out.publish(&mut fixes, options.source_id)?;
                 r.report();
             }
         }
-        (Prepared::Serial { path, baud }, _) => {
+        Prepared::Serial { path, baud } => {
             let mut port = Reopen::new();
             while !stop.load(Ordering::Relaxed) {
                 let opened = port.get(
@@ -601,16 +602,13 @@ pub fn forward(
                         r.nmea.restart(&mut fixes);
                     }
                 }
-                tag(&mut fixes, options.source_id);
-                out.publish(&mut fixes)?;
+                out.publish(&mut fixes, options.source_id)?;
                 r.report();
             }
         }
-        (Prepared::Udp(_), None) => unreachable!("bound above"),
     }
     r.nmea.finish(&mut fixes);
-    tag(&mut fixes, options.source_id);
-    out.publish(&mut fixes)?;
+    out.publish(&mut fixes, options.source_id)?;
     let mut report = std::mem::take(&mut out.report);
     report.nmea = *r.nmea.stats();
     report.gpsd = *r.gpsd.stats();
@@ -623,11 +621,4 @@ pub fn forward(
         "GPS forwarder stopped"
     );
     Ok(report)
-}
-
-/// The NMEA parser's fixes carry source 0: the forwarder's ship.
-fn tag(fixes: &mut [Fix], source_id: u32) {
-    for f in fixes {
-        f.source_id = source_id;
-    }
 }
