@@ -9,7 +9,9 @@
 //! - [`dsp`]: pure stages (snapshot spectra, covariance, eigen, MUSIC); [`bearing`]: the
 //!   chain, frames to bearings, with the snapshot gate.
 //! - [`orientation`]: one `Estimator` trait; the `paper` and `sine` methods as siblings.
-//! - [`pipeline`]: the one driver (fix gate, chain, estimator, outputs to a `Sink`).
+//! - [`pipeline`]: the one driver (fix gate, chain, estimator, outputs to a `Sink`);
+//!   [`ships`]: ships of opportunity (per-MMSI tracks through the same fix gate, lever
+//!   arms from AIS dimensions, report rates, the Doppler test tying a line to a ship).
 //! - [`simulate`]: calibration runs from physics (every sensor, the ship in 3-D).
 //! - [`sources`]: WAV + NMEA, the bench's generated scene, iceoryx2; [`record`]: the
 //!   recorder and its recordings (a source too).
@@ -37,6 +39,7 @@ pub mod pipeline;
 pub mod record;
 pub mod replay;
 pub mod report;
+pub mod ships;
 pub mod simulate;
 pub mod sources;
 pub mod web;

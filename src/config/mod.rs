@@ -1,12 +1,14 @@
 //! Typed configuration: the `[array]` (INTERFACE.md section 4), `[bearing]`,
-//! `[orientation]`, `[live]`, `[record]` and `[web]` tables of the config file, loaded with serde
+//! `[orientation]`, `[live]`, `[record]`, `[web]` and `[ais]` tables of the config file, loaded with serde
 //! and validated with errors that name the offending key.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+mod ais;
 mod validate;
+pub use ais::{AisConfig, AisShipConfig, OffsetName, SourceOffsetRule, MAX_AIS_SHIPS};
 pub use validate::{MAX_CHANNELS, MAX_PAPER_GRID_CELLS, MAX_SENSORS, MAX_SOURCE_HEIGHT_M};
 
 /// The most frequencies `bearing.frequencies_hz` may list: the orientation message has
@@ -45,6 +47,9 @@ pub struct Config {
     /// Optional in a config file (added after the others): the shipped values.
     #[serde(default)]
     pub web: WebConfig,
+    /// Optional: ships of opportunity (issue 15); without it, no AIS input.
+    #[serde(default)]
+    pub ais: AisConfig,
 }
 
 /// `sonorient web`: the live page of a calibration run.
@@ -696,6 +701,80 @@ mod tests {
             ),
             ("max_pages = 200", "max_pages = 0", "web.max_pages"),
             ("max_pages = 200", "max_pages = 200\npages = 1", "pages"),
+        ] {
+            let text = DEFAULT_CONFIG_TOML.replace(good, bad);
+            assert_ne!(text, DEFAULT_CONFIG_TOML);
+            let err = Config::from_toml_str(&text, "t").unwrap_err().to_string();
+            assert!(err.contains(key), "{bad}: {err}");
+        }
+    }
+
+    /// The `[ais]` table: optional, the shipped values its default, each key checked by
+    /// name (per-MMSI entries by index), no unknown key.
+    #[test]
+    fn the_ais_table_is_optional_and_checked_by_name() {
+        let shipped = Config::default().ais;
+        assert_eq!(
+            shipped,
+            AisConfig::default(),
+            "AisConfig::default is the shipped table"
+        );
+        let start = DEFAULT_CONFIG_TOML.find("[ais]").unwrap();
+        let without = &DEFAULT_CONFIG_TOML[..start];
+        assert_eq!(Config::from_toml_str(without, "t").unwrap().ais, shipped);
+        let ship = "ships = [{ mmsi = 7, source_offset_m = [-40.0, 1.0] }]";
+        let text = DEFAULT_CONFIG_TOML.replace("ships = []", ship);
+        let c = Config::from_toml_str(&text, "t").unwrap();
+        assert_eq!(c.ais.ship_offset_m(7), Some([-40.0, 1.0]));
+        assert_eq!(c.ais.ship_offset_m(8), None);
+        let metres = DEFAULT_CONFIG_TOML
+            .replace("source_offset = \"stern\"", "source_offset = [-30.0, 0.0]");
+        let c = Config::from_toml_str(&metres, "t").unwrap();
+        assert_eq!(c.ais.source_offset, SourceOffsetRule::Metres([-30.0, 0.0]));
+        let listen =
+            DEFAULT_CONFIG_TOML.replace("udp_listen = \"\"", "udp_listen = \"127.0.0.1:10110\"");
+        let c = Config::from_toml_str(&listen, "t").unwrap();
+        assert_eq!(c.ais.udp_address().map(|a| a.port()), Some(10110));
+        let end = "ships = []";
+        let twice = "ships = [{ mmsi = 7, source_offset_m = [-40.0, 1.0] }, \
+                     { mmsi = 7, source_offset_m = [0.0, 0.0] }]"
+            .to_string();
+        let nan = ship.replace("[-40.0, 1.0]", "[-40.0, nan]");
+        for (good, bad, key) in [
+            (
+                "udp_listen = \"\"",
+                "udp_listen = \"localhost\"",
+                "ais.udp_listen",
+            ),
+            (
+                "source_offset = \"stern\"",
+                "source_offset = \"bow\"",
+                "source_offset",
+            ),
+            (
+                "source_offset = \"stern\"",
+                "source_offset = [900.0, 0.0]",
+                "ais.source_offset",
+            ),
+            (end, &twice, "ais.ships[1].mmsi"),
+            (end, &nan, "ais.ships[0].source_offset_m"),
+            ("max_ships = 64", "max_ships = 0", "ais.max_ships"),
+            (
+                "max_range_m = 20000.0",
+                "max_range_m = 10.0",
+                "ais.max_range_m",
+            ),
+            (
+                "max_report_gap_s = 60.0",
+                "max_report_gap_s = 5.0",
+                "ais.max_report_gap_s",
+            ),
+            ("fixes_kept = 2048", "fixes_kept = 2", "ais.fixes_kept"),
+            (
+                "fixes_kept = 2048",
+                "fixes_kept = 2048\nships_kept = 1",
+                "ships_kept",
+            ),
         ] {
             let text = DEFAULT_CONFIG_TOML.replace(good, bad);
             assert_ne!(text, DEFAULT_CONFIG_TOML);

@@ -368,6 +368,10 @@ impl Config {
             ));
         }
 
+        self.ais
+            .check()
+            .map_err(|(key, message)| bad(&key, message))?;
+
         let o = &self.orientation;
         if o.lag_step_updates <= 0 {
             return Err(bad(

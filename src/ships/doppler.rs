@@ -1,0 +1,155 @@
+//! Does a line's frequency history follow a ship? A tonal of rest frequency f0 from a ship
+//! whose range opens at rdot (m/s) is heard at f0 c / (c + rdot): a ship passing at 5 m/s
+//! moves a 500 Hz line by 3.4 Hz from approach to departure, in its own pattern of time.
+//! That pattern needs no orientation (the range rate is the track's alone), so it ties a
+//! line to a ship before any bearing is fitted; only the clock offset shifts it in time.
+
+use super::track::ShipTrack;
+
+/// The fit of one line's history to one ship's Doppler.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DopplerFit {
+    /// The acquisition clock minus GPS time tried, seconds.
+    pub lag_s: f64,
+    /// The fitted rest frequency f0, Hz.
+    pub rest_frequency_hz: f64,
+    /// RMS of the history about the ship's Doppler curve, Hz (n - 1 degrees of freedom).
+    pub rms_hz: f64,
+    /// RMS of the history about its own mean, Hz: what a line with no Doppler would show.
+    pub constant_rms_hz: f64,
+    /// Points of the history inside the ship's track.
+    pub points: usize,
+    /// Largest less smallest range rate over those points, m/s: how much Doppler there was
+    /// to compare.
+    pub range_rate_span_mps: f64,
+}
+
+impl DopplerFit {
+    /// Whether the history follows the ship, for a frequency noise of `sigma_hz` (1
+    /// sigma): None while the ship's range rate varied too little to tell (less than
+    /// 4 sigma of Doppler change) or fewer than 8 points; otherwise whether the residual
+    /// stays within 2 sigma rms.
+    pub fn agrees(&self, sigma_hz: f64, sound_speed_mps: f64) -> Option<bool> {
+        let doppler_span_hz = self.rest_frequency_hz * self.range_rate_span_mps / sound_speed_mps;
+        if self.points < 8 || doppler_span_hz < 4.0 * sigma_hz {
+            return None;
+        }
+        Some(self.rms_hz <= 2.0 * sigma_hz)
+    }
+}
+
+/// The Doppler fit of `history` ((acquisition-clock ns, Hz) in time order) to `track` at
+/// clock offset `lag_s`: the source at `offset_m` [forward, starboard] from the antenna,
+/// heard at `array_m` (the subarray centre), sound speed `c`. None with fewer than 3
+/// points inside the track.
+pub fn fit_doppler(
+    track: &ShipTrack,
+    offset_m: [f64; 2],
+    array_m: [f64; 2],
+    c: f64,
+    lag_s: f64,
+    history: &[(i64, f64)],
+) -> Option<DopplerFit> {
+    let (mut n, mut sfg, mut sgg, mut sf, mut sff) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    let (mut rdot_min, mut rdot_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    // Two passes over the history: sums for f0 first, residuals second.
+    let gain_at = |t_ns: i64| -> Option<(f64, f64)> {
+        let arrival = t_ns as f64 * 1e-9 - lag_s;
+        let rdot = source_range_rate(track, offset_m, array_m, c, arrival)?;
+        Some((c / (c + rdot), rdot))
+    };
+    for &(t_ns, f) in history {
+        let Some((g, rdot)) = gain_at(t_ns) else {
+            continue;
+        };
+        n += 1;
+        sfg += f * g;
+        sgg += g * g;
+        sf += f;
+        sff += f * f;
+        rdot_min = rdot_min.min(rdot);
+        rdot_max = rdot_max.max(rdot);
+    }
+    if n < 3 {
+        return None;
+    }
+    let f0 = sfg / sgg;
+    let mean = sf / n as f64;
+    let mut ss = 0.0;
+    for &(t_ns, f) in history {
+        if let Some((g, _)) = gain_at(t_ns) {
+            ss += (f - f0 * g).powi(2);
+        }
+    }
+    let dof = (n - 1) as f64;
+    Some(DopplerFit {
+        lag_s,
+        rest_frequency_hz: f0,
+        rms_hz: (ss / dof).sqrt(),
+        constant_rms_hz: ((sff - n as f64 * mean * mean).max(0.0) / dof).sqrt(),
+        points: n,
+        range_rate_span_mps: rdot_max - rdot_min,
+    })
+}
+
+/// The best [`fit_doppler`] over lags `lo_s..=hi_s` by `step_s`, refined to a tenth of a
+/// step around the best: the clock offset is the one unknown the Doppler shares with the
+/// bearings.
+pub fn best_doppler_fit(
+    track: &ShipTrack,
+    offset_m: [f64; 2],
+    array_m: [f64; 2],
+    c: f64,
+    (lo_s, hi_s, step_s): (f64, f64, f64),
+    history: &[(i64, f64)],
+) -> Option<DopplerFit> {
+    let steps = ((hi_s - lo_s) / step_s).floor().max(0.0) as usize;
+    let fit = |lag: f64| fit_doppler(track, offset_m, array_m, c, lag, history);
+    let better = |a: Option<DopplerFit>, b: Option<DopplerFit>| match (a, b) {
+        // More points first (a lag that slides the history off the track is no better),
+        // then the smaller residual.
+        (Some(x), Some(y)) if (y.points, -y.rms_hz) > (x.points, -x.rms_hz) => Some(y),
+        (None, y) => y,
+        (x, _) => x,
+    };
+    let mut best = None;
+    for k in 0..=steps {
+        best = better(best, fit(lo_s + k as f64 * step_s));
+    }
+    let centre = best?.lag_s;
+    for k in -10..=10 {
+        let lag = centre + k as f64 * step_s / 10.0;
+        if (lo_s..=hi_s).contains(&lag) {
+            best = better(best, fit(lag));
+        }
+    }
+    best
+}
+
+/// The range rate of the source at emission time for a sound arriving at `arrival_s` (GPS
+/// seconds): the emission time from one step back by the range over c.
+fn source_range_rate(
+    track: &ShipTrack,
+    offset_m: [f64; 2],
+    array_m: [f64; 2],
+    c: f64,
+    arrival_s: f64,
+) -> Option<f64> {
+    let at = |t_s: f64| track.state_at((t_s * 1e9).round() as i64);
+    let first = at(arrival_s)?;
+    let r = distance(first.position_m, array_m);
+    let mut s = at(arrival_s - r / c)?;
+    let v = s.velocity_mps;
+    let speed = v[0].hypot(v[1]);
+    if speed > 0.1 {
+        // Forward along the course, starboard 90 degrees clockwise of it.
+        let (fwd, stbd) = ([v[0] / speed, v[1] / speed], [v[1] / speed, -v[0] / speed]);
+        s.position_m[0] += offset_m[0] * fwd[0] + offset_m[1] * stbd[0];
+        s.position_m[1] += offset_m[0] * fwd[1] + offset_m[1] * stbd[1];
+    }
+    Some(s.range_rate_from(array_m))
+}
+
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}

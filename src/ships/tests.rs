@@ -1,0 +1,209 @@
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+use super::*;
+use crate::base::fix::LocalFix;
+
+fn config() -> Config {
+    Config::default()
+}
+
+/// A fix `east`, `north` metres from the array, as a receiver would give it.
+fn fix_at(config: &Config, mmsi: u32, t_s: f64, east: f64, north: f64) -> Fix {
+    let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+    let (lat, lon, _) = frame.to_geodetic(east, north, 0.0);
+    Fix {
+        timestamp_ns: (t_s * 1e9) as i64,
+        latitude_deg: lat,
+        longitude_deg: lon,
+        quality: 1,
+        hdop: f32::NAN,
+        source_id: mmsi,
+    }
+}
+
+/// Every report lands in one count: taken, glitch, far, full; statics of a ship that
+/// cannot be held are counted too.
+#[test]
+fn the_fleet_counts_every_report() {
+    let mut c = config();
+    c.ais.max_ships = 2;
+    c.ais.max_range_m = 5000.0;
+    let mut fleet = Fleet::from_config(&c);
+    for k in 0..10 {
+        let t = 10.0 * k as f64;
+        assert!(fleet
+            .add_report(
+                ShipClass::A,
+                &fix_at(&c, 111, t, -1000.0 + 5.0 * t, 800.0),
+                None
+            )
+            .is_ok());
+    }
+    // A 3 km jump in 10 s: the gate's speed test.
+    let jump = fix_at(&c, 111, 100.0, 2000.0, 800.0);
+    assert_eq!(
+        fleet.add_report(ShipClass::A, &jump, None),
+        Err(Refusal::Gate(FixRejection::Speed))
+    );
+    // 9 km away: not held.
+    assert_eq!(
+        fleet.add_report(ShipClass::B, &fix_at(&c, 222, 0.0, 9000.0, 0.0), None),
+        Err(Refusal::Far)
+    );
+    assert!(fleet
+        .add_report(ShipClass::B, &fix_at(&c, 333, 0.0, 100.0, 0.0), None)
+        .is_ok());
+    assert_eq!(
+        fleet.add_report(ShipClass::B, &fix_at(&c, 444, 0.0, 100.0, 0.0), None),
+        Err(Refusal::Full)
+    );
+    fleet.add_static(111, Some("ALPHA"), Some([150.0, 30.0, 10.0, 22.0]));
+    fleet.add_static(555, Some("NOT HELD"), None);
+    let s = *fleet.stats();
+    assert_eq!(
+        (s.accepted, s.refused_gate, s.refused_far, s.refused_full),
+        (11, 1, 1, 1)
+    );
+    assert_eq!((s.statics, s.statics_refused), (1, 1));
+    let alpha = fleet.ship(111).unwrap();
+    assert_eq!(alpha.class, ShipClass::A);
+    assert_eq!(alpha.name.as_deref(), Some("ALPHA"));
+    assert_eq!(alpha.track.len(), 10);
+    assert_eq!(alpha.reports.median_interval_s(), Some(10));
+    assert_eq!(alpha.gate_stats().speed, 1);
+    assert_eq!(alpha.source_offset_m(fleet.config()).0, [-30.0, 6.0]);
+    // The mmsi order.
+    let order: Vec<u32> = fleet.ships().iter().map(|s| s.mmsi).collect();
+    assert_eq!(order, [111, 333]);
+}
+
+/// A class B ship every 30 s with one 90 s silence: one gap, the longest interval 90 s.
+#[test]
+fn report_rates_and_gaps() {
+    let c = config();
+    let mut fleet = Fleet::from_config(&c);
+    let times = [0.0, 30.0, 60.0, 150.0, 180.0, 210.0];
+    for t in times {
+        fleet
+            .add_report(ShipClass::B, &fix_at(&c, 7, t, 500.0 + t, 500.0), None)
+            .unwrap();
+    }
+    let r = &fleet.ship(7).unwrap().reports;
+    assert_eq!((r.reports, r.gaps), (6, 1));
+    assert!((r.longest_interval_s - 90.0).abs() < 1e-6);
+    assert_eq!(r.median_interval_s(), Some(30));
+    // No position in the gap.
+    assert!(fleet
+        .ship(7)
+        .unwrap()
+        .track
+        .state_at(100_000_000_000)
+        .is_none());
+}
+
+/// Where a sound emitted by a source on `route` (position at GPS time t) arrives at the
+/// origin at GPS time `arrival`: the emission time solved by bisection, independent of
+/// the Doppler formula under test.
+fn emission_time(route: &dyn Fn(f64) -> [f64; 2], arrival: f64, c: f64) -> f64 {
+    let (mut lo, mut hi) = (arrival - 60.0, arrival);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        let p = route(mid);
+        if mid + p[0].hypot(p[1]) / c > arrival {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The frequency heard at `arrival` of a tone f0 emitted on `route`: f0 d(t_e)/dt, by a
+/// central difference of the solved emission times (phase is f0 t_e).
+fn heard_hz(route: &dyn Fn(f64) -> [f64; 2], arrival: f64, f0: f64, c: f64) -> f64 {
+    let h = 1e-3;
+    f0 * (emission_time(route, arrival + h, c) - emission_time(route, arrival - h, c)) / (2.0 * h)
+}
+
+/// A ship passes 300 m North of the array at 6 m/s, reporting every 10 s with 10 m of
+/// noise and its SOG and COG; its 480 Hz line is heard with 0.02 Hz of noise every 8 s, on an acquisition
+/// clock 2.1 s ahead. The Doppler fit finds the line's ship, its rest frequency and the
+/// clock offset; a second ship on another course, which also comes and goes, does not
+/// fit.
+#[test]
+fn the_doppler_ties_a_line_to_its_ship() {
+    let c = 1480.0;
+    let lag = 2.1;
+    let f0 = 480.0;
+    let sigma_hz = 0.02;
+    let ours = |t: f64| [-900.0 + 6.0 * t, 300.0];
+    let other = |t: f64| [600.0 - 4.0 * t, -200.0 + 3.0 * t];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let gps = Normal::new(0.0, AIS_POSITION_SIGMA_M).unwrap();
+    // Reports as AIS gives them: the position with 10 m of noise, SOG to 0.1 kn and COG
+    // to 0.1 deg from the ship's own GPS (here the route's velocity, rounded).
+    let track_of = |route: &dyn Fn(f64) -> [f64; 2], rng: &mut Xoshiro256PlusPlus| {
+        let mut track = ShipTrack::new(1000, 60.0);
+        for k in 0..=32 {
+            let t = 10.0 * k as f64;
+            let p = route(t);
+            let (a, b) = (route(t - 0.5), route(t + 0.5));
+            let v = [b[0] - a[0], b[1] - a[1]];
+            let sog = (v[0].hypot(v[1]) * 3600.0 / 1852.0 * 10.0).round() / 10.0;
+            let cog = (v[0].atan2(v[1]).to_degrees().rem_euclid(360.0) * 10.0).round() / 10.0;
+            let fix = LocalFix {
+                timestamp_ns: (t * 1e9) as i64,
+                x_m: p[0] + gps.sample(rng),
+                y_m: p[1] + gps.sample(rng),
+            };
+            track.push_with_velocity(fix, Some(velocity_from_sog_cog(sog, cog)));
+        }
+        track
+    };
+    let our_track = track_of(&ours, &mut rng);
+    let other_track = track_of(&other, &mut rng);
+    let noise = Normal::new(0.0, sigma_hz).unwrap();
+    let history: Vec<(i64, f64)> = (4..37)
+        .map(|k| {
+            let t_acq = 8.0 * k as f64;
+            let f = heard_hz(&ours, t_acq - lag, f0, c) + noise.sample(&mut rng);
+            ((t_acq * 1e9) as i64, f)
+        })
+        .collect();
+    // The heard line spans 3.3 Hz: 480 (2 x 6 x 0.95 / 1480) Hz.
+    let span = history
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - history.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    assert!(span > 3.0, "{span}");
+
+    let window = (-30.0, 30.0, 2.0);
+    let fit = best_doppler_fit(&our_track, [0.0, 0.0], [0.0, 0.0], c, window, &history).unwrap();
+    assert_eq!(fit.points, history.len());
+    // Over seeds 1 to 8: f0 within 0.013 Hz (SOG's 0.1 kn rounding biases it), the lag
+    // within 1.5 s (the Doppler curve's slope abeam is only 0.03 Hz/s), rms 0.021-0.030.
+    assert!((fit.rest_frequency_hz - f0).abs() < 0.03, "{fit:?}");
+    assert!((fit.lag_s - lag).abs() < 3.0, "{fit:?}");
+    assert!(fit.rms_hz < 2.0 * sigma_hz, "{fit:?}");
+    assert!(fit.constant_rms_hz > 1.0, "{fit:?}");
+    assert_eq!(fit.agrees(sigma_hz, c), Some(true));
+
+    let wrong =
+        best_doppler_fit(&other_track, [0.0, 0.0], [0.0, 0.0], c, window, &history).unwrap();
+    // 0.18 Hz at the least over those seeds.
+    assert!(wrong.rms_hz > 5.0 * sigma_hz, "{wrong:?}");
+    assert_eq!(wrong.agrees(sigma_hz, c), Some(false));
+
+    // A line on a ship that holds its range (a circle about the array) cannot be told.
+    let circle = |t: f64| {
+        let a = t / 300.0;
+        [800.0 * a.cos(), 800.0 * a.sin()]
+    };
+    let circling = track_of(&circle, &mut rng);
+    let flat: Vec<(i64, f64)> = history.iter().map(|&(t, _)| (t, f0)).collect();
+    let fit = fit_doppler(&circling, [0.0, 0.0], [0.0, 0.0], c, lag, &flat).unwrap();
+    assert_eq!(fit.agrees(sigma_hz, c), None, "{fit:?}");
+}
