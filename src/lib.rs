@@ -11,7 +11,9 @@
 //! - [`orientation`]: one `Estimator` trait; the `paper` and `sine` methods as siblings.
 //! - [`pipeline`]: the one driver (fix gate, chain, estimator, outputs to a `Sink`);
 //!   [`ships`]: ships of opportunity (per-MMSI tracks through the same fix gate, lever
-//!   arms from AIS dimensions, report rates, the Doppler test tying a line to a ship).
+//!   arms from AIS dimensions, report rates, the Doppler test tying a line to a ship);
+//!   [`traffic`]: the orientation from ships of opportunity (lines tied to ships by
+//!   their Doppler, a sine fit per ship, one orientation and clock offset for all).
 //! - [`simulate`]: calibration runs from physics (every sensor, the ship in 3-D).
 //! - [`sources`]: WAV + NMEA, the bench's generated scene, iceoryx2; [`record`]: the
 //!   recorder and its recordings (a source too).
@@ -42,5 +44,6 @@ pub mod report;
 pub mod ships;
 pub mod simulate;
 pub mod sources;
+pub mod traffic;
 pub mod web;
 pub mod wire;

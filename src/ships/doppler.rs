@@ -6,6 +6,11 @@
 
 use super::track::ShipTrack;
 
+/// The Doppler change, in sigmas of the line's frequency, over which a fit can judge a
+/// ship: with 4 a nearly straight ramp of another ship matched a line by chance over 100 s
+/// (`traffic::tests`), a curve's bend takes more.
+pub const DECIDING_SPAN_SIGMAS: f64 = 8.0;
+
 /// The fit of one line's history to one ship's Doppler.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DopplerFit {
@@ -27,11 +32,11 @@ pub struct DopplerFit {
 impl DopplerFit {
     /// Whether the history follows the ship, for a frequency noise of `sigma_hz` (1
     /// sigma): None while the ship's range rate varied too little to tell (less than
-    /// 4 sigma of Doppler change) or fewer than 8 points; otherwise whether the residual
-    /// stays within 2 sigma rms.
+    /// [`DECIDING_SPAN_SIGMAS`] sigma of Doppler change) or fewer than 8 points; otherwise
+    /// whether the residual stays within 2 sigma rms.
     pub fn agrees(&self, sigma_hz: f64, sound_speed_mps: f64) -> Option<bool> {
         let doppler_span_hz = self.rest_frequency_hz * self.range_rate_span_mps / sound_speed_mps;
-        if self.points < 8 || doppler_span_hz < 4.0 * sigma_hz {
+        if self.points < 8 || doppler_span_hz < DECIDING_SPAN_SIGMAS * sigma_hz {
             return None;
         }
         Some(self.rms_hz <= 2.0 * sigma_hz)

@@ -307,4 +307,6 @@ impl Fleet {
 }
 
 #[cfg(test)]
+pub(crate) mod heard;
+#[cfg(test)]
 mod tests;

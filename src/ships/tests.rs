@@ -2,6 +2,7 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
+use super::heard::heard_hz;
 use super::*;
 use crate::base::fix::LocalFix;
 
@@ -103,30 +104,6 @@ fn report_rates_and_gaps() {
         .is_none());
 }
 
-/// Where a sound emitted by a source on `route` (position at GPS time t) arrives at the
-/// origin at GPS time `arrival`: the emission time solved by bisection, independent of
-/// the Doppler formula under test.
-fn emission_time(route: &dyn Fn(f64) -> [f64; 2], arrival: f64, c: f64) -> f64 {
-    let (mut lo, mut hi) = (arrival - 60.0, arrival);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        let p = route(mid);
-        if mid + p[0].hypot(p[1]) / c > arrival {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
-/// The frequency heard at `arrival` of a tone f0 emitted on `route`: f0 d(t_e)/dt, by a
-/// central difference of the solved emission times (phase is f0 t_e).
-fn heard_hz(route: &dyn Fn(f64) -> [f64; 2], arrival: f64, f0: f64, c: f64) -> f64 {
-    let h = 1e-3;
-    f0 * (emission_time(route, arrival + h, c) - emission_time(route, arrival - h, c)) / (2.0 * h)
-}
-
 /// A ship passes 300 m North of the array at 6 m/s, reporting every 10 s with 10 m of
 /// noise and its SOG and COG; its 480 Hz line is heard with 0.02 Hz of noise every 8 s, on an acquisition
 /// clock 2.1 s ahead. The Doppler fit finds the line's ship, its rest frequency and the
@@ -168,7 +145,7 @@ fn the_doppler_ties_a_line_to_its_ship() {
     let history: Vec<(i64, f64)> = (4..37)
         .map(|k| {
             let t_acq = 8.0 * k as f64;
-            let f = heard_hz(&ours, t_acq - lag, f0, c) + noise.sample(&mut rng);
+            let f = heard_hz(&ours, 0.0, t_acq - lag, f0, c) + noise.sample(&mut rng);
             ((t_acq * 1e9) as i64, f)
         })
         .collect();

@@ -91,7 +91,7 @@ impl ShipTrack {
         self.fixes.is_empty()
     }
 
-    pub fn fixes(&self) -> impl Iterator<Item = &LocalFix> {
+    pub fn fixes(&self) -> impl DoubleEndedIterator<Item = &LocalFix> + ExactSizeIterator {
         self.fixes.iter()
     }
 

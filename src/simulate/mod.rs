@@ -16,6 +16,7 @@ mod signal;
 mod tests;
 #[cfg(test)]
 mod tests_scenes;
+pub mod traffic;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -23,6 +24,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use scenario::{Interferer, Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
+pub use traffic::{AisShip, AisShipClass};
 
 pub(crate) use run::{ScenarioRun, TrackFix};
 
@@ -90,6 +92,12 @@ pub struct Truth {
     /// The same for each interferer's tonals, in scenario order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub interferer_phases_rad: Vec<Vec<f64>>,
+    /// The same for each AIS ship's tonals, in scenario order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ais_ship_phases_rad: Vec<Vec<f64>>,
+    /// Position reports in ais.nmea (0 without AIS ships).
+    #[serde(default)]
+    pub ais_reports: usize,
     pub scenario: Scenario,
 }
 

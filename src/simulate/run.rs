@@ -8,6 +8,7 @@ use rand_distr::StandardNormal;
 
 use super::route::Route;
 use super::signal::{Elevation, Emitter, Geometry, SignalGenerator, ToneSource};
+use super::traffic::{plan_reports, PlannedPosition, PlannedStatic};
 use super::{Scenario, SimulateError, Tonal, Truth, SIMULATED_HDOP};
 use crate::base::fix::Fix;
 use crate::base::geo::EnuFrame;
@@ -36,6 +37,10 @@ pub(crate) struct ScenarioRun {
     pub sample_rate_hz: f64,
     tonal_phases_rad: Vec<f64>,
     interferer_phases_rad: Vec<Vec<f64>>,
+    ais_ship_phases_rad: Vec<Vec<f64>>,
+    /// The AIS ships' reports, in receive order.
+    pub ais_positions: Vec<PlannedPosition>,
+    pub ais_statics: Vec<PlannedStatic>,
     scenario: Scenario,
 }
 
@@ -107,6 +112,17 @@ impl ScenarioRun {
                 tones,
             });
         }
+        let mut ais_ship_phases_rad = Vec::with_capacity(scenario.ais_ships.len());
+        for f in &scenario.ais_ships {
+            let tones = tones(&f.tonals);
+            ais_ship_phases_rad.push(tones.iter().map(|t| t.phase_rad).collect());
+            emitters.push(Emitter {
+                route: Route::new(&f.route_m, f.speed_mps),
+                offset_m: f.source_offset_m(),
+                elevation: elevation(f.elevation_deg, f.source_height_m),
+                tones,
+            });
+        }
         let alpha = scenario.orientation_deg.to_radians();
         let geometry = Geometry {
             axis: [alpha.sin(), alpha.cos()],
@@ -143,6 +159,15 @@ impl ScenarioRun {
         }
         let route = Route::new(&scenario.ship.route_m, scenario.ship.speed_mps);
         let fixes = track_fixes(config, scenario, &route, start_ns, samples, gps_rng);
+        // A stream of its own, so that AIS ships leave the ship's fixes as they were.
+        let mut ais_rng = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(3));
+        let frame = EnuFrame::new(array.latitude_deg, array.longitude_deg, 0.0);
+        let span_s = (
+            -scenario.clock_offset_s,
+            samples.saturating_sub(1) as f64 / scenario.sample_rate_hz - scenario.clock_offset_s,
+        );
+        let (ais_positions, ais_statics) =
+            plan_reports(&scenario.ais_ships, &frame, start_ns, span_s, &mut ais_rng);
         Ok(ScenarioRun {
             generator,
             fixes,
@@ -152,6 +177,9 @@ impl ScenarioRun {
             sample_rate_hz: scenario.sample_rate_hz,
             tonal_phases_rad,
             interferer_phases_rad,
+            ais_ship_phases_rad,
+            ais_positions,
+            ais_statics,
             scenario: scenario.clone(),
         })
     }
@@ -200,6 +228,8 @@ impl ScenarioRun {
             fixes: self.fixes.len(),
             tonal_phases_rad: self.tonal_phases_rad.clone(),
             interferer_phases_rad: self.interferer_phases_rad.clone(),
+            ais_ship_phases_rad: self.ais_ship_phases_rad.clone(),
+            ais_reports: self.ais_positions.len(),
             scenario: scenario.clone(),
         }
     }

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::traffic::AisShip;
+
 /// The scenario shipped with sonorient; `Scenario::default()` parses it.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../config/scenarios/default.toml");
 
@@ -61,6 +63,10 @@ pub struct Scenario {
     /// Other sources heard by the array, with no GPS track.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub interferers: Vec<Interferer>,
+    /// Ships with AIS (issue 15): heard by the array, their reports written to
+    /// `ais.nmea`. With some, the GPS ship may be silent (`tonals = []`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ais_ships: Vec<AisShip>,
 }
 
 /// Another source: its own route, speed, elevation model and tonals; no fixes written.
@@ -224,30 +230,83 @@ impl Scenario {
                     .into(),
             ));
         }
-        if self.tonals.is_empty() {
-            return Err(bad("tonals", "lists no tonal".into()));
+        if self.tonals.is_empty() && self.ais_ships.is_empty() {
+            return Err(bad(
+                "tonals",
+                "lists no tonal (and no ais_ships are heard)".into(),
+            ));
         }
         self.validate_tonals(&self.tonals, "tonals", origin)?;
         for (j, f) in self.interferers.iter().enumerate() {
-            let key = |k: &str| format!("interferers[{j}].{k}");
-            in_range(&key("speed_mps"), f.speed_mps, 0.0, 100.0)?;
-            in_range(&key("elevation_deg"), f.elevation_deg, -89.0, 89.0)?;
-            if let Some(h) = f.source_height_m {
-                in_range(&key("source_height_m"), h, -MAX_HEIGHT_M, MAX_HEIGHT_M)?;
-                if f.elevation_deg != 0.0 {
-                    return Err(bad(
-                        &key("source_height_m"),
-                        "is given, so elevation_deg must be 0".into(),
-                    ));
-                }
+            let source = (f.speed_mps, f.elevation_deg, f.source_height_m);
+            self.validate_source(
+                &format!("interferers[{j}]"),
+                source,
+                &f.route_m,
+                &f.tonals,
+                origin,
+            )?;
+        }
+        for (j, f) in self.ais_ships.iter().enumerate() {
+            let key = |k: &str| format!("ais_ships[{j}].{k}");
+            f.check().map_err(|(k, m)| bad(&key(&k), m))?;
+            if self.ais_ships[..j].iter().any(|o| o.mmsi == f.mmsi) {
+                return Err(bad(
+                    &key("mmsi"),
+                    format!("MMSI {} is listed twice", f.mmsi),
+                ));
             }
-            validate_route(&f.route_m, &key("route_m"), origin)?;
-            if f.tonals.is_empty() {
-                return Err(bad(&key("tonals"), "lists no tonal".into()));
-            }
-            self.validate_tonals(&f.tonals, &key("tonals"), origin)?;
+            let source = (f.speed_mps, f.elevation_deg, f.source_height_m);
+            self.validate_source(
+                &format!("ais_ships[{j}]"),
+                source,
+                &f.route_m,
+                &f.tonals,
+                origin,
+            )?;
         }
         Ok(())
+    }
+
+    /// A source besides the ship (an interferer, an AIS ship) under `prefix`: its (speed,
+    /// elevation, height), route and tonals.
+    fn validate_source(
+        &self,
+        prefix: &str,
+        (speed_mps, elevation_deg, height_m): (f64, f64, Option<f64>),
+        route_m: &[[f64; 2]],
+        tonals: &[Tonal],
+        origin: &str,
+    ) -> Result<(), ScenarioError> {
+        let key = |k: &str| format!("{prefix}.{k}");
+        let bad = |key: String, message: String| ScenarioError::Invalid {
+            origin: origin.to_string(),
+            key,
+            message,
+        };
+        let in_range = |k: &str, x: f64, lo: f64, hi: f64| {
+            if x.is_finite() && (lo..=hi).contains(&x) {
+                Ok(())
+            } else {
+                Err(bad(key(k), format!("{x} is not in [{lo}, {hi}]")))
+            }
+        };
+        in_range("speed_mps", speed_mps, 0.0, 100.0)?;
+        in_range("elevation_deg", elevation_deg, -89.0, 89.0)?;
+        if let Some(h) = height_m {
+            in_range("source_height_m", h, -MAX_HEIGHT_M, MAX_HEIGHT_M)?;
+            if elevation_deg != 0.0 {
+                return Err(bad(
+                    key("source_height_m"),
+                    "is given, so elevation_deg must be 0".into(),
+                ));
+            }
+        }
+        validate_route(route_m, &key("route_m"), origin)?;
+        if tonals.is_empty() {
+            return Err(bad(key("tonals"), "lists no tonal".into()));
+        }
+        self.validate_tonals(tonals, &key("tonals"), origin)
     }
 
     /// Frequencies below Nyquist, SNRs in range; `key` names the list in errors.

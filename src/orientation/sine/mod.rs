@@ -390,6 +390,21 @@ impl SineEstimator {
         &self.frequencies_hz
     }
 
+    /// Searches the lag within `window` ([lo, hi] seconds, inside the configured
+    /// `orientation.lag_window_s`) from the next refit, or again within the configured
+    /// window with None. The multi-ship fit (`crate::traffic`) holds a ship's fit at the
+    /// clock offset all ships share. Not journaled: it is not a step of a run.
+    pub fn set_lag_window(&mut self, window: Option<[f64; 2]>) {
+        let [lo, hi] = self.config.orientation.lag_window_s;
+        let [a, b] = window.unwrap_or([lo, hi]);
+        let (a, b) = (a.clamp(lo, hi), b.clamp(lo, hi));
+        if (a, b) != (self.settings.lag_lo_s, self.settings.lag_hi_s) && a <= b {
+            self.settings.lag_lo_s = a;
+            self.settings.lag_hi_s = b;
+            self.dirty = true;
+        }
+    }
+
     /// Refits every frequency if bearings came since the last refit.
     pub fn refit(&mut self) {
         // The update held is complete as far as this fit goes.

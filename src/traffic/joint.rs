@@ -1,0 +1,245 @@
+//! One orientation and one clock offset for the array from every ship's fit. A ship's fit
+//! gives its orientation alpha_i and lag L_i with their sigmas, and how its orientation
+//! trades with its lag, s_i = d alpha / d L at its best fit (measured by a second fit with
+//! the lag held one second away). As a Gaussian in (alpha, L): L ~ N(L_i, sigma_L^2) and
+//! alpha | L ~ N(alpha_i + s_i (L - L_i), sigma_alpha^2 - s_i^2 sigma_L^2). Two straight
+//! passes on different courses trade at different slopes: together they fix both, where
+//! neither does alone. The ships' errors are independent (their own GPS, lever arms and
+//! bearings), so their information adds.
+
+use crate::base::angle::wrap_deg;
+
+/// chi-square with two degrees of freedom at 99.9%: a ship this far from the others'
+/// joint estimate is left out.
+pub const CHI2_2_999: f64 = 13.816;
+/// The lag's 1 sigma taken where a ship's fit gives none, seconds (the lag window's
+/// half-width: the clock offset is somewhere in it).
+const LAG_PRIOR_SIGMA_S: f64 = 30.0;
+
+/// One ship's fit, as [`combine_ships`] takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShipSolution {
+    pub orientation_deg: f64,
+    /// 1 sigma of the orientation (its whole interval, lag uncertainty included).
+    pub sigma_deg: f64,
+    pub lag_s: f64,
+    pub sigma_lag_s: f64,
+    /// d alpha / d lag along the fit's valley, degrees per second.
+    pub slope_deg_per_s: f64,
+}
+
+impl ShipSolution {
+    /// Its orientation were the lag `lag_s`.
+    pub fn orientation_at(&self, lag_s: f64) -> f64 {
+        wrap_deg(self.orientation_deg + self.slope_deg_per_s * (lag_s - self.lag_s))
+    }
+
+    /// The variance of alpha with the lag known, degrees^2: the part of its interval the
+    /// lag does not explain (floored at 1% of the whole, so that a fit whose interval is
+    /// all lag still counts for something).
+    fn conditional_var(&self) -> f64 {
+        let whole = self.sigma_deg * self.sigma_deg;
+        let lag_part = (self.slope_deg_per_s * self.sigma_lag_s).powi(2);
+        (whole - lag_part).max(0.01 * whole)
+    }
+
+    fn lag_weight(&self) -> f64 {
+        if self.sigma_lag_s.is_finite() && self.sigma_lag_s > 0.0 {
+            1.0 / (self.sigma_lag_s * self.sigma_lag_s)
+        } else {
+            0.0
+        }
+    }
+
+    fn usable(&self) -> bool {
+        [
+            self.orientation_deg,
+            self.sigma_deg,
+            self.lag_s,
+            self.slope_deg_per_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+            && self.sigma_deg > 0.0
+    }
+}
+
+/// The joint estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointEstimate {
+    pub orientation_deg: f64,
+    pub sigma_deg: f64,
+    pub lag_s: f64,
+    pub sigma_lag_s: f64,
+    /// Per input ship: in the estimate.
+    pub included: Vec<bool>,
+    /// The chi-square of the ships kept about the estimate, and its degrees of freedom.
+    pub chi2: f64,
+    pub dof: usize,
+}
+
+/// The weighted least squares of `ships` in (alpha, L) (see the module documentation);
+/// with three or more, the ship most at odds is left out while its chi-square exceeds
+/// [`CHI2_2_999`]. The spread of those kept scales the covariance when it exceeds their
+/// sigmas (Birge ratio). None without a usable ship.
+pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
+    let mut included: Vec<bool> = ships.iter().map(ShipSolution::usable).collect();
+    loop {
+        let solved = solve(ships, &included)?;
+        let kept = included.iter().filter(|&&k| k).count();
+        if kept >= 3 {
+            let worst = (0..ships.len())
+                .filter(|&i| included[i])
+                .map(|i| (chi2_of(&ships[i], &solved), i))
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((chi2, i)) = worst {
+                if chi2 > CHI2_2_999 {
+                    included[i] = false;
+                    continue;
+                }
+            }
+        }
+        let chi2: f64 = (0..ships.len())
+            .filter(|&i| included[i])
+            .map(|i| chi2_of(&ships[i], &solved))
+            .sum();
+        // Two numbers per ship, two unknowns.
+        let dof = (2 * kept).saturating_sub(2);
+        let birge = if dof > 0 {
+            (chi2 / dof as f64).max(1.0)
+        } else {
+            1.0
+        };
+        return Some(JointEstimate {
+            orientation_deg: wrap_deg(solved.alpha),
+            sigma_deg: (solved.var_alpha * birge).sqrt(),
+            lag_s: solved.lag,
+            sigma_lag_s: (solved.var_lag * birge).sqrt(),
+            included,
+            chi2,
+            dof,
+        });
+    }
+}
+
+struct Solved {
+    /// Degrees, about no reference (wrapped by the caller).
+    alpha: f64,
+    lag: f64,
+    var_alpha: f64,
+    var_lag: f64,
+}
+
+/// The normal equations of the kept ships, angles about the first kept one.
+fn solve(ships: &[ShipSolution], included: &[bool]) -> Option<Solved> {
+    let kept: Vec<&ShipSolution> = ships
+        .iter()
+        .zip(included)
+        .filter(|(_, &k)| k)
+        .map(|(s, _)| s)
+        .collect();
+    let reference = kept.first()?.orientation_deg;
+    let mean_lag = kept.iter().map(|s| s.lag_s).sum::<f64>() / kept.len() as f64;
+    // A weak prior on the lag keeps the system solvable when no ship fixes it.
+    let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
+    let (mut a00, mut a01, mut a11) = (0.0, 0.0, w0);
+    let (mut b0, mut b1) = (0.0, w0 * mean_lag);
+    for s in &kept {
+        let wa = 1.0 / s.conditional_var();
+        let wl = s.lag_weight();
+        let slope = s.slope_deg_per_s;
+        // alpha - slope L = (alpha_i - reference) - slope L_i, weight wa; L = L_i, weight wl.
+        let c = wrap_deg(s.orientation_deg - reference) - slope * s.lag_s;
+        a00 += wa;
+        a01 -= wa * slope;
+        a11 += wa * slope * slope + wl;
+        b0 += wa * c;
+        b1 += -wa * slope * c + wl * s.lag_s;
+    }
+    let det = a00 * a11 - a01 * a01;
+    if !(det.is_finite() && det > 0.0) {
+        return None;
+    }
+    let alpha = (a11 * b0 - a01 * b1) / det;
+    let lag = (a00 * b1 - a01 * b0) / det;
+    Some(Solved {
+        alpha: reference + alpha,
+        lag,
+        var_alpha: a11 / det,
+        var_lag: a00 / det,
+    })
+}
+
+/// A ship's chi-square about the joint solution (both of its numbers).
+fn chi2_of(s: &ShipSolution, j: &Solved) -> f64 {
+    let r_alpha = wrap_deg(s.orientation_at(j.lag) - j.alpha);
+    let r_lag = j.lag - s.lag_s;
+    r_alpha * r_alpha / s.conditional_var() + r_lag * r_lag * s.lag_weight()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ship(alpha: f64, sigma: f64, lag: f64, sigma_lag: f64, slope: f64) -> ShipSolution {
+        ShipSolution {
+            orientation_deg: alpha,
+            sigma_deg: sigma,
+            lag_s: lag,
+            sigma_lag_s: sigma_lag,
+            slope_deg_per_s: slope,
+        }
+    }
+
+    /// Two straight passes, each with its lag open (+-3 s) and its orientation trading
+    /// with it at +0.44 and -0.30 deg/s; the truth is alpha -35.2 at lag 2.1. Each ship's
+    /// own fit sits on its valley at a wrong lag. Together: the truth, with sigmas from
+    /// the hand-solved 2 x 2 normal equations.
+    #[test]
+    fn two_valleys_cross_at_the_truth() {
+        let (alpha, lag) = (-35.2, 2.1);
+        // Ship 1 found lag 4.1: alpha 0.88 high along its valley; ship 2 lag 0.1.
+        let a = ship(alpha + 0.44 * 2.0, 1.4, 4.1, 3.0, 0.44);
+        let b = ship(alpha - 0.30 * -2.0, 1.0, 0.1, 3.0, -0.30);
+        let j = combine_ships(&[a, b]).unwrap();
+        assert!((j.orientation_deg - alpha).abs() < 0.01, "{j:?}");
+        assert!((j.lag_s - lag).abs() < 0.05, "{j:?}");
+        // Alone, each is +-1.4 or +-1.0; crossed, far better.
+        assert!(j.sigma_deg < 0.35, "{j:?}");
+        assert_eq!(j.included, [true, true]);
+        // Hand check of the variance: conditional variances 1.96 - 0.44^2 9 = 0.2176 and
+        // 1 - 0.81 = 0.19; A = [[wa + wb, -(0.44 wa - 0.30 wb)], [., 0.44^2 wa + 0.09 wb
+        // + 2/9 + 1/900]].
+        let (wa, wb): (f64, f64) = (1.0 / 0.2176, 1.0 / 0.19);
+        let a00 = wa + wb;
+        let a01 = -(0.44 * wa - 0.30 * wb);
+        let a11 = 0.44 * 0.44 * wa + 0.09 * wb + 2.0 / 9.0 + 1.0 / 900.0;
+        let var = a11 / (a00 * a11 - a01 * a01);
+        // On their valleys they agree at the truth; their lags, 2 s either side at +-3 s,
+        // give chi-square 8/9 on 2 degrees of freedom: no Birge factor.
+        assert!((j.chi2 - 8.0 / 9.0).abs() < 1e-9, "{j:?}");
+        assert!(
+            (j.sigma_deg - var.sqrt()).abs() < 1e-9,
+            "{j:?} {}",
+            var.sqrt()
+        );
+    }
+
+    /// A ship far from two that agree is left out (with three); one ship alone is itself.
+    #[test]
+    fn a_ship_at_odds_is_left_out() {
+        let good = [
+            ship(-35.2, 0.1, 2.1, 0.2, 0.05),
+            ship(-35.25, 0.1, 2.0, 0.2, -0.05),
+            ship(-33.0, 0.1, 2.1, 0.2, 0.0),
+        ];
+        let j = combine_ships(&good).unwrap();
+        assert_eq!(j.included, [true, true, false]);
+        assert!((j.orientation_deg + 35.22).abs() < 0.05, "{j:?}");
+        let one = combine_ships(&good[..1]).unwrap();
+        assert!((one.orientation_deg + 35.2).abs() < 1e-6);
+        // Alone, its marginal sigma: the conditional part and the lag's through the slope.
+        assert!((one.sigma_deg - 0.1).abs() < 0.01, "{one:?}");
+        assert!(combine_ships(&[ship(f64::NAN, 1.0, 0.0, 1.0, 0.0)]).is_none());
+    }
+}

@@ -1,0 +1,422 @@
+//! Calibration from ships of opportunity (issue 15): lines found in the spectrum (their
+//! bearings and frequency histories), ships from AIS (`ships::Fleet`), and the estimate
+//! that ties them together.
+//! - Each line is associated with at most one ship by its Doppler (`association`: the
+//!   pattern of its frequency against the ship's range rate, which needs no orientation).
+//!   A line that follows no AIS ship is counted, never fitted.
+//! - Each ship's lines are fitted as the sine method fits frequencies, on that ship's
+//!   track with that ship's lever arm: one sine fit per ship (`ShipFit`).
+//! - The ships share the array's orientation and its clock offset: `joint` combines their
+//!   (orientation, lag) estimates, so that two straight passes on different courses fix
+//!   what neither fixes alone (on one straight leg the lag and the orientation trade).
+//!
+//! Pure and synchronous, as the estimators are: the replay and the daemon feed it.
+
+mod association;
+mod joint;
+#[cfg(test)]
+mod tests;
+
+use std::collections::VecDeque;
+
+use serde::Serialize;
+
+pub use association::{Association, AssociationRule};
+pub use joint::{combine_ships, JointEstimate, ShipSolution};
+
+use crate::base::fix::Fix;
+use crate::bearing::Bearing;
+use crate::config::Config;
+use crate::orientation::sine::Z95;
+use crate::orientation::{Estimate, OrientationError, SineEstimator};
+use crate::ships::{Fleet, OffsetOrigin, ShipClass};
+
+/// Bearings of a line held for its ship's fit (rebuilt when a line joins): 2 hours of 2 s
+/// updates, as `orientation.bearings_kept`.
+pub const LINE_BEARINGS_KEPT: usize = 3600;
+/// Lines followed at once; a bearing of one more line is counted and left.
+pub const MAX_LINES_FOLLOWED: usize = 64;
+/// The lever arm's 1 sigma [forward, starboard] where the AIS dimensions placed it: the
+/// propeller is within a few metres of the stern on the centre line.
+pub const DIMENSIONS_ARM_SIGMA_M: [f64; 2] = [8.0, 3.0];
+/// The lag offset of the second fit that measures how a ship's orientation trades with
+/// the lag, seconds.
+pub const TRADE_STEP_S: f64 = 1.0;
+
+/// What the estimator did with its inputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct TrafficStats {
+    /// Lines that delivered a bearing.
+    pub lines: u64,
+    /// Lines tied to a ship (a line tied again after a detachment counts again).
+    pub lines_associated: u64,
+    /// Ties undone: a later try found the line follows another ship, or none.
+    pub lines_detached: u64,
+    /// Lines whose Doppler followed none of the ships heard (a ship without AIS), at
+    /// their last try.
+    pub lines_without_ship: u64,
+    /// Lines whose Doppler fitted two ships equally well, at their last try.
+    pub lines_ambiguous: u64,
+    /// Bearings of lines beyond [`MAX_LINES_FOLLOWED`].
+    pub lines_refused: u64,
+    /// Bearings dropped from a line's hold (the oldest, beyond [`LINE_BEARINGS_KEPT`]).
+    pub bearings_dropped: u64,
+    /// Bearings given to a ship's fit.
+    pub bearings_fitted: u64,
+    /// Position reports refused by the fleet (glitch, far, full).
+    pub reports_refused: u64,
+}
+
+/// One line as the estimator follows it.
+#[derive(Debug, Clone)]
+struct LineState {
+    id: u32,
+    /// The frequency its bearings are filed under in its ship's fit: the first bearing's.
+    nominal_hz: f64,
+    /// Its bearings, oldest first.
+    held: VecDeque<Bearing>,
+    association: Association,
+    /// The acquisition-clock ns of its last association try.
+    last_try_ns: Option<i64>,
+}
+
+/// One ship's sine fit: its lines as the fit's frequencies, on its track with its lever
+/// arm. Rebuilt (and fed again from the held bearings) when a line joins.
+#[derive(Debug, Clone)]
+struct ShipFit {
+    mmsi: u32,
+    /// Its lines, in the order of the fit's frequencies.
+    lines: Vec<u32>,
+    estimator: SineEstimator,
+    /// The newest of the ship's fixes given to `estimator`.
+    last_fix_ns: Option<i64>,
+    estimate: Option<Estimate>,
+}
+
+/// One ship's part of the estimate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShipEstimate {
+    pub mmsi: u32,
+    pub lines: Vec<u32>,
+    /// The ship's own fit (its lines as frequencies, its own lag).
+    pub estimate: Estimate,
+    /// Its orientation at the common lag, degrees.
+    pub orientation_at_common_lag_deg: f64,
+    /// In the joint estimate (false: at odds with the other ships beyond chi-square(2)
+    /// 99.9%).
+    pub in_combination: bool,
+}
+
+/// The array's orientation from the traffic.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrafficEstimate {
+    pub orientation_deg: f64,
+    pub ci95_deg: [f64; 2],
+    /// The clock offset all ships share (acquisition clock minus GPS), seconds, and its
+    /// 95% half-width.
+    pub lag_s: f64,
+    pub lag_ci95_s: f64,
+    /// Ships in the joint estimate.
+    pub ships_used: usize,
+    pub ships: Vec<ShipEstimate>,
+}
+
+/// See the module documentation.
+pub struct TrafficEstimator {
+    /// The config each ship's fit is built from (its frequencies and lever arm set).
+    config: Config,
+    fleet: Fleet,
+    rule: AssociationRule,
+    lines: Vec<LineState>,
+    fits: Vec<ShipFit>,
+    stats: TrafficStats,
+}
+
+impl TrafficEstimator {
+    /// The estimator of a validated config (its sine settings for every ship).
+    pub fn from_config(config: &Config) -> Result<TrafficEstimator, OrientationError> {
+        // Built once here so that a config the sine fit refuses fails now, not at the
+        // first association.
+        let mut probe = config.clone();
+        probe.bearing.frequencies_hz = vec![100.0];
+        SineEstimator::from_config(&probe)?;
+        Ok(TrafficEstimator {
+            config: config.clone(),
+            fleet: Fleet::from_config(config),
+            rule: AssociationRule::from_config(config),
+            lines: Vec::new(),
+            fits: Vec::new(),
+            stats: TrafficStats::default(),
+        })
+    }
+
+    pub fn fleet(&self) -> &Fleet {
+        &self.fleet
+    }
+
+    pub fn stats(&self) -> &TrafficStats {
+        &self.stats
+    }
+
+    /// Each followed line's id, filed frequency and association.
+    pub fn associations(&self) -> impl Iterator<Item = (u32, f64, Association)> + '_ {
+        self.lines
+            .iter()
+            .map(|l| (l.id, l.nominal_hz, l.association))
+    }
+
+    /// A position report (or a GPS fix of a ship with its own receiver: `ShipClass::Gps`)
+    /// of ship `fix.source_id`, with its reported velocity if any. Returns whether it was
+    /// taken.
+    pub fn add_report(
+        &mut self,
+        class: ShipClass,
+        fix: &Fix,
+        velocity_mps: Option<[f64; 2]>,
+    ) -> bool {
+        let taken = self.fleet.add_report(class, fix, velocity_mps).is_ok();
+        self.stats.reports_refused += u64::from(!taken);
+        taken
+    }
+
+    /// A static report of ship `mmsi`.
+    pub fn add_static(&mut self, mmsi: u32, name: Option<&str>, dimensions_m: Option<[f64; 4]>) {
+        self.fleet.add_static(mmsi, name, dimensions_m);
+    }
+
+    /// The acquisition clock (the fleet's glitch gate uses it).
+    pub fn observe_frame_time(&mut self, timestamp_ns: i64) {
+        self.fleet.observe_frame_time(timestamp_ns);
+    }
+
+    /// A bearing of line `line`, whose frequency history so far ((acquisition-clock ns,
+    /// Hz), oldest first) is `history`; tries the line's association when it is due.
+    pub fn add_line_bearing(&mut self, line: u32, bearing: &Bearing, history: &[(i64, f64)]) {
+        let i = match self.lines.iter().position(|l| l.id == line) {
+            Some(i) => i,
+            None if self.lines.len() >= MAX_LINES_FOLLOWED => {
+                self.stats.lines_refused += 1;
+                return;
+            }
+            None => {
+                self.stats.lines += 1;
+                self.lines.push(LineState {
+                    id: line,
+                    nominal_hz: bearing.frequency_hz,
+                    held: VecDeque::new(),
+                    association: Association::Pending,
+                    last_try_ns: None,
+                });
+                self.lines.len() - 1
+            }
+        };
+        let state = &mut self.lines[i];
+        let mut filed = *bearing;
+        filed.frequency_hz = state.nominal_hz;
+        if state.held.len() == LINE_BEARINGS_KEPT {
+            state.held.pop_front();
+            self.stats.bearings_dropped += 1;
+        }
+        state.held.push_back(filed);
+        if let Association::Ship(mmsi) = state.association {
+            self.feed(mmsi, &filed);
+        }
+        let state = &mut self.lines[i];
+        if self
+            .rule
+            .due(state.last_try_ns, bearing.timestamp_ns, history)
+        {
+            state.last_try_ns = Some(bearing.timestamp_ns);
+            let verdict = self.rule.associate(&self.fleet, history);
+            self.settle(i, verdict);
+        }
+    }
+
+    /// The outcome of line `i`'s association try.
+    fn settle(&mut self, i: usize, verdict: Association) {
+        let previous = self.lines[i].association;
+        // A tied line stays tied until a try says otherwise (another ship, or none).
+        if previous == verdict
+            || (matches!(previous, Association::Ship(_))
+                && matches!(verdict, Association::Pending | Association::Ambiguous))
+        {
+            return;
+        }
+        if let Association::Ship(old) = previous {
+            self.detach(self.lines[i].id, old);
+            self.stats.lines_detached += 1;
+        }
+        self.lines[i].association = verdict;
+        for (a, up) in [(previous, false), (verdict, true)] {
+            let counter = match a {
+                Association::NoShip => &mut self.stats.lines_without_ship,
+                Association::Ambiguous => &mut self.stats.lines_ambiguous,
+                _ => continue,
+            };
+            *counter = if up {
+                *counter + 1
+            } else {
+                counter.saturating_sub(1)
+            };
+        }
+        let Association::Ship(mmsi) = verdict else {
+            return;
+        };
+        self.stats.lines_associated += 1;
+        let line = self.lines[i].id;
+        let mut lines = match self.fits.iter().position(|f| f.mmsi == mmsi) {
+            Some(k) => self.fits.swap_remove(k).lines,
+            None => Vec::new(),
+        };
+        lines.push(line);
+        if let Ok(fit) = self.ship_fit(mmsi, lines) {
+            self.fits.push(fit);
+        }
+    }
+
+    /// Takes `line` out of ship `mmsi`'s fit (rebuilt over its other lines, or gone).
+    fn detach(&mut self, line: u32, mmsi: u32) {
+        let Some(k) = self.fits.iter().position(|f| f.mmsi == mmsi) else {
+            return;
+        };
+        let mut lines = self.fits.swap_remove(k).lines;
+        lines.retain(|&l| l != line);
+        if !lines.is_empty() {
+            if let Ok(fit) = self.ship_fit(mmsi, lines) {
+                self.fits.push(fit);
+            }
+        }
+    }
+
+    /// A new fit of ship `mmsi` over `lines`, fed its whole track and every held bearing of
+    /// those lines in time order.
+    fn ship_fit(&mut self, mmsi: u32, lines: Vec<u32>) -> Result<ShipFit, OrientationError> {
+        let mut config = self.config.clone();
+        config.bearing.frequencies_hz = lines
+            .iter()
+            .filter_map(|id| self.lines.iter().find(|l| l.id == *id))
+            .map(|l| l.nominal_hz)
+            .collect();
+        if let Some(ship) = self.fleet.ship(mmsi) {
+            let (arm, origin) = ship.source_offset_m(self.fleet.config());
+            config.orientation.source_offset_m = arm;
+            config.orientation.source_offset_sigma_m = match origin {
+                OffsetOrigin::Configured => [0.0, 0.0],
+                OffsetOrigin::Dimensions => DIMENSIONS_ARM_SIGMA_M,
+                OffsetOrigin::Global | OffsetOrigin::Unknown => {
+                    self.config.orientation.source_offset_sigma_m
+                }
+            };
+            if ship.class != ShipClass::Gps {
+                let ais = crate::ships::AIS_POSITION_SIGMA_M / 2.0;
+                config.orientation.gps_sigma_m = config.orientation.gps_sigma_m.max(ais);
+            }
+        }
+        let mut fit = ShipFit {
+            mmsi,
+            lines,
+            estimator: SineEstimator::from_config(&config)?,
+            last_fix_ns: None,
+            estimate: None,
+        };
+        let mut held: Vec<Bearing> = self
+            .lines
+            .iter()
+            .filter(|l| fit.lines.contains(&l.id))
+            .flat_map(|l| l.held.iter().copied())
+            .collect();
+        held.sort_by_key(|b| b.timestamp_ns);
+        for b in &held {
+            feed_fit(&self.fleet, &mut fit, b);
+        }
+        self.stats.bearings_fitted += held.len() as u64;
+        Ok(fit)
+    }
+
+    /// Gives `bearing` to ship `mmsi`'s fit.
+    fn feed(&mut self, mmsi: u32, bearing: &Bearing) {
+        if let Some(fit) = self.fits.iter_mut().find(|f| f.mmsi == mmsi) {
+            feed_fit(&self.fleet, fit, bearing);
+            self.stats.bearings_fitted += 1;
+        }
+    }
+
+    /// Refits every ship twice (free, then its lag held [`TRADE_STEP_S`] away, which
+    /// measures how its orientation trades with the lag) and combines them at the one
+    /// clock offset they share. None before a ship has an estimate.
+    pub fn estimate(&mut self) -> Option<TrafficEstimate> {
+        let mut solutions = Vec::new();
+        let mut owners = Vec::new();
+        for (k, fit) in self.fits.iter_mut().enumerate() {
+            fit.estimator.set_lag_window(None);
+            fit.estimator.estimate_into(&mut fit.estimate);
+            let Some(e) = &fit.estimate else { continue };
+            let (Some([lo, hi]), Some(p)) = (e.ci95_deg, e.progress) else {
+                continue;
+            };
+            let (alpha, lag) = (e.orientation_deg, e.lag_s);
+            let mut held = None;
+            let step = TRADE_STEP_S;
+            fit.estimator
+                .set_lag_window(Some([lag + step - 0.01, lag + step + 0.01]));
+            fit.estimator.estimate_into(&mut held);
+            fit.estimator.set_lag_window(None);
+            let slope = held.map_or(0.0, |h| {
+                crate::base::angle::wrap_deg(h.orientation_deg - alpha) / step
+            });
+            solutions.push(ShipSolution {
+                orientation_deg: alpha,
+                sigma_deg: 0.5 * (hi - lo) / Z95,
+                lag_s: lag,
+                sigma_lag_s: p.lag_ci95_s / Z95,
+                slope_deg_per_s: slope,
+            });
+            owners.push(k);
+        }
+        let joint = combine_ships(&solutions)?;
+        let ships = owners
+            .iter()
+            .zip(&solutions)
+            .enumerate()
+            .filter_map(|(j, (&k, s))| {
+                let fit = &self.fits[k];
+                Some(ShipEstimate {
+                    mmsi: fit.mmsi,
+                    lines: fit.lines.clone(),
+                    estimate: fit.estimate.clone()?,
+                    orientation_at_common_lag_deg: s.orientation_at(joint.lag_s),
+                    in_combination: joint.included.get(j).copied().unwrap_or(false),
+                })
+            })
+            .collect();
+        Some(TrafficEstimate {
+            orientation_deg: joint.orientation_deg,
+            ci95_deg: [
+                joint.orientation_deg - Z95 * joint.sigma_deg,
+                joint.orientation_deg + Z95 * joint.sigma_deg,
+            ],
+            lag_s: joint.lag_s,
+            lag_ci95_s: Z95 * joint.sigma_lag_s,
+            ships_used: joint.included.iter().filter(|&&k| k).count(),
+            ships,
+        })
+    }
+}
+
+/// Brings `fit` up to its ship's newest fix, then gives it `bearing`.
+fn feed_fit(fleet: &Fleet, fit: &mut ShipFit, bearing: &Bearing) {
+    if let Some(ship) = fleet.ship(fit.mmsi) {
+        let last = fit.last_fix_ns;
+        let new = ship
+            .track
+            .fixes()
+            .rev()
+            .take_while(|f| last.is_none_or(|t| f.timestamp_ns > t))
+            .count();
+        for f in ship.track.fixes().skip(ship.track.len() - new) {
+            fit.estimator.add_fix(*f);
+            fit.last_fix_ns = Some(f.timestamp_ns);
+        }
+    }
+    fit.estimator.add_bearing(bearing);
+}

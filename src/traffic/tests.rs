@@ -1,0 +1,233 @@
+//! The traffic estimator on bearing-level runs (the project's bearing simulator, one per
+//! ship) with line frequencies from solved emission times: the time-domain runs are in
+//! tests/traffic.rs.
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+use super::*;
+use crate::base::geo::EnuFrame;
+use crate::ships::heard::heard_hz;
+use crate::ships::velocity_from_sog_cog;
+use crate::simulate::bearing_level::{simulate_bearings, BearingRun, BearingScenario, T0_NS};
+
+const TRUE_ALPHA: f64 = -35.2;
+const CLOCK_S: f64 = 2.1;
+const HEIGHT_M: f64 = 40.0;
+const C: f64 = 1480.0;
+
+/// A ship of the test: straight route, lever arm from its dimensions, its lines.
+struct TestShip {
+    mmsi: Option<u32>,
+    from: [f64; 2],
+    to: [f64; 2],
+    speed_mps: f64,
+    dimensions_m: [f64; 4],
+    lines: Vec<(u32, f64)>,
+}
+
+impl TestShip {
+    fn heading(&self) -> [f64; 2] {
+        let d = [self.to[0] - self.from[0], self.to[1] - self.from[1]];
+        let l = d[0].hypot(d[1]);
+        [d[0] / l, d[1] / l]
+    }
+
+    fn arm(&self) -> [f64; 2] {
+        let [_, b, c, d] = self.dimensions_m;
+        [-b, 0.5 * (d - c)]
+    }
+
+    /// The propeller at GPS time t.
+    fn source(&self, t: f64) -> [f64; 2] {
+        let h = self.heading();
+        let [f, s] = self.arm();
+        let along = self.speed_mps * t;
+        [
+            self.from[0] + along * h[0] + f * h[0] + s * h[1],
+            self.from[1] + along * h[1] + f * h[1] - s * h[0],
+        ]
+    }
+
+    fn run(&self, config: &Config, seed: u64, duration_s: f64) -> BearingRun {
+        let mut c = config.clone();
+        c.bearing.frequencies_hz = self.lines.iter().map(|l| l.1).collect();
+        let length = (self.to[0] - self.from[0]).hypot(self.to[1] - self.from[1]);
+        assert!(
+            length >= self.speed_mps * duration_s,
+            "the route outlasts the run"
+        );
+        simulate_bearings(
+            &c,
+            &BearingScenario {
+                seed,
+                orientation_deg: TRUE_ALPHA,
+                source_height_m: Some(HEIGHT_M),
+                clock_offset_s: CLOCK_S,
+                duration_s,
+                fix_interval_s: 10.0,
+                gps_noise_m: 5.0,
+                speed_mps: self.speed_mps,
+                route_m: vec![self.from, self.to],
+                source_offset_m: self.arm(),
+                snr_db_at_1km: 10.0,
+                ..BearingScenario::default()
+            },
+        )
+    }
+}
+
+/// Two ships with AIS on straight courses (one with two lines) and one without: each
+/// AIS line is tied to its ship by its Doppler, the silent ship's line to none; the two
+/// straight passes, neither of which fixes the orientation alone, give it together.
+#[test]
+fn two_straight_passes_and_a_ship_without_ais() {
+    let config = Config::default();
+    let duration = 480.0;
+    let ships = [
+        TestShip {
+            mmsi: Some(261_000_101),
+            from: [-1500.0, 700.0],
+            to: [1700.0, 800.0],
+            speed_mps: 6.0,
+            dimensions_m: [160.0, 40.0, 12.0, 20.0],
+            lines: vec![(1, 180.0), (2, 360.0)],
+        },
+        TestShip {
+            mmsi: Some(261_000_202),
+            from: [1500.0, -1600.0],
+            to: [-900.0, 1400.0],
+            speed_mps: 7.0,
+            dimensions_m: [200.0, 50.0, 15.0, 15.0],
+            lines: vec![(3, 255.0)],
+        },
+        TestShip {
+            mmsi: None,
+            from: [2400.0, 1500.0],
+            to: [-2400.0, 1900.0],
+            speed_mps: 5.0,
+            dimensions_m: [20.0, 8.0, 3.0, 3.0],
+            lines: vec![(4, 420.0)],
+        },
+    ];
+    let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    let line_noise = Normal::new(0.0, 0.02).unwrap();
+    // Every input in time order: (acquisition-clock ns, what).
+    enum Input {
+        Report(u32, Fix, [f64; 2]),
+        Bearing(u32, Bearing),
+        Heard(u32, f64),
+    }
+    let mut inputs: Vec<(i64, Input)> = Vec::new();
+    for (k, ship) in ships.iter().enumerate() {
+        let run = ship.run(&config, 10 + k as u64, duration);
+        if let Some(mmsi) = ship.mmsi {
+            let h = ship.heading();
+            let sog = (ship.speed_mps * 3600.0 / 1852.0 * 10.0).round() / 10.0;
+            let cog = (h[0].atan2(h[1]).to_degrees().rem_euclid(360.0) * 10.0).round() / 10.0;
+            for f in &run.fixes {
+                let (lat, lon, _) = frame.to_geodetic(f.x_m, f.y_m, 0.0);
+                let fix = Fix {
+                    timestamp_ns: f.timestamp_ns,
+                    latitude_deg: lat,
+                    longitude_deg: lon,
+                    quality: 1,
+                    hdop: f32::NAN,
+                    source_id: mmsi,
+                };
+                // Received when it is sent: at GPS time, the acquisition clock 2.1 s on.
+                let at = f.timestamp_ns + (CLOCK_S * 1e9) as i64;
+                inputs.push((
+                    at,
+                    Input::Report(mmsi, fix, velocity_from_sog_cog(sog, cog)),
+                ));
+            }
+        }
+        for b in &run.bearings {
+            let (line, _) = ship.lines.iter().find(|l| l.1 == b.frequency_hz).unwrap();
+            inputs.push((b.timestamp_ns, Input::Bearing(*line, *b)));
+        }
+        // The spectrum's frequency of each line every 8 s.
+        for j in 1..(duration / 8.0) as i64 {
+            let t_acq = 8.0 * j as f64;
+            for &(line, f0) in &ship.lines {
+                let source = |t: f64| ship.source(t);
+                let f = heard_hz(&source, HEIGHT_M, t_acq - CLOCK_S, f0, C);
+                let at = T0_NS + (t_acq * 1e9) as i64;
+                inputs.push((at, Input::Heard(line, f + line_noise.sample(&mut rng))));
+            }
+        }
+    }
+    inputs.sort_by_key(|i| i.0);
+    let mut config = config;
+    config.array.sound_speed_mps = C;
+    let mut estimator = TrafficEstimator::from_config(&config).unwrap();
+    let mut histories: std::collections::BTreeMap<u32, Vec<(i64, f64)>> = Default::default();
+    for (at, input) in &inputs {
+        match input {
+            Input::Report(mmsi, fix, v) => {
+                if !estimator
+                    .fleet()
+                    .ship(*mmsi)
+                    .is_some_and(|s| s.dimensions_m.is_some())
+                {
+                    let dims = ships
+                        .iter()
+                        .find(|s| s.mmsi == Some(*mmsi))
+                        .unwrap()
+                        .dimensions_m;
+                    estimator.add_static(*mmsi, None, Some(dims));
+                }
+                assert!(estimator.add_report(ShipClass::A, fix, Some(*v)));
+            }
+            Input::Heard(line, f) => histories.entry(*line).or_default().push((*at, *f)),
+            Input::Bearing(line, b) => {
+                let history = histories.get(line).map_or(&[][..], Vec::as_slice);
+                estimator.add_line_bearing(*line, b, history);
+            }
+        }
+    }
+    let associations: Vec<(u32, Association)> =
+        estimator.associations().map(|(l, _, a)| (l, a)).collect();
+    assert_eq!(
+        associations,
+        [
+            (1, Association::Ship(261_000_101)),
+            (2, Association::Ship(261_000_101)),
+            (3, Association::Ship(261_000_202)),
+            (4, Association::NoShip),
+        ]
+    );
+    let stats = *estimator.stats();
+    assert_eq!(
+        (
+            stats.lines,
+            stats.lines_associated,
+            stats.lines_without_ship
+        ),
+        (4, 3, 1)
+    );
+    let e = estimator.estimate().unwrap();
+    let error = e.orientation_deg - TRUE_ALPHA;
+    let half = 0.5 * (e.ci95_deg[1] - e.ci95_deg[0]);
+    // Measured: error -0.027 deg, +-0.197; lag 2.22 +- 0.53 s. Each ship alone: +-0.36
+    // and +-0.37 (its lag open to +-1.1 and +-0.9 s).
+    assert_eq!(e.ships_used, 2);
+    assert_eq!(stats.lines_detached, 0);
+    assert!(error.abs() < 0.1, "{error}");
+    assert!(error.abs() <= half, "the interval +-{half} misses {error}");
+    for ship in &e.ships {
+        let [lo, hi] = ship.estimate.ci95_deg.unwrap();
+        assert!(
+            0.5 * (hi - lo) > 0.3,
+            "{} alone: +-{}",
+            ship.mmsi,
+            0.5 * (hi - lo)
+        );
+    }
+    // Together, better than either alone: the one clock offset they share.
+    assert!(half < 0.25, "{half}");
+    assert!((e.lag_s - CLOCK_S).abs() < 0.5, "{}", e.lag_s);
+}
