@@ -242,6 +242,16 @@ impl Fleet {
         self.stats.statics += 1;
     }
 
+    /// Drops the ships whose newest report is before `before_ns` (or that never
+    /// reported a position), except those in `keep`; returns how many.
+    pub fn retire(&mut self, before_ns: i64, keep: &[u32]) -> usize {
+        let n = self.ships.len();
+        self.ships.retain(|s| {
+            keep.contains(&s.mmsi) || s.track.span_ns().is_some_and(|(_, last)| last >= before_ns)
+        });
+        n - self.ships.len()
+    }
+
     fn take(
         &mut self,
         class: ShipClass,

@@ -13,6 +13,7 @@
 //! Pure and synchronous, as the estimators are: the replay and the daemon feed it.
 
 mod association;
+mod change;
 mod joint;
 #[cfg(test)]
 mod tests;
@@ -22,6 +23,7 @@ use std::collections::VecDeque;
 use serde::Serialize;
 
 pub use association::{Association, AssociationRule};
+pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
 pub use joint::{combine_ships, JointEstimate, ShipSolution};
 
 use crate::base::fix::Fix;
@@ -39,6 +41,17 @@ pub const MAX_LINES_FOLLOWED: usize = 64;
 /// The lever arm's 1 sigma [forward, starboard] where the AIS dimensions placed it: the
 /// propeller is within a few metres of the stern on the centre line.
 pub const DIMENSIONS_ARM_SIGMA_M: [f64; 2] = [8.0, 3.0];
+/// A ship's fit ends (frozen into its pass) when none of its lines gave a bearing for
+/// this long, seconds: it has gone out of hearing. A line not tied to a ship ends so too.
+pub const PASS_END_S: f64 = 300.0;
+/// A ship no longer reporting for this long, seconds, and with no fit, leaves the fleet.
+pub const SHIP_STALE_S: f64 = 1800.0;
+/// Passes kept (each a solution of some 60 bytes): days of traffic; beyond it the oldest
+/// are dropped and counted, so the estimate is over a window of the most recent passes.
+pub const MAX_PASSES: usize = 4096;
+/// Seconds between the housekeeping of ended passes, lines and ships.
+const RETIRE_EVERY_S: f64 = 30.0;
+
 /// The lag offset of the second fit that measures how a ship's orientation trades with
 /// the lag, seconds.
 pub const TRADE_STEP_S: f64 = 1.0;
@@ -65,6 +78,14 @@ pub struct TrafficStats {
     pub bearings_fitted: u64,
     /// Position reports refused by the fleet (glitch, far, full).
     pub reports_refused: u64,
+    /// Ships' fits ended and frozen into passes.
+    pub passes: u64,
+    /// Passes dropped beyond [`MAX_PASSES`] (the oldest).
+    pub passes_dropped: u64,
+    /// Lines ended without a ship.
+    pub lines_ended: u64,
+    /// Ships dropped from the fleet after [`SHIP_STALE_S`] without a report.
+    pub ships_retired: u64,
 }
 
 /// One line as the estimator follows it.
@@ -78,6 +99,8 @@ struct LineState {
     association: Association,
     /// The acquisition-clock ns of its last association try.
     last_try_ns: Option<i64>,
+    /// Its newest bearing, acquisition-clock ns.
+    last_ns: i64,
 }
 
 /// One ship's sine fit: its lines as the fit's frequencies, on its track with its lever
@@ -91,6 +114,17 @@ struct ShipFit {
     /// The newest of the ship's fixes given to `estimator`.
     last_fix_ns: Option<i64>,
     estimate: Option<Estimate>,
+    /// Its first and newest bearing, acquisition-clock ns.
+    first_ns: i64,
+    last_ns: i64,
+}
+
+/// A ship's fit that ended: its solution, kept for the estimate and the change detector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pass {
+    pub mmsi: u32,
+    pub lines: Vec<u32>,
+    pub timed: TimedSolution,
 }
 
 /// One ship's part of the estimate.
@@ -116,9 +150,16 @@ pub struct TrafficEstimate {
     /// 95% half-width.
     pub lag_s: f64,
     pub lag_ci95_s: f64,
-    /// Ships in the joint estimate.
+    /// Ships' fits in the joint estimate: the ended passes and the fits going on (those
+    /// after a detected change only).
     pub ships_used: usize,
+    /// The fits going on.
     pub ships: Vec<ShipEstimate>,
+    /// Ended passes held.
+    pub passes: usize,
+    /// A turn of the array between passes, if the passes show one (the estimate is then
+    /// the array's since).
+    pub change: Option<Change>,
 }
 
 /// See the module documentation.
@@ -129,6 +170,8 @@ pub struct TrafficEstimator {
     rule: AssociationRule,
     lines: Vec<LineState>,
     fits: Vec<ShipFit>,
+    passes: VecDeque<Pass>,
+    last_retire_ns: Option<i64>,
     stats: TrafficStats,
 }
 
@@ -146,6 +189,8 @@ impl TrafficEstimator {
             rule: AssociationRule::from_config(config),
             lines: Vec::new(),
             fits: Vec::new(),
+            passes: VecDeque::new(),
+            last_retire_ns: None,
             stats: TrafficStats::default(),
         })
     }
@@ -192,8 +237,8 @@ impl TrafficEstimator {
     /// A bearing of line `line`, whose frequency history so far ((acquisition-clock ns,
     /// Hz), oldest first) is `history`; tries the line's association when it is due.
     pub fn add_line_bearing(&mut self, line: u32, bearing: &Bearing, history: &[(i64, f64)]) {
-        let i = match self.lines.iter().position(|l| l.id == line) {
-            Some(i) => i,
+        match self.lines.iter().position(|l| l.id == line) {
+            Some(_) => {}
             None if self.lines.len() >= MAX_LINES_FOLLOWED => {
                 self.stats.lines_refused += 1;
                 return;
@@ -206,11 +251,16 @@ impl TrafficEstimator {
                     held: VecDeque::new(),
                     association: Association::Pending,
                     last_try_ns: None,
+                    last_ns: bearing.timestamp_ns,
                 });
-                self.lines.len() - 1
             }
+        }
+        self.retire(bearing.timestamp_ns);
+        let Some(i) = self.lines.iter().position(|l| l.id == line) else {
+            return;
         };
         let state = &mut self.lines[i];
+        state.last_ns = state.last_ns.max(bearing.timestamp_ns);
         let mut filed = *bearing;
         filed.frequency_hz = state.nominal_hz;
         if state.held.len() == LINE_BEARINGS_KEPT {
@@ -318,6 +368,8 @@ impl TrafficEstimator {
             estimator: SineEstimator::from_config(&config)?,
             last_fix_ns: None,
             estimate: None,
+            first_ns: i64::MAX,
+            last_ns: i64::MIN,
         };
         let mut held: Vec<Bearing> = self
             .lines
@@ -341,51 +393,104 @@ impl TrafficEstimator {
         }
     }
 
-    /// Refits every ship twice (free, then its lag held [`TRADE_STEP_S`] away, which
-    /// measures how its orientation trades with the lag) and combines them at the one
-    /// clock offset they share. None before a ship has an estimate.
+    /// Ends what has gone quiet (every [`RETIRE_EVERY_S`] of the acquisition clock):
+    /// ships' fits without a bearing for [`PASS_END_S`] become passes (their solution
+    /// kept, the fit and its lines dropped), lines without a ship end, and ships silent
+    /// for [`SHIP_STALE_S`] without a fit leave the fleet. Memory stays bounded however
+    /// long the traffic goes on.
+    fn retire(&mut self, now_ns: i64) {
+        let every = (RETIRE_EVERY_S * 1e9) as i64;
+        if self.last_retire_ns.is_some_and(|t| now_ns - t < every) {
+            return;
+        }
+        self.last_retire_ns = Some(now_ns);
+        let end = now_ns - (PASS_END_S * 1e9) as i64;
+        let mut k = 0;
+        while k < self.fits.len() {
+            if self.fits[k].last_ns >= end {
+                k += 1;
+                continue;
+            }
+            let mut fit = self.fits.swap_remove(k);
+            if let Some(solution) = solve_fit(&mut fit) {
+                if self.passes.len() == MAX_PASSES {
+                    self.passes.pop_front();
+                    self.stats.passes_dropped += 1;
+                }
+                self.passes.push_back(Pass {
+                    mmsi: fit.mmsi,
+                    lines: fit.lines.clone(),
+                    timed: TimedSolution {
+                        first_ns: fit.first_ns,
+                        last_ns: fit.last_ns,
+                        solution,
+                    },
+                });
+                self.stats.passes += 1;
+            }
+            self.lines.retain(|l| !fit.lines.contains(&l.id));
+        }
+        let before = self.lines.len();
+        self.lines
+            .retain(|l| l.last_ns >= end || matches!(l.association, Association::Ship(_)));
+        self.stats.lines_ended += (before - self.lines.len()) as u64;
+        let fitted: Vec<u32> = self.fits.iter().map(|f| f.mmsi).collect();
+        let stale = now_ns - (SHIP_STALE_S * 1e9) as i64;
+        self.stats.ships_retired += self.fleet.retire(stale, &fitted) as u64;
+    }
+
+    /// The passes ended so far, oldest first.
+    pub fn passes(&self) -> impl Iterator<Item = &Pass> {
+        self.passes.iter()
+    }
+
+    /// Refits every ship going on (`solve_fit`) and combines them with the ended passes at
+    /// the one clock offset they share; where the passes show a turn of the array, over
+    /// those after it. None before a ship has an estimate.
     pub fn estimate(&mut self) -> Option<TrafficEstimate> {
-        let mut solutions = Vec::new();
+        let mut timed: Vec<TimedSolution> = self.passes.iter().map(|p| p.timed).collect();
         let mut owners = Vec::new();
         for (k, fit) in self.fits.iter_mut().enumerate() {
-            fit.estimator.set_lag_window(None);
-            fit.estimator.estimate_into(&mut fit.estimate);
-            let Some(e) = &fit.estimate else { continue };
-            let (Some([lo, hi]), Some(p)) = (e.ci95_deg, e.progress) else {
-                continue;
-            };
-            let (alpha, lag) = (e.orientation_deg, e.lag_s);
-            let mut held = None;
-            let step = TRADE_STEP_S;
-            fit.estimator
-                .set_lag_window(Some([lag + step - 0.01, lag + step + 0.01]));
-            fit.estimator.estimate_into(&mut held);
-            fit.estimator.set_lag_window(None);
-            let slope = held.map_or(0.0, |h| {
-                crate::base::angle::wrap_deg(h.orientation_deg - alpha) / step
-            });
-            solutions.push(ShipSolution {
-                orientation_deg: alpha,
-                sigma_deg: 0.5 * (hi - lo) / Z95,
-                lag_s: lag,
-                sigma_lag_s: p.lag_ci95_s / Z95,
-                slope_deg_per_s: slope,
-            });
-            owners.push(k);
+            if let Some(solution) = solve_fit(fit) {
+                timed.push(TimedSolution {
+                    first_ns: fit.first_ns,
+                    last_ns: fit.last_ns,
+                    solution,
+                });
+                owners.push(k);
+            }
         }
+        let change = detect_change(&timed);
+        // Since a change, only what came after: the array as it lies now.
+        let since = change.map_or(i64::MIN, |c| c.before_ns);
+        let current: Vec<(usize, &TimedSolution)> = timed
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.first_ns / 2 + t.last_ns / 2 >= since)
+            .collect();
+        let solutions: Vec<ShipSolution> = current.iter().map(|(_, t)| t.solution).collect();
         let joint = combine_ships(&solutions)?;
+        let passes = self.passes.len();
+        let in_joint = |index: usize| {
+            current
+                .iter()
+                .position(|(i, _)| *i == index)
+                .and_then(|j| joint.included.get(j).copied())
+                .unwrap_or(false)
+        };
         let ships = owners
             .iter()
-            .zip(&solutions)
             .enumerate()
-            .filter_map(|(j, (&k, s))| {
+            .filter_map(|(j, &k)| {
                 let fit = &self.fits[k];
                 Some(ShipEstimate {
                     mmsi: fit.mmsi,
                     lines: fit.lines.clone(),
                     estimate: fit.estimate.clone()?,
-                    orientation_at_common_lag_deg: s.orientation_at(joint.lag_s),
-                    in_combination: joint.included.get(j).copied().unwrap_or(false),
+                    orientation_at_common_lag_deg: timed[passes + j]
+                        .solution
+                        .orientation_at(joint.lag_s),
+                    in_combination: in_joint(passes + j),
                 })
             })
             .collect();
@@ -399,12 +504,42 @@ impl TrafficEstimator {
             lag_ci95_s: Z95 * joint.sigma_lag_s,
             ships_used: joint.included.iter().filter(|&&k| k).count(),
             ships,
+            passes,
+            change,
         })
     }
 }
 
+/// A ship's fit as a solution: fitted free, then with its lag held [`TRADE_STEP_S`] away,
+/// which measures how its orientation trades with the lag.
+fn solve_fit(fit: &mut ShipFit) -> Option<ShipSolution> {
+    fit.estimator.set_lag_window(None);
+    fit.estimator.estimate_into(&mut fit.estimate);
+    let e = fit.estimate.as_ref()?;
+    let ([lo, hi], p) = (e.ci95_deg?, e.progress?);
+    let (alpha, lag) = (e.orientation_deg, e.lag_s);
+    let mut held = None;
+    let step = TRADE_STEP_S;
+    fit.estimator
+        .set_lag_window(Some([lag + step - 0.01, lag + step + 0.01]));
+    fit.estimator.estimate_into(&mut held);
+    fit.estimator.set_lag_window(None);
+    let slope = held.map_or(0.0, |h| {
+        crate::base::angle::wrap_deg(h.orientation_deg - alpha) / step
+    });
+    Some(ShipSolution {
+        orientation_deg: alpha,
+        sigma_deg: 0.5 * (hi - lo) / Z95,
+        lag_s: lag,
+        sigma_lag_s: p.lag_ci95_s / Z95,
+        slope_deg_per_s: slope,
+    })
+}
+
 /// Brings `fit` up to its ship's newest fix, then gives it `bearing`.
 fn feed_fit(fleet: &Fleet, fit: &mut ShipFit, bearing: &Bearing) {
+    fit.first_ns = fit.first_ns.min(bearing.timestamp_ns);
+    fit.last_ns = fit.last_ns.max(bearing.timestamp_ns);
     if let Some(ship) = fleet.ship(fit.mmsi) {
         let last = fit.last_fix_ns;
         let new = ship
