@@ -44,7 +44,17 @@ pub fn to_files(
         t.eta,
         t.clock_offset_s,
         t.start_utc
-    ))
+    ))?;
+    if let Some(ais) = &summary.ais_path {
+        super::print_stdout(&format!(
+            "wrote {}: {} AIS position reports of {} ships; replay with --ais {}\n",
+            ais.display(),
+            t.ais_reports,
+            t.scenario.ais_ships.len(),
+            ais.display()
+        ))?;
+    }
+    Ok(())
 }
 
 /// Plays the run over iceoryx2; with `truth_dir`, writes its truth.json there.

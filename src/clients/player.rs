@@ -107,6 +107,12 @@ pub fn play_with_progress(
         });
     }
     let mut run = ScenarioRun::new(config, scenario)?;
+    if run.turns() {
+        return Err(PlayError::Option {
+            option: "scenario",
+            message: "array_turn is written to files only (simulate --out), not played live".into(),
+        });
+    }
     let header_channels = u32::try_from(run.channels).map_err(|_| PlayError::Option {
         option: "config",
         message: format!(

@@ -1,6 +1,7 @@
 //! Synthetic calibration runs: a ship with tonals moving along a route past the array, as
 //! the array records it (`frames.wav`), as its GPS logs it (`track.nmea`) and the truth the
-//! estimator should find (`truth.json`).
+//! estimator should find (`truth.json`); ships of opportunity (`traffic`), as an AIS
+//! receiver logs them (`ais.nmea`).
 //!
 //! Time bases: the WAV starts at acquisition-clock time `start_utc`; the acquisition clock
 //! runs `clock_offset_s` ahead of GPS time, so sample time t is GPS time t - clock_offset_s.
@@ -16,6 +17,8 @@ mod signal;
 mod tests;
 #[cfg(test)]
 mod tests_scenes;
+#[cfg(test)]
+mod tests_traffic;
 pub mod traffic;
 
 use std::io::Write;
@@ -23,14 +26,15 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use scenario::{Interferer, Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML};
+pub use scenario::{
+    ArrayTurn, Interferer, Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML,
+};
 pub use traffic::{AisShip, AisShipClass};
 
 pub(crate) use run::{ScenarioRun, TrackFix};
 
 use crate::config::{Config, ConfigError};
 use crate::formats::nmea::write as nmea_write;
-use signal::SignalGenerator;
 
 /// Samples per channel generated and written at a time.
 const BLOCK_SAMPLES: usize = 4096;
@@ -106,6 +110,8 @@ pub struct Truth {
 pub struct SimulationSummary {
     pub frames_path: PathBuf,
     pub track_path: PathBuf,
+    /// `ais.nmea`, where the scenario has AIS ships.
+    pub ais_path: Option<PathBuf>,
     pub truth_path: PathBuf,
     pub truth: Truth,
     /// PCM samples outside [-1, 1) set to the nearest integer in range (0 in float).
@@ -134,7 +140,8 @@ impl SampleFormat {
     }
 }
 
-/// Writes `frames.wav`, `track.nmea` and `truth.json` of `scenario` into `out_dir`
+/// Writes `frames.wav`, `track.nmea`, `truth.json` (and `ais.nmea` with AIS ships) of
+/// `scenario` into `out_dir`
 /// (created if missing), for the array of `config`.
 pub fn simulate(
     config: &Config,
@@ -186,18 +193,31 @@ pub fn simulate_as(
     })?;
 
     let frames_path = out_dir.join("frames.wav");
+    let total = run.samples;
     let clipped_samples = write_frames(
         &frames_path,
         format,
-        &mut run.generator,
+        &mut run,
         channels,
         sample_rate as u32,
-        run.samples,
+        total,
         progress,
     )?;
 
     let track_path = out_dir.join("track.nmea");
     write_track(&track_path, &run.fixes)?;
+
+    // Ships of opportunity: their reports as an AIS receiver logs them.
+    let ais_path = (!scenario.ais_ships.is_empty()).then(|| out_dir.join("ais.nmea"));
+    if let Some(path) = &ais_path {
+        let lines = traffic::ais_log_lines(&run.ais_positions, &run.ais_statics);
+        let mut text = lines.join("\r\n");
+        text.push_str("\r\n");
+        std::fs::write(path, text).map_err(|source| SimulateError::Write {
+            path: path.clone(),
+            source,
+        })?;
+    }
 
     let truth = run.truth();
     let truth_path = out_dir.join("truth.json");
@@ -210,6 +230,7 @@ pub fn simulate_as(
     Ok(SimulationSummary {
         frames_path,
         track_path,
+        ais_path,
         truth_path,
         truth,
         clipped_samples,
@@ -221,7 +242,7 @@ pub fn simulate_as(
 fn write_frames(
     path: &Path,
     format: SampleFormat,
-    generator: &mut SignalGenerator,
+    run: &mut ScenarioRun,
     channels: u16,
     sample_rate: u32,
     total: u64,
@@ -245,7 +266,7 @@ fn write_frames(
     while done < total {
         let n = (total - done).min(BLOCK_SAMPLES as u64) as usize;
         let samples = &mut block[..n * usize::from(channels)];
-        generator.fill(done, samples);
+        run.fill(done, samples);
         for &s in samples.iter() {
             if format == SampleFormat::Float32 {
                 writer.write_sample(s).map_err(wav_err)?;

@@ -4,6 +4,7 @@
 /// Half the distance along the route over which the heading turns through a waypoint.
 pub const HEADING_SPAN_M: f64 = 5.0;
 
+#[derive(Clone)]
 pub struct Route {
     points: Vec<[f64; 2]>,
     /// Distance along the route to each waypoint; `cumulative[0] = 0`.

@@ -27,6 +27,8 @@ pub(crate) struct TrackFix {
 /// The generator, the fixes and what the truth needs.
 pub(crate) struct ScenarioRun {
     pub(super) generator: SignalGenerator,
+    /// `array_turn`: the sample it starts at and the generator of the turned array.
+    turned: Option<(u64, SignalGenerator)>,
     /// In time order (the fix grid is increasing).
     pub fixes: Vec<TrackFix>,
     /// Acquisition-clock UTC ns of sample 0.
@@ -131,6 +133,27 @@ impl ScenarioRun {
             channels: array.channels,
             first_channel: array.first_channel,
         };
+        let turned = scenario.array_turn.as_ref().map(|turn| {
+            let a = turn.orientation_deg.to_radians();
+            let geometry = Geometry {
+                axis: [a.sin(), a.cos()],
+                ..geometry
+            };
+            // Its own noise stream: the samples after the turn are new ones anyway.
+            let noise = Xoshiro256PlusPlus::seed_from_u64(scenario.seed.wrapping_add(4));
+            let generator = SignalGenerator::new(
+                emitters.clone(),
+                geometry,
+                scenario.sample_rate_hz,
+                scenario.clock_offset_s,
+                scenario.noise_rms,
+                noise,
+            );
+            (
+                (turn.at_s * scenario.sample_rate_hz).round() as u64,
+                generator,
+            )
+        });
         let generator = SignalGenerator::new(
             emitters,
             geometry,
@@ -170,6 +193,7 @@ impl ScenarioRun {
             plan_reports(&scenario.ais_ships, &frame, start_ns, span_s, &mut ais_rng);
         Ok(ScenarioRun {
             generator,
+            turned,
             fixes,
             start_ns,
             samples,
@@ -187,6 +211,7 @@ impl ScenarioRun {
     /// Writes the channel-major samples from `first_sample` on into `out` (see
     /// `SignalGenerator::fill_channel_major`); returns the samples per channel written.
     /// Blocks must follow each other from sample 0 for the noise to match `simulate`'s.
+    /// Not for a scenario with `array_turn` (the player refuses one).
     pub fn fill_channel_major(
         &mut self,
         first_sample: u64,
@@ -195,16 +220,37 @@ impl ScenarioRun {
         self.generator.fill_channel_major(first_sample, out)
     }
 
+    /// Whether the array turns during the run (`array_turn`).
+    pub fn turns(&self) -> bool {
+        self.turned.is_some()
+    }
+
     /// Solves the emission times every `samples` samples and interpolates between
     /// (`SignalGenerator::set_knot_samples`; 1, the default, solves every sample).
     pub fn set_knot_samples(&mut self, samples: usize) {
         self.generator.set_knot_samples(samples);
+        if let Some((_, g)) = &mut self.turned {
+            g.set_knot_samples(samples);
+        }
     }
 
     /// Writes interleaved samples from `first_sample` on into `out` (`out.len() /
-    /// channels` of each channel); same blocking rule as `fill_channel_major`.
+    /// channels` of each channel); same blocking rule as `fill_channel_major`. From the
+    /// turn on, the turned array's.
     pub fn fill(&mut self, first_sample: u64, out: &mut [f32]) {
-        self.generator.fill(first_sample, out)
+        let Some((turn, turned)) = &mut self.turned else {
+            self.generator.fill(first_sample, out);
+            return;
+        };
+        let frames = (out.len() / self.channels.max(1)) as u64;
+        let before = turn.saturating_sub(first_sample).min(frames) as usize;
+        let (head, tail) = out.split_at_mut(before * self.channels);
+        if !head.is_empty() {
+            self.generator.fill(first_sample, head);
+        }
+        if !tail.is_empty() {
+            turned.fill(first_sample + before as u64, tail);
+        }
     }
 
     /// The truth; its travel-time statistics cover the samples generated so far.

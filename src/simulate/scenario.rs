@@ -63,10 +63,25 @@ pub struct Scenario {
     /// Other sources heard by the array, with no GPS track.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub interferers: Vec<Interferer>,
+    /// The array turned during the recording (a trawl, a storm): from `at_s` seconds of
+    /// the recording on, its axis points `orientation_deg`. Files only (`simulate
+    /// --live` refuses it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub array_turn: Option<ArrayTurn>,
     /// Ships with AIS (issue 15): heard by the array, their reports written to
     /// `ais.nmea`. With some, the GPS ship may be silent (`tonals = []`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ais_ships: Vec<AisShip>,
+}
+
+/// A turn of the array: its orientation from a time of the recording on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArrayTurn {
+    /// Seconds from the recording's first sample.
+    pub at_s: f64,
+    /// The orientation alpha from then on, degrees clockwise from North.
+    pub orientation_deg: f64,
 }
 
 /// Another source: its own route, speed, elevation model and tonals; no fixes written.
@@ -237,6 +252,15 @@ impl Scenario {
             ));
         }
         self.validate_tonals(&self.tonals, "tonals", origin)?;
+        if let Some(t) = &self.array_turn {
+            in_range("array_turn.at_s", t.at_s, 0.0, self.duration_s)?;
+            in_range(
+                "array_turn.orientation_deg",
+                t.orientation_deg,
+                -180.0,
+                180.0,
+            )?;
+        }
         for (j, f) in self.interferers.iter().enumerate() {
             let source = (f.speed_mps, f.elevation_deg, f.source_height_m);
             self.validate_source(

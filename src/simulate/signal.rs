@@ -22,6 +22,7 @@ use rand_distr::StandardNormal;
 use super::route::Route;
 
 /// One tonal as the generator uses it.
+#[derive(Clone)]
 pub struct ToneSource {
     pub frequency_hz: f64,
     /// Amplitude at 1 km: sqrt(2) noise_rms 10^(snr/20), so that the tonal power A^2/2 over
@@ -42,6 +43,7 @@ pub enum Elevation {
 
 /// One source as the generator moves it: the route of its reference point (the GPS
 /// antenna for the ship), its lever arm and elevation model, and its tonals.
+#[derive(Clone)]
 pub struct Emitter {
     pub route: Route,
     /// [forward, starboard] metres from the route's point along its heading.

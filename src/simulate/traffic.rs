@@ -209,3 +209,60 @@ pub fn plan_reports(
     statics.sort_by_key(|s| s.receive_ns);
     (positions, statics)
 }
+
+/// The lines of the AIS log of `positions` and `statics`, in receive order, each
+/// sentence with its NMEA 4.10 TAG block (`c:` the receive time, to the millisecond):
+/// class A as type 1 and 5, class B as 18 and 24 A then B; channels alternate A and B,
+/// and multi-fragment messages take sequential ids 0 to 9 in turn.
+pub fn ais_log_lines(positions: &[PlannedPosition], statics: &[PlannedStatic]) -> Vec<String> {
+    use crate::formats::ais::write as ais;
+    let mut messages: Vec<(i64, ais::Armoured)> =
+        Vec::with_capacity(positions.len() + statics.len());
+    for p in positions {
+        let fields = ais::PositionFields {
+            mmsi: p.mmsi,
+            latitude_deg: p.latitude_deg,
+            longitude_deg: p.longitude_deg,
+            sog_knots: Some(p.sog_knots),
+            cog_deg: p.cog_deg,
+            heading_deg: p.heading_deg,
+            // A whole UTC second: report_ns is one.
+            second: (p.report_ns.div_euclid(1_000_000_000).rem_euclid(60)) as u8,
+        };
+        let armoured = match p.class {
+            AisShipClass::A => ais::class_a_position(1, &fields),
+            AisShipClass::B => ais::class_b_position(&fields),
+        };
+        messages.push((p.receive_ns, armoured));
+    }
+    for s in statics {
+        let fields = ais::StaticFields {
+            mmsi: s.mmsi,
+            name: s.name.clone(),
+            call_sign: String::new(),
+            ship_type: 70,
+            // Validated as whole metres within AIS's ranges.
+            dimensions_m: s.dimensions_m.map(|d| d as u16),
+        };
+        match s.class {
+            AisShipClass::A => messages.push((s.receive_ns, ais::static_and_voyage(&fields))),
+            AisShipClass::B => {
+                messages.push((s.receive_ns, ais::static_report_a(s.mmsi, &s.name)));
+                messages.push((s.receive_ns + 1_000_000, ais::static_report_b(&fields)));
+            }
+        }
+    }
+    messages.sort_by_key(|m| m.0);
+    let mut lines = Vec::with_capacity(messages.len() + statics.len());
+    let mut sequence = 0u8;
+    for (k, (receive_ns, armoured)) in messages.iter().enumerate() {
+        let channel = if k % 2 == 0 { 'A' } else { 'B' };
+        let seconds = (receive_ns.div_euclid(1_000_000) as f64) * 1e-3;
+        let tagged = ais::tagged_lines(seconds, armoured, channel, sequence);
+        if tagged.len() > 1 {
+            sequence = (sequence + 1) % 10;
+        }
+        lines.extend(tagged);
+    }
+    lines
+}
