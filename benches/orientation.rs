@@ -16,7 +16,7 @@ fn pair_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("estimator_update");
     for side in [Side::Right, Side::Auto] {
         let mut config = Config::default();
-        config.bearing.frequencies_hz = vec![444.0];
+        config.bearing.frequencies_hz = vec![444.0].into();
         config.orientation.side = side;
         let mut estimator = PaperEstimator::from_config(&config).expect("default config");
         let alpha = (-35.2f64).to_radians();

@@ -15,6 +15,7 @@ use sonorient::dsp::eigen::HermitianEigen;
 use sonorient::dsp::music::MusicScanner;
 use sonorient::dsp::spectrum::{SnapshotSpectrum, SpectrumMethod};
 use sonorient::dsp::C64;
+use sonorient::lines::{LineBearing, LineBearings};
 
 const FS: f64 = 8192.0;
 const CHANNELS: usize = 64;
@@ -27,13 +28,18 @@ const FREQUENCIES: [f64; 3] = [444.0, 666.0, 702.0];
 /// `samples` per channel of `channels`, channel-major: the three tonals as a plane wave
 /// from xi = 0.3 plus seeded white noise, as f32 like the wire.
 fn frames(channels: usize, samples: usize, seed: u64) -> Vec<f32> {
+    tone_frames(channels, samples, seed, &FREQUENCIES)
+}
+
+/// As [`frames`], of the tonals `frequencies`.
+fn tone_frames(channels: usize, samples: usize, seed: u64, frequencies: &[f64]) -> Vec<f32> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut out = vec![0f32; channels * samples];
     for c in 0..channels {
         let lead = c as f64 * 0.3 / 1480.0;
         for s in 0..samples {
             let t = s as f64 / FS + lead;
-            let tones: f64 = FREQUENCIES
+            let tones: f64 = frequencies
                 .iter()
                 .map(|f| (2.0 * std::f64::consts::PI * f * t).cos())
                 .sum();
@@ -145,5 +151,61 @@ fn whole_update(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, spectrum, covariance, music, whole_update);
+/// Lines found, not configured: the LOFAR stage, the tracker and a MUSIC chain per line,
+/// in the steady state (every line confirmed), per 2 s of 64 channels at 8192 Hz. The
+/// tonals' phases continue across the repeated block (their frequencies are whole Hz).
+fn line_chain(c: &mut Criterion) {
+    let mut group = c.benchmark_group("line_chain");
+    for lines in [3usize, 20] {
+        let mut config = reference_config();
+        config.bearing.frequencies_hz = sonorient::config::Frequencies::Auto;
+        config.bearing.max_lines = lines;
+        let tones: Vec<f64> = if lines == 3 {
+            FREQUENCIES.to_vec()
+        } else {
+            (0..lines).map(|k| 130.0 + 30.0 * k as f64).collect()
+        };
+        let mut chain = LineBearings::new(&config.array, &config.bearing, FS).unwrap();
+        let samples = 2 * FS as usize;
+        let data = tone_frames(CHANNELS, samples, 5, &tones);
+        let mut out = Vec::with_capacity(2 * lines);
+        let mut t = 0i64;
+        let mut feed = |chain: &mut LineBearings, out: &mut Vec<LineBearing>| {
+            out.clear();
+            let frame = FrameView {
+                timestamp_ns: t,
+                sample_rate_hz: FS,
+                channels: CHANNELS,
+                first_channel: 0,
+                samples_per_channel: samples,
+                samples: &data,
+            };
+            chain.process(&frame, out).unwrap();
+            t += 2_000_000_000;
+        };
+        // 32 s: every line confirmed (at 24 s) and its slot taking snapshots.
+        for _ in 0..16 {
+            feed(&mut chain, &mut out);
+        }
+        assert_eq!(chain.lines().count(), lines);
+        group.throughput(Throughput::Bytes((data.len() * 4) as u64));
+        let name = format!("{CHANNELS}ch_{FS}Hz_2s_M23_L5_{lines}lines");
+        group.bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| {
+                feed(&mut chain, &mut out);
+                assert_eq!(out.len(), lines);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    spectrum,
+    covariance,
+    music,
+    whole_update,
+    line_chain
+);
 criterion_main!(benches);

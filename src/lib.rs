@@ -8,6 +8,8 @@
 //!   nothing of the crate).
 //! - [`dsp`]: pure stages (snapshot spectra, covariance, eigen, MUSIC); [`bearing`]: the
 //!   chain, frames to bearings, with the snapshot gate.
+//! - [`lines`]: lines found, not configured (`bearing.frequencies_hz = "auto"`): the
+//!   LOFAR spectrum, the line tracker, and the bearing chain per line.
 //! - [`orientation`]: one `Estimator` trait; the `paper` and `sine` methods as siblings.
 //! - [`pipeline`]: the one driver (fix gate, chain, estimator, outputs to a `Sink`).
 //! - [`simulate`]: calibration runs from physics (every sensor, the ship in 3-D).
@@ -31,6 +33,7 @@ pub mod demo_live;
 pub mod dsp;
 pub mod evaluate;
 pub mod formats;
+pub mod lines;
 pub mod live;
 pub mod orientation;
 pub mod pipeline;

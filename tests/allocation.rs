@@ -12,6 +12,7 @@ use sonorient::base::fix::LocalFix;
 use sonorient::base::frame::FrameView;
 use sonorient::bearing::{Bearing, BearingProcessor};
 use sonorient::config::{Config, Method, Side};
+use sonorient::lines::{LineBearing, LineBearings};
 use sonorient::orientation::{Estimate, Estimator};
 
 use common::{Noise, ToneField};
@@ -161,6 +162,44 @@ fn the_bearing_chain_allocates_nothing_per_update() {
     assert_eq!(processor.stats().updates, 18);
     assert_eq!(processor.stats().bearings, 54);
     assert_eq!(during, 0, "{during} heap allocations in 15 updates");
+}
+
+#[test]
+fn the_line_chain_allocates_nothing_per_frame() {
+    // Lines found, not configured: the reference scene's three tonals are confirmed at
+    // 24 s, given slots and bearings, all within the counted frames.
+    let mut config = reference();
+    config.bearing.frequencies_hz = sonorient::config::Frequencies::Auto;
+    let mut chain = LineBearings::new(&config.array, &config.bearing, FS).unwrap();
+    // 48 frames are 6 s; the tonals' phases continue across the repeat (f 6 s is whole).
+    let block = frames(48);
+    let mut out = Vec::with_capacity(64);
+    let mut t = 1_700_000_000_000_000_000i64;
+    let mut run = |chain: &mut LineBearings, out: &mut Vec<LineBearing>| {
+        for frame in &block {
+            out.clear();
+            let view = FrameView {
+                timestamp_ns: t,
+                sample_rate_hz: FS,
+                channels: CHANNELS,
+                first_channel: 0,
+                samples_per_channel: FRAME,
+                samples: frame,
+            };
+            chain.process(&view, out).unwrap();
+            t += 125_000_000;
+        }
+    };
+    // Warm up: the first updates, lazy CPU detection.
+    run(&mut chain, &mut out);
+    let before = allocations();
+    for _ in 0..7 {
+        run(&mut chain, &mut out);
+    }
+    let during = allocations() - before;
+    assert_eq!(chain.tracker().stats().lines_confirmed, 3);
+    assert_eq!(chain.stats().bearings, 3 * 12, "windows 24-26 s to 46-48 s");
+    assert_eq!(during, 0, "{during} heap allocations in 42 s of frames");
 }
 
 #[test]

@@ -58,7 +58,7 @@ impl Env {
         c.array.first_channel = 0;
         c.array.sensors = CHANNELS;
         c.array.spacing_m = 1.0;
-        c.bearing.frequencies_hz = vec![F_HZ];
+        c.bearing.frequencies_hz = vec![F_HZ].into();
         c.bearing.update_s = 1.0;
         c.bearing.snapshot_s = 0.125;
         c.bearing.smoothing_subarrays = 2;

@@ -62,6 +62,12 @@ pub const JOURNAL_RESET: &str = "journal_reset";
 pub const JOURNAL_SYNC_FAILED: &str = "journal_sync_failed";
 /// The journal cannot be written: the run would not survive a restart (error).
 pub const JOURNAL_WRITE_FAILED: &str = "journal_write_failed";
+/// A narrowband line found in the LOFAR spectrum was confirmed and given bearings
+/// (`bearing.frequencies_hz = "auto"`; info).
+pub const LINE_CONFIRMED: &str = "line_confirmed";
+/// A line ended: missed in 3 integration periods, or replaced by a stronger one beyond
+/// `bearing.max_lines` (info).
+pub const LINE_ENDED: &str = "line_ended";
 /// The input services are open (info).
 pub const LISTENING: &str = "listening";
 /// An output could not be published (warn).

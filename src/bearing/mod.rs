@@ -127,6 +127,11 @@ pub enum BearingError {
          at {sample_rate_hz} Hz exceeds {MAX_SNAPSHOT_SAMPLES}"
     )]
     SnapshotTooLarge { samples: usize, sample_rate_hz: f64 },
+    #[error(
+        "config key `bearing.frequencies_hz`: {}",
+        crate::config::FREQUENCIES_AUTO_REFUSED
+    )]
+    FrequenciesAuto,
     #[error("config key `array.channels`: subarray channels {first}..{end} exceed the {channels} channels")]
     Subarray {
         first: usize,
@@ -247,6 +252,9 @@ impl BearingProcessor {
         bearing: &BearingConfig,
         sample_rate_hz: f64,
     ) -> Result<Self, BearingError> {
+        if bearing.frequencies_hz.is_auto() {
+            return Err(BearingError::FrequenciesAuto);
+        }
         let sensors = array.sensors;
         if array
             .first_channel
@@ -340,7 +348,7 @@ impl BearingProcessor {
             channels: array.channels,
             first_channel: array.first_channel,
             sensors,
-            frequencies_hz: bearing.frequencies_hz.clone(),
+            frequencies_hz: bearing.frequencies_hz.to_vec(),
             update_samples,
             snapshot_samples,
             snapshots,
@@ -477,43 +485,13 @@ impl BearingProcessor {
     }
 
     fn check(&self, frame: &FrameView) -> Result<(), FrameError> {
-        if frame.channels != self.channels {
-            return Err(FrameError::Channels {
-                expected: self.channels,
-                found: frame.channels,
-            });
-        }
-        if frame.sample_rate_hz != self.sample_rate_hz {
-            return Err(FrameError::SampleRate {
-                expected: self.sample_rate_hz,
-                found: frame.sample_rate_hz,
-            });
-        }
-        let Some(held) = frame.held_channels() else {
-            return Err(FrameError::Length {
-                channels: frame.channels,
-                samples_per_channel: frame.samples_per_channel,
-                found: frame.samples.len(),
-            });
-        };
-        let (first, end) = (self.first_channel, self.first_channel + self.sensors);
-        if held.start > first || held.end < end {
-            return Err(FrameError::SubarrayNotHeld {
-                first,
-                end,
-                held_first: held.start,
-                held_end: held.end,
-            });
-        }
-        // Only the subarray's channels are used, so only they must be finite.
-        for channel in first..end {
-            let samples = frame.channel(channel).unwrap_or_default();
-            if !all_finite(samples) {
-                let sample = samples.iter().position(|s| !s.is_finite()).unwrap_or(0);
-                return Err(FrameError::NonFinite { channel, sample });
-            }
-        }
-        Ok(())
+        check_frame(
+            frame,
+            self.channels,
+            self.sample_rate_hz,
+            self.first_channel,
+            self.sensors,
+        )
     }
 
     /// A full snapshot: its spectra into every frequency's covariance, unless the gate
@@ -608,6 +586,54 @@ impl BearingProcessor {
             }
         }
     }
+}
+
+/// Whether `frame` can be used by a chain of `sensors` sensors from `first_channel` of
+/// `channels` at `sample_rate_hz`: its shape, its rate, the subarray's channels held and
+/// finite (only they are used, so only they must be).
+pub(crate) fn check_frame(
+    frame: &FrameView,
+    channels: usize,
+    sample_rate_hz: f64,
+    first_channel: usize,
+    sensors: usize,
+) -> Result<(), FrameError> {
+    if frame.channels != channels {
+        return Err(FrameError::Channels {
+            expected: channels,
+            found: frame.channels,
+        });
+    }
+    if frame.sample_rate_hz != sample_rate_hz {
+        return Err(FrameError::SampleRate {
+            expected: sample_rate_hz,
+            found: frame.sample_rate_hz,
+        });
+    }
+    let Some(held) = frame.held_channels() else {
+        return Err(FrameError::Length {
+            channels: frame.channels,
+            samples_per_channel: frame.samples_per_channel,
+            found: frame.samples.len(),
+        });
+    };
+    let (first, end) = (first_channel, first_channel + sensors);
+    if held.start > first || held.end < end {
+        return Err(FrameError::SubarrayNotHeld {
+            first,
+            end,
+            held_first: held.start,
+            held_end: held.end,
+        });
+    }
+    for channel in first..end {
+        let samples = frame.channel(channel).unwrap_or_default();
+        if !all_finite(samples) {
+            let sample = samples.iter().position(|s| !s.is_finite()).unwrap_or(0);
+            return Err(FrameError::NonFinite { channel, sample });
+        }
+    }
+    Ok(())
 }
 
 /// Whether every sample is finite, without an early exit so that the check vectorises

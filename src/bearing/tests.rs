@@ -117,7 +117,7 @@ fn the_estimate_sits_within_the_cramer_rao_bound_of_the_bin_snapshots() {
     // One tonal at 10 dB per-sensor SNR per snapshot bin: the chain's RMSE over
     // independent single updates (memory reset) stays within 3 sqrt(CRB) for N = 16.
     let mut config = small_config();
-    config.bearing.frequencies_hz = vec![448.0]; // on a bin: no window scalloping
+    config.bearing.frequencies_hz = vec![448.0].into(); // on a bin: no window scalloping
     let fs = 4096.0;
     let (xi0, trials) = (0.3, 40);
     // Hann-windowed bin of a unit cosine: amplitude sum(w)/2 = 512/4; noise power per bin
@@ -180,7 +180,7 @@ fn frame_lengths_do_not_change_the_bearings() {
 #[test]
 fn defaults_work_from_2_to_48_khz() {
     let mut config = small_config();
-    config.bearing.frequencies_hz = vec![444.0, 702.0];
+    config.bearing.frequencies_hz = vec![444.0, 702.0].into();
     for fs in [2000.0, 8000.0, 44100.0, 48000.0] {
         let mut p = BearingProcessor::new(&config.array, &config.bearing, fs).unwrap();
         let samples = p.update_samples();
@@ -417,4 +417,15 @@ fn a_frame_of_the_subarray_alone_gives_the_whole_frames_bearings() {
         err.to_string().contains("not the subarray's 2..25"),
         "{err}"
     );
+}
+
+#[test]
+fn frequencies_found_as_lines_are_refused_here_by_name() {
+    let mut config = small_config();
+    config.bearing.frequencies_hz = crate::config::Frequencies::Auto;
+    let Err(err) = BearingProcessor::new(&config.array, &config.bearing, 4096.0) else {
+        panic!("the fixed-frequency chain took \"auto\"");
+    };
+    assert_eq!(err, BearingError::FrequenciesAuto);
+    assert!(err.to_string().contains("bearing.frequencies_hz"), "{err}");
 }

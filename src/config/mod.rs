@@ -7,12 +7,18 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 mod validate;
+mod validate_lines;
 pub use validate::{MAX_CHANNELS, MAX_PAPER_GRID_CELLS, MAX_SENSORS, MAX_SOURCE_HEIGHT_M};
+pub use validate_lines::MAX_LINES;
 
 /// The most frequencies `bearing.frequencies_hz` may list: the orientation message has
 /// this many per-frequency slots (the edge checks at compile time that the wire layout
 /// agrees, `live/convert.rs`).
 pub const MAX_FREQUENCIES: usize = 16;
+
+/// Why a list is needed where `bearing.frequencies_hz` is "auto".
+pub const FREQUENCIES_AUTO_REFUSED: &str = "\"auto\" (lines found by the line chain, \
+    lines::LineBearings) is not taken here yet: this needs a list of frequencies";
 
 /// The configuration shipped with sonorient; `Config::default()` parses it.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../config/default.toml");
@@ -181,6 +187,90 @@ fn serialize_auto_or<S: serde::Serializer>(value: Option<usize>, s: S) -> Result
     }
 }
 
+/// `bearing.frequencies_hz`: a list of tonals, or "auto" (lines found, not configured).
+///
+/// It dereferences to the list, and "auto" to an empty one, so that code written for the
+/// list reads it unchanged; what needs the list itself asks [`Frequencies::list`] (or
+/// [`BearingConfig::frequency_list`]) and refuses "auto" by name.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Frequencies {
+    /// Lines found in `bearing.band_hz` (`lines::LineBearings`).
+    Auto,
+    /// These frequencies, Hz.
+    List(Vec<f64>),
+}
+
+impl Frequencies {
+    /// The list, or None for "auto".
+    pub fn list(&self) -> Option<&[f64]> {
+        match self {
+            Frequencies::Auto => None,
+            Frequencies::List(v) => Some(v),
+        }
+    }
+
+    pub fn is_auto(&self) -> bool {
+        matches!(self, Frequencies::Auto)
+    }
+}
+
+impl std::ops::Deref for Frequencies {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        self.list().unwrap_or(&[])
+    }
+}
+
+impl<'a> IntoIterator for &'a Frequencies {
+    type Item = &'a f64;
+    type IntoIter = std::slice::Iter<'a, f64>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl From<Vec<f64>> for Frequencies {
+    fn from(v: Vec<f64>) -> Self {
+        Frequencies::List(v)
+    }
+}
+
+impl PartialEq<Vec<f64>> for Frequencies {
+    fn eq(&self, other: &Vec<f64>) -> bool {
+        self.list() == Some(other.as_slice())
+    }
+}
+
+impl Serialize for Frequencies {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Frequencies::Auto => s.serialize_str("auto"),
+            Frequencies::List(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Frequencies {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Text(String),
+            List(Vec<f64>),
+        }
+        match Raw::deserialize(d) {
+            Ok(Raw::Text(t)) if t == "auto" => Ok(Frequencies::Auto),
+            Ok(Raw::List(v)) => Ok(Frequencies::List(v)),
+            Ok(Raw::Text(t)) => Err(serde::de::Error::custom(format!(
+                "expected \"auto\" or a list of frequencies in Hz, found \"{t}\""
+            ))),
+            Err(_) => Err(serde::de::Error::custom(
+                "expected \"auto\" or a list of frequencies in Hz",
+            )),
+        }
+    }
+}
+
 /// The most sources `bearing.sources = "auto"` finds in one update, and so the most MUSIC
 /// peaks a bearing carries (the strongest and the others).
 pub const MAX_AUTO_SOURCES: usize = 3;
@@ -216,8 +306,26 @@ impl<'de> Deserialize<'de> for Sources {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BearingConfig {
-    /// Tonal frequencies to process, Hz.
-    pub frequencies_hz: Vec<f64>,
+    /// Tonal frequencies to process, Hz, or "auto": narrowband lines found in `band_hz`
+    /// and followed as they drift (`lines::LineBearings`).
+    pub frequencies_hz: Frequencies,
+    /// Where "auto" looks for lines, [lowest, highest] Hz (the highest at most c / (2 d)).
+    #[serde(deserialize_with = "exactly_two_band")]
+    pub band_hz: [f64; 2],
+    /// The most lines "auto" follows with bearings at once (the strongest).
+    pub max_lines: usize,
+    /// "auto": the segment of the long-integration spectrum (LOFAR), seconds; its bins
+    /// are 1 / lofar_segment_s Hz apart.
+    pub lofar_segment_s: f64,
+    /// "auto": segments (half overlapping) are averaged over this period, seconds; lines
+    /// are detected and followed once per period.
+    pub lofar_integration_s: f64,
+    /// "auto": a spectral peak is a line detection when its excess over the background
+    /// is this many dB above the background's spread (10 log10 of the z-score).
+    pub line_snr_db: f64,
+    /// "auto": the largest rate of change of a ship's range rate, m/s^2, which bounds how
+    /// fast a line's Doppler shift drifts: df/dt <= f a / c.
+    pub line_range_accel_mps2: f64,
     /// Update period: one bearing per frequency per update, seconds.
     pub update_s: f64,
     /// Snapshot duration, seconds; each update is cut into update_s / snapshot_s snapshots.
@@ -412,6 +520,14 @@ fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Er
     })
 }
 
+/// A pair of numbers, [lowest, highest] Hz (as `exactly_two`).
+fn exactly_two_band<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::invalid_length(v.len(), &"two numbers, [lowest, highest] Hz")
+    })
+}
+
 /// A pair of numbers, [smallest, largest] (as `exactly_two`).
 fn exactly_two_lags<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
     let v = Vec::<f64>::deserialize(d)?;
@@ -481,6 +597,19 @@ impl Config {
 }
 
 impl BearingConfig {
+    /// The listed frequencies; "auto" is refused, naming the key, where a list is needed
+    /// (the fixed-frequency chain and the estimators: found lines go through
+    /// `lines::LineBearings`).
+    pub fn frequency_list(&self) -> Result<&[f64], ConfigError> {
+        self.frequencies_hz
+            .list()
+            .ok_or_else(|| ConfigError::Invalid {
+                origin: "(bearing chain)".into(),
+                key: "bearing.frequencies_hz".into(),
+                message: FREQUENCIES_AUTO_REFUSED.into(),
+            })
+    }
+
     /// Samples in one update window at `sample_rate_hz`.
     pub fn update_samples(&self, sample_rate_hz: f64) -> usize {
         (self.update_s * sample_rate_hz).round().max(1.0) as usize

@@ -90,7 +90,8 @@ impl Config {
         }
 
         let b = &self.bearing;
-        if b.frequencies_hz.is_empty() {
+        // "auto" lists none here; its keys are checked with the line keys below.
+        if !b.frequencies_hz.is_auto() && b.frequencies_hz.is_empty() {
             return Err(bad("bearing.frequencies_hz", "lists no frequency".into()));
         }
         if b.frequencies_hz.len() > MAX_FREQUENCIES {
@@ -224,6 +225,8 @@ impl Config {
                 format!("{} is not in (0, scan_step]", b.refine_tolerance),
             ));
         }
+
+        self.validate_lines(&bad)?;
 
         let o = &self.orientation;
         for (key, n) in [

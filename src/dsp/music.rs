@@ -119,6 +119,8 @@ pub struct MusicScanner {
     /// The dimension of the last estimate.
     sources: usize,
     frequency_hz: f64,
+    /// The frequency the coarse grid's steering vectors were tabulated at.
+    grid_frequency_hz: f64,
     spacing_m: f64,
     sound_speed_mps: f64,
     refine_tolerance: f64,
@@ -203,38 +205,77 @@ impl MusicScanner {
             .map(|g| (-1.0 + 2.0 * g as f64 / intervals as f64).clamp(-1.0, 1.0))
             .collect();
         let points = grid.len();
-        let (mut grid_re, mut grid_im) = (vec![0.0; size * points], vec![0.0; size * points]);
-        let mut grid_norm2 = vec![0.0; points];
-        let mut a = vec![C64::new(0.0, 0.0); size];
-        for (g, &xi) in grid.iter().enumerate() {
-            steering_vector(xi, frequency_hz, spacing_m, sound_speed_mps, &mut a);
-            for (m, am) in a.iter().enumerate() {
-                grid_re[m * points + g] = am.re;
-                grid_im[m * points + g] = am.im;
-            }
-            grid_norm2[g] = a.iter().map(|x| x.norm_sqr()).sum();
-        }
-        Ok(MusicScanner {
+        let mut scanner = MusicScanner {
             size,
             order,
             sources,
             frequency_hz,
+            grid_frequency_hz: frequency_hz,
             spacing_m,
             sound_speed_mps,
             refine_tolerance,
             scan: vec![0.0; points],
             scan_sorted: vec![0.0; points],
             grid,
-            grid_re,
-            grid_im,
-            grid_norm2,
+            grid_re: vec![0.0; size * points],
+            grid_im: vec![0.0; size * points],
+            grid_norm2: vec![0.0; points],
             projection_re: vec![0.0; points],
             projection_im: vec![0.0; points],
             signal: DMatrix::zeros(size, sources),
             excess: vec![0.0; sources],
             eigen: HermitianEigen::new(size),
             trial: vec![C64::new(0.0, 0.0); size],
-        })
+        };
+        scanner.fill_grid();
+        Ok(scanner)
+    }
+
+    /// The coarse grid's steering vectors at `grid_frequency_hz`.
+    fn fill_grid(&mut self) {
+        let points = self.grid.len();
+        for (g, &xi) in self.grid.iter().enumerate() {
+            steering_vector(
+                xi,
+                self.grid_frequency_hz,
+                self.spacing_m,
+                self.sound_speed_mps,
+                &mut self.trial,
+            );
+            for (m, am) in self.trial.iter().enumerate() {
+                self.grid_re[m * points + g] = am.re;
+                self.grid_im[m * points + g] = am.im;
+            }
+            self.grid_norm2[g] = self.trial.iter().map(|x| x.norm_sqr()).sum();
+        }
+    }
+
+    /// The frequency the scanner's steering vectors are for.
+    pub fn frequency_hz(&self) -> f64 {
+        self.frequency_hz
+    }
+
+    /// Scans at `frequency_hz` from now on (a line whose frequency drifts, or a slot
+    /// given to another line). The refinement, the source powers and the beamwidth use it
+    /// exactly; the coarse grid is tabulated again (a sincos per sensor and grid point) only
+    /// once the frequency has moved more than a quarter of the grid's step, relatively, from the grid's: a grid at f (1 + r) puts
+    /// the peak of a source at xi at xi / (1 + r), at most r off, so within a quarter step
+    /// and well inside the bracket of one step either side that the refinement searches
+    /// (5e-4 at the default 0.002 step: 0.35 Hz at 702 Hz). Allocates nothing.
+    pub fn set_frequency(&mut self, frequency_hz: f64) -> Result<(), MusicError> {
+        if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
+            return Err(MusicError::Parameter {
+                name: "frequency_hz",
+                value: frequency_hz,
+            });
+        }
+        self.frequency_hz = frequency_hz;
+        let step = self.grid.get(1).map_or(2.0, |x| x - self.grid[0]);
+        if (frequency_hz - self.grid_frequency_hz).abs() > 0.25 * step * frequency_hz {
+            self.grid_frequency_hz = frequency_hz;
+            self.fill_grid();
+        }
+        Ok(())
     }
 
     /// The coarse grid.
@@ -583,6 +624,43 @@ mod tests {
         // 2 / 0.03 = 66.7 -> 67 intervals of 0.02985.
         assert_eq!(s.grid().len(), 68);
         assert!(s.grid().windows(2).all(|w| w[1] - w[0] <= 0.03));
+    }
+
+    /// R = a a^H + 0.01 I for a source at `xi` at `f` Hz on `size` sensors 1 m apart.
+    fn one_source(size: usize, xi: f64, f: f64) -> DMatrix<C64> {
+        let mut a = vec![C64::new(0.0, 0.0); size];
+        steering_vector(xi, f, 1.0, 1480.0, &mut a);
+        DMatrix::from_fn(size, size, |i, j| {
+            a[i] * a[j].conj() + C64::new(if i == j { 0.01 } else { 0.0 }, 0.0)
+        })
+    }
+
+    #[test]
+    fn a_scanner_moved_to_another_frequency_estimates_as_one_built_there() {
+        let (size, xi) = (8, 0.4321);
+        for f2 in [444.0 * 1.01, 444.0 * (1.0 + 1e-4)] {
+            let mut moved = MusicScanner::new(size, 1, 444.0, 1.0, 1480.0, 0.002, 1e-7).unwrap();
+            moved.set_frequency(f2).unwrap();
+            assert_eq!(moved.frequency_hz(), f2);
+            let mut fresh = MusicScanner::new(size, 1, f2, 1.0, 1480.0, 0.002, 1e-7).unwrap();
+            let r = one_source(size, xi, f2);
+            let (m, f) = (moved.estimate(&r).unwrap(), fresh.estimate(&r).unwrap());
+            assert!((f.xi - xi).abs() < 1e-6, "{}", f.xi);
+            if f2 > 444.0 * 1.001 {
+                // Moved by 1%: the grid is tabulated again, so every number is the same.
+                assert_eq!(m, f);
+            } else {
+                // Moved by 1e-4, under a quarter step: the grid is kept, the refinement
+                // at f2 finds the same peak.
+                assert!((m.xi - f.xi).abs() < 2e-7, "{} vs {}", m.xi, f.xi);
+            }
+        }
+        let mut s = MusicScanner::new(size, 1, 444.0, 1.0, 1480.0, 0.002, 1e-7).unwrap();
+        assert!(matches!(
+            s.set_frequency(-1.0),
+            Err(MusicError::Parameter { .. })
+        ));
+        assert_eq!(s.frequency_hz(), 444.0);
     }
 
     #[test]

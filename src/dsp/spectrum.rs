@@ -36,6 +36,10 @@ pub enum SpectrumError {
         fft_len: usize,
         sample_rate_hz: f64,
     },
+    #[error("frequency slot {slot} of {slots}")]
+    Slot { slot: usize, slots: usize },
+    #[error("bin {bin} of {fft_len} carries no phase (bins 0 and fft_len/2) or is beyond them")]
+    Bin { bin: usize, fft_len: usize },
 }
 
 /// How the bins are computed.
@@ -158,14 +162,9 @@ impl SnapshotSpectrum {
         let mut fft = None;
         match method {
             SpectrumMethod::Direct => {
-                kernels.reserve_exact(2 * snapshot_len * bins.len());
-                for &bin in &bins {
-                    // The phase from k t mod N in integers: no rounding grows with t.
-                    let phase = |t: usize| {
-                        -2.0 * std::f64::consts::PI * ((bin * t) % fft_len) as f64 / fft_len as f64
-                    };
-                    kernels.extend((0..snapshot_len).map(|t| window[t] * phase(t).cos()));
-                    kernels.extend((0..snapshot_len).map(|t| window[t] * phase(t).sin()));
+                kernels = vec![0.0; 2 * snapshot_len * bins.len()];
+                for (rows, &bin) in kernels.chunks_exact_mut(2 * snapshot_len).zip(&bins) {
+                    fill_kernel_rows(rows, &window, bin, fft_len);
                 }
             }
             SpectrumMethod::Fft => {
@@ -222,6 +221,42 @@ impl SnapshotSpectrum {
         self.sensors
     }
 
+    /// The bin nearest `frequency_hz` at `sample_rate_hz`, if it carries phase (between bin
+    /// 1 and fft_len / 2, exclusive): the rule [`Self::new`] applies to its frequencies.
+    pub fn nearest_bin(&self, frequency_hz: f64, sample_rate_hz: f64) -> Option<usize> {
+        let exact = frequency_hz * self.fft_len as f64 / sample_rate_hz;
+        if !(exact.is_finite() && exact > 0.0) {
+            return None;
+        }
+        // `as` saturates; the doubling must too.
+        let bin = exact.round() as usize;
+        (bin > 0 && bin.saturating_mul(2) < self.fft_len).then_some(bin)
+    }
+
+    /// Reads `bin` for frequency slot `slot` from now on (a line whose frequency has
+    /// drifted, or a slot given to another line): on the direct path that slot's kernel
+    /// rows are tabulated again, as [`Self::new`] tabulates them (the same numbers).
+    /// Allocates nothing.
+    pub fn set_bin(&mut self, slot: usize, bin: usize) -> Result<(), SpectrumError> {
+        let slots = self.bins.len();
+        if slot >= slots {
+            return Err(SpectrumError::Slot { slot, slots });
+        }
+        if bin == 0 || bin.saturating_mul(2) >= self.fft_len {
+            return Err(SpectrumError::Bin {
+                bin,
+                fft_len: self.fft_len,
+            });
+        }
+        if self.fft.is_none() {
+            let n = self.window.len();
+            let rows = &mut self.kernels[slot * 2 * n..(slot + 1) * 2 * n];
+            fill_kernel_rows(rows, &self.window, bin, self.fft_len);
+        }
+        self.bins[slot] = bin;
+        Ok(())
+    }
+
     /// Transforms one snapshot. `snapshot` is sensor-major: the `snapshot_len` samples of
     /// sensor m are `snapshot[m * snapshot_len..(m + 1) * snapshot_len]`. Writes, for
     /// each frequency f (config order) and sensor m, the complex amplitude at f's bin to
@@ -265,6 +300,20 @@ impl SnapshotSpectrum {
             }
         }
         true
+    }
+}
+
+/// The direct path's two kernel rows of `bin`: w[t] cos(2 pi k t / N), then
+/// -w[t] sin(2 pi k t / N), t in 0..window.len(), into `rows` (2 window lengths).
+fn fill_kernel_rows(rows: &mut [f64], window: &[f64], bin: usize, fft_len: usize) {
+    let n = window.len();
+    // The phase from k t mod N in integers: no rounding grows with t.
+    let phase =
+        |t: usize| -2.0 * std::f64::consts::PI * ((bin * t) % fft_len) as f64 / fft_len as f64;
+    let (re, im) = rows.split_at_mut(n);
+    for (t, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
+        *r = window[t] * phase(t).cos();
+        *i = window[t] * phase(t).sin();
     }
 }
 
@@ -317,6 +366,48 @@ mod tests {
             let mut again = vec![C64::new(0.0, 0.0); out.len()];
             assert!(stage.process(&snapshot, &mut again));
             assert_eq!(out, again);
+        }
+    }
+
+    #[test]
+    fn a_slot_moved_to_another_bin_reads_it_as_a_naive_dft_does() {
+        let (snap, fft_len, fs, sensors) = (300, 512, 4096.0, 2);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let snapshot: Vec<f32> = (0..snap * sensors)
+            .map(|_| rng.random::<f32>() - 0.5)
+            .collect();
+        for method in [SpectrumMethod::Direct, SpectrumMethod::Fft] {
+            // Slots at 444 Hz (bin 56) and 1000 Hz (bin 125); slot 1 moves to bin 57.
+            let mut stage =
+                SnapshotSpectrum::with_method(snap, fft_len, fs, &[444.0, 1000.0], sensors, method)
+                    .unwrap();
+            assert_eq!(stage.nearest_bin(452.0, fs), Some(57));
+            assert_eq!(stage.nearest_bin(2047.0, fs), None, "bin 256 = fft_len / 2");
+            stage.set_bin(1, 57).unwrap();
+            assert_eq!(stage.bins(), &[56, 57]);
+            let mut out = vec![C64::new(0.0, 0.0); 2 * sensors];
+            assert!(stage.process(&snapshot, &mut out));
+            for (slot, bin) in [(0, 56), (1, 57)] {
+                for m in 0..sensors {
+                    let reference =
+                        naive_dft_bin(&snapshot[m * snap..(m + 1) * snap], fft_len, bin);
+                    let got = out[slot * sensors + m];
+                    assert!((got - reference).norm() < 1e-10 * (1.0 + reference.norm()));
+                }
+            }
+            assert_eq!(
+                stage.set_bin(2, 57),
+                Err(SpectrumError::Slot { slot: 2, slots: 2 })
+            );
+            assert!(matches!(
+                stage.set_bin(0, 256),
+                Err(SpectrumError::Bin { .. })
+            ));
+            assert!(matches!(
+                stage.set_bin(0, 0),
+                Err(SpectrumError::Bin { .. })
+            ));
+            assert_eq!(stage.bins(), &[56, 57], "a refused move changes nothing");
         }
     }
 

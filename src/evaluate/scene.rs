@@ -159,7 +159,7 @@ pub fn user_config(frequencies_hz: &[f64], lever_arm_m: Option<f64>) -> Config {
     config.array.channels = SENSORS;
     config.array.first_channel = 0;
     config.array.sensors = SENSORS;
-    config.bearing.frequencies_hz = frequencies_hz.to_vec();
+    config.bearing.frequencies_hz = frequencies_hz.to_vec().into();
     if let Some(forward) = lever_arm_m {
         config.orientation.source_offset_m = [forward, 0.0];
         config.orientation.source_offset_sigma_m = [0.0, 0.0];

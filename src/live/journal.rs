@@ -577,7 +577,7 @@ mod tests {
         let config = Config::default();
         write(dir.path(), &config, 3);
         let mut other = config.clone();
-        other.bearing.frequencies_hz = vec![444.0, 666.0];
+        other.bearing.frequencies_hz = vec![444.0, 666.0].into();
         let err = Journal::open(dir.path(), &other, false).unwrap_err();
         let text = err.to_string();
         assert!(text.contains("bearing.frequencies_hz"), "{text}");

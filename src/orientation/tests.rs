@@ -222,3 +222,19 @@ fn the_paper_view_of_a_huge_grid_is_refused_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn both_methods_refuse_frequencies_found_as_lines_by_name() {
+    for method in [Method::Paper, Method::Sine] {
+        let mut config = Config::default();
+        config.orientation.method = method;
+        config.bearing.frequencies_hz = crate::config::Frequencies::Auto;
+        let Err(err) = from_config(&config) else {
+            panic!("{method:?} took \"auto\"");
+        };
+        assert!(
+            err.to_string().contains("bearing.frequencies_hz"),
+            "{method:?}: {err}"
+        );
+    }
+}

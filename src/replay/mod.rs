@@ -155,7 +155,7 @@ fn replay_inner(
         start_ns: input.start_ns,
         update_s: config.bearing.update_s,
         bearing_origin_m: config.bearing_origin_m(),
-        frequencies_hz: config.bearing.frequencies_hz.clone(),
+        frequencies_hz: config.bearing.frequencies_hz.to_vec(),
         track: std::mem::take(&mut kept.track),
         bearings: std::mem::take(&mut kept.bearings),
         estimate: estimate.clone(),

@@ -234,7 +234,7 @@ fn replay_inner(
             .unwrap_or(0),
         update_s: config.bearing.update_s,
         bearing_origin_m: config.bearing_origin_m(),
-        frequencies_hz: config.bearing.frequencies_hz.clone(),
+        frequencies_hz: config.bearing.frequencies_hz.to_vec(),
         bearings: track_points(&sink.bearing_track),
         track,
         estimate: estimate.clone(),

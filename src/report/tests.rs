@@ -254,7 +254,7 @@ fn x_axis_within(els: &[Element], area_bottom: f64, left: f64, right: f64) -> (f
 /// at the subarray centre of the default array.
 fn noiseless(frequencies: &[f64], lag_updates: i64, source: &str) -> ReportData {
     let mut config = Config::default();
-    config.bearing.frequencies_hz = frequencies.to_vec();
+    config.bearing.frequencies_hz = frequencies.to_vec().into();
     // Bearings made with the paper's model (the ship at t - lag, whole updates): the paper
     // method fits them exactly.
     config.orientation.method = crate::config::Method::Paper;

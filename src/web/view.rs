@@ -381,7 +381,7 @@ impl LiveView {
                     crate::config::Method::Paper => "paper",
                     crate::config::Method::Sine => "sine",
                 },
-                frequencies_hz: config.bearing.frequencies_hz.clone(),
+                frequencies_hz: config.bearing.frequencies_hz.to_vec(),
                 history_points: points,
                 bearing_origin_m: config.bearing_origin_m(),
                 aperture_m: a.spacing_m * a.sensors.saturating_sub(1) as f64,

@@ -119,6 +119,12 @@ impl PaperEstimator {
         bearing_origin_m: f64,
     ) -> Result<Self, OrientationError> {
         let o = orientation;
+        if bearing.frequencies_hz.is_auto() {
+            return Err(invalid(
+                "bearing.frequencies_hz",
+                crate::config::FREQUENCIES_AUTO_REFUSED.into(),
+            ));
+        }
         debug_assert!(bearing_origin_m.is_finite() && bearing_origin_m >= 0.0);
         debug_assert!(bearing.update_s.is_finite() && bearing.update_s > 0.0);
         debug_assert!(!bearing.frequencies_hz.is_empty());
@@ -172,7 +178,7 @@ impl PaperEstimator {
             .checked_mul(update_ns)
             .and_then(|span| span.checked_add(RETENTION_SLACK_NS))
             .ok_or_else(too_long)?;
-        let frequencies_hz = bearing.frequencies_hz.clone();
+        let frequencies_hz = bearing.frequencies_hz.to_vec();
         let pairing: Vec<_> = frequencies_hz
             .iter()
             .map(|&f| FrequencyPairing::new(f, lag_offsets_ns.clone(), update_ns / 2, retention_ns))

@@ -364,7 +364,7 @@ fn config(side: Side, frequencies_hz: &[f64]) -> (OrientationConfig, BearingConf
     let mut o = c.orientation;
     o.side = side;
     let mut b = c.bearing;
-    b.frequencies_hz = frequencies_hz.to_vec();
+    b.frequencies_hz = frequencies_hz.to_vec().into();
     (o, b)
 }
 

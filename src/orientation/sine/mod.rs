@@ -138,6 +138,12 @@ impl SineEstimator {
         let o = &config.orientation;
         let b = &config.bearing;
         let a = &config.array;
+        if b.frequencies_hz.is_auto() {
+            return Err(OrientationError::Invalid {
+                key: "bearing.frequencies_hz",
+                message: crate::config::FREQUENCIES_AUTO_REFUSED.into(),
+            });
+        }
         // Config::validate holds these (16..=1e6 kept; a smoothed subarray of >= 2).
         debug_assert!(o.bearings_kept >= 16 && o.fixes_kept >= 16);
         debug_assert!(b.smoothing_subarrays < a.sensors);
@@ -180,7 +186,7 @@ impl SineEstimator {
             },
             update_s: b.update_s,
             target_ci_deg: o.target_ci_deg,
-            frequencies_hz: b.frequencies_hz.clone(),
+            frequencies_hz: b.frequencies_hz.to_vec(),
             bearings: (0..k)
                 .map(|_| {
                     // Written once so the pages are resident from the start.

@@ -262,7 +262,7 @@ fn under_the_sine_method_the_prediction_adds_travel_time_and_memory_age() {
 fn thinning_keeps_every_frequency() {
     let mut config = Config::default();
     config.web.history_points = 16;
-    config.bearing.frequencies_hz = vec![444.0, 666.0];
+    config.bearing.frequencies_hz = vec![444.0, 666.0].into();
     let mut v = LiveView::new(&config);
     for k in 0..100 {
         for f in 0..2u32 {

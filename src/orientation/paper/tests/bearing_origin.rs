@@ -61,7 +61,7 @@ fn centre_run(alpha_deg: f64) -> (Vec<LocalFix>, Vec<Bearing>) {
 fn bearings_from_the_centre_give_back_alpha_only_when_referred() {
     let mut config = Config::default();
     config.orientation.method = crate::config::Method::Paper;
-    config.bearing.frequencies_hz = vec![444.0];
+    config.bearing.frequencies_hz = vec![444.0].into();
     config.orientation.side = Side::Right;
     let (fixes, bearings) = centre_run(-35.2);
     let run = |est: &mut PaperEstimator| {
