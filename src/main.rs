@@ -106,8 +106,8 @@ enum Command {
         /// Config file (default: the built-in config/default.toml).
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// WAV recording, one channel per hydrophone.
-        #[arg(long, value_name = "FILE", requires_all = ["start", "gps"])]
+        /// WAV recording, one channel per hydrophone (with --start, and --gps or --ais).
+        #[arg(long, value_name = "FILE", requires = "start")]
         wav: Option<PathBuf>,
         /// UTC time of the WAV's first sample, RFC 3339 (e.g. 2026-06-01T10:00:00Z).
         #[arg(
@@ -125,6 +125,16 @@ enum Command {
             conflicts_with = "recording"
         )]
         gps: Option<PathBuf>,
+        /// AIS log (!AIVDM with NMEA 4.10 TAG block times): the orientation from ships of
+        /// opportunity, lines found in the spectrum, no tonals configured; --gps adds a
+        /// ship with its own GPS. Not with --report or --bearings.
+        #[arg(
+            long,
+            value_name = "FILE",
+            requires = "wav",
+            conflicts_with_all = ["recording", "report", "bearings"]
+        )]
+        ais: Option<PathBuf>,
         /// A recording directory made by `sonorient record`.
         #[arg(long, value_name = "DIR")]
         recording: Option<PathBuf>,
@@ -366,12 +376,24 @@ fn run(cli: Cli) -> Result<()> {
             wav,
             start,
             gps,
+            ais,
             recording,
             bearings,
             json,
             report,
         } => {
             let config = load_config(config.as_deref())?;
+            if let (Some(ais), Some(wav), Some(start)) = (ais, wav.clone(), start.as_deref()) {
+                let start_ns = sonorient::base::time::parse_rfc3339_ns(start)
+                    .map_err(sonorient::cli::CliError::Start)?;
+                let input = sonorient::replay::traffic::TrafficInput {
+                    wav,
+                    start_ns,
+                    ais,
+                    gps,
+                };
+                return Ok(cli::traffic::run(&config, &input, json)?);
+            }
             let Some(input) = cli::input::recorded(recording, wav, start.as_deref(), gps)? else {
                 anyhow::bail!("replay needs --wav, --start and --gps, or --recording");
             };

@@ -32,7 +32,7 @@ pub fn recorded(
     let (Some(start), Some(gps)) = (start, gps) else {
         return Err(CliError::Flags(format!(
             "--wav {} needs --start (the UTC time of its first sample) and --gps (the \
-             ship's NMEA log)",
+             ship's NMEA log), or --ais (an AIS log: ships of opportunity)",
             wav.display()
         )));
     };

@@ -13,6 +13,7 @@ pub mod replay;
 pub mod run;
 pub mod simulate;
 pub mod summary;
+pub mod traffic;
 pub mod validate;
 pub mod watch;
 pub mod web;

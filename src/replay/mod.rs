@@ -2,8 +2,11 @@
 //! its start time and an NMEA log of the ship (this module), or a recording of the live
 //! inputs made by `sonorient record` (`recording`). Both feed the pipeline every command
 //! feeds (fix gate, bearing chain, estimator), so they compute what the daemon would.
+//! With an AIS log (`traffic`), ships of opportunity instead: lines found, not
+//! configured, tied to the ships and fitted by the traffic estimator.
 
 pub mod recording;
+pub mod traffic;
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -20,6 +20,9 @@ pub struct DopplerFit {
     pub rest_frequency_hz: f64,
     /// RMS of the history about the ship's Doppler curve, Hz (n - 1 degrees of freedom).
     pub rms_hz: f64,
+    /// The same, robustly: 1.4826 times the median absolute residual (a few points in a
+    /// turn, where reports 30 s apart cannot follow the ship's velocity, do not decide).
+    pub robust_rms_hz: f64,
     /// RMS of the history about its own mean, Hz: what a line with no Doppler would show.
     pub constant_rms_hz: f64,
     /// Points of the history inside the ship's track.
@@ -39,7 +42,7 @@ impl DopplerFit {
         if self.points < 8 || doppler_span_hz < DECIDING_SPAN_SIGMAS * sigma_hz {
             return None;
         }
-        Some(self.rms_hz <= 2.0 * sigma_hz)
+        Some(self.robust_rms_hz <= 2.0 * sigma_hz)
     }
 }
 
@@ -81,16 +84,26 @@ pub fn fit_doppler(
     let f0 = sfg / sgg;
     let mean = sf / n as f64;
     let mut ss = 0.0;
+    let mut abs: Vec<f64> = Vec::with_capacity(n);
     for &(t_ns, f) in history {
         if let Some((g, _)) = gain_at(t_ns) {
-            ss += (f - f0 * g).powi(2);
+            let r = f - f0 * g;
+            ss += r * r;
+            abs.push(r.abs());
         }
     }
+    abs.sort_by(f64::total_cmp);
+    let median = if n % 2 == 1 {
+        abs[n / 2]
+    } else {
+        0.5 * (abs[n / 2 - 1] + abs[n / 2])
+    };
     let dof = (n - 1) as f64;
     Some(DopplerFit {
         lag_s,
         rest_frequency_hz: f0,
         rms_hz: (ss / dof).sqrt(),
+        robust_rms_hz: 1.4826 * median,
         constant_rms_hz: ((sff - n as f64 * mean * mean).max(0.0) / dof).sqrt(),
         points: n,
         range_rate_span_mps: rdot_max - rdot_min,
@@ -113,7 +126,9 @@ pub fn best_doppler_fit(
     let better = |a: Option<DopplerFit>, b: Option<DopplerFit>| match (a, b) {
         // More points first (a lag that slides the history off the track is no better),
         // then the smaller residual.
-        (Some(x), Some(y)) if (y.points, -y.rms_hz) > (x.points, -x.rms_hz) => Some(y),
+        (Some(x), Some(y)) if (y.points, -y.robust_rms_hz) > (x.points, -x.robust_rms_hz) => {
+            Some(y)
+        }
         (None, y) => y,
         (x, _) => x,
     };

@@ -54,6 +54,14 @@ pub enum ReplayError {
     },
     #[error(transparent)]
     Orientation(#[from] crate::orientation::OrientationError),
+    #[error(transparent)]
+    Ais(#[from] crate::formats::ais::AisError),
+    #[error("{wav}: cannot find lines at {sample_rate_hz} Hz: {source}")]
+    Lines {
+        wav: PathBuf,
+        sample_rate_hz: f64,
+        source: crate::lines::LinesError,
+    },
     #[error(
         "{gps}: the track ({track_start} .. {track_end}) never overlaps the recording \
          ({rec_start} .. {rec_end}) allowing for lags of {lag_min_s} .. {lag_max_s} s; \

@@ -91,7 +91,7 @@ impl AssociationRule {
                 continue;
             }
             match fit.agrees(DOPPLER_SIGMA_HZ, c) {
-                Some(true) => following.push((ship.mmsi, fit.rms_hz)),
+                Some(true) => following.push((ship.mmsi, fit.robust_rms_hz)),
                 Some(false) => {}
                 None => undecided = true,
             }

@@ -1,19 +1,28 @@
 //! Has the array turned? Ships pass one after another, each giving its own (orientation,
 //! lag) solution; a trawl or a storm that turns the array splits them into those before
-//! and those after. Every split of the time-ordered passes is tried: the two sides'
-//! joint orientations are compared, and the largest difference over its sigma, when
-//! beyond [`CHANGE_CHI2`], is a change. Both estimates are reported, and the estimate of
+//! and those after. Every split of the time-ordered passes is tried: one orientation
+//! before, one after and the one clock offset they all share are fitted together (a turn
+//! moves the array, not its clock), and the largest difference of the two orientations
+//! over its sigma, when beyond [`CHANGE_CHI2`], is a change. Comparing each side's own
+//! joint estimate instead, at its own lag, took two straight passes whose lags were open
+//! for a 2 degree turn (chi-square 33). Both estimates are reported, and the estimate of
 //! the array as it lies now is the later side's.
 
 use serde::Serialize;
 
-use super::joint::{combine_ships, JointEstimate, ShipSolution};
+use nalgebra::{Matrix3, Vector3};
+
+use super::joint::{ShipSolution, LAG_PRIOR_SIGMA_S};
 use crate::base::angle::wrap_deg;
 
 /// The chi-square (one degree of freedom) of the before-after difference that counts as a
 /// turn: 4 sigma, above chi-square(1) 99.9% = 10.8 because the best of every split is
 /// taken (a run of n passes tries n - 1).
 pub const CHANGE_CHI2: f64 = 16.0;
+/// Passes each side of a change must hold: one ship at odds with the others is a ship
+/// whose fit is wrong (its lever arm, its track) as often as a turn, and the joint
+/// estimate leaves it out; a turn shows in two ships after it agreeing with each other.
+pub const MIN_PASSES_PER_SIDE: usize = 2;
 
 /// A detected turn of the array.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -42,36 +51,80 @@ pub struct TimedSolution {
 }
 
 /// The most significant split of `passes` (in time order by their middle), if beyond
-/// [`CHANGE_CHI2`]; each side must hold one pass at least.
+/// [`CHANGE_CHI2`]; each side must hold [`MIN_PASSES_PER_SIDE`] passes.
 pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
     let mut order: Vec<&TimedSolution> = passes.iter().collect();
     order.sort_by_key(|p| p.first_ns / 2 + p.last_ns / 2);
     let solutions: Vec<ShipSolution> = order.iter().map(|p| p.solution).collect();
-    let mut best: Option<(f64, usize, JointEstimate, JointEstimate)> = None;
-    for k in 1..solutions.len() {
-        let (Some(a), Some(b)) = (
-            combine_ships(&solutions[..k]),
-            combine_ships(&solutions[k..]),
-        ) else {
+    let mut best: Option<(f64, usize, Split)> = None;
+    for k in MIN_PASSES_PER_SIDE..=solutions.len().saturating_sub(MIN_PASSES_PER_SIDE) {
+        let Some(split) = solve_split(&solutions, k) else {
             continue;
         };
-        let d = wrap_deg(b.orientation_deg - a.orientation_deg);
-        let chi2 = d * d / (a.sigma_deg.powi(2) + b.sigma_deg.powi(2));
-        if best.as_ref().is_none_or(|(c, ..)| chi2 > *c) {
-            best = Some((chi2, k, a, b));
+        if best.as_ref().is_none_or(|(c, ..)| split.chi2 > *c) {
+            best = Some((split.chi2, k, split));
         }
     }
-    let (chi2, k, a, b) = best?;
+    let (chi2, k, split) = best?;
     (chi2 > CHANGE_CHI2).then(|| Change {
         after_ns: order[k - 1].last_ns,
         before_ns: order[k].first_ns,
-        orientation_before_deg: a.orientation_deg,
-        sigma_before_deg: a.sigma_deg,
-        orientation_after_deg: b.orientation_deg,
-        sigma_after_deg: b.sigma_deg,
+        orientation_before_deg: wrap_deg(split.before_deg),
+        sigma_before_deg: split.sigma_before_deg,
+        orientation_after_deg: wrap_deg(split.after_deg),
+        sigma_after_deg: split.sigma_after_deg,
         chi2,
         passes_before: k,
         passes_after: solutions.len() - k,
+    })
+}
+
+/// One orientation for `ships[..k]`, one for `ships[k..]`, one lag for all.
+struct Split {
+    before_deg: f64,
+    after_deg: f64,
+    sigma_before_deg: f64,
+    sigma_after_deg: f64,
+    /// (after - before)^2 over its variance, their covariance included.
+    chi2: f64,
+}
+
+/// The weighted least squares of (alpha before, alpha after, L), as `joint::solve` with
+/// two orientations; angles about the first ship's.
+fn solve_split(ships: &[ShipSolution], k: usize) -> Option<Split> {
+    let reference = ships.first()?.orientation_deg;
+    let mean_lag = ships.iter().map(|s| s.lag_s).sum::<f64>() / ships.len() as f64;
+    let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
+    let mut a = Matrix3::<f64>::zeros();
+    let mut b = Vector3::<f64>::zeros();
+    a[(2, 2)] = w0;
+    b[2] = w0 * mean_lag;
+    for (i, s) in ships.iter().enumerate() {
+        let g = usize::from(i >= k);
+        let (wa, wl, slope) = (1.0 / s.conditional_var(), s.lag_weight(), s.slope_deg_per_s);
+        // alpha_g - slope L = c, weight wa; L = L_i, weight wl.
+        let c = wrap_deg(s.orientation_deg - reference) - slope * s.lag_s;
+        let mut row = Vector3::zeros();
+        row[g] = 1.0;
+        row[2] = -slope;
+        a += wa * row * row.transpose();
+        b += wa * c * row;
+        a[(2, 2)] += wl;
+        b[2] += wl * s.lag_s;
+    }
+    let p = a.try_inverse()?;
+    let x = p * b;
+    let var_d = p[(0, 0)] + p[(1, 1)] - 2.0 * p[(0, 1)];
+    if !(var_d.is_finite() && var_d > 0.0) {
+        return None;
+    }
+    let d = x[1] - x[0];
+    Some(Split {
+        before_deg: reference + x[0],
+        after_deg: reference + x[1],
+        sigma_before_deg: p[(0, 0)].sqrt(),
+        sigma_after_deg: p[(1, 1)].sqrt(),
+        chi2: d * d / var_d,
     })
 }
 

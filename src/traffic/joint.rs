@@ -12,9 +12,13 @@ use crate::base::angle::wrap_deg;
 /// chi-square with two degrees of freedom at 99.9%: a ship this far from the others'
 /// joint estimate is left out.
 pub const CHI2_2_999: f64 = 13.816;
+/// The spread (chi-square over its degrees of freedom) within which the ships left agree.
+pub const AGREE_BIRGE: f64 = 2.0;
+/// The least share of a ship's orientation variance kept with the lag known.
+pub const CONDITIONAL_FLOOR: f64 = 0.1;
 /// The lag's 1 sigma taken where a ship's fit gives none, seconds (the lag window's
 /// half-width: the clock offset is somewhere in it).
-const LAG_PRIOR_SIGMA_S: f64 = 30.0;
+pub(super) const LAG_PRIOR_SIGMA_S: f64 = 30.0;
 
 /// One ship's fit, as [`combine_ships`] takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,15 +39,15 @@ impl ShipSolution {
     }
 
     /// The variance of alpha with the lag known, degrees^2: the part of its interval the
-    /// lag does not explain (floored at 1% of the whole, so that a fit whose interval is
-    /// all lag still counts for something).
-    fn conditional_var(&self) -> f64 {
+    /// lag does not explain, floored at [`CONDITIONAL_FLOOR`] of the whole (a fit whose
+    /// interval the lag explains all of is not taken as exact along its valley).
+    pub(super) fn conditional_var(&self) -> f64 {
         let whole = self.sigma_deg * self.sigma_deg;
         let lag_part = (self.slope_deg_per_s * self.sigma_lag_s).powi(2);
-        (whole - lag_part).max(0.01 * whole)
+        (whole - lag_part).max(CONDITIONAL_FLOOR * whole)
     }
 
-    fn lag_weight(&self) -> f64 {
+    pub(super) fn lag_weight(&self) -> f64 {
         if self.sigma_lag_s.is_finite() && self.sigma_lag_s > 0.0 {
             1.0 / (self.sigma_lag_s * self.sigma_lag_s)
         } else {
@@ -88,23 +92,12 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
         let solved = solve(ships, &included)?;
         let kept = included.iter().filter(|&&k| k).count();
         if kept >= 3 {
-            let worst = (0..ships.len())
-                .filter(|&i| included[i])
-                .map(|i| (chi2_of(&ships[i], &solved), i))
-                .max_by(|a, b| a.0.total_cmp(&b.0));
-            if let Some((chi2, i)) = worst {
-                if chi2 > CHI2_2_999 {
-                    included[i] = false;
-                    continue;
-                }
+            if let Some(i) = the_one_at_odds(ships, &included, &solved) {
+                included[i] = false;
+                continue;
             }
         }
-        let chi2: f64 = (0..ships.len())
-            .filter(|&i| included[i])
-            .map(|i| chi2_of(&ships[i], &solved))
-            .sum();
-        // Two numbers per ship, two unknowns.
-        let dof = (2 * kept).saturating_sub(2);
+        let (chi2, dof) = spread(ships, &included, &solved);
         let birge = if dof > 0 {
             (chi2 / dof as f64).max(1.0)
         } else {
@@ -120,6 +113,44 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
             dof,
         });
     }
+}
+
+/// The chi-square of the kept ships about `solved`, and its degrees of freedom (two
+/// numbers per ship, two unknowns).
+fn spread(ships: &[ShipSolution], included: &[bool], solved: &Solved) -> (f64, usize) {
+    let kept = included.iter().filter(|&&k| k).count();
+    let chi2 = (0..ships.len())
+        .filter(|&i| included[i])
+        .map(|i| chi2_of(&ships[i], solved))
+        .sum();
+    (chi2, (2 * kept).saturating_sub(2))
+}
+
+/// The ship to leave out: beyond [`CHI2_2_999`] of the joint estimate, and the only one
+/// whose leaving makes the others agree (their spread within [`AGREE_BIRGE`]). Where two
+/// ships disagree and a third is too vague to side with either, leaving either out
+/// agrees: neither is left out, and the spread widens the interval instead (a coin-flip
+/// would publish the wrong one's tight interval half of the time).
+fn the_one_at_odds(ships: &[ShipSolution], included: &[bool], solved: &Solved) -> Option<usize> {
+    let mut found = None;
+    for i in (0..ships.len()).filter(|&i| included[i]) {
+        if chi2_of(&ships[i], solved) <= CHI2_2_999 {
+            continue;
+        }
+        let mut without = included.to_vec();
+        without[i] = false;
+        let Some(rest) = solve(ships, &without) else {
+            continue;
+        };
+        let (chi2, dof) = spread(ships, &without, &rest);
+        if dof > 0 && chi2 / dof as f64 <= AGREE_BIRGE {
+            if found.is_some() {
+                return None;
+            }
+            found = Some(i);
+        }
+    }
+    found
 }
 
 struct Solved {

@@ -52,6 +52,9 @@ pub const MAX_PASSES: usize = 4096;
 /// Seconds between the housekeeping of ended passes, lines and ships.
 const RETIRE_EVERY_S: f64 = 30.0;
 
+/// The slowest speed the lever arm's lag is reckoned at, m/s (a ship nearly stopped
+/// turns the arm's error into no particular lag).
+const MIN_ARM_SPEED_MPS: f64 = 1.0;
 /// The lag offset of the second fit that measures how a ship's orientation trades with
 /// the lag, seconds.
 pub const TRADE_STEP_S: f64 = 1.0;
@@ -117,6 +120,8 @@ struct ShipFit {
     /// Its first and newest bearing, acquisition-clock ns.
     first_ns: i64,
     last_ns: i64,
+    /// The lever arm's forward 1 sigma, metres.
+    arm_forward_sigma_m: f64,
 }
 
 /// A ship's fit that ended: its solution, kept for the estimate and the change detector.
@@ -181,7 +186,7 @@ impl TrafficEstimator {
         // Built once here so that a config the sine fit refuses fails now, not at the
         // first association.
         let mut probe = config.clone();
-        probe.bearing.frequencies_hz = vec![100.0];
+        probe.bearing.frequencies_hz = vec![100.0].into();
         SineEstimator::from_config(&probe)?;
         Ok(TrafficEstimator {
             config: config.clone(),
@@ -346,7 +351,8 @@ impl TrafficEstimator {
             .iter()
             .filter_map(|id| self.lines.iter().find(|l| l.id == *id))
             .map(|l| l.nominal_hz)
-            .collect();
+            .collect::<Vec<f64>>()
+            .into();
         if let Some(ship) = self.fleet.ship(mmsi) {
             let (arm, origin) = ship.source_offset_m(self.fleet.config());
             config.orientation.source_offset_m = arm;
@@ -370,6 +376,7 @@ impl TrafficEstimator {
             estimate: None,
             first_ns: i64::MAX,
             last_ns: i64::MIN,
+            arm_forward_sigma_m: config.orientation.source_offset_sigma_m[0],
         };
         let mut held: Vec<Bearing> = self
             .lines
@@ -412,7 +419,7 @@ impl TrafficEstimator {
                 continue;
             }
             let mut fit = self.fits.swap_remove(k);
-            if let Some(solution) = solve_fit(&mut fit) {
+            if let Some(solution) = solve_fit(&self.fleet, &mut fit) {
                 if self.passes.len() == MAX_PASSES {
                     self.passes.pop_front();
                     self.stats.passes_dropped += 1;
@@ -451,7 +458,7 @@ impl TrafficEstimator {
         let mut timed: Vec<TimedSolution> = self.passes.iter().map(|p| p.timed).collect();
         let mut owners = Vec::new();
         for (k, fit) in self.fits.iter_mut().enumerate() {
-            if let Some(solution) = solve_fit(fit) {
+            if let Some(solution) = solve_fit(&self.fleet, fit) {
                 timed.push(TimedSolution {
                     first_ns: fit.first_ns,
                     last_ns: fit.last_ns,
@@ -512,7 +519,14 @@ impl TrafficEstimator {
 
 /// A ship's fit as a solution: fitted free, then with its lag held [`TRADE_STEP_S`] away,
 /// which measures how its orientation trades with the lag.
-fn solve_fit(fit: &mut ShipFit) -> Option<ShipSolution> {
+///
+/// On a straight pass a forward error of the lever arm is a lag (the ship is where it was
+/// that many metres' sailing earlier): the lag a ship's fit finds is the clock offset
+/// only to within the arm's forward sigma over the ship's speed, which the lag's own
+/// interval (the fit's, with the arm held) leaves out. It is added here, so that the one
+/// clock offset comes from where the ships' valleys cross, not from lags that carry their
+/// lever arms.
+fn solve_fit(fleet: &Fleet, fit: &mut ShipFit) -> Option<ShipSolution> {
     fit.estimator.set_lag_window(None);
     fit.estimator.estimate_into(&mut fit.estimate);
     let e = fit.estimate.as_ref()?;
@@ -527,11 +541,17 @@ fn solve_fit(fit: &mut ShipFit) -> Option<ShipSolution> {
     let slope = held.map_or(0.0, |h| {
         crate::base::angle::wrap_deg(h.orientation_deg - alpha) / step
     });
+    let middle_ns = fit.first_ns / 2 + fit.last_ns / 2 - (lag * 1e9) as i64;
+    let speed = fleet
+        .ship(fit.mmsi)
+        .and_then(|s| s.track.state_at(middle_ns))
+        .map_or(0.0, |s| s.velocity_mps[0].hypot(s.velocity_mps[1]));
+    let arm_lag_s = fit.arm_forward_sigma_m / speed.max(MIN_ARM_SPEED_MPS);
     Some(ShipSolution {
         orientation_deg: alpha,
         sigma_deg: 0.5 * (hi - lo) / Z95,
         lag_s: lag,
-        sigma_lag_s: p.lag_ci95_s / Z95,
+        sigma_lag_s: (p.lag_ci95_s / Z95).hypot(arm_lag_s),
         slope_deg_per_s: slope,
     })
 }

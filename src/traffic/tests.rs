@@ -50,9 +50,9 @@ impl TestShip {
         ]
     }
 
-    fn run(&self, config: &Config, seed: u64, duration_s: f64) -> BearingRun {
+    fn run(&self, config: &Config, seed: u64, duration_s: f64, alpha_deg: f64) -> BearingRun {
         let mut c = config.clone();
-        c.bearing.frequencies_hz = self.lines.iter().map(|l| l.1).collect();
+        c.bearing.frequencies_hz = self.lines.iter().map(|l| l.1).collect::<Vec<f64>>().into();
         let length = (self.to[0] - self.from[0]).hypot(self.to[1] - self.from[1]);
         assert!(
             length >= self.speed_mps * duration_s,
@@ -62,7 +62,7 @@ impl TestShip {
             &c,
             &BearingScenario {
                 seed,
-                orientation_deg: TRUE_ALPHA,
+                orientation_deg: alpha_deg,
                 source_height_m: Some(HEIGHT_M),
                 clock_offset_s: CLOCK_S,
                 duration_s,
@@ -78,12 +78,105 @@ impl TestShip {
     }
 }
 
+/// Every input of a run, in time order: (acquisition-clock ns, what).
+enum Input {
+    Report(u32, Fix, [f64; 2]),
+    Bearing(u32, Bearing),
+    Heard(u32, f64),
+}
+
+/// The inputs of `ships`, each passing from `start_s` (acquisition seconds after T0) for
+/// `duration_s` with the array at `alpha_deg`: AIS reports every 10 s with SOG and COG,
+/// bearings every update, each line's frequency every 8 s.
+fn inputs(config: &Config, passes: &[(&TestShip, f64, f64)], duration_s: f64) -> Vec<(i64, Input)> {
+    let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    let line_noise = Normal::new(0.0, 0.02).unwrap();
+    let mut inputs: Vec<(i64, Input)> = Vec::new();
+    for (k, &(ship, start_s, alpha)) in passes.iter().enumerate() {
+        let shift = (start_s * 1e9) as i64;
+        let run = ship.run(config, 10 + k as u64, duration_s, alpha);
+        if let Some(mmsi) = ship.mmsi {
+            let h = ship.heading();
+            let sog = (ship.speed_mps * 3600.0 / 1852.0 * 10.0).round() / 10.0;
+            let cog = (h[0].atan2(h[1]).to_degrees().rem_euclid(360.0) * 10.0).round() / 10.0;
+            for f in &run.fixes {
+                let (lat, lon, _) = frame.to_geodetic(f.x_m, f.y_m, 0.0);
+                let fix = Fix {
+                    timestamp_ns: f.timestamp_ns + shift,
+                    latitude_deg: lat,
+                    longitude_deg: lon,
+                    quality: 1,
+                    hdop: f32::NAN,
+                    source_id: mmsi,
+                };
+                // Received when it is sent: at GPS time, the acquisition clock 2.1 s on.
+                let at = fix.timestamp_ns + (CLOCK_S * 1e9) as i64;
+                inputs.push((
+                    at,
+                    Input::Report(mmsi, fix, velocity_from_sog_cog(sog, cog)),
+                ));
+            }
+        }
+        for b in &run.bearings {
+            let (line, _) = ship.lines.iter().find(|l| l.1 == b.frequency_hz).unwrap();
+            let mut b = *b;
+            b.timestamp_ns += shift;
+            inputs.push((b.timestamp_ns, Input::Bearing(*line, b)));
+        }
+        for j in 1..(duration_s / 8.0) as i64 {
+            let t_acq = 8.0 * j as f64;
+            for &(line, f0) in &ship.lines {
+                let source = |t: f64| ship.source(t);
+                let f = heard_hz(&source, HEIGHT_M, t_acq - CLOCK_S, f0, C);
+                let at = T0_NS + shift + (t_acq * 1e9) as i64;
+                inputs.push((at, Input::Heard(line, f + line_noise.sample(&mut rng))));
+            }
+        }
+    }
+    inputs.sort_by_key(|i| i.0);
+    inputs
+}
+
+/// Feeds `inputs` to a new estimator (the ships' dimensions as their static reports).
+fn feed(config: &Config, ships: &[&TestShip], inputs: &[(i64, Input)]) -> TrafficEstimator {
+    let mut estimator = TrafficEstimator::from_config(config).unwrap();
+    let mut histories: std::collections::BTreeMap<u32, Vec<(i64, f64)>> = Default::default();
+    for (at, input) in inputs {
+        match input {
+            Input::Report(mmsi, fix, v) => {
+                if !estimator
+                    .fleet()
+                    .ship(*mmsi)
+                    .is_some_and(|s| s.dimensions_m.is_some())
+                {
+                    let ship = ships.iter().find(|s| s.mmsi == Some(*mmsi)).unwrap();
+                    estimator.add_static(*mmsi, None, Some(ship.dimensions_m));
+                }
+                assert!(estimator.add_report(ShipClass::A, fix, Some(*v)));
+            }
+            Input::Heard(line, f) => histories.entry(*line).or_default().push((*at, *f)),
+            Input::Bearing(line, b) => {
+                let history = histories.get(line).map_or(&[][..], Vec::as_slice);
+                estimator.add_line_bearing(*line, b, history);
+            }
+        }
+    }
+    estimator
+}
+
+fn config() -> Config {
+    let mut config = Config::default();
+    config.array.sound_speed_mps = C;
+    config
+}
+
 /// Two ships with AIS on straight courses (one with two lines) and one without: each
 /// AIS line is tied to its ship by its Doppler, the silent ship's line to none; the two
 /// straight passes, neither of which fixes the orientation alone, give it together.
 #[test]
 fn two_straight_passes_and_a_ship_without_ais() {
-    let config = Config::default();
+    let config = config();
     let duration = 480.0;
     let ships = [
         TestShip {
@@ -111,84 +204,9 @@ fn two_straight_passes_and_a_ship_without_ais() {
             lines: vec![(4, 420.0)],
         },
     ];
-    let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-    let line_noise = Normal::new(0.0, 0.02).unwrap();
-    // Every input in time order: (acquisition-clock ns, what).
-    enum Input {
-        Report(u32, Fix, [f64; 2]),
-        Bearing(u32, Bearing),
-        Heard(u32, f64),
-    }
-    let mut inputs: Vec<(i64, Input)> = Vec::new();
-    for (k, ship) in ships.iter().enumerate() {
-        let run = ship.run(&config, 10 + k as u64, duration);
-        if let Some(mmsi) = ship.mmsi {
-            let h = ship.heading();
-            let sog = (ship.speed_mps * 3600.0 / 1852.0 * 10.0).round() / 10.0;
-            let cog = (h[0].atan2(h[1]).to_degrees().rem_euclid(360.0) * 10.0).round() / 10.0;
-            for f in &run.fixes {
-                let (lat, lon, _) = frame.to_geodetic(f.x_m, f.y_m, 0.0);
-                let fix = Fix {
-                    timestamp_ns: f.timestamp_ns,
-                    latitude_deg: lat,
-                    longitude_deg: lon,
-                    quality: 1,
-                    hdop: f32::NAN,
-                    source_id: mmsi,
-                };
-                // Received when it is sent: at GPS time, the acquisition clock 2.1 s on.
-                let at = f.timestamp_ns + (CLOCK_S * 1e9) as i64;
-                inputs.push((
-                    at,
-                    Input::Report(mmsi, fix, velocity_from_sog_cog(sog, cog)),
-                ));
-            }
-        }
-        for b in &run.bearings {
-            let (line, _) = ship.lines.iter().find(|l| l.1 == b.frequency_hz).unwrap();
-            inputs.push((b.timestamp_ns, Input::Bearing(*line, *b)));
-        }
-        // The spectrum's frequency of each line every 8 s.
-        for j in 1..(duration / 8.0) as i64 {
-            let t_acq = 8.0 * j as f64;
-            for &(line, f0) in &ship.lines {
-                let source = |t: f64| ship.source(t);
-                let f = heard_hz(&source, HEIGHT_M, t_acq - CLOCK_S, f0, C);
-                let at = T0_NS + (t_acq * 1e9) as i64;
-                inputs.push((at, Input::Heard(line, f + line_noise.sample(&mut rng))));
-            }
-        }
-    }
-    inputs.sort_by_key(|i| i.0);
-    let mut config = config;
-    config.array.sound_speed_mps = C;
-    let mut estimator = TrafficEstimator::from_config(&config).unwrap();
-    let mut histories: std::collections::BTreeMap<u32, Vec<(i64, f64)>> = Default::default();
-    for (at, input) in &inputs {
-        match input {
-            Input::Report(mmsi, fix, v) => {
-                if !estimator
-                    .fleet()
-                    .ship(*mmsi)
-                    .is_some_and(|s| s.dimensions_m.is_some())
-                {
-                    let dims = ships
-                        .iter()
-                        .find(|s| s.mmsi == Some(*mmsi))
-                        .unwrap()
-                        .dimensions_m;
-                    estimator.add_static(*mmsi, None, Some(dims));
-                }
-                assert!(estimator.add_report(ShipClass::A, fix, Some(*v)));
-            }
-            Input::Heard(line, f) => histories.entry(*line).or_default().push((*at, *f)),
-            Input::Bearing(line, b) => {
-                let history = histories.get(line).map_or(&[][..], Vec::as_slice);
-                estimator.add_line_bearing(*line, b, history);
-            }
-        }
-    }
+    let passes: Vec<(&TestShip, f64, f64)> = ships.iter().map(|s| (s, 0.0, TRUE_ALPHA)).collect();
+    let all: Vec<&TestShip> = ships.iter().collect();
+    let mut estimator = feed(&config, &all, &inputs(&config, &passes, duration));
     let associations: Vec<(u32, Association)> =
         estimator.associations().map(|(l, _, a)| (l, a)).collect();
     assert_eq!(
@@ -230,4 +248,70 @@ fn two_straight_passes_and_a_ship_without_ais() {
     // Together, better than either alone: the one clock offset they share.
     assert!(half < 0.25, "{half}");
     assert!((e.lag_s - CLOCK_S).abs() < 0.5, "{}", e.lag_s);
+}
+
+/// Four ships pass one after another (two courses, each twice) and the array turns by 3
+/// degrees between the second and the third: the change is found between them, with both
+/// estimates near their truths; the estimate published is the array's since.
+#[test]
+fn a_turn_of_the_array_between_passes_is_detected() {
+    let config = config();
+    let duration = 480.0;
+    let course = |mmsi: u32, first_line: u32, east: bool| TestShip {
+        mmsi: Some(mmsi),
+        from: if east {
+            [-1500.0, 700.0]
+        } else {
+            [1500.0, -1600.0]
+        },
+        to: if east {
+            [1700.0, 800.0]
+        } else {
+            [-900.0, 1400.0]
+        },
+        speed_mps: if east { 6.0 } else { 7.0 },
+        dimensions_m: [160.0, 40.0, 12.0, 20.0],
+        lines: vec![(first_line, 180.0 + 7.0 * first_line as f64)],
+    };
+    let ships = [
+        course(261_000_001, 1, true),
+        course(261_000_002, 2, false),
+        course(261_000_003, 3, true),
+        course(261_000_004, 4, false),
+    ];
+    let turned = TRUE_ALPHA + 3.0;
+    let passes: Vec<(&TestShip, f64, f64)> = ships
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s, 600.0 * k as f64, if k < 2 { TRUE_ALPHA } else { turned }))
+        .collect();
+    let all: Vec<&TestShip> = ships.iter().collect();
+    let mut estimator = feed(&config, &all, &inputs(&config, &passes, duration));
+    let e = estimator.estimate().unwrap();
+    let stats = *estimator.stats();
+    // The first three passes have ended (300 s without a bearing); the fourth goes on.
+    assert_eq!((stats.passes, e.passes, e.ships.len()), (3, 3, 1));
+    let c = e.change.expect("a change");
+    eprintln!("{c:?} now {} {:?}", e.orientation_deg, e.ci95_deg);
+    assert_eq!((c.passes_before, c.passes_after), (2, 2));
+    // Measured: -35.194 +- 0.113 and -32.201 +- 0.132 (1 sigma), chi-square 297.
+    assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.1, "{c:?}");
+    assert!((c.orientation_after_deg - turned).abs() < 0.1, "{c:?}");
+    // Between the end of the second pass and the start of the third.
+    let t0 = T0_NS + (600.0e9) as i64;
+    assert!(
+        c.after_ns > t0 && c.after_ns <= t0 + 480_000_000_000,
+        "{c:?}"
+    );
+    assert!(c.before_ns >= t0 + 600_000_000_000, "{c:?}");
+    assert!(
+        (e.orientation_deg - turned).abs() < 0.3,
+        "{}",
+        e.orientation_deg
+    );
+    assert!(
+        e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1],
+        "{:?}",
+        e.ci95_deg
+    );
 }

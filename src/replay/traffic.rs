@@ -1,0 +1,223 @@
+//! `sonorient replay --wav F --start T --ais LOG [--gps NMEA]`: the orientation from ships
+//! of opportunity on a recording. The frames go through the line chain (`lines`: LOFAR
+//! finds the lines, MUSIC gives each its bearings), the AIS log's positions and statics
+//! (and the GPS ship's fixes, if any) into the fleet, each entering before the first frame
+//! that ends after it, as they would arrive live; the traffic estimator ties lines to
+//! ships and fits them (`traffic`). No tonal is configured.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::base::fix::Fix;
+use crate::base::frame::FrameView;
+use crate::base::time::{format_rfc3339_ns, sample_time_ns};
+use crate::config::Config;
+use crate::formats::ais::{read_ais_file, AisClass, AisPosition, AisStats};
+use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
+use crate::formats::wav::WavFrames;
+use crate::lines::{LineBearing, LineBearingStats, LineBearings};
+use crate::ships::{velocity_from_sog_cog, FleetStats, OffsetOrigin, ShipClass};
+use crate::sources::wav_nmea::ReplayError;
+use crate::traffic::{Association, TrafficEstimate, TrafficEstimator, TrafficStats};
+
+/// Samples per channel read at a time.
+const READ_BLOCK: usize = 1024;
+
+/// What a traffic replay reads.
+#[derive(Debug, Clone)]
+pub struct TrafficInput {
+    pub wav: PathBuf,
+    /// UTC ns of the WAV's first sample.
+    pub start_ns: i64,
+    pub ais: PathBuf,
+    /// A ship with its own GPS (a calibration ship) beside the traffic, if any.
+    pub gps: Option<PathBuf>,
+}
+
+/// One line as the replay saw it.
+#[derive(Debug, Clone, Serialize)]
+pub struct LineSummary {
+    pub line: u32,
+    pub frequency_hz: f64,
+    pub association: Association,
+}
+
+/// One ship as the replay saw it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShipSummary {
+    pub mmsi: u32,
+    pub name: Option<String>,
+    pub class: ShipClass,
+    pub reports: u64,
+    pub median_interval_s: Option<u32>,
+    pub gaps: u64,
+    pub source_offset_m: [f64; 2],
+    pub source_offset_from: OffsetOrigin,
+}
+
+/// The outcome of a traffic replay.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrafficReport {
+    pub estimate: Option<TrafficEstimate>,
+    pub frames: u64,
+    pub duration_s: f64,
+    pub start_utc: String,
+    pub lines: Vec<LineSummary>,
+    pub ships: Vec<ShipSummary>,
+    pub ais: AisStats,
+    pub nmea: Option<NmeaStats>,
+    pub fleet: FleetStats,
+    pub traffic: TrafficStats,
+    pub chain: LineBearingStats,
+}
+
+/// Replays `input`; `progress(done, total)` in samples per channel.
+pub fn replay_traffic(
+    config: &Config,
+    input: &TrafficInput,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<TrafficReport, ReplayError> {
+    let mut wav = WavFrames::open(&input.wav)?;
+    if wav.channels() != config.array.channels {
+        return Err(ReplayError::ChannelCount {
+            wav: input.wav.clone(),
+            expected: config.array.channels,
+            found: wav.channels(),
+        });
+    }
+    let rate = wav.sample_rate_hz();
+    let mut chain = LineBearings::new(&config.array, &config.bearing, rate).map_err(|source| {
+        ReplayError::Lines {
+            wav: input.wav.clone(),
+            sample_rate_hz: rate,
+            source,
+        }
+    })?;
+    let mut estimator = TrafficEstimator::from_config(config)?;
+    let ais = read_ais_file(&input.ais)?;
+    for s in &ais.statics {
+        estimator.add_static(s.mmsi, s.name.as_deref(), s.dimensions_m);
+    }
+    let mut positions: Vec<&AisPosition> = ais.positions.iter().collect();
+    positions.sort_by_key(|p| p.timestamp_ns);
+    let (gps_fixes, nmea) = match &input.gps {
+        Some(path) => {
+            let log = read_nmea_file(path)?;
+            (log.fixes, Some(log.stats))
+        }
+        None => (Vec::new(), None),
+    };
+    let (mut next_position, mut next_fix) = (0, 0);
+    let held = config.array.first_channel..config.array.first_channel + config.array.sensors;
+    let total = wav.samples_per_channel();
+    let (mut done, mut frames) = (0u64, 0u64);
+    let mut buffer = Vec::new();
+    let mut out: Vec<LineBearing> = Vec::new();
+    let mut history: Vec<(i64, f64)> = Vec::new();
+    loop {
+        let n = wav.read_channels(READ_BLOCK, held.clone(), &mut buffer)?;
+        if n == 0 {
+            break;
+        }
+        let timestamp_ns = sample_time_ns(input.start_ns, done, rate);
+        let end_ns = sample_time_ns(input.start_ns, done + n as u64, rate);
+        // Reports and fixes of times before the frame's end enter first.
+        while let Some(p) = positions
+            .get(next_position)
+            .filter(|p| p.timestamp_ns < end_ns)
+        {
+            let velocity = p
+                .sog_knots
+                .zip(p.cog_deg)
+                .map(|(sog, cog)| velocity_from_sog_cog(sog, cog));
+            estimator.add_report(ship_class(p.class), &position_fix(p), velocity);
+            next_position += 1;
+        }
+        while let Some(f) = gps_fixes.get(next_fix).filter(|f| f.timestamp_ns < end_ns) {
+            estimator.add_report(ShipClass::Gps, f, None);
+            next_fix += 1;
+        }
+        estimator.observe_frame_time(timestamp_ns);
+        let frame = FrameView {
+            timestamp_ns,
+            sample_rate_hz: rate,
+            channels: wav.channels(),
+            first_channel: held.start,
+            samples_per_channel: n,
+            samples: &buffer,
+        };
+        out.clear();
+        // A frame the chain refuses is counted by it (`chain.frames_dropped`).
+        let _ = chain.process(&frame, &mut out);
+        for lb in &out {
+            history.clear();
+            if let Some(line) = chain.lines().find(|l| l.id() == lb.line) {
+                history.extend(line.history().iter().map(|p| (p.time_ns, p.frequency_hz)));
+            }
+            estimator.add_line_bearing(lb.line, &lb.bearing, &history);
+        }
+        done += n as u64;
+        frames += 1;
+        progress(done, total);
+    }
+    let estimate = estimator.estimate();
+    let fleet = estimator.fleet();
+    let ships = fleet
+        .ships()
+        .iter()
+        .map(|s| {
+            let (offset, from) = s.source_offset_m(fleet.config());
+            ShipSummary {
+                mmsi: s.mmsi,
+                name: s.name.clone(),
+                class: s.class,
+                reports: s.reports.reports,
+                median_interval_s: s.reports.median_interval_s(),
+                gaps: s.reports.gaps,
+                source_offset_m: offset,
+                source_offset_from: from,
+            }
+        })
+        .collect();
+    Ok(TrafficReport {
+        estimate,
+        frames,
+        duration_s: total as f64 / rate,
+        start_utc: format_rfc3339_ns(input.start_ns),
+        lines: estimator
+            .associations()
+            .map(|(line, frequency_hz, association)| LineSummary {
+                line,
+                frequency_hz,
+                association,
+            })
+            .collect(),
+        ships,
+        ais: ais.stats,
+        nmea,
+        fleet: *fleet.stats(),
+        traffic: *estimator.stats(),
+        chain: chain.stats().clone(),
+    })
+}
+
+fn ship_class(class: AisClass) -> ShipClass {
+    match class {
+        AisClass::A => ShipClass::A,
+        AisClass::B => ShipClass::B,
+        AisClass::LongRange => ShipClass::LongRange,
+    }
+}
+
+/// An AIS position as a fix of its ship (MMSI as the source id).
+fn position_fix(p: &AisPosition) -> Fix {
+    Fix {
+        timestamp_ns: p.timestamp_ns,
+        latitude_deg: p.latitude_deg,
+        longitude_deg: p.longitude_deg,
+        quality: 1,
+        hdop: f32::NAN,
+        source_id: p.mmsi,
+    }
+}

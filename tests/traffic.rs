@@ -1,0 +1,108 @@
+//! Ships of opportunity, time domain (issue 15 item 6): the physics simulator writes the
+//! frames of AIS ships and one ship without AIS, each heard from its propeller with tonals
+//! no config lists, and the AIS log beside them; `sonorient replay --ais` finds the lines,
+//! ties them to the ships and gives the orientation. The truth is the simulator's.
+
+mod common;
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use common::process::{sonorient, stderr};
+
+/// The shipped traffic scenario with `edit` applied to its text, simulated into `dir`.
+fn simulate(dir: &Path, scenario_text: &str) -> Value {
+    let scenario = dir.join("scenario.toml");
+    std::fs::write(&scenario, scenario_text).unwrap();
+    let out = dir.join("run");
+    let o = sonorient(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let truth = std::fs::read_to_string(out.join("truth.json")).unwrap();
+    serde_json::from_str(&truth).unwrap()
+}
+
+/// `replay --ais --json` of the run in `dir`.
+fn replay(dir: &Path, start: &str) -> Value {
+    let run = dir.join("run");
+    let (wav, ais) = (run.join("frames.wav"), run.join("ais.nmea"));
+    let o = sonorient(&[
+        "replay",
+        "--wav",
+        wav.to_str().unwrap(),
+        "--start",
+        start,
+        "--ais",
+        ais.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+const TRAFFIC: &str = include_str!("../config/scenarios/traffic.toml");
+
+/// Three ships with AIS and a fishing boat without (config/scenarios/traffic.toml, 600 s):
+/// every AIS ship's lines tied to it, the boat's line to none, the orientation's interval
+/// holding the truth.
+///
+/// Measured: the six lines of the three AIS ships tied to their ships (the yacht's 611 Hz
+/// line once first left out, then found again as a new line and tied), the boat's 421 Hz
+/// left out; alpha -35.52, 95% [-37.12, -33.93] (error -0.32): the tanker's fit sits 0.7
+/// deg off at its +-0.26 and the cargo ship's 0.04 off at +-0.3, and the joint's spread
+/// widens its interval rather than leaving either out. Issue 15's 0.2 deg is not reached
+/// on this scene (see the issue's note).
+#[test]
+fn three_ais_ships_and_one_without() {
+    let dir = common::scratch();
+    let truth = simulate(dir.path(), TRAFFIC);
+    let report = replay(dir.path(), truth["start_utc"].as_str().unwrap());
+    let lines = report["lines"].as_array().unwrap();
+    let tied_to = |mmsi: u64| {
+        lines
+            .iter()
+            .filter(|l| l["association"]["ship"].as_u64() == Some(mmsi))
+            .map(|l| l["frequency_hz"].as_f64().unwrap())
+            .collect::<Vec<f64>>()
+    };
+    // Each ship's tonals, Doppler-shifted by at most 7 m/s: within 2.5 Hz.
+    let near = |found: &[f64], tonals: &[f64]| {
+        tonals
+            .iter()
+            .all(|t| found.iter().any(|f| (f - t).abs() < 2.5))
+            && found
+                .iter()
+                .all(|f| tonals.iter().any(|t| (f - t).abs() < 2.5))
+    };
+    assert!(near(&tied_to(261_000_101), &[180.0, 360.0]), "{lines:?}");
+    assert!(near(&tied_to(261_000_202), &[255.0, 510.0]), "{lines:?}");
+    assert!(near(&tied_to(261_000_303), &[610.0]), "{lines:?}");
+    // The boat without AIS: its line found, tied to none.
+    let boat: Vec<&Value> = lines
+        .iter()
+        .filter(|l| (l["frequency_hz"].as_f64().unwrap() - 420.0).abs() < 2.5)
+        .collect();
+    assert!(!boat.is_empty(), "{lines:?}");
+    assert!(
+        boat.iter().all(|l| l["association"] == "no_ship"),
+        "{lines:?}"
+    );
+    assert_eq!(report["ais"]["positions"], truth["ais_reports"]);
+    let alpha = truth["orientation_deg"].as_f64().unwrap();
+    let e = &report["estimate"];
+    let got = e["orientation_deg"].as_f64().unwrap();
+    let ci = [
+        e["ci95_deg"][0].as_f64().unwrap(),
+        e["ci95_deg"][1].as_f64().unwrap(),
+    ];
+    assert_eq!(e["ships_used"], 3, "{e}");
+    assert!((got - alpha).abs() < 1.0, "{got}");
+    assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
+    assert!(e["change"].is_null(), "{e}");
+}
