@@ -49,15 +49,13 @@ fn replay(dir: &Path, start: &str) -> Value {
 const TRAFFIC: &str = include_str!("../config/scenarios/traffic.toml");
 
 /// Three ships with AIS and a fishing boat without (config/scenarios/traffic.toml, 600 s):
-/// every AIS ship's lines tied to it, the boat's line to none, the orientation's interval
-/// holding the truth.
+/// every AIS ship's lines tied to it, the boat's line to none, the orientation within 0.2
+/// deg (issue 15) with an interval that holds.
 ///
-/// Measured: the six lines of the three AIS ships tied to their ships (the yacht's 611 Hz
-/// line once first left out, then found again as a new line and tied), the boat's 421 Hz
-/// left out; alpha -35.52, 95% [-37.12, -33.93] (error -0.32): the tanker's fit sits 0.7
-/// deg off at its +-0.26 and the cargo ship's 0.04 off at +-0.3, and the joint's spread
-/// widens its interval rather than leaving either out. Issue 15's 0.2 deg is not reached
-/// on this scene (see the issue's note).
+/// Measured: the seven lines of the three AIS ships tied to their ships (the yacht's
+/// 611 Hz found twice, as two lines), the boat's 421 Hz left out; alpha -35.273, 95%
+/// [-35.426, -35.120] against -35.2 (error -0.073); alone the cargo ship -35.214 +- 0.35,
+/// the tanker -35.135 +- 0.21, the yacht (class B, every 30 s) -35.97 +- 3.7.
 #[test]
 fn three_ais_ships_and_one_without() {
     let dir = common::scratch();
@@ -94,6 +92,10 @@ fn three_ais_ships_and_one_without() {
         "{lines:?}"
     );
     assert_eq!(report["ais"]["positions"], truth["ais_reports"]);
+    // Every ship's noise placed from its static report's dimensions.
+    for ship in report["ships"].as_array().unwrap() {
+        assert_eq!(ship["source_offset_from"], "dimensions", "{ship}");
+    }
     let alpha = truth["orientation_deg"].as_f64().unwrap();
     let e = &report["estimate"];
     let got = e["orientation_deg"].as_f64().unwrap();
@@ -102,7 +104,9 @@ fn three_ais_ships_and_one_without() {
         e["ci95_deg"][1].as_f64().unwrap(),
     ];
     assert_eq!(e["ships_used"], 3, "{e}");
-    assert!((got - alpha).abs() < 1.0, "{got}");
+    assert!((got - alpha).abs() < 0.2, "{got}");
+    // Tighter than either precise ship alone: the clock offset they share.
+    assert!(ci[1] - ci[0] < 2.0 * 0.21, "{ci:?}");
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
     assert!(e["change"].is_null(), "{e}");
 }

@@ -33,7 +33,12 @@ pub fn summary(r: &TrafficReport) -> String {
         r.ais.positions,
         r.ais.statics,
         r.ais.lines,
-        r.ais.bad_checksum + r.ais.untimed + r.ais.garbage + r.ais.overlong + r.ais.unsupported,
+        r.ais.bad_checksum
+            + r.ais.untimed
+            + r.ais.garbage
+            + r.ais.overlong
+            + r.ais.unsupported
+            + r.ais.unavailable_position,
         r.ais.bad_checksum,
         r.ais.untimed,
         r.ais.garbage

@@ -70,6 +70,10 @@ pub struct TrafficReport {
     pub fleet: FleetStats,
     pub traffic: TrafficStats,
     pub chain: LineBearingStats,
+    /// AIS positions of MMSI 0 (no ship's), left out.
+    pub reports_mmsi_zero: u64,
+    /// Positions and fixes of times after the recording's end, not fed.
+    pub reports_after_end: u64,
 }
 
 /// Replays `input`; `progress(done, total)` in samples per channel.
@@ -101,13 +105,18 @@ pub fn replay_traffic(
     }
     let mut positions: Vec<&AisPosition> = ais.positions.iter().collect();
     positions.sort_by_key(|p| p.timestamp_ns);
-    let (gps_fixes, nmea) = match &input.gps {
+    let (mut gps_fixes, nmea) = match &input.gps {
         Some(path) => {
             let log = read_nmea_file(path)?;
             (log.fixes, Some(log.stats))
         }
         None => (Vec::new(), None),
     };
+    // In time order, as positions: one fix stamped ahead must not hold back the rest.
+    gps_fixes.sort_by_key(|f| f.timestamp_ns);
+    // MMSI 0 is no ship's: the GPS ship is fed as source 0.
+    let mmsi_zero = positions.iter().filter(|p| p.mmsi == 0).count() as u64;
+    positions.retain(|p| p.mmsi != 0);
     let (mut next_position, mut next_fix) = (0, 0);
     let held = config.array.first_channel..config.array.first_channel + config.array.sensors;
     let total = wav.samples_per_channel();
@@ -161,6 +170,8 @@ pub fn replay_traffic(
         frames += 1;
         progress(done, total);
     }
+    // Reports of times after the recording's last frame: never fed.
+    let after_end = (positions.len() - next_position + gps_fixes.len() - next_fix) as u64;
     let estimate = estimator.estimate();
     let fleet = estimator.fleet();
     let ships = fleet
@@ -199,6 +210,8 @@ pub fn replay_traffic(
         fleet: *fleet.stats(),
         traffic: *estimator.stats(),
         chain: chain.stats().clone(),
+        reports_mmsi_zero: mmsi_zero,
+        reports_after_end: after_end,
     })
 }
 

@@ -39,7 +39,15 @@ impl DopplerFit {
     /// whether the residual stays within 2 sigma rms.
     pub fn agrees(&self, sigma_hz: f64, sound_speed_mps: f64) -> Option<bool> {
         let doppler_span_hz = self.rest_frequency_hz * self.range_rate_span_mps / sound_speed_mps;
-        if self.points < 8 || doppler_span_hz < DECIDING_SPAN_SIGMAS * sigma_hz {
+        if self.points < 8 {
+            return None;
+        }
+        // Clearly off is off, however little the ship's Doppler varied (a ship far away
+        // or holding station would otherwise keep every line waiting).
+        if self.robust_rms_hz > 2.0 * sigma_hz {
+            return Some(false);
+        }
+        if doppler_span_hz < DECIDING_SPAN_SIGMAS * sigma_hz {
             return None;
         }
         Some(self.robust_rms_hz <= 2.0 * sigma_hz)

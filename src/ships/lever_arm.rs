@@ -35,8 +35,12 @@ pub fn source_offset_m(
     }
     match (config.source_offset, dimensions_m) {
         (SourceOffsetRule::Metres(m), _) => (m, OffsetOrigin::Global),
-        (SourceOffsetRule::Named(OffsetName::Stern), Some([_, b, c, d])) => {
+        // A = C = 0: the ship's size without its antenna's place (ITU-R M.1371).
+        (SourceOffsetRule::Named(OffsetName::Stern), Some([a, b, c, d])) if a > 0.0 || c > 0.0 => {
             ([-b, 0.5 * (d - c)], OffsetOrigin::Dimensions)
+        }
+        (SourceOffsetRule::Named(OffsetName::Stern), Some(_)) => {
+            ([0.0, 0.0], OffsetOrigin::Unknown)
         }
         (SourceOffsetRule::Named(OffsetName::Stern), None) => ([0.0, 0.0], OffsetOrigin::Unknown),
     }
@@ -59,6 +63,11 @@ mod tests {
         );
         assert_eq!(
             source_offset_m(&config, 1, None),
+            ([0.0, 0.0], OffsetOrigin::Unknown)
+        );
+        // The reference point not available: A = C = 0.
+        assert_eq!(
+            source_offset_m(&config, 1, Some([0.0, 190.0, 0.0, 32.0])),
             ([0.0, 0.0], OffsetOrigin::Unknown)
         );
         config.ships.push(AisShipConfig {

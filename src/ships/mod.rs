@@ -33,6 +33,10 @@ use crate::pipeline::fix_gate::{FixFilter, FixFilterStats, FixRejection};
 /// gate allows for this much noise per fix.
 pub const AIS_POSITION_SIGMA_M: f64 = 10.0;
 
+/// Static reports held per ship the fleet may hold (`ais.max_ships`): the ships in the
+/// receiver's reach outnumber those heard.
+const STATICS_KEPT_PER_SHIP: usize = 16;
+
 /// Report intervals are counted in whole seconds up to this; longer ones in the last bin.
 const INTERVAL_BINS: usize = 64;
 
@@ -164,6 +168,8 @@ pub struct Fleet {
     /// Sorted by MMSI.
     ships: Vec<Ship>,
     frame_clock_ns: Option<i64>,
+    /// Names and dimensions by MMSI, from static reports.
+    statics: std::collections::BTreeMap<u32, (Option<String>, Option<[f64; 4]>)>,
     stats: FleetStats,
 }
 
@@ -177,6 +183,7 @@ impl Fleet {
             max_speed_mps: config.live.max_ship_speed_mps,
             ships: Vec::new(),
             frame_clock_ns: None,
+            statics: Default::default(),
             stats: FleetStats::default(),
         }
     }
@@ -226,18 +233,26 @@ impl Fleet {
     }
 
     /// A static report: name and dimensions (either may be missing: class B sends them in
-    /// two parts).
+    /// two parts), for the ship now or when its first position comes.
     pub fn add_static(&mut self, mmsi: u32, name: Option<&str>, dimensions_m: Option<[f64; 4]>) {
-        let Some(i) = self.index_or_insert(mmsi, ShipClass::A) else {
+        // Held by MMSI beside the ships, not as one: static reports come every 6 minutes
+        // from every ship in reach of the receiver, most of them never heard.
+        let known = self.statics.contains_key(&mmsi);
+        if !known && self.statics.len() >= STATICS_KEPT_PER_SHIP * self.config.max_ships {
             self.stats.statics_refused += 1;
             return;
-        };
-        let ship = &mut self.ships[i];
+        }
+        let entry = self.statics.entry(mmsi).or_default();
         if let Some(n) = name {
-            ship.name = Some(n.to_string());
+            entry.0 = Some(n.to_string());
         }
         if dimensions_m.is_some() {
-            ship.dimensions_m = dimensions_m;
+            entry.1 = dimensions_m;
+        }
+        let (name, dimensions) = entry.clone();
+        if let Ok(i) = self.ships.binary_search_by_key(&mmsi, |s| s.mmsi) {
+            self.ships[i].name = name;
+            self.ships[i].dimensions_m = dimensions;
         }
         self.stats.statics += 1;
     }
@@ -270,10 +285,13 @@ impl Fleet {
                     .ok_or(Refusal::Full)?
             }
         };
-        let max_range = self.config.max_range_m;
         let max_gap = self.config.max_report_gap_s;
+        // Far first: the gate would take the fix as its reference otherwise.
+        let [x, y, _] = self.origin.to_enu(fix.latitude_deg, fix.longitude_deg, 0.0);
+        if !(x.hypot(y) <= self.config.max_range_m) {
+            return Err(Refusal::Far);
+        }
         let ship = &mut self.ships[i];
-        // A static report may have created the ship before its first position.
         if ship.reports.reports == 0 {
             ship.class = class;
         }
@@ -281,9 +299,6 @@ impl Fleet {
             ship.gate.observe_frame_time(t);
         }
         let local = ship.gate.check(fix).map_err(Refusal::Gate)?;
-        if !(local.x_m.hypot(local.y_m) <= max_range) {
-            return Err(Refusal::Far);
-        }
         ship.track.push_with_velocity(local, velocity_mps);
         ship.reports.see(local.timestamp_ns, max_gap);
         Ok(i)
@@ -298,13 +313,14 @@ impl Fleet {
                     ShipClass::Gps => 1.0,
                     _ => AIS_POSITION_SIGMA_M,
                 };
+                let (name, dimensions_m) = self.statics.get(&mmsi).cloned().unwrap_or_default();
                 self.ships.insert(
                     i,
                     Ship {
                         mmsi,
                         class,
-                        name: None,
-                        dimensions_m: None,
+                        name,
+                        dimensions_m,
                         track: ShipTrack::new(self.config.fixes_kept, self.config.max_report_gap_s),
                         reports: ReportStats::default(),
                         gate: FixFilter::new(self.origin, self.max_speed_mps, sigma),

@@ -67,7 +67,8 @@ fn the_fleet_counts_every_report() {
         (s.accepted, s.refused_gate, s.refused_far, s.refused_full),
         (11, 1, 1, 1)
     );
-    assert_eq!((s.statics, s.statics_refused), (1, 1));
+    // A static of a ship not (yet) held is kept for it by MMSI.
+    assert_eq!((s.statics, s.statics_refused), (2, 0));
     let alpha = fleet.ship(111).unwrap();
     assert_eq!(alpha.class, ShipClass::A);
     assert_eq!(alpha.name.as_deref(), Some("ALPHA"));

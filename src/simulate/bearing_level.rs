@@ -65,6 +65,10 @@ pub struct BearingScenario {
     /// Probability of a bearing being a glitch (xi uniform in [-1, 1]).
     pub glitch_probability: f64,
     pub interferer: Option<Interferer>,
+    /// MUSIC steered at the tonal's heard (Doppler-shifted) frequency, as the line chain
+    /// does (`lines::LineBearings`): xi carries no Doppler scaling. False: steered at the
+    /// nominal frequency, as the configured-tonal chain does.
+    pub steered_at_heard_frequency: bool,
 }
 
 impl Default for BearingScenario {
@@ -93,6 +97,7 @@ impl Default for BearingScenario {
             snr_db_at_1km: 10.0,
             glitch_probability: 0.0,
             interferer: None,
+            steered_at_heard_frequency: false,
         }
     }
 }
@@ -140,6 +145,7 @@ fn xi_at(
     c: f64,
     eta: f64,
     height_m: Option<f64>,
+    doppler_in_xi: bool,
 ) -> (f64, f64) {
     let (cx, cy) = (centre * n[0], centre * n[1]);
     // The constant elevation at sensor 0 (height rho0 tan psi), or a fixed height.
@@ -164,7 +170,7 @@ fn xi_at(
         (b[1] - a[1]) / (2.0 * TURN_S),
     ];
     let rate = (dx * v[0] + dy * v[1] + tan2 * (s[0] * v[0] + s[1] * v[1])) / r;
-    let doppler = c / (c + rate);
+    let doppler = if doppler_in_xi { c / (c + rate) } else { 1.0 };
     (doppler * (n[0] * dx + n[1] * dy) / r, r)
 }
 
@@ -225,6 +231,7 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                 c,
                 s.eta,
                 s.source_height_m,
+                !s.steered_at_heard_frequency,
             );
             *xp = xi;
             r_mid += r / WINDOW_POINTS as f64;
@@ -282,6 +289,7 @@ pub fn simulate_bearings(config: &Config, s: &BearingScenario) -> BearingRun {
                         c,
                         s.eta,
                         s.source_height_m,
+                        !s.steered_at_heard_frequency,
                     )
                     .0 + sigma * e;
                 }

@@ -91,6 +91,8 @@ fn the_ais_log_holds_every_report_where_the_ship_was() {
 fn the_array_turns_at_its_time() {
     let (config, mut scenario) = short_traffic();
     scenario.duration_s = 4.0;
+    // No noise: what differs after the turn is the geometry alone.
+    scenario.noise_rms = 1e-12;
     let mut turned = scenario.clone();
     turned.array_turn = Some(ArrayTurn {
         at_s: 2.0,

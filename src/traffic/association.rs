@@ -13,6 +13,8 @@ use crate::ships::{best_doppler_fit, Fleet};
 pub const MIN_HISTORY_S: f64 = 90.0;
 /// Seconds between tries of a line not yet tied to a ship.
 pub const RETRY_S: f64 = 30.0;
+/// A tied line's check comes this many retries apart.
+pub const TIED_RETRY_FACTOR: f64 = 4.0;
 /// 1 sigma of a line's frequency about a ship's Doppler curve, Hz, as measured: the
 /// spectrum's estimate (0.02 Hz) and what the AIS track's position noise and SOG/COG
 /// rounding make of the range rate (`ships::tests`: 0.021 to 0.030 Hz rms in all).
@@ -55,15 +57,27 @@ impl AssociationRule {
         }
     }
 
-    /// Whether a line last tried at `last_try_ns` is due at `now_ns` with `history`.
-    pub fn due(&self, last_try_ns: Option<i64>, now_ns: i64, history: &[(i64, f64)]) -> bool {
+    /// Whether a line last tried at `last_try_ns` is due at `now_ns` with `history`; a
+    /// line tied to a ship is checked again [`TIED_RETRY_FACTOR`] times less often.
+    pub fn due(
+        &self,
+        last_try_ns: Option<i64>,
+        now_ns: i64,
+        history: &[(i64, f64)],
+        tied: bool,
+    ) -> bool {
         let (Some(first), Some(last)) = (history.first(), history.last()) else {
             return false;
         };
         if ((last.0 - first.0) as f64) * 1e-9 < MIN_HISTORY_S {
             return false;
         }
-        last_try_ns.is_none_or(|t| ((now_ns - t) as f64) * 1e-9 >= RETRY_S)
+        let every = if tied {
+            RETRY_S * TIED_RETRY_FACTOR
+        } else {
+            RETRY_S
+        };
+        last_try_ns.is_none_or(|t| ((now_ns - t) as f64) * 1e-9 >= every)
     }
 
     /// The line of frequency history `history` against every ship of `fleet`.
@@ -71,8 +85,17 @@ impl AssociationRule {
         let c = self.sound_speed_mps;
         let mut following: Vec<(u32, f64)> = Vec::new();
         let mut undecided = false;
+        let (Some(first), Some(last)) = (history.first(), history.last()) else {
+            return Association::Pending;
+        };
+        let reach_ns = ((self.lag_window_s.1.abs().max(self.lag_window_s.0.abs())) * 1e9) as i64;
         for ship in fleet.ships() {
-            if ship.track.len() < 3 {
+            // A ship whose track cannot cover half the history at any lag is not tried.
+            let Some((t0, t1)) = ship.track.span_ns() else {
+                continue;
+            };
+            let covered = (t1 + reach_ns).min(last.0) - (t0 - reach_ns).max(first.0);
+            if ship.track.len() < 3 || 2 * covered < last.0 - first.0 {
                 continue;
             }
             let (arm, _) = ship.source_offset_m(fleet.config());

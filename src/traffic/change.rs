@@ -53,7 +53,7 @@ pub struct TimedSolution {
 /// The most significant split of `passes` (in time order by their middle), if beyond
 /// [`CHANGE_CHI2`]; each side must hold [`MIN_PASSES_PER_SIDE`] passes.
 pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
-    let mut order: Vec<&TimedSolution> = passes.iter().collect();
+    let mut order: Vec<&TimedSolution> = passes.iter().filter(|p| p.solution.usable()).collect();
     order.sort_by_key(|p| p.first_ns / 2 + p.last_ns / 2);
     let solutions: Vec<ShipSolution> = order.iter().map(|p| p.solution).collect();
     let mut best: Option<(f64, usize, Split)> = None;
@@ -61,6 +61,9 @@ pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
         let Some(split) = solve_split(&solutions, k) else {
             continue;
         };
+        if !split.chi2.is_finite() {
+            continue;
+        }
         if best.as_ref().is_none_or(|(c, ..)| split.chi2 > *c) {
             best = Some((split.chi2, k, split));
         }

@@ -55,7 +55,7 @@ impl ShipSolution {
         }
     }
 
-    fn usable(&self) -> bool {
+    pub(super) fn usable(&self) -> bool {
         [
             self.orientation_deg,
             self.sigma_deg,

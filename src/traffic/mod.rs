@@ -29,6 +29,7 @@ pub use joint::{combine_ships, JointEstimate, ShipSolution};
 use crate::base::fix::Fix;
 use crate::bearing::Bearing;
 use crate::config::Config;
+use crate::orientation::sine::terms::ModelTerms;
 use crate::orientation::sine::Z95;
 use crate::orientation::{Estimate, OrientationError, SineEstimator};
 use crate::ships::{Fleet, OffsetOrigin, ShipClass};
@@ -52,6 +53,11 @@ pub const MAX_PASSES: usize = 4096;
 /// Seconds between the housekeeping of ended passes, lines and ships.
 const RETIRE_EVERY_S: f64 = 30.0;
 
+/// The sine model's terms for bearings of the line chain: all but the Doppler scaling.
+pub const LINE_CHAIN_TERMS: ModelTerms = ModelTerms {
+    doppler: false,
+    ..ModelTerms::ALL
+};
 /// The slowest speed the lever arm's lag is reckoned at, m/s (a ship nearly stopped
 /// turns the arm's error into no particular lag).
 const MIN_ARM_SPEED_MPS: f64 = 1.0;
@@ -77,8 +83,12 @@ pub struct TrafficStats {
     pub lines_refused: u64,
     /// Bearings dropped from a line's hold (the oldest, beyond [`LINE_BEARINGS_KEPT`]).
     pub bearings_dropped: u64,
-    /// Bearings given to a ship's fit.
+    /// Bearings given to a ship's fit as they came.
     pub bearings_fitted: u64,
+    /// Held bearings given again to a ship's fit rebuilt (a line joined or left it).
+    pub bearings_refed: u64,
+    /// Ships' fits that ended with no solution (too few bearings): their lines dropped.
+    pub passes_unsolved: u64,
     /// Position reports refused by the fleet (glitch, far, full).
     pub reports_refused: u64,
     /// Ships' fits ended and frozen into passes.
@@ -122,6 +132,8 @@ struct ShipFit {
     last_ns: i64,
     /// The lever arm's forward 1 sigma, metres.
     arm_forward_sigma_m: f64,
+    /// `orientation.lag_window_s`.
+    lag_window_s: [f64; 2],
 }
 
 /// A ship's fit that ended: its solution, kept for the estimate and the change detector.
@@ -237,11 +249,14 @@ impl TrafficEstimator {
     /// The acquisition clock (the fleet's glitch gate uses it).
     pub fn observe_frame_time(&mut self, timestamp_ns: i64) {
         self.fleet.observe_frame_time(timestamp_ns);
+        // Hours without a line still retire silent ships.
+        self.retire(timestamp_ns);
     }
 
     /// A bearing of line `line`, whose frequency history so far ((acquisition-clock ns,
     /// Hz), oldest first) is `history`; tries the line's association when it is due.
     pub fn add_line_bearing(&mut self, line: u32, bearing: &Bearing, history: &[(i64, f64)]) {
+        self.retire(bearing.timestamp_ns);
         match self.lines.iter().position(|l| l.id == line) {
             Some(_) => {}
             None if self.lines.len() >= MAX_LINES_FOLLOWED => {
@@ -260,7 +275,6 @@ impl TrafficEstimator {
                 });
             }
         }
-        self.retire(bearing.timestamp_ns);
         let Some(i) = self.lines.iter().position(|l| l.id == line) else {
             return;
         };
@@ -277,9 +291,10 @@ impl TrafficEstimator {
             self.feed(mmsi, &filed);
         }
         let state = &mut self.lines[i];
+        let tied = matches!(state.association, Association::Ship(_));
         if self
             .rule
-            .due(state.last_try_ns, bearing.timestamp_ns, history)
+            .due(state.last_try_ns, bearing.timestamp_ns, history, tied)
         {
             state.last_try_ns = Some(bearing.timestamp_ns);
             let verdict = self.rule.associate(&self.fleet, history);
@@ -353,7 +368,8 @@ impl TrafficEstimator {
             .map(|l| l.nominal_hz)
             .collect::<Vec<f64>>()
             .into();
-        if let Some(ship) = self.fleet.ship(mmsi) {
+        // A ship with its own GPS keeps `orientation.source_offset_m` and its sigma.
+        if let Some(ship) = self.fleet.ship(mmsi).filter(|s| s.class != ShipClass::Gps) {
             let (arm, origin) = ship.source_offset_m(self.fleet.config());
             config.orientation.source_offset_m = arm;
             config.orientation.source_offset_sigma_m = match origin {
@@ -371,12 +387,17 @@ impl TrafficEstimator {
         let mut fit = ShipFit {
             mmsi,
             lines,
-            estimator: SineEstimator::from_config(&config)?,
+            // The line chain steers MUSIC at each line's own tracked frequency, Doppler
+            // and all, so its xi carries no Doppler scaling for the fit to model (the
+            // configured-tonal chain steers at the nominal frequency, and the fit's
+            // Doppler term undoes that: here it put a tanker 0.7 deg and 0.8 s off).
+            estimator: SineEstimator::with_terms(&config, LINE_CHAIN_TERMS)?,
             last_fix_ns: None,
             estimate: None,
             first_ns: i64::MAX,
             last_ns: i64::MIN,
             arm_forward_sigma_m: config.orientation.source_offset_sigma_m[0],
+            lag_window_s: config.orientation.lag_window_s,
         };
         let mut held: Vec<Bearing> = self
             .lines
@@ -388,7 +409,7 @@ impl TrafficEstimator {
         for b in &held {
             feed_fit(&self.fleet, &mut fit, b);
         }
-        self.stats.bearings_fitted += held.len() as u64;
+        self.stats.bearings_refed += held.len() as u64;
         Ok(fit)
     }
 
@@ -419,7 +440,9 @@ impl TrafficEstimator {
                 continue;
             }
             let mut fit = self.fits.swap_remove(k);
-            if let Some(solution) = solve_fit(&self.fleet, &mut fit) {
+            let solution = solve_fit(&self.fleet, &mut fit);
+            self.stats.passes_unsolved += u64::from(solution.is_none());
+            if let Some(solution) = solution {
                 if self.passes.len() == MAX_PASSES {
                     self.passes.pop_front();
                     self.stats.passes_dropped += 1;
@@ -533,13 +556,24 @@ fn solve_fit(fleet: &Fleet, fit: &mut ShipFit) -> Option<ShipSolution> {
     let ([lo, hi], p) = (e.ci95_deg?, e.progress?);
     let (alpha, lag) = (e.orientation_deg, e.lag_s);
     let mut held = None;
-    let step = TRADE_STEP_S;
+    // One second later, or earlier where that leaves the lag window.
+    let step = if lag + TRADE_STEP_S + 0.01 > fit.lag_window_s[1] {
+        -TRADE_STEP_S
+    } else {
+        TRADE_STEP_S
+    };
     fit.estimator
         .set_lag_window(Some([lag + step - 0.01, lag + step + 0.01]));
     fit.estimator.estimate_into(&mut held);
     fit.estimator.set_lag_window(None);
+    // Over the lag the held fit reached (a failed one: no trade measured, 0).
     let slope = held.map_or(0.0, |h| {
-        crate::base::angle::wrap_deg(h.orientation_deg - alpha) / step
+        let dl = h.lag_s - lag;
+        if dl.abs() > 0.1 {
+            crate::base::angle::wrap_deg(h.orientation_deg - alpha) / dl
+        } else {
+            0.0
+        }
     });
     let middle_ns = fit.first_ns / 2 + fit.last_ns / 2 - (lag * 1e9) as i64;
     let speed = fleet

@@ -72,6 +72,8 @@ impl TestShip {
                 route_m: vec![self.from, self.to],
                 source_offset_m: self.arm(),
                 snr_db_at_1km: 10.0,
+                // As the line chain steers.
+                steered_at_heard_frequency: true,
                 ..BearingScenario::default()
             },
         )
@@ -219,21 +221,17 @@ fn two_straight_passes_and_a_ship_without_ais() {
         ]
     );
     let stats = *estimator.stats();
-    assert_eq!(
-        (
-            stats.lines,
-            stats.lines_associated,
-            stats.lines_without_ship
-        ),
-        (4, 3, 1)
-    );
+    // Net of a tie undone on a later try (measured: one).
+    let net = stats.lines_associated - stats.lines_detached;
+    assert_eq!((stats.lines, net, stats.lines_without_ship), (4, 3, 1));
+    assert!(stats.lines_detached <= 1, "{stats:?}");
     let e = estimator.estimate().unwrap();
     let error = e.orientation_deg - TRUE_ALPHA;
     let half = 0.5 * (e.ci95_deg[1] - e.ci95_deg[0]);
-    // Measured: error -0.027 deg, +-0.197; lag 2.22 +- 0.53 s. Each ship alone: +-0.36
+
+    // Measured: error -0.025 deg, +-0.081; lag 2.11 +- 0.35 s. Each ship alone: +-0.36
     // and +-0.37 (its lag open to +-1.1 and +-0.9 s).
     assert_eq!(e.ships_used, 2);
-    assert_eq!(stats.lines_detached, 0);
     assert!(error.abs() < 0.1, "{error}");
     assert!(error.abs() <= half, "the interval +-{half} misses {error}");
     for ship in &e.ships {
@@ -246,7 +244,7 @@ fn two_straight_passes_and_a_ship_without_ais() {
         );
     }
     // Together, better than either alone: the one clock offset they share.
-    assert!(half < 0.25, "{half}");
+    assert!(half < 0.2, "{half}");
     assert!((e.lag_s - CLOCK_S).abs() < 0.5, "{}", e.lag_s);
 }
 
@@ -292,7 +290,6 @@ fn a_turn_of_the_array_between_passes_is_detected() {
     // The first three passes have ended (300 s without a bearing); the fourth goes on.
     assert_eq!((stats.passes, e.passes, e.ships.len()), (3, 3, 1));
     let c = e.change.expect("a change");
-    eprintln!("{c:?} now {} {:?}", e.orientation_deg, e.ci95_deg);
     assert_eq!((c.passes_before, c.passes_after), (2, 2));
     // Measured: -35.194 +- 0.113 and -32.201 +- 0.132 (1 sigma), chi-square 297.
     assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.1, "{c:?}");

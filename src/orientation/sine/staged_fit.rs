@@ -171,6 +171,9 @@ pub fn fit_frequency(
             (coarse_lag(ws, track, s, prev)?, span)
         }
     };
+    // Within the window searched: a previous fit's lag may lie outside a window narrowed
+    // since (`SineEstimator::set_lag_window`).
+    lag0 = lag0.clamp(s.lag_lo_s, s.lag_hi_s);
     let fits = Fits {
         epoch_ns,
         track,
