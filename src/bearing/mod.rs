@@ -140,6 +140,56 @@ pub enum BearingError {
     },
 }
 
+/// One frequency's remembered covariance and MUSIC scanner at `frequency_hz`, for the
+/// configured tonals' chain and the line chain's slots alike; `frequency_key` names the
+/// key a frequency MUSIC refuses comes from.
+pub(crate) fn frequency_stages(
+    array: &ArrayConfig,
+    bearing: &BearingConfig,
+    frequency_hz: f64,
+    frequency_key: &'static str,
+) -> Result<(CovarianceStage, MusicScanner), BearingError> {
+    let stage = CovarianceStage::new(
+        array.sensors,
+        bearing.remembering_factor,
+        bearing.smoothing_subarrays,
+        bearing.forward_backward,
+    )
+    .map_err(|source| BearingError::Covariance {
+        key: match source {
+            CovarianceError::RememberingFactor(_) => "bearing.remembering_factor",
+            CovarianceError::Sensors(_) => "array.sensors",
+            _ => "bearing.smoothing_subarrays",
+        },
+        source,
+    })?;
+    let order = match bearing.sources {
+        Sources::Fixed(n) => SourceOrder::Fixed(n),
+        Sources::Auto => SourceOrder::Mdl {
+            cap: bearing.max_sources(array.sensors),
+        },
+    };
+    let scanner = MusicScanner::with_order(
+        stage.smoothed_size(),
+        order,
+        frequency_hz,
+        array.spacing_m,
+        array.sound_speed_mps,
+        bearing.scan_step,
+        bearing.refine_tolerance,
+    )
+    .map_err(|source| BearingError::Music {
+        key: match source {
+            MusicError::ScanStep(_) => "bearing.scan_step",
+            MusicError::RefineTolerance(_) => "bearing.refine_tolerance",
+            MusicError::Sources { .. } => "bearing.sources",
+            _ => frequency_key,
+        },
+        source,
+    })?;
+    Ok((stage, scanner))
+}
+
 /// A frame that cannot be used; drop it (the stream's continuity logic copes).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FrameError {
@@ -302,44 +352,7 @@ impl BearingProcessor {
         let mut covariances = Vec::new();
         let mut scanners = Vec::new();
         for &f in &bearing.frequencies_hz {
-            let stage = CovarianceStage::new(
-                sensors,
-                bearing.remembering_factor,
-                bearing.smoothing_subarrays,
-                bearing.forward_backward,
-            )
-            .map_err(|source| BearingError::Covariance {
-                key: match source {
-                    CovarianceError::RememberingFactor(_) => "bearing.remembering_factor",
-                    CovarianceError::Sensors(_) => "array.sensors",
-                    _ => "bearing.smoothing_subarrays",
-                },
-                source,
-            })?;
-            let order = match bearing.sources {
-                Sources::Fixed(n) => SourceOrder::Fixed(n),
-                Sources::Auto => SourceOrder::Mdl {
-                    cap: bearing.max_sources(sensors),
-                },
-            };
-            let scanner = MusicScanner::with_order(
-                stage.smoothed_size(),
-                order,
-                f,
-                array.spacing_m,
-                array.sound_speed_mps,
-                bearing.scan_step,
-                bearing.refine_tolerance,
-            )
-            .map_err(|source| BearingError::Music {
-                key: match source {
-                    MusicError::ScanStep(_) => "bearing.scan_step",
-                    MusicError::RefineTolerance(_) => "bearing.refine_tolerance",
-                    MusicError::Sources { .. } => "bearing.sources",
-                    _ => "bearing.frequencies_hz",
-                },
-                source,
-            })?;
+            let (stage, scanner) = frequency_stages(array, bearing, f, "bearing.frequencies_hz")?;
             covariances.push(stage);
             scanners.push(scanner);
         }

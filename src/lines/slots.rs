@@ -2,9 +2,9 @@
 //! (remembered covariance, MUSIC) for whichever line holds the slot.
 
 use crate::bearing::{Bearing, BearingError, OtherPeaks, ORDER_SNAPSHOT_FACTOR};
-use crate::config::{ArrayConfig, BearingConfig, Sources};
-use crate::dsp::covariance::{CovarianceError, CovarianceStage};
-use crate::dsp::music::{MusicError, MusicScanner, SourceOrder};
+use crate::config::{ArrayConfig, BearingConfig};
+use crate::dsp::covariance::CovarianceStage;
+use crate::dsp::music::{MusicError, MusicScanner};
 
 pub(crate) struct Slot {
     /// The line holding the slot.
@@ -26,44 +26,8 @@ impl Slot {
         frequency_hz: f64,
         bin: usize,
     ) -> Result<Self, BearingError> {
-        let covariance = CovarianceStage::new(
-            array.sensors,
-            bearing.remembering_factor,
-            bearing.smoothing_subarrays,
-            bearing.forward_backward,
-        )
-        .map_err(|source| BearingError::Covariance {
-            key: match source {
-                CovarianceError::RememberingFactor(_) => "bearing.remembering_factor",
-                CovarianceError::Sensors(_) => "array.sensors",
-                _ => "bearing.smoothing_subarrays",
-            },
-            source,
-        })?;
-        let order = match bearing.sources {
-            Sources::Fixed(n) => SourceOrder::Fixed(n),
-            Sources::Auto => SourceOrder::Mdl {
-                cap: bearing.max_sources(array.sensors),
-            },
-        };
-        let scanner = MusicScanner::with_order(
-            covariance.smoothed_size(),
-            order,
-            frequency_hz,
-            array.spacing_m,
-            array.sound_speed_mps,
-            bearing.scan_step,
-            bearing.refine_tolerance,
-        )
-        .map_err(|source| BearingError::Music {
-            key: match source {
-                MusicError::ScanStep(_) => "bearing.scan_step",
-                MusicError::RefineTolerance(_) => "bearing.refine_tolerance",
-                MusicError::Sources { .. } => "bearing.sources",
-                _ => "bearing.band_hz",
-            },
-            source,
-        })?;
+        let (covariance, scanner) =
+            crate::bearing::frequency_stages(array, bearing, frequency_hz, "bearing.band_hz")?;
         Ok(Slot {
             line: None,
             active: false,
