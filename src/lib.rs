@@ -4,7 +4,7 @@
 //!
 //! The modules in the order the data flows, each importing only those above it:
 //! - [`base`] (time, angles, geodesy, frames, fixes, event names), [`config`] (typed,
-//!   validated once), [`formats`] (WAV, NMEA), [`wire`] (the iceoryx2 layouts, importing
+//!   validated once), [`formats`] (WAV, NMEA, AIS), [`wire`] (the iceoryx2 layouts, importing
 //!   nothing of the crate).
 //! - [`dsp`]: pure stages (snapshot spectra, covariance, eigen, MUSIC); [`bearing`]: the
 //!   chain, frames to bearings, with the snapshot gate.
