@@ -178,7 +178,11 @@ pub fn replay_traffic(
         .ships()
         .iter()
         .map(|s| {
-            let (offset, from) = s.source_offset_m(fleet.config());
+            // A ship with its own GPS is fitted with `orientation.source_offset_m`.
+            let (offset, from) = match s.class {
+                ShipClass::Gps => (config.orientation.source_offset_m, OffsetOrigin::Configured),
+                _ => s.source_offset_m(fleet.config()),
+            };
             ShipSummary {
                 mmsi: s.mmsi,
                 name: s.name.clone(),
