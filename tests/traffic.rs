@@ -110,3 +110,58 @@ fn three_ais_ships_and_one_without() {
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
     assert!(e["change"].is_null(), "{e}");
 }
+
+/// Bad AIS input ends with the file named, or is counted: a missing log, a log without a
+/// timed position (garbage, a bad checksum, a sentence without a TAG block), and a good
+/// log too short for any fit (no estimate, said so, exit 0).
+#[test]
+fn bad_or_short_ais_logs() {
+    let dir = common::scratch();
+    let short = TRAFFIC.replace("duration_s = 600.0", "duration_s = 20.0");
+    assert_ne!(short, TRAFFIC);
+    let truth = simulate(dir.path(), &short);
+    let start = truth["start_utc"].as_str().unwrap();
+    let run = dir.path().join("run");
+    let wav = run.join("frames.wav");
+    let replay_with = |ais: &Path| {
+        sonorient(&[
+            "replay",
+            "--wav",
+            wav.to_str().unwrap(),
+            "--start",
+            start,
+            "--ais",
+            ais.to_str().unwrap(),
+        ])
+    };
+    let missing = dir.path().join("missing.nmea");
+    let o = replay_with(&missing);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("missing.nmea"), "{}", stderr(&o));
+    let bad = dir.path().join("bad.nmea");
+    std::fs::write(
+        &bad,
+        // Garbage; a good sentence without a TAG block; the same behind a TAG block
+        // whose checksum is wrong.
+        "garbage\n!AIVDM,1,1,,B,13pr<2gP281F:S>O>rrtUJ440000,0*2C\n\
+         \\c:1780308002*00\\!AIVDM,1,1,,B,13pr<2gP281F:S>O>rrtUJ440000,0*2C\n",
+    )
+    .unwrap();
+    let o = replay_with(&bad);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("bad.nmea") && err.contains("no timed position"),
+        "{err}"
+    );
+    assert!(err.contains("3 lines"), "{err}");
+    assert!(
+        err.contains("1 untimed") && err.contains("1 bad checksum"),
+        "{err}"
+    );
+    assert!(err.contains("1 garbage"), "{err}");
+    let o = replay_with(&run.join("ais.nmea"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("alpha      none"), "{out}");
+}
