@@ -28,20 +28,23 @@ fn simulate(dir: &Path, scenario_text: &str) -> Value {
     serde_json::from_str(&truth).unwrap()
 }
 
+/// `replay --wav --start --ais` with `extra` arguments.
+fn replay_ais(wav: &Path, start: &str, ais: &Path, extra: &[&str]) -> std::process::Output {
+    let (wav, ais) = (wav.to_str().unwrap(), ais.to_str().unwrap());
+    let mut args = vec!["replay", "--wav", wav, "--start", start, "--ais", ais];
+    args.extend_from_slice(extra);
+    sonorient(&args)
+}
+
 /// `replay --ais --json` of the run in `dir`.
 fn replay(dir: &Path, start: &str) -> Value {
     let run = dir.join("run");
-    let (wav, ais) = (run.join("frames.wav"), run.join("ais.nmea"));
-    let o = sonorient(&[
-        "replay",
-        "--wav",
-        wav.to_str().unwrap(),
-        "--start",
+    let o = replay_ais(
+        &run.join("frames.wav"),
         start,
-        "--ais",
-        ais.to_str().unwrap(),
-        "--json",
-    ]);
+        &run.join("ais.nmea"),
+        &["--json"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&o.stdout).unwrap()
 }
@@ -123,17 +126,7 @@ fn bad_or_short_ais_logs() {
     let start = truth["start_utc"].as_str().unwrap();
     let run = dir.path().join("run");
     let wav = run.join("frames.wav");
-    let replay_with = |ais: &Path| {
-        sonorient(&[
-            "replay",
-            "--wav",
-            wav.to_str().unwrap(),
-            "--start",
-            start,
-            "--ais",
-            ais.to_str().unwrap(),
-        ])
-    };
+    let replay_with = |ais: &Path| replay_ais(&wav, start, ais, &[]);
     let missing = dir.path().join("missing.nmea");
     let o = replay_with(&missing);
     assert!(!o.status.success());

@@ -105,3 +105,58 @@ mod tests {
         assert!(s.line.capacity() <= 8);
     }
 }
+
+/// Why a text log could not be read through [`read_text_log`].
+#[derive(Debug)]
+pub enum TextLogError {
+    Io(std::io::Error),
+    /// More than 1% control bytes (in the first [`SNIFF_BYTES`], or over the whole input):
+    /// binary input given by mistake (a WAV, UBX).
+    NotText {
+        control: u64,
+        total: u64,
+    },
+    /// More than the limit's bytes: a device that never ends.
+    TooLarge,
+}
+
+/// Bytes read before deciding whether the input is text at all.
+pub const SNIFF_BYTES: u64 = 64 * 1024;
+
+/// Streams a text log to `chunk`, buffer by buffer, with the checks every log reader
+/// makes: a few stray control bytes (serial noise) are the reader's garbage lines; many
+/// are binary input; more than `limit` bytes is refused.
+pub fn read_text_log(
+    mut input: impl std::io::BufRead,
+    limit: u64,
+    chunk: &mut dyn FnMut(&[u8]),
+) -> Result<(), TextLogError> {
+    let (mut total, mut control) = (0u64, 0u64);
+    loop {
+        let buf = match input.fill_buf() {
+            Ok([]) => break,
+            Ok(buf) => buf,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(TextLogError::Io(e)),
+        };
+        let n = buf.len();
+        let sniffing = total < SNIFF_BYTES;
+        control += buf
+            .iter()
+            .filter(|&&b| (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f)
+            .count() as u64;
+        chunk(buf);
+        input.consume(n);
+        total += n as u64;
+        if sniffing && control * 100 > total {
+            return Err(TextLogError::NotText { control, total });
+        }
+        if total > limit {
+            return Err(TextLogError::TooLarge);
+        }
+    }
+    if control * 100 > total {
+        return Err(TextLogError::NotText { control, total });
+    }
+    Ok(())
+}

@@ -15,10 +15,9 @@ use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::config::Config;
 use crate::formats::ais::{read_ais_file, AisClass, AisPosition, AisStats};
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
-use crate::formats::wav::WavFrames;
 use crate::lines::{LineBearing, LineBearingStats, LineBearings};
 use crate::ships::{velocity_from_sog_cog, FleetStats, OffsetOrigin, ShipClass};
-use crate::sources::wav_nmea::ReplayError;
+use crate::sources::wav_nmea::{open_wav, ReplayError};
 use crate::traffic::{Association, TrafficEstimate, TrafficEstimator, TrafficStats};
 
 /// Samples per channel read at a time.
@@ -82,14 +81,7 @@ pub fn replay_traffic(
     input: &TrafficInput,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TrafficReport, ReplayError> {
-    let mut wav = WavFrames::open(&input.wav)?;
-    if wav.channels() != config.array.channels {
-        return Err(ReplayError::ChannelCount {
-            wav: input.wav.clone(),
-            expected: config.array.channels,
-            found: wav.channels(),
-        });
-    }
+    let mut wav = open_wav(config, &input.wav)?;
     let rate = wav.sample_rate_hz();
     let mut chain = LineBearings::new(&config.array, &config.bearing, rate).map_err(|source| {
         ReplayError::Lines {

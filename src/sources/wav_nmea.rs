@@ -142,19 +142,26 @@ pub struct WavNmeaSource {
     read_ns: u64,
 }
 
+/// Opens a WAV of frames for `config`'s array: refused, naming the key, when its channel
+/// count is not `array.channels`.
+pub(crate) fn open_wav(config: &Config, path: &std::path::Path) -> Result<WavFrames, ReplayError> {
+    let wav = WavFrames::open(path)?;
+    if wav.channels() != config.array.channels {
+        return Err(ReplayError::ChannelCount {
+            wav: path.to_path_buf(),
+            expected: config.array.channels,
+            found: wav.channels(),
+        });
+    }
+    Ok(wav)
+}
+
 impl WavNmeaSource {
     /// Opens both files and checks them against `config`: the channel count, the time
     /// span (with the config's widest lag) inside the i64 time base, a sample rate the
     /// bearing chain takes, a track that can meet the recording at some lag.
     pub fn open(config: &Config, input: &ReplayInput) -> Result<WavNmeaSource, ReplayError> {
-        let mut wav = WavFrames::open(&input.wav)?;
-        if wav.channels() != config.array.channels {
-            return Err(ReplayError::ChannelCount {
-                wav: input.wav.clone(),
-                expected: config.array.channels,
-                found: wav.channels(),
-            });
-        }
+        let mut wav = open_wav(config, &input.wav)?;
         let fs = wav.sample_rate_hz();
         let total = wav.samples_per_channel();
         let margin_ns = config.lag_reach_ns();

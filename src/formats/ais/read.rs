@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use super::parse::{Out, Parser};
 use super::{AisPosition, AisStatic, AisStats, MAX_LINE_BYTES};
-use crate::formats::lines::LineSplitter;
+use crate::formats::lines::{read_text_log, LineSplitter, TextLogError};
 
 /// The reports of a log, in the file's order, and what was skipped.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,8 +35,6 @@ pub enum AisError {
 /// The largest log read: a month of a busy coastal receiver (50 sentences a second of
 /// about 90 bytes with their TAG blocks) is 12 GB; this stops a device that never ends.
 pub const MAX_LOG_BYTES: u64 = 32 << 30;
-/// Bytes read before deciding whether the input is text at all.
-const SNIFF_BYTES: u64 = 64 * 1024;
 
 /// Reads and parses an AIS log; an error if it cannot be read, is binary, is larger
 /// than [`MAX_LOG_BYTES`], or yields no timed position report at all.
@@ -53,52 +51,22 @@ pub fn read_ais(input: impl std::io::BufRead, path: &Path) -> Result<AisLog, Ais
     read_limited(input, path, MAX_LOG_BYTES)
 }
 
-fn read_limited(
-    mut input: impl std::io::BufRead,
-    path: &Path,
-    limit: u64,
-) -> Result<AisLog, AisError> {
+fn read_limited(input: impl std::io::BufRead, path: &Path, limit: u64) -> Result<AisLog, AisError> {
     let mut reader = LogReader::default();
-    let (mut total, mut control) = (0u64, 0u64);
-    // A few stray bytes of noise are garbage lines; many control bytes mean binary input.
-    let not_text = |control: u64, total: u64| AisError::NotText {
-        path: path.to_path_buf(),
-        reason: format!("{control} of its first {total} bytes are control bytes"),
-    };
-    loop {
-        let buf = match input.fill_buf() {
-            Ok([]) => break,
-            Ok(buf) => buf,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(source) => {
-                return Err(AisError::Unreadable {
-                    path: path.to_path_buf(),
-                    source,
-                })
-            }
-        };
-        let n = buf.len();
-        let sniffing = total < SNIFF_BYTES;
-        control += buf
-            .iter()
-            .filter(|&&b| (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f)
-            .count() as u64;
-        reader.push(buf);
-        input.consume(n);
-        total += n as u64;
-        if sniffing && control * 100 > total {
-            return Err(not_text(control, total));
-        }
-        if total > limit {
-            return Err(AisError::TooLarge {
-                path: path.to_path_buf(),
-                limit,
-            });
-        }
-    }
-    if control * 100 > total {
-        return Err(not_text(control, total));
-    }
+    read_text_log(input, limit, &mut |bytes| reader.push(bytes)).map_err(|e| match e {
+        TextLogError::Io(source) => AisError::Unreadable {
+            path: path.to_path_buf(),
+            source,
+        },
+        TextLogError::NotText { control, total } => AisError::NotText {
+            path: path.to_path_buf(),
+            reason: format!("{control} of its first {total} bytes are control bytes"),
+        },
+        TextLogError::TooLarge => AisError::TooLarge {
+            path: path.to_path_buf(),
+            limit,
+        },
+    })?;
     let log = reader.finish();
     if log.positions.is_empty() {
         return Err(AisError::NoPosition {

@@ -14,6 +14,7 @@ use nmea::sentences::{parse_gga, parse_rmc, FixType};
 use nmea::{NmeaSentence, SentenceType};
 
 use crate::base::fix::Fix;
+use crate::formats::lines::{read_text_log, TextLogError};
 
 /// A fix whose time of day is more than this far from the last RMC's is taken to lie on
 /// the neighbouring day (a GGA just after midnight following an RMC from before it).
@@ -92,8 +93,6 @@ pub const MAX_LOG_BYTES: u64 = 8 << 30;
 /// The longest line kept for parsing; NMEA allows 82 characters, a few receivers write a
 /// little more. Longer lines are counted unparsable without being held in memory.
 const MAX_LINE_BYTES: usize = 1024;
-/// Bytes read before deciding whether the input is text at all.
-const SNIFF_BYTES: u64 = 64 * 1024;
 
 /// Reads and parses an NMEA log; an error if it cannot be read, is binary, is larger than
 /// [`MAX_LOG_BYTES`], or yields no valid fix at all. Streams the file: memory is the
@@ -112,37 +111,15 @@ pub fn read_nmea(input: impl std::io::BufRead, path: &Path) -> Result<NmeaLog, T
 }
 
 fn read_nmea_limited(
-    mut input: impl std::io::BufRead,
+    input: impl std::io::BufRead,
     path: &Path,
     limit: u64,
 ) -> Result<NmeaLog, TrackError> {
-    let unreadable = |source| TrackError::Unreadable {
-        path: path.to_path_buf(),
-        source,
-    };
     let mut parser = LogParser::default();
     let mut line: Vec<u8> = Vec::with_capacity(MAX_LINE_BYTES);
     let mut overlong = false;
-    let (mut total, mut control) = (0u64, 0u64);
-    // Serial noise may put a few stray bytes into a text log (those lines are counted
-    // unparsable); input with many control bytes is binary (a WAV or UBX by mistake).
-    let not_text = |control: u64, total: u64| TrackError::NotText {
-        path: path.to_path_buf(),
-        reason: format!("{control} of its first {total} bytes are control bytes"),
-    };
-    loop {
-        let buf = match input.fill_buf() {
-            Ok([]) => break,
-            Ok(buf) => buf,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(unreadable(e)),
-        };
-        let n = buf.len();
-        let sniffing = total < SNIFF_BYTES;
+    let mut take = |buf: &[u8]| {
         for &b in buf {
-            if (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f {
-                control += 1;
-            }
             if b == b'\n' {
                 parser.line_bytes(&line, overlong);
                 line.clear();
@@ -153,21 +130,23 @@ fn read_nmea_limited(
                 overlong = true;
             }
         }
-        input.consume(n);
-        total += n as u64;
-        if sniffing && control * 100 > total {
-            return Err(not_text(control, total));
-        }
-        if total > limit {
-            return Err(TrackError::TooLarge {
-                path: path.to_path_buf(),
-                limit,
-            });
-        }
-    }
-    if control * 100 > total {
-        return Err(not_text(control, total));
-    }
+    };
+    read_text_log(input, limit, &mut take).map_err(|e| match e {
+        TextLogError::Io(source) => TrackError::Unreadable {
+            path: path.to_path_buf(),
+            source,
+        },
+        // Serial noise may put a few stray bytes into a text log (those lines are
+        // counted unparsable); many control bytes are binary (a WAV or UBX by mistake).
+        TextLogError::NotText { control, total } => TrackError::NotText {
+            path: path.to_path_buf(),
+            reason: format!("{control} of its first {total} bytes are control bytes"),
+        },
+        TextLogError::TooLarge => TrackError::TooLarge {
+            path: path.to_path_buf(),
+            limit,
+        },
+    })?;
     if !line.is_empty() || overlong {
         parser.line_bytes(&line, overlong);
     }
