@@ -10,10 +10,12 @@ use std::time::{Duration, Instant};
 
 use crate::clients::player::{self, PlayError, PlayOptions, PlayReport};
 use crate::config::Config;
+use crate::config::Frequencies;
 use crate::live::daemon::{self, DaemonError, DaemonOptions, DaemonReport};
 use crate::live::ingest::Shared;
 use crate::orientation::Estimate;
 use crate::simulate::{Scenario, Truth};
+use crate::traffic::TrafficEstimate;
 
 /// How long the daemon may take to open its services, and to work through what the
 /// player sent, before the demo gives up.
@@ -38,12 +40,16 @@ pub struct LiveDemoReport {
     pub truth: Truth,
     pub play: PlayReport,
     pub daemon: DaemonReport,
-    pub estimate: Estimate,
+    /// The estimate of the configured tonals, or (a scenario of ships of opportunity)
+    /// the traffic estimate: one of the two.
+    pub estimate: Option<Estimate>,
+    pub traffic: Option<TrafficEstimate>,
     pub speed: f64,
 }
 
 /// Runs the live pipeline on `scenario` at `speed` times real time; the daemon's journal
-/// goes under `dir`. With `web`, the live page is served on that address (on any free
+/// goes under `dir`. A scenario with `[[ais_ships]]` runs the daemon in traffic mode
+/// (lines found, not configured; AIS over UDP on a free loopback port). With `web`, the live page is served on that address (on any free
 /// port when it is taken) from before the first frame; `on_web` gets the address.
 pub fn run(
     config: &Config,
@@ -57,6 +63,11 @@ pub fn run(
     let mut config = config.clone();
     config.live.service_root = format!("sonorient-demo-{}", std::process::id());
     config.live.state_dir = dir.join("state");
+    let traffic = !scenario.ais_ships.is_empty();
+    if traffic {
+        config.bearing.frequencies_hz = Frequencies::Auto;
+        config.ais.udp_listen = "127.0.0.1:0".into();
+    }
     let shared = Arc::new(Shared::default());
     let daemon_config = config.clone();
     let daemon_shared = Arc::clone(&shared);
@@ -112,8 +123,10 @@ pub fn run(
         None => None,
     };
 
+    let ais_to = shared.ais_address.lock().ok().and_then(|a| *a);
     let options = PlayOptions {
         speed,
+        ais_to,
         ..PlayOptions::default()
     };
     let play = match player::play_with_progress(&config, scenario, &options, progress) {
@@ -158,15 +171,21 @@ pub fn run(
     std::thread::sleep(Duration::from_millis(120));
     let estimate = shared.estimate.lock().ok().and_then(|e| e.clone());
     let daemon = stop_and_join(&shared, daemon)?;
-    let estimate = estimate.ok_or_else(|| {
-        LiveDemoError::Stalled(format!("made no estimate ({} pairs)", daemon.pairs))
-    })?;
+    // The traffic estimate after the stop: its fits ended into passes, the last one made.
+    let traffic = shared.traffic.lock().ok().and_then(|e| e.clone());
+    if estimate.is_none() && traffic.is_none() {
+        return Err(LiveDemoError::Stalled(format!(
+            "made no estimate ({} inputs)",
+            daemon.pairs
+        )));
+    }
     Ok(LiveDemoReport {
         web,
         truth: play.truth.clone(),
         play,
         daemon,
         estimate,
+        traffic,
         speed,
     })
 }

@@ -85,7 +85,8 @@ enum Command {
             conflicts_with = "live"
         )]
         sample_format: sonorient::simulate::SampleFormat,
-        /// Scenario TOML (default: config/scenarios/default.toml, built in).
+        /// Scenario TOML (default: config/scenarios/default.toml, built in; `traffic` the
+        /// built-in ships of opportunity).
         #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
         /// Config whose [array] and [bearing] the run is made for (default: built in).
@@ -291,7 +292,9 @@ enum Command {
         /// Config file (default: the built-in config/default.toml).
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// Scenario TOML (default: config/scenarios/default.toml, built in).
+        /// Scenario TOML (default: config/scenarios/default.toml, built in); `traffic` is
+        /// the built-in ships of opportunity (config/scenarios/traffic.toml: AIS over UDP,
+        /// lines found, not configured).
         #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
         /// Keep the simulated recording (or the live run's journal) in this directory
@@ -364,6 +367,8 @@ fn run(cli: Cli) -> Result<()> {
                     speed,
                     frame_samples,
                     fixes: !no_fixes,
+                    // The AIS of [[ais_ships]] to the daemon's listening address.
+                    ais_to: config.ais.udp_address(),
                 };
                 cli::simulate::live(&config, &scenario, &options, out.as_deref())?;
             } else {

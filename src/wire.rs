@@ -190,6 +190,9 @@ pub struct SonorientEstimateDetail {
 
 pub const METHOD_PAPER: u32 = 1;
 pub const METHOD_SINE: u32 = 2;
+/// Ships of opportunity (`bearing.frequencies_hz = "auto"` with AIS): no per-frequency
+/// entries; the ships are on `{service_root}/traffic`.
+pub const METHOD_TRAFFIC: u32 = 3;
 
 impl SonorientEstimateDetail {
     /// The valid per-frequency entries.
@@ -243,4 +246,78 @@ pub struct SonorientStatus {
     pub latency_median_us: f64,
     pub latency_p99_us: f64,
     pub latency_bearings: u64,
+}
+
+/// Ship slots in [`SonorientTraffic`]: the ships whose fits go on (more are fitted, the
+/// message carries the first).
+pub const MAX_TRAFFIC_SHIPS: usize = 16;
+
+/// One ship's fit going on, inside [`SonorientTraffic`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, serde::Serialize)]
+#[type_name("SonorientTrafficShip")]
+pub struct SonorientTrafficShip {
+    pub mmsi: u32,
+    /// Lines tied to it and fitted.
+    pub lines: u32,
+    /// 1 in the joint estimate; 0 left out (at odds with the other ships).
+    pub in_combination: u32,
+    pub reserved: u32,
+    /// Its own fit: orientation, 95% interval (NaN when none), its own lag.
+    pub orientation_deg: f64,
+    pub ci95_lo_deg: f64,
+    pub ci95_hi_deg: f64,
+    pub lag_s: f64,
+    /// Its orientation at the lag all ships share, degrees.
+    pub orientation_at_common_lag_deg: f64,
+    /// Bearings its fit used.
+    pub bearings: u64,
+}
+
+/// On `{service_root}/traffic` (history 1), after each `SonorientOrientation` of the
+/// traffic estimate, same `sequence`: the ships behind it, the passes held and a turn of
+/// the array if the passes show one.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("SonorientTraffic")]
+pub struct SonorientTraffic {
+    pub layout_version: u32,
+    /// Valid entries at the front of `ship`.
+    pub ships: u32,
+    /// The `sequence` of the orientation message it belongs to.
+    pub sequence: u64,
+    /// Fits and passes in the joint estimate.
+    pub ships_used: u32,
+    /// Ended passes held.
+    pub passes: u32,
+    /// 1 when the passes show a turn of the array (the estimate is then the array's since).
+    pub change: u32,
+    /// Ships in the fleet (reporting within `ais.max_range_m`).
+    pub ships_heard: u32,
+    /// The turn lies between these, acquisition-clock ns (0 without a change).
+    pub change_after_ns: i64,
+    pub change_before_ns: i64,
+    /// The orientation before and after the turn, with 1 sigma, degrees (NaN without).
+    pub before_deg: f64,
+    pub before_sigma_deg: f64,
+    pub after_deg: f64,
+    pub after_sigma_deg: f64,
+    /// 95% half-width of the shared lag, seconds.
+    pub lag_ci95_s: f64,
+    /// Lines that gave a bearing, tied to a ship, following no AIS ship, ambiguous.
+    pub lines: u64,
+    pub lines_associated: u64,
+    pub lines_without_ship: u64,
+    pub lines_ambiguous: u64,
+    /// AIS positions taken in, and refused by the fleet (glitch, range, full).
+    pub ais_positions: u64,
+    pub ais_refused: u64,
+    pub ship: [SonorientTrafficShip; MAX_TRAFFIC_SHIPS],
+}
+
+impl SonorientTraffic {
+    /// The valid ship entries.
+    pub fn ships(&self) -> &[SonorientTrafficShip] {
+        &self.ship[..(self.ships as usize).min(MAX_TRAFFIC_SHIPS)]
+    }
 }

@@ -210,6 +210,8 @@ fn section_6_has_every_message_field_size_and_service() {
             "SonorientEstimateDetail",
             size_of::<SonorientEstimateDetail>(),
         ),
+        ("SonorientTrafficShip", size_of::<SonorientTrafficShip>()),
+        ("SonorientTraffic", size_of::<SonorientTraffic>()),
     ];
     let structs = header_structs();
     assert_eq!(
@@ -247,7 +249,8 @@ fn section_6_has_every_message_field_size_and_service() {
             "bearings",
             "orientation",
             "status",
-            "estimate_detail"
+            "estimate_detail",
+            "traffic"
         ]
     );
     let services = first_cells(part(wire, "### Services"));

@@ -36,6 +36,8 @@ fn the_c_header_has_the_rust_layouts() {
         SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts, latency_median_us, latency_p99_us, latency_bearings }
         SonorientFrequencyDetail { state, eta_in_range, side, reserved, inputs_used, inputs_excluded }
         SonorientEstimateDetail { layout_version, frequencies, sequence, method, reserved, per_frequency }
+        SonorientTrafficShip { mmsi, lines, in_combination, reserved, orientation_deg, ci95_lo_deg, ci95_hi_deg, lag_s, orientation_at_common_lag_deg, bearings }
+        SonorientTraffic { layout_version, ships, sequence, ships_used, passes, change, ships_heard, change_after_ns, change_before_ns, before_deg, before_sigma_deg, after_deg, after_sigma_deg, lag_ci95_s, lines, lines_associated, lines_without_ship, lines_ambiguous, ais_positions, ais_refused, ship }
     };
     // INTERFACE.md section 6 fixes the inputs at 40 bytes each.
     assert_eq!(size_of::<SonorientFrameHeader>(), 40);
@@ -51,6 +53,7 @@ fn the_c_header_has_the_rust_layouts() {
         c += &format!("printf(\"{t} %zu\\n\", sizeof({t}));\n");
     }
     c += "printf(\"MAX_FREQUENCIES %d\\n\", SONORIENT_MAX_FREQUENCIES);\n";
+    c += "printf(\"MAX_TRAFFIC_SHIPS %d\\n\", SONORIENT_MAX_TRAFFIC_SHIPS);\n";
     c += "printf(\"LAYOUT_VERSION %d\\n\", SONORIENT_LAYOUT_VERSION);\nreturn 0;\n}\n";
     let src = dir.path().join("layout.c");
     let exe = dir.path().join("layout");
@@ -75,7 +78,9 @@ fn the_c_header_has_the_rust_layouts() {
     for (t, size) in &sizes {
         expected += &format!("{t} {size}\n");
     }
-    expected += &format!("MAX_FREQUENCIES {MAX_FREQUENCIES}\nLAYOUT_VERSION {LAYOUT_VERSION}\n");
+    expected += &format!(
+        "MAX_FREQUENCIES {MAX_FREQUENCIES}\nMAX_TRAFFIC_SHIPS {MAX_TRAFFIC_SHIPS}\nLAYOUT_VERSION {LAYOUT_VERSION}\n"
+    );
     assert_eq!(printed, expected);
 }
 
@@ -102,6 +107,8 @@ fn the_c_header_names_the_iceoryx2_types() {
             SonorientStatus::type_name(),
             SonorientFrequencyDetail::type_name(),
             SonorientEstimateDetail::type_name(),
+            SonorientTrafficShip::type_name(),
+            SonorientTraffic::type_name(),
         ]
     };
     assert_eq!(named, rust);

@@ -5,6 +5,10 @@
 
 /// Frames arrive again after acquisition_silent (info).
 pub const ACQUISITION_RESUMED: &str = "acquisition_resumed";
+/// The daemon's AIS input failed to bind or receive (error: no AIS comes in).
+pub const AIS_INPUT_FAILED: &str = "ais_input_failed";
+/// The daemon listens for AIS datagrams on ais.udp_listen (info).
+pub const AIS_INPUT_LISTENING: &str = "ais_input_listening";
 /// No frame for live.frame_deadline_s: the acquisition stopped or its link is down (warn).
 pub const ACQUISITION_SILENT: &str = "acquisition_silent";
 /// An update gave no bearing at one frequency: a silent or non-finite covariance (warn).
@@ -105,6 +109,10 @@ pub const STREAM_RATE: &str = "stream_rate";
 pub const STREAM_RESTART: &str = "stream_restart";
 /// The recorder saw a frame timestamp jump and started a new chunk (warn).
 pub const TIME_JUMP: &str = "time_jump";
+/// The traffic passes show a turn of the array (warn: the array moved).
+pub const TRAFFIC_CHANGE_DETECTED: &str = "traffic_change_detected";
+/// A ship's pass of the traffic estimate ended, its solution journaled (info).
+pub const TRAFFIC_PASS_ENDED: &str = "traffic_pass_ended";
 /// `sonorient web` lost or could not open the daemon's services, and tries again (warn).
 pub const WEB_IPC_FAILED: &str = "web_ipc_failed";
 /// `sonorient web` serves the live page on an address (info).

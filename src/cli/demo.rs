@@ -95,13 +95,33 @@ pub fn offline_summary(report: &DemoReport, frequencies_hz: &[f64]) -> String {
 
 /// The daemon's estimate beside the truth, for a person.
 pub fn live_summary(report: &LiveDemoReport, frequencies_hz: &[f64]) -> String {
-    let (e, t, d) = (&report.estimate, &report.truth, &report.daemon);
+    let (t, d) = (&report.truth, &report.daemon);
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "live       {} frames and {} fixes over iceoryx2 at {}x real time ({:.0} s of data)",
-        report.play.frames, report.play.fixes, report.speed, t.duration_s
+        "live       {} frames and {} fixes over iceoryx2{} at {}x real time ({:.0} s of data)",
+        report.play.frames,
+        report.play.fixes,
+        match report.play.ais_messages {
+            0 => String::new(),
+            n => format!(", {n} AIS messages over UDP"),
+        },
+        report.speed,
+        t.duration_s
     );
+    let Some(e) = &report.estimate else {
+        // Ships of opportunity: lines found, tied to AIS ships, no tonal configured.
+        let _ = writeln!(
+            s,
+            "daemon     {} line bearings, {} of them fitted to ships, {} sequence gaps",
+            d.bearings, d.pairs, d.sequence_gaps
+        );
+        s += &super::traffic::estimate_lines(report.traffic.as_ref());
+        if let Some(e) = &report.traffic {
+            s += &traffic_beside_truth(e, t);
+        }
+        return s;
+    };
     let _ = writeln!(
         s,
         "daemon     {} bearings, {}, {} sequence gaps, {} stream restarts",
@@ -120,6 +140,33 @@ pub fn live_summary(report: &LiveDemoReport, frequencies_hz: &[f64]) -> String {
         );
     }
     s + &estimate_lines(e, None, frequencies_hz) + &beside_truth(e, t)
+}
+
+/// The traffic estimate beside the truth.
+fn traffic_beside_truth(e: &crate::traffic::TrafficEstimate, t: &Truth) -> String {
+    let mut s = String::new();
+    let err = crate::base::angle::diff_deg(e.orientation_deg, t.orientation_deg);
+    let inside = holds(e.orientation_deg, e.ci95_deg, t.orientation_deg);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "                 estimate      truth");
+    let _ = writeln!(
+        s,
+        "orientation   {:+9.2} deg  {:+9.2} deg   (error {:+.3} deg)",
+        e.orientation_deg, t.orientation_deg, err
+    );
+    let _ = writeln!(
+        s,
+        "95% interval  {:+9.2} to {:+.2} deg    (truth {})",
+        e.ci95_deg[0],
+        e.ci95_deg[1],
+        if inside { "inside" } else { "outside" }
+    );
+    let _ = writeln!(
+        s,
+        "lag           {:9.2} s    clock offset {:.2} s",
+        e.lag_s, t.clock_offset_s
+    );
+    s
 }
 
 /// The table of estimate and truth that every demo ends with.

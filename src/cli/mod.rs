@@ -95,9 +95,15 @@ pub fn load_config(path: Option<&Path>) -> Result<Config, CliError> {
     })
 }
 
-/// The scenario at `path`, or the built-in default (config/scenarios/default.toml).
+/// The scenario at `path`, or the built-in default (config/scenarios/default.toml); the
+/// names `default` and `traffic` (ships of opportunity, config/scenarios/traffic.toml)
+/// are the built-in ones where no such file exists.
 pub fn load_scenario(path: Option<&Path>) -> Result<Scenario, CliError> {
     Ok(match path {
+        Some(p) if !p.exists() && p == Path::new("traffic") => {
+            Scenario::from_toml_str(crate::simulate::TRAFFIC_SCENARIO_TOML, "built-in traffic")?
+        }
+        Some(p) if !p.exists() && p == Path::new("default") => Scenario::default(),
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
     })

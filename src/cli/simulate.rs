@@ -64,6 +64,13 @@ pub fn live(
     options: &PlayOptions,
     truth_dir: Option<&Path>,
 ) -> Result<(), CliError> {
+    if options.ais_to.is_none() && !scenario.ais_ships.is_empty() {
+        super::print_stderr(&format!(
+            "note: ais.udp_listen is \"\" in the config: the AIS of the scenario's {} ships is \
+             not sent\n",
+            scenario.ais_ships.len()
+        ));
+    }
     let progress = Progress::new("live");
     let report =
         crate::clients::player::play_with_progress(config, scenario, options, &mut |d, t| {
@@ -75,12 +82,18 @@ pub fn live(
         None => None,
     };
     super::print_stdout(&format!(
-        "played {} frames ({} samples per channel) on {} and {} fixes on {}{}\n",
+        "played {} frames ({} samples per channel) on {} and {} fixes on {}{}{}\n",
         report.frames,
         report.samples_per_channel,
         config.live.service("frames"),
         report.fixes,
         config.live.service("gps"),
+        match options.ais_to {
+            Some(a) if report.ais_messages > 0 => {
+                format!("; {} AIS messages to {a}", report.ais_messages)
+            }
+            _ => String::new(),
+        },
         truth_path
             .map(|p| format!("; wrote {}", p.display()))
             .unwrap_or_default()

@@ -6,7 +6,7 @@ use super::progress::Progress;
 use super::CliError;
 use crate::config::Config;
 use crate::replay::traffic::{replay_traffic, TrafficInput, TrafficReport};
-use crate::traffic::Association;
+use crate::traffic::{Association, TrafficEstimate};
 
 /// Replays `input` and prints the summary, or with `json` the whole report.
 pub fn run(config: &Config, input: &TrafficInput, json: bool) -> Result<(), CliError> {
@@ -71,7 +71,14 @@ pub fn summary(r: &TrafficReport) -> String {
             line.line, line.frequency_hz
         );
     }
-    match &r.estimate {
+    s += &estimate_lines(r.estimate.as_ref());
+    s
+}
+
+/// The traffic estimate's lines: the orientation, and a turn where the passes show one.
+pub fn estimate_lines(estimate: Option<&TrafficEstimate>) -> String {
+    let mut s = String::new();
+    match estimate {
         Some(e) => {
             let _ = writeln!(
                 s,

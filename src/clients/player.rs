@@ -8,6 +8,10 @@
 //! acquisition clock passes its GPS time plus the clock offset, as a forwarder beside the
 //! acquisition would deliver it. Sample index i is due at wall_start + (i / fs) / speed; a
 //! frame is sent when its last sample is due (it exists only then).
+//!
+//! A scenario with ships of opportunity also sends their AIS messages, as a receiver
+//! relays them: one UDP datagram per message (its sentences with their TAG blocks) to
+//! `PlayOptions::ais_to`, when the acquisition clock passes its receive time.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -32,6 +36,9 @@ pub struct PlayOptions {
     pub frame_samples: usize,
     /// Publish the fixes too (false: frames only, the fixes coming from a GPS forwarder).
     pub fixes: bool,
+    /// Where the AIS datagrams of the scenario's `[[ais_ships]]` go (the daemon's
+    /// `ais.udp_listen`); None: not sent.
+    pub ais_to: Option<std::net::SocketAddr>,
 }
 
 impl Default for PlayOptions {
@@ -40,6 +47,7 @@ impl Default for PlayOptions {
             speed: 1.0,
             frame_samples: 1024,
             fixes: true,
+            ais_to: None,
         }
     }
 }
@@ -49,6 +57,8 @@ impl Default for PlayOptions {
 pub struct PlayReport {
     pub frames: u64,
     pub fixes: u64,
+    /// AIS datagrams sent (one per message).
+    pub ais_messages: u64,
     pub samples_per_channel: u64,
     pub truth: Truth,
 }
@@ -67,6 +77,11 @@ pub enum PlayError {
         service: String,
         action: &'static str,
         message: String,
+    },
+    #[error("AIS to {address}: {source}")]
+    Ais {
+        address: std::net::SocketAddr,
+        source: std::io::Error,
     },
     #[error("interrupted after {frames} frames and {fixes} fixes")]
     Interrupted { frames: u64, fixes: u64 },
@@ -173,6 +188,40 @@ pub fn play_with_progress(
     // Acquisition seconds (from sample 0) at which each fix is delivered.
     let fix_due_s = |f: &SonorientGpsFix| (f.timestamp_ns - start_ns) as f64 / 1e9 + clock_offset_s;
 
+    // The AIS messages as a receiver relays them, each due at its receive time.
+    let ais_messages = match options.ais_to {
+        Some(_) => crate::simulate::traffic::ais_messages(&run.ais_positions, &run.ais_statics),
+        None => Vec::new(),
+    };
+    let ais_socket = match options.ais_to {
+        Some(address) if !ais_messages.is_empty() => {
+            let bind: std::net::SocketAddr = match address {
+                std::net::SocketAddr::V4(_) => ([0, 0, 0, 0], 0).into(),
+                std::net::SocketAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
+            };
+            let socket = std::net::UdpSocket::bind(bind)
+                .map_err(|source| PlayError::Ais { address, source })?;
+            Some((socket, address))
+        }
+        _ => None,
+    };
+    let ais_due_s = |receive_ns: i64| (receive_ns - start_ns) as f64 / 1e9 + clock_offset_s;
+    let mut next_ais = 0;
+    let mut ais_sent = 0u64;
+    let mut send_ais = |k: usize| -> Result<(), PlayError> {
+        if let Some((socket, address)) = &ais_socket {
+            let datagram = ais_messages[k].1.join("\r\n") + "\r\n";
+            socket
+                .send_to(datagram.as_bytes(), address)
+                .map_err(|source| PlayError::Ais {
+                    address: *address,
+                    source,
+                })?;
+            ais_sent += 1;
+        }
+        Ok(())
+    };
+
     let pacer = Pacer {
         node: &node,
         wall_start: Instant::now(),
@@ -213,6 +262,11 @@ pub fn play_with_progress(
             }
             next_fix += 1;
         }
+        while next_ais < ais_messages.len() && ais_due_s(ais_messages[next_ais].0) <= frame_end_s {
+            pacer.wait_until(ais_due_s(ais_messages[next_ais].0), &sent)?;
+            send_ais(next_ais)?;
+            next_ais += 1;
+        }
         pacer.wait_until(frame_end_s, &sent)?;
         sample
             .send()
@@ -230,9 +284,12 @@ pub fn play_with_progress(
         send_fix(&gps_publisher, &gps_notifier, fix, &ipc)?;
         sent.fixes += 1;
     }
+    // Messages received after the last sample: not heard with any frame, not sent.
+    drop(send_ais);
     Ok(PlayReport {
         frames: sent.frames,
         fixes: sent.fixes,
+        ais_messages: ais_sent,
         samples_per_channel: done,
         truth: run.truth(),
     })

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use super::ingest::{self, IngestError, Output, Shared};
+use super::ingest::{self, Engine, IngestError, Output, Shared};
 use super::journal::{Journal, JournalError};
 use super::latency::{LatencySummary, LatencyWindow};
 use super::publish::{IpcError, Outputs};
@@ -24,6 +24,7 @@ use crate::config::Config;
 use crate::orientation::OrientationError;
 use crate::pipeline::{Pipeline, PipelineOptions};
 use crate::sources::iceoryx2::{wait_for_stop, StartWait, StopSignals, STOP_GRACE};
+use crate::traffic::TrafficDriver;
 use crate::wire::SonorientStatus;
 
 /// Outputs queued between the ingest thread and the publishing task.
@@ -41,7 +42,8 @@ pub struct DaemonOptions {
 #[derive(Debug, Clone, Serialize)]
 pub struct DaemonReport {
     pub journal: PathBuf,
-    /// Pairs reloaded from the journal at start.
+    /// Records reloaded from the journal at start (pairs, or in traffic mode passes and
+    /// published estimates).
     pub pairs_reloaded: u64,
     /// Pairs at the end, reloaded ones included.
     pub pairs: u64,
@@ -115,25 +117,34 @@ pub fn run_with(
     let (journal, load) = Journal::open(&config.live.state_dir, config, options.reset)?;
     let journal_path = journal.path().to_path_buf();
     let pairs_reloaded = load.records.len() as u64;
-    let options = PipelineOptions {
-        journal: true,
-        ..Default::default()
+    // Lines found, not configured: calibration from ships of opportunity (issue 15).
+    let traffic = config.bearing.frequencies_hz.is_auto();
+    let engine = if traffic {
+        let driver = TrafficDriver::resume(config, &load.records)?;
+        Engine::Traffic(Box::new(driver))
+    } else {
+        let options = PipelineOptions {
+            journal: true,
+            ..Default::default()
+        };
+        Engine::Tonal(Pipeline::resume(config, options, &load.records)?)
     };
-    let pipeline = Pipeline::resume(config, options, &load.records)?;
     tracing::info!(
         event = events::RUN_START,
         journal = %journal_path.display(),
         pairs_reloaded,
         service_root = %config.live.service_root,
+        mode = if traffic { "traffic" } else { "tonals" },
+        ais_udp_listen = %config.ais.udp_listen,
         "calibration run {}",
         if pairs_reloaded > 0 { "continues" } else { "starts" }
     );
 
-    let outputs = Outputs::open(&config.live)?;
+    let outputs = Outputs::open(&config.live, traffic)?;
 
     // The first status already carries the reloaded run.
     if let Ok(mut s) = shared.status.lock() {
-        *s = super::publish::status_of(&pipeline.counts());
+        *s = super::publish::status_of(&engine.counts());
     }
     let (tx, rx) = tokio::sync::mpsc::channel::<(Output, Instant)>(OUTPUT_QUEUE);
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -149,7 +160,7 @@ pub fn run_with(
             };
             let result = ingest::run(
                 &thread_config,
-                pipeline,
+                engine,
                 journal,
                 &thread_shared,
                 ready_tx,
@@ -233,6 +244,7 @@ async fn publish(
                 }
                 Some((Output::Orientation(o), _)) => outputs.orientation(o),
                 Some((Output::Detail(d), _)) => outputs.detail(d),
+                Some((Output::Traffic(t), _)) => outputs.traffic(*t),
                 None => break,
             },
             _ = tick.tick() => {

@@ -1,24 +1,30 @@
 //! The daemon's ingest thread: the iceoryx2 source (`sources::iceoryx2`, its receive loop
-//! shared with the recorder) feeding the pipeline, frames processed in place from the
-//! borrowed sample. The daemon's sink sends bearings and estimates to the publishing task
-//! over a channel and new pairs to the journal; the health counters go to a shared status
-//! snapshot.
+//! shared with the recorder) feeding the engine, frames processed in place from the
+//! borrowed sample. The engine is the pipeline of the configured tonals, or in traffic
+//! mode (`bearing.frequencies_hz = "auto"`) the traffic driver with the AIS input
+//! (`ais_input`) read in every round. The daemon's sink sends bearings and estimates to
+//! the publishing task over a channel and journal records to the journal; the health
+//! counters go to a shared status snapshot.
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use super::ais_input::{AisBindError, AisInput};
+use super::convert::{traffic_detail, traffic_message, traffic_orientation};
 use super::journal::{Journal, JournalError};
 use crate::base::events;
 use crate::bearing::Bearing;
 use crate::config::Config;
+use crate::lines::LineBearing;
 use crate::orientation::{Estimate, JournalRecord};
-use crate::pipeline::{Counts, Pipeline, Sink};
+use crate::pipeline::{Arrival, Counts, Pipeline, Sink};
 use crate::sources::iceoryx2::{open_ports, receive, Inputs, ReceiveError};
 use crate::sources::wire_input::{fix_arrival, frame_arrival};
+use crate::traffic::{TrafficDriver, TrafficEstimate, TrafficSink, TrafficSummary};
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientFrameHeader, SonorientGpsFix,
-    SonorientOrientation, SonorientStatus,
+    SonorientOrientation, SonorientStatus, SonorientTraffic,
 };
 
 pub use crate::sources::iceoryx2::{CLEANUP_EVERY, POLL_INTERVAL};
@@ -27,12 +33,29 @@ pub use crate::sources::iceoryx2::{CLEANUP_EVERY, POLL_INTERVAL};
 pub const SYNC_EVERY: Duration = Duration::from_secs(5);
 
 /// What the ingest thread gives the publishing task.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub enum Output {
     Bearing(SonorientBearing),
     Orientation(SonorientOrientation),
     /// Sent right after the orientation of the same sequence.
     Detail(SonorientEstimateDetail),
+    /// Traffic mode: after the detail of the same sequence (boxed: 1.2 kB, every 10 s).
+    Traffic(Box<SonorientTraffic>),
+}
+
+/// What the ingest thread runs: the tonal pipeline or the traffic driver.
+pub enum Engine {
+    Tonal(Pipeline),
+    Traffic(Box<TrafficDriver>),
+}
+
+impl Engine {
+    pub fn counts(&self) -> Counts {
+        match self {
+            Engine::Tonal(p) => p.counts(),
+            Engine::Traffic(d) => d.counts(),
+        }
+    }
 }
 
 /// Shared between the ingest thread and the tokio side.
@@ -44,6 +67,10 @@ pub struct Shared {
     pub ready: AtomicBool,
     /// The current estimate, for an in-process caller (the demo).
     pub estimate: Mutex<Option<Estimate>>,
+    /// The same in traffic mode.
+    pub traffic: Mutex<Option<TrafficEstimate>>,
+    /// Where the AIS input listens (traffic mode with `ais.udp_listen`; port 0 resolved).
+    pub ais_address: Mutex<Option<std::net::SocketAddr>>,
 }
 
 /// What the ingest thread leaves behind.
@@ -59,6 +86,8 @@ pub enum IngestError {
     Receive(#[from] ReceiveError),
     #[error(transparent)]
     Journal(#[from] JournalError),
+    #[error(transparent)]
+    AisBind(#[from] AisBindError),
 }
 
 /// The daemon's sink: the wire forms to the publishing task (stamped with the arrival of
@@ -71,6 +100,8 @@ struct DaemonSink<'a> {
     arrived: Instant,
     journal: Journal,
     journal_failed: bool,
+    /// `orientation.target_ci_deg` (the traffic estimate's progress).
+    target_ci_deg: f64,
 }
 
 impl Sink for DaemonSink<'_> {
@@ -104,6 +135,95 @@ impl Sink for DaemonSink<'_> {
             }
             self.journal_failed = true;
         }
+    }
+}
+
+impl TrafficSink for DaemonSink<'_> {
+    fn line_bearing(&mut self, b: &LineBearing) {
+        // The line's id in `frequency_index` (INTERFACE.md section 6).
+        let b = SonorientBearing::new(b.line, &b.bearing);
+        (self.send)(Output::Bearing(b), self.arrived);
+    }
+
+    fn traffic_estimate(
+        &mut self,
+        e: &TrafficEstimate,
+        summary: &TrafficSummary,
+        timestamp_ns: i64,
+        sequence: u64,
+    ) {
+        let o = traffic_orientation(e, self.target_ci_deg, timestamp_ns, sequence);
+        (self.send)(Output::Orientation(o), self.arrived);
+        (self.send)(Output::Detail(traffic_detail(sequence)), self.arrived);
+        let t = traffic_message(e, summary, sequence);
+        (self.send)(Output::Traffic(Box::new(t)), self.arrived);
+        if let Some(c) = &e.change {
+            tracing::warn!(
+                event = events::TRAFFIC_CHANGE_DETECTED,
+                before_deg = c.orientation_before_deg,
+                after_deg = c.orientation_after_deg,
+                chi2 = c.chi2,
+                "the passes show a turn of the array; the estimate is the array's since"
+            );
+        }
+        if let Ok(mut t) = self.shared.traffic.lock() {
+            *t = Some(e.clone());
+        }
+    }
+
+    fn traffic_journal(&mut self, records: &[JournalRecord]) {
+        Sink::journal(self, records);
+    }
+
+    fn traffic_counts(&mut self, counts: &Counts) {
+        Sink::counts(self, counts);
+    }
+}
+
+/// The traffic driver's side of the receive loop, with the AIS input.
+struct TrafficInputs<'a> {
+    driver: TrafficDriver,
+    ais: Option<AisInput>,
+    sink: DaemonSink<'a>,
+    last_sync: Instant,
+}
+
+impl Inputs for TrafficInputs<'_> {
+    fn fix(&mut self, fix: &SonorientGpsFix) {
+        match fix_arrival(fix) {
+            Arrival::Fix(f) => self.driver.on_fix(&f),
+            Arrival::MalformedFix(f) => self.driver.on_malformed_fix(&f),
+            _ => {}
+        }
+    }
+
+    fn frame(&mut self, header: &SonorientFrameHeader, payload: &[f32], publisher: u128) {
+        self.sink.arrived = Instant::now();
+        match frame_arrival(header, payload, publisher) {
+            Arrival::Frame(f) => self.driver.on_frame(&f, &mut self.sink),
+            Arrival::MalformedFrame {
+                publisher,
+                sequence,
+                timestamp_ns,
+            } => self
+                .driver
+                .on_malformed_frame(publisher, sequence, timestamp_ns),
+            _ => {}
+        }
+    }
+
+    fn round(&mut self) {
+        if let Some(ais) = self.ais.as_mut() {
+            ais.drain(&mut self.driver);
+        }
+        let now = Instant::now();
+        if now.duration_since(self.last_sync) >= SYNC_EVERY {
+            self.last_sync = now;
+            if let Err(e) = self.sink.journal.sync() {
+                tracing::warn!(event = events::JOURNAL_SYNC_FAILED, error = %e);
+            }
+        }
+        self.driver.report_counts(&mut self.sink);
     }
 }
 
@@ -148,18 +268,34 @@ impl Inputs for DaemonInputs<'_> {
     }
 }
 
-/// Runs the daemon's ingest on the calling thread until `shared.stop` is set: `pipeline`
-/// (journaling, continuing the run in `journal`) fed from iceoryx2. `ready` is told once
-/// the ports exist (or why they could not be made). Outputs go to `send` with the arrival
-/// time of the input that produced them.
+/// Runs the daemon's ingest on the calling thread until `shared.stop` is set: `engine`
+/// (journaling, continuing the run in `journal`) fed from iceoryx2 (and in traffic mode
+/// from `[ais] udp_listen`). `ready` is told once the ports exist (or why they could not
+/// be made). Outputs go to `send` with the arrival time of the input that produced them.
 pub fn run(
     config: &Config,
-    mut pipeline: Pipeline,
+    engine: Engine,
     journal: Journal,
     shared: &Shared,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
     send: &mut dyn FnMut(Output, Instant),
 ) -> Result<IngestReport, IngestError> {
+    // The AIS socket before the ports: a taken port is said before the daemon is ready.
+    let ais = match (&engine, config.ais.udp_address()) {
+        (Engine::Traffic(_), Some(address)) => match AisInput::bind(address) {
+            Ok(a) => {
+                if let Ok(mut address) = shared.ais_address.lock() {
+                    *address = Some(a.address());
+                }
+                Some(a)
+            }
+            Err(e) => {
+                let _ = ready.send(Err(e.to_string()));
+                return Err(e.into());
+            }
+        },
+        _ => None,
+    };
     let ports = open_ports(config, &shared.ready, &ready)?;
     let mut sink = DaemonSink {
         send,
@@ -168,18 +304,50 @@ pub fn run(
         arrived: Instant::now(),
         journal,
         journal_failed: false,
+        target_ci_deg: config.orientation.target_ci_deg,
     };
-    // A continued run has an estimate already: publish it for late subscribers.
-    pipeline.publish_current_estimate(&mut sink);
-    let mut inputs = DaemonInputs {
-        pipeline,
-        sink,
-        last_sync: Instant::now(),
+    let (received, counts) = match engine {
+        Engine::Tonal(mut pipeline) => {
+            // A continued run has an estimate already: publish it for late subscribers.
+            pipeline.publish_current_estimate(&mut sink);
+            let mut inputs = DaemonInputs {
+                pipeline,
+                sink,
+                last_sync: Instant::now(),
+            };
+            let received = receive(config, &ports, &shared.stop, 0, &mut inputs)?;
+            inputs.sink.journal.sync()?;
+            inputs.pipeline.report_counts(&mut inputs.sink);
+            (received, inputs.pipeline.counts())
+        }
+        Engine::Traffic(driver) => {
+            let mut driver = *driver;
+            driver.publish_current_estimate(&mut sink);
+            let mut inputs = TrafficInputs {
+                driver,
+                ais,
+                sink,
+                last_sync: Instant::now(),
+            };
+            let received = receive(config, &ports, &shared.stop, 0, &mut inputs)?;
+            // A clean stop: the fits going on end into passes, journaled.
+            inputs.round();
+            inputs.driver.stop(&mut inputs.sink);
+            inputs.sink.journal.sync()?;
+            inputs.driver.report_counts(&mut inputs.sink);
+            if let Some(a) = &inputs.ais {
+                tracing::info!(
+                    event = events::RUN_STOP,
+                    datagrams = a.counts().datagrams,
+                    receive_errors = a.counts().receive_errors,
+                    ais = %a.stats(),
+                    "AIS input at the stop"
+                );
+            }
+            (received, inputs.driver.counts())
+        }
     };
-    let received = receive(config, &ports, &shared.stop, 0, &mut inputs)?;
-    inputs.sink.journal.sync()?;
-    inputs.pipeline.report_counts(&mut inputs.sink);
-    let status = super::publish::status_of(&inputs.pipeline.counts());
+    let status = super::publish::status_of(&counts);
     Ok(IngestReport {
         status,
         dead_nodes_cleaned: received.dead_nodes_cleaned,

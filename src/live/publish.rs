@@ -20,6 +20,7 @@ use crate::config::LiveConfig;
 use crate::pipeline::Counts;
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientOrientation, SonorientStatus,
+    SonorientTraffic,
 };
 
 /// Subscriber buffer of `bearings` when the daemon creates it: bursts at 30x real time.
@@ -44,6 +45,8 @@ pub struct Outputs {
     detail_event: Notifier<ipc_threadsafe::Service>,
     status: Out<SonorientStatus>,
     status_event: Notifier<ipc_threadsafe::Service>,
+    /// `{root}/traffic`, in traffic mode only.
+    traffic: Option<(Out<SonorientTraffic>, Notifier<ipc_threadsafe::Service>)>,
     send_failures: u64,
     // Last: ports are dropped before their node.
     _node: Node,
@@ -107,7 +110,8 @@ fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(
 }
 
 impl Outputs {
-    pub fn open(live: &LiveConfig) -> Result<Outputs, IpcError> {
+    /// The outputs; `traffic`: also `{root}/traffic` (the daemon's traffic mode).
+    pub fn open(live: &LiveConfig, traffic: bool) -> Result<Outputs, IpcError> {
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc_threadsafe::Service>()
@@ -127,6 +131,13 @@ impl Outputs {
             detail_event: notifier(&node, &detail_name)?,
             status: publisher(&node, &status_name, 1, 2)?,
             status_event: notifier(&node, &status_name)?,
+            traffic: match traffic {
+                true => {
+                    let name = live.service("traffic");
+                    Some((publisher(&node, &name, 1, 2)?, notifier(&node, &name)?))
+                }
+                false => None,
+            },
             send_failures: 0,
             _node: node,
         })
@@ -166,6 +177,14 @@ impl Outputs {
         self.report("estimate_detail", outcome);
     }
 
+    /// The traffic message (dropped outside traffic mode, where no port exists).
+    pub fn traffic(&mut self, t: SonorientTraffic) {
+        if let Some((port, event)) = &self.traffic {
+            let outcome = send_and_notify(port, event, t);
+            self.report("traffic", outcome);
+        }
+    }
+
     pub fn status(&mut self, s: SonorientStatus) {
         let outcome = send_and_notify(&self.status, &self.status_event, s);
         self.report("status", outcome);
@@ -184,6 +203,13 @@ impl Outputs {
             .map(|_| 0)
             .map_err(|e| format!("update connections: {e:?}"));
         self.report("estimate_detail", updated);
+        if let Some((port, _)) = &self.traffic {
+            let updated = port
+                .update_connections()
+                .map(|_| 0)
+                .map_err(|e| format!("update connections: {e:?}"));
+            self.report("traffic", updated);
+        }
     }
 }
 

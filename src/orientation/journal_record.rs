@@ -70,9 +70,48 @@ pub enum SineRecord {
     Refit,
 }
 
-/// A journal record of either method.
+/// A ship's pass of the traffic estimate (`traffic`), ended: its solution, the
+/// sufficient statistic of the pass (its bearings are not kept). Re-applied at a restart,
+/// the ended passes are the estimate's memory of the traffic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassRecord {
+    pub mmsi: u32,
+    /// Its first and last bearing, acquisition-clock ns.
+    pub first_ns: i64,
+    pub last_ns: i64,
+    pub orientation_deg: f64,
+    pub sigma_deg: f64,
+    pub lag_s: f64,
+    pub sigma_lag_s: f64,
+    pub slope_deg_per_s: f64,
+}
+
+/// One published traffic estimate: the history an operator reads back, not state (a
+/// restart rebuilds the estimate from the passes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HistoryRecord {
+    /// The newest input's UTC ns.
+    pub t_ns: i64,
+    pub orientation_deg: f64,
+    pub ci95_deg: [f64; 2],
+    pub lag_s: f64,
+    pub ships_used: u32,
+    pub passes: u32,
+    /// The passes showed a turn of the array (the estimate is the array's since).
+    pub change: bool,
+}
+
+/// What the traffic estimate journals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TrafficRecord {
+    Pass(PassRecord),
+    History(HistoryRecord),
+}
+
+/// A journal record of any method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JournalRecord {
     Paper(PaperRecord),
     Sine(SineRecord),
+    Traffic(TrafficRecord),
 }

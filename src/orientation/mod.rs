@@ -25,7 +25,8 @@ pub use estimate::{
     FrequencyEstimate,
 };
 pub use journal_record::{
-    JournalRecord, JournaledPair, Pair, PaperRecord, SineBearing, SineRecord,
+    HistoryRecord, JournalRecord, JournaledPair, Pair, PaperRecord, PassRecord, SineBearing,
+    SineRecord, TrafficRecord,
 };
 pub use paper::{PaperEstimator, COMBINATION};
 pub use progress::Progress;

@@ -9,16 +9,16 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::base::fix::Fix;
 use crate::base::frame::FrameView;
 use crate::base::time::{format_rfc3339_ns, sample_time_ns};
 use crate::config::Config;
-use crate::formats::ais::{read_ais_file, AisClass, AisPosition, AisStats};
+use crate::formats::ais::{read_ais_file, AisPosition, AisStats};
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
-use crate::lines::{LineBearing, LineBearingStats, LineBearings};
-use crate::ships::{velocity_from_sog_cog, FleetStats, OffsetOrigin, ShipClass};
+use crate::lines::{LineBearingStats, LineBearings};
+use crate::pipeline::{FrameInput, Refine};
+use crate::ships::{FleetStats, OffsetOrigin, ShipClass};
 use crate::sources::wav_nmea::{open_wav, ReplayError};
-use crate::traffic::{Association, TrafficEstimate, TrafficEstimator, TrafficStats};
+use crate::traffic::{Association, DiscardTraffic, TrafficDriver, TrafficEstimate, TrafficStats};
 
 /// Samples per channel read at a time.
 const READ_BLOCK: usize = 1024;
@@ -83,17 +83,20 @@ pub fn replay_traffic(
 ) -> Result<TrafficReport, ReplayError> {
     let mut wav = open_wav(config, &input.wav)?;
     let rate = wav.sample_rate_hz();
-    let mut chain = LineBearings::new(&config.array, &config.bearing, rate).map_err(|source| {
+    // The chain is built by the driver at the first frame: a rate it refuses is the
+    // file's, and said here with the file's name.
+    LineBearings::new(&config.array, &config.bearing, rate).map_err(|source| {
         ReplayError::Lines {
             wav: input.wav.clone(),
             sample_rate_hz: rate,
             source,
         }
     })?;
-    let mut estimator = TrafficEstimator::from_config(config)?;
+    let mut driver = TrafficDriver::new(config)?;
+    driver.set_refine(Refine::AtEnd);
     let ais = read_ais_file(&input.ais)?;
     for s in &ais.statics {
-        estimator.add_static(s.mmsi, s.name.as_deref(), s.dimensions_m);
+        driver.on_ais_static(s);
     }
     let mut positions: Vec<&AisPosition> = ais.positions.iter().collect();
     positions.sort_by_key(|p| p.timestamp_ns);
@@ -106,16 +109,12 @@ pub fn replay_traffic(
     };
     // In time order, as positions: one fix stamped ahead must not hold back the rest.
     gps_fixes.sort_by_key(|f| f.timestamp_ns);
-    // MMSI 0 is no ship's: the GPS ship is fed as source 0.
-    let mmsi_zero = positions.iter().filter(|p| p.mmsi == 0).count() as u64;
-    positions.retain(|p| p.mmsi != 0);
     let (mut next_position, mut next_fix) = (0, 0);
     let held = config.array.first_channel..config.array.first_channel + config.array.sensors;
     let total = wav.samples_per_channel();
     let (mut done, mut frames) = (0u64, 0u64);
     let mut buffer = Vec::new();
-    let mut out: Vec<LineBearing> = Vec::new();
-    let mut history: Vec<(i64, f64)> = Vec::new();
+    let mut sink = DiscardTraffic;
     loop {
         let n = wav.read_channels(READ_BLOCK, held.clone(), &mut buffer)?;
         if n == 0 {
@@ -128,43 +127,36 @@ pub fn replay_traffic(
             .get(next_position)
             .filter(|p| p.timestamp_ns < end_ns)
         {
-            let velocity = p
-                .sog_knots
-                .zip(p.cog_deg)
-                .map(|(sog, cog)| velocity_from_sog_cog(sog, cog));
-            estimator.add_report(ship_class(p.class), &position_fix(p), velocity);
+            driver.on_ais_position(p);
             next_position += 1;
         }
         while let Some(f) = gps_fixes.get(next_fix).filter(|f| f.timestamp_ns < end_ns) {
-            estimator.add_report(ShipClass::Gps, f, None);
+            driver.on_fix(f);
             next_fix += 1;
         }
-        estimator.observe_frame_time(timestamp_ns);
-        let frame = FrameView {
-            timestamp_ns,
-            sample_rate_hz: rate,
-            channels: wav.channels(),
-            first_channel: held.start,
-            samples_per_channel: n,
-            samples: &buffer,
+        let frame = FrameInput {
+            view: FrameView {
+                timestamp_ns,
+                sample_rate_hz: rate,
+                channels: wav.channels(),
+                first_channel: held.start,
+                samples_per_channel: n,
+                samples: &buffer,
+            },
+            publisher: 0,
+            sequence: frames,
         };
-        out.clear();
-        // A frame the chain refuses is counted by it (`chain.frames_dropped`).
-        let _ = chain.process(&frame, &mut out);
-        for lb in &out {
-            history.clear();
-            if let Some(line) = chain.lines().find(|l| l.id() == lb.line) {
-                history.extend(line.history().iter().map(|p| (p.time_ns, p.frequency_hz)));
-            }
-            estimator.add_line_bearing(lb.line, &lb.bearing, &history);
-        }
+        // A frame the chain refuses is counted (`chain.frames_dropped`).
+        driver.on_frame(&frame, &mut sink);
         done += n as u64;
         frames += 1;
         progress(done, total);
     }
     // Reports of times after the recording's last frame: never fed.
     let after_end = (positions.len() - next_position + gps_fixes.len() - next_fix) as u64;
-    let estimate = estimator.estimate();
+    driver.finish(&mut sink);
+    let estimate = driver.estimate().cloned();
+    let estimator = driver.estimator();
     let fleet = estimator.fleet();
     let ships = fleet
         .ships()
@@ -205,28 +197,11 @@ pub fn replay_traffic(
         nmea,
         fleet: *fleet.stats(),
         traffic: *estimator.stats(),
-        chain: chain.stats().clone(),
-        reports_mmsi_zero: mmsi_zero,
+        chain: driver
+            .chain()
+            .map(|c| c.stats().clone())
+            .unwrap_or_default(),
+        reports_mmsi_zero: driver.ais_counts().positions_mmsi_zero,
         reports_after_end: after_end,
     })
-}
-
-fn ship_class(class: AisClass) -> ShipClass {
-    match class {
-        AisClass::A => ShipClass::A,
-        AisClass::B => ShipClass::B,
-        AisClass::LongRange => ShipClass::LongRange,
-    }
-}
-
-/// An AIS position as a fix of its ship (MMSI as the source id).
-fn position_fix(p: &AisPosition) -> Fix {
-    Fix {
-        timestamp_ns: p.timestamp_ns,
-        latitude_deg: p.latitude_deg,
-        longitude_deg: p.longitude_deg,
-        quality: 1,
-        hdop: f32::NAN,
-        source_id: p.mmsi,
-    }
 }

@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 pub use scenario::{
     ArrayTurn, Interferer, Scenario, ScenarioError, Ship, Tonal, DEFAULT_SCENARIO_TOML,
+    TRAFFIC_SCENARIO_TOML,
 };
 pub use traffic::{AisShip, AisShipClass};
 

@@ -9,6 +9,8 @@ use super::traffic::AisShip;
 
 /// The scenario shipped with sonorient; `Scenario::default()` parses it.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../config/scenarios/default.toml");
+/// The built-in scenario of ships of opportunity (`--scenario traffic`).
+pub const TRAFFIC_SCENARIO_TOML: &str = include_str!("../../config/scenarios/traffic.toml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {

@@ -215,6 +215,18 @@ pub fn plan_reports(
 /// class A as type 1 and 5, class B as 18 and 24 A then B; channels alternate A and B,
 /// and multi-fragment messages take sequential ids 0 to 9 in turn.
 pub fn ais_log_lines(positions: &[PlannedPosition], statics: &[PlannedStatic]) -> Vec<String> {
+    ais_messages(positions, statics)
+        .into_iter()
+        .flat_map(|(_, lines)| lines)
+        .collect()
+}
+
+/// The same, one entry per message as a receiver sends it (a UDP datagram of its
+/// sentences, all fragments together), with its receive time (UTC ns).
+pub fn ais_messages(
+    positions: &[PlannedPosition],
+    statics: &[PlannedStatic],
+) -> Vec<(i64, Vec<String>)> {
     use crate::formats::ais::write as ais;
     let mut messages: Vec<(i64, ais::Armoured)> =
         Vec::with_capacity(positions.len() + statics.len());
@@ -253,7 +265,7 @@ pub fn ais_log_lines(positions: &[PlannedPosition], statics: &[PlannedStatic]) -
         }
     }
     messages.sort_by_key(|m| m.0);
-    let mut lines = Vec::with_capacity(messages.len() + statics.len());
+    let mut out = Vec::with_capacity(messages.len());
     let mut sequence = 0u8;
     for (k, (receive_ns, armoured)) in messages.iter().enumerate() {
         let channel = if k % 2 == 0 { 'A' } else { 'B' };
@@ -262,7 +274,7 @@ pub fn ais_log_lines(positions: &[PlannedPosition], statics: &[PlannedStatic]) -
         if tagged.len() > 1 {
             sequence = (sequence + 1) % 10;
         }
-        lines.extend(tagged);
+        out.push((*receive_ns, tagged));
     }
-    lines
+    out
 }

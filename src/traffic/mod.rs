@@ -14,7 +14,9 @@
 
 mod association;
 mod change;
+pub mod driver;
 mod joint;
+mod resume;
 #[cfg(test)]
 mod tests;
 
@@ -24,6 +26,9 @@ use serde::Serialize;
 
 pub use association::{Association, AssociationRule};
 pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
+pub use driver::{
+    AisCounts, DiscardTraffic, TrafficDriver, TrafficSink, TrafficSummary, ESTIMATE_EVERY_S,
+};
 pub use joint::{combine_ships, JointEstimate, ShipSolution};
 
 use crate::base::fix::Fix;
@@ -32,7 +37,7 @@ use crate::config::Config;
 use crate::orientation::sine::terms::ModelTerms;
 use crate::orientation::sine::Z95;
 use crate::orientation::{Estimate, OrientationError, SineEstimator};
-use crate::ships::{Fleet, OffsetOrigin, ShipClass};
+use crate::ships::{Fleet, OffsetOrigin, Refusal, ShipClass};
 
 /// Bearings of a line held for its ship's fit (rebuilt when a line joins): 2 hours of 2 s
 /// updates, as `orientation.bearings_kept`.
@@ -236,9 +241,19 @@ impl TrafficEstimator {
         fix: &Fix,
         velocity_mps: Option<[f64; 2]>,
     ) -> bool {
-        let taken = self.fleet.add_report(class, fix, velocity_mps).is_ok();
-        self.stats.reports_refused += u64::from(!taken);
-        taken
+        self.fleet_add_report(class, fix, velocity_mps).is_ok()
+    }
+
+    /// As [`Self::add_report`], with the fleet's reason for a refusal.
+    pub fn fleet_add_report(
+        &mut self,
+        class: ShipClass,
+        fix: &Fix,
+        velocity_mps: Option<[f64; 2]>,
+    ) -> Result<(), Refusal> {
+        let verdict = self.fleet.add_report(class, fix, velocity_mps).map(|_| ());
+        self.stats.reports_refused += u64::from(verdict.is_err());
+        verdict
     }
 
     /// A static report of ship `mmsi`.
@@ -439,26 +454,8 @@ impl TrafficEstimator {
                 k += 1;
                 continue;
             }
-            let mut fit = self.fits.swap_remove(k);
-            let solution = solve_fit(&self.fleet, &mut fit);
-            self.stats.passes_unsolved += u64::from(solution.is_none());
-            if let Some(solution) = solution {
-                if self.passes.len() == MAX_PASSES {
-                    self.passes.pop_front();
-                    self.stats.passes_dropped += 1;
-                }
-                self.passes.push_back(Pass {
-                    mmsi: fit.mmsi,
-                    lines: fit.lines.clone(),
-                    timed: TimedSolution {
-                        first_ns: fit.first_ns,
-                        last_ns: fit.last_ns,
-                        solution,
-                    },
-                });
-                self.stats.passes += 1;
-            }
-            self.lines.retain(|l| !fit.lines.contains(&l.id));
+            let fit = self.fits.swap_remove(k);
+            self.end_fit(fit);
         }
         let before = self.lines.len();
         self.lines
@@ -467,6 +464,33 @@ impl TrafficEstimator {
         let fitted: Vec<u32> = self.fits.iter().map(|f| f.mmsi).collect();
         let stale = now_ns - (SHIP_STALE_S * 1e9) as i64;
         self.stats.ships_retired += self.fleet.retire(stale, &fitted) as u64;
+    }
+
+    /// Freezes `fit` into its pass (if it has a solution) and drops its lines.
+    fn end_fit(&mut self, mut fit: ShipFit) {
+        let solution = solve_fit(&self.fleet, &mut fit);
+        self.stats.passes_unsolved += u64::from(solution.is_none());
+        if let Some(solution) = solution {
+            self.push_pass(Pass {
+                mmsi: fit.mmsi,
+                lines: fit.lines.clone(),
+                timed: TimedSolution {
+                    first_ns: fit.first_ns,
+                    last_ns: fit.last_ns,
+                    solution,
+                },
+            });
+        }
+        self.lines.retain(|l| !fit.lines.contains(&l.id));
+    }
+
+    fn push_pass(&mut self, pass: Pass) {
+        if self.passes.len() == MAX_PASSES {
+            self.passes.pop_front();
+            self.stats.passes_dropped += 1;
+        }
+        self.passes.push_back(pass);
+        self.stats.passes += 1;
     }
 
     /// The passes ended so far, oldest first.

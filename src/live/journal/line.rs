@@ -3,7 +3,8 @@
 
 use crate::base::fix::LocalFix;
 use crate::orientation::{
-    JournalRecord, JournaledPair, Pair, PaperRecord, SineBearing, SineRecord,
+    HistoryRecord, JournalRecord, JournaledPair, Pair, PaperRecord, PassRecord, SineBearing,
+    SineRecord, TrafficRecord,
 };
 
 /// CRC-32 (IEEE 802.3, reflected, as zlib's crc32).
@@ -65,6 +66,28 @@ pub(super) fn record_text(r: &JournalRecord) -> String {
             format!("F {} {} {}", f.timestamp_ns, f.x_m, f.y_m)
         }
         JournalRecord::Sine(SineRecord::Refit) => "R".to_string(),
+        JournalRecord::Traffic(TrafficRecord::Pass(p)) => format!(
+            "TP {} {} {} {} {} {} {} {}",
+            p.mmsi,
+            p.first_ns,
+            p.last_ns,
+            p.orientation_deg,
+            p.sigma_deg,
+            p.lag_s,
+            p.sigma_lag_s,
+            p.slope_deg_per_s
+        ),
+        JournalRecord::Traffic(TrafficRecord::History(h)) => format!(
+            "TH {} {} {} {} {} {} {} {}",
+            h.t_ns,
+            h.orientation_deg,
+            h.ci95_deg[0],
+            h.ci95_deg[1],
+            h.lag_s,
+            h.ships_used,
+            h.passes,
+            u8::from(h.change)
+        ),
     }
 }
 
@@ -108,6 +131,35 @@ pub(super) fn parse_record(text: &str) -> Option<JournalRecord> {
             }))
         }
         "R" => JournalRecord::Sine(SineRecord::Refit),
+        "TP" => {
+            let mut next = || f.next();
+            JournalRecord::Traffic(TrafficRecord::Pass(PassRecord {
+                mmsi: next()?.parse().ok()?,
+                first_ns: next()?.parse().ok()?,
+                last_ns: next()?.parse().ok()?,
+                orientation_deg: next()?.parse().ok()?,
+                sigma_deg: next()?.parse().ok()?,
+                lag_s: next()?.parse().ok()?,
+                sigma_lag_s: next()?.parse().ok()?,
+                slope_deg_per_s: next()?.parse().ok()?,
+            }))
+        }
+        "TH" => {
+            let mut next = || f.next();
+            JournalRecord::Traffic(TrafficRecord::History(HistoryRecord {
+                t_ns: next()?.parse().ok()?,
+                orientation_deg: next()?.parse().ok()?,
+                ci95_deg: [next()?.parse().ok()?, next()?.parse().ok()?],
+                lag_s: next()?.parse().ok()?,
+                ships_used: next()?.parse().ok()?,
+                passes: next()?.parse().ok()?,
+                change: match next()? {
+                    "0" => false,
+                    "1" => true,
+                    _ => return None,
+                },
+            }))
+        }
         _ => return None,
     };
     f.next().is_none().then_some(record)
@@ -157,5 +209,35 @@ mod tests {
         assert_eq!(checked("R"), None);
         assert_eq!(parse_record("R 1"), None);
         assert_eq!(parse_record("Q"), None);
+    }
+
+    #[test]
+    fn traffic_records_read_back_exactly() {
+        let pass = JournalRecord::Traffic(TrafficRecord::Pass(PassRecord {
+            mmsi: 261000101,
+            first_ns: 1_780_000_000_123_456_789,
+            last_ns: 1_780_000_600_000_000_001,
+            orientation_deg: -35.27312345678901,
+            sigma_deg: 0.1,
+            lag_s: 2.1,
+            sigma_lag_s: 1.0 / 3.0,
+            slope_deg_per_s: -0.017,
+        }));
+        let history = JournalRecord::Traffic(TrafficRecord::History(HistoryRecord {
+            t_ns: -5,
+            orientation_deg: 179.99999999999997,
+            ci95_deg: [179.5, f64::INFINITY],
+            lag_s: -0.0,
+            ships_used: 3,
+            passes: 12,
+            change: true,
+        }));
+        for r in [pass, history] {
+            let line = with_crc(&record_text(&r));
+            let text = checked(line.trim_end()).unwrap();
+            assert_eq!(parse_record(text), Some(r), "{line}");
+        }
+        assert_eq!(parse_record("TH 1 2 3 4 5 6 7 2"), None);
+        assert_eq!(parse_record("TP 1 2 3 4 5 6 7"), None);
     }
 }
