@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use serde_json::Value;
 
+use common::http;
 use common::live::{play, start_daemon, stop};
 use common::process::{bin, ChildGuard};
 
@@ -38,6 +39,23 @@ fn traffic_config(dir: &Path) -> String {
     assert!(text.contains("\"auto\"") && text.contains(&port.to_string()));
     std::fs::write(&path, text).unwrap();
     path.to_str().unwrap().to_string()
+}
+
+/// Starts `sonorient web` on a free loopback port; it and the address it logged.
+fn start_web(dir: &Path, cfg: &str) -> (ChildGuard, std::net::SocketAddr) {
+    let args = ["web", "--config", cfg, "--listen", "127.0.0.1:0"];
+    let web = ChildGuard::spawn_logged(dir, "web", &args);
+    web.wait_for_event("web_listening");
+    let log = web.log();
+    let address = log
+        .lines()
+        .filter(|l| l.contains("event=\"web_listening\""))
+        .find_map(|l| {
+            l.split_whitespace()
+                .find_map(|w| w.strip_prefix("address="))
+        })
+        .expect("the listening event names its address");
+    (web, address.parse().unwrap())
 }
 
 /// The journal's records of tag `tag` (fields after the tag, CRC left off).
@@ -81,11 +99,30 @@ fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let cfg = traffic_config(dir.path());
     let daemon = start_daemon(dir.path(), &cfg);
     daemon.wait_for_event("ais_input_listening");
+    let (web, address) = start_web(dir.path(), &cfg);
     let played = play(&cfg, &["--scenario", TRAFFIC, "--speed", "20"]);
     let said = String::from_utf8_lossy(&played.stdout);
     assert!(said.contains("AIS messages to 127.0.0.1"), "{said}");
     // The last frames processed before the stop (a 0.25 s frame at 20x is 12 ms).
     std::thread::sleep(Duration::from_secs(2));
+    // The live page's estimate carries the ships going on (the passes end at the stop).
+    let (status, body) = http::get(address, "/api/estimate");
+    assert_eq!(status, 200, "{body}");
+    let page: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(page["detail"]["method"], "traffic", "{page}");
+    let ships: Vec<u64> = page["traffic"]["ships"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["mmsi"].as_u64().unwrap())
+        .collect();
+    assert!(ships.contains(&261000202), "{ships:?}");
+    assert!(
+        page["traffic"]["lines_without_ship"].as_u64().unwrap() >= 1,
+        "{page}"
+    );
+    let mut web = web;
+    web.terminate(Duration::from_secs(10));
     let log = stop(daemon);
     assert!(log.contains("traffic_pass_ended"), "{log}");
 
@@ -112,6 +149,10 @@ fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let v = published(&cfg);
     let restored = v["orientation_deg"].as_f64().unwrap();
     assert!((restored - alpha).abs() < 1e-9, "{v}");
+    // With the ships behind it (`/traffic`): the passes, no fit going on yet.
+    let passes_held = v["traffic"]["passes"].as_u64().unwrap() as usize;
+    assert_eq!(passes_held, passes.len(), "{v}");
+    assert_eq!(v["traffic"]["ships"].as_array().unwrap().len(), 0, "{v}");
     let log = stop(again);
     assert!(log.contains("continues"), "{log}");
 }

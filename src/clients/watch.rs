@@ -1,7 +1,9 @@
 //! `sonorient watch`: the live readout of a running daemon. Subscribes to
 //! `{root}/orientation`, `{root}/bearings` and `{root}/status`, wakes on their events or
 //! every 50 ms, and either redraws a screen in place (a terminal), prints a line per new
-//! estimate (a pipe), or prints one JSON object per new estimate (`--json`).
+//! estimate (a pipe), or prints one JSON object per new estimate (`--json`). A daemon in
+//! traffic mode also publishes `{root}/traffic` (the ships behind each estimate): it is
+//! opened once such an estimate arrives, and each estimate is shown with its ships.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -19,12 +21,19 @@ use crate::base::time::format_rfc3339_ns;
 use crate::config::Config;
 use crate::wire::{
     SonorientBearing, SonorientFrequencyEstimate, SonorientOrientation, SonorientStatus,
+    SonorientTraffic,
 };
+
+pub use super::watch_traffic::TrafficLine;
+use super::watch_traffic::{is_traffic, traffic_screen, traffic_summary};
 
 /// The longest the readout sleeps without looking (INTERFACE.md section 6).
 const POLL: Duration = Duration::from_millis(50);
 /// A terminal screen is redrawn at least this often, so that ages move.
 const REDRAW: Duration = Duration::from_millis(250);
+/// A traffic estimate waits this long at most for its ships: published right after it,
+/// but a late subscriber gets the history only at the daemon's next status (each second).
+const TRAFFIC_WAIT: Duration = Duration::from_millis(1500);
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WatchOptions {
@@ -99,6 +108,9 @@ pub struct EstimateLine {
     pub fixes: Option<u64>,
     /// As on the wire: frequency_hz, orientation_deg, lag_s, eta, delta_deg, pairs.
     pub per_frequency: Vec<SonorientFrequencyEstimate>,
+    /// Traffic mode: the ships, passes and turn behind the estimate (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<TrafficLine>,
 }
 
 /// Everything received so far.
@@ -112,6 +124,8 @@ struct Readout {
     bearings_seen: u64,
     status: Option<(SonorientStatus, Instant)>,
     statuses: u64,
+    /// The latest `/traffic` message (traffic mode).
+    traffic: Option<SonorientTraffic>,
 }
 
 impl EstimateLine {
@@ -143,13 +157,22 @@ impl EstimateLine {
             frames: status.map(|s| s.frames),
             fixes: status.map(|s| s.fixes),
             per_frequency: o.frequencies().to_vec(),
+            traffic: None,
         }
     }
 }
 
 impl Readout {
     fn line(&self, o: &SonorientOrientation) -> EstimateLine {
-        EstimateLine::from_wire(o, self.status.as_ref().map(|(s, _)| s), self.bearings_seen)
+        let mut line =
+            EstimateLine::from_wire(o, self.status.as_ref().map(|(s, _)| s), self.bearings_seen);
+        line.traffic = self.traffic_of(o).map(TrafficLine::from_wire);
+        line
+    }
+
+    /// The traffic message of estimate `o` (the same sequence), if it came.
+    fn traffic_of(&self, o: &SonorientOrientation) -> Option<&SonorientTraffic> {
+        self.traffic.as_ref().filter(|t| t.sequence == o.sequence)
     }
 
     /// What was seen, for the messages of a watch that did not get what it waited for.
@@ -175,6 +198,9 @@ impl Readout {
 
     /// A one-line summary of an estimate, for a pipe.
     fn summary(&self, o: &SonorientOrientation) -> String {
+        if is_traffic(o) {
+            return traffic_summary(o, self.traffic_of(o));
+        }
         format!(
             "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}{}",
             format_rfc3339_ns(o.timestamp_ns),
@@ -210,10 +236,16 @@ impl Readout {
                     o.sequence,
                     format_rfc3339_ns(o.timestamp_ns)
                 ));
-                line(format!(
-                    "             Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
-                    o.delta_deg, o.lag_s, o.eta, o.pairs
-                ));
+                if is_traffic(o) {
+                    for text in traffic_screen(o, self.traffic.as_ref()) {
+                        line(text);
+                    }
+                } else {
+                    line(format!(
+                        "             Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs",
+                        o.delta_deg, o.lag_s, o.eta, o.pairs
+                    ));
+                }
                 if let Some((lag, met)) = crate::orientation::progress::from_bits(o.progress) {
                     line(format!(
                         "run          {}; {}",
@@ -388,6 +420,11 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
         .attach_interval(POLL)
         .map_err(|e| err("", "attach an interval")(&e))?;
 
+    // Opened when a traffic estimate shows the daemon in traffic mode (never created here:
+    // the daemon sizes it).
+    let mut traffic: Option<Subscriber<ipc::Service, SonorientTraffic, ()>> = None;
+    let mut pending: Option<(SonorientOrientation, Instant)> = None;
+
     let terminal = !options.json && std::io::stdout().is_terminal();
     let start = Instant::now();
     let mut readout = Readout::default();
@@ -421,11 +458,38 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
                 readout.bearings_seen += 1;
                 changed = true;
             }
+            let mut arrived = Vec::new();
             while let Some(o) = orientation
                 .receive()
                 .map_err(|e| err("orientation", "receive")(&e))?
             {
-                let o = *o.payload();
+                arrived.push(*o.payload());
+            }
+            if traffic.is_none() && arrived.iter().any(is_traffic) {
+                traffic = open_traffic(&node, live);
+            }
+            if let Some(t) = &traffic {
+                while let Some(m) = t.receive().map_err(|e| err("traffic", "receive")(&e))? {
+                    readout.traffic = Some(*m.payload());
+                    changed = true;
+                }
+            }
+            // Each estimate once: a traffic one with its ships, or after TRAFFIC_WAIT.
+            let mut due: Vec<SonorientOrientation> = Vec::new();
+            for o in arrived {
+                due.extend(pending.replace((o, now)).map(|(p, _)| p));
+            }
+            if let Some((o, at)) = pending {
+                let complete = !is_traffic(&o)
+                    || traffic.is_none()
+                    || readout.traffic_of(&o).is_some()
+                    || now.duration_since(at) >= TRAFFIC_WAIT;
+                if complete {
+                    due.push(o);
+                    pending = None;
+                }
+            }
+            for o in due {
                 readout.orientation = Some(o);
                 readout.estimates += 1;
                 readout.best_pairs = readout.best_pairs.max(o.pairs);
@@ -486,6 +550,24 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
     }
     drop((tick, guards));
     result
+}
+
+/// The traffic service, if the daemon made it (opened with the types only).
+fn open_traffic(
+    node: &Node<ipc::Service>,
+    live: &crate::config::LiveConfig,
+) -> Option<Subscriber<ipc::Service, SonorientTraffic, ()>> {
+    let name = service_name(live, "traffic").ok()?;
+    let service = node
+        .service_builder(&name)
+        .publish_subscribe::<SonorientTraffic>()
+        .open()
+        .ok()?;
+    service
+        .subscriber_builder()
+        .history_request(1)
+        .create()
+        .ok()
 }
 
 /// The progress bits for a pipe: the target met, or the lag still open.

@@ -24,7 +24,7 @@ use crate::clients::watch::{listener, service_name, subscriber, WatchError};
 use crate::config::Config;
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientGpsFix, SonorientOrientation,
-    SonorientStatus,
+    SonorientStatus, SonorientTraffic,
 };
 
 /// The longest the reader sleeps without looking (INTERFACE.md section 6).
@@ -37,6 +37,8 @@ enum Message {
     Orientation(SonorientOrientation),
     Detail(SonorientEstimateDetail),
     Status(SonorientStatus),
+    /// Traffic mode: the ships behind an estimate (boxed: 1.2 kB).
+    Traffic(Box<SonorientTraffic>),
 }
 
 /// How often the services are looked for while the daemon has not made them yet, and
@@ -164,6 +166,7 @@ fn follow(
                     Message::Orientation(o) => v.on_orientation(&o),
                     Message::Detail(d) => v.on_detail(&d),
                     Message::Status(s) => v.on_status(&s, now),
+                    Message::Traffic(t) => v.on_traffic(&t),
                 }
             }
             v.version()
@@ -182,6 +185,8 @@ struct Ports {
     orientation: Sub<SonorientOrientation>,
     detail: Sub<SonorientEstimateDetail>,
     status: Sub<SonorientStatus>,
+    /// Traffic mode (`bearing.frequencies_hz = "auto"`) only.
+    traffic: Option<Sub<SonorientTraffic>>,
     listeners: Vec<iceoryx2::port::listener::Listener<ipc::Service>>,
     service_root: String,
 }
@@ -228,19 +233,32 @@ impl Ports {
             return Ok(None);
         };
         let sub = |leaf: &str| ipc_error(live.service(leaf), "subscribe");
+        // A daemon in traffic mode makes `/traffic` with its outputs: wait for it too.
+        let traffic = match config.bearing.frequencies_hz.is_auto() {
+            true => match open_existing::<SonorientTraffic>(node, live, "traffic")? {
+                Some(t) => Some(subscriber(&t, Some(1), &sub("traffic"))?),
+                None => return Ok(None),
+            },
+            false => None,
+        };
+        let mut listeners = vec![
+            listener(node, live, "orientation")?,
+            listener(node, live, "bearings")?,
+            listener(node, live, "status")?,
+            listener(node, live, "gps")?,
+            listener(node, live, "estimate_detail")?,
+        ];
+        if traffic.is_some() {
+            listeners.push(listener(node, live, "traffic")?);
+        }
         Ok(Some(Ports {
             orientation: subscriber(&orientation, Some(1), &sub("orientation"))?,
             status: subscriber(&status, Some(1), &sub("status"))?,
             detail: subscriber(&detail, Some(1), &sub("estimate_detail"))?,
             bearings: subscriber(&bearings, None, &sub("bearings"))?,
             gps: subscriber(&gps, None, &sub("gps"))?,
-            listeners: vec![
-                listener(node, live, "orientation")?,
-                listener(node, live, "bearings")?,
-                listener(node, live, "status")?,
-                listener(node, live, "gps")?,
-                listener(node, live, "estimate_detail")?,
-            ],
+            traffic,
+            listeners,
             service_root: live.service_root.clone(),
         }))
     }
@@ -283,6 +301,11 @@ impl Ports {
             .map_err(|e| err("receive estimate_detail")(&e))?
         {
             batch.push(Message::Detail(*d.payload()));
+        }
+        if let Some(traffic) = &self.traffic {
+            while let Some(t) = traffic.receive().map_err(|e| err("receive traffic")(&e))? {
+                batch.push(Message::Traffic(Box::new(*t.payload())));
+            }
         }
         Ok(())
     }

@@ -34,8 +34,8 @@ fn dense_track_at(track: &[LocalFix], t_ns: i64) -> Option<(f64, f64)> {
 }
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientFrequencyDetail, SonorientGpsFix,
-    SonorientOrientation, SonorientStatus, FREQUENCY_DISAGREES, FREQUENCY_KEPT, METHOD_PAPER,
-    METHOD_SINE,
+    SonorientOrientation, SonorientStatus, SonorientTraffic, FREQUENCY_DISAGREES, FREQUENCY_KEPT,
+    METHOD_PAPER, METHOD_SINE, METHOD_TRAFFIC,
 };
 
 /// Vertices of each predicted-bearing curve sent to a page.
@@ -162,6 +162,7 @@ impl DetailView {
             method: match d.method {
                 METHOD_PAPER => "paper",
                 METHOD_SINE => "sine",
+                METHOD_TRAFFIC => "traffic",
                 _ => "unknown",
             },
             per_frequency: d.frequencies().iter().map(frequency).collect(),
@@ -338,6 +339,8 @@ pub struct LiveView {
     /// The last two details: the one of the estimate shown may be the older (a newer
     /// detail can arrive in the same batch as the older orientation).
     details: [Option<SonorientEstimateDetail>; 2],
+    /// Traffic mode: the latest `/traffic` message.
+    traffic: Option<SonorientTraffic>,
     status: Option<(SonorientStatus, Instant)>,
     first_status: Option<Instant>,
     frames_grew: Option<Instant>,
@@ -392,6 +395,7 @@ impl LiveView {
             frame_deadline_s: config.live.frame_deadline_s,
             estimate: None,
             details: [None, None],
+            traffic: None,
             status: None,
             first_status: None,
             frames_grew: None,
@@ -481,6 +485,12 @@ impl LiveView {
         self.model_revision += 1;
     }
 
+    /// The ships behind a traffic estimate (the latest; shown with its orientation).
+    pub fn on_traffic(&mut self, t: &SonorientTraffic) {
+        self.version += 1;
+        self.traffic = Some(*t);
+    }
+
     pub fn on_detail(&mut self, d: &SonorientEstimateDetail) {
         self.version += 1;
         self.details = [self.details[1], Some(*d)];
@@ -513,8 +523,14 @@ impl LiveView {
     pub fn estimate_line(&self) -> Option<EstimateView> {
         let status = self.status.as_ref().map(|(s, _)| s);
         let o = self.estimate.as_ref()?;
+        let mut line = EstimateLine::from_wire(o, status, self.counts.bearings);
+        line.traffic = self
+            .traffic
+            .as_ref()
+            .filter(|t| t.sequence == o.sequence)
+            .map(crate::clients::watch::TrafficLine::from_wire);
         Some(EstimateView {
-            line: EstimateLine::from_wire(o, status, self.counts.bearings),
+            line,
             detail: self
                 .details
                 .iter()
