@@ -3,7 +3,8 @@
 
 use std::path::Path;
 
-use crate::config::Config;
+use crate::config::{Config, Frequencies};
+use crate::replay::traffic::{replay_traffic, TrafficInput, TrafficReport};
 use crate::replay::{replay, ReplayError, ReplayInput, ReplayReport};
 use crate::simulate::{simulate_with_progress, Scenario, SimulateError, Truth};
 
@@ -17,10 +18,19 @@ pub enum DemoError {
 
 pub struct DemoReport {
     pub truth: Truth,
-    pub replay: ReplayReport,
+    pub replay: DemoReplay,
 }
 
-/// Simulates `scenario` into `dir` and replays it with `config`.
+/// What the demo's replay was.
+pub enum DemoReplay {
+    /// The configured tonals of the GPS ship (`replay --wav --gps`).
+    Tonals(Box<ReplayReport>),
+    /// Ships of opportunity (`replay --wav --ais`): a scenario with `[[ais_ships]]`.
+    Traffic(Box<TrafficReport>),
+}
+
+/// Simulates `scenario` into `dir` and replays it with `config` (a scenario of ships of
+/// opportunity as `replay --ais` would, its lines found, not configured).
 pub fn run(
     config: &Config,
     scenario: &Scenario,
@@ -30,14 +40,33 @@ pub fn run(
     let summary = simulate_with_progress(config, scenario, dir, &mut |done, total| {
         progress("simulate", done, total)
     })?;
-    let input = ReplayInput {
-        wav: summary.frames_path.clone(),
-        start_ns: summary.truth.start_ns,
-        gps: summary.track_path.clone(),
+    let replay = match &summary.ais_path {
+        Some(ais) => {
+            let mut config = config.clone();
+            config.bearing.frequencies_hz = Frequencies::Auto;
+            let input = TrafficInput {
+                wav: summary.frames_path.clone(),
+                start_ns: summary.truth.start_ns,
+                ais: ais.clone(),
+                gps: Some(summary.track_path.clone()),
+            };
+            let report = replay_traffic(&config, &input, &mut |done, total| {
+                progress("replay", done, total)
+            })?;
+            DemoReplay::Traffic(Box::new(report))
+        }
+        None => {
+            let input = ReplayInput {
+                wav: summary.frames_path.clone(),
+                start_ns: summary.truth.start_ns,
+                gps: summary.track_path.clone(),
+            };
+            let report = replay(config, &input, &mut |done, total| {
+                progress("replay", done, total)
+            })?;
+            DemoReplay::Tonals(Box::new(report))
+        }
     };
-    let replay = replay(config, &input, &mut |done, total| {
-        progress("replay", done, total)
-    })?;
     Ok(DemoReport {
         truth: summary.truth,
         replay,

@@ -185,3 +185,119 @@ fn a_taken_ais_port_is_a_clear_error() {
         "{log}"
     );
 }
+
+/// The `ais=` and `datagrams=` of the daemon's "AIS input at the stop" event.
+fn ais_at_stop(log: &str) -> (u64, String) {
+    let line = log
+        .lines()
+        .find(|l| l.contains("AIS input at the stop"))
+        .unwrap_or_else(|| panic!("no AIS summary at the stop: {log}"));
+    let datagrams = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("datagrams="))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let ais = line.split("ais=").nth(1).unwrap().to_string();
+    (datagrams, ais)
+}
+
+/// The count before `what` in the AIS summary ("3 garbage").
+fn count(summary: &str, what: &str) -> u64 {
+    let at = summary
+        .find(what)
+        .unwrap_or_else(|| panic!("{what}: {summary}"));
+    summary[..at]
+        .split_whitespace()
+        .last()
+        .unwrap()
+        .trim_start_matches('(')
+        .parse()
+        .unwrap()
+}
+
+/// Hostile AIS on the UDP port: binary noise in datagrams of every size (up to 65000
+/// bytes), sentences with wrong checksums, first fragments whose second never comes,
+/// a sentence of another kind, and one good report. Every datagram is received, the good
+/// report is the one position, the rest are counted by reason, and the daemon stops
+/// cleanly.
+#[test]
+fn hostile_ais_datagrams_are_counted_not_fatal() {
+    use sonorient::formats::ais::write;
+    let dir = common::scratch();
+    let cfg = traffic_config(dir.path());
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let port: u16 = text
+        .split("udp_listen = \"127.0.0.1:")
+        .nth(1)
+        .and_then(|t| t.split('"').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let daemon = start_daemon(dir.path(), &cfg);
+    daemon.wait_for_event("ais_input_listening");
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let to = ("127.0.0.1", port);
+    let mut sent = 0u64;
+    let mut send = |bytes: &[u8]| {
+        socket.send_to(bytes, to).unwrap();
+        sent += 1;
+        // The kernel's buffer holds a few hundred kB: let the daemon's rounds keep up.
+        if sent % 20 == 0 {
+            std::thread::sleep(Duration::from_millis(60));
+        }
+    };
+    // Noise without a newline or '!' (each datagram one garbage line, or one overlong).
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut overlong = 0;
+    for k in 0..60usize {
+        let len = if k == 59 { 65_000 } else { 1 + (k * 37) % 2000 };
+        overlong += u64::from(len > sonorient::formats::ais::MAX_LINE_BYTES);
+        let noise: Vec<u8> = (0..len)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                b"#%&()0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ"[(x % 41) as usize]
+            })
+            .collect();
+        send(&noise);
+    }
+    for _ in 0..10 {
+        send(b"!AIVDM,1,1,,A,13u?etPv2;0n:dDPwUM1U1Cb069D,0*00\r\n");
+    }
+    for _ in 0..5 {
+        send(b"!AIVDM,2,1,3,B,55P5TL01VIaAL@7WKO@mBplU@<PDhh000000001S;AJ::4A80?4i@E53,0*3E\r\n");
+    }
+    let zda = "GPZDA,120000.00,01,06,2026,00,00";
+    let checksum = zda.bytes().fold(0u8, |c, b| c ^ b);
+    send(format!("${zda}*{checksum:02X}\r\n").as_bytes());
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap();
+    let good = write::class_a_position(
+        1,
+        &write::PositionFields {
+            mmsi: 261_000_999,
+            latitude_deg: 54.61,
+            longitude_deg: 18.8,
+            sog_knots: Some(10.0),
+            cog_deg: Some(90.0),
+            heading_deg: Some(90.0),
+            second: (now.as_secs() % 60) as u8,
+        },
+    );
+    let line = write::tagged_lines(now.as_secs_f64(), &good, 'A', 0).remove(0);
+    send(line.as_bytes());
+    std::thread::sleep(Duration::from_millis(500));
+    let log = stop(daemon);
+    let (datagrams, summary) = ais_at_stop(&log);
+    assert_eq!(datagrams, sent, "{summary}");
+    assert_eq!(count(&summary, "positions"), 1, "{summary}");
+    assert_eq!(count(&summary, "bad checksum"), 10, "{summary}");
+    assert_eq!(count(&summary, "lines:"), 77, "{summary}");
+    assert_eq!(count(&summary, "overlong"), overlong, "{summary}");
+    assert_eq!(count(&summary, "garbage"), 60 - overlong, "{summary}");
+    assert_eq!(count(&summary, "unsupported"), 1, "{summary}");
+    assert!(count(&summary, "fragments") >= 5, "{summary}");
+}

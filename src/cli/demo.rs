@@ -8,7 +8,7 @@ use super::progress::Progress;
 use super::summary::estimate_lines;
 use super::CliError;
 use crate::config::{Config, Method};
-use crate::demo::DemoReport;
+use crate::demo::{DemoReplay, DemoReport};
 use crate::demo_live::LiveDemoReport;
 use crate::orientation::Estimate;
 use crate::simulate::{Scenario, Truth};
@@ -89,8 +89,19 @@ pub fn run(config: &Config, scenario: &Scenario, options: &DemoOptions) -> Resul
 
 /// The replayed estimate beside the truth, for a person.
 pub fn offline_summary(report: &DemoReport, frequencies_hz: &[f64]) -> String {
-    super::replay::wav_summary(&report.replay, frequencies_hz)
-        + &beside_truth(&report.replay.estimate, &report.truth)
+    match &report.replay {
+        DemoReplay::Tonals(r) => {
+            super::replay::wav_summary(r, frequencies_hz)
+                + &beside_truth(&r.estimate, &report.truth)
+        }
+        DemoReplay::Traffic(r) => {
+            let mut s = super::traffic::summary(r);
+            if let Some(e) = &r.estimate {
+                s += &traffic_beside_truth(e, &report.truth);
+            }
+            s
+        }
+    }
 }
 
 /// The daemon's estimate beside the truth, for a person.
