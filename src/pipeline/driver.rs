@@ -8,13 +8,14 @@
 use std::time::Instant;
 
 use super::fix_gate::{FixFilter, FixFilterStats, FixRejection};
-use super::sequence::{SequenceEvent, SequenceTracker, Throttle};
+use super::intake::FrameIntake;
+use super::sequence::Throttle;
 use super::sink::{Arrival, Counts, FrameInput, Sink};
 use crate::base::events;
 use crate::base::fix::Fix;
 use crate::base::frame::FrameView;
 use crate::base::geo::EnuFrame;
-use crate::bearing::{Bearing, BearingProcessor, BearingStats, FrameError, StageTimes};
+use crate::bearing::{Bearing, BearingProcessor, BearingStats, StageTimes};
 use crate::config::Config;
 use crate::orientation::{Estimate, Estimator, EstimatorStats, JournalRecord, OrientationError};
 
@@ -30,10 +31,10 @@ pub enum FrameRejection {
 }
 
 impl FrameRejection {
-    fn index(self) -> usize {
+    pub(super) fn index(self) -> usize {
         self as usize
     }
-    fn name(self) -> &'static str {
+    pub(super) fn name(self) -> &'static str {
         match self {
             FrameRejection::Channels => "channels",
             FrameRejection::SampleRate => "sample_rate",
@@ -101,11 +102,10 @@ pub struct Pipeline {
     /// The estimate of the last refinement.
     latest: Option<Estimate>,
     fixes: FixFilter,
-    sequences: SequenceTracker,
+    intake: FrameIntake,
     counts: Counts,
     newest_ns: i64,
     estimate_sequence: u64,
-    frame_warnings: [Throttle; 5],
     fix_warnings: [Throttle; 5],
     bearings: Vec<Bearing>,
     /// The estimator's journal records since the last input, for the sink.
@@ -229,11 +229,10 @@ impl Pipeline {
                 config.live.max_ship_speed_mps,
                 config.orientation.gps_sigma_m,
             ),
-            sequences: SequenceTracker::default(),
+            intake: FrameIntake::default(),
             counts,
             newest_ns: 0,
             estimate_sequence: 0,
-            frame_warnings: Default::default(),
             fix_warnings: Default::default(),
             bearings: Vec::with_capacity(2 * config.bearing.frequencies_hz.len()),
             journal: Vec::new(),
@@ -369,46 +368,14 @@ impl Pipeline {
         timestamp_ns: i64,
         detail: &str,
     ) {
-        let c = &mut self.counts;
-        match reason {
-            FrameRejection::Channels => c.frames_rejected_channels += 1,
-            FrameRejection::SampleRate => c.frames_rejected_sample_rate += 1,
-            FrameRejection::NonFinite => c.frames_rejected_non_finite += 1,
-            FrameRejection::Empty => c.frames_rejected_empty += 1,
-            FrameRejection::Malformed => c.frames_rejected_malformed += 1,
-        }
-        if let Some(count) = self.frame_warnings[reason.index()].hit(Instant::now()) {
-            tracing::warn!(
-                event = events::FRAME_REJECTED,
-                reason = reason.name(),
-                count,
-                sequence,
-                timestamp_ns,
-                detail,
-                "frames rejected ({count} since the last report of this reason)"
-            );
-        }
+        self.intake
+            .reject(&mut self.counts, reason, sequence, timestamp_ns, detail);
     }
 
     /// The sequence of a frame from `publisher`: true if the stream restarted.
     fn observe_sequence(&mut self, publisher: u128, sequence: u64) -> bool {
-        match self.sequences.observe(publisher, sequence) {
-            SequenceEvent::InOrder => false,
-            SequenceEvent::Gap(n) => {
-                self.counts.sequence_gaps += n;
-                tracing::debug!(event = events::SEQUENCE_GAP, lost = n, sequence);
-                false
-            }
-            SequenceEvent::Restart => {
-                self.counts.stream_restarts += 1;
-                tracing::info!(
-                    event = events::STREAM_RESTART,
-                    sequence,
-                    "frame stream restarted (new or restarted publisher)"
-                );
-                true
-            }
-        }
+        self.intake
+            .observe_sequence(&mut self.counts, publisher, sequence)
     }
 
     /// A frame the edge could not read: its sequence counts, the frame does not.
@@ -459,14 +426,7 @@ impl Pipeline {
         let discontinuities = processor.stats().discontinuities;
         self.bearings.clear();
         if let Err(e) = processor.process(view, &mut self.bearings) {
-            let reason = match e {
-                FrameError::Channels { .. } => FrameRejection::Channels,
-                FrameError::SampleRate { .. } => FrameRejection::SampleRate,
-                FrameError::NonFinite { .. } => FrameRejection::NonFinite,
-                FrameError::Length { .. } | FrameError::SubarrayNotHeld { .. } => {
-                    FrameRejection::Malformed
-                }
-            };
+            let reason = FrameRejection::of(&e);
             return self.reject_frame(reason, sequence, timestamp_ns, &e.to_string());
         }
         if processor.stats().discontinuities > discontinuities && !restarted {

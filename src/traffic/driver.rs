@@ -13,14 +13,12 @@ use serde::Serialize;
 use super::{TrafficEstimate, TrafficEstimator, TrafficStats};
 use crate::base::events;
 use crate::base::fix::Fix;
-use crate::bearing::FrameError;
 use crate::config::Config;
 use crate::formats::ais::{AisClass, AisPosition, AisStatic};
 use crate::lines::{LineBearing, LineBearings};
 use crate::orientation::{HistoryRecord, JournalRecord, OrientationError, TrafficRecord};
 use crate::pipeline::{
-    check_frame, Counts, FixRejection, FrameInput, FrameRejection, Refine, SequenceEvent,
-    SequenceTracker, Throttle,
+    check_frame, Counts, FixRejection, FrameInput, FrameIntake, FrameRejection, Refine, Throttle,
 };
 use crate::ships::{velocity_from_sog_cog, Refusal, ShipClass};
 
@@ -87,7 +85,7 @@ pub struct TrafficDriver {
     /// The sample rate `chain` was built for.
     stream_rate_hz: f64,
     estimator: TrafficEstimator,
-    sequences: SequenceTracker,
+    intake: FrameIntake,
     counts: Counts,
     ais: AisCounts,
     out: Vec<LineBearing>,
@@ -102,7 +100,6 @@ pub struct TrafficDriver {
     estimate_sequence: u64,
     latest: Option<TrafficEstimate>,
     newest_ns: i64,
-    frame_warning: Throttle,
     fix_warning: Throttle,
 }
 
@@ -146,7 +143,7 @@ impl TrafficDriver {
             chain: None,
             stream_rate_hz: 0.0,
             estimator,
-            sequences: SequenceTracker::default(),
+            intake: FrameIntake::default(),
             counts: Counts::default(),
             ais,
             out: Vec::with_capacity(2 * config.bearing.max_lines),
@@ -159,7 +156,6 @@ impl TrafficDriver {
             estimate_sequence: 0,
             latest,
             newest_ns: 0,
-            frame_warning: Throttle::default(),
             fix_warning: Throttle::default(),
         })
     }
@@ -214,7 +210,7 @@ impl TrafficDriver {
         let view = &frame.view;
         let restarted = self.observe_sequence(frame.publisher, frame.sequence);
         if let Err(reason) = check_frame(view, self.config.array.channels) {
-            return self.reject_frame(reason, view.timestamp_ns, "header");
+            return self.reject_frame(reason, frame.sequence, view.timestamp_ns, "header");
         }
         let rate = view.sample_rate_hz;
         if self.chain.is_none() || (restarted && self.stream_rate_hz != rate) {
@@ -232,6 +228,7 @@ impl TrafficDriver {
                     let detail = e.to_string();
                     return self.reject_frame(
                         FrameRejection::SampleRate,
+                        frame.sequence,
                         view.timestamp_ns,
                         &detail,
                     );
@@ -243,15 +240,8 @@ impl TrafficDriver {
         };
         self.out.clear();
         if let Err(e) = chain.process(view, &mut self.out) {
-            let reason = match e {
-                FrameError::Channels { .. } => FrameRejection::Channels,
-                FrameError::SampleRate { .. } => FrameRejection::SampleRate,
-                FrameError::NonFinite { .. } => FrameRejection::NonFinite,
-                FrameError::Length { .. } | FrameError::SubarrayNotHeld { .. } => {
-                    FrameRejection::Malformed
-                }
-            };
-            return self.reject_frame(reason, view.timestamp_ns, &e.to_string());
+            let reason = FrameRejection::of(&e);
+            return self.reject_frame(reason, frame.sequence, view.timestamp_ns, &e.to_string());
         }
         self.counts.frames += 1;
         self.counts.last_frame_ns = view.timestamp_ns;
@@ -318,7 +308,7 @@ impl TrafficDriver {
     /// A frame message the edge could not read: its sequence counts, the frame does not.
     pub fn on_malformed_frame(&mut self, publisher: u128, sequence: u64, timestamp_ns: i64) {
         self.observe_sequence(publisher, sequence);
-        self.reject_frame(FrameRejection::Malformed, timestamp_ns, "header");
+        self.reject_frame(FrameRejection::Malformed, sequence, timestamp_ns, "header");
     }
 
     /// An AIS position report (MMSI 0 is no ship's, and is counted and left).
@@ -439,43 +429,19 @@ impl TrafficDriver {
     }
 
     fn observe_sequence(&mut self, publisher: u128, sequence: u64) -> bool {
-        match self.sequences.observe(publisher, sequence) {
-            SequenceEvent::InOrder => false,
-            SequenceEvent::Gap(n) => {
-                self.counts.sequence_gaps += n;
-                false
-            }
-            SequenceEvent::Restart => {
-                self.counts.stream_restarts += 1;
-                tracing::info!(
-                    event = events::STREAM_RESTART,
-                    sequence,
-                    "frame stream restarted (new or restarted publisher)"
-                );
-                true
-            }
-        }
+        self.intake
+            .observe_sequence(&mut self.counts, publisher, sequence)
     }
 
-    fn reject_frame(&mut self, reason: FrameRejection, timestamp_ns: i64, detail: &str) {
-        let c = &mut self.counts;
-        match reason {
-            FrameRejection::Channels => c.frames_rejected_channels += 1,
-            FrameRejection::SampleRate => c.frames_rejected_sample_rate += 1,
-            FrameRejection::NonFinite => c.frames_rejected_non_finite += 1,
-            FrameRejection::Empty => c.frames_rejected_empty += 1,
-            FrameRejection::Malformed => c.frames_rejected_malformed += 1,
-        }
-        if let Some(count) = self.frame_warning.hit(Instant::now()) {
-            tracing::warn!(
-                event = events::FRAME_REJECTED,
-                reason = ?reason,
-                detail,
-                timestamp_ns,
-                count,
-                "frames rejected ({count} since the last report)"
-            );
-        }
+    fn reject_frame(
+        &mut self,
+        reason: FrameRejection,
+        sequence: u64,
+        timestamp_ns: i64,
+        detail: &str,
+    ) {
+        self.intake
+            .reject(&mut self.counts, reason, sequence, timestamp_ns, detail);
     }
 
     fn warn_fix(&mut self, why: &'static str, fix: &Fix) {
