@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use super::fix_gate::{FixFilter, FixFilterStats, FixRejection};
-use super::intake::FrameIntake;
+use super::intake::{set_up_chain, FrameIntake};
 use super::sequence::Throttle;
 use super::sink::{Arrival, Counts, FrameInput, Sink};
 use crate::base::events;
@@ -394,31 +394,17 @@ impl Pipeline {
         }
         let fs = view.sample_rate_hz;
         // The first frame sets the sample rate; a new stream may change it.
-        let rebuild = match &self.processor {
-            None => true,
-            Some(_) => restarted && self.stream_rate_hz != fs,
-        };
-        if rebuild {
-            match BearingProcessor::new(&self.config.array, &self.config.bearing, fs) {
-                Ok(p) => {
-                    tracing::info!(
-                        event = events::STREAM_RATE,
-                        sample_rate_hz = fs,
-                        "bearing chain set up"
-                    );
-                    self.processor = Some(p);
-                    self.stream_rate_hz = fs;
-                }
-                Err(e) => {
-                    let detail = e.to_string();
-                    return self.reject_frame(
-                        FrameRejection::SampleRate,
-                        sequence,
-                        timestamp_ns,
-                        &detail,
-                    );
-                }
-            }
+        let (array, bearing) = (&self.config.array, &self.config.bearing);
+        let built = set_up_chain(
+            &mut self.processor,
+            &mut self.stream_rate_hz,
+            fs,
+            restarted,
+            "bearing chain",
+            |fs| BearingProcessor::new(array, bearing, fs),
+        );
+        if let Err(detail) = built {
+            return self.reject_frame(FrameRejection::SampleRate, sequence, timestamp_ns, &detail);
         }
         let Some(processor) = self.processor.as_mut() else {
             return;

@@ -88,3 +88,29 @@ impl FrameIntake {
         }
     }
 }
+
+/// The chain of a stream at `rate_hz` in `chain` (built for `chain_rate_hz`): built at the
+/// first frame, and again when a restarted stream comes at another rate; the error's text
+/// when `build` refuses the rate (the frame is then refused for its sample rate).
+pub fn set_up_chain<C, E: std::fmt::Display>(
+    chain: &mut Option<C>,
+    chain_rate_hz: &mut f64,
+    rate_hz: f64,
+    restarted: bool,
+    what: &'static str,
+    build: impl FnOnce(f64) -> Result<C, E>,
+) -> Result<(), String> {
+    if chain.is_some() && !(restarted && *chain_rate_hz != rate_hz) {
+        return Ok(());
+    }
+    let built = build(rate_hz).map_err(|e| e.to_string())?;
+    tracing::info!(
+        event = events::STREAM_RATE,
+        sample_rate_hz = rate_hz,
+        chain = what,
+        "{what} set up"
+    );
+    *chain = Some(built);
+    *chain_rate_hz = rate_hz;
+    Ok(())
+}

@@ -17,6 +17,7 @@ use crate::config::Config;
 use crate::formats::ais::{AisClass, AisPosition, AisStatic};
 use crate::lines::{LineBearing, LineBearings};
 use crate::orientation::{HistoryRecord, JournalRecord, OrientationError, TrafficRecord};
+use crate::pipeline::intake::set_up_chain;
 use crate::pipeline::{
     check_frame, Counts, FixRejection, FrameInput, FrameIntake, FrameRejection, Refine, Throttle,
 };
@@ -213,27 +214,18 @@ impl TrafficDriver {
             return self.reject_frame(reason, frame.sequence, view.timestamp_ns, "header");
         }
         let rate = view.sample_rate_hz;
-        if self.chain.is_none() || (restarted && self.stream_rate_hz != rate) {
-            match LineBearings::new(&self.config.array, &self.config.bearing, rate) {
-                Ok(chain) => {
-                    tracing::info!(
-                        event = events::STREAM_RATE,
-                        sample_rate_hz = rate,
-                        "line chain set up"
-                    );
-                    self.chain = Some(chain);
-                    self.stream_rate_hz = rate;
-                }
-                Err(e) => {
-                    let detail = e.to_string();
-                    return self.reject_frame(
-                        FrameRejection::SampleRate,
-                        frame.sequence,
-                        view.timestamp_ns,
-                        &detail,
-                    );
-                }
-            }
+        let (array, bearing) = (&self.config.array, &self.config.bearing);
+        let built = set_up_chain(
+            &mut self.chain,
+            &mut self.stream_rate_hz,
+            rate,
+            restarted,
+            "line chain",
+            |fs| LineBearings::new(array, bearing, fs),
+        );
+        if let Err(detail) = built {
+            let (sequence, t) = (frame.sequence, view.timestamp_ns);
+            return self.reject_frame(FrameRejection::SampleRate, sequence, t, &detail);
         }
         let Some(chain) = self.chain.as_mut() else {
             return;
