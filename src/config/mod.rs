@@ -267,10 +267,12 @@ impl<'de> Deserialize<'de> for Frequencies {
             Ok(Raw::Text(t)) if t == "auto" => Ok(Frequencies::Auto),
             Ok(Raw::List(v)) => Ok(Frequencies::List(v)),
             Ok(Raw::Text(t)) => Err(serde::de::Error::custom(format!(
-                "expected \"auto\" or a list of frequencies in Hz, found \"{t}\""
+                "frequencies_hz: expected \"auto\" or a list of frequencies in Hz, found \"{t}\""
             ))),
+            // Missing comes here too (serde asks for a unit): say which key.
             Err(_) => Err(serde::de::Error::custom(
-                "expected \"auto\" or a list of frequencies in Hz",
+                "frequencies_hz: expected \"auto\" or a list of frequencies in Hz (it is \
+                 required, unless ais.udp_listen is given: then \"auto\" is the default)",
             )),
         }
     }
@@ -505,6 +507,24 @@ impl<'de> Deserialize<'de> for SourceHeight {
 
 /// Parses TOML text into `T` (which denies unknown fields); the error is toml's message,
 /// naming the key and line. Shared by the config and the simulator's scenarios.
+/// `bearing.frequencies_hz` defaults to "auto" when AIS is on (`ais.udp_listen` given):
+/// the config text as a table with it filled in, where it applies (None otherwise, and for
+/// text that does not parse: the typed parse then says why, with its position).
+fn auto_when_ais(text: &str) -> Option<toml::Table> {
+    let mut table: toml::Table = text.parse().ok()?;
+    let listening = table
+        .get("ais")
+        .and_then(|a| a.get("udp_listen"))
+        .and_then(|l| l.as_str())
+        .is_some_and(|l| !l.is_empty());
+    let bearing = table.get_mut("bearing")?.as_table_mut()?;
+    if !listening || bearing.contains_key("frequencies_hz") {
+        return None;
+    }
+    bearing.insert("frequencies_hz".into(), toml::Value::String("auto".into()));
+    Some(table)
+}
+
 pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
     toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
 }
@@ -592,10 +612,16 @@ impl Config {
 
     /// Parses and validates config text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let config: Config = parse_toml(text).map_err(|message| ConfigError::Parse {
+        let parse_error = |message| ConfigError::Parse {
             origin: origin.to_string(),
             message,
-        })?;
+        };
+        let config: Config = match auto_when_ais(text) {
+            Some(table) => table
+                .try_into()
+                .map_err(|e: toml::de::Error| parse_error(e.to_string().trim_end().to_string()))?,
+            None => parse_toml(text).map_err(parse_error)?,
+        };
         config.validate(origin)?;
         Ok(config)
     }

@@ -108,6 +108,33 @@ mod tests {
         }
     }
 
+    /// With AIS on and no list, the lines are found: "auto" is the default; without AIS
+    /// (or with a list) the key stays required as it was.
+    #[test]
+    fn frequencies_default_to_auto_when_ais_is_on() {
+        let list = "frequencies_hz = [444.0, 666.0, 702.0]\n";
+        let listen = ("udp_listen = \"\"", "udp_listen = \"127.0.0.1:10110\"");
+        let ais_no_list = DEFAULT_CONFIG_TOML
+            .replace(list, "")
+            .replace(listen.0, listen.1);
+        let c = Config::from_toml_str(&ais_no_list, "t").unwrap();
+        assert_eq!(c.bearing.frequencies_hz, Frequencies::Auto);
+        assert_eq!(c.ais.udp_listen, "127.0.0.1:10110");
+        let ais_and_list = DEFAULT_CONFIG_TOML.replace(listen.0, listen.1);
+        let c = Config::from_toml_str(&ais_and_list, "t").unwrap();
+        assert_eq!(c.bearing.frequencies_hz.len(), 3);
+        let err = error_of(list, "");
+        assert!(err.contains("frequencies_hz"), "{err}");
+        // A wrong key still named on this path.
+        let err = Config::from_toml_str(
+            &ais_no_list.replace("[bearing]", "[bearing]\nbogus = 1"),
+            "t",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("bogus"), "{err}");
+    }
+
     #[test]
     fn the_shipped_line_keys_and_auto() {
         let b = Config::default().bearing;
