@@ -26,6 +26,9 @@ use crate::ships::{velocity_from_sog_cog, Refusal, ShipClass};
 /// Acquisition-clock seconds between refinements of the estimate while bearings come (a
 /// refit of every ship's fit costs milliseconds; the estimate moves over minutes).
 pub const ESTIMATE_EVERY_S: f64 = 10.0;
+/// Acquisition-clock seconds between the published estimates the journal keeps as the
+/// history (and at every pass ended, and at the stop): a year of traffic is some 50 MB.
+pub const HISTORY_EVERY_S: f64 = 60.0;
 
 /// Where the traffic driver's outputs go; every method has a default that drops it.
 pub trait TrafficSink {
@@ -98,6 +101,8 @@ pub struct TrafficDriver {
     fitted_at_estimate: u64,
     passes_at_estimate: u64,
     last_estimate_ns: Option<i64>,
+    /// The last history record journaled: its time and the passes then.
+    last_history: Option<(i64, u64)>,
     estimate_sequence: u64,
     latest: Option<TrafficEstimate>,
     newest_ns: i64,
@@ -154,6 +159,7 @@ impl TrafficDriver {
             fitted_at_estimate: 0,
             passes_at_estimate: journaled_passes,
             last_estimate_ns: None,
+            last_history: None,
             estimate_sequence: 0,
             latest,
             newest_ns: 0,
@@ -257,7 +263,7 @@ impl TrafficDriver {
                 .is_none_or(|t| view.timestamp_ns - t >= (ESTIMATE_EVERY_S * 1e9) as i64);
         if due && self.changed() {
             self.last_estimate_ns = Some(view.timestamp_ns);
-            self.refine(sink);
+            self.refine(sink, false);
         }
     }
 
@@ -346,7 +352,7 @@ impl TrafficDriver {
     pub fn finish(&mut self, sink: &mut dyn TrafficSink) {
         self.journal_passes(sink);
         if self.changed() || self.latest.is_none() {
-            self.refine(sink);
+            self.refine(sink, false);
         }
     }
 
@@ -355,7 +361,7 @@ impl TrafficDriver {
     pub fn stop(&mut self, sink: &mut dyn TrafficSink) {
         self.estimator.end_all_fits();
         self.journal_passes(sink);
-        self.refine(sink);
+        self.refine(sink, true);
     }
 
     /// A continued run's estimate, for late subscribers (nothing if none).
@@ -373,7 +379,9 @@ impl TrafficDriver {
         s.bearings_fitted != self.fitted_at_estimate || s.passes != self.passes_at_estimate
     }
 
-    fn refine(&mut self, sink: &mut dyn TrafficSink) {
+    /// Refines and publishes the estimate; `always_journal`: into the journal's history
+    /// whatever the time since the last (the stop).
+    fn refine(&mut self, sink: &mut dyn TrafficSink, always_journal: bool) {
         let s = *self.estimator.stats();
         self.fitted_at_estimate = s.bearings_fitted;
         self.passes_at_estimate = s.passes;
@@ -381,6 +389,19 @@ impl TrafficDriver {
             return;
         };
         self.estimate_sequence += 1;
+        let journal = always_journal
+            || self.last_history.is_none_or(|(t, passes)| {
+                passes != s.passes || self.newest_ns - t >= (HISTORY_EVERY_S * 1e9) as i64
+            });
+        if journal {
+            self.last_history = Some((self.newest_ns, s.passes));
+            self.journal_history(sink, &e);
+        }
+        sink.traffic_estimate(&e, &self.summary(), self.newest_ns, self.estimate_sequence);
+        self.latest = Some(e);
+    }
+
+    fn journal_history(&self, sink: &mut dyn TrafficSink, e: &TrafficEstimate) {
         let record = JournalRecord::Traffic(TrafficRecord::History(HistoryRecord {
             t_ns: self.newest_ns,
             orientation_deg: e.orientation_deg,
@@ -391,8 +412,6 @@ impl TrafficDriver {
             change: e.change.is_some(),
         }));
         sink.traffic_journal(&[record]);
-        sink.traffic_estimate(&e, &self.summary(), self.newest_ns, self.estimate_sequence);
-        self.latest = Some(e);
     }
 
     /// Passes ended since the last call, to the journal (and said: a pass is an event an
