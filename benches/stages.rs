@@ -3,19 +3,27 @@
 //! forward-backward averaging, three frequencies (444, 666, 702 Hz). Inputs are seeded, so
 //! every run measures the same numbers. Sizes are in the benchmark names.
 //!
+//! `traffic_estimator/*` is the traffic estimator at bearing level (no DSP) on the traffic
+//! workload's five ships and twenty lines (`sonorient::benchmark::traffic_scene`).
+//!
 //! `cargo bench --bench stages`; the README's Performance section quotes the results.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use sonorient::base::frame::FrameView;
 use sonorient::bearing::BearingProcessor;
 use sonorient::benchmark::reference_config;
+use sonorient::benchmark::traffic_scene::{traffic_config, traffic_inputs, TrafficInputs};
 use sonorient::dsp::covariance::CovarianceStage;
 use sonorient::dsp::eigen::HermitianEigen;
 use sonorient::dsp::music::MusicScanner;
 use sonorient::dsp::spectrum::{SnapshotSpectrum, SpectrumMethod};
 use sonorient::dsp::C64;
 use sonorient::lines::{LineBearing, LineBearings};
+use sonorient::traffic::TrafficEstimator;
 
 const FS: f64 = 8192.0;
 const CHANNELS: usize = 64;
@@ -200,12 +208,87 @@ fn line_chain(c: &mut Criterion) {
     group.finish();
 }
 
+/// The traffic estimator fed `inputs` up to the end of update `updates` (ends[updates -
+/// 1]), estimated once.
+fn traffic_estimator_at(
+    inputs: &TrafficInputs,
+    ends: &[usize],
+    updates: usize,
+) -> TrafficEstimator {
+    let mut estimator = TrafficEstimator::from_config(&traffic_config()).unwrap();
+    inputs.feed(&mut estimator, 0..ends[updates - 1]);
+    assert!(estimator.estimate().is_some_and(|e| e.ships.len() == 5));
+    estimator
+}
+
+/// The traffic estimator at bearing level on the workload's 300 s (5 ships with AIS, 20
+/// lines, 3000 bearings, the ships' reports and each line's frequency every 8 s):
+/// - `feed/...`: every input in turn, as the replay gives them (associations, the ships'
+///   fits fed and rebuilt as lines join), no estimate: the per-bearing cost, in elements
+///   (bearings) per second;
+/// - `replay/...`: the same and one estimate at the end, as `replay --ais`;
+/// - `update_and_estimate/...`: from 240 s on, one 2 s update's inputs (20 bearings and
+///   the reports between) then an estimate, as a daemon estimating after every update
+///   (every ship's fit changed: each refitted twice);
+/// - `estimate_unchanged/...`: an estimate again with nothing new (every ship's solve
+///   kept).
+fn traffic_estimator(c: &mut Criterion) {
+    let config = traffic_config();
+    let inputs = traffic_inputs(&config, 300.0);
+    let ends = inputs.update_ends();
+    assert_eq!((inputs.bearings, ends.len()), (3000, 150));
+    let mut group = c.benchmark_group("traffic_estimator");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(inputs.bearings as u64));
+    let all = 0..inputs.events.len();
+    group.bench_function("feed/300s_20lines_5ships", |b| {
+        b.iter(|| {
+            let mut estimator = TrafficEstimator::from_config(&config).unwrap();
+            inputs.feed(&mut estimator, all.clone());
+            estimator
+        })
+    });
+    group.bench_function("replay/300s_20lines_5ships", |b| {
+        b.iter(|| {
+            let mut estimator = TrafficEstimator::from_config(&config).unwrap();
+            inputs.feed(&mut estimator, all.clone());
+            estimator.estimate()
+        })
+    });
+    group.throughput(Throughput::Elements(1));
+    let warm = 120;
+    group.bench_function("update_and_estimate/20lines_5ships_from_240s", |b| {
+        b.iter_custom(|iters| {
+            let mut estimator = traffic_estimator_at(&inputs, &ends, warm);
+            let (mut k, mut total) = (warm, Duration::ZERO);
+            for _ in 0..iters {
+                if k == ends.len() {
+                    estimator = traffic_estimator_at(&inputs, &ends, warm);
+                    k = warm;
+                }
+                let started = Instant::now();
+                inputs.feed(&mut estimator, ends[k - 1]..ends[k]);
+                black_box(estimator.estimate());
+                total += started.elapsed();
+                k += 1;
+            }
+            total
+        })
+    });
+    let mut estimator = traffic_estimator_at(&inputs, &ends, warm);
+    group.bench_function("estimate_unchanged/20lines_5ships_at_240s", |b| {
+        b.iter(|| estimator.estimate())
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     spectrum,
     covariance,
     music,
     whole_update,
-    line_chain
+    line_chain,
+    traffic_estimator
 );
 criterion_main!(benches);

@@ -11,6 +11,9 @@
 //! with them), so that a long run costs no simulation time and no memory: what is timed
 //! is the chain alone. One direction does not determine eta, so the estimate of a
 //! generated run is not a calibration and is not reported; `--wav` benchmarks a real pass.
+//!
+//! The traffic workload (issue 15, `--traffic`): [`traffic_scene`] (five ships with AIS,
+//! twenty lines) simulated once, and [`traffic`], its replay through the traffic chain.
 
 use std::time::Instant;
 
@@ -24,7 +27,13 @@ use crate::simulate::{Scenario, SimulateError};
 use crate::sources::drive;
 use crate::sources::generated::GeneratedSource;
 
+pub mod traffic;
+pub mod traffic_scene;
+#[cfg(test)]
+mod traffic_tests;
+
 pub use crate::sources::generated::{reference_config, reference_scenario, FRAME_SAMPLES};
+pub use traffic::{run_traffic, TrafficBench};
 
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -36,6 +45,10 @@ pub enum BenchError {
     Orientation(#[from] crate::orientation::OrientationError),
     #[error("{key}: {message}")]
     Invalid { key: &'static str, message: String },
+    #[error(transparent)]
+    Replay(#[from] Box<crate::replay::ReplayError>),
+    #[error("creating a temporary directory for the simulated scene: {0}")]
+    TempDir(#[source] std::io::Error),
 }
 
 /// Seconds of one stage.
@@ -75,6 +88,8 @@ pub struct BenchReport {
     pub estimate: Option<Estimate>,
     /// A WAV replay beside a plain read of the same file (`--wav`).
     pub read_limit: Option<ReadLimit>,
+    /// The traffic chain's split and what it found (`--traffic`).
+    pub traffic: Option<TrafficBench>,
 }
 
 /// A WAV replay beside a plain read of its file, alternating, `rounds` times each: the
@@ -190,6 +205,7 @@ impl BenchReport {
             peak_rss_mib: peak_rss_mib(),
             estimate,
             read_limit: None,
+            traffic: None,
         }
     }
 }

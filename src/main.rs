@@ -156,26 +156,30 @@ enum Command {
     },
     /// Run the chain as fast as it goes and print throughput (x real time, MB/s), time per
     /// stage and peak memory: on the generated reference workload (64 ch, 8192 Hz, the
-    /// paper's processing), on a recording made by `sonorient record` (--recording), or on
-    /// a WAV recording made elsewhere (--wav --start --gps).
+    /// paper's processing), on a recording made by `sonorient record` (--recording), on
+    /// a WAV recording made elsewhere (--wav --start --gps), or the traffic chain of
+    /// `replay --ais` on a simulated scene of ships with AIS (--traffic).
     Bench {
         /// Config (default: the built-in one with 64 channels, the reference workload).
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// Scenario of the generated workload (default: the built-in one at 8192 Hz).
+        /// Scenario of the generated workload (default: the built-in one at 8192 Hz); with
+        /// --traffic, a scenario with [[ais_ships]] (default: the built-in five ships).
         #[arg(long, value_name = "FILE", conflicts_with = "wav")]
         scenario: Option<PathBuf>,
-        /// Seconds of generated data to process.
-        #[arg(
-            long,
-            value_name = "S",
-            default_value_t = 600.0,
-            conflicts_with = "wav"
-        )]
-        duration: f64,
+        /// Seconds of generated data to process (default 600; with --traffic, the seconds
+        /// simulated, default 300 or the --scenario's own).
+        #[arg(long, value_name = "S", conflicts_with = "wav")]
+        duration: Option<f64>,
         /// Seconds of the scenario simulated once and repeated.
         #[arg(long, value_name = "S", default_value_t = 10.0, conflicts_with = "wav")]
         block: f64,
+        /// The traffic chain as `replay --ais` runs it (the line chain, ships tied to lines
+        /// by their Doppler, their fits, the estimate at the end) on a scene simulated once
+        /// into a temporary directory: by default five ships with AIS, twenty tonals, 64
+        /// channels at 8192 Hz, all twenty lines followed.
+        #[arg(long, conflicts_with_all = ["wav", "recording", "block"])]
+        traffic: bool,
         /// Benchmark a replay of this recording directory (made by `sonorient record`).
         #[arg(long, value_name = "DIR", conflicts_with_all = ["wav", "scenario", "duration", "block"])]
         recording: Option<PathBuf>,
@@ -414,6 +418,7 @@ fn run(cli: Cli) -> Result<()> {
             start,
             gps,
             rounds,
+            traffic,
             json,
         } => {
             let input = cli::input::recorded(recording, wav, start.as_deref(), gps)?;
@@ -422,6 +427,7 @@ fn run(cli: Cli) -> Result<()> {
                 duration_s: duration,
                 block_s: block,
                 rounds,
+                traffic,
                 json,
             };
             cli::bench::run(config.as_deref(), input, &options)?;

@@ -1,5 +1,6 @@
-//! `sonorient bench`: the chain as fast as it goes on the generated reference workload or
-//! a recorded input; throughput, time per stage, peak memory.
+//! `sonorient bench`: the chain as fast as it goes on the generated reference workload, a
+//! recorded input, or (`--traffic`) the traffic chain on a simulated scene of ships with
+//! AIS; throughput, time per stage, peak memory, and for traffic what was found.
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -15,13 +16,19 @@ use crate::simulate::Scenario;
 pub struct BenchOptions {
     /// The generated workload's scenario (default: the reference one at 8192 Hz).
     pub scenario: Option<PathBuf>,
-    /// Seconds of generated data, and the block simulated once and repeated.
-    pub duration_s: f64,
+    /// Seconds of generated data (default 600), and the block simulated once and
+    /// repeated; with `traffic`, the seconds simulated (default: 300, or the scenario's).
+    pub duration_s: Option<f64>,
     pub block_s: f64,
     /// `--wav`: rounds of a plain read of the file and its replay, alternating.
     pub rounds: u32,
+    /// The traffic chain on a simulated scene (`--traffic`).
+    pub traffic: bool,
     pub json: bool,
 }
+
+/// Seconds of the generated workload without `--duration`.
+pub const GENERATED_DURATION_S: f64 = 600.0;
 
 /// Benchmarks `input`, or the generated workload without one. The config defaults to the
 /// reference workload's (64 channels), not the daemon's.
@@ -30,6 +37,14 @@ pub fn run(
     input: Option<Recorded>,
     options: &BenchOptions,
 ) -> Result<(), CliError> {
+    if options.traffic {
+        let report = traffic_report(config, options)?;
+        return if options.json {
+            super::print_json(&report)
+        } else {
+            super::print_stdout(&summary(&report))
+        };
+    }
     let config = match config {
         Some(p) => Config::load(p)?,
         None => crate::benchmark::reference_config(),
@@ -61,7 +76,7 @@ pub fn run(
             crate::benchmark::run_generated(
                 &config,
                 &scenario,
-                options.duration_s,
+                options.duration_s.unwrap_or(GENERATED_DURATION_S),
                 options.block_s,
             )?
         }
@@ -71,6 +86,31 @@ pub fn run(
     } else {
         super::print_stdout(&summary(&report))
     }
+}
+
+/// `--traffic`: the scene (the built-in workload, or `--scenario` with its duration unless
+/// `--duration`) simulated for the config (the workload's unless `--config`) and replayed.
+fn traffic_report(config: Option<&Path>, options: &BenchOptions) -> Result<BenchReport, CliError> {
+    use crate::benchmark::traffic_scene::{traffic_config, traffic_scenario, TRAFFIC_DURATION_S};
+    let config = match config {
+        Some(p) => Config::load(p)?,
+        None => traffic_config(),
+    };
+    let mut scenario = match &options.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => traffic_scenario(options.duration_s.unwrap_or(TRAFFIC_DURATION_S)),
+    };
+    if let Some(d) = options.duration_s {
+        if !(d.is_finite() && d > 0.0 && d <= 86_400.0) {
+            return Err(crate::benchmark::BenchError::Invalid {
+                key: "--duration",
+                message: format!("{d} is not a duration in (0, 86400] s"),
+            }
+            .into());
+        }
+        scenario.duration_s = d;
+    }
+    Ok(crate::benchmark::run_traffic(&config, &scenario)?)
 }
 
 /// A summary a person reads.
@@ -130,7 +170,77 @@ pub fn summary(report: &BenchReport) -> String {
     if let Some(e) = &r.estimate {
         let _ = writeln!(s, "estimate   {}", estimate_brief(e));
     }
+    if let Some(t) = &r.traffic {
+        traffic_lines(&mut s, t);
+    }
     s
+}
+
+/// `--traffic`: the split, the lines and the ships.
+fn traffic_lines(s: &mut String, t: &crate::benchmark::TrafficBench) {
+    let _ = writeln!(
+        s,
+        "split      line chain {:.3} s ({:.0}x real time), traffic estimator {:.3} s and \
+         its estimate {:.3} s ({:.0}x together), WAV read {:.3} s; simulated in {:.1} s",
+        t.chain_s,
+        t.chain_realtime_factor,
+        t.estimator_s,
+        t.estimate_s,
+        t.estimator_realtime_factor,
+        t.read_s,
+        t.simulate_s
+    );
+    let _ = writeln!(
+        s,
+        "lines      {} delivered bearings: {} tied to a ship, {} to none, {} ambiguous, \
+         {} pending ({} ties, {} undone); {} of {} ships heard, {} tonals simulated",
+        t.stats.lines,
+        t.lines_tied,
+        t.lines_without_ship,
+        t.lines_ambiguous,
+        t.lines_pending,
+        t.stats.lines_associated,
+        t.stats.lines_detached,
+        t.ships_heard,
+        t.ships_simulated,
+        t.tonals_simulated
+    );
+    for ship in &t.ships {
+        let lines: Vec<String> = ship.lines_hz.iter().map(|f| format!("{f:.1}")).collect();
+        let _ = writeln!(
+            s,
+            "ship       {}: {} of {} tonals found, {} lines not its [{}] Hz{}",
+            ship.mmsi,
+            ship.tonals_found,
+            ship.tonals_hz.len(),
+            ship.lines_not_its,
+            lines.join(", "),
+            match (ship.fitted, ship.in_combination) {
+                (true, true) => "; fitted, in the estimate",
+                (true, false) => "; fitted, left out",
+                _ => "; no fit",
+            }
+        );
+    }
+    match &t.estimate {
+        Some(e) => {
+            let _ = writeln!(
+                s,
+                "estimate   {:.3} deg, 95% [{:.3}, {:.3}] (truth {}), lag {:.2} +- {:.2} s, \
+                 {} ships used",
+                e.orientation_deg,
+                e.ci95_deg[0],
+                e.ci95_deg[1],
+                t.true_orientation_deg,
+                e.lag_s,
+                e.lag_ci95_s,
+                e.ships_used
+            );
+        }
+        None => {
+            let _ = writeln!(s, "estimate   none (no ship's fit has an estimate)");
+        }
+    }
 }
 
 #[cfg(test)]

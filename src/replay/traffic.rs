@@ -6,6 +6,7 @@
 //! ships and fits them (`traffic`). No tonal is configured.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use serde::Serialize;
 
@@ -17,6 +18,7 @@ use crate::formats::ais::{read_ais_file, AisClass, AisPosition, AisStats};
 use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
 use crate::lines::{LineBearing, LineBearingStats, LineBearings};
 use crate::ships::{velocity_from_sog_cog, FleetStats, OffsetOrigin, ShipClass};
+use crate::sources::ns_since;
 use crate::sources::wav_nmea::{open_wav, ReplayError};
 use crate::traffic::{Association, TrafficEstimate, TrafficEstimator, TrafficStats};
 
@@ -55,6 +57,22 @@ pub struct ShipSummary {
     pub source_offset_from: OffsetOrigin,
 }
 
+/// Where a traffic replay's time went, ns (`sonorient bench --traffic` reports it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct TrafficTiming {
+    /// Reading the WAV's blocks (the subarray's channels decoded).
+    pub read_ns: u64,
+    /// The line chain: LOFAR, the tracker, MUSIC per line.
+    pub chain_ns: u64,
+    /// Reports, frame times and line bearings into the traffic estimator, with the
+    /// associations and the ships' fits they bring.
+    pub estimator_ns: u64,
+    /// The estimate at the end.
+    pub estimate_ns: u64,
+    /// The whole replay, opening and reading the AIS log included.
+    pub wall_ns: u64,
+}
+
 /// The outcome of a traffic replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrafficReport {
@@ -73,6 +91,7 @@ pub struct TrafficReport {
     pub reports_mmsi_zero: u64,
     /// Positions and fixes of times after the recording's end, not fed.
     pub reports_after_end: u64,
+    pub timing: TrafficTiming,
 }
 
 /// Replays `input`; `progress(done, total)` in samples per channel.
@@ -81,6 +100,8 @@ pub fn replay_traffic(
     input: &TrafficInput,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TrafficReport, ReplayError> {
+    let started = Instant::now();
+    let mut timing = TrafficTiming::default();
     let mut wav = open_wav(config, &input.wav)?;
     let rate = wav.sample_rate_hz();
     let mut chain = LineBearings::new(&config.array, &config.bearing, rate).map_err(|source| {
@@ -117,12 +138,15 @@ pub fn replay_traffic(
     let mut out: Vec<LineBearing> = Vec::new();
     let mut history: Vec<(i64, f64)> = Vec::new();
     loop {
+        let at = Instant::now();
         let n = wav.read_channels(READ_BLOCK, held.clone(), &mut buffer)?;
+        timing.read_ns += ns_since(at);
         if n == 0 {
             break;
         }
         let timestamp_ns = sample_time_ns(input.start_ns, done, rate);
         let end_ns = sample_time_ns(input.start_ns, done + n as u64, rate);
+        let at = Instant::now();
         // Reports and fixes of times before the frame's end enter first.
         while let Some(p) = positions
             .get(next_position)
@@ -140,6 +164,7 @@ pub fn replay_traffic(
             next_fix += 1;
         }
         estimator.observe_frame_time(timestamp_ns);
+        timing.estimator_ns += ns_since(at);
         let frame = FrameView {
             timestamp_ns,
             sample_rate_hz: rate,
@@ -149,8 +174,11 @@ pub fn replay_traffic(
             samples: &buffer,
         };
         out.clear();
+        let at = Instant::now();
         // A frame the chain refuses is counted by it (`chain.frames_dropped`).
         let _ = chain.process(&frame, &mut out);
+        timing.chain_ns += ns_since(at);
+        let at = Instant::now();
         for lb in &out {
             history.clear();
             if let Some(line) = chain.lines().find(|l| l.id() == lb.line) {
@@ -158,13 +186,16 @@ pub fn replay_traffic(
             }
             estimator.add_line_bearing(lb.line, &lb.bearing, &history);
         }
+        timing.estimator_ns += ns_since(at);
         done += n as u64;
         frames += 1;
         progress(done, total);
     }
     // Reports of times after the recording's last frame: never fed.
     let after_end = (positions.len() - next_position + gps_fixes.len() - next_fix) as u64;
+    let at = Instant::now();
     let estimate = estimator.estimate();
+    timing.estimate_ns = ns_since(at);
     let fleet = estimator.fleet();
     let ships = fleet
         .ships()
@@ -208,6 +239,10 @@ pub fn replay_traffic(
         chain: chain.stats().clone(),
         reports_mmsi_zero: mmsi_zero,
         reports_after_end: after_end,
+        timing: TrafficTiming {
+            wall_ns: ns_since(started),
+            ..timing
+        },
     })
 }
 

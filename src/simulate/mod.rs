@@ -170,6 +170,20 @@ pub fn simulate_as(
     format: SampleFormat,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<SimulationSummary, SimulateError> {
+    simulate_with_knots(config, scenario, out_dir, format, 1, progress)
+}
+
+/// As [`simulate_as`], the emission times solved exactly every `knot_samples` samples and
+/// interpolated between (`ScenarioRun::set_knot_samples`, as the evaluation's runs; 1
+/// solves every sample): for long scenes of many ships, such as the traffic benchmark's.
+pub fn simulate_with_knots(
+    config: &Config,
+    scenario: &Scenario,
+    out_dir: &Path,
+    format: SampleFormat,
+    knot_samples: usize,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<SimulationSummary, SimulateError> {
     config.validate("(simulate)")?;
     scenario.validate("(simulate)")?;
     let array = &config.array;
@@ -187,6 +201,7 @@ pub fn simulate_as(
         .into());
     }
     let mut run = ScenarioRun::new(config, scenario)?;
+    run.set_knot_samples(knot_samples);
     std::fs::create_dir_all(out_dir).map_err(|source| SimulateError::CreateDir {
         path: out_dir.to_path_buf(),
         source,

@@ -134,6 +134,22 @@ struct ShipFit {
     arm_forward_sigma_m: f64,
     /// `orientation.lag_window_s`.
     lag_window_s: [f64; 2],
+    /// Its last solve (`refit_pair`; None inside: no solution), kept until the fit is
+    /// given a bearing or a fix: an estimate after every update refits only the ships
+    /// whose fits changed. None: not solved since.
+    solved: Option<Option<Refits>>,
+}
+
+/// What a ship's two refits give (`refit_pair`): all of its solution but the lever arm's
+/// share of the lag's sigma, which rests on the fleet's track (`solve_fit`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Refits {
+    orientation_deg: f64,
+    sigma_deg: f64,
+    lag_s: f64,
+    /// The fit's own 95% half-width of the lag, seconds.
+    lag_ci95_s: f64,
+    slope_deg_per_s: f64,
 }
 
 /// A ship's fit that ended: its solution, kept for the estimate and the change detector.
@@ -190,6 +206,9 @@ pub struct TrafficEstimator {
     passes: VecDeque<Pass>,
     last_retire_ns: Option<i64>,
     stats: TrafficStats,
+    /// Ships' solves kept between estimates (`ShipFit::solved`); off only to test that
+    /// the kept ones are those a new solve gives.
+    keep_solves: bool,
 }
 
 impl TrafficEstimator {
@@ -209,6 +228,7 @@ impl TrafficEstimator {
             passes: VecDeque::new(),
             last_retire_ns: None,
             stats: TrafficStats::default(),
+            keep_solves: true,
         })
     }
 
@@ -218,6 +238,13 @@ impl TrafficEstimator {
 
     pub fn stats(&self) -> &TrafficStats {
         &self.stats
+    }
+
+    /// Off: every estimate solves every ship's fit again, changed or not (as before the
+    /// solves were kept); for the test that keeping them changes no number.
+    #[cfg(test)]
+    pub(crate) fn set_keep_solves(&mut self, on: bool) {
+        self.keep_solves = on;
     }
 
     /// Each followed line's id, filed frequency and association.
@@ -398,6 +425,7 @@ impl TrafficEstimator {
             last_ns: i64::MIN,
             arm_forward_sigma_m: config.orientation.source_offset_sigma_m[0],
             lag_window_s: config.orientation.lag_window_s,
+            solved: None,
         };
         let mut held: Vec<Bearing> = self
             .lines
@@ -440,7 +468,7 @@ impl TrafficEstimator {
                 continue;
             }
             let mut fit = self.fits.swap_remove(k);
-            let solution = solve_fit(&self.fleet, &mut fit);
+            let solution = solve_fit(&self.fleet, &mut fit, self.keep_solves);
             self.stats.passes_unsolved += u64::from(solution.is_none());
             if let Some(solution) = solution {
                 if self.passes.len() == MAX_PASSES {
@@ -474,14 +502,15 @@ impl TrafficEstimator {
         self.passes.iter()
     }
 
-    /// Refits every ship going on (`solve_fit`) and combines them with the ended passes at
-    /// the one clock offset they share; where the passes show a turn of the array, over
-    /// those after it. None before a ship has an estimate.
+    /// Refits every ship going on (`solve_fit`: those whose fits were given a bearing or a
+    /// fix since their last solve; the others' solves are kept) and combines them with the
+    /// ended passes at the one clock offset they share; where the passes show a turn of
+    /// the array, over those after it. None before a ship has an estimate.
     pub fn estimate(&mut self) -> Option<TrafficEstimate> {
         let mut timed: Vec<TimedSolution> = self.passes.iter().map(|p| p.timed).collect();
         let mut owners = Vec::new();
         for (k, fit) in self.fits.iter_mut().enumerate() {
-            if let Some(solution) = solve_fit(&self.fleet, fit) {
+            if let Some(solution) = solve_fit(&self.fleet, fit, self.keep_solves) {
                 timed.push(TimedSolution {
                     first_ns: fit.first_ns,
                     last_ns: fit.last_ns,
@@ -541,7 +570,8 @@ impl TrafficEstimator {
 }
 
 /// A ship's fit as a solution: fitted free, then with its lag held [`TRADE_STEP_S`] away,
-/// which measures how its orientation trades with the lag.
+/// which measures how its orientation trades with the lag (`refit_pair`, whose result
+/// the fit keeps until it is given a bearing or a fix, with `keep`).
 ///
 /// On a straight pass a forward error of the lever arm is a lag (the ship is where it was
 /// that many metres' sailing earlier): the lag a ship's fit finds is the clock offset
@@ -549,7 +579,32 @@ impl TrafficEstimator {
 /// interval (the fit's, with the arm held) leaves out. It is added here, so that the one
 /// clock offset comes from where the ships' valleys cross, not from lags that carry their
 /// lever arms.
-fn solve_fit(fleet: &Fleet, fit: &mut ShipFit) -> Option<ShipSolution> {
+fn solve_fit(fleet: &Fleet, fit: &mut ShipFit, keep: bool) -> Option<ShipSolution> {
+    let refits = match fit.solved.filter(|_| keep) {
+        Some(kept) => kept,
+        None => {
+            let r = refit_pair(fit);
+            fit.solved = Some(r);
+            r
+        }
+    }?;
+    let middle_ns = fit.first_ns / 2 + fit.last_ns / 2 - (refits.lag_s * 1e9) as i64;
+    let speed = fleet
+        .ship(fit.mmsi)
+        .and_then(|s| s.track.state_at(middle_ns))
+        .map_or(0.0, |s| s.velocity_mps[0].hypot(s.velocity_mps[1]));
+    let arm_lag_s = fit.arm_forward_sigma_m / speed.max(MIN_ARM_SPEED_MPS);
+    Some(ShipSolution {
+        orientation_deg: refits.orientation_deg,
+        sigma_deg: refits.sigma_deg,
+        lag_s: refits.lag_s,
+        sigma_lag_s: (refits.lag_ci95_s / Z95).hypot(arm_lag_s),
+        slope_deg_per_s: refits.slope_deg_per_s,
+    })
+}
+
+/// The free fit (into `fit.estimate`) and the one with the lag held [`TRADE_STEP_S`] away.
+fn refit_pair(fit: &mut ShipFit) -> Option<Refits> {
     fit.estimator.set_lag_window(None);
     fit.estimator.estimate_into(&mut fit.estimate);
     let e = fit.estimate.as_ref()?;
@@ -575,23 +630,18 @@ fn solve_fit(fleet: &Fleet, fit: &mut ShipFit) -> Option<ShipSolution> {
             0.0
         }
     });
-    let middle_ns = fit.first_ns / 2 + fit.last_ns / 2 - (lag * 1e9) as i64;
-    let speed = fleet
-        .ship(fit.mmsi)
-        .and_then(|s| s.track.state_at(middle_ns))
-        .map_or(0.0, |s| s.velocity_mps[0].hypot(s.velocity_mps[1]));
-    let arm_lag_s = fit.arm_forward_sigma_m / speed.max(MIN_ARM_SPEED_MPS);
-    Some(ShipSolution {
+    Some(Refits {
         orientation_deg: alpha,
         sigma_deg: 0.5 * (hi - lo) / Z95,
         lag_s: lag,
-        sigma_lag_s: (p.lag_ci95_s / Z95).hypot(arm_lag_s),
+        lag_ci95_s: p.lag_ci95_s,
         slope_deg_per_s: slope,
     })
 }
 
 /// Brings `fit` up to its ship's newest fix, then gives it `bearing`.
 fn feed_fit(fleet: &Fleet, fit: &mut ShipFit, bearing: &Bearing) {
+    fit.solved = None;
     fit.first_ns = fit.first_ns.min(bearing.timestamp_ns);
     fit.last_ns = fit.last_ns.max(bearing.timestamp_ns);
     if let Some(ship) = fleet.ship(fit.mmsi) {
