@@ -28,6 +28,7 @@ use crate::sources::drive;
 use crate::sources::generated::GeneratedSource;
 
 pub mod traffic;
+pub mod traffic_inputs;
 pub mod traffic_scene;
 #[cfg(test)]
 mod traffic_tests;
