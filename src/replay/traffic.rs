@@ -6,6 +6,7 @@
 //! ships and fits them (`traffic`). No tonal is configured.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use serde::Serialize;
 
@@ -17,6 +18,7 @@ use crate::formats::nmea::read::{read_nmea_file, NmeaStats};
 use crate::lines::{LineBearingStats, LineBearings};
 use crate::pipeline::{FrameInput, Refine};
 use crate::ships::{FleetStats, OffsetOrigin, ShipClass};
+use crate::sources::ns_since;
 use crate::sources::wav_nmea::{open_wav, ReplayError};
 use crate::traffic::{Association, DiscardTraffic, TrafficDriver, TrafficEstimate, TrafficStats};
 
@@ -55,6 +57,22 @@ pub struct ShipSummary {
     pub source_offset_from: OffsetOrigin,
 }
 
+/// Where a traffic replay's time went, ns (`sonorient bench --traffic` reports it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct TrafficTiming {
+    /// Reading the WAV's blocks (the subarray's channels decoded).
+    pub read_ns: u64,
+    /// The line chain: LOFAR, the tracker, MUSIC per line.
+    pub chain_ns: u64,
+    /// Reports, frame times and line bearings into the traffic estimator, with the
+    /// associations and the ships' fits they bring.
+    pub estimator_ns: u64,
+    /// The estimate at the end.
+    pub estimate_ns: u64,
+    /// The whole replay, opening and reading the AIS log included.
+    pub wall_ns: u64,
+}
+
 /// The outcome of a traffic replay.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrafficReport {
@@ -73,6 +91,7 @@ pub struct TrafficReport {
     pub reports_mmsi_zero: u64,
     /// Positions and fixes of times after the recording's end, not fed.
     pub reports_after_end: u64,
+    pub timing: TrafficTiming,
 }
 
 /// Replays `input`; `progress(done, total)` in samples per channel.
@@ -81,6 +100,8 @@ pub fn replay_traffic(
     input: &TrafficInput,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TrafficReport, ReplayError> {
+    let started = Instant::now();
+    let mut timing = TrafficTiming::default();
     let mut wav = open_wav(config, &input.wav)?;
     let rate = wav.sample_rate_hz();
     // The chain is built by the driver at the first frame: a rate it refuses is the
@@ -116,12 +137,15 @@ pub fn replay_traffic(
     let mut buffer = Vec::new();
     let mut sink = DiscardTraffic;
     loop {
+        let at = Instant::now();
         let n = wav.read_channels(READ_BLOCK, held.clone(), &mut buffer)?;
+        timing.read_ns += ns_since(at);
         if n == 0 {
             break;
         }
         let timestamp_ns = sample_time_ns(input.start_ns, done, rate);
         let end_ns = sample_time_ns(input.start_ns, done + n as u64, rate);
+        let at = Instant::now();
         // Reports and fixes of times before the frame's end enter first.
         while let Some(p) = positions
             .get(next_position)
@@ -134,6 +158,7 @@ pub fn replay_traffic(
             driver.on_fix(f);
             next_fix += 1;
         }
+        timing.estimator_ns += ns_since(at);
         let frame = FrameInput {
             view: FrameView {
                 timestamp_ns,
@@ -154,7 +179,13 @@ pub fn replay_traffic(
     }
     // Reports of times after the recording's last frame: never fed.
     let after_end = (positions.len() - next_position + gps_fixes.len() - next_fix) as u64;
+    let at = Instant::now();
     driver.finish(&mut sink);
+    timing.estimate_ns = ns_since(at);
+    // The chain's and the estimator's shares of the frames, as the driver timed them.
+    let (chain_ns, estimator_ns) = driver.frame_times_ns();
+    timing.chain_ns = chain_ns;
+    timing.estimator_ns += estimator_ns;
     let estimate = driver.estimate().cloned();
     let estimator = driver.estimator();
     let fleet = estimator.fleet();
@@ -203,5 +234,9 @@ pub fn replay_traffic(
             .unwrap_or_default(),
         reports_mmsi_zero: driver.ais_counts().positions_mmsi_zero,
         reports_after_end: after_end,
+        timing: TrafficTiming {
+            wall_ns: ns_since(started),
+            ..timing
+        },
     })
 }

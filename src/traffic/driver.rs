@@ -59,6 +59,10 @@ pub struct TrafficSummary {
     pub ships_heard: usize,
 }
 
+fn elapsed_ns(since: Instant) -> u64 {
+    u64::try_from(since.elapsed().as_nanos()).unwrap_or(u64::MAX)
+}
+
 /// A sink that drops everything.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct DiscardTraffic;
@@ -107,6 +111,9 @@ pub struct TrafficDriver {
     latest: Option<TrafficEstimate>,
     newest_ns: i64,
     fix_warning: Throttle,
+    /// Wall time in the line chain and in feeding the estimator, ns (the bench's split).
+    chain_ns: u64,
+    estimator_ns: u64,
 }
 
 impl TrafficDriver {
@@ -164,6 +171,8 @@ impl TrafficDriver {
             latest,
             newest_ns: 0,
             fix_warning: Throttle::default(),
+            chain_ns: 0,
+            estimator_ns: 0,
         })
     }
 
@@ -193,6 +202,12 @@ impl TrafficDriver {
         let mut c = self.counts;
         c.pairs = self.estimator.stats().bearings_fitted;
         c
+    }
+
+    /// Wall time so far in the line chain and in feeding the estimator (the refinements
+    /// not included), ns.
+    pub fn frame_times_ns(&self) -> (u64, u64) {
+        (self.chain_ns, self.estimator_ns)
     }
 
     pub fn ais_counts(&self) -> &AisCounts {
@@ -237,13 +252,17 @@ impl TrafficDriver {
             return;
         };
         self.out.clear();
-        if let Err(e) = chain.process(view, &mut self.out) {
+        let started = Instant::now();
+        let processed = chain.process(view, &mut self.out);
+        self.chain_ns += elapsed_ns(started);
+        if let Err(e) = processed {
             let reason = FrameRejection::of(&e);
             return self.reject_frame(reason, frame.sequence, view.timestamp_ns, &e.to_string());
         }
         self.counts.frames += 1;
         self.counts.last_frame_ns = view.timestamp_ns;
         self.newest_ns = self.newest_ns.max(view.timestamp_ns);
+        let started = Instant::now();
         self.estimator.observe_frame_time(view.timestamp_ns);
         for lb in &self.out {
             sink.line_bearing(lb);
@@ -256,6 +275,7 @@ impl TrafficDriver {
             self.estimator
                 .add_line_bearing(lb.line, &lb.bearing, &self.history);
         }
+        self.estimator_ns += elapsed_ns(started);
         self.journal_passes(sink);
         let due = self.refine == Refine::AfterNewPairs
             && self
