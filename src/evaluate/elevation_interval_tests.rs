@@ -2,7 +2,8 @@
 //! also holds the height model's when the constant one is chosen. A run of `evaluate`'s
 //! own (u-turn 72 of seed 1: the source 93 m above the array's plane, 2.0 to 2.6 km off,
 //! where the elevation changes too little for the evidence to pass its threshold): the
-//! constant fit's interval alone misses the truth, the published one holds it.
+//! published interval is the constant fit's widened by the height model's, and holds the
+//! truth.
 
 use super::run::final_estimate;
 use super::run_seed;
@@ -54,6 +55,13 @@ fn the_interval_covers_the_height_model_when_auto_chooses_constant() {
     assert_eq!(elevation_model, ElevationModel::Constant);
     // The same constant fit: the same estimate.
     assert!((auto.orientation_deg - constant.orientation_deg).abs() < 1e-9);
-    assert!(!holds(&constant, truth), "the constant interval alone");
+    // The height model's part of the interval: measured 0.135 deg wide against the
+    // constant fit's 0.056. Before the lag profile (issue 17) the constant interval alone
+    // missed the truth here; widened over the lag's profile it holds it, 0.005 deg inside
+    // its end.
+    assert!(
+        width(&auto) > 1.5 * width(&constant),
+        "the height model's part"
+    );
     assert!(holds(&auto, truth), "the interval with the height model's");
 }

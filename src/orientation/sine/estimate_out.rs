@@ -8,7 +8,7 @@ impl SineEstimator {
     fn frequency_estimate(&self, i: usize, in_combination: bool) -> Option<FrequencyEstimate> {
         let f = self.fit(i)?;
         let (u, v) = f.alpha_deg.to_radians().sin_cos();
-        let half = Z95 * f.unc.sigma_alpha_deg;
+        let [lo, hi] = frequency_interval(f);
         Some(FrequencyEstimate {
             frequency_hz: *self.frequencies_hz.get(i)?,
             orientation_deg: f.alpha_deg,
@@ -20,7 +20,7 @@ impl SineEstimator {
             delta_deg: f.rms_xi.min(1.0).asin().to_degrees(),
             pairs: f.used,
             side: f.side,
-            ci95_deg: Some([f.alpha_deg - half, f.alpha_deg + half]),
+            ci95_deg: Some([f.alpha_deg + lo, f.alpha_deg + hi]),
             eta_in_range: f.eta_in_range,
             in_combination,
             detail: FrequencyDetail::Sine {
@@ -49,7 +49,9 @@ impl SineEstimator {
                 continue;
             }
             if let Some(f) = self.fit(i) {
-                lags[k] = Z95 * f.unc.sigma_lag_s;
+                // The profile's interval where it is wider than the covariance's.
+                let profile = f.profile.map_or(0.0, |p| p.lag_half_width_s(f.lag_s));
+                lags[k] = (Z95 * f.unc.sigma_lag_s).max(profile);
                 arm += Z95 * f.unc.sigma_arm_deg;
                 k += 1;
             }
@@ -63,6 +65,37 @@ impl SineEstimator {
         };
         let arm = if k > 0 { arm / k as f64 } else { 0.0 };
         Progress::new(half_width_deg, self.target_ci_deg, lag, arm)
+    }
+
+    /// The combination's interval over the lags of the frequencies' profiles, relative to
+    /// its alpha, degrees: alpha's shifts over each lag interval, averaged with the weights
+    /// 1 / sigma^2 over the frequencies combined (the lag and its trade with alpha are the
+    /// same ship's and track's for all: their shifts are taken as common, not averaged
+    /// down), and about them the combination's sigma scaled as the frequencies' with the
+    /// lag held. None when no frequency combined has a profile.
+    fn profile_extent(&self, c: &Combined) -> Option<[f64; 2]> {
+        let (mut sw, mut lo, mut hi, mut ratio) = (0.0, 0.0, 0.0, 0.0);
+        for (j, &i) in self.entry_index.iter().enumerate().take(64) {
+            if c.included & (1 << j) == 0 {
+                continue;
+            }
+            let Some(f) = self.fit(i) else { continue };
+            let Some(p) = f.profile else { continue };
+            let sigma = f.unc.sigma_alpha_deg;
+            if !(sigma > 0.0 && sigma.is_finite()) {
+                continue;
+            }
+            let w = 1.0 / (sigma * sigma);
+            sw += w;
+            lo += w * p.alpha_shift_deg[0];
+            hi += w * p.alpha_shift_deg[1];
+            ratio += w * (f.unc.sigma_alpha_given_lag_deg / sigma).min(1.0);
+        }
+        if !(sw > 0.0) {
+            return None;
+        }
+        let half = Z95 * c.sigma_deg * ratio / sw;
+        Some([lo / sw - half, hi / sw + half])
     }
 
     /// Refits if bearings came since the last refit, and puts the estimate into `out`
@@ -160,6 +193,10 @@ impl SineEstimator {
         // Under auto with the constant model chosen, the hull of its interval and the
         // height model's (`height_combined`): the interval holds under either model.
         let (mut lo, mut hi) = (-half, half);
+        if let Some([plo, phi]) = self.profile_extent(&c) {
+            lo = lo.min(plo);
+            hi = hi.max(phi);
+        }
         if let Some(h) = self.height_combined {
             let d = crate::base::angle::wrap_deg(h.alpha_deg - c.alpha_deg);
             let half_h = Z95 * h.sigma_deg;
@@ -169,5 +206,22 @@ impl SineEstimator {
         e.ci95_deg = Some([c.alpha_deg + lo, c.alpha_deg + hi]);
         e.progress = Some(self.progress((hi - lo) / 2.0, c.included));
         *out = Some(e);
+    }
+}
+
+/// One frequency's 95% interval relative to its alpha, degrees: its covariance's, widened
+/// over its lag profile (alpha's shifts over the lag's interval, each +- its interval
+/// with the lag held).
+fn frequency_interval(f: &FrequencyFit) -> [f64; 2] {
+    let half = Z95 * f.unc.sigma_alpha_deg;
+    match f.profile {
+        Some(p) => {
+            let held = Z95 * f.unc.sigma_alpha_given_lag_deg;
+            [
+                (-half).min(p.alpha_shift_deg[0] - held),
+                half.max(p.alpha_shift_deg[1] + held),
+            ]
+        }
+        None => [-half, half],
     }
 }

@@ -3,6 +3,7 @@
 //! the subarray centre follows n over a few passes and the weights are robustly revised.
 
 use super::lag::{search, search_to, Elevation, Geometry};
+pub use super::lag_profile::LagProfile;
 use super::memory::{self, MemoryModel};
 use super::smoothed_track::Track;
 use super::uncertainty::{self, Uncertainty};
@@ -87,6 +88,9 @@ pub struct FrequencyFit {
     /// The oldest and newest bearing times, ns, when the lag was last searched over the
     /// whole window (`staged_fit`).
     pub coarse_span_ns: [i64; 2],
+    /// The profile over the lag (`lag_profile`; None for a starting fit, whose interval
+    /// is not used).
+    pub profile: Option<LagProfile>,
 }
 
 /// The weighted least-squares solution for m over the valid sights in `ws`.
@@ -483,6 +487,22 @@ pub(super) fn fit_pass(
         _ => Side::Auto,
     };
     let alpha_deg = crate::orientation::estimate::orientation_deg(m[0], m[1]);
+    // Before the lever arm's refits, which change the variances the profile holds.
+    let profile = if lever_arm && g.terms.lag_profile {
+        super::lag_profile::lag_profile(
+            ws,
+            track,
+            g,
+            lag,
+            n,
+            elevation,
+            unc.inflation,
+            [s.lag_lo_s, s.lag_hi_s],
+            s.lag_step_s,
+        )
+    } else {
+        None
+    };
     let unc = if lever_arm {
         unc.with_lever_arm(super::arm_response::arm_response(
             ws, track, s, lag, n, elevation, eta, window, alpha_deg,
@@ -504,5 +524,6 @@ pub(super) fn fit_pass(
         elevation,
         evidence: f64::NAN,
         coarse_span_ns: [0, 0],
+        profile,
     })
 }

@@ -232,16 +232,21 @@ pub fn search(
     search_to(f, lo, hi, step, around, LAG_TOLERANCE_S)
 }
 
-/// The best point of the grid lo, lo + step, ..., hi of `f` (the first of equal ones).
-pub fn grid_best(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64, step: f64) -> f64 {
+/// The grid lo, lo + step, ..., hi (the last clamped to hi): the coarse stage's lags
+/// (`staged_fit`), and the lag profile's (`lag_profile`).
+pub fn grid(lo: f64, hi: f64, step: f64) -> impl Iterator<Item = f64> {
     let steps = if step > 0.0 {
         ((hi - lo) / step).round().max(0.0) as usize
     } else {
         0
     };
+    (0..=steps).map(move |k| (lo + k as f64 * step).min(hi))
+}
+
+/// The best point of the grid lo, lo + step, ..., hi of `f` (the first of equal ones).
+pub fn grid_best(mut f: impl FnMut(f64) -> f64, lo: f64, hi: f64, step: f64) -> f64 {
     let mut best = (f64::INFINITY, lo);
-    for k in 0..=steps {
-        let x = (lo + k as f64 * step).min(hi);
+    for x in grid(lo, hi, step) {
         let v = f(x);
         if v < best.0 {
             best = (v, x);

@@ -27,7 +27,7 @@ const COARSE_TRIMS: usize = 3;
 const COARSE_KEEP: f64 = 0.8;
 /// A coarse lag is scored only when the track covers at least this fraction of the most
 /// bearings any lag of the grid has (a handful at the window's edge can fit by chance).
-const COARSE_MIN_SHARE: f64 = 0.5;
+pub(super) const COARSE_MIN_SHARE: f64 = 0.5;
 /// The refinement's range, coarse steps either side of the coarse lag: the coarse score
 /// (trimmed, on each lag's own bearings) and the refinement's chi-square (robustly
 /// weighted, one fixed set) have their minima up to about a step apart (measured: coarse
@@ -41,7 +41,7 @@ const REFINE_STEPS: f64 = 2.0;
 /// an undetermined lag may move far, that is every update or two.
 const COARSE_GROWTH: f64 = 0.1;
 /// The most lags of the coarse grid (config validation holds it).
-const MAX_COARSE_LAGS: usize = 1001;
+pub(super) const MAX_COARSE_LAGS: usize = 1001;
 
 /// The solution the stored shifts were computed at.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,6 +16,9 @@ pub struct ModelTerms {
     pub elevation_at_sensor0: bool,
     /// The Doppler scaling of xi, c / (c + slant range rate); off: none.
     pub doppler: bool,
+    /// The interval widened over the lag's profile (`lag_profile`); off: the covariance's
+    /// alone (its lag a quadratic), as before issue 17.
+    pub lag_profile: bool,
 }
 
 impl ModelTerms {
@@ -25,6 +28,7 @@ impl ModelTerms {
         power_weights: true,
         elevation_at_sensor0: true,
         doppler: true,
+        lag_profile: true,
     };
 }
 

@@ -51,6 +51,10 @@ pub struct Uncertainty {
     /// 1 sigma of alpha from the lever arm's uncertainty alone, degrees (included in
     /// `sigma_alpha_deg`; 0 until `with_lever_arm`).
     pub sigma_arm_deg: f64,
+    /// 1 sigma of alpha with the lag held (conditional on it), degrees, the lever arm's
+    /// share included: the interval about alpha at each lag of the lag's profile
+    /// (`lag_profile`).
+    pub sigma_alpha_given_lag_deg: f64,
 }
 
 impl Uncertainty {
@@ -65,6 +69,7 @@ impl Uncertainty {
         let total = own + arm;
         self.common_share = (self.common_share * own + arm) / total;
         self.sigma_alpha_deg = total.sqrt();
+        self.sigma_alpha_given_lag_deg = (self.sigma_alpha_given_lag_deg.powi(2) + arm).sqrt();
         self.sigma_arm_deg = sigma_arm_deg;
         self
     }
@@ -266,6 +271,14 @@ pub fn covariance(
     if !(var_alpha.is_finite() && var_alpha >= 0.0) {
         return None;
     }
+    // alpha with the lag held: var_alpha less what the lag's covariance with it explains.
+    let var_alpha_given_lag = if kept > 2 && var_lag > 0.0 {
+        let cross = |c: &[[f64; P]; P]| ga[0] * c[0][2] + ga[1] * c[1][2];
+        let cov_alpha_lag = inflation * cross(&cov) + cross(&extra) - cross(&independent);
+        (var_alpha - cov_alpha_lag * cov_alpha_lag / var_lag).clamp(0.0, var_alpha)
+    } else {
+        var_alpha
+    };
     Some(Uncertainty {
         sigma_alpha_deg: var_alpha.sqrt().to_degrees(),
         sigma_eta: var_eta.max(0.0).sqrt(),
@@ -276,6 +289,7 @@ pub fn covariance(
         inflation,
         common_share,
         sigma_arm_deg: 0.0,
+        sigma_alpha_given_lag_deg: var_alpha_given_lag.sqrt().to_degrees(),
     })
 }
 
