@@ -1,7 +1,8 @@
 //! Ships of opportunity, time domain (issue 15 item 6): the physics simulator writes the
 //! frames of AIS ships and one ship without AIS, each heard from its propeller with tonals
 //! no config lists, and the AIS log beside them; `sonorient replay --ais` finds the lines,
-//! ties them to the ships and gives the orientation. The truth is the simulator's.
+//! ties them to the ships and gives the orientation; a turn of the array between passes
+//! is found. The truth is the simulator's.
 
 mod common;
 
@@ -11,18 +12,24 @@ use serde_json::Value;
 
 use common::process::{sonorient, stderr};
 
-/// The shipped traffic scenario with `edit` applied to its text, simulated into `dir`.
+/// The scenario `scenario_text` simulated into `dir` (with `extra` arguments).
 fn simulate(dir: &Path, scenario_text: &str) -> Value {
+    simulate_with(dir, scenario_text, &[])
+}
+
+fn simulate_with(dir: &Path, scenario_text: &str, extra: &[&str]) -> Value {
     let scenario = dir.join("scenario.toml");
     std::fs::write(&scenario, scenario_text).unwrap();
     let out = dir.join("run");
-    let o = sonorient(&[
+    let mut args = vec![
         "simulate",
         "--scenario",
         scenario.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = sonorient(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let truth = std::fs::read_to_string(out.join("truth.json")).unwrap();
     serde_json::from_str(&truth).unwrap()
@@ -38,13 +45,14 @@ fn replay_ais(wav: &Path, start: &str, ais: &Path, extra: &[&str]) -> std::proce
 
 /// `replay --ais --json` of the run in `dir`.
 fn replay(dir: &Path, start: &str) -> Value {
+    replay_with(dir, start, &[])
+}
+
+fn replay_with(dir: &Path, start: &str, extra: &[&str]) -> Value {
     let run = dir.join("run");
-    let o = replay_ais(
-        &run.join("frames.wav"),
-        start,
-        &run.join("ais.nmea"),
-        &["--json"],
-    );
+    let mut args = vec!["--json"];
+    args.extend_from_slice(extra);
+    let o = replay_ais(&run.join("frames.wav"), start, &run.join("ais.nmea"), &args);
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&o.stdout).unwrap()
 }
@@ -157,4 +165,166 @@ fn bad_or_short_ais_logs() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("alpha      none"), "{out}");
+}
+
+/// Four AIS ships, two passing in the first half, two in the second, and between them
+/// the array turned by 3 degrees (`[array_turn]` at 250 s of 500). Their tonals are faint
+/// (-33 dB a channel at 1 km) so that each pair is out of hearing (beyond some 1.7 km
+/// going, 1.1 km coming: a line is confirmed in 3 of 4 periods but ends after 3 missed)
+/// before the turn, or not yet in it: the lines end at 231 and 207 s and begin at 257 and
+/// 281 s. 23 channels (the subarray alone), 4096 Hz: 42 s in the test profile.
+const TURN: &str = r#"
+seed = 21
+start_utc = "2026-06-01T10:00:00Z"
+duration_s = 500.0
+sample_rate_hz = 4096.0
+orientation_deg = -35.2
+elevation_deg = 0.0
+source_height_m = 40.0
+clock_offset_s = 2.1
+noise_rms = 0.01
+fix_interval_s = 1.0
+gps_noise_m = 1.0
+tonals = []
+# The GPS ship: silent, at anchor.
+[ship]
+speed_mps = 0.0
+route_m = [[0.0, -4000.0]]
+[array_turn]
+at_s = 250.0
+orientation_deg = -32.2
+
+# Before: East-bound 250 m North of the array at 85 s, North-bound 350 m East at 90 s.
+[[ais_ships]]
+mmsi = 261000001
+name = "EARLY EAST"
+class = "a"
+report_interval_s = 10.0
+dimensions_m = [160.0, 40.0, 12.0, 20.0]
+speed_mps = 12.0
+route_m = [[-1048.0, 69.0], [5097.0, 1153.0]]
+source_height_m = 40.0
+position_noise_m = 5.0
+[[ais_ships.tonals]]
+frequency_hz = 380.0
+snr_db_at_1km = -33.0
+
+[[ais_ships]]
+mmsi = 261000002
+name = "EARLY NORTH"
+class = "a"
+report_interval_s = 6.0
+dimensions_m = [200.0, 50.0, 15.0, 15.0]
+speed_mps = 12.0
+route_m = [[698.0, -895.0], [-1436.0, 4969.0]]
+source_height_m = 40.0
+position_noise_m = 5.0
+[[ais_ships.tonals]]
+frequency_hz = 450.0
+snr_db_at_1km = -33.0
+
+# After: West-bound 300 m South at 345 s, South-bound 250 m West at 340 s.
+[[ais_ships]]
+mmsi = 261000003
+name = "LATE WEST"
+class = "a"
+report_interval_s = 10.0
+dimensions_m = [160.0, 40.0, 12.0, 20.0]
+speed_mps = 12.0
+route_m = [[4077.0, 782.0], [-1951.0, -833.0]]
+source_height_m = 40.0
+position_noise_m = 5.0
+[[ais_ships.tonals]]
+frequency_hz = 540.0
+snr_db_at_1km = -33.0
+
+[[ais_ships]]
+mmsi = 261000004
+name = "LATE SOUTH"
+class = "a"
+report_interval_s = 6.0
+dimensions_m = [200.0, 50.0, 15.0, 15.0]
+speed_mps = 13.0
+route_m = [[-1747.0, 4068.0], [565.0, -2284.0]]
+source_height_m = 40.0
+position_noise_m = 5.0
+[[ais_ships.tonals]]
+frequency_hz = 640.0
+snr_db_at_1km = -33.0
+"#;
+
+/// The array turned by 3 degrees halfway through (issue 15 item 6): the turn is found
+/// between the two pairs of passes, both estimates near their truths, and the estimate
+/// published is the array's since, with an interval that holds.
+///
+/// Measured: every line tied to its own ship; before -35.144 (1 sigma 0.093), after
+/// -32.159 (0.071), chi-square 659; published -32.158, 95% [-32.296, -32.020]. Over six
+/// seeds of the scene (21 to 26): the turn found in all, before -0.19 to +0.06 off,
+/// after -0.001 to +0.20; the published interval missed in two (both later ships 0.2 deg
+/// high at the lag they share, each within its own interval).
+#[test]
+fn the_array_turned_halfway_is_found() {
+    let dir = common::scratch();
+    let config = dir.path().join("config.toml");
+    let default = include_str!("../config/default.toml");
+    let narrow = default.replace("\nchannels = 32\n", "\nchannels = 23\n");
+    assert_ne!(narrow, default);
+    std::fs::write(&config, narrow).unwrap();
+    let config = config.to_str().unwrap();
+    let truth = simulate_with(dir.path(), TURN, &["--config", config]);
+    let start_ns = truth["start_ns"].as_i64().unwrap();
+    let report = replay_with(
+        dir.path(),
+        truth["start_utc"].as_str().unwrap(),
+        &["--config", config],
+    );
+    let lines = report["lines"].as_array().unwrap();
+    for (mmsi, tonal) in [
+        (261_000_001u64, 380.0),
+        (261_000_002, 450.0),
+        (261_000_003, 540.0),
+        (261_000_004, 640.0),
+    ] {
+        let tied: Vec<f64> = lines
+            .iter()
+            .filter(|l| l["association"]["ship"].as_u64() == Some(mmsi))
+            .map(|l| l["frequency_hz"].as_f64().unwrap())
+            .collect();
+        // Doppler-shifted by at most 13 m/s: within 6 Hz.
+        assert!(
+            !tied.is_empty() && tied.iter().all(|f| (f - tonal).abs() < 6.0),
+            "{mmsi}: {lines:?}"
+        );
+    }
+    let before = truth["orientation_deg"].as_f64().unwrap();
+    let turn = &truth["scenario"]["array_turn"];
+    let after = turn["orientation_deg"].as_f64().unwrap();
+    let turn_ns = start_ns + (turn["at_s"].as_f64().unwrap() * 1e9) as i64;
+    let e = &report["estimate"];
+    let c = &e["change"];
+    assert!(c.is_object(), "no change found: {e}");
+    assert_eq!(
+        (c["passes_before"].as_u64(), c["passes_after"].as_u64()),
+        (Some(2), Some(2)),
+        "{c}"
+    );
+    let got = |v: &Value| v.as_f64().unwrap();
+    let (before_error, after_error) = (
+        got(&c["orientation_before_deg"]) - before,
+        got(&c["orientation_after_deg"]) - after,
+    );
+    assert!(before_error.abs() < 0.15, "{c}");
+    assert!(after_error.abs() < 0.12, "{c}");
+    // The change lies between the last bearing before the turn and the first after it.
+    let (after_ns, before_ns) = (c["after_ns"].as_i64(), c["before_ns"].as_i64());
+    assert!(
+        after_ns.is_some_and(|t| t < turn_ns) && before_ns.is_some_and(|t| turn_ns <= t),
+        "{c}"
+    );
+    let alpha = got(&e["orientation_deg"]);
+    let ci = [got(&e["ci95_deg"][0]), got(&e["ci95_deg"][1])];
+    assert!((alpha - after).abs() < 0.12, "{e}");
+    assert!(ci[0] <= after && after <= ci[1], "{ci:?}");
+    assert!(ci[1] - ci[0] < 0.4, "{ci:?}");
+    assert_eq!(e["ships_used"], 2, "{e}");
 }

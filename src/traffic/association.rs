@@ -1,12 +1,25 @@
-//! Which ship a line belongs to, by its Doppler: every ship whose track covers the line's
-//! history is tried over the lag window (the clock offset shifts the Doppler curve in
-//! time); the line is that ship's when exactly one ship follows it, or one follows it
-//! clearly better than the next. A line none follows is a ship without AIS (or no ship).
+//! Which ship a line belongs to, by its Doppler and, once passes have ended and give an
+//! orientation estimate, by its bearings: every ship whose track covers the line's history is tried
+//! over the lag window (the clock offset shifts the Doppler curve in time); the line is
+//! that ship's when exactly one ship follows it, or one follows it clearly better than the
+//! next. A line none follows is a ship without AIS (or no ship).
+//!
+//! With an estimate, the line's recent bearings are compared with the bearing each ship
+//! should have (`predicted`): where they fit some ship, the ships they miss are ruled out,
+//! which tells apart two ships of about the same range rate, and the one ship left is
+//! taken as soon as its Doppler agrees so far (before it has varied enough to decide
+//! alone). The Doppler must still agree: a ship it rules out stays out whatever the
+//! bearings. Where the bearings fit no ship (a ship without AIS, or the array turned since
+//! the estimate) the Doppler alone decides.
+
+use std::collections::VecDeque;
 
 use serde::Serialize;
 
+use super::predicted::{BearingBasis, Predictor, MISS_Z};
+use crate::bearing::Bearing;
 use crate::config::Config;
-use crate::ships::{best_doppler_fit, Fleet};
+use crate::ships::{best_doppler_fit, fit_doppler, DopplerFit, Fleet, ShipTrack};
 
 /// A line's frequency history must span this long before a try, seconds: a ship at 5 m/s
 /// 500 m away changes its range rate by 2 m/s in 100 s, 0.7 Hz at 500 Hz.
@@ -15,10 +28,25 @@ pub const MIN_HISTORY_S: f64 = 90.0;
 pub const RETRY_S: f64 = 30.0;
 /// A tied line's check comes this many retries apart.
 pub const TIED_RETRY_FACTOR: f64 = 4.0;
-/// 1 sigma of a line's frequency about a ship's Doppler curve, Hz, as measured: the
-/// spectrum's estimate (0.02 Hz) and what the AIS track's position noise and SOG/COG
-/// rounding make of the range rate (`ships::tests`: 0.021 to 0.030 Hz rms in all).
+/// 1 sigma of a line's frequency about a ship's Doppler curve, Hz, as measured for a
+/// strong line: the spectrum's estimate (0.02 Hz) and what the AIS track's position noise
+/// and SOG/COG rounding make of the range rate (`ships::tests`: 0.021 to 0.030 Hz rms in
+/// all). The floor of the sigma a line is judged with: a faint line's own
+/// ([`LINE_ERROR_FACTOR`] times [`line_frequency_sigma_hz`]) is larger.
 pub const DOPPLER_SIGMA_HZ: f64 = 0.03;
+/// A line's error about its ship's Doppler over its scatter between neighbours
+/// ([`line_frequency_sigma_hz`]): the spectrum's estimate also errs slowly, over several
+/// periods, which the neighbours do not show (measured on the fading lines of
+/// tests/traffic.rs's turn and two other seeds of it: 0.081 to 0.115 Hz robust rms about
+/// their own ships where neighbours scatter 0.038 to 0.057, 1.9 to 2.6 times, so that at
+/// 1 two of the three were detached from their ships some 1.6 km away; a strong line,
+/// 0.021 to 0.030 where the spectrum's own is 0.02).
+pub const LINE_ERROR_FACTOR: f64 = 2.0;
+/// Points of a history after a ship's first report at every lag, below which its lag is
+/// chosen over the whole history (see `AssociationRule::doppler_fit`).
+pub const MIN_LAG_POINTS: usize = 8;
+/// Points of a history below which its own noise is not estimated (4 differences).
+pub const MIN_NOISE_POINTS: usize = 8;
 /// The best ship must fit this many times better (rms) than the next to be taken when
 /// two ships both follow a line.
 pub const CLEARLY_BETTER: f64 = 2.0;
@@ -45,6 +73,7 @@ pub struct AssociationRule {
     /// Where MUSIC measures: the subarray centre, East-North metres (n unknown: sensor 0,
     /// the difference is within the subarray's length).
     array_m: [f64; 2],
+    pub(super) predictor: Predictor,
 }
 
 impl AssociationRule {
@@ -54,6 +83,7 @@ impl AssociationRule {
             sound_speed_mps: config.array.sound_speed_mps,
             lag_window_s: (o.lag_window_s[0], o.lag_window_s[1], o.lag_coarse_step_s),
             array_m: [0.0, 0.0],
+            predictor: Predictor::from_config(config),
         }
     }
 
@@ -80,15 +110,27 @@ impl AssociationRule {
         last_try_ns.is_none_or(|t| ((now_ns - t) as f64) * 1e-9 >= every)
     }
 
-    /// The line of frequency history `history` against every ship of `fleet`.
-    pub fn associate(&self, fleet: &Fleet, history: &[(i64, f64)]) -> Association {
+    /// The line of frequency history `history` against every ship of `fleet`; with
+    /// `bearings` (an orientation estimate and the line's held bearings), against the
+    /// bearing each ship should have too.
+    pub fn associate(
+        &self,
+        fleet: &Fleet,
+        history: &[(i64, f64)],
+        bearings: Option<(&BearingBasis, &VecDeque<Bearing>)>,
+    ) -> Association {
         let c = self.sound_speed_mps;
-        let mut following: Vec<(u32, f64)> = Vec::new();
-        let mut undecided = false;
         let (Some(first), Some(last)) = (history.first(), history.last()) else {
             return Association::Pending;
         };
         let reach_ns = ((self.lag_window_s.1.abs().max(self.lag_window_s.0.abs())) * 1e9) as i64;
+        // A faint line's frequency scatters more than a strong one's (0.03 to 0.08 Hz
+        // between neighbours on the lines of tests/traffic.rs's turn, -33 dB a channel at
+        // 1 km): judged at 0.03 Hz a line was refused its own ship.
+        let sigma_hz = line_frequency_sigma_hz(history).map_or(DOPPLER_SIGMA_HZ, |s| {
+            (LINE_ERROR_FACTOR * s).max(DOPPLER_SIGMA_HZ)
+        });
+        let mut judged: Vec<Judged> = Vec::new();
         for ship in fleet.ships() {
             // A ship whose track cannot cover half the history at any lag is not tried.
             let Some((t0, t1)) = ship.track.span_ns() else {
@@ -99,41 +141,211 @@ impl AssociationRule {
                 continue;
             }
             let (arm, _) = ship.source_offset_m(fleet.config());
-            let Some(fit) = best_doppler_fit(
-                &ship.track,
-                arm,
-                self.array_m,
-                c,
-                self.lag_window_s,
-                history,
-            ) else {
+            let Some(fit) = self.doppler_fit(&ship.track, arm, history) else {
                 continue;
             };
             // The ship's track must hold most of the history.
             if 2 * fit.points < history.len() {
                 continue;
             }
-            match fit.agrees(DOPPLER_SIGMA_HZ, c) {
-                Some(true) => following.push((ship.mmsi, fit.robust_rms_hz)),
-                Some(false) => {}
-                None => undecided = true,
+            let doppler = match fit.agrees(sigma_hz, c) {
+                Some(true) => Doppler::Follows(fit.robust_rms_hz),
+                Some(false) => continue,
+                // Not yet varied enough to decide, but within 2 sigma so far.
+                None if fit.points >= 8 && fit.robust_rms_hz <= 2.0 * sigma_hz => Doppler::SoFar,
+                None => Doppler::Undecided,
+            };
+            let fits_bearings = bearings.and_then(|(basis, held)| {
+                self.predictor
+                    .misfit(basis, ship, arm, held)
+                    .map(|z| z <= MISS_Z)
+            });
+            judged.push(Judged {
+                mmsi: ship.mmsi,
+                doppler,
+                fits_bearings,
+            });
+        }
+        // Where the bearings fit some ship, those they miss are ruled out. Where they fit
+        // none, the line is no AIS ship's or the array has turned since the estimate: the
+        // Doppler alone decides, as before there is an estimate.
+        if judged.iter().any(|j| j.fits_bearings == Some(true)) {
+            judged.retain(|j| j.fits_bearings != Some(false));
+            // The one ship left, the bearings on it and its Doppler agreeing so far.
+            if let [only] = judged.as_slice() {
+                if only.fits_bearings == Some(true) && only.doppler != Doppler::Undecided {
+                    return Association::Ship(only.mmsi);
+                }
             }
         }
-        following.sort_by(|a, b| a.1.total_cmp(&b.1));
-        // A ship whose Doppler has not yet varied enough may still be the line's: the
-        // answer waits for it (over a short stretch two nearly straight Doppler ramps
-        // can match by chance, so a ship is not taken for being the only one to match
-        // while another cannot be judged).
-        if undecided {
-            return Association::Pending;
+        by_doppler(&judged)
+    }
+}
+
+impl AssociationRule {
+    /// The Doppler fit of `history` to `track` (the source at `arm_m` from the antenna):
+    /// the lag chosen on the part of the history that every lag of the window places
+    /// after the track's first fix, the fit then over the whole history at that lag.
+    /// Chosen over the whole history of a line heard from before the ship's first report,
+    /// a lag that reaches one more of its first points wins over the right one (fits take
+    /// more points first): a line tied at the lag 3.0 s was judged later at -3.8 s, 0.7 Hz
+    /// off past the closest point, and detached. With fewer than [`MIN_LAG_POINTS`]
+    /// there, the whole history's best.
+    fn doppler_fit(
+        &self,
+        track: &ShipTrack,
+        arm_m: [f64; 2],
+        history: &[(i64, f64)],
+    ) -> Option<DopplerFit> {
+        let c = self.sound_speed_mps;
+        let (t0, _) = track.span_ns()?;
+        let first = track.fixes().next()?;
+        // Heard at t, the source is read at t - lag - r / c.
+        let travel_s = (first.x_m - self.array_m[0]).hypot(first.y_m - self.array_m[1]) / c;
+        let from = t0 + ((self.lag_window_s.1 + travel_s + 1.0) * 1e9) as i64;
+        let inner = &history[history.partition_point(|p| p.0 < from)..];
+        let best = |h: &[(i64, f64)]| {
+            best_doppler_fit(track, arm_m, self.array_m, c, self.lag_window_s, h)
+        };
+        if inner.len() == history.len() || inner.len() < MIN_LAG_POINTS {
+            return best(history);
         }
-        match following.as_slice() {
-            [] => Association::NoShip,
-            [(mmsi, _)] => Association::Ship(*mmsi),
-            [(mmsi, best), (_, next), ..] if *next >= CLEARLY_BETTER * best => {
-                Association::Ship(*mmsi)
+        let lag = best(inner)?.lag_s;
+        fit_doppler(track, arm_m, self.array_m, c, lag, history)
+    }
+}
+
+/// What a line's Doppler says of one ship.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Doppler {
+    /// It follows the ship: robust rms, Hz.
+    Follows(f64),
+    /// Within 2 sigma, but the ship's Doppler has not yet varied enough to tell.
+    SoFar,
+    /// Too few points to tell.
+    Undecided,
+}
+
+/// One ship the line's Doppler does not rule out.
+#[derive(Debug, Clone, Copy)]
+struct Judged {
+    mmsi: u32,
+    doppler: Doppler,
+    /// Whether the line's bearings fit the ship's predicted ones (None: not judged).
+    fits_bearings: Option<bool>,
+}
+
+/// The Doppler's verdict over `judged`: the one ship that follows, or the one that
+/// follows clearly better than the next.
+fn by_doppler(judged: &[Judged]) -> Association {
+    // A ship whose Doppler has not yet varied enough may still be the line's: the answer
+    // waits for it (over a short stretch two nearly straight Doppler ramps can match by
+    // chance, so a ship is not taken for being the only one to match while another
+    // cannot be judged).
+    if judged
+        .iter()
+        .any(|j| !matches!(j.doppler, Doppler::Follows(_)))
+    {
+        return Association::Pending;
+    }
+    let mut following: Vec<(u32, f64)> = judged
+        .iter()
+        .filter_map(|j| match j.doppler {
+            Doppler::Follows(rms) => Some((j.mmsi, rms)),
+            _ => None,
+        })
+        .collect();
+    following.sort_by(|a, b| a.1.total_cmp(&b.1));
+    match following.as_slice() {
+        [] => Association::NoShip,
+        [(mmsi, _)] => Association::Ship(*mmsi),
+        [(mmsi, best), (_, next), ..] if *next >= CLEARLY_BETTER * best => Association::Ship(*mmsi),
+        _ => Association::Ambiguous,
+    }
+}
+
+/// A line's frequency noise, Hz 1 sigma, from its own history: each point less the cubic
+/// through its two neighbours either side (Lagrange weights w_j), over that difference's
+/// sigma (sqrt(1 + sum w_j^2) times the point's), robustly (1.4826 times the median
+/// absolute value). The cubic follows the Doppler's bend past the closest point, which the
+/// straight line through the nearest two did not (a clean pass at 300 m, 12 m/s, 540 Hz
+/// read as 0.027 Hz of noise, 0.1 Hz as 0.14). None with fewer than [`MIN_NOISE_POINTS`]
+/// points.
+pub fn line_frequency_sigma_hz(history: &[(i64, f64)]) -> Option<f64> {
+    if history.len() < MIN_NOISE_POINTS {
+        return None;
+    }
+    let mut scaled: Vec<f64> = history
+        .windows(5)
+        .filter_map(|w| {
+            let t = |k: usize| (w[k].0 - w[2].0) as f64 * 1e-9;
+            let (mut line, mut ww) = (0.0, 0.0);
+            for j in [0, 1, 3, 4] {
+                let weight: f64 = [0, 1, 3, 4]
+                    .iter()
+                    .filter(|&&k| k != j)
+                    .map(|&k| t(k) / (t(k) - t(j)))
+                    .product();
+                line += weight * w[j].1;
+                ww += weight * weight;
             }
-            _ => Association::Ambiguous,
-        }
+            let e = (w[2].1 - line) / (1.0 + ww).sqrt();
+            e.is_finite().then_some(e.abs())
+        })
+        .collect();
+    if scaled.is_empty() {
+        return None;
+    }
+    scaled.sort_by(f64::total_cmp);
+    let n = scaled.len();
+    let median = if n % 2 == 1 {
+        scaled[n / 2]
+    } else {
+        0.5 * (scaled[n / 2 - 1] + scaled[n / 2])
+    };
+    Some(1.4826 * median)
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::rngs::Xoshiro256PlusPlus;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    use super::*;
+
+    /// 540 Hz from a ship passing 300 m off at 12 m/s, every 8 s for 200 s about its
+    /// closest point (one period missed), with `noise_hz` of Gaussian noise.
+    fn passing(noise_hz: f64, seed: u64) -> Vec<(i64, f64)> {
+        let (f0, c, v, d) = (540.0, 1480.0, 12.0, 300.0);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let unit = Normal::new(0.0, 1.0).unwrap();
+        (0..26)
+            .filter(|&k| k != 17)
+            .map(|k| {
+                let t = 8.0 * k as f64 - 100.0;
+                let rdot = v * v * t / (d * d + v * v * t * t).sqrt();
+                let f = f0 * c / (c + rdot) + noise_hz * unit.sample(&mut rng);
+                ((t * 1e9) as i64, f)
+            })
+            .collect()
+    }
+
+    /// A faint line's noise is found from its own history, the Doppler's bend near the
+    /// closest point (0.3 Hz between neighbours there) left out; too short, none.
+    /// Measured: 0.0037 Hz on the clean pass (the straight line through two neighbours
+    /// read 0.027); 0.1 Hz of noise read as 0.106 on average over 200 runs (an
+    /// independent Python transcription, 2000 runs: 0.105, one run 0.034 rms about it).
+    #[test]
+    fn a_line_knows_its_own_frequency_noise() {
+        let clean = line_frequency_sigma_hz(&passing(0.0, 1)).unwrap();
+        assert!(clean < 0.011, "{clean}");
+        let runs = 200;
+        let mean = (0..runs)
+            .map(|seed| line_frequency_sigma_hz(&passing(0.1, seed)).unwrap())
+            .sum::<f64>()
+            / runs as f64;
+        assert!((mean - 0.1).abs() < 0.015, "{mean}");
+        assert!(line_frequency_sigma_hz(&passing(0.1, 1)[..MIN_NOISE_POINTS - 1]).is_none());
     }
 }

@@ -2,8 +2,9 @@
 //! bearings and frequency histories), ships from AIS (`ships::Fleet`), and the estimate
 //! that ties them together.
 //! - Each line is associated with at most one ship by its Doppler (`association`: the
-//!   pattern of its frequency against the ship's range rate, which needs no orientation).
-//!   A line that follows no AIS ship is counted, never fitted.
+//!   pattern of its frequency against the ship's range rate, which needs no orientation)
+//!   and, once passes have ended, by its bearings against those their estimate predicts
+//!   for each ship (`predicted`). A line that follows no AIS ship is counted, never fitted.
 //! - Each ship's lines are fitted as the sine method fits frequencies, on that ship's
 //!   track with that ship's lever arm: one sine fit per ship (`ShipFit`).
 //! - The ships share the array's orientation and its clock offset: `joint` combines their
@@ -15,8 +16,11 @@
 mod association;
 mod change;
 mod joint;
+mod predicted;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_predicted;
 
 use std::collections::VecDeque;
 
@@ -25,6 +29,7 @@ use serde::Serialize;
 pub use association::{Association, AssociationRule};
 pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
 pub use joint::{combine_ships, JointEstimate, ShipSolution};
+pub use predicted::BearingBasis;
 
 use crate::base::fix::Fix;
 use crate::bearing::Bearing;
@@ -189,6 +194,9 @@ pub struct TrafficEstimator {
     fits: Vec<ShipFit>,
     passes: VecDeque<Pass>,
     last_retire_ns: Option<i64>,
+    /// The association's orientation estimate and the count of passes it was made from
+    /// (`predicted`).
+    basis: (Option<u64>, Option<BearingBasis>),
     stats: TrafficStats,
 }
 
@@ -208,6 +216,7 @@ impl TrafficEstimator {
             fits: Vec::new(),
             passes: VecDeque::new(),
             last_retire_ns: None,
+            basis: (None, None),
             stats: TrafficStats::default(),
         })
     }
@@ -297,7 +306,10 @@ impl TrafficEstimator {
             .due(state.last_try_ns, bearing.timestamp_ns, history, tied)
         {
             state.last_try_ns = Some(bearing.timestamp_ns);
-            let verdict = self.rule.associate(&self.fleet, history);
+            let basis = self.bearing_basis();
+            let held = &self.lines[i].held;
+            let bearings = basis.as_ref().map(|b| (b, held));
+            let verdict = self.rule.associate(&self.fleet, history, bearings);
             self.settle(i, verdict);
         }
     }

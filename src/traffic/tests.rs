@@ -12,19 +12,19 @@ use crate::ships::heard::heard_hz;
 use crate::ships::velocity_from_sog_cog;
 use crate::simulate::bearing_level::{simulate_bearings, BearingRun, BearingScenario, T0_NS};
 
-const TRUE_ALPHA: f64 = -35.2;
+pub(super) const TRUE_ALPHA: f64 = -35.2;
 const CLOCK_S: f64 = 2.1;
 const HEIGHT_M: f64 = 40.0;
 const C: f64 = 1480.0;
 
 /// A ship of the test: straight route, lever arm from its dimensions, its lines.
-struct TestShip {
-    mmsi: Option<u32>,
-    from: [f64; 2],
-    to: [f64; 2],
-    speed_mps: f64,
-    dimensions_m: [f64; 4],
-    lines: Vec<(u32, f64)>,
+pub(super) struct TestShip {
+    pub(super) mmsi: Option<u32>,
+    pub(super) from: [f64; 2],
+    pub(super) to: [f64; 2],
+    pub(super) speed_mps: f64,
+    pub(super) dimensions_m: [f64; 4],
+    pub(super) lines: Vec<(u32, f64)>,
 }
 
 impl TestShip {
@@ -81,7 +81,7 @@ impl TestShip {
 }
 
 /// Every input of a run, in time order: (acquisition-clock ns, what).
-enum Input {
+pub(super) enum Input {
     Report(u32, Fix, [f64; 2]),
     Bearing(u32, Bearing),
     Heard(u32, f64),
@@ -90,7 +90,11 @@ enum Input {
 /// The inputs of `ships`, each passing from `start_s` (acquisition seconds after T0) for
 /// `duration_s` with the array at `alpha_deg`: AIS reports every 10 s with SOG and COG,
 /// bearings every update, each line's frequency every 8 s.
-fn inputs(config: &Config, passes: &[(&TestShip, f64, f64)], duration_s: f64) -> Vec<(i64, Input)> {
+pub(super) fn inputs(
+    config: &Config,
+    passes: &[(&TestShip, f64, f64)],
+    duration_s: f64,
+) -> Vec<(i64, Input)> {
     let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     let line_noise = Normal::new(0.0, 0.02).unwrap();
@@ -141,7 +145,11 @@ fn inputs(config: &Config, passes: &[(&TestShip, f64, f64)], duration_s: f64) ->
 }
 
 /// Feeds `inputs` to a new estimator (the ships' dimensions as their static reports).
-fn feed(config: &Config, ships: &[&TestShip], inputs: &[(i64, Input)]) -> TrafficEstimator {
+pub(super) fn feed(
+    config: &Config,
+    ships: &[&TestShip],
+    inputs: &[(i64, Input)],
+) -> TrafficEstimator {
     let mut estimator = TrafficEstimator::from_config(config).unwrap();
     let mut histories: std::collections::BTreeMap<u32, Vec<(i64, f64)>> = Default::default();
     for (at, input) in inputs {
@@ -167,7 +175,7 @@ fn feed(config: &Config, ships: &[&TestShip], inputs: &[(i64, Input)]) -> Traffi
     estimator
 }
 
-fn config() -> Config {
+pub(super) fn config() -> Config {
     let mut config = Config::default();
     config.array.sound_speed_mps = C;
     config
@@ -221,7 +229,8 @@ fn two_straight_passes_and_a_ship_without_ais() {
         ]
     );
     let stats = *estimator.stats();
-    // Net of a tie undone on a later try (measured: one).
+    // Net of a tie undone on a later try (measured: none; one before the association
+    // allowed for a line heard before its ship's first report).
     let net = stats.lines_associated - stats.lines_detached;
     assert_eq!((stats.lines, net, stats.lines_without_ship), (4, 3, 1));
     assert!(stats.lines_detached <= 1, "{stats:?}");
@@ -291,7 +300,7 @@ fn a_turn_of_the_array_between_passes_is_detected() {
     assert_eq!((stats.passes, e.passes, e.ships.len()), (3, 3, 1));
     let c = e.change.expect("a change");
     assert_eq!((c.passes_before, c.passes_after), (2, 2));
-    // Measured: -35.194 +- 0.113 and -32.201 +- 0.132 (1 sigma), chi-square 297.
+    // Measured: -35.204 +- 0.046 and -32.189 +- 0.047 (1 sigma), chi-square 2151.
     assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.1, "{c:?}");
     assert!((c.orientation_after_deg - turned).abs() < 0.1, "{c:?}");
     // Between the end of the second pass and the start of the third.
