@@ -2,8 +2,9 @@
 //! bearings and frequency histories), ships from AIS (`ships::Fleet`), and the estimate
 //! that ties them together.
 //! - Each line is associated with at most one ship by its Doppler (`association`: the
-//!   pattern of its frequency against the ship's range rate, which needs no orientation).
-//!   A line that follows no AIS ship is counted, never fitted.
+//!   pattern of its frequency against the ship's range rate, which needs no orientation)
+//!   and, once passes have ended, by its bearings against those their estimate predicts
+//!   for each ship (`predicted`). A line that follows no AIS ship is counted, never fitted.
 //! - Each ship's lines are fitted as the sine method fits frequencies, on that ship's
 //!   track with that ship's lever arm: one sine fit per ship (`ShipFit`).
 //! - The ships share the array's orientation and its clock offset: `joint` combines their
@@ -16,9 +17,12 @@ mod association;
 mod change;
 pub mod driver;
 mod joint;
+mod predicted;
 mod resume;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_predicted;
 
 use std::collections::VecDeque;
 
@@ -30,6 +34,7 @@ pub use driver::{
     AisCounts, DiscardTraffic, TrafficDriver, TrafficSink, TrafficSummary, ESTIMATE_EVERY_S,
 };
 pub use joint::{combine_ships, JointEstimate, ShipSolution};
+pub use predicted::BearingBasis;
 
 use crate::base::fix::Fix;
 use crate::bearing::Bearing;
@@ -210,6 +215,9 @@ pub struct TrafficEstimator {
     fits: Vec<ShipFit>,
     passes: VecDeque<Pass>,
     last_retire_ns: Option<i64>,
+    /// The association's orientation estimate and the count of passes it was made from
+    /// (`predicted`).
+    basis: (Option<u64>, Option<BearingBasis>),
     stats: TrafficStats,
     /// Ships' solves kept between estimates (`ShipFit::solved`); off only to test that
     /// the kept ones are those a new solve gives.
@@ -232,6 +240,7 @@ impl TrafficEstimator {
             fits: Vec::new(),
             passes: VecDeque::new(),
             last_retire_ns: None,
+            basis: (None, None),
             stats: TrafficStats::default(),
             keep_solves: true,
         })
@@ -339,7 +348,10 @@ impl TrafficEstimator {
             .due(state.last_try_ns, bearing.timestamp_ns, history, tied)
         {
             state.last_try_ns = Some(bearing.timestamp_ns);
-            let verdict = self.rule.associate(&self.fleet, history);
+            let basis = self.bearing_basis();
+            let held = &self.lines[i].held;
+            let bearings = basis.as_ref().map(|b| (b, held));
+            let verdict = self.rule.associate(&self.fleet, history, bearings);
             self.settle(i, verdict);
         }
     }
