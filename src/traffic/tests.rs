@@ -181,6 +181,30 @@ pub(super) fn config() -> Config {
     config
 }
 
+/// A cargo ship West to East 700 m North, lines 1 and 2 at 180 and 360 Hz.
+pub(super) fn cargo_ship() -> TestShip {
+    TestShip {
+        mmsi: Some(261_000_101),
+        from: [-1500.0, 700.0],
+        to: [1700.0, 800.0],
+        speed_mps: 6.0,
+        dimensions_m: [160.0, 40.0, 12.0, 20.0],
+        lines: vec![(1, 180.0), (2, 360.0)],
+    }
+}
+
+/// A tanker from the South-East to the North-West, line 3 at 255 Hz.
+pub(super) fn tanker() -> TestShip {
+    TestShip {
+        mmsi: Some(261_000_202),
+        from: [1500.0, -1600.0],
+        to: [-900.0, 1400.0],
+        speed_mps: 7.0,
+        dimensions_m: [200.0, 50.0, 15.0, 15.0],
+        lines: vec![(3, 255.0)],
+    }
+}
+
 /// Two ships with AIS on straight courses (one with two lines) and one without: each
 /// AIS line is tied to its ship by its Doppler, the silent ship's line to none; the two
 /// straight passes, neither of which fixes the orientation alone, give it together.
@@ -189,22 +213,8 @@ fn two_straight_passes_and_a_ship_without_ais() {
     let config = config();
     let duration = 480.0;
     let ships = [
-        TestShip {
-            mmsi: Some(261_000_101),
-            from: [-1500.0, 700.0],
-            to: [1700.0, 800.0],
-            speed_mps: 6.0,
-            dimensions_m: [160.0, 40.0, 12.0, 20.0],
-            lines: vec![(1, 180.0), (2, 360.0)],
-        },
-        TestShip {
-            mmsi: Some(261_000_202),
-            from: [1500.0, -1600.0],
-            to: [-900.0, 1400.0],
-            speed_mps: 7.0,
-            dimensions_m: [200.0, 50.0, 15.0, 15.0],
-            lines: vec![(3, 255.0)],
-        },
+        cargo_ship(),
+        tanker(),
         TestShip {
             mmsi: None,
             from: [2400.0, 1500.0],

@@ -2,7 +2,7 @@
 //! bearing-level runs (`traffic::tests`' ships, inputs and feeding).
 
 use super::predicted::MISS_Z;
-use super::tests::{config, feed, inputs, Input, TestShip, TRUE_ALPHA};
+use super::tests::{cargo_ship, config, feed, inputs, tanker, Input, TestShip, TRUE_ALPHA};
 use super::*;
 
 /// Two ships whose range rates are the same at every moment (the same speed, passing 400 m
@@ -13,24 +13,7 @@ use super::*;
 fn two_ships_alike_in_doppler_are_told_apart_by_their_bearings() {
     let config = config();
     let duration = 480.0;
-    let earlier = [
-        TestShip {
-            mmsi: Some(261_000_101),
-            from: [-1500.0, 700.0],
-            to: [1700.0, 800.0],
-            speed_mps: 6.0,
-            dimensions_m: [160.0, 40.0, 12.0, 20.0],
-            lines: vec![(1, 180.0), (2, 360.0)],
-        },
-        TestShip {
-            mmsi: Some(261_000_202),
-            from: [1500.0, -1600.0],
-            to: [-900.0, 1400.0],
-            speed_mps: 7.0,
-            dimensions_m: [200.0, 50.0, 15.0, 15.0],
-            lines: vec![(3, 255.0)],
-        },
-    ];
+    let earlier = [cargo_ship(), tanker()];
     // On the centre line, their propellers' ranges are the same too.
     let alike = |mmsi: u32, east: bool, line: (u32, f64)| TestShip {
         mmsi: Some(mmsi),
