@@ -1,16 +1,17 @@
-//! Which ship a line belongs to, by its Doppler and, once passes have ended and give an
-//! orientation estimate, by its bearings: every ship whose track covers the line's history is tried
-//! over the lag window (the clock offset shifts the Doppler curve in time); the line is
-//! that ship's when exactly one ship follows it, or one follows it clearly better than the
-//! next. A line none follows is a ship without AIS (or no ship).
+//! Which ship a line belongs to, by its Doppler and by its bearings: every ship whose
+//! track covers the line's history is tried over the lag window (the clock offset shifts
+//! the Doppler curve in time); the line is that ship's when exactly one ship follows it,
+//! or one follows it clearly better than the next. A line none follows is a ship without
+//! AIS (or no ship).
 //!
-//! With an estimate, the line's recent bearings are compared with the bearing each ship
-//! should have (`predicted`): where they fit some ship, the ships they miss are ruled out,
-//! which tells apart two ships of about the same range rate, and the one ship left is
-//! taken as soon as its Doppler agrees so far (before it has varied enough to decide
-//! alone). The Doppler must still agree: a ship it rules out stays out whatever the
-//! bearings. Where the bearings fit no ship (a ship without AIS, or the array turned since
-//! the estimate) the Doppler alone decides.
+//! The line's recent bearings are compared with the bearing each ship should have
+//! (`predicted`) under the estimate of the passes ended or, before there is one, under the
+//! orientations the other lines' bearing tracks agree on (`bearing_track`): where they fit
+//! some ship, the ships they miss are ruled out, which tells apart two ships of about the
+//! same range rate, and the one ship left is taken as soon as its Doppler agrees so far
+//! (before it has varied enough to decide alone). The Doppler must still agree: a ship it
+//! rules out stays out whatever the bearings. Where the bearings fit no ship (a ship
+//! without AIS, or the array turned since the estimate) the Doppler alone decides.
 
 use std::collections::VecDeque;
 
@@ -111,17 +112,23 @@ impl AssociationRule {
     }
 
     /// The line of frequency history `history` against every ship of `fleet`; with
-    /// `bearings` (an orientation estimate and the line's held bearings), against the
-    /// bearing each ship should have too.
+    /// `bearings` (orientation estimates and the line's held bearings), against the
+    /// bearing each ship should have too: [`Self::judge`], then [`Judgement::decide`].
     pub fn associate(
         &self,
         fleet: &Fleet,
         history: &[(i64, f64)],
-        bearings: Option<(&BearingBasis, &VecDeque<Bearing>)>,
+        bearings: Option<(&[BearingBasis], &VecDeque<Bearing>)>,
     ) -> Association {
+        self.judge(fleet, history).decide(self, fleet, bearings)
+    }
+
+    /// What the line's Doppler says of every ship of `fleet` whose track covers its
+    /// history; the ships it rules out are left out.
+    pub fn judge(&self, fleet: &Fleet, history: &[(i64, f64)]) -> Judgement {
         let c = self.sound_speed_mps;
         let (Some(first), Some(last)) = (history.first(), history.last()) else {
-            return Association::Pending;
+            return Judgement { ships: Vec::new() };
         };
         let reach_ns = ((self.lag_window_s.1.abs().max(self.lag_window_s.0.abs())) * 1e9) as i64;
         // A faint line's frequency scatters more than a strong one's (0.03 to 0.08 Hz
@@ -130,7 +137,7 @@ impl AssociationRule {
         let sigma_hz = line_frequency_sigma_hz(history).map_or(DOPPLER_SIGMA_HZ, |s| {
             (LINE_ERROR_FACTOR * s).max(DOPPLER_SIGMA_HZ)
         });
-        let mut judged: Vec<Judged> = Vec::new();
+        let mut ships: Vec<Judged> = Vec::new();
         for ship in fleet.ships() {
             // A ship whose track cannot cover half the history at any lag is not tried.
             let Some((t0, t1)) = ship.track.span_ns() else {
@@ -155,30 +162,80 @@ impl AssociationRule {
                 None if fit.points >= 8 && fit.robust_rms_hz <= 2.0 * sigma_hz => Doppler::SoFar,
                 None => Doppler::Undecided,
             };
-            let fits_bearings = bearings.and_then(|(basis, held)| {
-                self.predictor
-                    .misfit(basis, ship, arm, held)
-                    .map(|z| z <= MISS_Z)
-            });
-            judged.push(Judged {
+            ships.push(Judged {
                 mmsi: ship.mmsi,
+                arm,
                 doppler,
-                fits_bearings,
             });
         }
-        // Where the bearings fit some ship, those they miss are ruled out. Where they fit
-        // none, the line is no AIS ship's or the array has turned since the estimate: the
-        // Doppler alone decides, as before there is an estimate.
-        if judged.iter().any(|j| j.fits_bearings == Some(true)) {
-            judged.retain(|j| j.fits_bearings != Some(false));
+        Judgement { ships }
+    }
+}
+
+/// The ships a line's Doppler leaves open, and what it says of each.
+#[derive(Debug, Clone)]
+pub struct Judgement {
+    ships: Vec<Judged>,
+}
+
+impl Judgement {
+    /// The MMSIs of the ships left open.
+    pub fn ships(&self) -> impl Iterator<Item = u32> + '_ {
+        self.ships.iter().map(|j| j.mmsi)
+    }
+
+    /// Whether bearings could decide what the Doppler alone leaves open: it waits or
+    /// cannot choose, and some ship's Doppler agrees so far.
+    pub fn needs_bearings(&self) -> bool {
+        matches!(
+            by_doppler(&self.ships),
+            Association::Pending | Association::Ambiguous
+        ) && self.ships.iter().any(|j| j.doppler != Doppler::Undecided)
+    }
+
+    /// The verdict, with `bearings` if any: a ship fits where it fits under one of the
+    /// estimates (the passes' one, or those the other lines' bearing tracks leave open,
+    /// `bearing_track`), and misses where it misses under all. Where the bearings fit
+    /// some ship, those they miss are ruled out; where they fit none, the line is no AIS
+    /// ship's or the array has turned since the estimate: the Doppler alone decides, as
+    /// before there is an estimate.
+    pub fn decide(
+        &self,
+        rule: &AssociationRule,
+        fleet: &Fleet,
+        bearings: Option<(&[BearingBasis], &VecDeque<Bearing>)>,
+    ) -> Association {
+        let fits: Vec<Option<bool>> = self
+            .ships
+            .iter()
+            .map(|j| {
+                let ship = fleet.ship(j.mmsi)?;
+                let (bases, held) = bearings?;
+                bases
+                    .iter()
+                    .filter_map(|basis| rule.predictor.misfit(basis, ship, j.arm, held))
+                    .map(|z| z <= MISS_Z)
+                    .reduce(|a, b| a || b)
+            })
+            .collect();
+        if fits.contains(&Some(true)) {
+            let left: Vec<(Judged, Option<bool>)> = self
+                .ships
+                .iter()
+                .zip(&fits)
+                .filter(|(_, f)| **f != Some(false))
+                .map(|(j, f)| (*j, *f))
+                .collect();
             // The one ship left, the bearings on it and its Doppler agreeing so far.
-            if let [only] = judged.as_slice() {
-                if only.fits_bearings == Some(true) && only.doppler != Doppler::Undecided {
+            if let [(only, Some(true))] = left.as_slice() {
+                if only.doppler != Doppler::Undecided {
                     return Association::Ship(only.mmsi);
                 }
             }
+            let ships: Vec<Judged> = left.into_iter().map(|(j, _)| j).collect();
+            return by_doppler(&ships);
         }
-        by_doppler(&judged)
+        by_doppler(&self.ships)
     }
 }
 
@@ -230,9 +287,9 @@ enum Doppler {
 #[derive(Debug, Clone, Copy)]
 struct Judged {
     mmsi: u32,
+    /// Its noise source from its antenna, [forward, starboard] metres.
+    arm: [f64; 2],
     doppler: Doppler,
-    /// Whether the line's bearings fit the ship's predicted ones (None: not judged).
-    fits_bearings: Option<bool>,
 }
 
 /// The Doppler's verdict over `judged`: the one ship that follows, or the one that

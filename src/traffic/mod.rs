@@ -3,8 +3,10 @@
 //! that ties them together.
 //! - Each line is associated with at most one ship by its Doppler (`association`: the
 //!   pattern of its frequency against the ship's range rate, which needs no orientation)
-//!   and, once passes have ended, by its bearings against those their estimate predicts
-//!   for each ship (`predicted`). A line that follows no AIS ship is counted, never fitted.
+//!   and by its bearings against those each ship should have: under the estimate of the
+//!   passes ended (`predicted`) or, before there is one, under the orientations the other
+//!   lines' bearing tracks agree on (`bearing_track`). A line that follows no AIS ship is
+//!   counted, never fitted.
 //! - Each ship's lines are fitted as the sine method fits frequencies, on that ship's
 //!   track with that ship's lever arm: one sine fit per ship (`ShipFit`).
 //! - The ships share the array's orientation and its clock offset: `joint` combines their
@@ -14,6 +16,7 @@
 //! Pure and synchronous, as the estimators are: the replay and the daemon feed it.
 
 mod association;
+mod bearing_track;
 mod change;
 pub mod driver;
 mod joint;
@@ -35,6 +38,8 @@ pub use driver::{
 };
 pub use joint::{combine_ships, JointEstimate, ShipSolution};
 pub use predicted::BearingBasis;
+
+use bearing_track::OrientationScan;
 
 use crate::base::fix::Fix;
 use crate::bearing::Bearing;
@@ -109,6 +114,9 @@ pub struct TrafficStats {
     pub lines_ended: u64,
     /// Ships dropped from the fleet after [`SHIP_STALE_S`] without a report.
     pub ships_retired: u64,
+    /// Scans of the lines' bearing tracks over orientations (`bearing_track`), made
+    /// while no pass had ended.
+    pub orientation_scans: u64,
 }
 
 /// One line as the estimator follows it.
@@ -122,6 +130,9 @@ struct LineState {
     association: Association,
     /// The acquisition-clock ns of its last association try.
     last_try_ns: Option<i64>,
+    /// The ships its Doppler left open at that try (its own only, once tied): those the
+    /// bearing-track scan scores it against (`bearing_track`).
+    open_ships: Vec<u32>,
     /// Its newest bearing, acquisition-clock ns.
     last_ns: i64,
 }
@@ -218,6 +229,9 @@ pub struct TrafficEstimator {
     /// The association's orientation estimate and the count of passes it was made from
     /// (`predicted`).
     basis: (Option<u64>, Option<BearingBasis>),
+    /// The lines' bearing tracks scored over orientations and lags, before there is an
+    /// estimate (`bearing_track`), made again every `association::RETRY_S`.
+    scan: Option<OrientationScan>,
     stats: TrafficStats,
     /// Ships' solves kept between estimates (`ShipFit::solved`); off only to test that
     /// the kept ones are those a new solve gives.
@@ -241,6 +255,7 @@ impl TrafficEstimator {
             passes: VecDeque::new(),
             last_retire_ns: None,
             basis: (None, None),
+            scan: None,
             stats: TrafficStats::default(),
             keep_solves: true,
         })
@@ -322,6 +337,7 @@ impl TrafficEstimator {
                     held: VecDeque::new(),
                     association: Association::Pending,
                     last_try_ns: None,
+                    open_ships: Vec::new(),
                     last_ns: bearing.timestamp_ns,
                 });
             }
@@ -348,11 +364,24 @@ impl TrafficEstimator {
             .due(state.last_try_ns, bearing.timestamp_ns, history, tied)
         {
             state.last_try_ns = Some(bearing.timestamp_ns);
-            let basis = self.bearing_basis();
+            let judgement = self.rule.judge(&self.fleet, history);
+            let bases = match self.bearing_basis() {
+                Some(basis) => vec![basis],
+                // Before there is an estimate, an untied line the Doppler leaves open is
+                // judged by the orientations the other lines' bearing tracks agree on.
+                None if !tied && judgement.needs_bearings() => {
+                    self.scan_bases(line, bearing.timestamp_ns)
+                }
+                None => Vec::new(),
+            };
             let held = &self.lines[i].held;
-            let bearings = basis.as_ref().map(|b| (b, held));
-            let verdict = self.rule.associate(&self.fleet, history, bearings);
+            let bearings = (!bases.is_empty()).then_some((bases.as_slice(), held));
+            let verdict = judgement.decide(&self.rule, &self.fleet, bearings);
             self.settle(i, verdict);
+            self.lines[i].open_ships = match self.lines[i].association {
+                Association::Ship(mmsi) => vec![mmsi],
+                _ => judgement.ships().collect(),
+            };
         }
     }
 

@@ -49,10 +49,10 @@ pub struct BearingBasis {
 /// The settings of the prediction, from the config.
 #[derive(Debug, Clone, Copy)]
 pub struct Predictor {
-    geometry: Geometry,
-    elevation: Elevation,
+    pub(super) geometry: Geometry,
+    pub(super) elevation: Elevation,
     eta_sigma: f64,
-    update_s: f64,
+    pub(super) update_s: f64,
     max_speed_mps: f64,
     max_accel_mps2: f64,
 }
@@ -99,37 +99,14 @@ impl Predictor {
         arm_m: [f64; 2],
         held: &VecDeque<Bearing>,
     ) -> Option<f64> {
-        let newest = held.back()?.timestamp_ns;
-        let window_ns = (BEARING_WINDOW_S * 1e9) as i64;
-        let recent = held.len() - held.partition_point(|b| b.timestamp_ns < newest - window_ns);
+        let recent = recent_bearings(held);
         let bearings = held.range(held.len() - recent..);
         let epoch = held.get(held.len() - recent)?.timestamp_ns;
         let seconds = |ns: i64| (ns - epoch) as f64 * 1e-9;
-        let margin_ns = ((FIX_MARGIN_S + basis.lag_s.abs()) * 1e9) as i64;
-        let fixes: Vec<_> = ship
-            .track
-            .fixes()
-            .filter(|f| f.timestamp_ns >= epoch - margin_ns && f.timestamp_ns <= newest + margin_ns)
-            .collect();
-        let mut track = Track::new(
-            fixes.len(),
-            self.max_speed_mps,
-            self.max_accel_mps2,
-            AIS_POSITION_SIGMA_M / 2.0,
-            arm_m,
-        );
-        for f in &fixes {
-            track.push(seconds(f.timestamp_ns), f.x_m, f.y_m);
-        }
-        track.contiguous();
+        let track = self.ship_track(ship, arm_m, held, epoch, basis.lag_s.abs())?;
         let alpha = basis.orientation_deg.to_radians();
         let n = [alpha.sin(), alpha.cos()];
         let sigma_alpha = basis.sigma_deg.to_radians();
-        // The AIS position (the sine fit's sigma for it) and the lever arm from the
-        // dimensions, as one isotropic error.
-        let position_var = (AIS_POSITION_SIGMA_M / 2.0).powi(2)
-            + DIMENSIONS_ARM_SIGMA_M[0].powi(2)
-            + DIMENSIONS_ARM_SIGMA_M[1].powi(2);
         let l = self.geometry.remembering_factor;
         let mut cursor = 0;
         let mut z: Vec<f64> = Vec::with_capacity(recent);
@@ -151,16 +128,8 @@ impl Predictor {
                 ),
                 None => (now, 0.0),
             };
-            let across = (1.0 - xi * xi).max(0.0);
-            let var = XI_FLOOR * XI_FLOOR
-                + sigma_alpha * sigma_alpha * across
-                + (rate * basis.sigma_lag_s).powi(2)
-                + (xi * self.eta_sigma).powi(2)
-                + position_var / (sight.r * sight.r) * across;
-            let nearest = std::iter::once(b.xi)
-                .chain(b.other_peaks.as_slice().iter().map(|p| p.xi))
-                .map(|x| (x - xi).abs())
-                .fold(f64::INFINITY, f64::min);
+            let var = self.variance(xi, rate, sight.r, sigma_alpha, basis.sigma_lag_s);
+            let nearest = nearest_peak(b, xi);
             if nearest.is_finite() && var > 0.0 {
                 z.push(nearest / var.sqrt());
             }
@@ -177,6 +146,83 @@ impl Predictor {
         };
         Some(1.4826 * median)
     }
+}
+
+impl Predictor {
+    /// The sine model's track of `ship` (its noise source at `arm_m`) over the span of
+    /// `held` and [`FIX_MARGIN_S`] plus `lag_reach_s` either side, in seconds since
+    /// `epoch_ns`.
+    pub(super) fn ship_track(
+        &self,
+        ship: &Ship,
+        arm_m: [f64; 2],
+        held: &VecDeque<Bearing>,
+        epoch_ns: i64,
+        lag_reach_s: f64,
+    ) -> Option<Track> {
+        let newest = held.back()?.timestamp_ns;
+        let margin_ns = ((FIX_MARGIN_S + lag_reach_s) * 1e9) as i64;
+        let fixes: Vec<_> = ship
+            .track
+            .fixes()
+            .filter(|f| {
+                f.timestamp_ns >= epoch_ns - margin_ns && f.timestamp_ns <= newest + margin_ns
+            })
+            .collect();
+        let mut track = Track::new(
+            fixes.len(),
+            self.max_speed_mps,
+            self.max_accel_mps2,
+            AIS_POSITION_SIGMA_M / 2.0,
+            arm_m,
+        );
+        for f in &fixes {
+            track.push((f.timestamp_ns - epoch_ns) as f64 * 1e-9, f.x_m, f.y_m);
+        }
+        track.contiguous();
+        Some(track)
+    }
+
+    /// One over the sine model's sigma of a predicted xi, squared: `xi` predicted, moving
+    /// at `rate` per second, `r` metres away, under an orientation of 1 sigma
+    /// `sigma_alpha` radians and a lag of 1 sigma `sigma_lag_s`.
+    pub(super) fn variance(
+        &self,
+        xi: f64,
+        rate: f64,
+        r: f64,
+        sigma_alpha: f64,
+        sigma_lag_s: f64,
+    ) -> f64 {
+        // The AIS position (the sine fit's sigma for it) and the lever arm from the
+        // dimensions, as one isotropic error.
+        let position_var = (AIS_POSITION_SIGMA_M / 2.0).powi(2)
+            + DIMENSIONS_ARM_SIGMA_M[0].powi(2)
+            + DIMENSIONS_ARM_SIGMA_M[1].powi(2);
+        let across = (1.0 - xi * xi).max(0.0);
+        XI_FLOOR * XI_FLOOR
+            + sigma_alpha * sigma_alpha * across
+            + (rate * sigma_lag_s).powi(2)
+            + (xi * self.eta_sigma).powi(2)
+            + position_var / (r * r) * across
+    }
+}
+
+/// How many of `held`'s newest bearings are within [`BEARING_WINDOW_S`] of the newest.
+pub(super) fn recent_bearings(held: &VecDeque<Bearing>) -> usize {
+    let Some(newest) = held.back().map(|b| b.timestamp_ns) else {
+        return 0;
+    };
+    let window_ns = (BEARING_WINDOW_S * 1e9) as i64;
+    held.len() - held.partition_point(|b| b.timestamp_ns < newest - window_ns)
+}
+
+/// The distance from `xi` of the nearest of a bearing's MUSIC peaks.
+pub(super) fn nearest_peak(bearing: &Bearing, xi: f64) -> f64 {
+    std::iter::once(bearing.xi)
+        .chain(bearing.other_peaks.as_slice().iter().map(|p| p.xi))
+        .map(|x| (x - xi).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 impl TrafficEstimator {

@@ -55,7 +55,7 @@ use smoothed_track as track;
 pub use crate::orientation::stats::SineStats;
 pub use combine::{combine, Combined, Entry, CHI2_1_999};
 pub use frequency_fit::{FrequencyFit, Settings, Stored};
-pub use lag::{Elevation, Geometry};
+pub use lag::{grid as lag_grid, Elevation, Geometry};
 pub use lag_profile::{LagProfile, CHI2_1_95};
 pub use memory::MemoryModel;
 pub use smoothed_track::{Track, TrackStats};
