@@ -46,5 +46,51 @@ fn pair_update(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, pair_update);
+/// The sine method's refit after one more update of a 400 s run (the default scene), and
+/// the next leg's plan over the same fit (`sine::next_leg`, once every `EVERY_S` of track,
+/// each 15 updates of 2 s): the plan's share of the per-update cost is its time over 15.
+fn sine_refit_and_next_leg(c: &mut Criterion) {
+    use sonorient::orientation::{Estimator, SineEstimator};
+    use sonorient::simulate::bearing_level::{simulate_bearings, BearingScenario};
+    let s = BearingScenario::default();
+    let mut config = Config::default();
+    config.orientation.method = sonorient::config::Method::Sine;
+    let run = simulate_bearings(&config, &s);
+    let mut estimator = SineEstimator::from_config(&config).expect("default config");
+    let (last, rest) = run.bearings.split_last().expect("bearings");
+    for f in &run.fixes {
+        estimator.add_fix(*f);
+    }
+    for b in rest {
+        estimator.add_bearing(b);
+    }
+    let mut out = None;
+    estimator.estimate_into(&mut out);
+    let mut group = c.benchmark_group("sine");
+    group.sample_size(10);
+    group.bench_function("refit_400s_default", |b| {
+        b.iter_batched(
+            || {
+                let mut e = estimator.clone();
+                e.add_bearing(last);
+                e
+            },
+            |mut e| {
+                let mut out = None;
+                Estimator::estimate_into(&mut e, &mut out);
+                out.is_some()
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    group.bench_function("next_leg_plan_400s_default", |b| {
+        b.iter(|| {
+            estimator.plan_next_leg();
+            estimator.next_leg().is_some()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, pair_update, sine_refit_and_next_leg);
 criterion_main!(benches);

@@ -10,6 +10,9 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// `layout_version` of every message type here.
 pub const LAYOUT_VERSION: u32 = 1;
+/// `layout_version` of [`SonorientEstimateDetail`]: 2 since it carries the next leg
+/// (issue 17).
+pub const ESTIMATE_DETAIL_LAYOUT_VERSION: u32 = 2;
 /// Per-frequency slots in [`SonorientOrientation`]; `bearing.frequencies_hz` may list no
 /// more for the live daemon.
 pub const MAX_FREQUENCIES: usize = 16;
@@ -186,6 +189,12 @@ pub struct SonorientEstimateDetail {
     pub method: u32,
     pub reserved: u32,
     pub per_frequency: [SonorientFrequencyDetail; MAX_FREQUENCIES],
+    /// The course for the next leg that shrinks the interval most (degrees clockwise from
+    /// North, [0, 360)), its duration (s) and the orientation's 95% half-width predicted
+    /// after it (degrees); NaN when none is planned (the paper method, traffic, no track).
+    pub next_leg_course_deg: f64,
+    pub next_leg_duration_s: f64,
+    pub next_leg_half_width_deg: f64,
 }
 
 pub const METHOD_PAPER: u32 = 1;

@@ -234,6 +234,9 @@ fn section_6_has_every_message_field_size_and_service() {
     // The per-frequency array's length, and the layout version.
     assert!(wire.contains(&format!("SonorientFrequencyEstimate[{MAX_FREQUENCIES}]")));
     assert!(wire.contains(&format!("`layout_version` = {LAYOUT_VERSION}")));
+    assert!(wire.contains(&format!(
+        "`layout_version` = {ESTIMATE_DETAIL_LAYOUT_VERSION}\n(`ESTIMATE_DETAIL_LAYOUT_VERSION`"
+    )));
     // Every service of the header's table, by its leaf under the service root.
     let header = read("deploy/include/sonorient.h");
     let leaves: Vec<&str> = header

@@ -35,7 +35,7 @@ fn the_c_header_has_the_rust_layouts() {
         SonorientOrientation { layout_version, frequencies, timestamp_ns, orientation_deg, u, v, lag_s, eta, delta_deg, pairs, sequence, ci95_lo_deg, ci95_hi_deg, warnings, progress, per_frequency }
         SonorientStatus { layout_version, state, timestamp_ns, last_frame_ns, last_fix_ns, frame_rate_hz, frames, sequence_gaps, frames_rejected_channels, frames_rejected_sample_rate, frames_rejected_non_finite, frames_rejected_empty, frames_rejected_malformed, fixes, fixes_rejected_quality, fixes_rejected_range, fixes_rejected_backwards, fixes_rejected_speed, fixes_rejected_malformed, bearings, pairs, stream_restarts, latency_median_us, latency_p99_us, latency_bearings }
         SonorientFrequencyDetail { state, eta_in_range, side, reserved, inputs_used, inputs_excluded }
-        SonorientEstimateDetail { layout_version, frequencies, sequence, method, reserved, per_frequency }
+        SonorientEstimateDetail { layout_version, frequencies, sequence, method, reserved, per_frequency, next_leg_course_deg, next_leg_duration_s, next_leg_half_width_deg }
         SonorientTrafficShip { mmsi, lines, in_combination, reserved, orientation_deg, ci95_lo_deg, ci95_hi_deg, lag_s, orientation_at_common_lag_deg, bearings }
         SonorientTraffic { layout_version, ships, sequence, ships_used, passes, change, ships_heard, change_after_ns, change_before_ns, before_deg, before_sigma_deg, after_deg, after_sigma_deg, lag_ci95_s, lines, lines_associated, lines_without_ship, lines_ambiguous, ais_positions, ais_refused, ship }
     };
@@ -54,7 +54,8 @@ fn the_c_header_has_the_rust_layouts() {
     }
     c += "printf(\"MAX_FREQUENCIES %d\\n\", SONORIENT_MAX_FREQUENCIES);\n";
     c += "printf(\"MAX_TRAFFIC_SHIPS %d\\n\", SONORIENT_MAX_TRAFFIC_SHIPS);\n";
-    c += "printf(\"LAYOUT_VERSION %d\\n\", SONORIENT_LAYOUT_VERSION);\nreturn 0;\n}\n";
+    c += "printf(\"LAYOUT_VERSION %d\\n\", SONORIENT_LAYOUT_VERSION);\n";
+    c += "printf(\"ESTIMATE_DETAIL_LAYOUT_VERSION %d\\n\", SONORIENT_ESTIMATE_DETAIL_LAYOUT_VERSION);\nreturn 0;\n}\n";
     let src = dir.path().join("layout.c");
     let exe = dir.path().join("layout");
     std::fs::write(&src, c).unwrap();
@@ -79,7 +80,7 @@ fn the_c_header_has_the_rust_layouts() {
         expected += &format!("{t} {size}\n");
     }
     expected += &format!(
-        "MAX_FREQUENCIES {MAX_FREQUENCIES}\nMAX_TRAFFIC_SHIPS {MAX_TRAFFIC_SHIPS}\nLAYOUT_VERSION {LAYOUT_VERSION}\n"
+        "MAX_FREQUENCIES {MAX_FREQUENCIES}\nMAX_TRAFFIC_SHIPS {MAX_TRAFFIC_SHIPS}\nLAYOUT_VERSION {LAYOUT_VERSION}\nESTIMATE_DETAIL_LAYOUT_VERSION {ESTIMATE_DETAIL_LAYOUT_VERSION}\n"
     );
     assert_eq!(printed, expected);
 }

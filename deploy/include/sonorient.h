@@ -22,6 +22,7 @@
 #include <stdint.h>
 
 #define SONORIENT_LAYOUT_VERSION 1
+#define SONORIENT_ESTIMATE_DETAIL_LAYOUT_VERSION 2
 #define SONORIENT_MAX_FREQUENCIES 16
 #define SONORIENT_MAX_TRAFFIC_SHIPS 16
 
@@ -148,15 +149,19 @@ typedef struct SonorientFrequencyDetail {
                                  bearings the robust loss gave under half their weight */
 } SonorientFrequencyDetail;
 
-/* iceoryx2 type name: "SonorientEstimateDetail"; 536 bytes. On the estimate_detail
+/* iceoryx2 type name: "SonorientEstimateDetail"; 560 bytes. On the estimate_detail
  * service (history 1), after each SonorientOrientation of the same sequence. */
 typedef struct SonorientEstimateDetail {
-    uint32_t layout_version; /* 1 */
+    uint32_t layout_version; /* 2 (SONORIENT_ESTIMATE_DETAIL_LAYOUT_VERSION) */
     uint32_t frequencies;    /* valid entries at the front of per_frequency */
     uint64_t sequence;       /* the orientation message's sequence */
     uint32_t method;         /* 1 paper, 2 sine, 3 traffic (no per-frequency entries) */
     uint32_t reserved;       /* 0 */
     SonorientFrequencyDetail per_frequency[SONORIENT_MAX_FREQUENCIES];
+    double next_leg_course_deg;     /* the next leg's course, deg clockwise from North,
+                                       [0, 360); NaN when none is planned */
+    double next_leg_duration_s;     /* its duration, s; NaN when none */
+    double next_leg_half_width_deg; /* the 95% half-width predicted after it, deg; NaN */
 } SonorientEstimateDetail;
 
 /* iceoryx2 type name: "SonorientTrafficShip"; 64 bytes. One ship's fit going on, inside

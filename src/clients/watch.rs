@@ -20,8 +20,8 @@ use serde::Serialize;
 use crate::base::time::format_rfc3339_ns;
 use crate::config::Config;
 use crate::wire::{
-    SonorientBearing, SonorientFrequencyEstimate, SonorientOrientation, SonorientStatus,
-    SonorientTraffic,
+    SonorientBearing, SonorientEstimateDetail, SonorientFrequencyEstimate, SonorientOrientation,
+    SonorientStatus, SonorientTraffic,
 };
 
 pub use super::watch_traffic::TrafficLine;
@@ -99,6 +99,9 @@ pub struct EstimateLine {
     /// target half-width (`orientation.target_ci_deg`) met; null for the paper method.
     pub lag_determined: Option<bool>,
     pub target_met: Option<bool>,
+    /// The course for the next leg with its predicted half-width, from the estimate's
+    /// `/estimate_detail` (null when none is planned or the detail did not come).
+    pub next_leg: Option<NextLegLine>,
     /// Bearings computed by the daemon (its status) or, before a status arrives, received.
     pub bearings: u64,
     /// Bearings this readout received.
@@ -111,6 +114,39 @@ pub struct EstimateLine {
     /// Traffic mode: the ships, passes and turn behind the estimate (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub traffic: Option<TrafficLine>,
+}
+
+/// The next leg of an estimate's detail (`SonorientEstimateDetail`, issue 17).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NextLegLine {
+    /// Degrees clockwise from North, [0, 360).
+    pub course_deg: f64,
+    pub duration_s: f64,
+    /// The orientation's 95% half-width predicted after the leg, degrees.
+    pub half_width_deg: f64,
+}
+
+impl NextLegLine {
+    /// The detail's next leg; None when the wire says none (NaN).
+    pub fn from_detail(d: &SonorientEstimateDetail) -> Option<NextLegLine> {
+        let leg = NextLegLine {
+            course_deg: d.next_leg_course_deg,
+            duration_s: d.next_leg_duration_s,
+            half_width_deg: d.next_leg_half_width_deg,
+        };
+        [leg.course_deg, leg.duration_s, leg.half_width_deg]
+            .iter()
+            .all(|x| x.is_finite())
+            .then_some(leg)
+    }
+
+    /// "next leg: course 215 deg for 180 s -> +-0.120 deg (now +-0.410)".
+    pub fn text(&self, now_deg: f64) -> String {
+        format!(
+            "next leg: course {:.0} deg for {:.0} s -> +-{:.3} deg (now +-{now_deg:.3})",
+            self.course_deg, self.duration_s, self.half_width_deg
+        )
+    }
 }
 
 /// Everything received so far.
@@ -126,6 +162,8 @@ struct Readout {
     statuses: u64,
     /// The latest `/traffic` message (traffic mode).
     traffic: Option<SonorientTraffic>,
+    /// The latest `/estimate_detail` message.
+    detail: Option<SonorientEstimateDetail>,
 }
 
 impl EstimateLine {
@@ -152,6 +190,7 @@ impl EstimateLine {
             warnings: crate::orientation::warnings::codes(o.warnings).collect(),
             lag_determined: progress.map(|p| p.0),
             target_met: progress.map(|p| p.1),
+            next_leg: None,
             bearings: status.map_or(bearings_seen, |s| s.bearings),
             bearings_seen,
             frames: status.map(|s| s.frames),
@@ -167,7 +206,21 @@ impl Readout {
         let mut line =
             EstimateLine::from_wire(o, self.status.as_ref().map(|(s, _)| s), self.bearings_seen);
         line.traffic = self.traffic_of(o).map(TrafficLine::from_wire);
+        line.next_leg = self.detail_of(o).and_then(NextLegLine::from_detail);
         line
+    }
+
+    /// The detail of estimate `o` (the same sequence), if it came.
+    fn detail_of(&self, o: &SonorientOrientation) -> Option<&SonorientEstimateDetail> {
+        self.detail.as_ref().filter(|d| d.sequence == o.sequence)
+    }
+
+    /// The next leg's words while the target is not met ("" otherwise).
+    fn next_leg_text(&self, o: &SonorientOrientation) -> Option<String> {
+        let met = crate::orientation::progress::from_bits(o.progress).is_some_and(|p| p.1);
+        let leg = self.detail_of(o).and_then(NextLegLine::from_detail)?;
+        let now = 0.5 * (o.ci95_hi_deg - o.ci95_lo_deg);
+        (!met).then(|| leg.text(now))
     }
 
     /// The traffic message of estimate `o` (the same sequence), if it came.
@@ -202,7 +255,7 @@ impl Readout {
             return traffic_summary(o, self.traffic_of(o));
         }
         format!(
-            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}{}",
+            "{} orientation {:+.2} deg{}  Delta {:.3} deg  lag {:.1} s  eta {:.3}  {} pairs{}{}{}",
             format_rfc3339_ns(o.timestamp_ns),
             o.orientation_deg,
             interval_text(o.ci95_lo_deg, o.ci95_hi_deg),
@@ -211,6 +264,8 @@ impl Readout {
             o.eta,
             o.pairs,
             progress_text(o.progress),
+            self.next_leg_text(o)
+                .map_or(String::new(), |t| format!("  {t}")),
             warning_text(o.warnings)
         )
     }
@@ -260,6 +315,9 @@ impl Readout {
                             "the target half-width is not yet met"
                         }
                     ));
+                }
+                if let Some(text) = self.next_leg_text(o) {
+                    line(format!("             {text}"));
                 }
                 if o.warnings != 0 {
                     let codes: Vec<&str> =
@@ -423,6 +481,8 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
     // Opened when a traffic estimate shows the daemon in traffic mode (never created here:
     // the daemon sizes it).
     let mut traffic: Option<Subscriber<ipc::Service, SonorientTraffic, ()>> = None;
+    // The estimates' detail (the next leg), opened likewise once an estimate came.
+    let mut detail: Option<Subscriber<ipc::Service, SonorientEstimateDetail, ()>> = None;
     let mut pending: Option<(SonorientOrientation, Instant)> = None;
 
     let terminal = !options.json && std::io::stdout().is_terminal();
@@ -466,7 +526,19 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
                 arrived.push(*o.payload());
             }
             if traffic.is_none() && arrived.iter().any(is_traffic) {
-                traffic = open_traffic(&node, live);
+                traffic = open_existing(&node, live, "traffic");
+            }
+            if detail.is_none() && (!arrived.is_empty() || pending.is_some()) {
+                detail = open_existing(&node, live, "estimate_detail");
+            }
+            if let Some(d) = &detail {
+                while let Some(m) = d
+                    .receive()
+                    .map_err(|e| err("estimate_detail", "receive")(&e))?
+                {
+                    readout.detail = Some(*m.payload());
+                    changed = true;
+                }
             }
             if let Some(t) = &traffic {
                 while let Some(m) = t.receive().map_err(|e| err("traffic", "receive")(&e))? {
@@ -474,16 +546,18 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
                     changed = true;
                 }
             }
-            // Each estimate once: a traffic one with its ships, or after TRAFFIC_WAIT.
+            // Each estimate once: with its ships (traffic) and its detail, or after
+            // TRAFFIC_WAIT.
             let mut due: Vec<SonorientOrientation> = Vec::new();
             for o in arrived {
                 due.extend(pending.replace((o, now)).map(|(p, _)| p));
             }
             if let Some((o, at)) = pending {
-                let complete = !is_traffic(&o)
-                    || traffic.is_none()
-                    || readout.traffic_of(&o).is_some()
-                    || now.duration_since(at) >= TRAFFIC_WAIT;
+                let waited = now.duration_since(at) >= TRAFFIC_WAIT;
+                let ships =
+                    !is_traffic(&o) || traffic.is_none() || readout.traffic_of(&o).is_some();
+                let detailed = detail.is_none() || readout.detail_of(&o).is_some();
+                let complete = (ships && detailed) || waited;
                 if complete {
                     due.push(o);
                     pending = None;
@@ -552,15 +626,17 @@ pub fn watch(config: &Config, options: &WatchOptions) -> Result<(), WatchError> 
     result
 }
 
-/// The traffic service, if the daemon made it (opened with the types only).
-fn open_traffic(
+/// A service of the daemon's (`traffic`, `estimate_detail`), if it made it (opened with
+/// the types only, never created here: the daemon sizes it).
+fn open_existing<T: std::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     live: &crate::config::LiveConfig,
-) -> Option<Subscriber<ipc::Service, SonorientTraffic, ()>> {
-    let name = service_name(live, "traffic").ok()?;
+    leaf: &str,
+) -> Option<Subscriber<ipc::Service, T, ()>> {
+    let name = service_name(live, leaf).ok()?;
     let service = node
         .service_builder(&name)
-        .publish_subscribe::<SonorientTraffic>()
+        .publish_subscribe::<T>()
         .open()
         .ok()?;
     service
@@ -779,6 +855,38 @@ mod tests {
         assert_eq!(per[1]["lag_s"], 4.0);
         assert_eq!(per[1]["pairs"], 5);
         assert_eq!(per[0]["delta_deg"], 0.125);
+    }
+
+    /// Issue 17: the next leg of the estimate's own detail, on the JSON line, the pipe's
+    /// line and the screen; none from another estimate's detail, a NaN, or once met.
+    #[test]
+    fn the_next_leg_of_the_detail_is_said_until_the_target_is_met() {
+        let mut o = orientation();
+        o.progress = crate::orientation::progress::ASSESSED_BIT;
+        let mut d = crate::live::convert::traffic_detail(o.sequence);
+        d.next_leg_course_deg = 215.0;
+        d.next_leg_duration_s = 180.0;
+        d.next_leg_half_width_deg = 0.0625;
+        let mut r = Readout {
+            detail: Some(d),
+            ..Readout::default()
+        };
+        let v = serde_json::to_value(r.line(&o)).unwrap();
+        assert_eq!(v["next_leg"]["course_deg"], 215.0);
+        assert_eq!(v["next_leg"]["half_width_deg"], 0.0625);
+        let said = "next leg: course 215 deg for 180 s -> +-0.062 deg (now +-0.125)";
+        assert!(r.summary(&o).contains(said), "{}", r.summary(&o));
+        r.orientation = Some(o);
+        assert!(r.screen("sonorient", Instant::now()).contains(said));
+        o.progress |= crate::orientation::progress::TARGET_MET_BIT
+            | crate::orientation::progress::LAG_DETERMINED_BIT;
+        assert!(!r.summary(&o).contains("next leg"));
+        o.sequence += 1;
+        assert!(serde_json::to_value(r.line(&o)).unwrap()["next_leg"].is_null());
+        d.next_leg_course_deg = f64::NAN;
+        r.detail = Some(d);
+        o.sequence -= 1;
+        assert!(serde_json::to_value(r.line(&o)).unwrap()["next_leg"].is_null());
     }
 
     /// Issue 11 deliverable 4: the wire's `warnings` bits are said on the screen, in the

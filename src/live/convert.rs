@@ -8,8 +8,8 @@ use crate::traffic::{TrafficEstimate, TrafficSummary};
 use crate::wire::{
     SonorientBearing, SonorientEstimateDetail, SonorientFrequencyDetail,
     SonorientFrequencyEstimate, SonorientGpsFix, SonorientOrientation, SonorientTraffic,
-    SonorientTrafficShip, FREQUENCY_DISAGREES, FREQUENCY_KEPT, LAYOUT_VERSION, MAX_FREQUENCIES,
-    MAX_TRAFFIC_SHIPS, METHOD_PAPER, METHOD_SINE, METHOD_TRAFFIC,
+    SonorientTrafficShip, ESTIMATE_DETAIL_LAYOUT_VERSION, FREQUENCY_DISAGREES, FREQUENCY_KEPT,
+    LAYOUT_VERSION, MAX_FREQUENCIES, MAX_TRAFFIC_SHIPS, METHOD_PAPER, METHOD_SINE, METHOD_TRAFFIC,
 };
 
 // Every frequency config accepts has a slot in the orientation message.
@@ -121,8 +121,9 @@ impl SonorientEstimateDetail {
                 inputs_excluded: f.excluded(),
             };
         }
+        let leg = e.progress.and_then(|p| p.next_leg);
         SonorientEstimateDetail {
-            layout_version: LAYOUT_VERSION,
+            layout_version: ESTIMATE_DETAIL_LAYOUT_VERSION,
             frequencies: e.per_frequency.len().min(MAX_FREQUENCIES) as u32,
             sequence,
             method: match e.method {
@@ -131,6 +132,9 @@ impl SonorientEstimateDetail {
             },
             reserved: 0,
             per_frequency,
+            next_leg_course_deg: leg.map_or(f64::NAN, |l| l.course_deg),
+            next_leg_duration_s: leg.map_or(f64::NAN, |l| l.duration_s),
+            next_leg_half_width_deg: leg.map_or(f64::NAN, |l| l.half_width_deg),
         }
     }
 }
@@ -185,12 +189,15 @@ pub fn traffic_orientation(
 /// The detail beside a traffic estimate: the method, no per-frequency entries.
 pub fn traffic_detail(sequence: u64) -> SonorientEstimateDetail {
     SonorientEstimateDetail {
-        layout_version: LAYOUT_VERSION,
+        layout_version: ESTIMATE_DETAIL_LAYOUT_VERSION,
         frequencies: 0,
         sequence,
         method: METHOD_TRAFFIC,
         reserved: 0,
         per_frequency: [SonorientFrequencyDetail::default(); MAX_FREQUENCIES],
+        next_leg_course_deg: f64::NAN,
+        next_leg_duration_s: f64::NAN,
+        next_leg_half_width_deg: f64::NAN,
     }
 }
 

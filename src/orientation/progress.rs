@@ -19,6 +19,41 @@ pub const ASSESSED_BIT: u32 = 4;
 /// The lever arm's uncertainty is "most of the interval" above this share of its variance.
 const ARM_MOST: f64 = 0.5;
 
+/// The course for the next leg that shrinks the interval most, by expected information
+/// (`sine::next_leg`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NextLeg {
+    /// Course over ground, degrees clockwise from North in [0, 360).
+    pub course_deg: f64,
+    pub duration_s: f64,
+    /// The orientation's 95% half-width predicted after the leg, degrees.
+    pub half_width_deg: f64,
+    /// The ship's present course, degrees (the advice "continue" when they agree).
+    pub present_course_deg: f64,
+}
+
+impl NextLeg {
+    /// Whether the advice is to stay on the present course (within half a candidate step).
+    pub fn continues(&self) -> bool {
+        crate::base::angle::wrap_deg(self.course_deg - self.present_course_deg).abs() < 7.5
+    }
+
+    /// The advice in words, against the present half-width `now_deg`.
+    pub fn sentence(&self, now_deg: f64) -> String {
+        let what = if self.continues() {
+            "continue on the present course".to_string()
+        } else {
+            let turn = crate::base::angle::wrap_deg(self.course_deg - self.present_course_deg);
+            let side = if turn > 0.0 { "starboard" } else { "port" };
+            format!("turn {:.0} deg to {side}", turn.abs())
+        };
+        format!(
+            "next leg: course {:.0} deg for {:.0} s ({what}) -> +-{:.3} deg (now +-{now_deg:.3})",
+            self.course_deg, self.duration_s, self.half_width_deg
+        )
+    }
+}
+
 /// The run's standing at one estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
@@ -36,6 +71,10 @@ pub struct Progress {
     pub lag_determined: bool,
     /// The lag determined and the half-width within the target.
     pub target_met: bool,
+    /// The course for the next leg with its predicted half-width (None: not planned,
+    /// the paper method, or no track to plan from).
+    #[serde(default)]
+    pub next_leg: Option<NextLeg>,
 }
 
 impl Progress {
@@ -53,6 +92,23 @@ impl Progress {
             arm_ci95_deg,
             lag_determined,
             target_met: lag_determined && half_width_deg <= target_ci_deg,
+            next_leg: None,
+        }
+    }
+
+    pub fn with_next_leg(mut self, next_leg: Option<NextLeg>) -> Progress {
+        self.next_leg = next_leg;
+        self
+    }
+
+    /// What would help most: [`Self::standing`], followed by the next leg's course while
+    /// the target is not met.
+    pub fn advice(&self) -> String {
+        match self.next_leg {
+            Some(leg) if !self.target_met => {
+                format!("{}; {}", self.standing(), leg.sentence(self.half_width_deg))
+            }
+            _ => self.standing(),
         }
     }
 
@@ -68,9 +124,9 @@ impl Progress {
         bits
     }
 
-    /// What would help most, in a sentence: the first of the lag (a turn), the lever arm
+    /// Where the run stands, in a sentence: the first of the lag (a turn), the lever arm
     /// (a survey) and more bearings that holds the interval back.
-    pub fn advice(&self) -> String {
+    pub fn standing(&self) -> String {
         let (half, target) = (self.half_width_deg, self.target_ci_deg);
         if self.target_met {
             format!("the target is met: +-{half:.3} deg within +-{target:.3} deg")
@@ -133,5 +189,41 @@ mod tests {
         assert_eq!(from_bits(0), None);
         // NaN widths never meet a target.
         assert!(!Progress::new(f64::NAN, 0.1, f64::NAN, 0.0).target_met);
+    }
+
+    #[test]
+    fn the_next_leg_follows_the_advice_until_the_target_is_met() {
+        let leg = NextLeg {
+            course_deg: 215.0,
+            duration_s: 180.0,
+            half_width_deg: 0.12,
+            present_course_deg: 100.0,
+        };
+        let p = Progress::new(0.41, 0.1, 4.0, 0.0).with_next_leg(Some(leg));
+        assert_eq!(
+            p.advice(),
+            format!(
+                "{}; next leg: course 215 deg for 180 s (turn 115 deg to starboard) -> \
+                 +-0.120 deg (now +-0.410)",
+                p.standing()
+            )
+        );
+        let port = NextLeg {
+            course_deg: 10.0,
+            ..leg
+        };
+        assert!(
+            port.sentence(0.4).contains("turn 90 deg to port"),
+            "{}",
+            port.sentence(0.4)
+        );
+        let on = NextLeg {
+            course_deg: 105.0,
+            ..leg
+        };
+        assert!(on.continues() && on.sentence(0.4).contains("continue on the present course"));
+        // Met: no leg advised.
+        let met = Progress::new(0.08, 0.1, 0.3, 0.0).with_next_leg(Some(leg));
+        assert_eq!(met.advice(), met.standing());
     }
 }

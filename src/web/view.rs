@@ -125,6 +125,9 @@ pub struct DetailView {
     pub method: &'static str,
     /// In the order of the estimate's `per_frequency`.
     pub per_frequency: Vec<FrequencyDetailView>,
+    /// The course for the next leg and the half-width predicted after it (null when none
+    /// is planned: NaN on the wire).
+    pub next_leg: Option<crate::clients::watch::NextLegLine>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -166,6 +169,7 @@ impl DetailView {
                 _ => "unknown",
             },
             per_frequency: d.frequencies().iter().map(frequency).collect(),
+            next_leg: crate::clients::watch::NextLegLine::from_detail(d),
         }
     }
 }
@@ -529,14 +533,15 @@ impl LiveView {
             .as_ref()
             .filter(|t| t.sequence == o.sequence)
             .map(crate::clients::watch::TrafficLine::from_wire);
+        let detail = self
+            .details
+            .iter()
+            .flatten()
+            .find(|d| d.sequence == o.sequence);
+        line.next_leg = detail.and_then(crate::clients::watch::NextLegLine::from_detail);
         Some(EstimateView {
             line,
-            detail: self
-                .details
-                .iter()
-                .flatten()
-                .find(|d| d.sequence == o.sequence)
-                .map(DetailView::of),
+            detail: detail.map(DetailView::of),
         })
     }
 

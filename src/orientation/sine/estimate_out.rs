@@ -64,7 +64,7 @@ impl SineEstimator {
             _ => 0.5 * (lags[k / 2 - 1] + lags[k / 2]),
         };
         let arm = if k > 0 { arm / k as f64 } else { 0.0 };
-        Progress::new(half_width_deg, self.target_ci_deg, lag, arm)
+        Progress::new(half_width_deg, self.target_ci_deg, lag, arm).with_next_leg(self.next_leg)
     }
 
     /// The combination's interval over the lags of the frequencies' profiles, relative to

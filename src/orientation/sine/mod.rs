@@ -22,6 +22,7 @@ mod frequency_fit;
 mod lag;
 mod lag_profile;
 pub mod memory;
+pub mod next_leg;
 mod peak_choice;
 mod pictures;
 mod resume;
@@ -36,6 +37,8 @@ mod workspace;
 mod tests;
 #[cfg(test)]
 mod tests_lag_elevation;
+#[cfg(test)]
+mod tests_next_leg;
 
 use std::collections::VecDeque;
 
@@ -120,6 +123,12 @@ pub struct SineEstimator {
     pending: peak_choice::Pending,
     candidates: Vec<Option<peak_choice::Candidates>>,
     choice: Vec<Option<usize>>,
+    /// The course for the next leg (`next_leg`), the track time it was planned at, and
+    /// its buffers: each frequency's information so far, the predicted entries.
+    next_leg: Option<crate::orientation::progress::NextLeg>,
+    next_leg_at_s: Option<f64>,
+    leg_information: Vec<Option<next_leg::Information>>,
+    leg_entries: Vec<Entry>,
 }
 
 impl SineEstimator {
@@ -245,6 +254,10 @@ impl SineEstimator {
             pending: peak_choice::Pending::new(k),
             candidates: vec![None; k],
             choice: vec![None; k],
+            next_leg: None,
+            next_leg_at_s: None,
+            leg_information: vec![None; k],
+            leg_entries: Vec::with_capacity(k),
         })
     }
 
@@ -513,6 +526,7 @@ impl SineEstimator {
         } else {
             combine(&self.model_entries)
         };
+        self.plan_next_leg_throttled();
         if let Some(c) = &self.combined {
             tracing::debug!(
                 event = events::SINE_REFIT,

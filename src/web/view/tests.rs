@@ -316,11 +316,16 @@ fn hostile_messages_make_an_update_not_a_panic() {
             side: i32::MIN,
             ..Default::default()
         }; crate::wire::MAX_FREQUENCIES],
+        next_leg_course_deg: f64::NAN,
+        next_leg_duration_s: 180.0,
+        next_leg_half_width_deg: f64::INFINITY,
     };
     v.on_detail(&d);
     let u = v.update(&mut Cursor::default(), Instant::now());
     let json = serde_json::to_string(&u).unwrap();
     assert!(json.contains("\"method\":\"unknown\""), "{json}");
+    // A next leg with a NaN is none.
+    assert!(json.contains("\"next_leg\":null"), "{json}");
     assert_eq!(
         u.estimate.unwrap().line.per_frequency.len(),
         crate::wire::MAX_FREQUENCIES
