@@ -173,12 +173,20 @@ impl HermitianEigen {
                 w[k + (k + 1 + i) * n] = w[col + i].conj();
             }
             // Trailing block B (rows/cols k+1..n): HBH = B - 2 v w^H - 2 w v^H with
-            // p = B v, w = p - (v^H p) v. `phases` is free scratch here.
+            // p = B v, w = p - (v^H p) v. `phases` is free scratch here. Only B's lower
+            // triangle is kept: the update rounds to exactly Hermitian (conj(a b) is
+            // conj(a) conj(b) and sums commute in floating point), so reading the upper
+            // as the lower's conjugate gives the same p, bit for bit, for half the update.
             let p = &mut self.phases[..m];
             for (i, pi) in p.iter_mut().enumerate() {
                 let mut s = C64::new(0.0, 0.0);
                 for (j, vj) in v.iter().enumerate() {
-                    s += w[(k + 1 + i) + (k + 1 + j) * n] * vj;
+                    let b = if j <= i {
+                        w[(k + 1 + i) + (k + 1 + j) * n]
+                    } else {
+                        w[(k + 1 + j) + (k + 1 + i) * n].conj()
+                    };
+                    s += b * vj;
                 }
                 *pi = s;
             }
@@ -192,7 +200,7 @@ impl HermitianEigen {
             }
             for j in 0..m {
                 let (vj, pj) = (v[j].conj(), p[j].conj());
-                for i in 0..m {
+                for i in j..m {
                     let e = &mut w[(k + 1 + i) + (k + 1 + j) * n];
                     *e -= (v[i] * pj + p[i] * vj) * 2.0;
                 }

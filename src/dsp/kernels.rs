@@ -1,4 +1,4 @@
-//! The two inner loops the bearing chain spends its time in, written so the compiler can
+//! The inner loops the bearing chain spends its time in, written so the compiler can
 //! vectorise them (independent partial sums, no loop-carried reduction), and compiled
 //! twice on x86-64: once for the baseline target, once with AVX2 and FMA, chosen at run
 //! time. The FMA build rounds differently in the last bits (a fused multiply-add rounds
@@ -24,22 +24,24 @@ pub fn dft_rows(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
     dft_rows_body::<false>(x, kernels, n, out)
 }
 
-/// For every g: re[g] += cr ar[g] + ci ai[g] and im[g] += cr ai[g] - ci ar[g], i.e. the
-/// real and imaginary parts of (cr - j ci) (ar[g] + j ai[g]) accumulated over calls.
-pub fn accumulate_conj_product(
-    cr: f64,
-    ci: f64,
-    ar: &[f64],
-    ai: &[f64],
-    re: &mut [f64],
-    im: &mut [f64],
+/// For every g: out[g] = r_0 + 2 Re sum_(l=1..n) r_l z_g^l (n = r_re.len(), r_l = r_re[l] +
+/// j r_im[l]), a real trigonometric polynomial at the points z_g = z_re[g] + j z_im[g] of
+/// the unit circle, by Horner's rule: one complex multiply-add per term and point, and
+/// nothing read but z and r (a table of the powers z_g^l would be read from memory for
+/// every term). Eight points at a time, so the multiply-adds of one term are independent.
+pub fn trigonometric_polynomial(
+    r_re: &[f64],
+    r_im: &[f64],
+    z_re: &[f64],
+    z_im: &[f64],
+    out: &mut [f64],
 ) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2_fma() {
         // SAFETY: the CPU has the features the function is compiled for.
-        return unsafe { accumulate_avx2_fma(cr, ci, ar, ai, re, im) };
+        return unsafe { polynomial_avx2_fma(r_re, r_im, z_re, z_im, out) };
     }
-    accumulate_body::<false>(cr, ci, ar, ai, re, im)
+    polynomial_body::<false>(r_re, r_im, z_re, z_im, out)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -50,15 +52,14 @@ unsafe fn dft_rows_avx2_fma(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn accumulate_avx2_fma(
-    cr: f64,
-    ci: f64,
-    ar: &[f64],
-    ai: &[f64],
-    re: &mut [f64],
-    im: &mut [f64],
+unsafe fn polynomial_avx2_fma(
+    r_re: &[f64],
+    r_im: &[f64],
+    z_re: &[f64],
+    z_im: &[f64],
+    out: &mut [f64],
 ) {
-    accumulate_body::<true>(cr, ci, ar, ai, re, im)
+    polynomial_body::<true>(r_re, r_im, z_re, z_im, out)
 }
 
 /// x y + acc, fused where the build has FMA (`mul_add` without hardware FMA would call a
@@ -173,17 +174,54 @@ fn block<const S: usize, const K: usize, const FUSED: bool>(
 }
 
 #[inline(always)]
-fn accumulate_body<const FUSED: bool>(
-    cr: f64,
-    ci: f64,
-    ar: &[f64],
-    ai: &[f64],
-    re: &mut [f64],
-    im: &mut [f64],
+fn polynomial_body<const FUSED: bool>(
+    r_re: &[f64],
+    r_im: &[f64],
+    z_re: &[f64],
+    z_im: &[f64],
+    out: &mut [f64],
 ) {
-    for (((r, i), &x), &y) in re.iter_mut().zip(im.iter_mut()).zip(ar).zip(ai) {
-        *r = madd::<FUSED>(ci, y, madd::<FUSED>(cr, x, *r));
-        *i = madd::<FUSED>(-ci, x, madd::<FUSED>(cr, y, *i));
+    let points = out.len().min(z_re.len()).min(z_im.len());
+    let mut g = 0;
+    while g + 8 <= points {
+        polynomial_points::<8, FUSED>(r_re, r_im, z_re, z_im, out, g);
+        g += 8;
+    }
+    while g < points {
+        polynomial_points::<1, FUSED>(r_re, r_im, z_re, z_im, out, g);
+        g += 1;
+    }
+}
+
+/// Points g..g + W of [`trigonometric_polynomial`] (all within the slices).
+#[inline(always)]
+fn polynomial_points<const W: usize, const FUSED: bool>(
+    r_re: &[f64],
+    r_im: &[f64],
+    z_re: &[f64],
+    z_im: &[f64],
+    out: &mut [f64],
+    g: usize,
+) {
+    let terms = r_re.len().min(r_im.len());
+    let r0 = if terms > 0 { r_re[0] } else { 0.0 };
+    let (zr, zi) = (&z_re[g..g + W], &z_im[g..g + W]);
+    // h = r_(n-1); h = h z + r_l down to l = 1; then h z: sum_(l>=1) r_l z^l.
+    let (mut hr, mut hi) = if terms > 1 {
+        ([r_re[terms - 1]; W], [r_im[terms - 1]; W])
+    } else {
+        ([0.0; W], [0.0; W])
+    };
+    for l in (1..terms.saturating_sub(1)).rev() {
+        for i in 0..W {
+            let (a, b) = (hr[i], hi[i]);
+            hr[i] = madd::<FUSED>(a, zr[i], madd::<FUSED>(-b, zi[i], r_re[l]));
+            hi[i] = madd::<FUSED>(a, zi[i], madd::<FUSED>(b, zr[i], r_im[l]));
+        }
+    }
+    for i in 0..W {
+        let re = madd::<FUSED>(hr[i], zr[i], -hi[i] * zi[i]);
+        out[g + i] = madd::<FUSED>(2.0, re, r0);
     }
 }
 
@@ -211,15 +249,33 @@ mod tests {
         }
     }
 
+    /// Against the sum of the powers written out, for 0 to 19 terms and point counts
+    /// with and without a remainder of the eight-point blocks.
     #[test]
-    fn accumulation_is_the_conjugate_product() {
-        let (ar, ai) = ([0.5, -1.0, 2.0], [0.25, 3.0, -0.5]);
-        let (mut re, mut im) = ([1.0; 3], [0.0; 3]);
-        let c = num_complex::Complex::new(0.7, -0.2);
-        accumulate_conj_product(c.re, c.im, &ar, &ai, &mut re, &mut im);
-        for g in 0..3 {
-            let want = c.conj() * num_complex::Complex::new(ar[g], ai[g]) + 1.0;
-            assert!((re[g] - want.re).abs() < 1e-15 && (im[g] - want.im).abs() < 1e-15);
+    fn the_polynomial_is_the_sum_of_its_terms() {
+        use num_complex::Complex;
+        for (terms, points) in [(0, 3), (1, 5), (2, 8), (5, 13), (19, 1001)] {
+            let r: Vec<Complex<f64>> = (0..terms)
+                .map(|l| Complex::new((l as f64 * 0.7).cos(), (l as f64 * 1.3).sin()))
+                .collect();
+            let (r_re, r_im): (Vec<f64>, Vec<f64>) = r.iter().map(|c| (c.re, c.im)).unzip();
+            let z: Vec<Complex<f64>> = (0..points)
+                .map(|g| Complex::from_polar(1.0, -2.5 + 5.0 * g as f64 / points as f64))
+                .collect();
+            let (z_re, z_im): (Vec<f64>, Vec<f64>) = z.iter().map(|c| (c.re, c.im)).unzip();
+            let mut out = vec![f64::NAN; points];
+            trigonometric_polynomial(&r_re, &r_im, &z_re, &z_im, &mut out);
+            for g in 0..points {
+                let mut want = r.first().map_or(0.0, |c| c.re);
+                for (l, rl) in r.iter().enumerate().skip(1) {
+                    want += 2.0 * (rl * z[g].powi(l as i32)).re;
+                }
+                let got = out[g];
+                assert!(
+                    (got - want).abs() < 1e-12,
+                    "{terms} terms, point {g}: {got} vs {want}"
+                );
+            }
         }
     }
 }

@@ -5,7 +5,7 @@
 use nalgebra::DMatrix;
 
 use super::eigen::{EigenError, HermitianEigen};
-use super::kernels::accumulate_conj_product;
+use super::kernels::trigonometric_polynomial;
 use super::order::mdl_order;
 use super::{steering_vector, C64};
 
@@ -126,18 +126,20 @@ pub struct MusicScanner {
     refine_tolerance: f64,
     /// Coarse grid over [-1, 1], both ends included.
     grid: Vec<f64>,
-    /// The grid's steering vectors split by sensor: element m of grid point g's vector is
-    /// grid_re[m * G + g] + j grid_im[m * G + g], so the scan runs along g (vectorised).
+    /// The phase step of each grid point's steering vector, z_g = a_1(xi_g) (a_m = z_g^m),
+    /// real and imaginary parts.
     grid_re: Vec<f64>,
     grid_im: Vec<f64>,
     /// a^H a per grid point.
     grid_norm2: Vec<f64>,
-    /// e_s^H a(xi_g) for the signal vector being projected, real and imaginary parts.
-    projection_re: Vec<f64>,
-    projection_im: Vec<f64>,
+    /// The lag sums r_l of the signal projector (see `scan_with`), l = 0..size, real and
+    /// imaginary parts.
+    lag_re: Vec<f64>,
+    lag_im: Vec<f64>,
     /// Pseudospectrum over the grid, and a copy for the median.
     scan: Vec<f64>,
-    scan_sorted: Vec<f64>,
+    /// The scan's values as `f64::total_cmp`'s integer keys (see `total_order_key`).
+    scan_sorted: Vec<i64>,
     /// Eigenvectors of the largest eigenvalues, as columns (`order.max()` of them; the
     /// first `sources` are the last estimate's).
     signal: DMatrix<C64>,
@@ -215,13 +217,13 @@ impl MusicScanner {
             sound_speed_mps,
             refine_tolerance,
             scan: vec![0.0; points],
-            scan_sorted: vec![0.0; points],
+            scan_sorted: vec![0; points],
             grid,
-            grid_re: vec![0.0; size * points],
-            grid_im: vec![0.0; size * points],
+            grid_re: vec![0.0; points],
+            grid_im: vec![0.0; points],
             grid_norm2: vec![0.0; points],
-            projection_re: vec![0.0; points],
-            projection_im: vec![0.0; points],
+            lag_re: vec![0.0; size],
+            lag_im: vec![0.0; size],
             signal: DMatrix::zeros(size, sources),
             excess: vec![0.0; sources],
             eigen: HermitianEigen::new(size),
@@ -233,20 +235,20 @@ impl MusicScanner {
 
     /// The coarse grid's steering vectors at `grid_frequency_hz`.
     fn fill_grid(&mut self) {
-        let points = self.grid.len();
+        let scale = 2.0 * std::f64::consts::PI * self.grid_frequency_hz * self.spacing_m
+            / self.sound_speed_mps;
         for (g, &xi) in self.grid.iter().enumerate() {
-            steering_vector(
-                xi,
-                self.grid_frequency_hz,
-                self.spacing_m,
-                self.sound_speed_mps,
-                &mut self.trial,
-            );
-            for (m, am) in self.trial.iter().enumerate() {
-                self.grid_re[m * points + g] = am.re;
-                self.grid_im[m * points + g] = am.im;
+            // a_m = z^m: the scan needs z alone (`scan_with`), and a^H a, summed over the
+            // powers as the refinement's `pseudospectrum_at` forms them.
+            let step = C64::from_polar(1.0, scale * xi);
+            self.grid_re[g] = step.re;
+            self.grid_im[g] = step.im;
+            let (mut a, mut norm2) = (C64::new(1.0, 0.0), 0.0);
+            for _ in 0..self.size {
+                norm2 += a.norm_sqr();
+                a *= step;
             }
-            self.grid_norm2[g] = self.trial.iter().map(|x| x.norm_sqr()).sum();
+            self.grid_norm2[g] = norm2;
         }
     }
 
@@ -396,32 +398,19 @@ impl MusicScanner {
         let noise_floor = noise_mean.max(largest * f64::EPSILON);
         let eigen_ratio_db = 10.0 * (largest / noise_floor).log10();
 
-        // ||Es^H a||^2 over the grid, one signal vector and one sensor at a time.
-        let points = self.grid.len();
-        self.scan.fill(0.0);
-        for s in 0..self.sources {
-            self.projection_re.fill(0.0);
-            self.projection_im.fill(0.0);
-            for m in 0..k {
-                let e = self.signal[(m, s)];
-                accumulate_conj_product(
-                    e.re,
-                    e.im,
-                    &self.grid_re[m * points..(m + 1) * points],
-                    &self.grid_im[m * points..(m + 1) * points],
-                    &mut self.projection_re,
-                    &mut self.projection_im,
-                );
-            }
-            for ((p, re), im) in self
-                .scan
-                .iter_mut()
-                .zip(&self.projection_re)
-                .zip(&self.projection_im)
-            {
-                *p += re * re + im * im;
-            }
-        }
+        // ||Es^H a||^2 over the grid as a trigonometric polynomial in z = a_1:
+        // sum_s |sum_m conj(e_sm) z^m|^2 = r_0 + 2 Re sum_(l>=1) r_l z^l, with r_l =
+        // sum_s sum_n conj(e_s(n+l)) e_sn the lag sums of Es Es^H. One Horner pass over the
+        // grid whatever the number of sources, and no table of steering vectors to read
+        // (20 slots' tables, 300 kB each, did not stay in cache).
+        self.fill_lag_sums();
+        trigonometric_polynomial(
+            &self.lag_re,
+            &self.lag_im,
+            &self.grid_re,
+            &self.grid_im,
+            &mut self.scan,
+        );
         for (p, &norm2) in self.scan.iter_mut().zip(&self.grid_norm2) {
             // Guarded against a denominator that rounds to <= 0 at an exact peak.
             *p = 1.0 / (norm2 - *p).max(norm2 * 1e-15);
@@ -432,9 +421,14 @@ impl MusicScanner {
                 best = g;
             }
         }
-        self.scan_sorted.copy_from_slice(&self.scan);
+        // The median by integer keys: the same order as `f64::total_cmp` for a selection
+        // that compares plain integers.
+        for (key, &p) in self.scan_sorted.iter_mut().zip(&self.scan) {
+            *key = total_order_key(p);
+        }
         let mid = self.scan_sorted.len() / 2;
-        let (_, &mut median, _) = self.scan_sorted.select_nth_unstable_by(mid, f64::total_cmp);
+        let (_, &mut median_key, _) = self.scan_sorted.select_nth_unstable(mid);
+        let median = f64::from_bits(total_order_key_inverse(median_key));
 
         // The highest coarse point's neighbours bracket the peak.
         let lo = self.grid[best.saturating_sub(1)];
@@ -464,6 +458,22 @@ impl MusicScanner {
             };
         }
         estimate
+    }
+
+    /// r_l = sum_s sum_n conj(e_s(n+l)) e_sn over the first `sources` signal vectors.
+    fn fill_lag_sums(&mut self) {
+        let k = self.size;
+        for l in 0..k {
+            let mut sum = C64::new(0.0, 0.0);
+            for s in 0..self.sources {
+                let e = self.signal.column(s);
+                for n in 0..k - l {
+                    sum += e[n + l].conj() * e[n];
+                }
+            }
+            self.lag_re[l] = sum.re;
+            self.lag_im[l] = sum.im;
+        }
     }
 
     /// The weaker lobes of the coarse scan (local maxima OTHER_PEAK_MIN_DB over the median
@@ -592,6 +602,18 @@ impl MusicScanner {
     }
 }
 
+/// `f64::total_cmp`'s key: the bits as an integer, the magnitude bits flipped for a
+/// negative sign, so that integers order as `total_cmp` orders the floats.
+fn total_order_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ ((((bits >> 63) as u64) >> 1) as i64)
+}
+
+/// The bits of the float of key `key` (the flip undone: it is its own inverse).
+fn total_order_key_inverse(key: i64) -> u64 {
+    (key ^ ((((key >> 63) as u64) >> 1) as i64)) as u64
+}
+
 /// P = 1 / (a^H a - ||Es^H a||^2) = 1 / (a^H En En^H a) for orthonormal eigenvectors,
 /// guarded against a denominator that rounds to <= 0 at an exact peak.
 fn pseudospectrum(signal: &DMatrix<C64>, columns: usize, a: &[C64]) -> f64 {
@@ -612,6 +634,28 @@ fn pseudospectrum(signal: &DMatrix<C64>, columns: usize, a: &[C64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integer_keys_order_as_total_cmp() {
+        let values = [
+            3.5,
+            -0.0,
+            0.0,
+            -2.25,
+            f64::INFINITY,
+            1e-300,
+            -1e300,
+            f64::NAN,
+            7.0,
+            -f64::NAN,
+        ];
+        for &a in &values {
+            assert_eq!(total_order_key_inverse(total_order_key(a)), a.to_bits());
+            for &b in &values {
+                assert_eq!(total_order_key(a).cmp(&total_order_key(b)), a.total_cmp(&b));
+            }
+        }
+    }
 
     #[test]
     fn grid_covers_minus_one_to_one() {

@@ -187,3 +187,59 @@ fn monte_carlo_rmse_is_near_the_cramer_rao_bound() {
     assert!(rmse <= 3.0 * bound, "RMSE {rmse} vs sqrt CRB {bound}");
     assert!(rmse >= 0.9 * bound, "RMSE {rmse} below sqrt CRB {bound}");
 }
+
+/// The coarse scan (a trigonometric polynomial in the phase, `MusicScanner::scan_with`;
+/// the grid tabulated by recurrence, `fill_grid`) against the pseudospectrum written out,
+/// 1 / sum over the noise eigenvectors of |e^H a|^2, with nalgebra's own Hermitian
+/// eigendecomposition and `steering_vector`'s exact phases, at every grid point, for 1 to
+/// 3 signal vectors of a two-source sample covariance on 19 sensors.
+#[test]
+fn coarse_scan_is_the_noise_projection_written_out() {
+    let k = 19;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(15);
+    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+    let (a1, a2) = (steering(0.4321, k), steering(-0.2468, k));
+    let mut r = DMatrix::<C64>::zeros(k, k);
+    for _ in 0..40 {
+        let (s1, s2) = (
+            C64::new(normal(), normal()),
+            C64::new(normal(), normal()) * 0.5,
+        );
+        let x: Vec<C64> = (0..k)
+            .map(|m| a1[m] * s1 + a2[m] * s2 + C64::new(normal(), normal()) * 0.3)
+            .collect();
+        for i in 0..k {
+            for j in 0..k {
+                r[(i, j)] += x[i] * x[j].conj() / 40.0;
+            }
+        }
+    }
+    let eigen = r.clone().symmetric_eigen();
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&p, &q| eigen.eigenvalues[q].total_cmp(&eigen.eigenvalues[p]));
+    for sources in 1..=3 {
+        let mut scanner = MusicScanner::new(k, sources, F, D, C, 0.002, 1e-7).unwrap();
+        scanner.estimate(&r).unwrap();
+        let mut worst: f64 = 0.0;
+        for (g, &xi) in scanner.grid().iter().enumerate() {
+            let a = steering(xi, k);
+            let denominator: f64 = order[sources..]
+                .iter()
+                .map(|&i| {
+                    let e = eigen.eigenvectors.column(i);
+                    e.iter()
+                        .zip(&a)
+                        .map(|(e, a)| e.conj() * a)
+                        .sum::<C64>()
+                        .norm_sqr()
+                })
+                .sum();
+            let want = 1.0 / denominator;
+            worst = worst.max((scanner.scan()[g] - want).abs() / want);
+        }
+        assert!(
+            worst < 1e-9,
+            "{sources} sources: worst relative error {worst:e}"
+        );
+    }
+}

@@ -68,16 +68,17 @@ pub fn fit_doppler(
 ) -> Option<DopplerFit> {
     let (mut n, mut sfg, mut sgg, mut sf, mut sff) = (0usize, 0.0, 0.0, 0.0, 0.0);
     let (mut rdot_min, mut rdot_max) = (f64::INFINITY, f64::NEG_INFINITY);
-    // Two passes over the history: sums for f0 first, residuals second.
-    let gain_at = |t_ns: i64| -> Option<(f64, f64)> {
-        let arrival = t_ns as f64 * 1e-9 - lag_s;
-        let rdot = source_range_rate(track, offset_m, array_m, c, arrival)?;
-        Some((c / (c + rdot), rdot))
-    };
+    // Two passes: sums for f0 first, residuals second. Each point's gain is read from
+    // the track once (the track's reads are most of a fit's time) and kept for the
+    // second pass.
+    let mut points: Vec<(f64, f64)> = Vec::with_capacity(history.len());
     for &(t_ns, f) in history {
-        let Some((g, rdot)) = gain_at(t_ns) else {
+        let arrival = t_ns as f64 * 1e-9 - lag_s;
+        let Some(rdot) = source_range_rate(track, offset_m, array_m, c, arrival) else {
             continue;
         };
+        let g = c / (c + rdot);
+        points.push((f, g));
         n += 1;
         sfg += f * g;
         sgg += g * g;
@@ -93,12 +94,10 @@ pub fn fit_doppler(
     let mean = sf / n as f64;
     let mut ss = 0.0;
     let mut abs: Vec<f64> = Vec::with_capacity(n);
-    for &(t_ns, f) in history {
-        if let Some((g, _)) = gain_at(t_ns) {
-            let r = f - f0 * g;
-            ss += r * r;
-            abs.push(r.abs());
-        }
+    for &(f, g) in &points {
+        let r = f - f0 * g;
+        ss += r * r;
+        abs.push(r.abs());
     }
     abs.sort_by(f64::total_cmp);
     let median = if n % 2 == 1 {
