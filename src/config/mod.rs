@@ -874,7 +874,8 @@ mod tests {
             AisConfig::default(),
             "AisConfig::default is the shipped table"
         );
-        let start = DEFAULT_CONFIG_TOML.find("[ais]").unwrap();
+        // The table's header, not a comment that names it.
+        let start = DEFAULT_CONFIG_TOML.find("\n[ais]\n").unwrap() + 1;
         let without = &DEFAULT_CONFIG_TOML[..start];
         assert_eq!(Config::from_toml_str(without, "t").unwrap().ais, shipped);
         let ship = "ships = [{ mmsi = 7, source_offset_m = [-40.0, 1.0] }]";

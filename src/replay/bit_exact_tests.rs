@@ -1,6 +1,10 @@
 //! Replay's results pinned bit for bit: the bearings and the estimate of the shipped
 //! scenarios, as a digest recorded before the replay path was rebuilt for speed (issue
 //! 13), so that a faster reader, decoder or hand-off that changed a single bit fails here.
+//! Recorded again when the computation itself changes, never for the replay path: last
+//! for the coarse MUSIC scan as a trigonometric polynomial (the coarse values' last bits;
+//! the refined peaks are the exact pseudospectrum's, as before) and the estimate's next
+//! leg (issue 17).
 
 use super::*;
 use crate::bearing::Bearing;
@@ -94,7 +98,7 @@ fn the_default_scenario_replays_to_the_same_bits() {
     );
     assert_same_bits(
         got,
-        (600, 7_096_622_058_760_863_773, 8_636_525_681_617_797_709),
+        (600, 4_526_966_673_786_253_259, 3_622_150_715_633_098_230),
     );
 }
 
@@ -111,18 +115,18 @@ fn reference_run(format: SampleFormat) -> (u64, u64, u64) {
 
 #[test]
 fn the_reference_workload_replays_to_the_same_bits() {
-    let want = (90, 17_754_570_746_102_093_643, 16_614_567_145_550_427_026);
+    let want = (90, 6_185_706_752_793_309_558, 17_709_695_344_638_978_798);
     assert_same_bits(reference_run(SampleFormat::Float32), want);
 }
 
 #[test]
 fn the_reference_workload_in_16_bit_pcm_replays_to_the_same_bits() {
-    let want = (90, 7_436_970_194_111_807_310, 3_885_802_758_633_627_005);
+    let want = (90, 15_922_281_989_128_571_058, 12_223_637_646_667_091_331);
     assert_same_bits(reference_run(SampleFormat::Pcm16), want);
 }
 
 #[test]
 fn the_reference_workload_in_24_bit_pcm_replays_to_the_same_bits() {
-    let want = (90, 242_440_345_987_818_162, 1_737_225_298_708_142_291);
+    let want = (90, 12_339_497_698_653_731_774, 2_626_666_976_360_009_893);
     assert_same_bits(reference_run(SampleFormat::Pcm24), want);
 }
