@@ -324,6 +324,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Run { .. } | Command::Record { .. }) {
+        // Before the tracing, the config and the runtime: a stop during the start is clean.
+        sonorient::sources::iceoryx2::catch_stop_signals_early();
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {

@@ -269,6 +269,38 @@ pub fn open_ports(
 /// [`wait_for_stop`] runs is kept and ends the wait at once.
 pub struct StopSignals {
     handlers: Option<(tokio::signal::unix::Signal, tokio::signal::unix::Signal)>,
+    /// A signal caught by [`catch_stop_signals_early`] before the handlers were installed.
+    early: Option<String>,
+}
+
+/// The signal number [`catch_stop_signals_early`] caught (0: none yet).
+static EARLY_STOP: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+
+/// Catches SIGTERM and SIGINT from the first line of `main` (the daemon and the recorder
+/// only) until [`StopSignals::install`] takes over: the command line, the tracing, the
+/// config and the runtime come before the handlers, and on a loaded machine they took
+/// more than 5 ms, in which a SIGTERM killed the daemon with the default disposition.
+/// The caught signal is kept and stops the run cleanly once it is up.
+pub fn catch_stop_signals_early() {
+    for signal in [libc_signal::SIGTERM, libc_signal::SIGINT] {
+        // SAFETY: the action only stores to an atomic, which is async-signal-safe.
+        let registered = unsafe {
+            signal_hook_registry::register(signal, move || {
+                let _ =
+                    EARLY_STOP.compare_exchange(0, signal, Ordering::Relaxed, Ordering::Relaxed);
+            })
+        };
+        if let Err(error) = registered {
+            // Tracing is not up yet; the later handlers still cover the run.
+            eprintln!("sonorient: cannot catch signal {signal} early: {error}");
+        }
+    }
+}
+
+/// The two signal numbers (POSIX), without a crate for them.
+mod libc_signal {
+    pub const SIGINT: i32 = 2;
+    pub const SIGTERM: i32 = 15;
 }
 
 impl StopSignals {
@@ -289,7 +321,13 @@ impl StopSignals {
                 None
             }
         };
-        StopSignals { handlers }
+        // After the handlers: a signal from here on is in their streams as well.
+        let early = match EARLY_STOP.load(Ordering::Relaxed) {
+            libc_signal::SIGTERM => Some("SIGTERM".to_string()),
+            libc_signal::SIGINT => Some("SIGINT".to_string()),
+            _ => None,
+        };
+        StopSignals { handlers, early }
     }
 }
 
@@ -339,6 +377,9 @@ pub const STOP_GRACE: Duration = Duration::from_secs(3);
 impl StopSignals {
     /// The next SIGTERM or SIGINT (never, without handlers).
     pub async fn recv(&mut self) -> String {
+        if let Some(signal) = self.early.take() {
+            return signal;
+        }
         match &mut self.handlers {
             Some((term, int)) => tokio::select! {
                 biased;
