@@ -36,10 +36,7 @@ fn sigterm_at_any_moment_of_the_start_is_a_clean_stop() {
     let dir = common::scratch();
     let (config, _root) = common::default_config_file(dir.path(), "early-term");
     // The binary in the page cache first: a cold first start is the loader's time, not ours.
-    let warm = bin()
-        .arg("--version")
-        .output()
-        .expect("sonorient --version");
+    let warm = common::sonorient(&["--version"]);
     assert!(
         warm.status.success(),
         "sonorient --version: {:?}",
