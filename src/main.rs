@@ -85,6 +85,12 @@ enum Command {
             conflicts_with = "live"
         )]
         sample_format: sonorient::simulate::SampleFormat,
+        /// Solve each source's emission times exactly every N samples and interpolate
+        /// linearly between (1: every sample). 16 is the evaluation's: about 1e-9 s off
+        /// away from a route's corners, for a fraction of the cost.
+        #[arg(long, value_name = "N", default_value_t = 1,
+              value_parser = clap::value_parser!(u16).range(1..=4096))]
+        knot_samples: u16,
         /// Scenario TOML (default: config/scenarios/default.toml, built in; `traffic` the
         /// built-in ships of opportunity).
         #[arg(long, value_name = "FILE")]
@@ -365,6 +371,7 @@ fn run(cli: Cli) -> Result<()> {
             frame_samples,
             no_fixes,
             sample_format,
+            knot_samples,
             scenario,
             config,
         } => {
@@ -377,11 +384,18 @@ fn run(cli: Cli) -> Result<()> {
                     fixes: !no_fixes,
                     // The AIS of [[ais_ships]] to the daemon's listening address.
                     ais_to: config.ais.udp_address(),
+                    knot_samples: usize::from(knot_samples),
                 };
                 cli::simulate::live(&config, &scenario, &options, out.as_deref())?;
             } else {
                 let out = out.ok_or_else(|| anyhow::anyhow!("--out is required without --live"))?;
-                cli::simulate::to_files(&config, &scenario, sample_format, &out)?;
+                cli::simulate::to_files(
+                    &config,
+                    &scenario,
+                    sample_format,
+                    usize::from(knot_samples),
+                    &out,
+                )?;
             }
         }
         Command::Replay {

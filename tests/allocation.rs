@@ -215,15 +215,18 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
         let mut estimator = sonorient::orientation::from_config(&config).unwrap();
         let estimator = estimator.as_mut();
         let mut latest: Option<Estimate> = None;
-        // Warm up past the lag span and the bearing retention (buffers at full size).
+        // Warm up past the lag span and the bearing retention (buffers at full size),
+        // refitting every tenth update and then every update of the last 20.
         for i in 0..200 {
-            if feed_update(estimator, i, &frequencies) > 0 {
+            if feed_update(estimator, i, &frequencies) > 0 && (i % 10 == 0 || i >= 180) {
                 estimator.estimate_into(&mut latest);
             }
         }
         let before = allocations();
         let mut formed = 0;
-        for i in 200..1200 {
+        // 300 updates, each refitted: the sine fit's refits were most of this test's time
+        // at 1000.
+        for i in 200..500 {
             let f = feed_update(estimator, i, &frequencies);
             if f > 0 {
                 estimator.estimate_into(&mut latest);
@@ -231,17 +234,17 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
             formed += f;
         }
         let during = allocations() - before;
-        // Paper: 1000 updates x 7 lags x 3 frequencies of pairs; sine: the fix of each
+        // Paper: 300 updates x 7 lags x 3 frequencies of pairs; sine: the fix of each
         // update brings its 3 bearings into the fit.
         let expected = match method {
-            Method::Paper => 21_000,
-            Method::Sine => 3_000,
+            Method::Paper => 6_300,
+            Method::Sine => 900,
         };
         assert_eq!(formed, expected, "{method:?} {side:?}");
         assert!(latest.is_some());
         assert_eq!(
             during, 0,
-            "{method:?} {side:?}: {during} heap allocations in 1000 updates"
+            "{method:?} {side:?}: {during} heap allocations in 300 updates"
         );
     }
 }

@@ -179,6 +179,23 @@ fn a_track_that_never_overlaps_is_refused() {
 }
 
 #[test]
+fn a_knot_spacing_out_of_range_names_the_flag() {
+    let dir = common::scratch();
+    let out = dir.path().join("run");
+    for n in ["0", "4097", "x"] {
+        let o = common::sonorient(&[
+            "simulate",
+            "--out",
+            out.to_str().unwrap(),
+            "--knot-samples",
+            n,
+        ]);
+        assert_refused(&o, &["--knot-samples", n]);
+    }
+    assert!(!out.exists(), "nothing written for a refused flag");
+}
+
+#[test]
 fn a_channel_count_mismatch_names_the_file_and_key() {
     let run = default_run();
     let dir = common::scratch();

@@ -27,6 +27,11 @@ fn simulate_with(dir: &Path, scenario_text: &str, extra: &[&str]) -> Value {
         scenario.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
+        // Emission times solved every 16 samples, linear between (the evaluation's
+        // knots, ~1e-9 s off): the exact solve of four sources' paths to 32 sensors at
+        // every sample was most of this file's time.
+        "--knot-samples",
+        "16",
     ];
     args.extend_from_slice(extra);
     let o = sonorient(&args);

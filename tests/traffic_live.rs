@@ -100,7 +100,19 @@ fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let daemon = start_daemon(dir.path(), &cfg);
     daemon.wait_for_event("ais_input_listening");
     let (web, address) = start_web(dir.path(), &cfg);
-    let played = play(&cfg, &["--scenario", TRAFFIC, "--speed", "20"]);
+    let played = play(
+        &cfg,
+        // The evaluation's knots (as tests/traffic.rs): the exact solve could not keep
+        // up with 20x.
+        &[
+            "--scenario",
+            TRAFFIC,
+            "--speed",
+            "20",
+            "--knot-samples",
+            "16",
+        ],
+    );
     let said = String::from_utf8_lossy(&played.stdout);
     assert!(said.contains("AIS messages to 127.0.0.1"), "{said}");
     // The last frames processed before the stop (a 0.25 s frame at 20x is 12 ms).

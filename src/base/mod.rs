@@ -1,6 +1,6 @@
 //! The base layer: what every other part of sonorient uses and nothing here imports from
-//! above: the time base, angles, geodesy, frames of samples, GPS fixes and the names of
-//! the telemetry events.
+//! above: the time base, angles, geodesy, frames of samples, GPS fixes, the small statistics
+//! the estimators share and the names of the telemetry events.
 
 pub mod angle;
 pub mod events;
@@ -8,4 +8,5 @@ pub mod fix;
 pub mod frame;
 pub mod geo;
 pub mod gps_noise;
+pub mod stats;
 pub mod time;

@@ -79,10 +79,17 @@ fn run_scene(
     others: &[Scenario],
     options: &[PipelineOptions],
 ) -> (Vec<Pipeline>, Vec<Bearing>) {
+    // The evaluation's knots: emission times solved every 16 samples, linear between
+    // (~1e-9 s off); the exact solve at every sample was most of these tests' time.
     let mut main = ScenarioRun::new(config, scene).unwrap();
+    main.set_knot_samples(16);
     let mut extra: Vec<ScenarioRun> = others
         .iter()
-        .map(|s| ScenarioRun::new(config, s).unwrap())
+        .map(|s| {
+            let mut run = ScenarioRun::new(config, s).unwrap();
+            run.set_knot_samples(16);
+            run
+        })
         .collect();
     let mut pipelines: Vec<Pipeline> = options
         .iter()
@@ -217,14 +224,14 @@ fn louder_ship_on_one_frequency(interferer: Scenario, name: &str) {
              taken, {} left out",
             stats.bearings_other_peak, stats.bearings_no_peak
         );
-        // The issue's target is 0.2 deg; measured 0.015 to 0.024.
-        assert!(err.abs() < 0.075, "{mode}: 666 Hz off by {err} deg");
+        // The issue's target is 0.2 deg; measured 0.012 (moving) and 0.019 (fixed).
+        assert!(err.abs() < 0.055, "{mode}: 666 Hz off by {err} deg");
         assert!(kept, "{mode}: 666 Hz left out of the combination");
         assert!(
             combined.abs() < 0.06,
             "{mode}: combined off by {combined} deg"
         );
-        // Measured 171 to 190 weaker peaks taken, 6 to 10 bearings left out.
+        // Measured 170 to 191 weaker peaks taken, 3 to 9 bearings left out.
         assert!(stats.bearings_other_peak > 90, "{mode}: {stats:?}");
         assert!(stats.bearings_no_peak < 30, "{mode}: {stats:?}");
     }

@@ -9,17 +9,24 @@ use crate::clients::player::PlayOptions;
 use crate::config::Config;
 use crate::simulate::{SampleFormat, Scenario};
 
-/// Writes frames.wav (in `format`), track.nmea and truth.json into `out`.
+/// Writes frames.wav (in `format`), track.nmea and truth.json into `out`, the emission
+/// times solved exactly every `knot_samples` samples (1: every sample).
 pub fn to_files(
     config: &Config,
     scenario: &Scenario,
     format: SampleFormat,
+    knot_samples: usize,
     out: &Path,
 ) -> Result<(), CliError> {
     let progress = Progress::new("simulate");
-    let summary = crate::simulate::simulate_as(config, scenario, out, format, &mut |d, t| {
-        progress.tick(d, t)
-    })?;
+    let summary = crate::simulate::simulate_with_knots(
+        config,
+        scenario,
+        out,
+        format,
+        knot_samples,
+        &mut |d, t| progress.tick(d, t),
+    )?;
     progress.finish();
     if summary.clipped_samples > 0 {
         crate::note!(

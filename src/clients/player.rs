@@ -39,6 +39,9 @@ pub struct PlayOptions {
     /// Where the AIS datagrams of the scenario's `[[ais_ships]]` go (the daemon's
     /// `ais.udp_listen`); None: not sent.
     pub ais_to: Option<std::net::SocketAddr>,
+    /// Samples between the generator's exactly solved emission times, linear between
+    /// (`ScenarioRun::set_knot_samples`; 1 solves every sample).
+    pub knot_samples: usize,
 }
 
 impl Default for PlayOptions {
@@ -48,6 +51,7 @@ impl Default for PlayOptions {
             frame_samples: 1024,
             fixes: true,
             ais_to: None,
+            knot_samples: 1,
         }
     }
 }
@@ -122,6 +126,7 @@ pub fn play_with_progress(
         });
     }
     let mut run = ScenarioRun::new(config, scenario)?;
+    run.set_knot_samples(options.knot_samples);
     if run.turns() {
         return Err(PlayError::Option {
             option: "scenario",

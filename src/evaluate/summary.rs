@@ -47,16 +47,7 @@ pub struct FamilySummary {
 }
 
 fn median(mut x: Vec<f64>) -> Option<f64> {
-    if x.is_empty() {
-        return None;
-    }
-    x.sort_by(f64::total_cmp);
-    let n = x.len();
-    Some(if n % 2 == 1 {
-        x[n / 2]
-    } else {
-        0.5 * (x[n / 2 - 1] + x[n / 2])
-    })
+    crate::base::stats::median(&mut x)
 }
 
 fn stats(

@@ -3,8 +3,10 @@
 //! 13), so that a faster reader, decoder or hand-off that changed a single bit fails here.
 //! Recorded again when the computation itself changes, never for the replay path: last
 //! for the coarse MUSIC scan as a trigonometric polynomial (the coarse values' last bits;
-//! the refined peaks are the exact pseudospectrum's, as before) and the estimate's next
-//! leg (issue 17).
+//! the refined peaks are the exact pseudospectrum's, as before), the estimate's next
+//! leg (issue 17), and the default scenario's estimate for the robust scale's constant
+//! written out in full (1 / Phi^-1(3/4) = 1.482602 in place of 1.4826; the bearings'
+//! digest unchanged).
 
 use super::*;
 use crate::bearing::Bearing;
@@ -98,7 +100,7 @@ fn the_default_scenario_replays_to_the_same_bits() {
     );
     assert_same_bits(
         got,
-        (600, 4_526_966_673_786_253_259, 3_622_150_715_633_098_230),
+        (600, 4_526_966_673_786_253_259, 5_926_809_438_346_309_862),
     );
 }
 

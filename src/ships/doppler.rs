@@ -99,18 +99,13 @@ pub fn fit_doppler(
         ss += r * r;
         abs.push(r.abs());
     }
-    abs.sort_by(f64::total_cmp);
-    let median = if n % 2 == 1 {
-        abs[n / 2]
-    } else {
-        0.5 * (abs[n / 2 - 1] + abs[n / 2])
-    };
+    let robust_rms_hz = crate::base::stats::robust_sigma(&mut abs)?;
     let dof = (n - 1) as f64;
     Some(DopplerFit {
         lag_s,
         rest_frequency_hz: f0,
         rms_hz: (ss / dof).sqrt(),
-        robust_rms_hz: 1.4826 * median,
+        robust_rms_hz,
         constant_rms_hz: ((sff - n as f64 * mean * mean).max(0.0) / dof).sqrt(),
         points: n,
         range_rate_span_mps: rdot_max - rdot_min,

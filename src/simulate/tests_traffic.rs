@@ -23,7 +23,16 @@ fn short_traffic() -> (Config, Scenario) {
 fn the_ais_log_holds_every_report_where_the_ship_was() {
     let (config, scenario) = short_traffic();
     let dir = tempfile::tempdir().unwrap();
-    let summary = simulate(&config, &scenario, dir.path()).unwrap();
+    // The log is the subject, not the samples: the evaluation's knots for speed.
+    let summary = simulate_with_knots(
+        &config,
+        &scenario,
+        dir.path(),
+        SampleFormat::Float32,
+        16,
+        &mut |_, _| {},
+    )
+    .unwrap();
     let log = read_ais_file(summary.ais_path.as_ref().unwrap()).unwrap();
     let s = log.stats;
     // 120 s: every 10 s, every 6 s, every 30 s (one phase each), to within one report.

@@ -350,17 +350,7 @@ pub fn line_frequency_sigma_hz(history: &[(i64, f64)]) -> Option<f64> {
             e.is_finite().then_some(e.abs())
         })
         .collect();
-    if scaled.is_empty() {
-        return None;
-    }
-    scaled.sort_by(f64::total_cmp);
-    let n = scaled.len();
-    let median = if n % 2 == 1 {
-        scaled[n / 2]
-    } else {
-        0.5 * (scaled[n / 2 - 1] + scaled[n / 2])
-    };
-    Some(1.4826 * median)
+    crate::base::stats::robust_sigma(&mut scaled)
 }
 
 #[cfg(test)]

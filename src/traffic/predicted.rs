@@ -137,14 +137,7 @@ impl Predictor {
         if z.len() < MIN_PREDICTED_BEARINGS {
             return None;
         }
-        z.sort_by(f64::total_cmp);
-        let k = z.len();
-        let median = if k % 2 == 1 {
-            z[k / 2]
-        } else {
-            0.5 * (z[k / 2 - 1] + z[k / 2])
-        };
-        Some(1.4826 * median)
+        crate::base::stats::robust_sigma(&mut z)
     }
 }
 

@@ -205,6 +205,19 @@ pub(super) fn tanker() -> TestShip {
     }
 }
 
+/// A boat without AIS from the East to the West 1.5-1.9 km North, one line (`line`:
+/// its number and frequency).
+pub(super) fn boat_without_ais(line: (u32, f64)) -> TestShip {
+    TestShip {
+        mmsi: None,
+        from: [2400.0, 1500.0],
+        to: [-2400.0, 1900.0],
+        speed_mps: 5.0,
+        dimensions_m: [20.0, 8.0, 3.0, 3.0],
+        lines: vec![line],
+    }
+}
+
 /// Two ships with AIS on straight courses (one with two lines) and one without: each
 /// AIS line is tied to its ship by its Doppler, the silent ship's line to none; the two
 /// straight passes, neither of which fixes the orientation alone, give it together.
@@ -212,18 +225,7 @@ pub(super) fn tanker() -> TestShip {
 fn two_straight_passes_and_a_ship_without_ais() {
     let config = config();
     let duration = 480.0;
-    let ships = [
-        cargo_ship(),
-        tanker(),
-        TestShip {
-            mmsi: None,
-            from: [2400.0, 1500.0],
-            to: [-2400.0, 1900.0],
-            speed_mps: 5.0,
-            dimensions_m: [20.0, 8.0, 3.0, 3.0],
-            lines: vec![(4, 420.0)],
-        },
-    ];
+    let ships = [cargo_ship(), tanker(), boat_without_ais((4, 420.0))];
     let passes: Vec<(&TestShip, f64, f64)> = ships.iter().map(|s| (s, 0.0, TRUE_ALPHA)).collect();
     let all: Vec<&TestShip> = ships.iter().collect();
     let mut estimator = feed(&config, &all, &inputs(&config, &passes, duration));

@@ -2,7 +2,9 @@
 //! bearing-level runs (`traffic::tests`' ships, inputs and feeding).
 
 use super::predicted::MISS_Z;
-use super::tests::{cargo_ship, config, feed, inputs, tanker, Input, TestShip, TRUE_ALPHA};
+use super::tests::{
+    boat_without_ais, cargo_ship, config, feed, inputs, tanker, Input, TestShip, TRUE_ALPHA,
+};
 use super::*;
 
 /// One of two ships whose range rates are the same at every moment: 400 m North of the
@@ -27,18 +29,6 @@ fn alike_ship(mmsi: u32, east: bool, line: (u32, f64)) -> TestShip {
     }
 }
 
-/// A boat without AIS, line 7 at 390 Hz.
-fn boat_without_ais() -> TestShip {
-    TestShip {
-        mmsi: None,
-        from: [2400.0, 1500.0],
-        to: [-2400.0, 1900.0],
-        speed_mps: 5.0,
-        dimensions_m: [20.0, 8.0, 3.0, 3.0],
-        lines: vec![(7, 390.0)],
-    }
-}
-
 /// Two ships whose range rates are the same at every moment (the same speed, passing 400 m
 /// off at the same time, one going East North of the array, the other North East of it)
 /// and a ship without AIS: their lines' Doppler cannot tell the two apart (Ambiguous), the
@@ -51,7 +41,7 @@ fn two_ships_alike_in_doppler_are_told_apart_by_their_bearings() {
     let later = [
         alike_ship(261_000_505, true, (5, 300.0)),
         alike_ship(261_000_606, false, (6, 470.0)),
-        boat_without_ais(),
+        boat_without_ais((7, 390.0)),
     ];
     let start = 600.0;
     let later_passes: Vec<(&TestShip, f64, f64)> =
@@ -172,7 +162,7 @@ fn before_any_pass_the_shared_orientation_tells_two_ships_apart() {
         tanker(),
         alike_ship(261_000_505, true, (5, 300.0)),
         alike_ship(261_000_606, false, (6, 470.0)),
-        boat_without_ais(),
+        boat_without_ais((7, 390.0)),
     ];
     let passes: Vec<(&TestShip, f64, f64)> = ships.iter().map(|s| (s, 0.0, TRUE_ALPHA)).collect();
     let all: Vec<&TestShip> = ships.iter().collect();

@@ -322,7 +322,7 @@ pub(super) fn quantile_abs(ws: &mut Workspace, q: f64) -> f64 {
 fn robust_scale(ws: &mut Workspace) -> f64 {
     let median = quantile_abs(ws, 0.5);
     if median.is_finite() {
-        1.4826 * median
+        crate::base::stats::MAD_TO_SIGMA * median
     } else {
         1.0
     }
