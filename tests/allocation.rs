@@ -217,16 +217,17 @@ fn the_estimator_allocates_nothing_per_update_once_running() {
         let mut latest: Option<Estimate> = None;
         // Warm up past the lag span and the bearing retention (buffers at full size),
         // refitting every tenth update and then every update of the last 20.
-        for i in 0..200 {
-            if feed_update(estimator, i, &frequencies) > 0 && (i % 10 == 0 || i >= 180) {
+        for i in 0..400 {
+            if feed_update(estimator, i, &frequencies) > 0 && (i % 10 == 0 || i >= 380) {
                 estimator.estimate_into(&mut latest);
             }
         }
         let before = allocations();
         let mut formed = 0;
-        // 300 updates, each refitted: the sine fit's refits were most of this test's time
-        // at 1000.
-        for i in 200..500 {
+        // 300 updates, each refitted, across the ship's jump back to the start of its
+        // line at update 600 (a new pass): the sine fit's refits were most of this test's
+        // time at 1000.
+        for i in 400..700 {
             let f = feed_update(estimator, i, &frequencies);
             if f > 0 {
                 estimator.estimate_into(&mut latest);

@@ -7,7 +7,7 @@
 //! of the seeds. Before the lag's profile (`orientation::sine::lag_profile`) the interval
 //! on the first leg, where the lag and the orientation trade, was too tight.
 
-use sonorient::base::angle::wrap_deg;
+use sonorient::base::angle::interval_holds;
 use sonorient::config::Config;
 use sonorient::orientation::sine::terms::ModelTerms;
 use sonorient::orientation::sine::SineEstimator;
@@ -40,11 +40,10 @@ fn coverage(terms: ModelTerms) -> ([(u32, f64); CHECKPOINTS], u32) {
         let mut check = |out: &Option<Estimate>, k: usize, all: &mut bool| {
             let ok = out
                 .as_ref()
-                .and_then(|e| e.ci95_deg.map(|ci| (e, ci)))
-                .map_or(false, |(e, [lo, hi])| {
-                    let t = e.orientation_deg + wrap_deg(truth - e.orientation_deg);
+                .and_then(|e| e.ci95_deg)
+                .map_or(false, |[lo, hi]| {
                     held[k].1 += (hi - lo) / 2.0 / SEEDS as f64;
-                    lo <= t && t <= hi
+                    interval_holds([lo, hi], truth)
                 });
             held[k].0 += u32::from(ok);
             *all &= ok;

@@ -68,9 +68,10 @@ const TRAFFIC: &str = include_str!("../config/scenarios/traffic.toml");
 /// every AIS ship's lines tied to it, the boat's line to none, the orientation within 0.2
 /// deg (issue 15) with an interval that holds.
 ///
-/// Measured: the seven lines of the three AIS ships tied to their ships (the yacht's
-/// 611 Hz found twice, as two lines), the boat's 421 Hz left out; alpha -35.273, 95%
-/// [-35.426, -35.120] against -35.2 (error -0.073); alone the cargo ship -35.214 +- 0.35,
+/// Measured (with the knots of `simulate`, within 0.001 deg of the exact solve): the
+/// seven lines of the three AIS ships tied to their ships (the yacht's 611 Hz found
+/// twice, as two lines), the boat's 421 Hz left out; alpha -35.273, 95% [-35.427,
+/// -35.120] against -35.2 (error -0.073); alone (exact solve) the cargo ship -35.214 +- 0.35,
 /// the tanker -35.135 +- 0.21, the yacht (class B, every 30 s) -35.97 +- 3.7.
 #[test]
 fn three_ais_ships_and_one_without() {
@@ -177,7 +178,8 @@ fn bad_or_short_ais_logs() {
 /// (-33 dB a channel at 1 km) so that each pair is out of hearing (beyond some 1.7 km
 /// going, 1.1 km coming: a line is confirmed in 3 of 4 periods but ends after 3 missed)
 /// before the turn, or not yet in it: the lines end at 231 and 207 s and begin at 257 and
-/// 281 s. 23 channels (the subarray alone), 4096 Hz: 42 s in the test profile.
+/// 281 s. 23 channels (the subarray alone), 4096 Hz: 16 s of CPU to simulate in the test
+/// profile with the knots of `simulate` (42 s solved exactly).
 const TURN: &str = r#"
 seed = 21
 start_utc = "2026-06-01T10:00:00Z"
@@ -262,9 +264,11 @@ snr_db_at_1km = -33.0
 /// between the two pairs of passes, both estimates near their truths, and the estimate
 /// published is the array's since, with an interval that holds.
 ///
-/// Measured: every line tied to its own ship; before -35.144 (1 sigma 0.093), after
-/// -32.159 (0.071), chi-square 659; published -32.158, 95% [-32.296, -32.020]. Over six
-/// seeds of the scene (21 to 26): the turn found in all, before -0.19 to +0.06 off,
+/// Measured (with the knots of `simulate`): every line tied to its own ship; before
+/// -35.150 (1 sigma 0.099), after -32.158 (0.072), chi-square 600; published -32.158, 95%
+/// [-32.299, -32.017] (the exact solve: -35.144 (0.093), -32.159 (0.071), 659, -32.158
+/// [-32.296, -32.020]). Over six seeds of the scene (21 to 26, exact solve): the turn
+/// found in all, before -0.19 to +0.06 off,
 /// after -0.001 to +0.20; the published interval missed in two (both later ships 0.2 deg
 /// high at the lag they share, each within its own interval).
 #[test]

@@ -91,8 +91,9 @@ fn published(cfg: &str) -> Value {
 /// interval that holds (issue 15 item 6's bound), and a restarted daemon publishes that
 /// estimate again from the journal's passes before any new input.
 ///
-/// Measured: 188 AIS messages, 3 passes, alpha -35.265, 95% [-35.444, -35.087] against
-/// -35.2 (error -0.065; the offline replay of the same scene: -0.073).
+/// Measured (played with the exact solve, slower than 20x): 188 AIS messages, 3 passes,
+/// alpha -35.265, 95% [-35.444, -35.087] against -35.2 (error -0.065; the offline replay
+/// of the same scene: -0.073).
 #[test]
 fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let dir = common::scratch();

@@ -5,7 +5,7 @@
 pub const MAD_TO_SIGMA: f64 = 1.482_602_218_505_602;
 
 /// The median of `values` (the mean of the middle two of an even count), sorting them;
-/// None when there are none. NaNs sort last (`f64::total_cmp`).
+/// None when there are none. NaNs sort to an end (`f64::total_cmp`: by their sign).
 pub fn median(values: &mut [f64]) -> Option<f64> {
     if values.is_empty() {
         return None;

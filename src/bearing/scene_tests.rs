@@ -79,18 +79,15 @@ fn run_scene(
     others: &[Scenario],
     options: &[PipelineOptions],
 ) -> (Vec<Pipeline>, Vec<Bearing>) {
-    // The evaluation's knots: emission times solved every 16 samples, linear between
-    // (~1e-9 s off); the exact solve at every sample was most of these tests' time.
-    let mut main = ScenarioRun::new(config, scene).unwrap();
-    main.set_knot_samples(16);
-    let mut extra: Vec<ScenarioRun> = others
-        .iter()
-        .map(|s| {
-            let mut run = ScenarioRun::new(config, s).unwrap();
-            run.set_knot_samples(16);
-            run
-        })
-        .collect();
+    // The evaluation's knots: the exact solve at every sample was most of these tests'
+    // time.
+    let knotted = |s: &Scenario| {
+        let mut run = ScenarioRun::new(config, s).unwrap();
+        run.set_knot_samples(crate::simulate::EVALUATION_KNOT_SAMPLES);
+        run
+    };
+    let mut main = knotted(scene);
+    let mut extra: Vec<ScenarioRun> = others.iter().map(knotted).collect();
     let mut pipelines: Vec<Pipeline> = options
         .iter()
         .map(|o| Pipeline::new(config, *o).unwrap())

@@ -21,10 +21,6 @@ use crate::traffic::{Association, TrafficEstimate, TrafficStats};
 /// Doppler shift of the workload (8 m/s at 700 Hz: 3.8 Hz) and the LOFAR's 1 Hz bins.
 pub const TONAL_MATCH_HZ: f64 = 5.0;
 
-/// Samples between the simulator's exactly solved emission times (linear between): 2 ms
-/// at 8192 Hz, as the evaluation's runs (an error of ~1e-9 s), for a tenth of the cost.
-const KNOT_SAMPLES: usize = 16;
-
 /// One simulated ship as the traffic chain saw it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ShipLines {
@@ -91,7 +87,7 @@ pub fn run_traffic(config: &Config, scenario: &Scenario) -> Result<BenchReport, 
         scenario,
         dir.path(),
         SampleFormat::Float32,
-        KNOT_SAMPLES,
+        crate::simulate::EVALUATION_KNOT_SAMPLES,
         &mut |_, _| {},
     )?;
     let simulate_s = started.elapsed().as_secs_f64();

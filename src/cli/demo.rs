@@ -157,7 +157,7 @@ pub fn live_summary(report: &LiveDemoReport, frequencies_hz: &[f64]) -> String {
 fn traffic_beside_truth(e: &crate::traffic::TrafficEstimate, t: &Truth) -> String {
     let mut s = String::new();
     let err = crate::base::angle::diff_deg(e.orientation_deg, t.orientation_deg);
-    let inside = holds(e.orientation_deg, e.ci95_deg, t.orientation_deg);
+    let inside = crate::base::angle::interval_holds(e.ci95_deg, t.orientation_deg);
     let _ = writeln!(s);
     let _ = writeln!(s, "                 estimate      truth");
     let _ = writeln!(
@@ -192,7 +192,7 @@ pub fn beside_truth(e: &Estimate, t: &Truth) -> String {
         e.orientation_deg, t.orientation_deg, err
     );
     if let Some([lo, hi]) = e.ci95_deg {
-        let inside = holds(e.orientation_deg, [lo, hi], t.orientation_deg);
+        let inside = crate::base::angle::interval_holds([lo, hi], t.orientation_deg);
         let _ = writeln!(
             s,
             "95% interval  {lo:+9.2} to {hi:+.2} deg    (truth {})",
@@ -214,26 +214,4 @@ pub fn beside_truth(e: &Estimate, t: &Truth) -> String {
     };
     let _ = writeln!(s, "lag           {:9.2} s    {truth}", e.lag_s);
     s
-}
-
-/// Whether the interval [lo, hi] around `alpha_deg` holds `truth_deg`. lo may lie below
-/// -180 and hi above 180 near the wrap: offsets from alpha are compared, not angles.
-fn holds(alpha_deg: f64, [lo, hi]: [f64; 2], truth_deg: f64) -> bool {
-    let offset = crate::base::angle::diff_deg(truth_deg, alpha_deg);
-    lo - alpha_deg <= offset && offset <= hi - alpha_deg
-}
-
-#[cfg(test)]
-mod tests {
-    use super::holds;
-
-    #[test]
-    fn the_interval_holds_the_truth_across_the_wrap() {
-        assert!(holds(-35.21, [-35.23, -35.19], -35.20));
-        assert!(!holds(-35.21, [-35.23, -35.19], -35.25));
-        // 179.9 +- 0.2 reaches -179.9: the truth at -179.95 is 0.15 deg clockwise.
-        assert!(holds(179.9, [179.7, 180.1], -179.95));
-        assert!(!holds(179.9, [179.7, 180.1], -179.8));
-        assert!(holds(-179.9, [-180.1, -179.7], 179.95));
-    }
 }

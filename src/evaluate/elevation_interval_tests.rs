@@ -8,7 +8,6 @@
 use super::run::final_estimate;
 use super::run_seed;
 use super::scene::draw;
-use crate::base::angle::diff_deg;
 use crate::config::ElevationModel;
 use crate::orientation::{Estimate, EstimateDetail};
 use crate::simulate::families::RouteFamily;
@@ -27,8 +26,7 @@ fn run(elevation: ElevationModel) -> (Estimate, f64) {
 }
 
 fn holds(e: &Estimate, truth: f64) -> bool {
-    let [lo, hi] = e.ci95_deg.expect("an interval");
-    diff_deg(truth, lo) >= 0.0 && diff_deg(hi, truth) >= 0.0
+    crate::base::angle::interval_holds(e.ci95_deg.expect("an interval"), truth)
 }
 
 #[test]

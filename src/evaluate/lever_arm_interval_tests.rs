@@ -29,8 +29,7 @@ fn run(family: RouteFamily, index: usize, sigma_m: Option<[f64; 2]>) -> (Estimat
 }
 
 fn holds(e: &Estimate, truth: f64) -> bool {
-    let [lo, hi] = e.ci95_deg.expect("an interval");
-    diff_deg(truth, lo) >= 0.0 && diff_deg(hi, truth) >= 0.0
+    crate::base::angle::interval_holds(e.ci95_deg.expect("an interval"), truth)
 }
 
 fn half_width(e: &Estimate) -> f64 {

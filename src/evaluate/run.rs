@@ -84,33 +84,17 @@ pub fn wrap_deg(x: f64) -> f64 {
 
 fn checkpoint_estimate(e: &Estimate, truth_deg: f64, clock_offset_s: f64) -> CheckpointEstimate {
     let error_deg = wrap_deg(e.orientation_deg - truth_deg);
-    let (covered, half_width_deg) = match e.ci95_deg {
-        // As the estimators publish it, lo <= hi about the estimate and unwrapped: early
-        // in a run it can be wider than a turn (an orientation not yet pinned). Its ends
-        // wrapped one by one, as before, such an interval scored as a miss (`--runs 60
-        // --seed 1`, at 10% of the run: 3 to 5 of each family's 50 to 53 estimates).
-        Some([lo, hi]) if hi >= lo => {
-            let (below, above) = (lo - e.orientation_deg, hi - e.orientation_deg);
-            let truth = -error_deg;
-            let covered = [-360.0, 0.0, 360.0]
-                .iter()
-                .any(|k| below <= truth + k && truth + k <= above)
-                || above - below >= 360.0;
-            (covered, Some(0.5 * (above - below)))
-        }
-        Some([lo, hi]) => {
-            // Ends given wrapped (hi < lo across 180): relative to the estimate.
-            let (below, above) = (
-                wrap_deg(lo - e.orientation_deg),
-                wrap_deg(hi - e.orientation_deg),
-            );
-            (
-                below <= -error_deg && -error_deg <= above,
-                Some(0.5 * (above - below)),
-            )
-        }
-        None => (false, None),
-    };
+    // Unwrapped as the estimators publish it, and early in a run possibly wider than a
+    // turn. Its ends wrapped one by one, as before, such an interval scored as a miss
+    // (`--runs 60 --seed 1`, at 10% of the run: 3 to 5 of each family's 50 to 53
+    // estimates).
+    let covered = e
+        .ci95_deg
+        .is_some_and(|ci| crate::base::angle::interval_holds(ci, truth_deg));
+    let half_width_deg = e.ci95_deg.map(|[lo, hi]| {
+        let hi = if hi < lo { hi + 360.0 } else { hi };
+        0.5 * (hi - lo)
+    });
     CheckpointEstimate {
         orientation_deg: e.orientation_deg,
         error_deg,
@@ -182,14 +166,9 @@ pub(crate) fn final_estimate(scene: &Scene, family: RouteFamily) -> Result<Estim
     feed(scene, &mut scratch)
 }
 
-/// Samples between the simulator's exactly solved emission times (linear between): 8 ms
-/// at 2048 Hz, an error of ~1e-9 s in the emission time (`set_knot_samples`) for a
-/// tenth of the cost.
-const KNOT_SAMPLES: usize = 16;
-
 fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
     let mut run = ScenarioRun::new(&scene.config, &scene.scenario).map_err(|e| e.to_string())?;
-    run.set_knot_samples(KNOT_SAMPLES);
+    run.set_knot_samples(crate::simulate::EVALUATION_KNOT_SAMPLES);
     let options = PipelineOptions {
         refine: Refine::AtEnd,
         journal: false,
@@ -295,15 +274,13 @@ mod tests {
         assert!((c.half_width_deg.unwrap() - 0.15).abs() < 1e-9);
         let c = checkpoint_estimate(&e, 179.7, 0.0);
         assert!(!c.covered);
-        // Unwrapped and wider than a turn (endfire run 3 at 10%): it holds any truth.
+        // Unwrapped and wider than a turn (endfire run 3 at 10%): it holds any truth
+        // (`interval_holds`' own tests: the other cases); its half-width unwrapped.
         e.orientation_deg = 91.397;
         e.ci95_deg = Some([-2652.29, 2849.31]);
-        assert!(checkpoint_estimate(&e, 91.289, 0.0).covered);
-        // Unwrapped, 300 deg wide about 0: -200 is 160, inside; 150 is not.
-        e.orientation_deg = 0.0;
-        e.ci95_deg = Some([-200.0, 100.0]);
-        assert!(checkpoint_estimate(&e, 160.0, 0.0).covered);
-        assert!(!checkpoint_estimate(&e, 150.0, 0.0).covered);
+        let c = checkpoint_estimate(&e, -88.7, 0.0);
+        assert!(c.covered, "{c:?}");
+        assert!((c.half_width_deg.unwrap() - 2750.8).abs() < 1e-9);
     }
 }
 

@@ -6,6 +6,8 @@
 
 use std::ops::Range;
 
+use crate::base::stats::MAD_TO_SIGMA;
+
 use super::LineDetection;
 
 /// Bins either side of the bin under test left out of its background: the Hann main
@@ -27,9 +29,6 @@ pub const SIDELOBE_DB: f64 = 25.0;
 /// to the level, over many bins: from its 32 neighbours alone, the spread's own error
 /// (~30%) let noise through at z = 9, and from 129 bins (~13%) at z = 6.
 pub const SPREAD_BINS: usize = 200;
-// The median absolute deviation of Gaussian samples times this is their standard deviation.
-use crate::base::stats::MAD_TO_SIGMA;
-
 /// Buffers of the search, sized once.
 pub(crate) struct PeakFinder {
     /// Indices of the power spectrum searched for peaks; both neighbours exist.

@@ -43,6 +43,12 @@ const BLOCK_SAMPLES: usize = 4096;
 const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
 /// The hdop written with every simulated fix.
 const SIMULATED_HDOP: f32 = 1.0;
+/// Samples between exactly solved emission times (`ScenarioRun::set_knot_samples`,
+/// `simulate --knot-samples`) where a run needs speed more than the last nanosecond: the
+/// evaluation's runs, the traffic benchmark and the long scenes of the tests. Linear
+/// between knots 16 samples apart, the emission time is ~1e-9 s off (8 ms at 2048 Hz, 2 ms
+/// at 8192 Hz) away from a route's corners, for a sixth to a tenth of the cost.
+pub const EVALUATION_KNOT_SAMPLES: usize = 16;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimulateError {

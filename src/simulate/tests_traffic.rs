@@ -29,7 +29,7 @@ fn the_ais_log_holds_every_report_where_the_ship_was() {
         &scenario,
         dir.path(),
         SampleFormat::Float32,
-        16,
+        EVALUATION_KNOT_SAMPLES,
         &mut |_, _| {},
     )
     .unwrap();

@@ -61,7 +61,7 @@ fn the_default_run_s_three_lines_follow_their_doppler_shifts() {
     config.bearing.frequencies_hz = crate::config::Frequencies::Auto;
     let s = Scenario::default();
     let mut run = ScenarioRun::new(&config, &s).unwrap();
-    run.set_knot_samples(16);
+    run.set_knot_samples(crate::simulate::EVALUATION_KNOT_SAMPLES);
     let (fs, ch) = (run.sample_rate_hz, run.channels);
     let mut chain = LineBearings::new(&config.array, &config.bearing, fs).unwrap();
 

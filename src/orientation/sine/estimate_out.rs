@@ -56,13 +56,7 @@ impl SineEstimator {
                 k += 1;
             }
         }
-        let lags = &mut lags[..k];
-        lags.sort_by(f64::total_cmp);
-        let lag = match k {
-            0 => f64::NAN,
-            _ if k % 2 == 1 => lags[k / 2],
-            _ => 0.5 * (lags[k / 2 - 1] + lags[k / 2]),
-        };
+        let lag = crate::base::stats::median(&mut lags[..k]).unwrap_or(f64::NAN);
         let arm = if k > 0 { arm / k as f64 } else { 0.0 };
         Progress::new(half_width_deg, self.target_ci_deg, lag, arm).with_next_leg(self.next_leg)
     }
