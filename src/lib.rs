@@ -3,9 +3,9 @@
 //! analysis of moving acoustic source"). Angles, signs and formats: deploy/INTERFACE.md.
 //!
 //! The modules in the order the data flows, each importing only those above it:
-//! - [`base`] (time, angles, geodesy, frames, fixes, small statistics, event names), [`config`] (typed,
-//!   validated once), [`formats`] (WAV, NMEA, AIS), [`wire`] (the iceoryx2 layouts, importing
-//!   nothing of the crate).
+//! - [`base`] (time, angles, geodesy, frames, fixes, small statistics, event names),
+//!   [`config`] (typed, validated once), [`formats`] (WAV, NMEA, AIS), [`wire`] (the
+//!   iceoryx2 layouts, importing nothing of the crate).
 //! - [`dsp`]: pure stages (snapshot spectra, covariance, eigen, MUSIC); [`bearing`]: the
 //!   chain, frames to bearings, with the snapshot gate.
 //! - [`lines`]: lines found, not configured (`bearing.frequencies_hz = "auto"`): the
