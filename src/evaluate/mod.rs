@@ -17,6 +17,8 @@ mod elevation_interval_tests;
 mod lever_arm_interval_tests;
 #[cfg(test)]
 mod model_terms_tests;
+#[cfg(test)]
+mod small_sample_tests;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;

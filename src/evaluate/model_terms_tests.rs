@@ -20,13 +20,13 @@ use crate::sources::Source;
 
 /// What the estimator was fed, in order.
 #[derive(Clone, Copy)]
-enum Input {
+pub(super) enum Input {
     Fix(LocalFix),
     Bearing(Bearing),
 }
 
 #[derive(Default)]
-struct Recorder(Vec<Input>);
+pub(super) struct Recorder(pub(super) Vec<Input>);
 
 impl Sink for Recorder {
     fn bearing(&mut self, _frequency_index: u32, bearing: &Bearing) {

@@ -11,7 +11,7 @@ use crate::base::fix::Fix;
 use crate::base::frame::FrameView;
 use crate::base::time::sample_time_ns;
 use crate::orientation::Estimate;
-use crate::pipeline::{Arrival, Discard, FrameInput, Pipeline, PipelineOptions, Refine};
+use crate::pipeline::{Arrival, Discard, FrameInput, Pipeline, PipelineOptions, Refine, Sink};
 use crate::simulate::families::RouteFamily;
 use crate::simulate::ScenarioRun;
 
@@ -152,7 +152,13 @@ pub fn run_scene(family: RouteFamily, index: usize, seed: u64, scene: Option<Sce
 /// The estimate at the end of `scene` (its checkpoints discarded), or why there is none.
 #[cfg(test)]
 pub(crate) fn final_estimate(scene: &Scene, family: RouteFamily) -> Result<Estimate, String> {
-    let mut scratch = RunRecord {
+    feed(scene, &mut scratch_record(family))
+}
+
+/// A record to feed a scene into when only the estimate is wanted.
+#[cfg(test)]
+pub(crate) fn scratch_record(family: RouteFamily) -> RunRecord {
+    RunRecord {
         family,
         run: 0,
         seed: 0,
@@ -162,11 +168,21 @@ pub(crate) fn final_estimate(scene: &Scene, family: RouteFamily) -> Result<Estim
         checkpoints: Vec::with_capacity(CHECKPOINTS),
         failure: None,
         seconds: 0.0,
-    };
-    feed(scene, &mut scratch)
+    }
 }
 
 fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
+    feed_until(scene, record, &mut Discard, CHECKPOINTS)
+}
+
+/// Feeds `scene` through the pipeline into `sink` up to its checkpoint `checkpoints` (of
+/// [`CHECKPOINTS`]: the whole run), recording each in `record`; the estimate then.
+pub(crate) fn feed_until(
+    scene: &Scene,
+    record: &mut RunRecord,
+    sink: &mut impl Sink,
+    checkpoints: usize,
+) -> Result<Estimate, String> {
     let mut run = ScenarioRun::new(&scene.config, &scene.scenario).map_err(|e| e.to_string())?;
     run.set_knot_samples(crate::simulate::EVALUATION_KNOT_SAMPLES);
     let options = PipelineOptions {
@@ -183,14 +199,13 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
     let mut next_fix = 0;
     let mut interleaved = vec![0f32; FRAME_SAMPLES * channels];
     let mut frame = vec![0f32; FRAME_SAMPLES * channels];
-    let mut sink = Discard;
     let mut next_checkpoint = 1;
     let mut done = 0u64;
     for index in 0..frames {
         let n = (run.samples - done).min(FRAME_SAMPLES as u64) as usize;
         let end_ns = sample_time_ns(run.start_ns, done + n as u64, fs);
         while let Some(fix) = fixes.get(next_fix).filter(|f| f.timestamp_ns <= end_ns) {
-            pipeline.on_arrival(&Arrival::Fix(*fix), &mut sink);
+            pipeline.on_arrival(&Arrival::Fix(*fix), sink);
             next_fix += 1;
         }
         run.fill(done, &mut interleaved[..n * channels]);
@@ -214,14 +229,14 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
             publisher: crate::sources::wav_nmea::FILE_PUBLISHER,
             sequence: index,
         };
-        pipeline.on_arrival(&Arrival::Frame(input), &mut sink);
+        pipeline.on_arrival(&Arrival::Frame(input), sink);
         done += n as u64;
         let fed = index + 1;
         if fed * CHECKPOINTS as u64 >= next_checkpoint * frames {
             if fed == frames {
-                pipeline.finish(&mut sink);
+                pipeline.finish(sink);
             } else {
-                pipeline.publish_estimate(&mut sink);
+                pipeline.publish_estimate(sink);
             }
             let counts = pipeline.counts();
             record.checkpoints.push(Checkpoint {
@@ -234,6 +249,9 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
                     .map(|e| checkpoint_estimate(e, truth, offset)),
             });
             next_checkpoint += 1;
+            if next_checkpoint > checkpoints as u64 {
+                break;
+            }
         }
     }
     pipeline

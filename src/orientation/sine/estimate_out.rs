@@ -51,7 +51,7 @@ impl SineEstimator {
             if let Some(f) = self.fit(i) {
                 // The profile's interval where it is wider than the covariance's.
                 let profile = f.profile.map_or(0.0, |p| p.lag_half_width_s(f.lag_s));
-                lags[k] = (Z95 * f.unc.sigma_lag_s).max(profile);
+                lags[k] = (Z95 * f.unc.interval_factor * f.unc.sigma_lag_s).max(profile);
                 arm += Z95 * f.unc.sigma_arm_deg;
                 k += 1;
             }
@@ -88,8 +88,35 @@ impl SineEstimator {
         if !(sw > 0.0) {
             return None;
         }
-        let half = Z95 * c.sigma_deg * ratio / sw;
+        let (factor, arm) = self.interval_factor(c);
+        let half = Z95 * widened(c.sigma_deg * ratio / sw, arm, factor);
         Some([lo / sw - half, hi / sw + half])
+    }
+
+    /// The combination's t / z and its lever arm's sigma: the frequencies' factors and
+    /// arm sigmas averaged with the weights 1 / sigma^2 over those combined (the same
+    /// ship and track: their bearings' effective counts are alike, not pooled).
+    fn interval_factor(&self, c: &Combined) -> (f64, f64) {
+        let (mut sw, mut factor, mut arm) = (0.0, 0.0, 0.0);
+        for (j, &i) in self.entry_index.iter().enumerate().take(64) {
+            if c.included & (1 << j) == 0 {
+                continue;
+            }
+            let Some(f) = self.fit(i) else { continue };
+            let sigma = f.unc.sigma_alpha_deg;
+            if !(sigma > 0.0 && sigma.is_finite() && f.unc.interval_factor.is_finite()) {
+                continue;
+            }
+            let w = 1.0 / (sigma * sigma);
+            sw += w;
+            factor += w * f.unc.interval_factor;
+            arm += w * f.unc.sigma_arm_deg;
+        }
+        if sw > 0.0 {
+            (factor / sw, arm / sw)
+        } else {
+            (1.0, 0.0)
+        }
     }
 
     /// Refits if bearings came since the last refit, and puts the estimate into `out`
@@ -174,7 +201,8 @@ impl SineEstimator {
                 .then_some(self.elevation_evidence),
         };
         let (u, v) = c.alpha_deg.to_radians().sin_cos();
-        let half = Z95 * c.sigma_deg;
+        let (factor, arm) = self.interval_factor(&c);
+        let half = Z95 * widened(c.sigma_deg, arm, factor);
         e.orientation_deg = c.alpha_deg;
         e.u = u;
         e.v = v;
@@ -193,7 +221,8 @@ impl SineEstimator {
         }
         if let Some(h) = self.height_combined {
             let d = crate::base::angle::wrap_deg(h.alpha_deg - c.alpha_deg);
-            let half_h = Z95 * h.sigma_deg;
+            // The height model's fits are of the same bearings: the same factor.
+            let half_h = Z95 * widened(h.sigma_deg, arm, factor);
             lo = lo.min(d - half_h);
             hi = hi.max(d + half_h);
         }
@@ -207,10 +236,11 @@ impl SineEstimator {
 /// over its lag profile (alpha's shifts over the lag's interval, each +- its interval
 /// with the lag held).
 fn frequency_interval(f: &FrequencyFit) -> [f64; 2] {
-    let half = Z95 * f.unc.sigma_alpha_deg;
+    let (arm, factor) = (f.unc.sigma_arm_deg, f.unc.interval_factor);
+    let half = Z95 * widened(f.unc.sigma_alpha_deg, arm, factor);
     match f.profile {
         Some(p) => {
-            let held = Z95 * f.unc.sigma_alpha_given_lag_deg;
+            let held = Z95 * widened(f.unc.sigma_alpha_given_lag_deg, arm, factor);
             [
                 (-half).min(p.alpha_shift_deg[0] - held),
                 half.max(p.alpha_shift_deg[1] + held),
@@ -218,4 +248,11 @@ fn frequency_interval(f: &FrequencyFit) -> [f64; 2] {
         }
         None => [-half, half],
     }
+}
+
+/// `sigma` with its measured part (all but the lever arm's `arm`, which is configured, not
+/// measured) times `factor` (t / z: `Uncertainty::interval_factor`).
+fn widened(sigma: f64, arm: f64, factor: f64) -> f64 {
+    let arm2 = (arm * arm).min(sigma * sigma);
+    (factor * factor * (sigma * sigma - arm2) + arm2).sqrt()
 }

@@ -496,7 +496,8 @@ pub(super) fn fit_pass(
             lag,
             n,
             elevation,
-            unc.inflation,
+            // F(1, dof) in place of chi-square(1), as the covariance takes t for z.
+            unc.inflation * unc.interval_factor.powi(2),
             [s.lag_lo_s, s.lag_hi_s],
             s.lag_step_s,
         )

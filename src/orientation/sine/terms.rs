@@ -19,6 +19,9 @@ pub struct ModelTerms {
     /// The interval widened over the lag's profile (`lag_profile`); off: the covariance's
     /// alone (its lag a quadratic), as before issue 17.
     pub lag_profile: bool,
+    /// Student's t for the variance factor measured on few independent bearings
+    /// (`uncertainty::covariance`, `Uncertainty::small_sample`); off: the Gaussian's z.
+    pub small_sample: bool,
 }
 
 impl ModelTerms {
@@ -29,6 +32,7 @@ impl ModelTerms {
         elevation_at_sensor0: true,
         doppler: true,
         lag_profile: true,
+        small_sample: true,
     };
 }
 

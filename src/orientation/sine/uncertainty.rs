@@ -5,6 +5,7 @@
 use super::lag::{Elevation, Geometry};
 use super::smoothed_track::Track;
 use super::workspace::Workspace;
+use crate::base::stats::student_t_975;
 
 /// Half-step of the numerical derivative of the prediction in the lag, seconds: the
 /// central difference over 10 s, the time scale of the ship's own motion. The smoothed
@@ -41,9 +42,20 @@ pub struct Uncertainty {
     pub reduced_chi2: f64,
     /// Lag-1 correlation of successive standardised residuals (clamped to [0, 0.95]).
     pub rho: f64,
-    /// The variance factor applied: reduced_chi2 times the residuals' long-run variance
+    /// The variance factor measured: reduced_chi2 times the residuals' long-run variance
     /// factor (at least the AR(1) one, (1 + rho) / (1 - rho)).
     pub inflation: f64,
+    /// The degrees of freedom that factor was measured with: the bearings' robust weight
+    /// over the long-run factor (the independent bearings they are worth), less the
+    /// parameters fitted.
+    pub effective_dof: f64,
+    /// t_dof / z at 95% (1 with `ModelTerms::small_sample` off): the factor on the 95%
+    /// half-widths of what `inflation` scales. A variance factor measured on few
+    /// independent residuals is itself uncertain, so the interval takes Student's t for
+    /// it (`estimate_out`; the lag's profile F(1, dof) for chi-square(1)). The sigmas
+    /// here, and so the weights of the combination and the point estimate, are not
+    /// changed by it. Near 1 once the run has many bearings; 2.18 at the floor of 2.
+    pub interval_factor: f64,
     /// The share of alpha's variance that every frequency's fit shares: the GPS error
     /// (correlated along the track; the same fixes) and the lever arm's (the same ship,
     /// `with_lever_arm`). The combination treats it as common to all.
@@ -211,7 +223,19 @@ pub fn covariance(
         }
     }
     let ar1 = (1.0 + rho) / (1.0 - rho);
-    let inflation = reduced_chi2 * long_run.max(ar1).min(MAX_LONG_RUN);
+    let long_run = long_run.max(ar1).min(MAX_LONG_RUN);
+    let inflation = reduced_chi2 * long_run;
+    // Early in a run the factor rests on a handful of independent bearings (30 s of
+    // 2 s updates with a remembering factor of 0.4 are worth about 6): the z interval
+    // then held the truth at 82-89% of the 10% checkpoints (issue 17), as a variance
+    // measured on so few does. Student's t with the bearings' effective count
+    // (`interval_factor`), applied to the intervals only.
+    let effective_dof = sum_rob / long_run - parameters;
+    let interval_factor = if g.terms.small_sample {
+        student_t_975(effective_dof) / Z95
+    } else {
+        1.0
+    };
     // Without height or lag information (a derivative zero) their rows are singular:
     // fall back to fewer parameters (a unit diagonal in their place leaves m's block as
     // it is).
@@ -287,6 +311,8 @@ pub fn covariance(
         reduced_chi2,
         rho,
         inflation,
+        effective_dof,
+        interval_factor,
         common_share,
         sigma_arm_deg: 0.0,
         sigma_alpha_given_lag_deg: var_alpha_given_lag.sqrt().to_degrees(),
