@@ -40,20 +40,17 @@ fn reference_config(dir: &Path, name: &str, edits: &[(&str, &str)]) -> String {
     path.to_str().unwrap().to_string()
 }
 
-/// Bench runs of `short` and `long` seconds (three each), their counts checked; the
-/// least peak resident size of each length, MiB.
-fn peak_memory(cfg: &str, short: u64, long: u64) -> (f64, f64) {
-    // Each length three times: the peak resident size of one run varies by up to 0.9 MiB
-    // from run to run (measured: 19.2 to 20.2 MiB at either length; not the malloc arenas
-    // nor its mmap threshold), so the least of three is compared.
-    let runs = |seconds: u64| -> Vec<Value> {
-        let duration = seconds.to_string();
-        (0..3)
-            .map(|_| bench(&["--duration", &duration, "--block", "4", "--config", cfg]))
-            .collect()
-    };
-    let (shorts, longs) = (runs(short), runs(long));
-    for (r, seconds) in [(&shorts[0], short), (&longs[0], long)] {
+/// How far apart the floors of the short and the long runs may be, MiB: the allocator's
+/// run-to-run noise left after the least of three (both tests below).
+const FLAT_MIB: f64 = 0.4;
+
+/// The least peak resident size, MiB, of `runs` bench runs of `seconds` with `cfg`, their
+/// counts checked.
+fn least_peak_mib(cfg: &str, seconds: u64, runs: usize) -> f64 {
+    let duration = seconds.to_string();
+    let mut least = f64::INFINITY;
+    for _ in 0..runs {
+        let r = bench(&["--duration", &duration, "--block", "4", "--config", cfg]);
         assert_eq!(r["updates"], seconds / 2, "{r}");
         assert_eq!(r["bearings"], 3 * seconds / 2, "{r}");
         assert_eq!(r["channels"], 64);
@@ -77,13 +74,26 @@ fn peak_memory(cfg: &str, short: u64, long: u64) -> (f64, f64) {
                 "estimator"
             ]
         );
+        least = least.min(r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM"));
     }
-    let least = |rs: &[Value]| {
-        rs.iter()
-            .map(|r| r["peak_rss_mib"].as_f64().expect("Linux reports VmHWM"))
-            .fold(f64::INFINITY, f64::min)
-    };
-    (least(&shorts), least(&longs))
+    least
+}
+
+/// The least peak resident size of bench runs of `short` and of `long` seconds, MiB:
+/// three each, and three more of each when those differ by `bound` or more. The peak of
+/// one run varies by up to 0.9 MiB from run to run, upwards only (measured: 19.2 to 20.2
+/// MiB at either length; not the malloc arenas nor its mmap threshold), so the least of
+/// several is the floor compared; once in some twenty runs of the paper test below all
+/// three long runs came out high (19.32 against 20.35 MiB), hence the second look. Memory
+/// that does grow with the run raises every long run, and the least of six with them.
+fn peak_memory(cfg: &str, short: u64, long: u64, bound: f64) -> (f64, f64) {
+    let (mut s, mut l) = (least_peak_mib(cfg, short, 3), least_peak_mib(cfg, long, 3));
+    if (l - s).abs() >= bound {
+        eprintln!("least of three: {s:.2} MiB after {short} s, {l:.2} after {long} s; three more");
+        s = s.min(least_peak_mib(cfg, short, 3));
+        l = l.min(least_peak_mib(cfg, long, 3));
+    }
+    (s, l)
 }
 
 #[test]
@@ -103,11 +113,11 @@ fn peak_memory_does_not_grow_with_the_run() {
             ("\npairs_kept = 10000\n", "\npairs_kept = 500\n"),
         ],
     );
-    let (short_mib, long_mib) = peak_memory(&cfg, 300, 900);
+    let (short_mib, long_mib) = peak_memory(&cfg, 300, 900, FLAT_MIB);
     // Measured: 18.36 and 18.46 MiB (least of three); the bound is the allocator's
     // run-to-run noise of the paper variant below.
     assert!(
-        (long_mib - short_mib).abs() < 0.4,
+        (long_mib - short_mib).abs() < FLAT_MIB,
         "peak resident {short_mib:.2} MiB after 300 s, {long_mib:.2} MiB after 900 s"
     );
 }
@@ -127,12 +137,12 @@ fn peak_memory_does_not_grow_with_the_run_under_the_paper_method() {
         "paper.toml",
         &[("method = \"sine\"", "method = \"paper\"")],
     );
-    let (short_mib, long_mib) = peak_memory(&cfg, 3600, 10800);
+    let (short_mib, long_mib) = peak_memory(&cfg, 3600, 10800, FLAT_MIB);
     // Three times the data; the same resident memory within 0.4 MiB (run-to-run noise
     // left after the least of three; 2 more hours at 60 bytes a second would exceed it,
     // and the pair record alone would add 0.6 MiB had it not been full).
     assert!(
-        (long_mib - short_mib).abs() < 0.4,
+        (long_mib - short_mib).abs() < FLAT_MIB,
         "peak resident {short_mib:.2} MiB after 3600 s, {long_mib:.2} MiB after 10800 s"
     );
 }

@@ -26,6 +26,9 @@ pub fn robust_sigma(abs: &mut [f64]) -> Option<f64> {
     median(abs).map(|m| MAD_TO_SIGMA * m)
 }
 
+/// z of a two-sided 95% interval.
+pub const Z95: f64 = 1.959_963_984_540_054;
+
 /// The fewest degrees of freedom [`student_t_975`] takes: below 2 the expansion is off by
 /// more than 1%, and an interval's scale measured on less is not worth refining.
 pub const MIN_T_DOF: f64 = 2.0;
@@ -35,7 +38,7 @@ pub const MIN_T_DOF: f64 = 2.0;
 /// expansion of t in the Gaussian's z to 1 / dof^4 (Abramowitz and Stegun 26.7.5), within
 /// 1% of the exact value from 2 degrees of freedom on and within 1e-4 from 10.
 pub fn student_t_975(dof: f64) -> f64 {
-    const Z: f64 = 1.959_963_984_540_054;
+    const Z: f64 = Z95;
     if dof.is_nan() {
         return f64::NAN;
     }

@@ -77,8 +77,8 @@ fn inputs(config: &Config, scenario: &Scenario) -> Vec<Input> {
     recorder.0
 }
 
-/// The sine estimate of `inputs` with `config` and `terms`.
-fn estimate(inputs: &[Input], config: &Config, terms: ModelTerms) -> Estimate {
+/// A sine estimator with `config` and `terms` fed `inputs` in order.
+pub(super) fn fed(inputs: &[Input], config: &Config, terms: ModelTerms) -> SineEstimator {
     let mut estimator = SineEstimator::with_terms(config, terms).expect("the config builds");
     for input in inputs {
         match input {
@@ -90,7 +90,12 @@ fn estimate(inputs: &[Input], config: &Config, terms: ModelTerms) -> Estimate {
             }
         }
     }
-    Estimator::estimate(&mut estimator).expect("an estimate")
+    estimator
+}
+
+/// The sine estimate of `inputs` with `config` and `terms`.
+fn estimate(inputs: &[Input], config: &Config, terms: ModelTerms) -> Estimate {
+    Estimator::estimate(&mut fed(inputs, config, terms)).expect("an estimate")
 }
 
 /// The error, degrees, of the sine estimate of `inputs` with `config` and `terms`.

@@ -10,11 +10,10 @@ use crate::base::angle::interval_holds;
 use crate::base::stats::median;
 use crate::config::Config;
 use crate::orientation::sine::terms::ModelTerms;
-use crate::orientation::sine::SineEstimator;
 use crate::orientation::Estimate;
 use crate::simulate::families::RouteFamily;
 
-use super::model_terms_tests::{Input, Recorder};
+use super::model_terms_tests::{fed, Input, Recorder};
 use super::run::{feed_until, scratch_record};
 use super::{run_seed, scene};
 
@@ -25,19 +24,8 @@ const RUNS: usize = 40;
 /// The interval at the end of `inputs` with `terms`: whether it holds `truth`, and its
 /// half-width; None without an estimate.
 fn holds(inputs: &[Input], config: &Config, terms: ModelTerms, truth: f64) -> Option<(bool, f64)> {
-    let mut e = SineEstimator::with_terms(config, terms).expect("the scene's config builds");
-    for input in inputs {
-        match input {
-            Input::Fix(f) => {
-                e.add_fix(*f);
-            }
-            Input::Bearing(b) => {
-                e.add_bearing(b);
-            }
-        }
-    }
     let mut out: Option<Estimate> = None;
-    e.estimate_into(&mut out);
+    fed(inputs, config, terms).estimate_into(&mut out);
     let [lo, hi] = out?.ci95_deg?;
     Some((interval_holds([lo, hi], truth), 0.5 * (hi - lo)))
 }
@@ -47,6 +35,8 @@ fn holds(inputs: &[Input], config: &Config, terms: ModelTerms, truth: f64) -> Op
 #[derive(Debug, Default)]
 struct Tally {
     runs: u32,
+    /// Runs that fed the estimator nothing: the simulator or the pipeline failed.
+    failed: u32,
     held_t: u32,
     held_z: u32,
     half_deg: Vec<(f64, f64)>,
@@ -63,8 +53,14 @@ fn first_checkpoint(family: RouteFamily) -> Tally {
             continue;
         };
         let mut recorder = Recorder::default();
-        // No estimate yet is a run the tally leaves out, as evaluate's coverage does.
-        let _ = feed_until(&scene, &mut scratch_record(family), &mut recorder, 1);
+        // The pipeline's estimate is not wanted (nor why there is none yet): its inputs
+        // are. No estimate from them is a run the tally leaves out, as evaluate does.
+        let fed_on = feed_until(&scene, &mut scratch_record(family), &mut recorder, 1);
+        if recorder.0.is_empty() {
+            eprintln!("{family:?} {index}: nothing fed: {fed_on:?}");
+            tally.failed += 1;
+            continue;
+        }
         let truth = scene.params.orientation_deg;
         let config = &scene.config;
         let (Some(t), Some(z)) = (
@@ -104,20 +100,25 @@ fn students_t_holds_the_first_checkpoint_where_z_falls_short() {
             t.runs, t.held_t, t.held_z
         );
         all.runs += t.runs;
+        all.failed += t.failed;
         all.held_t += t.held_t;
         all.held_z += t.held_z;
         all.half_deg.extend(&t.half_deg);
     }
     let n = f64::from(all.runs);
     let (t, z) = (f64::from(all.held_t) / n, f64::from(all.held_z) / n);
-    let median =
+    let median_of =
         |f: fn(&(f64, f64)) -> f64| median(&mut all.half_deg.iter().map(f).collect::<Vec<_>>());
     eprintln!(
         "{} runs: t held {t:.3}, z {z:.3}; median half-width t {:?} deg, z {:?} deg, t / z {:?}",
         all.runs,
-        median(|h| h.0),
-        median(|h| h.1),
-        median(|h| h.0 / h.1),
+        median_of(|h| h.0),
+        median_of(|h| h.1),
+        median_of(|h| h.0 / h.1),
+    );
+    assert_eq!(
+        all.failed, 0,
+        "runs the simulator or the pipeline failed on"
     );
     assert!(all.runs >= 150, "runs with an estimate: {}", all.runs);
     // Issue 17's band: an interval that holds too seldom, or far too often.

@@ -221,7 +221,8 @@ impl SineEstimator {
         }
         if let Some(h) = self.height_combined {
             let d = crate::base::angle::wrap_deg(h.alpha_deg - c.alpha_deg);
-            // The height model's fits are of the same bearings: the same factor.
+            // The height model's fits are of the same bearings: the constant fits' factor
+            // (theirs have one parameter more, a t a little larger early in a run).
             let half_h = Z95 * widened(h.sigma_deg, arm, factor);
             lo = lo.min(d - half_h);
             hi = hi.max(d + half_h);

@@ -6,7 +6,8 @@
 //! the coarse stage's grid over the lag window (`lag::grid`), m (alpha and eta) refitted at
 //! each, the weights (robust and variances) held at the fit's; the lags within
 //! chi-square(1) 95% of its minimum, scaled by the fit's variance factor as the covariance
-//! is, are the lag's likelihood interval, and alpha over them widens alpha's interval
+//! is (and by (t / z)^2, F(1, dof) for chi-square(1), where that factor was measured on
+//! few bearings), are the lag's likelihood interval, and alpha over them widens alpha's interval
 //! (`estimate_out`): an undetermined lag makes a wide interval, never a tight wrong one.
 //! Computed once per fit (the estimate's), on the grid only; nothing allocated.
 
@@ -78,7 +79,8 @@ impl Sums {
 /// The profile of the fit at (`lag`, `n`, `elevation`) over the grid of `window` with
 /// `step` (the coarse stage's). `ws` holds the fit's bearings, its weights (`rob`, `var`)
 /// and memory-corrected xi; its sights are overwritten (`window_a`, `window_b` take the
-/// fit's). `scale`: the fit's variance factor (`Uncertainty::inflation`). At each grid lag
+/// fit's). `scale`: the fit's variance factor (`Uncertainty::inflation`) times
+/// `Uncertainty::interval_factor` squared. At each grid lag
 /// the chi-square and alpha are compared with those at the fit's lag on the same
 /// bearings (those the track covers at both); a lag whose bearings are fewer than
 /// `COARSE_MIN_SHARE` of the fit's is not scored, as in the coarse stage. None when the

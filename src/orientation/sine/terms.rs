@@ -20,7 +20,7 @@ pub struct ModelTerms {
     /// alone (its lag a quadratic), as before issue 17.
     pub lag_profile: bool,
     /// Student's t for the variance factor measured on few independent bearings
-    /// (`uncertainty::covariance`, `Uncertainty::small_sample`); off: the Gaussian's z.
+    /// (`uncertainty::covariance`, `Uncertainty::interval_factor`); off: the Gaussian's z.
     pub small_sample: bool,
 }
 

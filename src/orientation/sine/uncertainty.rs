@@ -27,8 +27,7 @@ const MAX_RHO: f64 = 0.95;
 const CORRELATION_LAGS: usize = 10;
 /// The long-run factor's ceiling (that of rho = 0.95).
 const MAX_LONG_RUN: f64 = 39.0;
-/// z of a two-sided 95% interval.
-pub const Z95: f64 = 1.959_963_984_540_054;
+pub use crate::base::stats::Z95;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Uncertainty {
@@ -50,11 +49,14 @@ pub struct Uncertainty {
     /// parameters fitted.
     pub effective_dof: f64,
     /// t_dof / z at 95% (1 with `ModelTerms::small_sample` off): the factor on the 95%
-    /// half-widths of what `inflation` scales. A variance factor measured on few
-    /// independent residuals is itself uncertain, so the interval takes Student's t for
-    /// it (`estimate_out`; the lag's profile F(1, dof) for chi-square(1)). The sigmas
-    /// here, and so the weights of the combination and the point estimate, are not
-    /// changed by it. Near 1 once the run has many bearings; 2.18 at the floor of 2.
+    /// half-widths of all but the lever arm's share (`estimate_out::widened`; the GPS
+    /// correlation's sandwich term, not scaled by `inflation`, is widened with the rest,
+    /// on the safe side). A variance factor measured on few independent residuals is
+    /// itself uncertain, so the interval takes Student's t for it (the lag's profile
+    /// F(1, dof) for chi-square(1)). The sigmas here, and so the weights of the
+    /// combination and the sine point estimate, are not changed by it; the traffic
+    /// estimator weighs ships by their published intervals, so there it does weigh.
+    /// Near 1 once the run has many bearings; 2.18 at the floor of 2.
     pub interval_factor: f64,
     /// The share of alpha's variance that every frequency's fit shares: the GPS error
     /// (correlated along the track; the same fixes) and the lever arm's (the same ship,
@@ -226,16 +228,21 @@ pub fn covariance(
     let long_run = long_run.max(ar1).min(MAX_LONG_RUN);
     let inflation = reduced_chi2 * long_run;
     // Early in a run the factor rests on a handful of independent bearings (30 s of
-    // 2 s updates with a remembering factor of 0.4 are worth about 6): the z interval
-    // then held the truth at 82-89% of the 10% checkpoints (issue 17), as a variance
-    // measured on so few does. Student's t with the bearings' effective count
-    // (`interval_factor`), applied to the intervals only.
+    // 2 s updates with a remembering factor of 0.4 are worth about 6): with z the
+    // interval held the truth in 88.8% of the 10% checkpoints of seed 2's time-domain
+    // runs (issue 17), as a variance measured on so few does. Student's t with the
+    // bearings' effective count (`interval_factor`), applied to the intervals only. A
+    // count below `MIN_T_DOF` takes its quantile (t / z 2.18): a fit on fewer
+    // independent bearings than parameters plus two is not refined further.
     let effective_dof = sum_rob / long_run - parameters;
     let interval_factor = if g.terms.small_sample {
         student_t_975(effective_dof) / Z95
     } else {
         1.0
     };
+    if !interval_factor.is_finite() {
+        return None;
+    }
     // Without height or lag information (a derivative zero) their rows are singular:
     // fall back to fewer parameters (a unit diagonal in their place leaves m's block as
     // it is).
