@@ -41,7 +41,8 @@ fn reference_config(dir: &Path, name: &str, edits: &[(&str, &str)]) -> String {
 }
 
 /// How far apart the floors of the short and the long runs may be, MiB: the allocator's
-/// run-to-run noise left after the least of three (both tests below).
+/// run-to-run noise left after the least of three, or of six (`peak_memory`; both tests
+/// below).
 const FLAT_MIB: f64 = 0.4;
 
 /// The least peak resident size, MiB, of `runs` bench runs of `seconds` with `cfg`, their
@@ -81,11 +82,12 @@ fn least_peak_mib(cfg: &str, seconds: u64, runs: usize) -> f64 {
 
 /// The least peak resident size of bench runs of `short` and of `long` seconds, MiB:
 /// three each, and three more of each when those differ by `bound` or more. The peak of
-/// one run varies by up to 0.9 MiB from run to run, upwards only (measured: 19.2 to 20.2
-/// MiB at either length; not the malloc arenas nor its mmap threshold), so the least of
-/// several is the floor compared; once in some twenty runs of the paper test below all
+/// one run varies by up to about 1.1 MiB from run to run, upwards only (measured: 19.2 to
+/// 20.35 MiB at either length; not the malloc arenas nor its mmap threshold), so the least
+/// of several is the floor compared; once in some twenty runs of the paper test below all
 /// three long runs came out high (19.32 against 20.35 MiB), hence the second look. Memory
-/// that does grow with the run raises every long run, and the least of six with them.
+/// that does grow with the run raises every long run, and the least of six with them;
+/// more runs only bring each floor nearer the true one.
 fn peak_memory(cfg: &str, short: u64, long: u64, bound: f64) -> (f64, f64) {
     let (mut s, mut l) = (least_peak_mib(cfg, short, 3), least_peak_mib(cfg, long, 3));
     if (l - s).abs() >= bound {
@@ -139,8 +141,9 @@ fn peak_memory_does_not_grow_with_the_run_under_the_paper_method() {
     );
     let (short_mib, long_mib) = peak_memory(&cfg, 3600, 10800, FLAT_MIB);
     // Three times the data; the same resident memory within 0.4 MiB (run-to-run noise
-    // left after the least of three; 2 more hours at 60 bytes a second would exceed it,
-    // and the pair record alone would add 0.6 MiB had it not been full).
+    // left after the least of three or six; 2 more hours at 60 bytes a second, 0.41 MiB,
+    // would just exceed it, and the pair record alone would add 0.6 MiB had it not been
+    // full).
     assert!(
         (long_mib - short_mib).abs() < FLAT_MIB,
         "peak resident {short_mib:.2} MiB after 3600 s, {long_mib:.2} MiB after 10800 s"

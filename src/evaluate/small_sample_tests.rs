@@ -35,7 +35,8 @@ fn holds(inputs: &[Input], config: &Config, terms: ModelTerms, truth: f64) -> Op
 #[derive(Debug, Default)]
 struct Tally {
     runs: u32,
-    /// Runs that fed the estimator nothing: the simulator or the pipeline failed.
+    /// Runs that fed the estimator nothing: no route drawn, or the simulator or the
+    /// pipeline failed.
     failed: u32,
     held_t: u32,
     held_z: u32,
@@ -50,6 +51,8 @@ fn first_checkpoint(family: RouteFamily) -> Tally {
     let mut tally = Tally::default();
     for index in 0..RUNS {
         let Some(scene) = scene::draw(family, run_seed(SEED, family, index)) else {
+            eprintln!("{family:?} {index}: no route drawn");
+            tally.failed += 1;
             continue;
         };
         let mut recorder = Recorder::default();

@@ -7,8 +7,9 @@
 //! each, the weights (robust and variances) held at the fit's; the lags within
 //! chi-square(1) 95% of its minimum, scaled by the fit's variance factor as the covariance
 //! is (and by (t / z)^2, F(1, dof) for chi-square(1), where that factor was measured on
-//! few bearings), are the lag's likelihood interval, and alpha over them widens alpha's interval
-//! (`estimate_out`): an undetermined lag makes a wide interval, never a tight wrong one.
+//! few bearings), are the lag's likelihood interval, and alpha over them widens alpha's
+//! interval (`estimate_out`): an undetermined lag makes a wide interval, never a tight
+//! wrong one.
 //! Computed once per fit (the estimate's), on the grid only; nothing allocated.
 
 use super::frequency_fit::{sights, MIN_BEARINGS};

@@ -6,6 +6,7 @@ use super::lag::{Elevation, Geometry};
 use super::smoothed_track::Track;
 use super::workspace::Workspace;
 use crate::base::stats::student_t_975;
+pub use crate::base::stats::Z95;
 
 /// Half-step of the numerical derivative of the prediction in the lag, seconds: the
 /// central difference over 10 s, the time scale of the ship's own motion. The smoothed
@@ -27,7 +28,6 @@ const MAX_RHO: f64 = 0.95;
 const CORRELATION_LAGS: usize = 10;
 /// The long-run factor's ceiling (that of rho = 0.95).
 const MAX_LONG_RUN: f64 = 39.0;
-pub use crate::base::stats::Z95;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Uncertainty {
@@ -98,7 +98,9 @@ impl Uncertainty {
 /// the remembered covariance (weights (1 - lambda) lambda^k, correlation lambda between
 /// neighbours), so n bearings carry the information of about n (1 - rho) / (1 + rho)
 /// independent ones: an AR(1) variance factor, with rho measured from the residuals
-/// (which also picks up slowly varying model error).
+/// (which also picks up slowly varying model error). None, and so no fit at this
+/// frequency, when the residuals leave no degrees of freedom, the information is
+/// singular, or alpha's variance or the t factor is not finite.
 #[allow(clippy::too_many_arguments)]
 pub fn covariance(
     ws: &mut Workspace,
