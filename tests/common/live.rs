@@ -15,11 +15,16 @@ pub fn start_daemon(dir: &Path, cfg: &str) -> ChildGuard {
     daemon
 }
 
-/// The daemon's current estimate (a `watch --json` line) once its pair count stops
-/// growing; at most a minute.
+/// The daemon's current estimate (a `watch --json` line) once its pair count has not
+/// grown for `SETTLE`; at most two minutes.
 pub fn settled_estimate(cfg: &str) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(60);
+    // Two equal reads 0.7 s apart were once taken for settled while a loaded CI machine's
+    // daemon was still a tenth into a run fed at full speed (alpha -35.94, the estimate
+    // at 10% of the default run): it had published nothing new for that long.
+    const SETTLE: Duration = Duration::from_secs(5);
+    let deadline = Instant::now() + Duration::from_secs(120);
     let mut last: Option<Value> = None;
+    let mut changed = Instant::now();
     while Instant::now() < deadline {
         let o = bin()
             .args([
@@ -41,11 +46,12 @@ pub fn settled_estimate(cfg: &str) -> Value {
             .unwrap()
             .to_string();
         let v: Value = serde_json::from_str(&line).unwrap();
-        let settled = last.as_ref().is_some_and(|l| l["pairs"] == v["pairs"]);
-        last = Some(v);
-        if settled {
-            break;
+        if last.as_ref().is_none_or(|l| l["pairs"] != v["pairs"]) {
+            changed = Instant::now();
+        } else if changed.elapsed() >= SETTLE {
+            return v;
         }
+        last = Some(v);
         std::thread::sleep(Duration::from_millis(700));
     }
     last.expect("an estimate")
