@@ -1,6 +1,6 @@
 //! The iceoryx2 message types (INTERFACE.md section 6), the one home of every layout that
 //! crosses a process boundary. `deploy/include/sonorient.h` declares the same types for C
-//! and C++ clients; `tests/wire_header.rs` checks the two against each other.
+//! and C++ clients; `tests/integration/wire_header.rs` checks the two against each other.
 //!
 //! All `#[repr(C)]`, little-endian host order, no padding (fields ordered so that none is
 //! needed), each with its iceoryx2 type name. Inputs (frames, fixes) are fixed by the

@@ -12,6 +12,8 @@ pub mod scene;
 pub mod summary;
 
 #[cfg(test)]
+mod default_pass_tests;
+#[cfg(test)]
 mod elevation_interval_tests;
 #[cfg(test)]
 mod lever_arm_interval_tests;

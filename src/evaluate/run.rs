@@ -176,7 +176,8 @@ fn feed(scene: &Scene, record: &mut RunRecord) -> Result<Estimate, String> {
 }
 
 /// Feeds `scene` through the pipeline into `sink` up to its checkpoint `checkpoints` (of
-/// [`CHECKPOINTS`]: the whole run), recording each in `record`; the estimate then.
+/// [`CHECKPOINTS`]: the whole run; 0 is taken as 1, the first), recording each in
+/// `record`; the estimate then.
 pub(crate) fn feed_until(
     scene: &Scene,
     record: &mut RunRecord,

@@ -1,5 +1,5 @@
 //! Ships of opportunity in the simulator: the AIS log read back by the project's reader
-//! (pyais checks the encoder in tests/ais_pyais.rs), and the array's turn.
+//! (pyais checks the encoder in tests/integration/ais_pyais.rs), and the array's turn.
 
 use super::*;
 use crate::base::geo::EnuFrame;

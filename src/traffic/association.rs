@@ -38,10 +38,10 @@ pub const DOPPLER_SIGMA_HZ: f64 = 0.03;
 /// A line's error about its ship's Doppler over its scatter between neighbours
 /// ([`line_frequency_sigma_hz`]): the spectrum's estimate also errs slowly, over several
 /// periods, which the neighbours do not show (measured on the fading lines of
-/// tests/traffic.rs's turn and two other seeds of it: 0.081 to 0.115 Hz robust rms about
-/// their own ships where neighbours scatter 0.038 to 0.057, 1.9 to 2.6 times, so that at
-/// 1 two of the three were detached from their ships some 1.6 km away; a strong line,
-/// 0.021 to 0.030 where the spectrum's own is 0.02).
+/// tests/integration/traffic.rs's turn and two other seeds of it: 0.081 to 0.115 Hz
+/// robust rms about their own ships where neighbours scatter 0.038 to 0.057, 1.9 to 2.6
+/// times, so that at 1 two of the three were detached from their ships some 1.6 km away;
+/// a strong line, 0.021 to 0.030 where the spectrum's own is 0.02).
 pub const LINE_ERROR_FACTOR: f64 = 2.0;
 /// Points of a history after a ship's first report at every lag, below which its lag is
 /// chosen over the whole history (see `AssociationRule::doppler_fit`).
@@ -132,8 +132,8 @@ impl AssociationRule {
         };
         let reach_ns = ((self.lag_window_s.1.abs().max(self.lag_window_s.0.abs())) * 1e9) as i64;
         // A faint line's frequency scatters more than a strong one's (0.03 to 0.08 Hz
-        // between neighbours on the lines of tests/traffic.rs's turn, -33 dB a channel at
-        // 1 km): judged at 0.03 Hz a line was refused its own ship.
+        // between neighbours on the lines of tests/integration/traffic.rs's turn, -33 dB a
+        // channel at 1 km): judged at 0.03 Hz a line was refused its own ship.
         let sigma_hz = line_frequency_sigma_hz(history).map_or(DOPPLER_SIGMA_HZ, |s| {
             (LINE_ERROR_FACTOR * s).max(DOPPLER_SIGMA_HZ)
         });

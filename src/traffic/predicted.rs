@@ -24,7 +24,7 @@ pub const BEARING_WINDOW_S: f64 = 120.0;
 pub const MIN_PREDICTED_BEARINGS: usize = 8;
 /// 1 sigma of a faint line's xi about its ship's true direction, beyond the prediction's
 /// own terms (MUSIC's scatter: the sine fits' residual rms on the faint lines of
-/// tests/traffic.rs's turn is 0.008 to 0.014, the AIS positions' share included).
+/// tests/integration/traffic.rs's turn is 0.008 to 0.014, the AIS positions' share included).
 pub const XI_FLOOR: f64 = 0.01;
 /// The elevation factor's 1 sigma where no source height is configured (eta = 1
 /// predicted: a source 40 m above the array 200 m away has eta 0.98).

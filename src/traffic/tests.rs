@@ -1,6 +1,6 @@
 //! The traffic estimator on bearing-level runs (the project's bearing simulator, one per
 //! ship) with line frequencies from solved emission times: the time-domain runs are in
-//! tests/traffic.rs.
+//! tests/integration/traffic.rs.
 
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::SeedableRng;

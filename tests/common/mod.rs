@@ -1,11 +1,13 @@
-//! Helpers shared by the integration tests (each `tests/*.rs` is its own crate and takes
-//! this in with `mod common;`): the binary and its child processes, scratch directories
-//! and configs of a test's own, synthetic acoustic scenes, and the angle error.
+//! Helpers shared by the integration tests (`tests/integration/`, and `tests/allocation.rs`
+//! with `mod common;`): the binary and its child processes, the default scenario's run
+//! simulated once, scratch directories and configs of a test's own, synthetic acoustic
+//! scenes, and the angle error.
 //!
-//! Every binary uses only a part of these, hence the allowances.
+//! A binary may use only a part of these, hence the allowances.
 #![allow(dead_code, unused_imports)]
 
 pub mod browser;
+pub mod default_run;
 pub mod http;
 pub mod live;
 pub mod process;
@@ -16,6 +18,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use sonorient::config::Config;
 
+pub use default_run::{default_run, DefaultRun};
 pub use process::{bin, checked_python, replay_run, sonorient, stderr, ChildGuard};
 pub use scene::{Noise, ToneField};
 

@@ -66,8 +66,9 @@ impl SineEstimator {
     /// 1 / sigma^2 over the frequencies combined (the lag and its trade with alpha are the
     /// same ship's and track's for all: their shifts are taken as common, not averaged
     /// down), and about them the combination's sigma scaled as the frequencies' with the
-    /// lag held. None when no frequency combined has a profile.
-    fn profile_extent(&self, c: &Combined) -> Option<[f64; 2]> {
+    /// lag held; `factor` and `arm` are the combination's (`interval_factor`). None when
+    /// no frequency combined has a profile.
+    fn profile_extent(&self, c: &Combined, factor: f64, arm: f64) -> Option<[f64; 2]> {
         let (mut sw, mut lo, mut hi, mut ratio) = (0.0, 0.0, 0.0, 0.0);
         for (j, &i) in self.entry_index.iter().enumerate().take(64) {
             if c.included & (1 << j) == 0 {
@@ -88,7 +89,6 @@ impl SineEstimator {
         if !(sw > 0.0) {
             return None;
         }
-        let (factor, arm) = self.interval_factor(c);
         let half = Z95 * widened(c.sigma_deg * ratio / sw, arm, factor);
         Some([lo / sw - half, hi / sw + half])
     }
@@ -215,7 +215,7 @@ impl SineEstimator {
         // Under auto with the constant model chosen, the hull of its interval and the
         // height model's (`height_combined`): the interval holds under either model.
         let (mut lo, mut hi) = (-half, half);
-        if let Some([plo, phi]) = self.profile_extent(&c) {
+        if let Some([plo, phi]) = self.profile_extent(&c, factor, arm) {
             lo = lo.min(plo);
             hi = hi.max(phi);
         }

@@ -1,7 +1,7 @@
 //! Issue 12 items 1 and 2 at bearing level (fast; the time-domain evidence is
-//! tests/lag_elevation.rs): the lag found with no prior over the whole window on short
-//! runs, the coarse step fine enough that the coarse score has no minimum it misses, and
-//! the elevation models.
+//! tests/integration/lag_elevation.rs): the lag found with no prior over the whole window
+//! on short runs, the coarse step fine enough that the coarse score has no minimum it
+//! misses, and the elevation models.
 
 use super::*;
 use crate::base::angle::wrap_deg;

@@ -1,6 +1,6 @@
 //! The encoder read back by the reader: positions to the field's resolution (1e-4
 //! minute, 1/10 minute for type 27), speeds and courses to 0.1, names and dimensions
-//! exactly. (The encoder itself is checked against pyais in tests/ais_pyais.rs.)
+//! exactly. (The encoder itself is checked against pyais in tests/integration/ais_pyais.rs.)
 
 use super::{parse, NOON_S, S};
 use crate::formats::ais::write::{self, armour, BitWriter, PositionFields, StaticFields};

@@ -4,7 +4,7 @@
 //! `wire_header.rs` holds to src/wire.rs) and every service; section 5 names the files a
 //! recording is made of and the CSV columns and manifest keys `src/record` writes.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 use std::mem::size_of;

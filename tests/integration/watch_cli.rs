@@ -1,6 +1,6 @@
 //! `sonorient watch` without a daemon (issue 11, item 12: it exited 0 and printed nothing).
 
-mod common;
+use crate::common;
 
 #[test]
 fn watch_with_a_timeout_and_no_daemon_says_so_and_fails() {

@@ -3,11 +3,11 @@
 //! recording, leave the estimate within 0.05 deg of the same run without them, and every
 //! snapshot they touch is counted as left out.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
-use common::{sonorient, stderr};
+use common::stderr;
 use serde_json::Value;
 
 fn replay(run: &Path, start: &str) -> Value {
@@ -31,14 +31,10 @@ fn overwrite(wav: &mut [u8], data: usize, channels: usize, from: usize, to: usiz
 #[test]
 fn spikes_and_bursts_leave_the_estimate_where_it_was() {
     let dir = common::scratch();
-    let clean = dir.path().join("clean");
-    let o = sonorient(&["simulate", "--out", clean.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let truth: Value =
-        serde_json::from_str(&std::fs::read_to_string(clean.join("truth.json")).unwrap()).unwrap();
-    let start = truth["start_utc"].as_str().unwrap();
+    let run = common::default_run();
+    let (clean, truth, start) = (&run.path, &run.truth, run.start_utc.as_str());
     let fs = truth["sample_rate_hz"].as_f64().unwrap_or(4096.0) as usize;
-    let reference = replay(&clean, start);
+    let reference = replay(clean, start);
     assert_eq!(reference["bearing_stats"]["snapshots_rejected"], 0);
 
     let mut wav = std::fs::read(clean.join("frames.wav")).unwrap();

@@ -4,7 +4,7 @@
 //! numbers sized to what the estimator of today gives on these seeds; the table; the
 //! flags refused by name.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 

@@ -4,7 +4,7 @@
 //! ties them to the ships and gives the orientation; a turn of the array between passes
 //! is found. The truth is the simulator's.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
@@ -62,7 +62,7 @@ fn replay_with(dir: &Path, start: &str, extra: &[&str]) -> Value {
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
-const TRAFFIC: &str = include_str!("../config/scenarios/traffic.toml");
+const TRAFFIC: &str = include_str!("../../config/scenarios/traffic.toml");
 
 /// Three ships with AIS and a fishing boat without (config/scenarios/traffic.toml, 600 s):
 /// every AIS ship's lines tied to it, the boat's line to none, the orientation within 0.2
@@ -275,7 +275,7 @@ snr_db_at_1km = -33.0
 fn the_array_turned_halfway_is_found() {
     let dir = common::scratch();
     let config = dir.path().join("config.toml");
-    let default = include_str!("../config/default.toml");
+    let default = include_str!("../../config/default.toml");
     let narrow = default.replace("\nchannels = 32\n", "\nchannels = 23\n");
     assert_ne!(narrow, default);
     std::fs::write(&config, narrow).unwrap();

@@ -3,7 +3,7 @@
 //! A ship that holds station (one waypoint) leaves the fit no geometry: its interval is
 //! wide and the run warns; the default run warns of nothing.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
@@ -11,19 +11,24 @@ use serde_json::Value;
 
 use common::{sonorient, stderr};
 
-/// Simulates `scenario` (default when None) into `dir`; returns the replay's JSON and its
-/// summary.
+/// Simulates `scenario` into `dir` (None: the default run, `common::default_run`);
+/// returns the replay's JSON and its summary.
 fn simulate_and_replay(dir: &Path, scenario: Option<&Path>) -> (Value, String) {
-    let out = dir.join("run");
-    let mut args = vec!["simulate", "--out", out.to_str().unwrap()];
-    if let Some(s) = scenario {
-        args.extend(["--scenario", s.to_str().unwrap()]);
-    }
-    let o = sonorient(&args);
-    assert!(o.status.success(), "simulate: {}", stderr(&o));
-    let truth: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
-    let start = truth["start_utc"].as_str().unwrap().to_string();
+    let (out, start) = match scenario {
+        None => {
+            let run = common::default_run();
+            (run.path.clone(), run.start_utc.clone())
+        }
+        Some(s) => {
+            let out = dir.join("run");
+            let args = ["simulate", "--out", out.to_str().unwrap(), "--scenario"];
+            let o = sonorient(&[&args[..], &[s.to_str().unwrap()]].concat());
+            assert!(o.status.success(), "simulate: {}", stderr(&o));
+            let truth = std::fs::read_to_string(out.join("truth.json")).unwrap();
+            let truth: Value = serde_json::from_str(&truth).unwrap();
+            (out, truth["start_utc"].as_str().unwrap().to_string())
+        }
+    };
     let o = common::replay_run(&out, &start, &[]);
     assert!(o.status.success(), "replay: {}", stderr(&o));
     let summary = String::from_utf8(o.stdout).unwrap();

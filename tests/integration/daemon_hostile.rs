@@ -1,7 +1,7 @@
 //! The daemon against hostile starts (issue 11): a SIGTERM at any moment of the start is a
 //! clean stop, and a second daemon on one service root is refused.
 
-mod common;
+use crate::common;
 
 use std::process::Stdio;
 use std::time::{Duration, Instant};

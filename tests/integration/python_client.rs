@@ -6,7 +6,7 @@
 //! The Python comes from the virtual environment .ci/run sets up (SONORIENT_TEST_PYTHON,
 //! default `.venv/bin/python` in the crate); without it the test fails, never skips.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -29,7 +29,7 @@ const BUFFER: usize = 64;
 /// A 4.5 s run of the default scenario (32 channels at 4096 Hz, 5 fixes from 2 s before
 /// the first sample), written by the real binary.
 fn simulate(dir: &Path) -> PathBuf {
-    let default = include_str!("../config/scenarios/default.toml");
+    let default = include_str!("../../config/scenarios/default.toml");
     assert!(default.contains("\nduration_s = 400.0\n"));
     let scenario = dir.join("short.toml");
     std::fs::write(

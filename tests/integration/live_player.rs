@@ -1,7 +1,7 @@
 //! `sonorient simulate --live` and `sonorient watch` against real iceoryx2 services: the
 //! real binary, a unique service root per test, in-test subscribers and publishers.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::{Command, Stdio};

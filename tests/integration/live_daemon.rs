@@ -11,7 +11,7 @@
 //! delay, so the true lag is 0 and eta 1), the paper's model, which the sine method
 //! rightly does not fit (at 20 m/s the missing Doppler alone is 1.4 deg).
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};

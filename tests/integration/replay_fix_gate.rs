@@ -8,7 +8,7 @@
 //! since: -35.206254. The bound, 0.0035 deg, is 3x the largest shift (0.00114 deg: the
 //! refused fixes leave a 5 s hole in the track).
 
-mod common;
+use crate::common;
 
 use common::sonorient;
 
@@ -62,17 +62,15 @@ fn replay(dir: &std::path::Path, gps: &std::path::Path) -> f64 {
 #[test]
 fn short_runs_of_jumped_fixes_do_not_move_the_file_replay() {
     let scratch = common::scratch();
-    let dir = scratch.path();
-    let o = sonorient(&["simulate", "--out", dir.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    let track = std::fs::read_to_string(dir.join("track.nmea")).unwrap();
-    let clean = replay(dir, &dir.join("track.nmea"));
+    let run = common::default_run();
+    let track = std::fs::read_to_string(run.nmea()).unwrap();
+    let clean = replay(&run.path, &run.nmea());
     // Against the truth, -35.20 deg: measured -0.006 deg off (-35.2063).
     assert!((clean - -35.20).abs() < 0.02, "{clean}");
     for (count, north_m) in [(5, 10_000.0), (3, 10_000.0), (5, 900.0)] {
-        let gps = dir.join(format!("jump-{count}-{north_m}.nmea"));
+        let gps = scratch.path().join(format!("jump-{count}-{north_m}.nmea"));
         std::fs::write(&gps, jumped(&track, 200, count, north_m)).unwrap();
-        let alpha = replay(dir, &gps);
+        let alpha = replay(&run.path, &gps);
         assert!(
             (alpha - clean).abs() < 0.0035,
             "{count} fixes moved {north_m} m: {alpha} deg, clean {clean}"

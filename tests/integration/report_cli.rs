@@ -3,7 +3,7 @@
 //! the four SVGs and report.json are written, report.json's estimate is the one
 //! `replay --json` prints, and the predicted bearings fit the measured ones.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Output;
@@ -120,17 +120,13 @@ fn record(run: &Path, start_ns: i64, out: &Path) {
 #[test]
 fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     let tmp = common::scratch();
-    let run = tmp.path().join("run");
-    let o = sonorient(&["simulate", "--out", run.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let truth: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
-    let start = truth["start_utc"].as_str().unwrap();
+    let default = common::default_run();
+    let (run, truth, start) = (&default.path, &default.truth, default.start_utc.as_str());
     // The WAV form: the same estimate with and without --report.
-    let plain = ok(&common::replay_run(&run, start, &["--json"]));
+    let plain = ok(&common::replay_run(run, start, &["--json"]));
     let dir = tmp.path().join("report-wav");
     let with_report = ok(&common::replay_run(
-        &run,
+        run,
         start,
         &["--json", "--report", dir.to_str().unwrap()],
     ));
@@ -153,7 +149,7 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     // The recording form, through the daemon's engine.
     let start_ns = sonorient::base::time::parse_rfc3339_ns(start).unwrap();
     let rec = tmp.path().join("rec");
-    record(&run, start_ns, &rec);
+    record(run, start_ns, &rec);
     let dir = tmp.path().join("report-rec");
     let json = ok(&sonorient(&[
         "replay",
@@ -171,7 +167,7 @@ fn replay_report_draws_the_run_from_a_wav_and_from_a_recording() {
     let blocker = tmp.path().join("file");
     std::fs::write(&blocker, "not a directory").unwrap();
     let bad = blocker.join("report");
-    let o = common::replay_run(&run, start, &["--json", "--report", bad.to_str().unwrap()]);
+    let o = common::replay_run(run, start, &["--json", "--report", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -1,40 +1,14 @@
 //! End-to-end tests of the real `sonorient` binary: simulate, replay, validate, demo, and
 //! the bad inputs a user will feed it.
 
-mod common;
+use crate::common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
-use std::sync::OnceLock;
 
 use serde_json::Value;
 
-use common::{angle_error_deg, sonorient, stderr};
-
-/// The default scenario, simulated once for every test here.
-struct Run {
-    _dir: tempfile::TempDir,
-    path: PathBuf,
-    truth: Value,
-}
-
-fn default_run() -> &'static Run {
-    static RUN: OnceLock<Run> = OnceLock::new();
-    RUN.get_or_init(|| {
-        let dir = common::scratch();
-        let path = dir.path().join("run");
-        let o = sonorient(&["simulate", "--out", path.to_str().unwrap()]);
-        assert!(o.status.success(), "simulate failed: {}", stderr(&o));
-        let truth =
-            serde_json::from_str(&std::fs::read_to_string(path.join("truth.json")).unwrap())
-                .unwrap();
-        Run {
-            _dir: dir,
-            path,
-            truth,
-        }
-    })
-}
+use common::{angle_error_deg, default_run, sonorient, stderr};
 
 fn replay_json(run: &Path, start: &str, extra: &[&str]) -> Output {
     let mut args = vec!["--json"];
@@ -363,7 +337,7 @@ fn a_nan_block_and_a_glitched_fix_are_skipped_and_counted() {
 }
 
 /// The summary `replay` prints (no --json) of the default run.
-fn replay_summary(run: &Run, extra: &[&str]) -> String {
+fn replay_summary(run: &common::DefaultRun, extra: &[&str]) -> String {
     let start = run.truth["start_utc"].as_str().unwrap();
     let o = common::replay_run(&run.path, start, extra);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -372,7 +346,7 @@ fn replay_summary(run: &Run, extra: &[&str]) -> String {
 
 /// The combined 95% interval of a summary's orientation line, checked to hold the truth
 /// and to be narrower than 1 deg (the default run's error is below 0.2 deg).
-fn assert_interval_holds_the_truth(text: &str, run: &Run) {
+fn assert_interval_holds_the_truth(text: &str, run: &common::DefaultRun) {
     let line = text
         .lines()
         .find(|l| l.starts_with("orientation ") && l.contains("95% interval "))

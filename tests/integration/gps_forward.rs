@@ -3,7 +3,7 @@
 //! `replay` on the same files; NMEA over UDP and over a TCP peer that drops and comes back,
 //! read back from `{root}/gps`; garbage at line rate.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::net::{TcpListener, UdpSocket};
@@ -19,15 +19,10 @@ use sonorient::wire::SonorientGpsFix;
 use common::live::{play, settled_estimate, start_daemon, stop};
 use common::ChildGuard;
 
-/// A simulated run of the default scenario in `dir/run`: (its start, the log's fixes).
-fn simulated(dir: &Path) -> (String, Vec<sonorient::base::fix::Fix>) {
-    let run = dir.join("run");
-    let o = common::sonorient(&["simulate", "--out", run.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    let truth: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
-    let fixes = read_nmea_file(&run.join("track.nmea")).unwrap().fixes;
-    (truth["start_utc"].as_str().unwrap().to_string(), fixes)
+/// The default scenario's run (`common::default_run`): its start and its log's fixes.
+fn simulated() -> (&'static common::DefaultRun, Vec<sonorient::base::fix::Fix>) {
+    let run = common::default_run();
+    (run, read_nmea_file(&run.nmea()).unwrap().fixes)
 }
 
 /// Every fix on `{root}/gps` until `n` have come or `timeout` passes.
@@ -84,7 +79,7 @@ fn free_port() -> u16 {
 fn nmea_over_udp_forwards_every_fix_of_the_log() {
     let dir = common::scratch();
     let (config, root) = common::default_config_file(dir.path(), "gps-udp");
-    let (_, fixes) = simulated(dir.path());
+    let (run, fixes) = simulated();
     let reader = GpsReader::new(&root);
     let port = free_port();
     let listen = format!("127.0.0.1:{port}");
@@ -94,7 +89,7 @@ fn nmea_over_udp_forwards_every_fix_of_the_log() {
         &["--nmea-udp", &listen],
     );
     fw.wait_for_event("gps_input_connected");
-    let log = std::fs::read_to_string(dir.path().join("run/track.nmea")).unwrap();
+    let log = std::fs::read_to_string(run.nmea()).unwrap();
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     // First a fix wrongly dated 20 years on (one bad date): the log's, far behind it, must
     // still go out (the clock taken as jumped back), not be dropped as repeats.
@@ -140,12 +135,12 @@ fn nmea_over_udp_forwards_every_fix_of_the_log() {
 fn a_tcp_peer_that_drops_and_returns_gets_every_fix_once() {
     let dir = common::scratch();
     let (config, root) = common::default_config_file(dir.path(), "gps-tcp");
-    let (_, fixes) = simulated(dir.path());
+    let (run, fixes) = simulated();
     let reader = GpsReader::new(&root);
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let peer = listener.local_addr().unwrap().to_string();
     let fw = forwarder(dir.path(), config.to_str().unwrap(), &["--nmea-tcp", &peer]);
-    let log = std::fs::read_to_string(dir.path().join("run/track.nmea")).unwrap();
+    let log = std::fs::read_to_string(run.nmea()).unwrap();
     let lines: Vec<&str> = log.lines().collect();
     let cut = 301; // mid-epoch: an RMC without its GGA
     {
@@ -213,8 +208,8 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
     let dir = common::scratch();
     let (config, root) = common::default_config_file(dir.path(), "gps-gpsd");
     let cfg = config.to_str().unwrap();
-    let (start, fixes) = simulated(dir.path());
-    let replayed = common::replay_run(&dir.path().join("run"), &start, &["--json"]);
+    let (run, fixes) = simulated();
+    let replayed = common::replay_run(&run.path, &run.start_utc, &["--json"]);
     assert!(replayed.status.success(), "{}", common::stderr(&replayed));
     let replayed: Value = serde_json::from_slice(&replayed.stdout).unwrap();
     let expected = replayed["orientation_deg"].as_f64().unwrap();
@@ -223,7 +218,7 @@ fn gpsd_through_the_forwarder_gives_the_daemon_the_replays_estimate() {
     let reader = GpsReader::new(&root);
     let port = free_port().to_string();
     let fw = forwarder(dir.path(), cfg, &["--gpsd", &format!("127.0.0.1:{port}")]);
-    let log = dir.path().join("run/track.nmea");
+    let log = run.nmea();
     let mut gpsfake = ChildGuard::spawn(
         Command::new("gpsfake")
             .args(["-1", "-n", "-q", "-P", &port, "-s", "115200", "-c", "0.005"])
@@ -275,7 +270,7 @@ const TOLERANCE_DEG: f64 = 0.003;
 fn a_serial_port_forwards_every_fix_of_the_log() {
     let dir = common::scratch();
     let (config, root) = common::default_config_file(dir.path(), "gps-serial");
-    let (_, fixes) = simulated(dir.path());
+    let (run, fixes) = simulated();
     let reader = GpsReader::new(&root);
     let feeder = dir.path().join("feed.py");
     std::fs::write(
@@ -293,7 +288,7 @@ fn a_serial_port_forwards_every_fix_of_the_log() {
     .unwrap();
     let mut feed = Command::new("python3")
         .arg(&feeder)
-        .arg(dir.path().join("run/track.nmea"))
+        .arg(run.nmea())
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()

@@ -4,7 +4,7 @@
 //! disk on stdout is an error message on stderr and status 1; a full stderr leaves
 //! nowhere to say it, so the status alone (1) tells. Never a panic (101).
 
-mod common;
+use crate::common;
 
 use std::fs::File;
 use std::process::{Output, Stdio};
@@ -82,25 +82,14 @@ fn an_error_into_a_closed_stderr_is_no_panic() {
 
 #[test]
 fn replay_json_into_a_closed_pipe_and_a_full_disk() {
-    let dir = common::scratch();
-    let path = dir.path().join("run");
-    let p = path.to_str().unwrap();
-    let o = run(&["simulate", "--out", p], Stdio::null(), Stdio::piped());
-    assert!(o.status.success(), "simulate: {}", stderr(&o));
-    let truth: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path.join("truth.json")).unwrap()).unwrap();
-    let start = truth["start_utc"]
-        .as_str()
-        .expect("truth.json has start_utc")
-        .to_string();
-    let wav = path.join("frames.wav");
-    let gps = path.join("track.nmea");
+    let default = common::default_run();
+    let (wav, gps, start) = (default.wav(), default.nmea(), default.start_utc.as_str());
     let args = [
         "replay",
         "--wav",
         wav.to_str().unwrap(),
         "--start",
-        &start,
+        start,
         "--gps",
         gps.to_str().unwrap(),
         "--json",

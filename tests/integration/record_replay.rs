@@ -5,7 +5,7 @@
 //! bearings bit for bit, and its final estimate: bit for bit under the paper method, to
 //! the fit's own resolution under the default (sine) method.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! headless Chromium (read over the DevTools protocol), its reconnection, pages that stall,
 //! and requests that are wrong.
 
-mod common;
+use crate::common;
 
 use std::net::SocketAddr;
 use std::path::Path;

@@ -1,7 +1,7 @@
 //! The live pipeline end to end: `sonorient run` fed by `sonorient simulate --live`, read
 //! back by `sonorient watch --json`, against the default scenario's truth.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 
@@ -39,12 +39,7 @@ fn the_python_client_feeds_the_daemon_to_the_estimate() {
     let dir = common::scratch();
     let (config, root) = common::default_config_file(dir.path(), "e2e-py");
     let cfg = config.to_str().unwrap();
-    let run = dir.path().join("run");
-    let o = bin()
-        .args(["simulate", "--out", run.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = &common::default_run().path;
     let python = common::checked_python();
     let daemon = start_daemon(dir.path(), cfg);
     let client = concat!(

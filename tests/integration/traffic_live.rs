@@ -4,7 +4,7 @@
 //! iceoryx2 and the AIS ships' messages over UDP. The truth is the simulator's; the
 //! estimate is read from the daemon's journal and from `/orientation` after a restart.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::Duration;
@@ -103,7 +103,7 @@ fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let (web, address) = start_web(dir.path(), &cfg);
     let played = play(
         &cfg,
-        // The evaluation's knots (as tests/traffic.rs): the exact solve could not keep
+        // The evaluation's knots (as tests/integration/traffic.rs): the exact solve could not keep
         // up with 20x.
         &[
             "--scenario",

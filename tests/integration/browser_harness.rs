@@ -1,7 +1,7 @@
 //! The headless-Chromium driver of tests/common/browser.rs, against a page that holds an
 //! EventSource open (what makes `chromium --dump-dom` hang).
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{TcpListener, TcpStream};

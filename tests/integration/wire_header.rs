@@ -2,7 +2,7 @@
 //! the header is compiled with the system C compiler, which prints every size and offset;
 //! the iceoryx2 type names are read from the header's comments.
 
-mod common;
+use crate::common;
 
 use std::mem::{offset_of, size_of};
 use std::process::Command;

@@ -6,7 +6,7 @@
 //! after it, and with the fixed plans' legs: straight on (what a crew does without advice)
 //! and a 90 deg turn to starboard. Small to keep CI short: one tonal, 1024 Hz, 23 channels.
 
-mod common;
+use crate::common;
 
 use sonorient::base::angle::diff_deg;
 use sonorient::config::Config;

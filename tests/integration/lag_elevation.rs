@@ -5,7 +5,7 @@
 //! "auto"` takes the constant model on the paper-like scene and the height model on a
 //! seafloor array under a surface ship.
 
-mod common;
+use crate::common;
 
 use sonorient::base::angle::diff_deg;
 use sonorient::config::{Config, ElevationModel};
