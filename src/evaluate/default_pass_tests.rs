@@ -1,7 +1,9 @@
 //! Issue 17 item 4 in the time domain: the shipped default scenario
 //! (`config/scenarios/default.toml`, the pass `demo` and `simulate --live` run) through the
 //! pipeline the daemon runs (`Pipeline`, fed the simulator's frames and fixes in time order,
-//! with the default config), over 20 seeds of its noise. At every checkpoint (10%, 20%, ...,
+//! with the default config), over 20 seeds of its noise. Simulated as `evaluate` does: 23
+//! channels (those the subarray reads) and the evaluation's knot spacing
+//! (`EVALUATION_KNOT_SAMPLES`). At every checkpoint (10%, 20%, ...,
 //! 100% of the run) the published 95% interval must hold the truth (the simulator's
 //! orientation, which places every sensor and the ship in 3-D) in at least 90% of the seeds.
 //! `tests/integration/coverage_over_run.rs` is the same pass at bearing level, where the
@@ -152,13 +154,14 @@ fn the_default_pass_holds_the_truth_at_every_checkpoint() {
         medians.push(median);
     }
     for (k, c) in columns.iter().enumerate() {
-        // A seed with no estimate yet published no wrong number; one with an estimate
-        // must hold. 90% of the seeds, as the issue asks.
-        let wrong = c.estimates - c.held;
+        // 90% of the seeds, as the issue asks: a seed with no estimate yet counts as one
+        // whose interval did not hold (none had none when measured).
         assert!(
-            wrong * 10 <= SEEDS as u32,
-            "{}%: {wrong} of {SEEDS} seeds published an interval without the truth",
-            10 * (k + 1)
+            c.held * 10 >= 9 * SEEDS as u32,
+            "{}%: the interval held the truth in {} of {SEEDS} seeds ({} with an estimate)",
+            10 * (k + 1),
+            c.held,
+            c.estimates
         );
     }
     // Held, and not by being wide once the pass is done: within 3x of the measured 0.23.

@@ -1,6 +1,6 @@
 //! The shipped default scenario simulated once for the whole test binary: `simulate
-//! --out` takes some 18 s in the test profile, and eleven tests of seven files want the
-//! same run. Read-only: a test writes what it derives from it in its own scratch
+//! --out` takes some 18 s in the test profile, and some twenty tests of eight files want
+//! the same run. Read-only: a test writes what it derives from it in its own scratch
 //! directory.
 
 use std::path::{Path, PathBuf};

@@ -7,7 +7,8 @@
 //! `tests/allocation.rs` and `tests/fuzz_readers.rs` stay apart: each installs a counting
 //! global allocator for the whole process.
 //!
-//! `cargo test --test integration MODULE::` runs one file's tests.
+//! `cargo test --test integration gps_forward::` runs one file's tests (a substring
+//! filter: `cli::` also takes `report_cli::`).
 
 #[path = "../common/mod.rs"]
 mod common;

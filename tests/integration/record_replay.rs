@@ -38,6 +38,7 @@ struct Outputs {
 impl Outputs {
     /// Opens the daemon's services (it made them before it logged `listening`).
     fn open(root: &str) -> Outputs {
+        // iceoryx2's log level is the process's: every test of the binary from here on.
         set_log_level_from_env_or(LogLevel::Error);
         let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
         let name = |leaf: &str| ServiceName::new(&format!("{root}/{leaf}")).unwrap();
