@@ -4,7 +4,7 @@
 //! iceoryx2 and the AIS ships' messages over UDP. The truth is the simulator's; the
 //! estimate is read from the daemon's journal and from `/orientation` after a restart.
 
-use crate::common;
+mod common;
 
 use std::path::Path;
 use std::time::Duration;

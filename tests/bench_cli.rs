@@ -1,7 +1,7 @@
 //! `sonorient bench`, the real binary: the report's counts, and peak memory that does not
 //! grow with the length of the run (issue 4: memory bounded by configuration).
 
-use crate::common;
+mod common;
 
 use std::path::Path;
 
