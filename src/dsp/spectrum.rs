@@ -4,13 +4,13 @@
 //!
 //! Two ways to the same numbers, chosen when the stage is built: a direct DFT of the few
 //! bins needed (tables of w[t] exp(-j 2 pi k t / N) per bin, two dot products per bin and
-//! sensor: snapshot_len * bins multiply-adds) or one real FFT per sensor
+//! sensor: snapshot_len * bins multiply-adds) or one complex FFT per two sensors
 //! (about fft_len * log2(fft_len) operations, whatever the number of bins). The paper's
 //! three tonals on a 1024-point snapshot cost a third of an FFT the direct way.
 
 use std::sync::Arc;
 
-use realfft::{RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
 
 use super::kernels::dft_rows;
 use super::C64;
@@ -52,8 +52,9 @@ pub enum SpectrumMethod {
 
 impl SpectrumMethod {
     /// The cheaper method: direct while its snapshot_len * bins multiply-add pairs stay
-    /// below the FFT's ~fft_len * log2(fft_len) / 2 (measured crossover near 4 bins at
-    /// 1024 points; see benches/stages.rs).
+    /// below the FFT's ~fft_len * log2(fft_len) / 2 (measured crossover near 5 bins at
+    /// 1024 points and 23 sensors: direct 17 us at 3 bins, 49 us at 8, the FFT 30-33 us;
+    /// see benches/stages.rs).
     pub fn cheaper(snapshot_len: usize, fft_len: usize, bins: usize) -> Self {
         let log2 = (usize::BITS - fft_len.max(2).leading_zeros()) as usize;
         if snapshot_len.saturating_mul(bins).saturating_mul(2) <= fft_len.saturating_mul(log2) {
@@ -64,11 +65,10 @@ impl SpectrumMethod {
     }
 }
 
-/// The FFT path's plan and buffers.
+/// The FFT path's plan and buffers: a complex FFT in place, two sensors at once.
 struct FftPath {
-    fft: Arc<dyn RealToComplex<f64>>,
-    input: Vec<f64>,
-    output: Vec<C64>,
+    fft: Arc<dyn Fft<f64>>,
+    buffer: Vec<C64>,
     scratch: Vec<C64>,
 }
 
@@ -168,11 +168,10 @@ impl SnapshotSpectrum {
                 }
             }
             SpectrumMethod::Fft => {
-                let plan = RealFftPlanner::<f64>::new().plan_fft_forward(fft_len);
+                let plan = FftPlanner::<f64>::new().plan_fft_forward(fft_len);
                 fft = Some(FftPath {
-                    input: plan.make_input_vec(),
-                    output: plan.make_output_vec(),
-                    scratch: plan.make_scratch_vec(),
+                    buffer: vec![C64::new(0.0, 0.0); fft_len],
+                    scratch: vec![C64::new(0.0, 0.0); plan.get_inplace_scratch_len()],
                     fft: plan,
                 });
             }
@@ -271,23 +270,40 @@ impl SnapshotSpectrum {
             return false;
         }
         if let Some(path) = self.fft.as_mut() {
-            for (m, samples) in snapshot.chunks_exact(n).enumerate() {
-                let (head, tail) = path.input.split_at_mut(n);
-                for ((x, &s), &w) in head.iter_mut().zip(samples).zip(&self.window) {
-                    *x = f64::from(s) * w;
+            // Sensors a and b as one signal a + i b: its transform Z gives, at a bin k
+            // within (0, N / 2), A_k = (Z_k + conj Z_{N-k}) / 2 and
+            // B_k = (Z_k - conj Z_{N-k}) / 2i; a real FFT per sensor cost twice the
+            // butterflies' half plus untangling every bin, not only the few read here.
+            let (fft_len, bins) = (self.fft_len, &self.bins);
+            for m in (0..sensors).step_by(2) {
+                let a = &snapshot[m * n..(m + 1) * n];
+                let pair = m + 1 < sensors;
+                let (head, tail) = path.buffer.split_at_mut(n);
+                if pair {
+                    let b = &snapshot[(m + 1) * n..(m + 2) * n];
+                    for (((z, &x), &y), &w) in head.iter_mut().zip(a).zip(b).zip(&self.window) {
+                        *z = C64::new(f64::from(x) * w, f64::from(y) * w);
+                    }
+                } else {
+                    for ((z, &x), &w) in head.iter_mut().zip(a).zip(&self.window) {
+                        *z = C64::new(f64::from(x) * w, 0.0);
+                    }
                 }
-                // The FFT uses its input as scratch: the zero padding is rewritten each time.
-                tail.fill(0.0);
-                if path
-                    .fft
-                    .process_with_scratch(&mut path.input, &mut path.output, &mut path.scratch)
-                    .is_err()
-                {
-                    // Unreachable: every buffer was made by the plan itself.
-                    return false;
-                }
-                for (f, &bin) in self.bins.iter().enumerate() {
-                    out[f * sensors + m] = path.output[bin];
+                // In place: the zero padding is rewritten each time.
+                tail.fill(C64::new(0.0, 0.0));
+                path.fft
+                    .process_with_scratch(&mut path.buffer, &mut path.scratch);
+                for (f, &bin) in bins.iter().enumerate() {
+                    let zk = path.buffer[bin];
+                    if !pair {
+                        out[f * sensors + m] = zk;
+                        continue;
+                    }
+                    // `new` and `set_bin` hold 0 < bin < N / 2.
+                    let zn = path.buffer[fft_len - bin].conj();
+                    let (sum, diff) = (zk + zn, zk - zn);
+                    out[f * sensors + m] = sum * 0.5;
+                    out[f * sensors + m + 1] = C64::new(0.5 * diff.im, -0.5 * diff.re);
                 }
             }
         } else {

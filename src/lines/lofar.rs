@@ -11,7 +11,7 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use num_complex::Complex32;
-use realfft::{RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
 use serde::Serialize;
 
 use super::peaks::{PeakFinder, BACKGROUND_BINS, GUARD_BINS};
@@ -79,9 +79,9 @@ pub struct LofarSpectrum {
     segment: usize,
     hop: usize,
     period: usize,
-    fft: Arc<dyn RealToComplex<f32>>,
-    input: Vec<f32>,
-    output: Vec<Complex32>,
+    /// A complex FFT of a segment, in place: two sensors at once (`transform_segment`).
+    fft: Arc<dyn Fft<f32>>,
+    buffer: Vec<Complex32>,
     scratch: Vec<Complex32>,
     /// Periodic Hann window of a segment.
     window: Vec<f32>,
@@ -96,6 +96,8 @@ pub struct LofarSpectrum {
     power: Vec<f64>,
     first_bin: usize,
     segments_in_period: u32,
+    /// `power` holds a completed period's averages (until the next segment is taken).
+    power_is_period: bool,
     peaks: PeakFinder,
     max_detections: usize,
     detections: Vec<LineDetection>,
@@ -176,7 +178,7 @@ impl LofarSpectrum {
         let first_bin = low_bin.saturating_sub(reach).max(1);
         let last_bin = (high_bin + reach).min(segment / 2 - 1);
         let band: Range<usize> = (low_bin - first_bin)..(high_bin - first_bin + 1);
-        let fft = RealFftPlanner::<f32>::new().plan_fft_forward(segment);
+        let fft = FftPlanner::<f32>::new().plan_fft_forward(segment);
         let window = (0..segment)
             .map(|t| {
                 let phase = 2.0 * std::f64::consts::PI * t as f64 / segment as f64;
@@ -191,9 +193,8 @@ impl LofarSpectrum {
             segment,
             hop,
             period,
-            input: fft.make_input_vec(),
-            output: fft.make_output_vec(),
-            scratch: fft.make_scratch_vec(),
+            buffer: vec![Complex32::new(0.0, 0.0); segment],
+            scratch: vec![Complex32::new(0.0, 0.0); fft.get_inplace_scratch_len()],
             fft,
             window,
             ring: vec![0.0; array.sensors * segment],
@@ -203,6 +204,7 @@ impl LofarSpectrum {
             power: vec![0.0; last_bin - first_bin + 1],
             first_bin,
             segments_in_period: 0,
+            power_is_period: false,
             peaks: PeakFinder::new(band, settings.snr_db),
             max_detections: settings.max_detections,
             detections: Vec::with_capacity(settings.max_detections),
@@ -274,6 +276,7 @@ impl LofarSpectrum {
         if !continues {
             self.stats.discontinuities += 1;
             self.restart_period();
+            self.power_is_period = false;
         }
         continues
     }
@@ -326,36 +329,63 @@ impl LofarSpectrum {
     }
 
     /// The last `segment` samples of every sensor: windowed, transformed, their powers
-    /// added.
+    /// added. Two sensors share one complex FFT, `a + i b`: for bins 0 < k < n / 2,
+    /// |A_k|^2 + |B_k|^2 = (|Z_k|^2 + |Z_{n-k}|^2) / 2, with no separation of the two
+    /// spectra (a real FFT per sensor spent half its time in that untangling). An odd
+    /// last sensor goes alone with b = 0, where the same sum is |A_k|^2.
     fn transform_segment(&mut self) {
         let (n, at) = (self.segment, self.ring_at);
-        for m in 0..self.sensors {
-            let ring = &self.ring[m * n..(m + 1) * n];
-            // Oldest first: ring[at..], then ring[..at] (two plain loops: they vectorise).
-            let (newest, oldest) = ring.split_at(at);
-            let (head, tail) = self.input.split_at_mut(n - at);
+        if self.segments_in_period == 0 {
+            self.power.fill(0.0);
+            self.power_is_period = false;
+        }
+        for m in (0..self.sensors).step_by(2) {
+            let a = &self.ring[m * n..(m + 1) * n];
+            // Oldest first: ring[at..], then ring[..at] (plain loops: they vectorise).
+            let (a_newest, a_oldest) = a.split_at(at);
+            let (head, tail) = self.buffer.split_at_mut(n - at);
             let (w_head, w_tail) = self.window.split_at(n - at);
-            for ((x, &s), &w) in head.iter_mut().zip(oldest).zip(w_head) {
-                *x = s * w;
+            if m + 1 < self.sensors {
+                let b = &self.ring[(m + 1) * n..(m + 2) * n];
+                let (b_newest, b_oldest) = b.split_at(at);
+                for (((z, &x), &y), &w) in head.iter_mut().zip(a_oldest).zip(b_oldest).zip(w_head) {
+                    *z = Complex32::new(x * w, y * w);
+                }
+                for (((z, &x), &y), &w) in tail.iter_mut().zip(a_newest).zip(b_newest).zip(w_tail) {
+                    *z = Complex32::new(x * w, y * w);
+                }
+            } else {
+                for ((z, &x), &w) in head.iter_mut().zip(a_oldest).zip(w_head) {
+                    *z = Complex32::new(x * w, 0.0);
+                }
+                for ((z, &x), &w) in tail.iter_mut().zip(a_newest).zip(w_tail) {
+                    *z = Complex32::new(x * w, 0.0);
+                }
             }
-            for ((x, &s), &w) in tail.iter_mut().zip(newest).zip(w_tail) {
-                *x = s * w;
-            }
-            if self
-                .fft
-                .process_with_scratch(&mut self.input, &mut self.output, &mut self.scratch)
-                .is_err()
-            {
-                // Unreachable: every buffer was made by the plan itself.
-                continue;
-            }
-            let bins = &self.output[self.first_bin..self.first_bin + self.power.len()];
-            for (p, x) in self.power.iter_mut().zip(bins) {
-                *p += f64::from(x.norm_sqr());
+            self.fft
+                .process_with_scratch(&mut self.buffer, &mut self.scratch);
+            let (first, len) = (self.first_bin, self.power.len());
+            let up = &self.buffer[first..first + len];
+            // Bins n - k for k = first.., in falling order; first >= 1, so within 1..n.
+            let down = self.buffer[n - (first + len - 1)..n - first + 1]
+                .iter()
+                .rev();
+            for ((p, zk), zn) in self.power.iter_mut().zip(up).zip(down) {
+                *p += 0.5 * (f64::from(zk.norm_sqr()) + f64::from(zn.norm_sqr()));
             }
         }
         self.segments_in_period += 1;
         self.stats.segments += 1;
+    }
+
+    /// Each bin's power of the last completed period, averaged over its segments and the
+    /// sensors (what the lines were found in), from bin `.0`; empty before the first
+    /// period and from the next segment or a timestamp jump on.
+    pub fn period_power(&self) -> (usize, &[f64]) {
+        if !self.power_is_period {
+            return (self.first_bin, &[]);
+        }
+        (self.first_bin, &self.power)
     }
 
     fn finish_period(&mut self, on_period: &mut dyn FnMut(i64, &[LineDetection])) {
@@ -375,6 +405,7 @@ impl LofarSpectrum {
             self.max_detections,
             &mut self.detections,
         );
+        self.power_is_period = true;
         self.stats.periods += 1;
         self.stats.detections += self.detections.len() as u64;
         on_period(centre_ns, &self.detections);
@@ -385,7 +416,8 @@ impl LofarSpectrum {
     fn restart_period(&mut self) {
         self.filled = 0;
         self.ring_at = 0;
+        // The power is cleared when the next period's first segment is taken, so that
+        // `period_power` can read it until then.
         self.segments_in_period = 0;
-        self.power.fill(0.0);
     }
 }

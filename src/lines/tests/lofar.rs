@@ -1,5 +1,6 @@
 //! The LOFAR stage: frequencies and SNRs of tonals against the generator's, two tonals 3
-//! Hz apart, noise alone, frame lengths, and the peak interpolation against a naive DFT.
+//! Hz apart, noise alone, frame lengths, the peak interpolation and the period power
+//! against a naive DFT.
 
 use super::*;
 use crate::lines::peaks::{hann_peak_offset, hann_scalloping_gain};
@@ -244,4 +245,78 @@ fn bad_frames_and_bands_are_refused_by_name() {
         panic!("a band beyond the Nyquist frequency was taken");
     };
     assert!(err.to_string().contains("bearing.band_hz"), "{err}");
+}
+
+/// The power a period holds, against a naive DFT of every sensor's Hann-windowed
+/// segments: five sensors (two pairs share an FFT, the fifth goes alone), the ring
+/// wrapped by uneven frames.
+#[test]
+fn the_period_power_is_the_mean_of_each_sensors_naive_dft_power() {
+    let (fs, n, channels) = (64.0, 64usize, 7usize);
+    let mut array = auto_config().array;
+    (array.channels, array.first_channel, array.sensors) = (channels, 1, 5);
+    let settings = LofarSettings {
+        segment_s: 1.0,
+        integration_s: 2.0,
+        band_hz: [4.0, 20.0],
+        snr_db: 8.0,
+        max_detections: 4,
+    };
+    let mut lofar = LofarSpectrum::new(&array, &settings, fs).unwrap();
+    assert_eq!(lofar.segments_per_period(), 3);
+    // 2 s of each channel, channel-major, from a fixed linear congruential sequence.
+    let total = 2 * n;
+    let mut state = 12345u64;
+    let data: Vec<f32> = (0..channels * total)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f64 / (1u64 << 24) as f64 - 0.5) as f32
+        })
+        .collect();
+    let channel = |c: usize| &data[c * total..(c + 1) * total];
+    let mut at = 0;
+    for len in [50usize, 78] {
+        assert!(lofar.period_power().1.is_empty());
+        let block: Vec<f32> = (0..channels)
+            .flat_map(|c| channel(c)[at..at + len].to_vec())
+            .collect();
+        let frame = FrameView {
+            timestamp_ns: T0 + (at as f64 / fs * 1e9) as i64,
+            sample_rate_hz: fs,
+            channels,
+            first_channel: 0,
+            samples_per_channel: len,
+            samples: &block,
+        };
+        lofar.process(&frame, &mut Vec::new()).unwrap();
+        at += len;
+    }
+    let (first_bin, power) = lofar.period_power();
+    assert_eq!((first_bin, power.len()), (1, 31));
+    let tau = std::f64::consts::TAU;
+    let mut worst = 0.0f64;
+    for (j, &got) in power.iter().enumerate() {
+        let k = first_bin + j;
+        let mut sum = 0.0;
+        for c in 1..6 {
+            for start in [0, n / 2, n] {
+                let (mut re, mut im) = (0.0, 0.0);
+                for t in 0..n {
+                    let w = 0.5 - 0.5 * (tau * t as f64 / n as f64).cos();
+                    let x = w * f64::from(channel(c)[start + t]);
+                    let phase = -tau * (k * t) as f64 / n as f64;
+                    re += x * phase.cos();
+                    im += x * phase.sin();
+                }
+                sum += re * re + im * im;
+            }
+        }
+        let naive = sum / 15.0;
+        worst = worst.max((got - naive).abs() / naive);
+    }
+    eprintln!("period power against the naive DFT: worst relative error {worst:.2e}");
+    // Measured: 1.05e-7 (single precision FFT, double sums).
+    assert!(worst < 3e-7, "{worst}");
 }
