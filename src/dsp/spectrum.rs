@@ -272,8 +272,8 @@ impl SnapshotSpectrum {
         if let Some(path) = self.fft.as_mut() {
             // Sensors a and b as one signal a + i b: its transform Z gives, at a bin k
             // within (0, N / 2), A_k = (Z_k + conj Z_{N-k}) / 2 and
-            // B_k = (Z_k - conj Z_{N-k}) / 2i; a real FFT per sensor cost twice the
-            // butterflies' half plus untangling every bin, not only the few read here.
+            // B_k = (Z_k - conj Z_{N-k}) / 2i. A real FFT per sensor does about the same
+            // butterflies and then untangles every bin, not only the few read here.
             let (fft_len, bins) = (self.fft_len, &self.bins);
             for m in (0..sensors).step_by(2) {
                 let a = &snapshot[m * n..(m + 1) * n];

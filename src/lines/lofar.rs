@@ -1,6 +1,6 @@
 //! The long-integration spectrum of the subarray (LOFAR): per sensor, Hann-windowed
-//! segments of `bearing.lofar_segment_s` taken every half segment, each one real FFT;
-//! their powers averaged over the sensors and over `bearing.lofar_integration_s`; once
+//! segments of `bearing.lofar_segment_s` taken every half segment, two sensors to one
+//! complex FFT; their powers averaged over the sensors and over `bearing.lofar_integration_s`; once
 //! per integration period the lines in `bearing.band_hz` ([`super::peaks`]).
 //!
 //! Segments tile each period from its start (the samples after the last whole segment
@@ -68,7 +68,7 @@ pub struct LofarStats {
     pub discontinuities: u64,
 }
 
-/// The LOFAR stage, built once: the real FFT planned, every buffer sized; a frame
+/// The LOFAR stage, built once: the complex FFT planned, every buffer sized; a frame
 /// allocates nothing.
 pub struct LofarSpectrum {
     sample_rate_hz: f64,

@@ -5,8 +5,8 @@
 //! with forward-backward averaging and spatial smoothing, MUSIC).
 //!
 //! - [`lofar`]: [`LofarSpectrum`], frames to line detections once per integration period
-//!   (Hann segments, one real FFT per sensor per segment, the sensors' powers averaged,
-//!   normalised by a robust background: [`peaks`]).
+//!   (Hann segments, one complex FFT per two sensors per segment, the sensors' powers
+//!   averaged, normalised by a robust background: [`peaks`]).
 //! - [`tracker`]: [`LineTracker`], detections to lines with stable ids, confirmed 3 of 4
 //!   periods and ended after 3 missed, at most `bearing.max_lines` at once; each with its
 //!   history of (time, frequency, SNR) for the later comparison with a ship's range rate.
