@@ -53,7 +53,7 @@ pub enum SpectrumMethod {
 impl SpectrumMethod {
     /// The cheaper method: direct while its snapshot_len * bins multiply-add pairs stay
     /// below the FFT's ~fft_len * log2(fft_len) / 2 (measured crossover near 5 bins at
-    /// 1024 points and 23 sensors: direct 17 us at 3 bins, 49 us at 8, the FFT 30-33 us;
+    /// 1024 points and 23 sensors: direct 17-18 us at 3 bins, 49-53 us at 8, the FFT 30-33 us;
     /// see benches/stages.rs).
     pub fn cheaper(snapshot_len: usize, fft_len: usize, bins: usize) -> Self {
         let log2 = (usize::BITS - fft_len.max(2).leading_zeros()) as usize;

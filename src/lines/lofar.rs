@@ -96,8 +96,8 @@ pub struct LofarSpectrum {
     power: Vec<f64>,
     first_bin: usize,
     segments_in_period: u32,
-    /// `power` holds a completed period's averages (until the next segment is taken).
-    power_is_period: bool,
+    /// The last completed period's `power`, averaged (`period_power`).
+    period_mean: Vec<f64>,
     peaks: PeakFinder,
     max_detections: usize,
     detections: Vec<LineDetection>,
@@ -204,7 +204,7 @@ impl LofarSpectrum {
             power: vec![0.0; last_bin - first_bin + 1],
             first_bin,
             segments_in_period: 0,
-            power_is_period: false,
+            period_mean: vec![0.0; last_bin - first_bin + 1],
             peaks: PeakFinder::new(band, settings.snr_db),
             max_detections: settings.max_detections,
             detections: Vec::with_capacity(settings.max_detections),
@@ -276,7 +276,6 @@ impl LofarSpectrum {
         if !continues {
             self.stats.discontinuities += 1;
             self.restart_period();
-            self.power_is_period = false;
         }
         continues
     }
@@ -331,14 +330,11 @@ impl LofarSpectrum {
     /// The last `segment` samples of every sensor: windowed, transformed, their powers
     /// added. Two sensors share one complex FFT, `a + i b`: for bins 0 < k < n / 2,
     /// |A_k|^2 + |B_k|^2 = (|Z_k|^2 + |Z_{n-k}|^2) / 2, with no separation of the two
-    /// spectra (a real FFT per sensor spent half its time in that untangling). An odd
+    /// spectra (a real FFT per sensor spent half its time untangling every bin: 11.5% of
+    /// the 20-line chain's profile against 11.8% in its complex FFT). An odd
     /// last sensor goes alone with b = 0, where the same sum is |A_k|^2.
     fn transform_segment(&mut self) {
         let (n, at) = (self.segment, self.ring_at);
-        if self.segments_in_period == 0 {
-            self.power.fill(0.0);
-            self.power_is_period = false;
-        }
         for m in (0..self.sensors).step_by(2) {
             let a = &self.ring[m * n..(m + 1) * n];
             // Oldest first: ring[at..], then ring[..at] (plain loops: they vectorise).
@@ -379,13 +375,13 @@ impl LofarSpectrum {
     }
 
     /// Each bin's power of the last completed period, averaged over its segments and the
-    /// sensors (what the lines were found in), from bin `.0`; empty before the first
-    /// period and from the next segment or a timestamp jump on.
+    /// sensors (what its lines were found in), from bin `.0`; empty before the first
+    /// period.
     pub fn period_power(&self) -> (usize, &[f64]) {
-        if !self.power_is_period {
+        if self.stats.periods == 0 {
             return (self.first_bin, &[]);
         }
-        (self.first_bin, &self.power)
+        (self.first_bin, &self.period_mean)
     }
 
     fn finish_period(&mut self, on_period: &mut dyn FnMut(i64, &[LineDetection])) {
@@ -405,7 +401,7 @@ impl LofarSpectrum {
             self.max_detections,
             &mut self.detections,
         );
-        self.power_is_period = true;
+        self.period_mean.copy_from_slice(&self.power);
         self.stats.periods += 1;
         self.stats.detections += self.detections.len() as u64;
         on_period(centre_ns, &self.detections);
@@ -416,8 +412,7 @@ impl LofarSpectrum {
     fn restart_period(&mut self) {
         self.filled = 0;
         self.ring_at = 0;
-        // The power is cleared when the next period's first segment is taken, so that
-        // `period_power` can read it until then.
         self.segments_in_period = 0;
+        self.power.fill(0.0);
     }
 }

@@ -247,9 +247,10 @@ fn bad_frames_and_bands_are_refused_by_name() {
     assert!(err.to_string().contains("bearing.band_hz"), "{err}");
 }
 
-/// The power a period holds, against a naive DFT of every sensor's Hann-windowed
-/// segments: five sensors (two pairs share an FFT, the fifth goes alone), the ring
-/// wrapped by uneven frames.
+/// The power of each period, against a naive DFT of every sensor's Hann-windowed
+/// segments: five sensors (two pairs share an FFT, the fifth goes alone); frames that end
+/// mid-segment; a second period (the first's power cleared); a timestamp jump in a partial
+/// period, then a period from the jump (the partial one's power dropped).
 #[test]
 fn the_period_power_is_the_mean_of_each_sensors_naive_dft_power() {
     let (fs, n, channels) = (64.0, 64usize, 7usize);
@@ -264,8 +265,8 @@ fn the_period_power_is_the_mean_of_each_sensors_naive_dft_power() {
     };
     let mut lofar = LofarSpectrum::new(&array, &settings, fs).unwrap();
     assert_eq!(lofar.segments_per_period(), 3);
-    // 2 s of each channel, channel-major, from a fixed linear congruential sequence.
-    let total = 2 * n;
+    // Each channel's samples, channel-major, from a fixed linear congruential sequence.
+    let total = 424;
     let mut state = 12345u64;
     let data: Vec<f32> = (0..channels * total)
         .map(|_| {
@@ -276,32 +277,12 @@ fn the_period_power_is_the_mean_of_each_sensors_naive_dft_power() {
         })
         .collect();
     let channel = |c: usize| &data[c * total..(c + 1) * total];
-    let mut at = 0;
-    for len in [50usize, 78] {
-        assert!(lofar.period_power().1.is_empty());
-        let block: Vec<f32> = (0..channels)
-            .flat_map(|c| channel(c)[at..at + len].to_vec())
-            .collect();
-        let frame = FrameView {
-            timestamp_ns: T0 + (at as f64 / fs * 1e9) as i64,
-            sample_rate_hz: fs,
-            channels,
-            first_channel: 0,
-            samples_per_channel: len,
-            samples: &block,
-        };
-        lofar.process(&frame, &mut Vec::new()).unwrap();
-        at += len;
-    }
-    let (first_bin, power) = lofar.period_power();
-    assert_eq!((first_bin, power.len()), (1, 31));
+    // The naive mean power at bin k of the period of 2 s from sample `from`.
     let tau = std::f64::consts::TAU;
-    let mut worst = 0.0f64;
-    for (j, &got) in power.iter().enumerate() {
-        let k = first_bin + j;
+    let naive = |from: usize, k: usize| {
         let mut sum = 0.0;
         for c in 1..6 {
-            for start in [0, n / 2, n] {
+            for start in [from, from + n / 2, from + n] {
                 let (mut re, mut im) = (0.0, 0.0);
                 for t in 0..n {
                     let w = 0.5 - 0.5 * (tau * t as f64 / n as f64).cos();
@@ -313,10 +294,52 @@ fn the_period_power_is_the_mean_of_each_sensors_naive_dft_power() {
                 sum += re * re + im * im;
             }
         }
-        let naive = sum / 15.0;
-        worst = worst.max((got - naive).abs() / naive);
-    }
+        sum / 15.0
+    };
+    let mut at = 0;
+    let mut feed = |lofar: &mut LofarSpectrum, len: usize, jump_ns: i64| {
+        let block: Vec<f32> = (0..channels)
+            .flat_map(|c| channel(c)[at..at + len].to_vec())
+            .collect();
+        let frame = FrameView {
+            timestamp_ns: T0 + (at as f64 / fs * 1e9) as i64 + jump_ns,
+            sample_rate_hz: fs,
+            channels,
+            first_channel: 0,
+            samples_per_channel: len,
+            samples: &block,
+        };
+        lofar.process(&frame, &mut Vec::new()).unwrap();
+        at += len;
+    };
+    let mut worst = 0.0f64;
+    let mut check = |lofar: &LofarSpectrum, from: usize| {
+        let (first_bin, power) = lofar.period_power();
+        assert_eq!((first_bin, power.len()), (1, 31));
+        for (j, &got) in power.iter().enumerate() {
+            let want = naive(from, first_bin + j);
+            worst = worst.max((got - want).abs() / want);
+        }
+    };
+    // Samples 0..128: one period.
+    feed(&mut lofar, 50, 0);
+    assert!(lofar.period_power().1.is_empty());
+    feed(&mut lofar, 78, 0);
+    check(&lofar, 0);
+    // 128..256: the next.
+    feed(&mut lofar, 100, 0);
+    feed(&mut lofar, 28, 0);
+    check(&lofar, 128);
+    // 256..296 a partial period (its first segment taken), then 296..424 stamped 100 s
+    // later: the period starts at the jump.
+    feed(&mut lofar, 40, 0);
+    feed(&mut lofar, 128, 100_000_000_000);
+    assert_eq!(
+        (lofar.stats().periods, lofar.stats().discontinuities),
+        (3, 1)
+    );
+    check(&lofar, 296);
     eprintln!("period power against the naive DFT: worst relative error {worst:.2e}");
-    // Measured: 1.05e-7 (single precision FFT, double sums).
+    // Measured: 1.24e-7 (single precision FFT, double sums).
     assert!(worst < 3e-7, "{worst}");
 }
