@@ -128,6 +128,67 @@ fn three_ais_ships_and_one_without() {
     assert!(e["change"].is_null(), "{e}");
 }
 
+/// Two ships' tonals in one snapshot bin (the tanker's 255 Hz moved to 185 Hz, beside the
+/// cargo ship's 180 Hz: both in the 8 Hz bin 23 of the 512-point snapshot at 4096 Hz).
+/// The two lines share that bin's covariance, where MUSIC sees both ships; each line's
+/// fit must take its own ship's peak (the association and the fit look at every MUSIC
+/// peak a bearing carries), not the other ship's.
+///
+/// Measured (knots of 16): 180.8 Hz tied to the cargo ship, its fit -35.250 (error
+/// -0.050); 186.0 Hz to the tanker, -35.177 (+0.023); their residuals 0.0037 and 0.0055
+/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.300, 95% [-35.498,
+/// -35.101]. With only each bearing's main peak kept downstream (the other peaks dropped
+/// in `lines::slots`), the two lines' fits went to -22.4 and -106.3 deg, the two ships'
+/// lags to +15.2 and -13.0 s, and the joint to -7.94 [-8.03, -7.85], the third ship left
+/// out as the outlier.
+#[test]
+fn two_ships_tonals_in_one_snapshot_bin_keep_their_own_bearings() {
+    let shared = TRAFFIC.replace("frequency_hz = 255.0", "frequency_hz = 185.0");
+    assert_ne!(shared, TRAFFIC);
+    let bearing = sonorient::config::Config::default().bearing;
+    let fs = 4096.0;
+    assert!(shared.contains("sample_rate_hz = 4096.0"));
+    let fft_len = bearing.snapshot_samples(fs).next_power_of_two();
+    let bin = |f: f64| (f * fft_len as f64 / fs).round();
+    assert_eq!((fft_len, bin(180.0), bin(185.0)), (512, 23.0, 23.0));
+    let dir = common::scratch();
+    let truth = simulate(dir.path(), &shared);
+    let report = replay(dir.path(), truth["start_utc"].as_str().unwrap());
+    let alpha = truth["orientation_deg"].as_f64().unwrap();
+    let e = &report["estimate"];
+    // Each ship's fit of the line near `tonal`: tied to that ship, its orientation.
+    let fit_of = |mmsi: u64, tonal: f64| {
+        let ship = e["ships"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["mmsi"].as_u64() == Some(mmsi))
+            .unwrap_or_else(|| panic!("ship {mmsi} not in {e}"));
+        let fits = ship["estimate"]["per_frequency"].as_array().unwrap();
+        let fit = fits
+            .iter()
+            .find(|f| (f["frequency_hz"].as_f64().unwrap() - tonal).abs() < 2.5)
+            .unwrap_or_else(|| panic!("no fit near {tonal} Hz for ship {mmsi}: {fits:?}"));
+        fit["orientation_deg"].as_f64().unwrap()
+    };
+    let cargo = fit_of(261_000_101, 180.0);
+    let tanker = fit_of(261_000_202, 185.0);
+    eprintln!(
+        "one bin: 180 Hz line {cargo:.3}, 185 Hz line {tanker:.3}; joint {} {}",
+        e["orientation_deg"], e["ci95_deg"]
+    );
+    assert!((cargo - alpha).abs() < 0.15, "{cargo}");
+    assert!((tanker - alpha).abs() < 0.15, "{tanker}");
+    let got = e["orientation_deg"].as_f64().unwrap();
+    let ci = [
+        e["ci95_deg"][0].as_f64().unwrap(),
+        e["ci95_deg"][1].as_f64().unwrap(),
+    ];
+    assert_eq!(e["ships_used"], 3, "{e}");
+    assert!((got - alpha).abs() < 0.2, "{got}");
+    assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
+}
+
 /// Bad AIS input ends with the file named, or is counted: a missing log, a log without a
 /// timed position (garbage, a bad checksum, a sentence without a TAG block), and a good
 /// log too short for any fit (no estimate, said so, exit 0).
