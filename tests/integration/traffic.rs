@@ -70,9 +70,10 @@ const TRAFFIC: &str = include_str!("../../config/scenarios/traffic.toml");
 ///
 /// Measured (with the knots of `simulate`, within 0.001 deg of the exact solve): the
 /// seven lines of the three AIS ships tied to their ships (the yacht's 611 Hz found
-/// twice, as two lines), the boat's 421 Hz left out; alpha -35.273, 95% [-35.427,
-/// -35.120] against -35.2 (error -0.073); alone (exact solve) the cargo ship -35.214 +- 0.35,
-/// the tanker -35.135 +- 0.21, the yacht (class B, every 30 s) -35.97 +- 3.7.
+/// twice, as two lines), the boat's 421 Hz left out; alpha -35.249, 95% [-35.435,
+/// -35.062] against -35.2 (error -0.049; -35.273 [-35.427, -35.120] before Student's t);
+/// alone the cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354, -34.921],
+/// the yacht (class B, every 30 s) -35.97 [-40.74, -30.60].
 #[test]
 fn three_ais_ships_and_one_without() {
     let dir = common::scratch();
