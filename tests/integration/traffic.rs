@@ -64,6 +64,15 @@ fn replay_with(dir: &Path, start: &str, extra: &[&str]) -> Value {
 
 const TRAFFIC: &str = include_str!("../../config/scenarios/traffic.toml");
 
+/// A traffic estimate's joint orientation and its 95% interval.
+fn joint(e: &Value) -> (f64, [f64; 2]) {
+    let at = |v: &Value| v.as_f64().unwrap_or_else(|| panic!("not a number in {e}"));
+    (
+        at(&e["orientation_deg"]),
+        [at(&e["ci95_deg"][0]), at(&e["ci95_deg"][1])],
+    )
+}
+
 /// Three ships with AIS and a fishing boat without (config/scenarios/traffic.toml, 600 s):
 /// every AIS ship's lines tied to it, the boat's line to none, the orientation within 0.2
 /// deg (issue 15) with an interval that holds.
@@ -116,11 +125,7 @@ fn three_ais_ships_and_one_without() {
     }
     let alpha = truth["orientation_deg"].as_f64().unwrap();
     let e = &report["estimate"];
-    let got = e["orientation_deg"].as_f64().unwrap();
-    let ci = [
-        e["ci95_deg"][0].as_f64().unwrap(),
-        e["ci95_deg"][1].as_f64().unwrap(),
-    ];
+    let (got, ci) = joint(e);
     assert_eq!(e["ships_used"], 3, "{e}");
     assert!((got - alpha).abs() < 0.2, "{got}");
     // Tighter than either precise ship alone: the clock offset they share.
@@ -149,7 +154,7 @@ fn two_ships_tonals_in_one_snapshot_bin_keep_their_own_bearings() {
     let bearing = sonorient::config::Config::default().bearing;
     let fs = 4096.0;
     assert!(shared.contains("sample_rate_hz = 4096.0"));
-    let fft_len = bearing.snapshot_samples(fs).next_power_of_two();
+    let fft_len = bearing.fft_samples(fs);
     let bin = |f: f64| (f * fft_len as f64 / fs).round();
     assert_eq!((fft_len, bin(180.0), bin(185.0)), (512, 23.0, 23.0));
     let dir = common::scratch();
@@ -180,11 +185,7 @@ fn two_ships_tonals_in_one_snapshot_bin_keep_their_own_bearings() {
     );
     assert!((cargo - alpha).abs() < 0.15, "{cargo}");
     assert!((tanker - alpha).abs() < 0.15, "{tanker}");
-    let got = e["orientation_deg"].as_f64().unwrap();
-    let ci = [
-        e["ci95_deg"][0].as_f64().unwrap(),
-        e["ci95_deg"][1].as_f64().unwrap(),
-    ];
+    let (got, ci) = joint(e);
     assert_eq!(e["ships_used"], 3, "{e}");
     assert!((got - alpha).abs() < 0.2, "{got}");
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
