@@ -6,8 +6,9 @@
 //! the refined peaks are the exact pseudospectrum's, as before), the estimate's next
 //! leg (issue 17), and the default scenario's estimate for the robust scale's constant
 //! written out in full (1 / Phi^-1(3/4) = 1.482602 in place of 1.4826), then every
-//! estimate for Student's t on the fit's variance factor (its interval; issue 17). The
-//! bearings' digests unchanged by both.
+//! estimate for Student's t on the fit's variance factor (its interval; issue 17), and
+//! again for the lag of several frequencies weighted by their lag intervals (issue 15).
+//! The bearings' digests unchanged by all three.
 
 use super::*;
 use crate::bearing::Bearing;
@@ -101,7 +102,7 @@ fn the_default_scenario_replays_to_the_same_bits() {
     );
     assert_same_bits(
         got,
-        (600, 4_526_966_673_786_253_259, 10_850_815_354_889_873_642),
+        (600, 4_526_966_673_786_253_259, 2_775_431_804_153_344_395),
     );
 }
 
@@ -118,18 +119,18 @@ fn reference_run(format: SampleFormat) -> (u64, u64, u64) {
 
 #[test]
 fn the_reference_workload_replays_to_the_same_bits() {
-    let want = (90, 6_185_706_752_793_309_558, 13_071_022_308_699_747_596);
+    let want = (90, 6_185_706_752_793_309_558, 7_721_887_843_144_009_056);
     assert_same_bits(reference_run(SampleFormat::Float32), want);
 }
 
 #[test]
 fn the_reference_workload_in_16_bit_pcm_replays_to_the_same_bits() {
-    let want = (90, 15_922_281_989_128_571_058, 487_532_186_182_851_245);
+    let want = (90, 15_922_281_989_128_571_058, 13_218_898_227_366_839_825);
     assert_same_bits(reference_run(SampleFormat::Pcm16), want);
 }
 
 #[test]
 fn the_reference_workload_in_24_bit_pcm_replays_to_the_same_bits() {
-    let want = (90, 12_339_497_698_653_731_774, 17_848_139_501_395_214_155);
+    let want = (90, 12_339_497_698_653_731_774, 10_852_339_928_559_454_596);
     assert_same_bits(reference_run(SampleFormat::Pcm24), want);
 }

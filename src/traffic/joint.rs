@@ -115,6 +115,55 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
     }
 }
 
+/// A ship whose own lag lies further than this from the joint's, seconds, is measured
+/// again at the joint's lag ([`combine_relinearised`]): twice the step its slope was
+/// measured over (`TRADE_STEP_S`).
+pub const RELINEARISE_S: f64 = 2.0;
+/// The most rounds of measuring again and solving.
+pub const RELINEARISE_ROUNDS: usize = 3;
+
+/// [`combine_ships`], each ship's valley measured where the joint puts it. A ship's slope
+/// is measured 1 s from its own fit; further along, its valley need not be a line (a fit
+/// whose lag a failed frequency pulled 13 s off had a valley of -2.1 deg/s there and a
+/// flat one at the true lag; two such met at a tight wrong -7.94 deg). So a ship whose
+/// lag lies more than [`RELINEARISE_S`] from the joint's is measured at the joint's lag
+/// (`held_at(i, lag)`: its orientation with the lag held there and the lag the fit
+/// reached; None where it cannot be, as for an ended pass, which keeps its slope), its
+/// slope becomes the secant from its own fit to that one, and the ships are solved
+/// again, up to [`RELINEARISE_ROUNDS`] times. `ships` keeps the slopes used.
+pub fn combine_relinearised(
+    ships: &mut [ShipSolution],
+    mut held_at: impl FnMut(usize, f64) -> Option<(f64, f64)>,
+) -> Option<JointEstimate> {
+    let mut measured_at = vec![f64::NAN; ships.len()];
+    let mut joint = combine_ships(ships)?;
+    for _ in 0..RELINEARISE_ROUNDS {
+        let lag = joint.lag_s;
+        let mut changed = false;
+        for (i, s) in ships.iter_mut().enumerate() {
+            // Measured at about this lag already: its secant stands.
+            let near = (lag - measured_at[i]).abs() <= 0.5 * RELINEARISE_S;
+            if !s.usable() || (lag - s.lag_s).abs() <= RELINEARISE_S || near {
+                continue;
+            }
+            measured_at[i] = lag;
+            let Some((alpha, reached)) = held_at(i, lag) else {
+                continue;
+            };
+            let dl = reached - s.lag_s;
+            if alpha.is_finite() && dl.abs() > 0.5 * RELINEARISE_S {
+                s.slope_deg_per_s = wrap_deg(alpha - s.orientation_deg) / dl;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+        joint = combine_ships(ships)?;
+    }
+    Some(joint)
+}
+
 /// The chi-square of the kept ships about `solved`, and its degrees of freedom (two
 /// numbers per ship, two unknowns).
 fn spread(ships: &[ShipSolution], included: &[bool], solved: &Solved) -> (f64, usize) {
@@ -272,5 +321,72 @@ mod tests {
         // Alone, its marginal sigma: the conditional part and the lag's through the slope.
         assert!((one.sigma_deg - 0.1).abs() < 0.01, "{one:?}");
         assert!(combine_ships(&[ship(f64::NAN, 1.0, 0.0, 1.0, 0.0)]).is_none());
+    }
+
+    /// Two ships whose fits sit at wrong lags (12.1 and -7.9 s, +-10 s), their true
+    /// valleys curved (alpha = -35.2 + 0.1 (L - 2.1)^2: at their own lags +-2 deg/s), and
+    /// a vague sound third (as the traffic scene's yacht). Their tangents cross at a tight
+    /// wrong -45.2 and leave out the third; measured again at that lag, their secants
+    /// cross where a brute-force minimisation of the curved valleys does.
+    #[test]
+    fn valleys_measured_again_at_the_joint_lag_cross_where_the_curves_do() {
+        let curve = |lag: f64| -35.2 + 0.1 * (lag - 2.1).powi(2);
+        let (a, b) = (curve, curve);
+        let ships = [
+            ship(a(12.1), 0.2, 12.1, 10.0, 2.0),
+            ship(b(-7.9), 0.2, -7.9, 10.0, -2.0),
+            ship(-35.97, 2.6, 2.35, 3.0, -0.46),
+        ];
+        let linear = combine_ships(&ships).unwrap();
+        assert!((linear.orientation_deg + 45.2).abs() < 0.5, "{linear:?}");
+        assert_eq!(linear.included, [true, true, false]);
+        let mut measured = ships;
+        let mut calls = 0;
+        let j = combine_relinearised(&mut measured, |i, lag| {
+            calls += 1;
+            [Some((a(lag), lag)), Some((b(lag), lag)), None][i]
+        })
+        .unwrap();
+        // The reference: the curves' own least squares in (alpha, L), by brute force, with
+        // the ships' lag-held variances and lag weights as the joint takes them.
+        let objective = |alpha: f64, lag: f64| {
+            let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
+            let mean = ships.iter().map(|s| s.lag_s).sum::<f64>() / 3.0;
+            let fits = [a(lag), b(lag), ships[2].orientation_at(lag)];
+            w0 * (lag - mean).powi(2)
+                + ships
+                    .iter()
+                    .zip(fits)
+                    .map(|(s, f)| {
+                        (alpha - f).powi(2) / s.conditional_var()
+                            + (lag - s.lag_s).powi(2) * s.lag_weight()
+                    })
+                    .sum::<f64>()
+        };
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        for k in 0..=1200 {
+            let lag = -4.0 + 0.01 * k as f64;
+            for m in 0..=2000 {
+                let alpha = -36.2 + 0.001 * m as f64;
+                let v = objective(alpha, lag);
+                if v < best.0 {
+                    best = (v, alpha, lag);
+                }
+            }
+        }
+        // Measured: -35.2003 +- 0.045 at lag 2.100, the third kept; brute force -35.197 at
+        // lag 1.92 (its grid 0.001 deg by 0.01 s). Each curved ship measured once.
+        assert_eq!(calls, 2);
+        assert_eq!(j.included, [true, true, true], "{j:?}");
+        assert!((j.orientation_deg - best.1).abs() < 0.01, "{j:?} {best:?}");
+        assert!(
+            (j.orientation_deg + 35.2).abs() < 2.0 * j.sigma_deg,
+            "{j:?}"
+        );
+        assert_eq!(measured[2], ships[2]);
+        assert!(
+            (measured[0].slope_deg_per_s - 1.0).abs() < 1e-9,
+            "{measured:?}"
+        );
     }
 }

@@ -36,7 +36,7 @@ pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
 pub use driver::{
     AisCounts, DiscardTraffic, TrafficDriver, TrafficSink, TrafficSummary, ESTIMATE_EVERY_S,
 };
-pub use joint::{combine_ships, JointEstimate, ShipSolution};
+pub use joint::{combine_relinearised, combine_ships, JointEstimate, ShipSolution};
 pub use predicted::BearingBasis;
 
 use bearing_track::OrientationScan;
@@ -592,9 +592,20 @@ impl TrafficEstimator {
             .enumerate()
             .filter(|(_, t)| t.first_ns / 2 + t.last_ns / 2 >= since)
             .collect();
-        let solutions: Vec<ShipSolution> = current.iter().map(|(_, t)| t.solution).collect();
-        let joint = combine_ships(&solutions)?;
+        let mut solutions: Vec<ShipSolution> = current.iter().map(|(_, t)| t.solution).collect();
         let passes = self.passes.len();
+        // The fit of each solution combined (None: an ended pass, not measured again).
+        let fit_of: Vec<Option<usize>> = current
+            .iter()
+            .map(|(i, _)| i.checked_sub(passes).map(|j| owners[j]))
+            .collect();
+        let fits = &self.fits;
+        let joint = combine_relinearised(&mut solutions, |i, lag| {
+            // On a copy: the fit's own state (where its next refit starts) stays as its
+            // solve left it, so that a kept solve and a new one give the same estimates.
+            let mut probe = fits[fit_of[i]?].estimator.clone();
+            held_fit(&mut probe, lag)
+        })?;
         let in_joint = |index: usize| {
             current
                 .iter()
@@ -611,8 +622,11 @@ impl TrafficEstimator {
                     mmsi: fit.mmsi,
                     lines: fit.lines.clone(),
                     estimate: fit.estimate.clone()?,
-                    orientation_at_common_lag_deg: timed[passes + j]
-                        .solution
+                    // Along its valley as the joint took it (measured again there).
+                    orientation_at_common_lag_deg: current
+                        .iter()
+                        .position(|(i, _)| *i == passes + j)
+                        .map_or(timed[passes + j].solution, |c| solutions[c])
                         .orientation_at(joint.lag_s),
                     in_combination: in_joint(passes + j),
                 })
@@ -675,22 +689,17 @@ fn refit_pair(fit: &mut ShipFit) -> Option<Refits> {
     let e = fit.estimate.as_ref()?;
     let ([lo, hi], p) = (e.ci95_deg?, e.progress?);
     let (alpha, lag) = (e.orientation_deg, e.lag_s);
-    let mut held = None;
     // One second later, or earlier where that leaves the lag window.
     let step = if lag + TRADE_STEP_S + 0.01 > fit.lag_window_s[1] {
         -TRADE_STEP_S
     } else {
         TRADE_STEP_S
     };
-    fit.estimator
-        .set_lag_window(Some([lag + step - 0.01, lag + step + 0.01]));
-    fit.estimator.estimate_into(&mut held);
-    fit.estimator.set_lag_window(None);
     // Over the lag the held fit reached (a failed one: no trade measured, 0).
-    let slope = held.map_or(0.0, |h| {
-        let dl = h.lag_s - lag;
+    let slope = held_fit(&mut fit.estimator, lag + step).map_or(0.0, |(held_alpha, held_lag)| {
+        let dl = held_lag - lag;
         if dl.abs() > 0.1 {
-            crate::base::angle::wrap_deg(h.orientation_deg - alpha) / dl
+            crate::base::angle::wrap_deg(held_alpha - alpha) / dl
         } else {
             0.0
         }
@@ -702,6 +711,16 @@ fn refit_pair(fit: &mut ShipFit) -> Option<Refits> {
         lag_ci95_s: p.lag_ci95_s,
         slope_deg_per_s: slope,
     })
+}
+
+/// `estimator`'s orientation with its lag held at `lag_s`, and the lag that fit reached
+/// (the lag window's edge where `lag_s` lies beyond it); its window open again after.
+fn held_fit(estimator: &mut SineEstimator, lag_s: f64) -> Option<(f64, f64)> {
+    let mut held = None;
+    estimator.set_lag_window(Some([lag_s - 0.01, lag_s + 0.01]));
+    estimator.estimate_into(&mut held);
+    estimator.set_lag_window(None);
+    held.map(|h| (h.orientation_deg, h.lag_s))
 }
 
 /// Brings `fit` up to its ship's newest fix, then gives it `bearing`.

@@ -38,27 +38,53 @@ impl SineEstimator {
         })
     }
 
-    /// Where the run stands: the lag's 95% half-width the median over the frequencies
-    /// combined (`included`, bits over `entry_index`), the lever arm's share their mean.
+    /// Where the run stands: the lag's 95% half-width that of the frequencies combined
+    /// (`included`, bits over `entry_index`; `combined_lag`), the lever arm's share their
+    /// mean.
     fn progress(&self, half_width_deg: f64, included: u64) -> Progress {
-        // At most 64 frequencies are combined (`combine`): no allocation.
-        let mut lags = [f64::NAN; 64];
         let (mut k, mut arm) = (0, 0.0);
         for (j, &i) in self.entry_index.iter().enumerate().take(64) {
             if included & (1 << j) == 0 {
                 continue;
             }
             if let Some(f) = self.fit(i) {
-                // The profile's interval where it is wider than the covariance's.
-                let profile = f.profile.map_or(0.0, |p| p.lag_half_width_s(f.lag_s));
-                lags[k] = (Z95 * f.unc.interval_factor * f.unc.sigma_lag_s).max(profile);
                 arm += Z95 * f.unc.sigma_arm_deg;
                 k += 1;
             }
         }
-        let lag = crate::base::stats::median(&mut lags[..k]).unwrap_or(f64::NAN);
+        let lag = self
+            .combined_lag(included)
+            .map_or(f64::NAN, |(_, half)| half);
         let arm = if k > 0 { arm / k as f64 } else { 0.0 };
         Progress::new(half_width_deg, self.target_ci_deg, lag, arm).with_next_leg(self.next_leg)
+    }
+
+    /// The lag of the frequencies combined (`included`) and its 95% half-width: their lags
+    /// weighted by 1 / h^2 (h each one's half-width, `lag_half_width`), and the same
+    /// weighted mean of their half-widths. The one clock and track are every frequency's:
+    /// their lag errors are taken as common (not averaged down), as the combination's
+    /// alpha takes its common share. A plain mean let a frequency whose fit had failed
+    /// (its lag 28 s off, +-30 s) carry a ship's lag 13 s away from its other, sound
+    /// frequency's; the traffic estimator's joint then met two such ships at a tight,
+    /// wrong orientation. None without a finite half-width.
+    fn combined_lag(&self, included: u64) -> Option<(f64, f64)> {
+        let (mut sw, mut lag, mut half) = (0.0, 0.0, 0.0);
+        for (j, &i) in self.entry_index.iter().enumerate().take(64) {
+            if included & (1 << j) == 0 {
+                continue;
+            }
+            let Some(f) = self.fit(i) else { continue };
+            let h = lag_half_width(f);
+            if !(h.is_finite() && f.lag_s.is_finite()) {
+                continue;
+            }
+            // A lag known to within a millisecond weighs as one so known: no division by 0.
+            let w = 1.0 / h.max(1e-3).powi(2);
+            sw += w;
+            lag += w * f.lag_s;
+            half += w * h;
+        }
+        (sw > 0.0).then(|| (lag / sw, half / sw))
     }
 
     /// The combination's interval over the lags of the frequencies' profiles, relative to
@@ -206,7 +232,9 @@ impl SineEstimator {
         e.orientation_deg = c.alpha_deg;
         e.u = u;
         e.v = v;
-        e.lag_s = lag / kept;
+        e.lag_s = self
+            .combined_lag(c.included)
+            .map_or(lag / kept, |(lag, _)| lag);
         e.eta = eta / kept;
         e.delta_deg = delta / kept;
         e.pairs = pairs;
@@ -231,6 +259,13 @@ impl SineEstimator {
         e.progress = Some(self.progress((hi - lo) / 2.0, c.included));
         *out = Some(e);
     }
+}
+
+/// One frequency's lag 95% half-width, seconds: its covariance's (times t / z), or its
+/// profile's where that is wider.
+fn lag_half_width(f: &FrequencyFit) -> f64 {
+    let profile = f.profile.map_or(0.0, |p| p.lag_half_width_s(f.lag_s));
+    (Z95 * f.unc.interval_factor * f.unc.sigma_lag_s).max(profile)
 }
 
 /// One frequency's 95% interval relative to its alpha, degrees: its covariance's, widened

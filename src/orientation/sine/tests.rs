@@ -629,3 +629,71 @@ fn the_readout_says_turn_on_the_first_leg_then_met_or_measure_the_lever_arm() {
         end_unmeasured.advice()
     );
 }
+
+/// One frequency of a pass carries another ship's bearings (a line tied to the wrong
+/// ship, or two ships' tonals in one bin): its fit fails, its lag far off and its
+/// interval tens of degrees wide. The estimate's lag and the lag's interval stay those
+/// of the sound frequencies: the traffic estimator joins ships at their lags.
+#[test]
+fn a_failed_frequency_does_not_carry_the_lag() {
+    let s = BearingScenario::default();
+    // Two frequencies, as a ship's two lines: the peak choice cannot side with a third.
+    let mut config = sine_config(&s);
+    let two: Vec<f64> = config
+        .bearing
+        .frequencies_hz
+        .iter()
+        .take(2)
+        .copied()
+        .collect();
+    config.bearing.frequencies_hz = two.into();
+    let mut run = simulate_bearings(&config, &s);
+    let other = simulate_bearings(
+        &config,
+        &BearingScenario {
+            seed: 2,
+            speed_mps: 5.0,
+            route_m: vec![[1500.0, -300.0], [-500.0, -900.0]],
+            ..s.clone()
+        },
+    );
+    // Every other update of that frequency the other ship's bearing, as MUSIC gives the
+    // louder of two tonals in one bin.
+    let bad = run.bearings[1].frequency_hz;
+    let mut k = 0;
+    run.bearings.retain(|b| {
+        k += usize::from(b.frequency_hz == bad);
+        b.frequency_hz != bad || k % 2 == 0
+    });
+    let mut k = 0;
+    run.bearings.extend(other.bearings.iter().filter(|b| {
+        k += usize::from(b.frequency_hz == bad);
+        b.frequency_hz == bad && k % 2 == 1
+    }));
+    // In the chain's order: by update, then as configured.
+    run.bearings
+        .sort_by_key(|b| (b.timestamp_ns, u8::from(b.frequency_hz == bad)));
+    let e = estimate_run(&config, &run).unwrap().unwrap();
+    let failed = e
+        .per_frequency
+        .iter()
+        .find(|f| f.frequency_hz == bad)
+        .unwrap();
+    let [lo, hi] = failed.ci95_deg.unwrap();
+    // Measured: -76.8 deg, [-136.8, -16.8], lag 24.0 s (true 2.1).
+    assert!(hi - lo > 20.0, "{failed:?}");
+    assert!((failed.lag_s - run.true_lag_s).abs() > 10.0, "{failed:?}");
+    // Measured: lag 2.254 +- 0.207 s (the sound pair's 2.149 +- 0.128), orientation error
+    // -0.063 deg. A plain mean of the two lags was 13.1 s, their median half-width
+    // tens of seconds.
+    let p = e.progress.unwrap();
+    assert!((e.lag_s - run.true_lag_s).abs() < 0.45, "{}", e.lag_s);
+    assert!(p.lag_ci95_s < 0.6, "{p:?}");
+    let err = error_deg(&e, s.orientation_deg);
+    let [lo, hi] = e.ci95_deg.unwrap();
+    assert!(err.abs() < 0.2, "{err}");
+    assert!(
+        lo <= s.orientation_deg && s.orientation_deg <= hi,
+        "{lo} {hi}"
+    );
+}
