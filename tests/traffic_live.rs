@@ -92,8 +92,9 @@ fn published(cfg: &str) -> Value {
 /// estimate again from the journal's passes before any new input.
 ///
 /// Measured (played with the exact solve, slower than 20x): 188 AIS messages, 3 passes,
-/// alpha -35.265, 95% [-35.444, -35.087] against -35.2 (error -0.065; the offline replay
-/// of the same scene: -0.073).
+/// alpha -35.228, 95% [-35.472, -34.984] against -35.2 (error -0.028; the offline replay
+/// of the same scene: +0.103; the yacht's vague lag lets small differences in its fit,
+/// here the order AIS and frames meet, move the joint by about 0.1 deg).
 #[test]
 fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let dir = common::scratch();
@@ -153,6 +154,7 @@ fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     assert!(history.len() >= 5, "{} estimates journaled", history.len());
     let last = history.last().unwrap();
     let (alpha, lo, hi) = (last[1], last[2], last[3]);
+    eprintln!("live: the last journaled estimate {alpha:.3}, 95% [{lo:.3}, {hi:.3}]");
     assert!((alpha - truth).abs() < 0.2, "alpha {alpha}");
     assert!(lo <= truth && truth <= hi, "[{lo}, {hi}]");
     assert!(hi - lo < 1.0, "[{lo}, {hi}]");

@@ -55,6 +55,21 @@ impl ShipSolution {
         }
     }
 
+    /// Whether its valley should be measured again at the joint's `lag_s` (further than
+    /// [`RELINEARISE_S`] from its own).
+    pub fn far_from(&self, lag_s: f64) -> bool {
+        self.usable() && (lag_s - self.lag_s).abs() > RELINEARISE_S
+    }
+
+    /// Its valley's slope as the secant from its fit to `held` (its orientation with the
+    /// lag held elsewhere, and the lag that fit reached); None where the two lags are too
+    /// close to tell (within half of [`RELINEARISE_S`]) or the orientation is not finite.
+    pub fn secant_slope(&self, (alpha, reached): (f64, f64)) -> Option<f64> {
+        let dl = reached - self.lag_s;
+        (alpha.is_finite() && dl.abs() > 0.5 * RELINEARISE_S)
+            .then(|| wrap_deg(alpha - self.orientation_deg) / dl)
+    }
+
     pub(super) fn usable(&self) -> bool {
         [
             self.orientation_deg,
@@ -128,9 +143,10 @@ pub const RELINEARISE_ROUNDS: usize = 3;
 /// flat one at the true lag; two such met at a tight wrong -7.94 deg). So a ship whose
 /// lag lies more than [`RELINEARISE_S`] from the joint's is measured at the joint's lag
 /// (`held_at(i, lag)`: its orientation with the lag held there and the lag the fit
-/// reached; None where it cannot be, as for an ended pass, which keeps its slope), its
-/// slope becomes the secant from its own fit to that one, and the ships are solved
-/// again, up to [`RELINEARISE_ROUNDS`] times. `ships` keeps the slopes used.
+/// reached; None where it cannot be, as for an ended pass, whose fit is gone: it keeps
+/// the slope measured 1 s from its fit), its slope becomes the secant from its own fit
+/// to that one, and the ships are solved again, up to [`RELINEARISE_ROUNDS`] times.
+/// `ships` keeps the slopes used.
 pub fn combine_relinearised(
     ships: &mut [ShipSolution],
     mut held_at: impl FnMut(usize, f64) -> Option<(f64, f64)>,
@@ -143,16 +159,12 @@ pub fn combine_relinearised(
         for (i, s) in ships.iter_mut().enumerate() {
             // Measured at about this lag already: its secant stands.
             let near = (lag - measured_at[i]).abs() <= 0.5 * RELINEARISE_S;
-            if !s.usable() || (lag - s.lag_s).abs() <= RELINEARISE_S || near {
+            if !s.far_from(lag) || near {
                 continue;
             }
             measured_at[i] = lag;
-            let Some((alpha, reached)) = held_at(i, lag) else {
-                continue;
-            };
-            let dl = reached - s.lag_s;
-            if alpha.is_finite() && dl.abs() > 0.5 * RELINEARISE_S {
-                s.slope_deg_per_s = wrap_deg(alpha - s.orientation_deg) / dl;
+            if let Some(slope) = held_at(i, lag).and_then(|held| s.secant_slope(held)) {
+                s.slope_deg_per_s = slope;
                 changed = true;
             }
         }

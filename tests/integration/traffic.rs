@@ -338,12 +338,11 @@ snr_db_at_1km = -33.0
 /// published is the array's since, with an interval that holds.
 ///
 /// Measured (with the knots of `simulate`): every line tied to its own ship; before
-/// -35.150 (1 sigma 0.099), after -32.158 (0.072), chi-square 600; published -32.158, 95%
-/// [-32.299, -32.017] (the exact solve: -35.144 (0.093), -32.159 (0.071), 659, -32.158
-/// [-32.296, -32.020]). Over six seeds of the scene (21 to 26, exact solve): the turn
-/// found in all, before -0.19 to +0.06 off,
-/// after -0.001 to +0.20; the published interval missed in two (both later ships 0.2 deg
-/// high at the lag they share, each within its own interval).
+/// -35.148 (1 sigma 0.104), after -32.158 (0.075), chi-square 542; published -32.158, 95%
+/// [-32.305, -32.011]. Over six seeds of the scene (21 to 26, knots of 16): the turn
+/// found in all, before -0.19 to +0.05 off, after -0.00 to +0.20; the published interval
+/// missed in two (23 and 26: both later ships 0.17-0.20 deg high at the lag they share,
+/// each within its own interval; without the turn those courses are as high: README).
 #[test]
 fn the_array_turned_halfway_is_found() {
     let dir = common::scratch();
