@@ -691,7 +691,7 @@ fn a_failed_frequency_does_not_carry_the_lag() {
     assert!(p.lag_ci95_s < 0.6, "{p:?}");
     let err = error_deg(&e, s.orientation_deg);
     let [lo, hi] = e.ci95_deg.unwrap();
-    assert!(err.abs() < 0.2, "{err}");
+    assert!(err.abs() < 0.18, "{err}");
     assert!(
         lo <= s.orientation_deg && s.orientation_deg <= hi,
         "{lo} {hi}"
