@@ -102,7 +102,9 @@ pub struct Estimate {
     pub orientation_deg: f64,
     pub u: f64,
     pub v: f64,
-    /// Paper: plain means over the frequencies; sine: over those in the combination.
+    /// Paper: plain means over the frequencies; sine: over those in the combination, the
+    /// lag weighted by 1 / h^2 (h its 95% half-width, `sine::estimate_out::combined_lag`),
+    /// the others plain means.
     pub lag_s: f64,
     pub eta: f64,
     /// Mean of the per-frequency `delta_deg` (same frequencies as `lag_s`).

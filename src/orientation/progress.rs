@@ -61,9 +61,10 @@ pub struct Progress {
     pub half_width_deg: f64,
     /// `orientation.target_ci_deg`.
     pub target_ci_deg: f64,
-    /// Half the 95% interval of the lag, seconds (the median over the frequencies
-    /// combined; each the larger of the covariance's and the lag profile's,
-    /// `sine::lag_profile`, which early in a run is the wider).
+    /// Half the 95% interval of the lag, seconds (over the frequencies combined, their
+    /// half-widths h weighted by 1 / h^2, `sine::estimate_out::combined_lag`; each the
+    /// larger of the covariance's and the lag profile's, `sine::lag_profile`, which early
+    /// in a run is the wider).
     pub lag_ci95_s: f64,
     /// The lever arm's uncertainty alone, as a 95% half-width of the orientation,
     /// degrees (0 with `source_offset_sigma_m = [0, 0]`).

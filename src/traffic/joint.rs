@@ -7,6 +7,7 @@
 //! neither does alone. The ships' errors are independent (their own GPS, lever arms and
 //! bearings), so their information adds.
 
+use super::TRADE_STEP_S;
 use crate::base::angle::wrap_deg;
 
 /// chi-square with two degrees of freedom at 99.9%: a ship this far from the others'
@@ -61,13 +62,22 @@ impl ShipSolution {
         self.usable() && (lag_s - self.lag_s).abs() > RELINEARISE_S
     }
 
-    /// Its valley's slope as the secant from its fit to `held` (its orientation with the
-    /// lag held elsewhere, and the lag that fit reached); None where the two lags are too
-    /// close to tell (within half of [`RELINEARISE_S`]) or the orientation is not finite.
-    pub fn secant_slope(&self, (alpha, reached): (f64, f64)) -> Option<f64> {
-        let dl = reached - self.lag_s;
-        (alpha.is_finite() && dl.abs() > 0.5 * RELINEARISE_S)
-            .then(|| wrap_deg(alpha - self.orientation_deg) / dl)
+    /// Its valley as the line through `here` and `there`, two fits of it with the lag
+    /// held (each its orientation and the lag it reached): the tangent at the lag held,
+    /// its orientation at its own lag read along that line. Its sigmas and its own lag,
+    /// the lag's measurement, stay. None where the two lags are closer than 0.1 s (the
+    /// lag window's edge) or an orientation is not finite.
+    pub fn tangent_through(&self, here: (f64, f64), there: (f64, f64)) -> Option<ShipSolution> {
+        let dl = there.1 - here.1;
+        if !(here.0.is_finite() && there.0.is_finite() && dl.abs() > 0.1) {
+            return None;
+        }
+        let slope = wrap_deg(there.0 - here.0) / dl;
+        Some(ShipSolution {
+            orientation_deg: wrap_deg(here.0 + slope * (self.lag_s - here.1)),
+            slope_deg_per_s: slope,
+            ..*self
+        })
     }
 
     pub(super) fn usable(&self) -> bool {
@@ -134,44 +144,73 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
 /// again at the joint's lag ([`combine_relinearised`]): twice the step its slope was
 /// measured over (`TRADE_STEP_S`).
 pub const RELINEARISE_S: f64 = 2.0;
+/// A ship measured again is measured once more when the joint's lag has moved this far
+/// from where it was measured, seconds.
+pub const RELINEARISE_MOVE_S: f64 = 0.25;
 /// The most rounds of measuring again and solving.
-pub const RELINEARISE_ROUNDS: usize = 3;
+pub const RELINEARISE_ROUNDS: usize = 4;
 
-/// [`combine_ships`], each ship's valley measured where the joint puts it. A ship's slope
-/// is measured 1 s from its own fit; further along, its valley need not be a line (a fit
-/// whose lag a failed frequency pulled 13 s off had a valley of -2.1 deg/s there and a
-/// flat one at the true lag; two such met at a tight wrong -7.94 deg). So a ship whose
-/// lag lies more than [`RELINEARISE_S`] from the joint's is measured at the joint's lag
-/// (`held_at(i, lag)`: its orientation with the lag held there and the lag the fit
-/// reached; None where it cannot be, as for an ended pass, whose fit is gone: it keeps
-/// the slope measured 1 s from its fit), its slope becomes the secant from its own fit
-/// to that one, and the ships are solved again, up to [`RELINEARISE_ROUNDS`] times.
-/// `ships` keeps the slopes used.
+/// [`combine_ships`], each ship's valley measured where the joint puts it: Gauss-Newton
+/// on the ships' valleys. A ship's slope is measured 1 s from its own fit; further along,
+/// its valley need not be a line (a fit whose lag a failed frequency pulled 13 s off had
+/// a valley of -2.1 deg/s there and a flat one at the true lag; two such met at a tight
+/// wrong -7.94 deg). So a ship whose lag lies more than [`RELINEARISE_S`] from the
+/// joint's is fitted with its lag held at the joint's and 1 s from it (`held_at(i, lag)`:
+/// its orientation with the lag held there and the lag the fit reached; None where it
+/// cannot be, as for an ended pass, whose fit is gone: it keeps its valley), its valley
+/// becomes the tangent there ([`ShipSolution::tangent_through`]), and the ships are
+/// solved again while the joint's lag moves by more than [`RELINEARISE_MOVE_S`], up to
+/// [`RELINEARISE_ROUNDS`] times. A ship the joint's lag comes back near gets its own
+/// valley back. `ships` keeps the valleys used.
 pub fn combine_relinearised(
     ships: &mut [ShipSolution],
     mut held_at: impl FnMut(usize, f64) -> Option<(f64, f64)>,
 ) -> Option<JointEstimate> {
-    let mut measured_at = vec![f64::NAN; ships.len()];
+    let own: Vec<ShipSolution> = ships.to_vec();
+    // Per ship: the lag it was last measured at (NaN: not measured).
+    let mut tried = vec![f64::NAN; ships.len()];
     let mut joint = combine_ships(ships)?;
     for _ in 0..RELINEARISE_ROUNDS {
         let lag = joint.lag_s;
         let mut changed = false;
         for (i, s) in ships.iter_mut().enumerate() {
-            // Measured at about this lag already: its secant stands.
-            let near = (lag - measured_at[i]).abs() <= 0.5 * RELINEARISE_S;
-            if !s.far_from(lag) || near {
+            if !own[i].far_from(lag) {
+                // Back near its own lag: its own valley is the better line there.
+                if *s != own[i] {
+                    *s = own[i];
+                    changed = true;
+                }
+                tried[i] = f64::NAN;
                 continue;
             }
-            measured_at[i] = lag;
-            if let Some(slope) = held_at(i, lag).and_then(|held| s.secant_slope(held)) {
-                s.slope_deg_per_s = slope;
+            if (lag - tried[i]).abs() <= RELINEARISE_MOVE_S {
+                continue;
+            }
+            tried[i] = lag;
+            let Some(here) = held_at(i, lag) else {
+                continue;
+            };
+            // 1 s on, or back where that leaves the lag window.
+            let line = held_at(i, here.1 + TRADE_STEP_S)
+                .and_then(|there| own[i].tangent_through(here, there))
+                .or_else(|| {
+                    let back = held_at(i, here.1 - TRADE_STEP_S)?;
+                    own[i].tangent_through(here, back)
+                });
+            if let Some(line) = line {
+                *s = line;
                 changed = true;
             }
         }
         if !changed {
             break;
         }
-        joint = combine_ships(ships)?;
+        // The last joint stands where the new valleys leave none (not seen: the lag's
+        // prior keeps the equations solvable).
+        match combine_ships(ships) {
+            Some(j) => joint = j,
+            None => break,
+        }
     }
     Some(joint)
 }
@@ -336,35 +375,45 @@ mod tests {
     }
 
     /// Two ships whose fits sit at wrong lags (12.1 and -7.9 s, +-10 s), their true
-    /// valleys curved (alpha = -35.2 + 0.1 (L - 2.1)^2: at their own lags +-2 deg/s), and
-    /// a vague sound third (as the traffic scene's yacht). Their tangents cross at a tight
-    /// wrong -45.2 and leave out the third; measured again at that lag, their secants
-    /// cross where a brute-force minimisation of the curved valleys does.
+    /// valleys curved differently (alpha = -35.2 + c (L - 2.1)^2, c = 0.1 and 0.06: at
+    /// their own lags +2.0 and -1.2 deg/s), a vague sound third near the truth, and an
+    /// ended pass far off in lag (-3 +- 4 s, flat valley), which cannot be measured
+    /// again. The tangents cross at a wrong -42.7, 48 sigma from the truth; measured
+    /// again at the joint's lag (over rounds: the lag moves), the tangents there cross
+    /// where a brute-force minimisation of the curves does.
     #[test]
     fn valleys_measured_again_at_the_joint_lag_cross_where_the_curves_do() {
-        let curve = |lag: f64| -35.2 + 0.1 * (lag - 2.1).powi(2);
-        let (a, b) = (curve, curve);
+        let curve = |c: f64| move |lag: f64| -35.2 + c * (lag - 2.1).powi(2);
+        let (a, b) = (curve(0.1), curve(0.06));
         let ships = [
             ship(a(12.1), 0.2, 12.1, 10.0, 2.0),
-            ship(b(-7.9), 0.2, -7.9, 10.0, -2.0),
-            ship(-35.97, 2.6, 2.35, 3.0, -0.46),
+            ship(b(-7.9), 0.2, -7.9, 10.0, -1.2),
+            ship(-35.9, 2.6, 2.35, 3.0, -0.46),
+            ship(-35.2, 1.0, -3.0, 4.0, 0.0),
         ];
         let linear = combine_ships(&ships).unwrap();
-        assert!((linear.orientation_deg + 45.2).abs() < 0.5, "{linear:?}");
-        assert_eq!(linear.included, [true, true, false]);
+        // Measured: -42.68 +- 0.156, every ship kept (two at odds: the spread widens it).
+        assert!((linear.orientation_deg + 42.7).abs() < 0.5, "{linear:?}");
+        assert!((linear.orientation_deg + 35.2).abs() > 10.0 * linear.sigma_deg);
         let mut measured = ships;
-        let mut calls = 0;
+        let mut calls = [0; 4];
         let j = combine_relinearised(&mut measured, |i, lag| {
-            calls += 1;
-            [Some((a(lag), lag)), Some((b(lag), lag)), None][i]
+            calls[i] += 1;
+            [Some((a(lag), lag)), Some((b(lag), lag)), None, None][i]
         })
         .unwrap();
-        // The reference: the curves' own least squares in (alpha, L), by brute force, with
-        // the ships' lag-held variances and lag weights as the joint takes them.
+        // The reference: the curves' own least squares in (alpha, L) by brute force, with
+        // the lag-held variances and lag weights the joint takes (the two curved ships'
+        // at the floor of `conditional_var` with either slope).
         let objective = |alpha: f64, lag: f64| {
             let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
-            let mean = ships.iter().map(|s| s.lag_s).sum::<f64>() / 3.0;
-            let fits = [a(lag), b(lag), ships[2].orientation_at(lag)];
+            let mean = ships.iter().map(|s| s.lag_s).sum::<f64>() / 4.0;
+            let fits = [
+                a(lag),
+                b(lag),
+                ships[2].orientation_at(lag),
+                ships[3].orientation_at(lag),
+            ];
             w0 * (lag - mean).powi(2)
                 + ships
                     .iter()
@@ -386,19 +435,16 @@ mod tests {
                 }
             }
         }
-        // Measured: -35.2003 +- 0.045 at lag 2.100, the third kept; brute force -35.197 at
-        // lag 1.92 (its grid 0.001 deg by 0.01 s). Each curved ship measured once.
-        assert_eq!(calls, 2);
-        assert_eq!(j.included, [true, true, true], "{j:?}");
-        assert!((j.orientation_deg - best.1).abs() < 0.01, "{j:?} {best:?}");
+        // Measured: -35.147 +- 0.070 at lag 0.82 +- 1.97, every ship kept, four rounds;
+        // brute force -35.156 at lag 1.36 (its grid 0.001 deg by 0.01 s).
+        assert_eq!(j.included, [true, true, true, true], "{j:?}");
+        assert!((j.orientation_deg - best.1).abs() < 0.03, "{j:?} {best:?}");
         assert!(
             (j.orientation_deg + 35.2).abs() < 2.0 * j.sigma_deg,
             "{j:?}"
         );
-        assert_eq!(measured[2], ships[2]);
-        assert!(
-            (measured[0].slope_deg_per_s - 1.0).abs() < 1e-9,
-            "{measured:?}"
-        );
+        // The sound third never far; the pass not measurable: both as they came.
+        assert_eq!(calls[2], 0);
+        assert_eq!((measured[2], measured[3]), (ships[2], ships[3]));
     }
 }

@@ -79,10 +79,10 @@ fn joint(e: &Value) -> (f64, [f64; 2]) {
 ///
 /// Measured (with the knots of `simulate`): the seven lines of the three AIS ships tied
 /// to their ships (the yacht's 611 Hz found twice, as two lines), the boat's 421 Hz left
-/// out; alpha -35.097, 95% [-35.377, -34.818] against -35.2 (error +0.103); alone the
+/// out; alpha -35.099, 95% [-35.376, -34.822] against -35.2 (error +0.101); alone the
 /// cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354, -34.921], the
 /// yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +- 7.1 s (the arm's
-/// share in it), measured again at the joint's lag of 1.65 s: -35.53 there, where its
+/// share in it), measured again at the joint's lag of 1.66 s: -35.49 there, where its
 /// valley's tangent said -37.9. With each ship's lag the plain mean of its lines' and
 /// no second measure (before both): -35.249 [-35.435, -35.062]. The yacht's lag was then
 /// 2.35 +- 21.5 s at 95% (the mean of its two lines' half-widths, one line weak), which
@@ -133,7 +133,10 @@ fn three_ais_ships_and_one_without() {
     let (got, ci) = joint(e);
     assert_eq!(e["ships_used"], 3, "{e}");
     assert!((got - alpha).abs() < 0.2, "{got}");
-    // Tighter than either precise ship alone: the clock offset they share.
+    // Measured 0.554 wide: wider than the tanker alone (0.433). The joint adds each ship's
+    // lever arm's forward error to its lag (+-1.1 s for the tanker, `solve_fit`), and the
+    // cargo ship's and the tanker's valleys are nearly parallel, so the shared lag (+-0.85
+    // s, 1 sigma) moves both.
     assert!(ci[1] - ci[0] < 2.0 * 0.35, "{ci:?}");
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
     assert!(e["change"].is_null(), "{e}");
@@ -147,14 +150,14 @@ fn three_ais_ships_and_one_without() {
 ///
 /// Measured (knots of 16): 180.8 Hz tied to the cargo ship, its fit -35.250 (error
 /// -0.050); 186.0 Hz to the tanker, -35.177 (+0.023); their residuals 0.0037 and 0.0055
-/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.159, 95% [-35.460,
-/// -34.859]. With only each bearing's main peak kept downstream (the other peaks dropped
+/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.161, 95% [-35.458,
+/// -34.863]. With only each bearing's main peak kept downstream (the other peaks dropped
 /// in `lines::slots`), the two lines' fits go to -22.4 and -106.3 deg (+-25 and +-33,
-/// lags 28 s off) and this test fails; the joint holds, -35.083 [-35.407, -34.760].
+/// lags 28 s off) and this test fails; the joint holds, -35.085 [-35.406, -34.765].
 /// Either guard alone holds it: each ship's lag its sound line's
 /// (`sine::estimate_out::combined_lag`), -35.055 [-35.379, -34.732]; the ships measured
-/// again at the joint's lag (`traffic::joint::combine_relinearised`), -35.206 [-35.314,
-/// -35.097]. Before both, the failed lines pulled the two ships' lags to +15.2 and -13.0
+/// again at the joint's lag (`traffic::joint::combine_relinearised`), -35.304 [-35.534,
+/// -35.073]. Before both, the failed lines pulled the two ships' lags to +15.2 and -13.0
 /// s and their valleys' tangents met at a tight wrong -7.94 [-8.03, -7.85], the third
 /// ship left out as the outlier.
 #[test]
