@@ -64,7 +64,7 @@ impl SineEstimator {
     /// weighted mean of their half-widths. The one clock and track are every frequency's:
     /// their lag errors are taken as common (not averaged down), as the combination's
     /// alpha takes its common share. A plain mean let a frequency whose fit had failed
-    /// (its lag 28 s off, +-30 s) carry a ship's lag 13 s away from its other, sound
+    /// (its lag 28 s off, its interval tens of seconds) carry a ship's lag 13 s away from its other, sound
     /// frequency's; the traffic estimator's joint then met two such ships at a tight,
     /// wrong orientation. None without a finite half-width.
     fn combined_lag(&self, included: u64) -> Option<(f64, f64)> {
