@@ -28,7 +28,8 @@ pub fn dft_rows(x: &[f32], kernels: &[f64], n: usize, out: &mut [f64]) {
 /// j r_im[l]), a real trigonometric polynomial at the points z_g = z_re[g] + j z_im[g] of
 /// the unit circle, by Horner's rule: one complex multiply-add per term and point, and
 /// nothing read but z and r (a table of the powers z_g^l would be read from memory for
-/// every term). Eight points at a time, so the multiply-adds of one term are independent.
+/// every term). Eight points at a time, so the multiply-adds of one term are independent
+/// (in the AVX2 build two registers of four points: `polynomial_avx2_fma`).
 pub fn trigonometric_polynomial(
     r_re: &[f64],
     r_im: &[f64],
@@ -59,7 +60,58 @@ unsafe fn polynomial_avx2_fma(
     z_im: &[f64],
     out: &mut [f64],
 ) {
-    polynomial_body::<true>(r_re, r_im, z_re, z_im, out)
+    use std::arch::x86_64::{
+        _mm256_fmadd_pd, _mm256_fmsub_pd, _mm256_fnmadd_pd, _mm256_loadu_pd, _mm256_set1_pd,
+        _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    // `polynomial_points::<8, true>`'s operations, four points to a register: the compiler
+    // left that body scalar (one point per multiply-add, a quarter of the width). The same
+    // fused operations on the same values give the same bits (fnmadd(b, z, r) is
+    // fma(-b, z, r); fmsub(h, z, p) is fma(h, z, -p)).
+    let points = out.len().min(z_re.len()).min(z_im.len());
+    let terms = r_re.len().min(r_im.len());
+    let r0 = if terms > 0 { r_re[0] } else { 0.0 };
+    let mut g = 0;
+    while g + 8 <= points {
+        // SAFETY: g + 8 <= points, within all three slices; unaligned loads and stores.
+        unsafe {
+            let (zr0, zr1) = (
+                _mm256_loadu_pd(z_re.as_ptr().add(g)),
+                _mm256_loadu_pd(z_re.as_ptr().add(g + 4)),
+            );
+            let (zi0, zi1) = (
+                _mm256_loadu_pd(z_im.as_ptr().add(g)),
+                _mm256_loadu_pd(z_im.as_ptr().add(g + 4)),
+            );
+            let (mut hr0, mut hi0) = if terms > 1 {
+                (
+                    _mm256_set1_pd(r_re[terms - 1]),
+                    _mm256_set1_pd(r_im[terms - 1]),
+                )
+            } else {
+                (_mm256_setzero_pd(), _mm256_setzero_pd())
+            };
+            let (mut hr1, mut hi1) = (hr0, hi0);
+            for l in (1..terms.saturating_sub(1)).rev() {
+                let (rr, ri) = (_mm256_set1_pd(r_re[l]), _mm256_set1_pd(r_im[l]));
+                let nr0 = _mm256_fmadd_pd(hr0, zr0, _mm256_fnmadd_pd(hi0, zi0, rr));
+                let ni0 = _mm256_fmadd_pd(hr0, zi0, _mm256_fmadd_pd(hi0, zr0, ri));
+                let nr1 = _mm256_fmadd_pd(hr1, zr1, _mm256_fnmadd_pd(hi1, zi1, rr));
+                let ni1 = _mm256_fmadd_pd(hr1, zi1, _mm256_fmadd_pd(hi1, zr1, ri));
+                (hr0, hi0, hr1, hi1) = (nr0, ni0, nr1, ni1);
+            }
+            let (two, r0v) = (_mm256_set1_pd(2.0), _mm256_set1_pd(r0));
+            let re0 = _mm256_fmsub_pd(hr0, zr0, std::arch::x86_64::_mm256_mul_pd(hi0, zi0));
+            let re1 = _mm256_fmsub_pd(hr1, zr1, std::arch::x86_64::_mm256_mul_pd(hi1, zi1));
+            _mm256_storeu_pd(out.as_mut_ptr().add(g), _mm256_fmadd_pd(two, re0, r0v));
+            _mm256_storeu_pd(out.as_mut_ptr().add(g + 4), _mm256_fmadd_pd(two, re1, r0v));
+        }
+        g += 8;
+    }
+    while g < points {
+        polynomial_points::<1, true>(r_re, r_im, z_re, z_im, out, g);
+        g += 1;
+    }
 }
 
 /// x y + acc, fused where the build has FMA (`mul_add` without hardware FMA would call a
@@ -274,6 +326,33 @@ mod tests {
                 assert!(
                     (got - want).abs() < 1e-12,
                     "{terms} terms, point {g}: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    /// The AVX2 path (where the CPU has it) gives the portable body's bits: the same fused
+    /// operations in the same order (`mul_add` without the hardware is exactly rounded).
+    #[test]
+    fn the_vector_path_gives_the_portable_bits() {
+        for (terms, points) in [(0, 9), (1, 8), (2, 17), (19, 1001), (7, 4)] {
+            let r_re: Vec<f64> = (0..terms).map(|l| (l as f64 * 0.37).sin() * 3.0).collect();
+            let r_im: Vec<f64> = (0..terms).map(|l| (l as f64 * 0.91).cos() - 0.2).collect();
+            let z_re: Vec<f64> = (0..points)
+                .map(|g| (g as f64 * 0.011 - 1.3).cos())
+                .collect();
+            let z_im: Vec<f64> = (0..points)
+                .map(|g| (g as f64 * 0.011 - 1.3).sin())
+                .collect();
+            let mut got = vec![f64::NAN; points];
+            let mut want = vec![f64::NAN; points];
+            trigonometric_polynomial(&r_re, &r_im, &z_re, &z_im, &mut got);
+            polynomial_body::<true>(&r_re, &r_im, &z_re, &z_im, &mut want);
+            for g in 0..points {
+                assert_eq!(
+                    got[g].to_bits(),
+                    want[g].to_bits(),
+                    "{terms} terms, point {g}"
                 );
             }
         }

@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use num_complex::Complex32;
 use rustfft::{Fft, FftPlanner};
 
 use super::kernels::dft_rows;
@@ -52,12 +53,13 @@ pub enum SpectrumMethod {
 
 impl SpectrumMethod {
     /// The cheaper method: direct while its snapshot_len * bins multiply-add pairs stay
-    /// below the FFT's ~fft_len * log2(fft_len) / 2 (measured crossover near 5 bins at
-    /// 1024 points and 23 sensors: direct 17-18 us at 3 bins, 49-53 us at 8, the FFT 30-33 us;
-    /// see benches/stages.rs).
+    /// below the single-precision FFT's ~fft_len * log2(fft_len) / 3 (measured crossover
+    /// between 3 and 4 bins at 1024 points and 23 sensors: direct 17.5 us at 3 bins, 50 us
+    /// at 8, the FFT 19-20 us whatever the bins, on a quiet core; the double FFT it replaced
+    /// took 30-33 us and crossed near 5 bins; see benches/stages.rs).
     pub fn cheaper(snapshot_len: usize, fft_len: usize, bins: usize) -> Self {
         let log2 = (usize::BITS - fft_len.max(2).leading_zeros()) as usize;
-        if snapshot_len.saturating_mul(bins).saturating_mul(2) <= fft_len.saturating_mul(log2) {
+        if snapshot_len.saturating_mul(bins).saturating_mul(3) <= fft_len.saturating_mul(log2) {
             SpectrumMethod::Direct
         } else {
             SpectrumMethod::Fft
@@ -65,11 +67,16 @@ impl SpectrumMethod {
     }
 }
 
-/// The FFT path's plan and buffers: a complex FFT in place, two sensors at once.
+/// The FFT path's plan and buffers: a complex FFT in place, two sensors at once, in
+/// single precision, as the samples come (half the time of a double FFT; its rounding,
+/// about 1e-6 of a bin's magnitude, lies far below any snapshot's noise). The bins read
+/// are untangled in double precision.
 struct FftPath {
-    fft: Arc<dyn Fft<f64>>,
-    buffer: Vec<C64>,
-    scratch: Vec<C64>,
+    fft: Arc<dyn Fft<f32>>,
+    /// The window in single precision.
+    window: Vec<f32>,
+    buffer: Vec<Complex32>,
+    scratch: Vec<Complex32>,
 }
 
 /// The snapshot spectrum stage, built once: plans the FFT or tabulates the windowed DFT
@@ -168,10 +175,12 @@ impl SnapshotSpectrum {
                 }
             }
             SpectrumMethod::Fft => {
-                let plan = FftPlanner::<f64>::new().plan_fft_forward(fft_len);
+                let plan = FftPlanner::<f32>::new().plan_fft_forward(fft_len);
+                let zero = Complex32::new(0.0, 0.0);
                 fft = Some(FftPath {
-                    buffer: vec![C64::new(0.0, 0.0); fft_len],
-                    scratch: vec![C64::new(0.0, 0.0); plan.get_inplace_scratch_len()],
+                    window: window.iter().map(|&w| w as f32).collect(),
+                    buffer: vec![zero; fft_len],
+                    scratch: vec![zero; plan.get_inplace_scratch_len()],
                     fft: plan,
                 });
             }
@@ -281,26 +290,30 @@ impl SnapshotSpectrum {
                 let (head, tail) = path.buffer.split_at_mut(n);
                 if pair {
                     let b = &snapshot[(m + 1) * n..(m + 2) * n];
-                    for (((z, &x), &y), &w) in head.iter_mut().zip(a).zip(b).zip(&self.window) {
-                        *z = C64::new(f64::from(x) * w, f64::from(y) * w);
+                    for (((z, &x), &y), &w) in head.iter_mut().zip(a).zip(b).zip(&path.window) {
+                        *z = Complex32::new(x * w, y * w);
                     }
                 } else {
-                    for ((z, &x), &w) in head.iter_mut().zip(a).zip(&self.window) {
-                        *z = C64::new(f64::from(x) * w, 0.0);
+                    for ((z, &x), &w) in head.iter_mut().zip(a).zip(&path.window) {
+                        *z = Complex32::new(x * w, 0.0);
                     }
                 }
                 // In place: the zero padding is rewritten each time.
-                tail.fill(C64::new(0.0, 0.0));
+                tail.fill(Complex32::new(0.0, 0.0));
                 path.fft
                     .process_with_scratch(&mut path.buffer, &mut path.scratch);
+                let at = |k: usize| {
+                    let z = path.buffer[k];
+                    C64::new(f64::from(z.re), f64::from(z.im))
+                };
                 for (f, &bin) in bins.iter().enumerate() {
-                    let zk = path.buffer[bin];
+                    let zk = at(bin);
                     if !pair {
                         out[f * sensors + m] = zk;
                         continue;
                     }
                     // `new` and `set_bin` hold 0 < bin < N / 2.
-                    let zn = path.buffer[fft_len - bin].conj();
+                    let zn = at(fft_len - bin).conj();
                     let (sum, diff) = (zk + zn, zk - zn);
                     out[f * sensors + m] = sum * 0.5;
                     out[f * sensors + m + 1] = C64::new(0.5 * diff.im, -0.5 * diff.re);
@@ -351,6 +364,31 @@ mod tests {
         sum
     }
 
+    /// How far `method` may stand from the naive DFT at a bin of the snapshot `x`: double
+    /// rounding relative to the bin for the direct path; for the single-precision FFT,
+    /// relative to the windowed snapshot's norm (an FFT's rounding spreads over its bins,
+    /// so a weak bin carries the strong bins' share). Measured: at most 1.3e-7 of the norm
+    /// (300 samples, 512 points, 13 bins of random snapshots).
+    fn tolerance(method: SpectrumMethod, x: &[f32], reference: C64) -> f64 {
+        match method {
+            SpectrumMethod::Direct => 1e-10 * (1.0 + reference.norm()),
+            SpectrumMethod::Fft => {
+                let n = x.len();
+                let norm = x
+                    .iter()
+                    .enumerate()
+                    .map(|(t, &v)| {
+                        let w =
+                            0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n as f64).cos();
+                        (w * f64::from(v)).powi(2)
+                    })
+                    .sum::<f64>()
+                    .sqrt();
+                3e-7 * norm
+            }
+        }
+    }
+
     #[test]
     fn matches_a_naive_windowed_dft_at_the_nearest_bin() {
         let (snap, fft_len, fs, sensors) = (300, 512, 4096.0, 3);
@@ -369,11 +407,11 @@ mod tests {
             assert!(stage.process(&snapshot, &mut out));
             for (f, &bin) in [56usize, 125, 1].iter().enumerate() {
                 for m in 0..sensors {
-                    let reference =
-                        naive_dft_bin(&snapshot[m * snap..(m + 1) * snap], fft_len, bin);
+                    let x = &snapshot[m * snap..(m + 1) * snap];
+                    let reference = naive_dft_bin(x, fft_len, bin);
                     let got = out[f * sensors + m];
                     assert!(
-                        (got - reference).norm() < 1e-10 * (1.0 + reference.norm()),
+                        (got - reference).norm() < tolerance(method, x, reference),
                         "f {f} m {m}: {got} vs {reference}"
                     );
                 }
@@ -405,10 +443,10 @@ mod tests {
             assert!(stage.process(&snapshot, &mut out));
             for (slot, bin) in [(0, 56), (1, 57)] {
                 for m in 0..sensors {
-                    let reference =
-                        naive_dft_bin(&snapshot[m * snap..(m + 1) * snap], fft_len, bin);
+                    let x = &snapshot[m * snap..(m + 1) * snap];
+                    let reference = naive_dft_bin(x, fft_len, bin);
                     let got = out[slot * sensors + m];
-                    assert!((got - reference).norm() < 1e-10 * (1.0 + reference.norm()));
+                    assert!((got - reference).norm() < tolerance(method, x, reference));
                 }
             }
             assert_eq!(
@@ -433,6 +471,7 @@ mod tests {
             SpectrumMethod::cheaper(1024, 1024, 3),
             SpectrumMethod::Direct
         );
+        assert_eq!(SpectrumMethod::cheaper(1024, 1024, 4), SpectrumMethod::Fft);
         assert_eq!(SpectrumMethod::cheaper(1024, 1024, 16), SpectrumMethod::Fft);
         let stage = SnapshotSpectrum::new(1024, 1024, 8192.0, &[444.0, 666.0, 702.0], 23);
         assert_eq!(stage.unwrap().method(), SpectrumMethod::Direct);

@@ -41,6 +41,9 @@ pub(crate) struct PeakFinder {
     deviation: Vec<f64>,
     spread: Vec<f64>,
     scratch: Vec<f64>,
+    /// The spread's window of deviations, sorted (one more than the window: a value comes
+    /// in before one goes out).
+    window: Vec<f64>,
     candidates: Vec<Candidate>,
 }
 
@@ -62,7 +65,8 @@ impl PeakFinder {
             level: vec![0.0; n],
             deviation: vec![0.0; n],
             spread: vec![0.0; n],
-            scratch: vec![0.0; (2 * BACKGROUND_BINS).max(2 * SPREAD_BINS + 1)],
+            scratch: vec![0.0; 2 * BACKGROUND_BINS],
+            window: Vec::with_capacity(2 * SPREAD_BINS + 2),
             candidates: Vec::with_capacity(n),
         }
     }
@@ -153,13 +157,41 @@ impl PeakFinder {
                 0.0
             };
         }
-        let bins = self.deviation.len();
-        for i in 0..bins {
-            let near = i.saturating_sub(SPREAD_BINS)..(i + SPREAD_BINS + 1).min(bins);
-            let n = near.len();
-            self.scratch[..n].copy_from_slice(&self.deviation[near]);
-            self.spread[i] = MAD_TO_SIGMA * median(&mut self.scratch[..n]);
+        sliding_medians(
+            &self.deviation,
+            SPREAD_BINS,
+            &mut self.window,
+            &mut self.spread,
+        );
+        for s in &mut self.spread {
+            *s *= MAD_TO_SIGMA;
         }
+    }
+}
+
+/// For every i: `out[i]` = the median (as [`median`]) of `values` within `half` of i (those
+/// that exist). The window slides: kept sorted in `window`, one value in and one out per
+/// step by binary search, against a selection over 2 half + 1 values per bin (that
+/// selection was 2.4% of a traffic replay, three times the spread's other work).
+fn sliding_medians(values: &[f64], half: usize, window: &mut Vec<f64>, out: &mut [f64]) {
+    let rank = |w: &[f64], x: f64| w.partition_point(|v| v.total_cmp(&x).is_lt());
+    window.clear();
+    let (mut lo, mut hi) = (0, 0);
+    for (i, o) in out.iter_mut().enumerate().take(values.len()) {
+        let end = (i + half + 1).min(values.len());
+        while hi < end {
+            let x = values[hi];
+            let at = rank(window, x);
+            window.insert(at, x);
+            hi += 1;
+        }
+        while lo + half < i {
+            // total_cmp's equal is the same bits: the value found is the one going out.
+            let at = rank(window, values[lo]);
+            window.remove(at);
+            lo += 1;
+        }
+        *o = window[window.len() / 2];
     }
 }
 
@@ -195,4 +227,36 @@ pub fn hann_scalloping_gain(delta: f64) -> f64 {
     let x = std::f64::consts::PI * d;
     let w = (x.sin() / x) / (1.0 - d * d);
     1.0 / (w * w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The sliding window's medians are the selections' over each window, bit for bit:
+    /// random values with repeats, windows wider than the values and of one value.
+    #[test]
+    fn sliding_medians_are_each_windows_median() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        for (len, half) in [(630, 200), (50, 200), (400, 3), (1, 0), (17, 0), (0, 4)] {
+            let values: Vec<f64> = (0..len)
+                .map(|_| (rng.random::<f64>() * 20.0).floor() / 7.0)
+                .collect();
+            let mut window = Vec::with_capacity(2 * half + 2);
+            let mut got = vec![f64::NAN; len];
+            sliding_medians(&values, half, &mut window, &mut got);
+            for i in 0..len {
+                let near = i.saturating_sub(half)..(i + half + 1).min(len);
+                let mut scratch = values[near].to_vec();
+                let want = median(&mut scratch);
+                assert_eq!(
+                    got[i].to_bits(),
+                    want.to_bits(),
+                    "len {len} half {half} i {i}"
+                );
+            }
+            assert!(window.capacity() <= 2 * half + 2 || len == 0);
+        }
+    }
 }

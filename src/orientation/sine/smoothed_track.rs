@@ -262,12 +262,16 @@ fn with_offset(
     interp: f64,
 ) -> SourcePoint {
     let [forward, starboard] = arm;
-    let speed = vx.hypot(vy);
-    if (forward != 0.0 || starboard != 0.0) && speed > STOPPED_MPS && speed.is_finite() {
-        let (hx, hy) = (vx / speed, vy / speed);
-        // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
-        x += forward * hx + starboard * hy;
-        y += forward * hy - starboard * hx;
+    if forward != 0.0 || starboard != 0.0 {
+        // Speeds are metres a second: no square can overflow or underflow, so the plain
+        // root (libm's careful hypot was 6% of a traffic replay, called at every sight).
+        let speed = (vx * vx + vy * vy).sqrt();
+        if speed > STOPPED_MPS && speed.is_finite() {
+            let (hx, hy) = (vx / speed, vy / speed);
+            // Starboard is the heading turned 90 deg clockwise: (hy, -hx) in East-North.
+            x += forward * hx + starboard * hy;
+            y += forward * hy - starboard * hx;
+        }
     }
     SourcePoint {
         x,
