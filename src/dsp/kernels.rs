@@ -331,10 +331,17 @@ mod tests {
         }
     }
 
-    /// The AVX2 path (where the CPU has it) gives the portable body's bits: the same fused
-    /// operations in the same order (`mul_add` without the hardware is exactly rounded).
+    /// The AVX2 path gives the portable fused body's bits: the same fused operations in
+    /// the same order (`mul_add` without the hardware is exactly rounded). A CPU without
+    /// AVX2 + FMA runs the unfused body, whose bits differ by design: nothing to compare.
     #[test]
     fn the_vector_path_gives_the_portable_bits() {
+        #[cfg(target_arch = "x86_64")]
+        if !has_avx2_fma() {
+            return;
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        return;
         for (terms, points) in [(0, 9), (1, 8), (2, 17), (19, 1001), (7, 4)] {
             let r_re: Vec<f64> = (0..terms).map(|l| (l as f64 * 0.37).sin() * 3.0).collect();
             let r_im: Vec<f64> = (0..terms).map(|l| (l as f64 * 0.91).cos() - 0.2).collect();

@@ -4,9 +4,10 @@
 //!
 //! Two ways to the same numbers, chosen when the stage is built: a direct DFT of the few
 //! bins needed (tables of w[t] exp(-j 2 pi k t / N) per bin, two dot products per bin and
-//! sensor: snapshot_len * bins multiply-adds) or one complex FFT per two sensors
-//! (about fft_len * log2(fft_len) operations, whatever the number of bins). The paper's
-//! three tonals on a 1024-point snapshot cost a third of an FFT the direct way.
+//! sensor: snapshot_len * bins multiply-adds, in double precision) or one single-precision
+//! complex FFT per two sensors (about fft_len * log2(fft_len) operations, whatever the
+//! number of bins). The paper's three tonals on a 1024-point snapshot go the direct way,
+//! a little cheaper than the FFT (17.5 against 19-20 us on 23 sensors).
 
 use std::sync::Arc;
 
@@ -68,9 +69,10 @@ impl SpectrumMethod {
 }
 
 /// The FFT path's plan and buffers: a complex FFT in place, two sensors at once, in
-/// single precision, as the samples come (half the time of a double FFT; its rounding,
-/// about 1e-6 of a bin's magnitude, lies far below any snapshot's noise). The bins read
-/// are untangled in double precision.
+/// single precision, as the samples come (two thirds of the time of a double FFT; its
+/// rounding, at most 1.3e-7 of the windowed snapshot's norm in the tests, spread over all
+/// bins, lies far below the noise that any bin carries). The bins read are untangled in
+/// double precision.
 struct FftPath {
     fft: Arc<dyn Fft<f32>>,
     /// The window in single precision.
