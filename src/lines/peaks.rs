@@ -172,7 +172,7 @@ impl PeakFinder {
 /// For every i: `out[i]` = the median (as [`median`]) of `values` within `half` of i (those
 /// that exist). The window slides: kept sorted in `window`, one value in and one out per
 /// step by binary search, against a selection over 2 half + 1 values per bin (that
-/// selection was 2.4% of a traffic replay, three times the spread's other work).
+/// selection was 2.4% of a traffic replay).
 fn sliding_medians(values: &[f64], half: usize, window: &mut Vec<f64>, out: &mut [f64]) {
     let rank = |w: &[f64], x: f64| w.partition_point(|v| v.total_cmp(&x).is_lt());
     window.clear();
