@@ -145,6 +145,7 @@ mod tests {
                 lag_s: 2.1,
                 sigma_lag_s: 0.3,
                 slope_deg_per_s: 0.0,
+                lag_share: 1.0,
             },
         }
     }

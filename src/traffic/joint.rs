@@ -1,11 +1,19 @@
 //! One orientation and one clock offset for the array from every ship's fit. A ship's fit
 //! gives its orientation alpha_i and lag L_i with their sigmas, and how its orientation
-//! trades with its lag, s_i = d alpha / d L at its best fit (measured by a second fit with
-//! the lag held one second away). As a Gaussian in (alpha, L): L ~ N(L_i, sigma_L^2) and
-//! alpha | L ~ N(alpha_i + s_i (L - L_i), sigma_alpha^2 - s_i^2 sigma_L^2). Two straight
-//! passes on different courses trade at different slopes: together they fix both, where
-//! neither does alone. The ships' errors are independent (their own GPS, lever arms and
-//! bearings), so their information adds.
+//! trades with its lag along its valley, v_i = d alpha / d L at its best fit (measured by
+//! a second fit with the lag held one second away). Its lag is the clock offset only to
+//! within its lever arm's forward error over its speed (sigma_A): sigma_L^2 = sigma_F^2 +
+//! sigma_A^2, sigma_F the fit's own. The arm moves the whole valley along the lag, so it
+//! adds to the lag's variance and not to the orientation's: the covariance of (alpha_i,
+//! L_i) is [[sigma_alpha^2, v_i sigma_F^2], [v_i sigma_F^2, sigma_L^2]]. As a Gaussian:
+//! L ~ N(L_i, sigma_L^2) and alpha | L ~ N(alpha_i + s_i (L - L_i), sigma_alpha^2 - s_i^2
+//! sigma_L^2), with s_i = v_i sigma_F^2 / sigma_L^2 (`ShipSolution::slope_deg_per_s`).
+//! Taking s_i = v_i there, as before, took the arm's share of the lag as known along the
+//! valley: the conditional variance went to its floor and the joint's interval held the
+//! truth in 32 of 40 runs of four close fast ships at bearing level (rms z 2.03; 39 of 40
+//! with the AIS positions exact). Two straight passes on different courses trade at
+//! different slopes: together they fix both, where neither does alone. The ships' errors
+//! are independent (their own GPS, lever arms and bearings), so their information adds.
 
 use super::TRADE_STEP_S;
 use crate::base::angle::wrap_deg;
@@ -29,8 +37,12 @@ pub struct ShipSolution {
     pub sigma_deg: f64,
     pub lag_s: f64,
     pub sigma_lag_s: f64,
-    /// d alpha / d lag along the fit's valley, degrees per second.
+    /// d alpha / d L of the Gaussian (the module documentation's s_i): the valley's slope
+    /// times `lag_share`, degrees per second.
     pub slope_deg_per_s: f64,
+    /// The fit's own share of the lag's variance, sigma_F^2 / sigma_L^2 in (0, 1] (the
+    /// rest is the lever arm's); 1 for a pass from the journal, which keeps s_i itself.
+    pub lag_share: f64,
 }
 
 impl ShipSolution {
@@ -63,16 +75,17 @@ impl ShipSolution {
     }
 
     /// Its valley as the line through `here` and `there`, two fits of it with the lag
-    /// held (each its orientation and the lag it reached): the tangent at the lag held,
-    /// its orientation at its own lag read along that line. Its sigmas and its own lag,
-    /// the lag's measurement, stay. None where the two lags are closer than 0.1 s (the
-    /// lag window's edge) or an orientation is not finite.
+    /// held (each its orientation and the lag it reached): the tangent at the lag held
+    /// (times `lag_share`, as every slope here), its orientation at its own lag read along
+    /// that line from `here`. Its sigmas and its own lag, the lag's measurement, stay.
+    /// None where the two lags are closer than 0.1 s (the lag window's edge) or an
+    /// orientation is not finite.
     pub fn tangent_through(&self, here: (f64, f64), there: (f64, f64)) -> Option<ShipSolution> {
         let dl = there.1 - here.1;
         if !(here.0.is_finite() && there.0.is_finite() && dl.abs() > 0.1) {
             return None;
         }
-        let slope = wrap_deg(there.0 - here.0) / dl;
+        let slope = self.lag_share * wrap_deg(there.0 - here.0) / dl;
         Some(ShipSolution {
             orientation_deg: wrap_deg(here.0 + slope * (self.lag_s - here.1)),
             slope_deg_per_s: slope,
@@ -319,6 +332,7 @@ mod tests {
             lag_s: lag,
             sigma_lag_s: sigma_lag,
             slope_deg_per_s: slope,
+            lag_share: 1.0,
         }
     }
 

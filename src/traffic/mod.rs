@@ -25,6 +25,8 @@ mod resume;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_coverage;
+#[cfg(test)]
 mod tests_predicted;
 
 use std::collections::VecDeque;
@@ -673,12 +675,22 @@ fn solve_fit(fleet: &Fleet, fit: &mut ShipFit, keep: bool) -> Option<ShipSolutio
         .and_then(|s| s.track.state_at(middle_ns))
         .map_or(0.0, |s| s.velocity_mps[0].hypot(s.velocity_mps[1]));
     let arm_lag_s = fit.arm_forward_sigma_m / speed.max(MIN_ARM_SPEED_MPS);
+    let own_lag_s = refits.lag_ci95_s / Z95;
+    let sigma_lag_s = own_lag_s.hypot(arm_lag_s);
+    // The arm moves the valley along the lag: the slope of the Gaussian is the valley's
+    // times the fit's share of the lag's variance (`joint`'s documentation).
+    let lag_share = if sigma_lag_s > 0.0 {
+        (own_lag_s / sigma_lag_s).powi(2)
+    } else {
+        1.0
+    };
     Some(ShipSolution {
         orientation_deg: refits.orientation_deg,
         sigma_deg: refits.sigma_deg,
         lag_s: refits.lag_s,
-        sigma_lag_s: (refits.lag_ci95_s / Z95).hypot(arm_lag_s),
-        slope_deg_per_s: refits.slope_deg_per_s,
+        sigma_lag_s,
+        slope_deg_per_s: lag_share * refits.slope_deg_per_s,
+        lag_share,
     })
 }
 

@@ -23,6 +23,7 @@ impl TrafficEstimator {
                     lag_s: record.lag_s,
                     sigma_lag_s: record.sigma_lag_s,
                     slope_deg_per_s: record.slope_deg_per_s,
+                    lag_share: 1.0,
                 },
             },
         });

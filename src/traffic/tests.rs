@@ -95,13 +95,23 @@ pub(super) fn inputs(
     passes: &[(&TestShip, f64, f64)],
     duration_s: f64,
 ) -> Vec<(i64, Input)> {
+    inputs_seeded(config, passes, duration_s, 0)
+}
+
+/// [`inputs`] with the bearing simulator's seeds moved by `seed`.
+pub(super) fn inputs_seeded(
+    config: &Config,
+    passes: &[(&TestShip, f64, f64)],
+    duration_s: f64,
+    seed: u64,
+) -> Vec<(i64, Input)> {
     let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     let line_noise = Normal::new(0.0, 0.02).unwrap();
     let mut inputs: Vec<(i64, Input)> = Vec::new();
     for (k, &(ship, start_s, alpha)) in passes.iter().enumerate() {
         let shift = (start_s * 1e9) as i64;
-        let run = ship.run(config, 10 + k as u64, duration_s, alpha);
+        let run = ship.run(config, seed + 10 + k as u64, duration_s, alpha);
         if let Some(mmsi) = ship.mmsi {
             let h = ship.heading();
             let sog = (ship.speed_mps * 3600.0 / 1852.0 * 10.0).round() / 10.0;
@@ -250,8 +260,9 @@ fn two_straight_passes_and_a_ship_without_ais() {
     let error = e.orientation_deg - TRUE_ALPHA;
     let half = 0.5 * (e.ci95_deg[1] - e.ci95_deg[0]);
 
-    // Measured: error -0.025 deg, +-0.081; lag 2.11 +- 0.35 s. Each ship alone: +-0.36
-    // and +-0.37 (its lag open to +-1.1 and +-0.9 s).
+    // Measured: error -0.060 deg, +-0.260; lag 2.20 +- 1.79 s (the lever arm's forward
+    // error moves each valley along the lag). Each ship alone: +-0.36 and +-0.37 (its lag
+    // open to +-1.1 and +-0.9 s).
     assert_eq!(e.ships_used, 2);
     assert!(error.abs() < 0.1, "{error}");
     assert!(error.abs() <= half, "the interval +-{half} misses {error}");
@@ -264,8 +275,9 @@ fn two_straight_passes_and_a_ship_without_ais() {
             0.5 * (hi - lo)
         );
     }
-    // Together, better than either alone: the one clock offset they share.
-    assert!(half < 0.2, "{half}");
+    // Together, better than either alone: the one clock offset they share (+-0.081 with
+    // the lever arm's lag taken as known along the valleys, `joint`).
+    assert!(half < 0.3, "{half}");
     assert!((e.lag_s - CLOCK_S).abs() < 0.5, "{}", e.lag_s);
 }
 
@@ -312,9 +324,10 @@ fn a_turn_of_the_array_between_passes_is_detected() {
     assert_eq!((stats.passes, e.passes, e.ships.len()), (3, 3, 1));
     let c = e.change.expect("a change");
     assert_eq!((c.passes_before, c.passes_after), (2, 2));
-    // Measured: -35.204 +- 0.046 and -32.189 +- 0.047 (1 sigma), chi-square 2151.
-    assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.1, "{c:?}");
-    assert!((c.orientation_after_deg - turned).abs() < 0.1, "{c:?}");
+    // Measured: -35.222 +- 0.148 and -32.326 +- 0.151 (1 sigma), chi-square 188 (with
+    // the lever arm's lag taken as known along the valleys: +-0.046 and +-0.047).
+    assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.3, "{c:?}");
+    assert!((c.orientation_after_deg - turned).abs() < 0.3, "{c:?}");
     // Between the end of the second pass and the start of the third.
     let t0 = T0_NS + (600.0e9) as i64;
     assert!(

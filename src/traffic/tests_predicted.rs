@@ -138,14 +138,15 @@ fn two_ships_alike_in_doppler_are_told_apart_by_their_bearings() {
         Association::NoShip
     );
 
-    // Four ships in the estimate. Measured: -35.199, 95% +-0.059.
+    // Four ships in the estimate. Measured: -35.204, 95% +-0.192 (+-0.059 with the lever
+    // arm's lag taken as known along the valleys, `joint`).
     let e = estimator.estimate().unwrap();
     let (error, half) = (
         e.orientation_deg - TRUE_ALPHA,
         0.5 * (e.ci95_deg[1] - e.ci95_deg[0]),
     );
     assert_eq!(e.ships_used, 4);
-    assert!(error.abs() <= half && half < 0.12, "{error} +-{half}");
+    assert!(error.abs() <= half && half < 0.3, "{error} +-{half}");
 }
 
 /// Before any pass has ended, the orientation all ships share (`bearing_track`): the
@@ -207,12 +208,13 @@ fn before_any_pass_the_shared_orientation_tells_two_ships_apart() {
             "{line}: {bases:?}"
         );
     }
-    // Three ships in the estimate. Measured: -35.205, 95% [-35.297, -35.112].
+    // Three ships in the estimate. Measured: -35.104, 95% [-35.349, -34.860] (with the
+    // lever arm's lag taken as known along the valleys: [-35.297, -35.112]).
     let e = estimator.estimate().unwrap();
     assert_eq!(e.ships_used, 3);
     assert!(
         e.ci95_deg[0] <= TRUE_ALPHA && TRUE_ALPHA <= e.ci95_deg[1],
         "{e:?}"
     );
-    assert!(e.ci95_deg[1] - e.ci95_deg[0] < 0.3, "{e:?}");
+    assert!(e.ci95_deg[1] - e.ci95_deg[0] < 0.6, "{e:?}");
 }

@@ -79,15 +79,12 @@ fn joint(e: &Value) -> (f64, [f64; 2]) {
 ///
 /// Measured (with the knots of `simulate`): the seven lines of the three AIS ships tied
 /// to their ships (the yacht's 611 Hz found twice, as two lines), the boat's 421 Hz left
-/// out; alpha -35.099, 95% [-35.376, -34.822] against -35.2 (error +0.101); alone the
-/// cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354, -34.921], the
-/// yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +- 7.1 s (the arm's
-/// share in it), measured again at the joint's lag of 1.66 s: -35.49 there, where its
-/// valley's tangent said -37.9. With each ship's lag the plain mean of its lines' and
-/// no second measure (before both): -35.249 [-35.435, -35.062]. The yacht's lag was then
-/// 2.35 +- 21.5 s at 95% (the mean of its two lines' half-widths, one line weak), which
-/// the joint's floor on a ship's lag-held variance turned into a tight constraint on its
-/// valley (+-0.82 deg): narrower, but not from the yacht's bearings.
+/// out; alpha -35.153, 95% [-35.338, -34.968] against -35.2 (error +0.047), lag 1.75 +-
+/// 1.71 s; alone the cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354,
+/// -34.921], the yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +-
+/// 7.1 s, measured again at the joint's lag: -35.47. Before the joint took the lever
+/// arm's share of each ship's lag as moving its whole valley (`traffic::joint`): -35.099
+/// [-35.376, -34.822].
 #[test]
 fn three_ais_ships_and_one_without() {
     let dir = common::scratch();
@@ -133,11 +130,9 @@ fn three_ais_ships_and_one_without() {
     let (got, ci) = joint(e);
     assert_eq!(e["ships_used"], 3, "{e}");
     assert!((got - alpha).abs() < 0.2, "{got}");
-    // Measured 0.554 wide: wider than the tanker alone (0.433). The joint adds each ship's
-    // lever arm's forward error to its lag (+-1.1 s for the tanker, `solve_fit`), and the
-    // cargo ship's and the tanker's valleys are nearly parallel, so the shared lag (+-0.85
-    // s, 1 sigma) moves both.
-    assert!(ci[1] - ci[0] < 2.0 * 0.35, "{ci:?}");
+    // Measured 0.369 wide, against 0.433 for the tanker alone (0.554 when the joint took
+    // the lever arm's forward error, in each ship's lag, as leaving its valley's slope).
+    assert!(ci[1] - ci[0] < 0.5, "{ci:?}");
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
     assert!(e["change"].is_null(), "{e}");
 }
@@ -150,10 +145,12 @@ fn three_ais_ships_and_one_without() {
 ///
 /// Measured (knots of 16): 180.8 Hz tied to the cargo ship, its fit -35.250 (error
 /// -0.050); 186.0 Hz to the tanker, -35.177 (+0.023); their residuals 0.0037 and 0.0055
-/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.161, 95% [-35.458,
-/// -34.863]. With only each bearing's main peak kept downstream (the other peaks dropped
-/// in `lines::slots`), the two lines' fits go to -22.4 and -106.3 deg (+-25 and +-33,
-/// lags 28 s off) and this test fails; the joint holds, -35.085 [-35.406, -34.765].
+/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.181, 95% [-35.391,
+/// -34.971] (-35.161 [-35.458, -34.863] before the joint's fix of the lever arm's share,
+/// as were the figures below). With only each bearing's main peak kept downstream (the
+/// other peaks dropped in `lines::slots`), the two lines' fits go to -22.4 and -106.3 deg
+/// (+-25 and +-33, lags 28 s off) and this test fails; the joint holds, -35.085 [-35.406,
+/// -34.765].
 /// Either guard alone holds it: each ship's lag its sound line's
 /// (`sine::estimate_out::combined_lag`), -35.055 [-35.379, -34.732]; the ships measured
 /// again at the joint's lag (`traffic::joint::combine_relinearised`), -35.304 [-35.534,
@@ -341,11 +338,12 @@ snr_db_at_1km = -33.0
 /// published is the array's since, with an interval that holds.
 ///
 /// Measured (with the knots of `simulate`): every line tied to its own ship; before
-/// -35.148 (1 sigma 0.104), after -32.158 (0.075), chi-square 542; published -32.158, 95%
-/// [-32.305, -32.011]. Over six seeds of the scene (21 to 26, knots of 16): the turn
-/// found in all, before -0.19 to +0.05 off, after -0.00 to +0.20; the published interval
-/// missed in two (23 and 26: both later ships 0.17-0.20 deg high at the lag they share,
-/// each within its own interval; without the turn those courses are as high: README).
+/// -35.196 (1 sigma 0.307), after -32.047 (0.224), chi-square 69; published -32.047, 95%
+/// [-32.486, -31.609]. Over six seeds of the scene (21 to 26, knots of 16): the turn found
+/// in all, before -0.355 to +0.095 off (seed 26's beyond the issue's 0.3, within its
+/// interval), after -0.087 to +0.153, every published interval holding (+-0.40 to
+/// +-0.50). Before the joint's fix of the lever arm's share (`traffic::joint`) they were
+/// +-0.13 to +-0.18 and missed in two seeds (23 and 26).
 #[test]
 fn the_array_turned_halfway_is_found() {
     let dir = common::scratch();
@@ -397,8 +395,9 @@ fn the_array_turned_halfway_is_found() {
         got(&c["orientation_before_deg"]) - before,
         got(&c["orientation_after_deg"]) - after,
     );
-    assert!(before_error.abs() < 0.15, "{c}");
-    assert!(after_error.abs() < 0.12, "{c}");
+    // Issue 15: both within 0.3 deg.
+    assert!(before_error.abs() < 0.3, "{c}");
+    assert!(after_error.abs() < 0.3, "{c}");
     // The change lies between the last bearing before the turn and the first after it.
     let (after_ns, before_ns) = (c["after_ns"].as_i64(), c["before_ns"].as_i64());
     assert!(
@@ -407,8 +406,8 @@ fn the_array_turned_halfway_is_found() {
     );
     let alpha = got(&e["orientation_deg"]);
     let ci = [got(&e["ci95_deg"][0]), got(&e["ci95_deg"][1])];
-    assert!((alpha - after).abs() < 0.12, "{e}");
+    assert!((alpha - after).abs() < 0.3, "{e}");
     assert!(ci[0] <= after && after <= ci[1], "{ci:?}");
-    assert!(ci[1] - ci[0] < 0.4, "{ci:?}");
+    assert!(ci[1] - ci[0] < 1.2, "{ci:?}");
     assert_eq!(e["ships_used"], 2, "{e}");
 }
