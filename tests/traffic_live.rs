@@ -92,9 +92,9 @@ fn published(cfg: &str) -> Value {
 /// estimate again from the journal's passes before any new input.
 ///
 /// Measured (played with the exact solve, slower than 20x): 188 AIS messages, 3 passes,
-/// alpha -35.228, 95% [-35.472, -34.984] against -35.2 (error -0.028; the offline replay
-/// of the same scene: +0.103; the yacht's vague lag lets small differences in its fit,
-/// here the order AIS and frames meet, move the joint by about 0.1 deg).
+/// alpha -35.180, 95% [-35.373, -34.986] against -35.2 (error +0.020; the offline replay
+/// of the same scene: +0.046; the yacht's vague lag lets small differences in its fit,
+/// here the order AIS and frames meet, move the joint by a few hundredths of a degree).
 #[test]
 fn ais_over_udp_and_frames_over_iceoryx2_give_the_orientation() {
     let dir = common::scratch();

@@ -12,8 +12,8 @@ use crate::traffic::{Association, TrafficEstimate, TrafficEstimator};
 /// without a ship, and all five ships' fits enter the estimate.
 ///
 /// Measured (64 channels, release, 300 s): 20 lines, 20 ties, none undone; each ship's
-/// four lines within 2.6 Hz of its tonals; -35.218 deg, 95% [-35.327, -35.109] against
-/// -35.2, lag 2.17 +- 0.32 s against 2.1, five ships used.
+/// four lines within 2.6 Hz of its tonals; -35.180 deg, 95% [-35.556, -34.804] against
+/// -35.2, lag 2.06 +- 1.45 s against 2.1, five ships used.
 #[test]
 fn every_tonal_of_the_workload_is_a_line_tied_to_its_ship() {
     let mut config = traffic_config();

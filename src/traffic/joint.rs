@@ -4,14 +4,18 @@
 //! a second fit with the lag held one second away). Its lag is the clock offset only to
 //! within its lever arm's forward error over its speed (sigma_A): sigma_L^2 = sigma_F^2 +
 //! sigma_A^2, sigma_F the fit's own. The arm moves the whole valley along the lag, so it
-//! adds to the lag's variance and not to the orientation's: the covariance of (alpha_i,
-//! L_i) is [[sigma_alpha^2, v_i sigma_F^2], [v_i sigma_F^2, sigma_L^2]]. As a Gaussian:
-//! L ~ N(L_i, sigma_L^2) and alpha | L ~ N(alpha_i + s_i (L - L_i), sigma_alpha^2 - s_i^2
-//! sigma_L^2), with s_i = v_i sigma_F^2 / sigma_L^2 (`ShipSolution::slope_deg_per_s`).
-//! Taking s_i = v_i there, as before, took the arm's share of the lag as known along the
-//! valley: the conditional variance went to its floor and the joint's interval held the
-//! truth in 32 of 40 runs of four close fast ships at bearing level (rms z 2.03; 39 of 40
-//! with the AIS positions exact). Two straight passes on different courses trade at
+//! adds to the lag's variance and not to the orientation's (sigma_alpha, from a fit with
+//! the arm held, carries only what of the arm's error the lag does not take up,
+//! `orientation::sine` `arm_response`): the covariance of (alpha_i, L_i) is
+//! [[sigma_alpha^2, v_i sigma_F^2], [v_i sigma_F^2, sigma_L^2]]. As a Gaussian: L ~
+//! N(L_i, sigma_L^2) and alpha | L ~ N(alpha_i + s_i (L - L_i), sigma_alpha^2 - s_i^2
+//! sigma_L^2), with s_i = v_i sigma_F^2 / sigma_L^2 (`ShipSolution::slope_deg_per_s`):
+//! the valley read at L_i + (sigma_F^2 / sigma_L^2)(L - L_i), the fit's lag that a clock
+//! offset L stands for, the rest of the difference being the arm's. Taking s_i = v_i, as
+//! before, took the arm's share of the lag as known along the valley: the conditional
+//! variance went to its floor and the joint's interval held the truth in 32 of 40 runs
+//! of four close fast ships at bearing level (rms z 2.03; 39 of 40 with the AIS positions
+//! exact). Two straight passes on different courses trade at
 //! different slopes: together they fix both, where neither does alone. The ships' errors
 //! are independent (their own GPS, lever arms and bearings), so their information adds.
 
@@ -40,7 +44,7 @@ pub struct ShipSolution {
     /// d alpha / d L of the Gaussian (the module documentation's s_i): the valley's slope
     /// times `lag_share`, degrees per second.
     pub slope_deg_per_s: f64,
-    /// The fit's own share of the lag's variance, sigma_F^2 / sigma_L^2 in (0, 1] (the
+    /// The fit's own share of the lag's variance, sigma_F^2 / sigma_L^2 in [0, 1] (the
     /// rest is the lever arm's); 1 for a pass from the journal, which keeps s_i itself.
     pub lag_share: f64,
 }
@@ -68,27 +72,35 @@ impl ShipSolution {
         }
     }
 
-    /// Whether its valley should be measured again at the joint's `lag_s` (further than
-    /// [`RELINEARISE_S`] from its own).
+    /// The lag along its own valley that the clock offset `lag_s` stands for: its own lag
+    /// moved by its share of the difference (the rest of the difference is taken as its
+    /// lever arm's), the point of its valley the Gaussian's mean at `lag_s` reads.
+    pub fn fit_lag_at(&self, lag_s: f64) -> f64 {
+        self.lag_s + self.lag_share * (lag_s - self.lag_s)
+    }
+
+    /// Whether its valley should be measured again for the joint's `lag_s`: the lag it
+    /// stands for ([`ShipSolution::fit_lag_at`]) further than [`RELINEARISE_S`] from its own.
     pub fn far_from(&self, lag_s: f64) -> bool {
-        self.usable() && (lag_s - self.lag_s).abs() > RELINEARISE_S
+        self.usable() && (self.fit_lag_at(lag_s) - self.lag_s).abs() > RELINEARISE_S
     }
 
     /// Its valley as the line through `here` and `there`, two fits of it with the lag
-    /// held (each its orientation and the lag it reached): the tangent at the lag held
-    /// (times `lag_share`, as every slope here), its orientation at its own lag read along
-    /// that line from `here`. Its sigmas and its own lag, the lag's measurement, stay.
-    /// None where the two lags are closer than 0.1 s (the lag window's edge) or an
-    /// orientation is not finite.
+    /// held (each its orientation and the lag it reached; `here` held at the lag the
+    /// joint's stands for, [`ShipSolution::fit_lag_at`]): its orientation at its own lag
+    /// read along that line, the valley's tangent, and the Gaussian's slope that tangent
+    /// times `lag_share`, so that its mean at the joint's lag is `here`'s orientation.
+    /// Its sigmas and its own lag, the lag's measurement, stay. None where the two lags
+    /// are closer than 0.1 s (the lag window's edge) or an orientation is not finite.
     pub fn tangent_through(&self, here: (f64, f64), there: (f64, f64)) -> Option<ShipSolution> {
         let dl = there.1 - here.1;
         if !(here.0.is_finite() && there.0.is_finite() && dl.abs() > 0.1) {
             return None;
         }
-        let slope = self.lag_share * wrap_deg(there.0 - here.0) / dl;
+        let valley = wrap_deg(there.0 - here.0) / dl;
         Some(ShipSolution {
-            orientation_deg: wrap_deg(here.0 + slope * (self.lag_s - here.1)),
-            slope_deg_per_s: slope,
+            orientation_deg: wrap_deg(here.0 + valley * (self.lag_s - here.1)),
+            slope_deg_per_s: self.lag_share * valley,
             ..*self
         })
     }
@@ -153,9 +165,10 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
     }
 }
 
-/// A ship whose own lag lies further than this from the joint's, seconds, is measured
-/// again at the joint's lag ([`combine_relinearised`]): twice the step its slope was
-/// measured over (`TRADE_STEP_S`).
+/// A ship whose own lag lies further than this from the one the joint's stands for
+/// ([`ShipSolution::fit_lag_at`]), seconds, is measured again there
+/// ([`combine_relinearised`]): twice the step its slope was measured over
+/// (`TRADE_STEP_S`).
 pub const RELINEARISE_S: f64 = 2.0;
 /// A ship measured again is measured once more when the joint's lag has moved this far
 /// from where it was measured, seconds.
@@ -167,13 +180,14 @@ pub const RELINEARISE_ROUNDS: usize = 4;
 /// on the ships' valleys. A ship's slope is measured 1 s from its own fit; further along,
 /// its valley need not be a line (a fit whose lag a failed frequency pulled 13 s off had
 /// a valley of -2.1 deg/s there and a flat one at the true lag; two such met at a tight
-/// wrong -7.94 deg). So a ship whose lag lies more than [`RELINEARISE_S`] from the
-/// joint's is fitted with its lag held at the joint's and 1 s from it (`held_at(i, lag)`:
-/// its orientation with the lag held there and the lag the fit reached; None where it
-/// cannot be, as for an ended pass, whose fit is gone: it keeps its valley), its valley
-/// becomes the tangent there ([`ShipSolution::tangent_through`]), and the ships are
-/// solved again while the joint's lag moves by more than [`RELINEARISE_MOVE_S`], up to
-/// [`RELINEARISE_ROUNDS`] times. A ship the joint's lag comes back near gets its own
+/// wrong -7.94 deg). So a ship whose lag lies more than [`RELINEARISE_S`] from the one
+/// the joint's stands for on its valley ([`ShipSolution::fit_lag_at`]: the joint's lag
+/// less the lever arm's share of the difference) is fitted with its lag held there and 1
+/// s from it (`held_at(i, lag)`: its orientation with the lag held there and the lag the
+/// fit reached; None where it cannot be, as for an ended pass, whose fit is gone: it
+/// keeps its valley), its valley becomes the tangent there
+/// ([`ShipSolution::tangent_through`]), and the ships are solved again while that lag
+/// moves by more than [`RELINEARISE_MOVE_S`], up to [`RELINEARISE_ROUNDS`] times. A ship the joint's lag comes back near gets its own
 /// valley back. `ships` keeps the valleys used.
 pub fn combine_relinearised(
     ships: &mut [ShipSolution],
@@ -187,6 +201,8 @@ pub fn combine_relinearised(
         let lag = joint.lag_s;
         let mut changed = false;
         for (i, s) in ships.iter_mut().enumerate() {
+            // The point of its valley the joint's lag stands for.
+            let at = own[i].fit_lag_at(lag);
             if !own[i].far_from(lag) {
                 // Back near its own lag: its own valley is the better line there.
                 if *s != own[i] {
@@ -196,11 +212,11 @@ pub fn combine_relinearised(
                 tried[i] = f64::NAN;
                 continue;
             }
-            if (lag - tried[i]).abs() <= RELINEARISE_MOVE_S {
+            if (at - tried[i]).abs() <= RELINEARISE_MOVE_S {
                 continue;
             }
-            tried[i] = lag;
-            let Some(here) = held_at(i, lag) else {
+            tried[i] = at;
+            let Some(here) = held_at(i, at) else {
                 continue;
             };
             // 1 s on, or back where that leaves the lag window.
@@ -386,6 +402,50 @@ mod tests {
         // Alone, its marginal sigma: the conditional part and the lag's through the slope.
         assert!((one.sigma_deg - 0.1).abs() < 0.01, "{one:?}");
         assert!(combine_ships(&[ship(f64::NAN, 1.0, 0.0, 1.0, 0.0)]).is_none());
+    }
+
+    /// Two straight valleys measured again give the valleys they were, whatever share of
+    /// a ship's lag its lever arm holds: ship 1's fit at lag 10.1 (8 s off, half of its
+    /// lag's variance its arm's: its Gaussian's slope 0.22 where its valley's is 0.44),
+    /// ship 2's at -5.9 (8 s off, no arm). Both far from the joint's lag, both measured
+    /// again (ship 1 at 6.1, the lag 2.1 stands for on its valley), the joint as before:
+    /// the truth. Measuring ship 1 at the joint's lag itself, or reading its own lag along
+    /// the Gaussian's slope from there, put it 1.76 deg off.
+    #[test]
+    fn straight_valleys_measured_again_stay_whatever_the_arms_share() {
+        let mut a = ship(-35.2 - 0.22 * (2.1 - 10.1), 1.4, 10.1, 3.0, 0.22);
+        a.lag_share = 0.5;
+        let b = ship(-35.2 + 0.30 * (2.1 + 5.9), 1.0, -5.9, 3.0, -0.30);
+        let valley = [0.44, -0.30];
+        let ships = [a, b];
+        let linear = combine_ships(&ships).unwrap();
+        assert!((linear.orientation_deg + 35.2).abs() < 1e-9, "{linear:?}");
+        assert!((linear.lag_s - 2.1).abs() < 1e-9, "{linear:?}");
+        let mut measured = ships;
+        let mut held = [Vec::new(), Vec::new()];
+        let j = combine_relinearised(&mut measured, |i, lag| {
+            held[i].push(lag);
+            let s = &ships[i];
+            Some((s.orientation_deg + valley[i] * (lag - s.lag_s), lag))
+        })
+        .unwrap();
+        assert!((held[0][0] - 6.1).abs() < 1e-9, "{held:?}");
+        assert!((held[1][0] - 2.1).abs() < 1e-9, "{held:?}");
+        for (m, s) in measured.iter().zip(&ships) {
+            assert!(
+                (m.orientation_deg - s.orientation_deg).abs() < 1e-9,
+                "{m:?}"
+            );
+            assert!(
+                (m.slope_deg_per_s - s.slope_deg_per_s).abs() < 1e-9,
+                "{m:?}"
+            );
+        }
+        assert!(
+            (j.orientation_deg - linear.orientation_deg).abs() < 1e-9,
+            "{j:?}"
+        );
+        assert!((j.sigma_deg - linear.sigma_deg).abs() < 1e-9, "{j:?}");
     }
 
     /// Two ships whose fits sit at wrong lags (12.1 and -7.9 s, +-10 s), their true

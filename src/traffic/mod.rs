@@ -624,7 +624,9 @@ impl TrafficEstimator {
                     mmsi: fit.mmsi,
                     lines: fit.lines.clone(),
                     estimate: fit.estimate.clone()?,
-                    // Along its valley as the joint took it (measured again there).
+                    // Its Gaussian's mean at the joint's lag: its valley where the
+                    // joint's lag stands for (`ShipSolution::fit_lag_at`), measured again
+                    // there when far.
                     orientation_at_common_lag_deg: current
                         .iter()
                         .position(|(i, _)| *i == passes + j)

@@ -79,10 +79,10 @@ fn joint(e: &Value) -> (f64, [f64; 2]) {
 ///
 /// Measured (with the knots of `simulate`): the seven lines of the three AIS ships tied
 /// to their ships (the yacht's 611 Hz found twice, as two lines), the boat's 421 Hz left
-/// out; alpha -35.153, 95% [-35.338, -34.968] against -35.2 (error +0.047), lag 1.75 +-
+/// out; alpha -35.154, 95% [-35.338, -34.969] against -35.2 (error +0.046), lag 1.76 +-
 /// 1.71 s; alone the cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354,
 /// -34.921], the yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +-
-/// 7.1 s, measured again at the joint's lag: -35.47. Before the joint took the lever
+/// 7.1 s, measured again where the joint's lag stands for on its valley: -35.85. Before the joint took the lever
 /// arm's share of each ship's lag as moving its whole valley (`traffic::joint`): -35.099
 /// [-35.376, -34.822].
 #[test]
@@ -145,8 +145,8 @@ fn three_ais_ships_and_one_without() {
 ///
 /// Measured (knots of 16): 180.8 Hz tied to the cargo ship, its fit -35.250 (error
 /// -0.050); 186.0 Hz to the tanker, -35.177 (+0.023); their residuals 0.0037 and 0.0055
-/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.181, 95% [-35.391,
-/// -34.971] (-35.161 [-35.458, -34.863] before the joint's fix of the lever arm's share,
+/// in xi, against 0.0030 and 0.0035 with the bins apart; the joint -35.182, 95% [-35.392,
+/// -34.972] (-35.161 [-35.458, -34.863] before the joint's fix of the lever arm's share,
 /// as were the figures below). With only each bearing's main peak kept downstream (the
 /// other peaks dropped in `lines::slots`), the two lines' fits go to -22.4 and -106.3 deg
 /// (+-25 and +-33, lags 28 s off) and this test fails; the joint holds, -35.085 [-35.406,
