@@ -40,6 +40,24 @@ pub struct Change {
     /// Passes on each side.
     pub passes_before: usize,
     pub passes_after: usize,
+    /// The middle of the first pass after, acquisition-clock ns: the passes are split by
+    /// their middles ([`Change::is_after`]), as they were ordered.
+    #[serde(skip)]
+    pub split_middle_ns: i64,
+}
+
+impl Change {
+    /// Whether `pass` is on the side after the turn, as the split put it: by its middle.
+    /// Its first bearing after `before_ns` is not enough: passes heard together overlap,
+    /// and one of the side before could start or end after one of the side after.
+    pub fn is_after(&self, pass: &TimedSolution) -> bool {
+        middle_ns(pass) >= self.split_middle_ns
+    }
+}
+
+/// The middle of a pass's bearings, acquisition-clock ns.
+fn middle_ns(pass: &TimedSolution) -> i64 {
+    pass.first_ns / 2 + pass.last_ns / 2
 }
 
 /// One pass of a ship: its solution and when it was heard.
@@ -54,7 +72,7 @@ pub struct TimedSolution {
 /// [`CHANGE_CHI2`]; each side must hold [`MIN_PASSES_PER_SIDE`] passes.
 pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
     let mut order: Vec<&TimedSolution> = passes.iter().filter(|p| p.solution.usable()).collect();
-    order.sort_by_key(|p| p.first_ns / 2 + p.last_ns / 2);
+    order.sort_by_key(|p| middle_ns(p));
     let solutions: Vec<ShipSolution> = order.iter().map(|p| p.solution).collect();
     let mut best: Option<(f64, usize, Split)> = None;
     for k in MIN_PASSES_PER_SIDE..=solutions.len().saturating_sub(MIN_PASSES_PER_SIDE) {
@@ -79,6 +97,7 @@ pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
         chi2,
         passes_before: k,
         passes_after: solutions.len() - k,
+        split_middle_ns: middle_ns(order[k]),
     })
 }
 
@@ -174,5 +193,31 @@ mod tests {
             .map(|(k, &a)| pass(k as i64, a))
             .collect();
         assert!(detect_change(&steady).is_none());
+    }
+
+    /// Passes heard together overlap: the second pass before the turn (200 to 1000 s,
+    /// its middle 600 s) goes on after the first after it starts (500 s). The sides are
+    /// the split's, by the passes' middles: the second pass is before, though it ends
+    /// after the first bearing of the side after.
+    #[test]
+    fn overlapping_passes_keep_the_sides_of_their_split() {
+        let span = |from_s: i64, to_s: i64, alpha: f64| TimedSolution {
+            first_ns: from_s * 1_000_000_000,
+            last_ns: to_s * 1_000_000_000,
+            ..pass(0, alpha)
+        };
+        let passes = [
+            span(0, 400, -35.2),
+            span(200, 1000, -35.25),
+            span(500, 900, -32.2),
+            span(800, 1200, -32.15),
+        ];
+        let c = detect_change(&passes).unwrap();
+        assert_eq!((c.passes_before, c.passes_after), (2, 2));
+        assert_eq!(c.before_ns, 500_000_000_000);
+        // The second pass's middle is after the side after's first bearing.
+        assert!(middle_ns(&passes[1]) >= c.before_ns);
+        let after: Vec<bool> = passes.iter().map(|p| c.is_after(p)).collect();
+        assert_eq!(after, [false, false, true, true]);
     }
 }

@@ -170,8 +170,9 @@ pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
 /// ([`combine_relinearised`]): twice the step its slope was measured over
 /// (`TRADE_STEP_S`).
 pub const RELINEARISE_S: f64 = 2.0;
-/// A ship measured again is measured once more when the joint's lag has moved this far
-/// from where it was measured, seconds.
+/// A ship measured again is measured once more when the point of its valley the joint's
+/// lag stands for ([`ShipSolution::fit_lag_at`]) has moved this far from where it was
+/// measured, seconds.
 pub const RELINEARISE_MOVE_S: f64 = 0.25;
 /// The most rounds of measuring again and solving.
 pub const RELINEARISE_ROUNDS: usize = 4;
@@ -187,8 +188,9 @@ pub const RELINEARISE_ROUNDS: usize = 4;
 /// fit reached; None where it cannot be, as for an ended pass, whose fit is gone: it
 /// keeps its valley), its valley becomes the tangent there
 /// ([`ShipSolution::tangent_through`]), and the ships are solved again while that lag
-/// moves by more than [`RELINEARISE_MOVE_S`], up to [`RELINEARISE_ROUNDS`] times. A ship the joint's lag comes back near gets its own
-/// valley back. `ships` keeps the valleys used.
+/// moves by more than [`RELINEARISE_MOVE_S`], up to [`RELINEARISE_ROUNDS`] times. A ship
+/// the joint's lag comes back near gets its own valley back. `ships` keeps the valleys
+/// used.
 pub fn combine_relinearised(
     ships: &mut [ShipSolution],
     mut held_at: impl FnMut(usize, f64) -> Option<(f64, f64)>,

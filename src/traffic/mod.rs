@@ -588,11 +588,10 @@ impl TrafficEstimator {
         }
         let change = detect_change(&timed);
         // Since a change, only what came after: the array as it lies now.
-        let since = change.map_or(i64::MIN, |c| c.before_ns);
         let current: Vec<(usize, &TimedSolution)> = timed
             .iter()
             .enumerate()
-            .filter(|(_, t)| t.first_ns / 2 + t.last_ns / 2 >= since)
+            .filter(|(_, t)| change.is_none_or(|c| c.is_after(t)))
             .collect();
         let mut solutions: Vec<ShipSolution> = current.iter().map(|(_, t)| t.solution).collect();
         let passes = self.passes.len();

@@ -235,10 +235,10 @@ impl TrafficEstimator {
 
 /// The joint estimate of `passes` (those after a change, if they show one).
 fn basis_of(passes: &[TimedSolution]) -> Option<BearingBasis> {
-    let since = detect_change(passes).map_or(i64::MIN, |c| c.before_ns);
+    let change = detect_change(passes);
     let solutions: Vec<ShipSolution> = passes
         .iter()
-        .filter(|t| t.first_ns / 2 + t.last_ns / 2 >= since)
+        .filter(|t| change.is_none_or(|c| c.is_after(t)))
         .map(|t| t.solution)
         .collect();
     let j = combine_ships(&solutions)?;

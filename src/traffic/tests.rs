@@ -278,8 +278,9 @@ fn two_straight_passes_and_a_ship_without_ais() {
     // Together, better than either alone: the one clock offset they share (+-0.081 with
     // the lever arm's lag taken as known along the valleys, `joint`).
     assert!(half < 0.3, "{half}");
-    // Within its interval (measured 0.10 off, +-1.79).
-    assert!((e.lag_s - CLOCK_S).abs() < e.lag_ci95_s, "{e:?}");
+    // Measured 0.10 off, +-1.79: within 0.5 s, and within its interval.
+    let lag_error = (e.lag_s - CLOCK_S).abs();
+    assert!(lag_error < 0.5 && lag_error < e.lag_ci95_s, "{e:?}");
 }
 
 /// Four ships pass one after another (two courses, each twice) and the array turns by 3

@@ -82,9 +82,9 @@ fn joint(e: &Value) -> (f64, [f64; 2]) {
 /// out; alpha -35.154, 95% [-35.338, -34.969] against -35.2 (error +0.046), lag 1.76 +-
 /// 1.71 s; alone the cargo ship -35.214 [-35.529, -34.816], the tanker -35.135 [-35.354,
 /// -34.921], the yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +-
-/// 7.1 s, measured again where the joint's lag stands for on its valley: -35.85. Before the joint took the lever
-/// arm's share of each ship's lag as moving its whole valley (`traffic::joint`): -35.099
-/// [-35.376, -34.822].
+/// 7.1 s, measured again where the joint's lag stands for on its valley: -35.85. Before
+/// the joint took the lever arm's share of each ship's lag as moving its whole valley
+/// (`traffic::joint`): -35.099 [-35.376, -34.822].
 #[test]
 fn three_ais_ships_and_one_without() {
     let dir = common::scratch();
