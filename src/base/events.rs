@@ -113,6 +113,8 @@ pub const TIME_JUMP: &str = "time_jump";
 pub const TRAFFIC_CHANGE_DETECTED: &str = "traffic_change_detected";
 /// A ship's pass of the traffic estimate ended, its solution journaled (info).
 pub const TRAFFIC_PASS_ENDED: &str = "traffic_pass_ended";
+/// A turn of the array found inside the ships' fits going on, which are cut there (info).
+pub const TRAFFIC_TURN_INSIDE_FITS: &str = "traffic_turn_inside_fits";
 /// `sonorient web` lost or could not open the daemon's services, and tries again (warn).
 pub const WEB_IPC_FAILED: &str = "web_ipc_failed";
 /// `sonorient web` serves the live page on an address (info).

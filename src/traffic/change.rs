@@ -44,6 +44,12 @@ pub struct Change {
     /// their middles ([`Change::is_after`]), as they were ordered.
     #[serde(skip)]
     pub split_middle_ns: i64,
+    /// How far the passes lie from the two orientations and the one lag fitted: their
+    /// chi-square (both numbers of each pass) per degree of freedom (two a pass, three
+    /// unknowns). Where the passes were cut at a turn inside them (`cut`), the cut that
+    /// leaves each side agreeing best.
+    #[serde(skip)]
+    pub misfit_per_dof: f64,
 }
 
 impl Change {
@@ -76,7 +82,8 @@ pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
     let solutions: Vec<ShipSolution> = order.iter().map(|p| p.solution).collect();
     let mut best: Option<(f64, usize, Split)> = None;
     for k in MIN_PASSES_PER_SIDE..=solutions.len().saturating_sub(MIN_PASSES_PER_SIDE) {
-        let Some(split) = solve_split(&solutions, k) else {
+        let sides: Vec<bool> = (0..solutions.len()).map(|i| i >= k).collect();
+        let Some(split) = solve_split(&solutions, &sides) else {
             continue;
         };
         if !split.chi2.is_finite() {
@@ -98,10 +105,40 @@ pub fn detect_change(passes: &[TimedSolution]) -> Option<Change> {
         passes_before: k,
         passes_after: solutions.len() - k,
         split_middle_ns: middle_ns(order[k]),
+        misfit_per_dof: split.misfit_per_dof,
     })
 }
 
-/// One orientation for `ships[..k]`, one for `ships[k..]`, one lag for all.
+/// The turn as though at `at_ns`: `passes` split by their middles there (before, after),
+/// fitted as [`detect_change`] fits a split, whatever its chi-square (the caller judges
+/// it against [`CHANGE_CHI2`]). None unless each side holds [`MIN_PASSES_PER_SIDE`]
+/// usable passes.
+pub fn change_at(passes: &[TimedSolution], at_ns: i64) -> Option<Change> {
+    let usable: Vec<&TimedSolution> = passes.iter().filter(|p| p.solution.usable()).collect();
+    let sides: Vec<bool> = usable.iter().map(|p| middle_ns(p) >= at_ns).collect();
+    let after = sides.iter().filter(|&&a| a).count();
+    if after < MIN_PASSES_PER_SIDE || usable.len() - after < MIN_PASSES_PER_SIDE {
+        return None;
+    }
+    let solutions: Vec<ShipSolution> = usable.iter().map(|p| p.solution).collect();
+    let split = solve_split(&solutions, &sides)?;
+    let side = |after: bool| usable.iter().zip(&sides).filter(move |(_, &a)| a == after);
+    Some(Change {
+        after_ns: side(false).map(|(p, _)| p.last_ns).max()?,
+        before_ns: side(true).map(|(p, _)| p.first_ns).min()?,
+        orientation_before_deg: wrap_deg(split.before_deg),
+        sigma_before_deg: split.sigma_before_deg,
+        orientation_after_deg: wrap_deg(split.after_deg),
+        sigma_after_deg: split.sigma_after_deg,
+        chi2: split.chi2,
+        passes_before: usable.len() - after,
+        passes_after: after,
+        split_middle_ns: at_ns,
+        misfit_per_dof: split.misfit_per_dof,
+    })
+}
+
+/// One orientation for the ships before, one for those after, one lag for all.
 struct Split {
     before_deg: f64,
     after_deg: f64,
@@ -109,11 +146,13 @@ struct Split {
     sigma_after_deg: f64,
     /// (after - before)^2 over its variance, their covariance included.
     chi2: f64,
+    /// The ships' chi-square about the solution per degree of freedom.
+    misfit_per_dof: f64,
 }
 
 /// The weighted least squares of (alpha before, alpha after, L), as `joint::solve` with
-/// two orientations; angles about the first ship's.
-fn solve_split(ships: &[ShipSolution], k: usize) -> Option<Split> {
+/// two orientations, ship i after where `after[i]`; angles about the first ship's.
+fn solve_split(ships: &[ShipSolution], after: &[bool]) -> Option<Split> {
     let reference = ships.first()?.orientation_deg;
     let mean_lag = ships.iter().map(|s| s.lag_s).sum::<f64>() / ships.len() as f64;
     let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
@@ -122,7 +161,7 @@ fn solve_split(ships: &[ShipSolution], k: usize) -> Option<Split> {
     a[(2, 2)] = w0;
     b[2] = w0 * mean_lag;
     for (i, s) in ships.iter().enumerate() {
-        let g = usize::from(i >= k);
+        let g = usize::from(after[i]);
         let (wa, wl, slope) = (1.0 / s.conditional_var(), s.lag_weight(), s.slope_deg_per_s);
         // alpha_g - slope L = c, weight wa; L = L_i, weight wl.
         let c = wrap_deg(s.orientation_deg - reference) - slope * s.lag_s;
@@ -141,12 +180,25 @@ fn solve_split(ships: &[ShipSolution], k: usize) -> Option<Split> {
         return None;
     }
     let d = x[1] - x[0];
+    let misfit: f64 = ships
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let alpha = x[usize::from(after[i])];
+            let at_lag =
+                wrap_deg(s.orientation_deg - reference) + s.slope_deg_per_s * (x[2] - s.lag_s);
+            let r = wrap_deg(at_lag - alpha);
+            r * r / s.conditional_var() + (x[2] - s.lag_s).powi(2) * s.lag_weight()
+        })
+        .sum();
+    let dof = (2 * ships.len()).saturating_sub(3).max(1);
     Some(Split {
         before_deg: reference + x[0],
         after_deg: reference + x[1],
         sigma_before_deg: p[(0, 0)].sqrt(),
         sigma_after_deg: p[(1, 1)].sqrt(),
         chi2: d * d / var_d,
+        misfit_per_dof: misfit / dof as f64,
     })
 }
 

@@ -18,6 +18,7 @@
 mod association;
 mod bearing_track;
 mod change;
+mod cut;
 pub mod driver;
 mod joint;
 mod predicted;
@@ -26,6 +27,8 @@ mod resume;
 mod tests;
 #[cfg(test)]
 mod tests_coverage;
+#[cfg(test)]
+mod tests_cut;
 #[cfg(test)]
 mod tests_predicted;
 
@@ -119,6 +122,11 @@ pub struct TrafficStats {
     /// Scans of the lines' bearing tracks over orientations (`bearing_track`), made
     /// while no pass had ended.
     pub orientation_scans: u64,
+    /// Searches for the time of a turn inside the fits going on (`cut`: a change whose
+    /// two sides overlap in time).
+    pub turn_searches: u64,
+    /// Fits that ended as two passes, cut at a turn found inside them.
+    pub passes_cut: u64,
 }
 
 /// One line as the estimator follows it.
@@ -235,6 +243,8 @@ pub struct TrafficEstimator {
     /// estimate (`bearing_track`), made again every `association::RETRY_S`.
     scan: Option<OrientationScan>,
     stats: TrafficStats,
+    /// Where the last estimate found a turn inside the fits going on (`cut`).
+    cut: Option<cut::Cut>,
     /// Ships' solves kept between estimates (`ShipFit::solved`); off only to test that
     /// the kept ones are those a new solve gives.
     keep_solves: bool,
@@ -259,6 +269,7 @@ impl TrafficEstimator {
             basis: (None, None),
             scan: None,
             stats: TrafficStats::default(),
+            cut: None,
             keep_solves: true,
         })
     }
@@ -446,6 +457,20 @@ impl TrafficEstimator {
     /// A new fit of ship `mmsi` over `lines`, fed its whole track and every held bearing of
     /// those lines in time order.
     fn ship_fit(&mut self, mmsi: u32, lines: Vec<u32>) -> Result<ShipFit, OrientationError> {
+        let (fit, fed) = self.ship_fit_between(mmsi, lines, i64::MIN, i64::MAX)?;
+        self.stats.bearings_refed += fed as u64;
+        Ok(fit)
+    }
+
+    /// A new fit of ship `mmsi` over `lines`, fed its whole track and the held bearings
+    /// of those lines from `from_ns` to before `to_ns`, and how many bearings that was.
+    fn ship_fit_between(
+        &mut self,
+        mmsi: u32,
+        lines: Vec<u32>,
+        from_ns: i64,
+        to_ns: i64,
+    ) -> Result<(ShipFit, usize), OrientationError> {
         let mut config = self.config.clone();
         config.bearing.frequencies_hz = lines
             .iter()
@@ -490,13 +515,13 @@ impl TrafficEstimator {
             .iter()
             .filter(|l| fit.lines.contains(&l.id))
             .flat_map(|l| l.held.iter().copied())
+            .filter(|b| (from_ns..to_ns).contains(&b.timestamp_ns))
             .collect();
         held.sort_by_key(|b| b.timestamp_ns);
         for b in &held {
             feed_fit(&self.fleet, &mut fit, b);
         }
-        self.stats.bearings_refed += held.len() as u64;
-        Ok(fit)
+        Ok((fit, held.len()))
     }
 
     /// Gives `bearing` to ship `mmsi`'s fit.
@@ -537,8 +562,28 @@ impl TrafficEstimator {
         self.stats.ships_retired += self.fleet.retire(stale, &fitted) as u64;
     }
 
-    /// Freezes `fit` into its pass (if it has a solution) and drops its lines.
+    /// Freezes `fit` into its pass (if it has a solution) and drops its lines; a fit
+    /// across a turn found inside the fits (`cut`) into two passes, cut there.
     fn end_fit(&mut self, mut fit: ShipFit) {
+        if let Some(at) = self
+            .cut
+            .map(|c| c.at_ns)
+            .filter(|&at| cut::straddles(fit.first_ns, fit.last_ns, at))
+        {
+            let pieces = self.pieces(fit.mmsi, &fit.lines, at);
+            if !pieces.is_empty() {
+                self.stats.passes_cut += 1;
+                for timed in pieces {
+                    self.push_pass(Pass {
+                        mmsi: fit.mmsi,
+                        lines: fit.lines.clone(),
+                        timed,
+                    });
+                }
+                self.lines.retain(|l| !fit.lines.contains(&l.id));
+                return;
+            }
+        }
         let solution = solve_fit(&self.fleet, &mut fit, self.keep_solves);
         self.stats.passes_unsolved += u64::from(solution.is_none());
         if let Some(solution) = solution {
@@ -574,19 +619,52 @@ impl TrafficEstimator {
     /// ended passes at the one clock offset they share; where the passes show a turn of
     /// the array, over those after it. None before a ship has an estimate.
     pub fn estimate(&mut self) -> Option<TrafficEstimate> {
-        let mut timed: Vec<TimedSolution> = self.passes.iter().map(|p| p.timed).collect();
-        let mut owners = Vec::new();
+        let ended: Vec<TimedSolution> = self.passes.iter().map(|p| p.timed).collect();
+        // The fits going on that have a solution: (fit index, solution).
+        let mut going: Vec<(usize, TimedSolution)> = Vec::new();
         for (k, fit) in self.fits.iter_mut().enumerate() {
             if let Some(solution) = solve_fit(&self.fleet, fit, self.keep_solves) {
-                timed.push(TimedSolution {
+                let timed = TimedSolution {
                     first_ns: fit.first_ns,
                     last_ns: fit.last_ns,
                     solution,
-                });
-                owners.push(k);
+                };
+                going.push((k, timed));
             }
         }
-        let change = detect_change(&timed);
+        let whole: Vec<TimedSolution> = ended
+            .iter()
+            .copied()
+            .chain(going.iter().map(|g| g.1))
+            .collect();
+        let mut change = detect_change(&whole);
+        // A turn while ships were heard: the fits across it cut there (`cut`).
+        let mut cut: Vec<cut::Pieces> = Vec::new();
+        match change {
+            Some(c) => {
+                let newest_ns = self.fits.iter().map(|f| f.last_ns).max().unwrap_or(0);
+                if let Some((inside, pieces)) = self.turn_inside(&c, &ended, &going, newest_ns) {
+                    change = Some(inside);
+                    cut = pieces;
+                }
+            }
+            None => self.cut = None,
+        }
+        going.retain(|(k, _)| cut.iter().all(|p| p.fit != *k));
+        // The ended passes and the pieces of fits cut (neither measured again), then the
+        // fits going on whole.
+        let pieces: Vec<TimedSolution> = cut
+            .iter()
+            .flat_map(|p| p.solutions.iter().copied())
+            .collect();
+        let fixed = ended.len() + pieces.len();
+        let timed: Vec<TimedSolution> = ended
+            .iter()
+            .copied()
+            .chain(pieces.iter().copied())
+            .chain(going.iter().map(|g| g.1))
+            .collect();
+        let owners: Vec<usize> = going.iter().map(|g| g.0).collect();
         // Since a change, only what came after: the array as it lies now.
         let current: Vec<(usize, &TimedSolution)> = timed
             .iter()
@@ -595,10 +673,11 @@ impl TrafficEstimator {
             .collect();
         let mut solutions: Vec<ShipSolution> = current.iter().map(|(_, t)| t.solution).collect();
         let passes = self.passes.len();
-        // The fit of each solution combined (None: an ended pass, not measured again).
+        // The fit of each solution combined (None: an ended pass or a piece, not measured
+        // again).
         let fit_of: Vec<Option<usize>> = current
             .iter()
-            .map(|(i, _)| i.checked_sub(passes).map(|j| owners[j]))
+            .map(|(i, _)| i.checked_sub(fixed).map(|j| owners[j]))
             .collect();
         let fits = &self.fits;
         let joint = combine_relinearised(&mut solutions, |i, lag| {
@@ -614,7 +693,7 @@ impl TrafficEstimator {
                 .and_then(|j| joint.included.get(j).copied())
                 .unwrap_or(false)
         };
-        let ships = owners
+        let mut ships: Vec<ShipEstimate> = owners
             .iter()
             .enumerate()
             .filter_map(|(j, &k)| {
@@ -628,13 +707,34 @@ impl TrafficEstimator {
                     // there when far.
                     orientation_at_common_lag_deg: current
                         .iter()
-                        .position(|(i, _)| *i == passes + j)
-                        .map_or(timed[passes + j].solution, |c| solutions[c])
+                        .position(|(i, _)| *i == fixed + j)
+                        .map_or(timed[fixed + j].solution, |c| solutions[c])
                         .orientation_at(joint.lag_s),
-                    in_combination: in_joint(passes + j),
+                    in_combination: in_joint(fixed + j),
                 })
             })
             .collect();
+        // A fit cut at the turn: its whole fit, and its piece since the turn (or before,
+        // with none since) in the combination.
+        let mut index = ended.len();
+        for p in &cut {
+            let fit = &self.fits[p.fit];
+            let since = p
+                .solutions
+                .iter()
+                .rposition(|t| change.is_none_or(|c| c.is_after(t)));
+            let piece = since.unwrap_or(p.solutions.len().saturating_sub(1));
+            if let (Some(estimate), Some(t)) = (fit.estimate.clone(), p.solutions.get(piece)) {
+                ships.push(ShipEstimate {
+                    mmsi: fit.mmsi,
+                    lines: fit.lines.clone(),
+                    estimate,
+                    orientation_at_common_lag_deg: t.solution.orientation_at(joint.lag_s),
+                    in_combination: since.is_some() && in_joint(index + piece),
+                });
+            }
+            index += p.solutions.len();
+        }
         Some(TrafficEstimate {
             orientation_deg: joint.orientation_deg,
             ci95_deg: [

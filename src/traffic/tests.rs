@@ -105,6 +105,19 @@ pub(super) fn inputs_seeded(
     duration_s: f64,
     seed: u64,
 ) -> Vec<(i64, Input)> {
+    inputs_turned(config, passes, duration_s, seed, None)
+}
+
+/// [`inputs_seeded`] with the array turned to `turn.1` degrees at `turn.0` acquisition
+/// seconds after T0: each bearing from then on from the same run (its noise and all)
+/// with the array at `turn.1`.
+pub(super) fn inputs_turned(
+    config: &Config,
+    passes: &[(&TestShip, f64, f64)],
+    duration_s: f64,
+    seed: u64,
+    turn: Option<(f64, f64)>,
+) -> Vec<(i64, Input)> {
     let frame = EnuFrame::new(config.array.latitude_deg, config.array.longitude_deg, 0.0);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     let line_noise = Normal::new(0.0, 0.02).unwrap();
@@ -112,6 +125,13 @@ pub(super) fn inputs_seeded(
     for (k, &(ship, start_s, alpha)) in passes.iter().enumerate() {
         let shift = (start_s * 1e9) as i64;
         let run = ship.run(config, seed + 10 + k as u64, duration_s, alpha);
+        let turned = turn.map(|(at_s, to)| {
+            let at_ns = T0_NS + ((at_s - start_s) * 1e9) as i64;
+            (
+                at_ns,
+                ship.run(config, seed + 10 + k as u64, duration_s, to),
+            )
+        });
         if let Some(mmsi) = ship.mmsi {
             let h = ship.heading();
             let sog = (ship.speed_mps * 3600.0 / 1852.0 * 10.0).round() / 10.0;
@@ -134,7 +154,15 @@ pub(super) fn inputs_seeded(
                 ));
             }
         }
-        for b in &run.bearings {
+        let bearings = match &turned {
+            None => run.bearings.clone(),
+            Some((at_ns, after)) => {
+                let before = run.bearings.iter().filter(|b| b.timestamp_ns < *at_ns);
+                let since = after.bearings.iter().filter(|b| b.timestamp_ns >= *at_ns);
+                before.chain(since).copied().collect()
+            }
+        };
+        for b in &bearings {
             let (line, _) = ship.lines.iter().find(|l| l.1 == b.frequency_hz).unwrap();
             let mut b = *b;
             b.timestamp_ns += shift;

@@ -23,7 +23,7 @@ fn ship(mmsi: u32, route: [[f64; 2]; 2], speed_mps: f64, dims: [f64; 4], line: u
 }
 
 /// The four ships, their dimensions as reported.
-fn ships() -> [TestShip; 4] {
+pub(super) fn ships() -> [TestShip; 4] {
     let (cargo, tanker) = ([160.0, 40.0, 12.0, 20.0], [200.0, 50.0, 15.0, 15.0]);
     [
         ship(

@@ -333,6 +333,24 @@ frequency_hz = 640.0
 snr_db_at_1km = -33.0
 "#;
 
+/// `scenario` simulated and replayed with the default config on the 23 channels of the
+/// subarray (the chain reads no other): the truth and the report.
+fn simulate_and_replay_narrow(dir: &Path, scenario: &str) -> (Value, Value) {
+    let config = dir.join("config.toml");
+    let default = include_str!("../../config/default.toml");
+    let narrow = default.replace("\nchannels = 32\n", "\nchannels = 23\n");
+    assert_ne!(narrow, default);
+    std::fs::write(&config, narrow).unwrap();
+    let config = config.to_str().unwrap();
+    let truth = simulate_with(dir, scenario, &["--config", config]);
+    let report = replay_with(
+        dir,
+        truth["start_utc"].as_str().unwrap(),
+        &["--config", config],
+    );
+    (truth, report)
+}
+
 /// The array turned by 3 degrees halfway through (issue 15 item 6): the turn is found
 /// between the two pairs of passes, both estimates near their truths, and the estimate
 /// published is the array's since, with an interval that holds.
@@ -347,19 +365,8 @@ snr_db_at_1km = -33.0
 #[test]
 fn the_array_turned_halfway_is_found() {
     let dir = common::scratch();
-    let config = dir.path().join("config.toml");
-    let default = include_str!("../../config/default.toml");
-    let narrow = default.replace("\nchannels = 32\n", "\nchannels = 23\n");
-    assert_ne!(narrow, default);
-    std::fs::write(&config, narrow).unwrap();
-    let config = config.to_str().unwrap();
-    let truth = simulate_with(dir.path(), TURN, &["--config", config]);
+    let (truth, report) = simulate_and_replay_narrow(dir.path(), TURN);
     let start_ns = truth["start_ns"].as_i64().unwrap();
-    let report = replay_with(
-        dir.path(),
-        truth["start_utc"].as_str().unwrap(),
-        &["--config", config],
-    );
     let lines = report["lines"].as_array().unwrap();
     for (mmsi, tonal) in [
         (261_000_001u64, 380.0),
@@ -410,4 +417,51 @@ fn the_array_turned_halfway_is_found() {
     assert!(ci[0] <= after && after <= ci[1], "{ci:?}");
     assert!(ci[1] - ci[0] < 1.2, "{ci:?}");
     assert_eq!(e["ships_used"], 2, "{e}");
+}
+
+/// The turn scene with every tonal 10 dB louder (-23 dB a channel at 1 km): each ship is
+/// heard for most of the 500 s, across the turn, so that each ship's one fit mixes both
+/// orientations. The change found between the fits has sides that overlap in time; the
+/// fits are cut where the turn leaves each side agreeing best (`traffic::cut`), both
+/// estimates within 0.3 deg (issue 15), the estimate published the array's since.
+///
+/// Measured (knots of 16): the fits cut at 226.6 s (the turn at 250 s); before -35.146 (1
+/// sigma 0.172), after -32.182 (0.163), 4 passes a side; published -32.182, 95% [-32.502,
+/// -31.862]. Not cut, the split of the whole fits gave before -34.704 (+0.496, 1 sigma
+/// 0.415) and after -32.120. Over seeds 21-26: before -0.275 to +0.054, after -0.234 to
+/// +0.101, every published interval holding (+-0.28 to +-0.51).
+#[test]
+fn a_turn_while_the_ships_are_heard_is_found_inside_their_fits() {
+    let loud = TURN.replace("snr_db_at_1km = -33.0", "snr_db_at_1km = -23.0");
+    assert_eq!(loud.matches("snr_db_at_1km = -23.0").count(), 4);
+    let dir = common::scratch();
+    let (truth, report) = simulate_and_replay_narrow(dir.path(), &loud);
+    let got = |v: &Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
+    let before = got(&truth["orientation_deg"]);
+    let turn = &truth["scenario"]["array_turn"];
+    let after = got(&turn["orientation_deg"]);
+    let turn_ns = truth["start_ns"].as_i64().unwrap() + (got(&turn["at_s"]) * 1e9) as i64;
+    assert!(
+        report["traffic"]["turn_searches"].as_u64() >= Some(1),
+        "{}",
+        report["traffic"]
+    );
+    let e = &report["estimate"];
+    let c = &e["change"];
+    assert!(c.is_object(), "no change found: {e}");
+    assert!(
+        (got(&c["orientation_before_deg"]) - before).abs() < 0.3,
+        "{c}"
+    );
+    assert!(
+        (got(&c["orientation_after_deg"]) - after).abs() < 0.3,
+        "{c}"
+    );
+    // Cut within a minute of the turn (measured 23 s early): the side after starts there.
+    let cut_ns = c["before_ns"].as_i64().unwrap();
+    assert!((cut_ns - turn_ns).abs() < 60_000_000_000, "{c}");
+    let (alpha, ci) = joint(e);
+    assert!((alpha - after).abs() < 0.3, "{e}");
+    assert!(ci[0] <= after && after <= ci[1], "{ci:?}");
+    assert!(ci[1] - ci[0] < 1.0, "{ci:?}");
 }

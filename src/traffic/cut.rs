@@ -1,0 +1,236 @@
+//! A turn of the array while ships are heard. The change detector (`change`) splits the
+//! passes, each one fit of one orientation; a ship heard across the turn (a loud one is
+//! heard for most of an hour) is one fit mixing both, and a split of such fits puts
+//! the turn nowhere in particular, both estimates biased by the other side's bearings
+//! (10 dB louder tonals in the turn scene of tests/integration/traffic.rs: the estimate
+//! before the turn up to 1.9 deg off at 3.7 sigma). Where a change's two sides overlap in
+//! time, the fits going on across the overlap are cut: at each of a few times in it (nine,
+//! then six about the best), every fit holding bearings on both sides is fitted again as
+//! two, its held bearings before and after, and of the cuts that show a turn (chi-square
+//! beyond `CHANGE_CHI2`) the one that leaves each side agreeing best (the least chi-square
+//! of the passes about the two orientations, per degree of freedom) is the turn's; the
+//! largest difference instead chose a cut whose short piece sat 96 deg off. The cut time
+//! is kept (searched again after a minute, the fits cut there between): a fit that ends
+//! across it ends as two passes. Measured on the louder scene (seeds 21-26): both
+//! estimates within 0.3 deg in all six, against 1.9 deg off (3.7 sigma) uncut; a search
+//! is about 3 s there (15 cuts of 4 fits), done only where a change's sides overlap.
+
+use super::change::{change_at, Change, TimedSolution, CHANGE_CHI2};
+use super::{solve_fit, TrafficEstimator};
+use crate::base::events;
+
+/// Times tried across the overlap of a change's sides, the first round.
+const CUT_CANDIDATES: usize = 9;
+/// Candidates no closer than this, seconds.
+const MIN_CUT_STEP_S: f64 = 10.0;
+/// A fit is cut only where it holds bearings this long on either side, seconds.
+const MIN_PIECE_S: f64 = 30.0;
+/// The turn's time is searched again after this much more acquisition time, seconds;
+/// between, the fits are cut where the last search put it.
+const RESCAN_S: f64 = 60.0;
+
+/// Where the last search put a turn inside the fits, acquisition-clock ns, and the
+/// newest bearing then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Cut {
+    pub at_ns: i64,
+    pub searched_ns: i64,
+}
+
+/// A fit going on (its index in the estimator's fits), cut at a turn: the solutions of
+/// its pieces, before and after (a piece without one left out).
+#[derive(Debug, Clone)]
+pub(super) struct Pieces {
+    pub fit: usize,
+    pub solutions: Vec<TimedSolution>,
+}
+
+/// Whether bearings from `first_ns` to `last_ns` reach [`MIN_PIECE_S`] either side of
+/// `at_ns`.
+pub(super) fn straddles(first_ns: i64, last_ns: i64, at_ns: i64) -> bool {
+    let piece = (MIN_PIECE_S * 1e9) as i64;
+    first_ns.saturating_add(piece) <= at_ns && at_ns.saturating_add(piece) <= last_ns
+}
+
+/// The overlap in time of `change`'s sides among `timed`: from the first bearing of the
+/// side after to the last of the side before, when that is long enough to cut in.
+fn overlap(change: &Change, timed: &[TimedSolution]) -> Option<(i64, i64)> {
+    let lo = timed
+        .iter()
+        .filter(|t| change.is_after(t))
+        .map(|t| t.first_ns)
+        .min()?;
+    let hi = timed
+        .iter()
+        .filter(|t| !change.is_after(t))
+        .map(|t| t.last_ns)
+        .max()?;
+    let piece = (MIN_PIECE_S * 1e9) as i64;
+    (hi.saturating_sub(lo) >= 2 * piece).then_some((lo, hi))
+}
+
+/// `count` times from `lo` to `hi`, at least [`MIN_CUT_STEP_S`] apart.
+fn grid(lo: i64, hi: i64, count: usize) -> Vec<i64> {
+    let step = ((hi - lo) / (count.max(2) as i64 - 1)).max((MIN_CUT_STEP_S * 1e9) as i64);
+    (0..)
+        .map(|k| lo.saturating_add(k * step))
+        .take_while(|&t| t <= hi)
+        .collect()
+}
+
+impl TrafficEstimator {
+    /// Ship `mmsi`'s fit over `lines` built again from its held bearings before `at_ns`,
+    /// and again from those from `at_ns` on, each solved (a piece with no solution, too
+    /// few bearings, left out).
+    pub(super) fn pieces(&mut self, mmsi: u32, lines: &[u32], at_ns: i64) -> Vec<TimedSolution> {
+        [(i64::MIN, at_ns), (at_ns, i64::MAX)]
+            .into_iter()
+            .filter_map(|(from, to)| {
+                let (mut fit, _) = self.ship_fit_between(mmsi, lines.to_vec(), from, to).ok()?;
+                let solution = solve_fit(&self.fleet, &mut fit, false)?;
+                Some(TimedSolution {
+                    first_ns: fit.first_ns,
+                    last_ns: fit.last_ns,
+                    solution,
+                })
+            })
+            .collect()
+    }
+
+    /// Every fit going on that straddles `at_ns`, cut there.
+    fn cut_fits(&mut self, at_ns: i64) -> Vec<Pieces> {
+        let straddling: Vec<(usize, u32, Vec<u32>)> = self
+            .fits
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| straddles(f.first_ns, f.last_ns, at_ns))
+            .map(|(k, f)| (k, f.mmsi, f.lines.clone()))
+            .collect();
+        straddling
+            .into_iter()
+            .map(|(fit, mmsi, lines)| Pieces {
+                fit,
+                solutions: self.pieces(mmsi, &lines, at_ns),
+            })
+            .collect()
+    }
+
+    /// `change`, found among the ended `passes` and the solutions of the fits going on
+    /// (`going`: fit index, solution), placed again where its sides overlap in time: the
+    /// cut that shows a turn and leaves each side agreeing best, with the pieces of the
+    /// fits cut there. Kept as the estimator's cut (None where there is
+    /// none). `newest_ns`: the newest bearing, which paces the searches.
+    pub(super) fn turn_inside(
+        &mut self,
+        change: &Change,
+        passes: &[TimedSolution],
+        going: &[(usize, TimedSolution)],
+        newest_ns: i64,
+    ) -> Option<(Change, Vec<Pieces>)> {
+        let all: Vec<TimedSolution> = passes
+            .iter()
+            .copied()
+            .chain(going.iter().map(|g| g.1))
+            .collect();
+        let Some((lo, hi)) = overlap(change, &all) else {
+            self.cut = None;
+            return None;
+        };
+        let kept = self.cut.filter(|c| {
+            newest_ns - c.searched_ns < (RESCAN_S * 1e9) as i64 && lo <= c.at_ns && c.at_ns <= hi
+        });
+        let mut best: Option<(Change, Vec<Pieces>)> = None;
+        let try_at = |this: &mut Self, at: i64, best: &mut Option<(Change, Vec<Pieces>)>| {
+            let pieces = this.cut_fits(at);
+            if pieces.is_empty() {
+                return;
+            }
+            let trial: Vec<TimedSolution> = passes
+                .iter()
+                .copied()
+                .chain(
+                    going
+                        .iter()
+                        .filter(|(k, _)| pieces.iter().all(|p| p.fit != *k))
+                        .map(|g| g.1),
+                )
+                .chain(pieces.iter().flat_map(|p| p.solutions.iter().copied()))
+                .collect();
+            let Some(c) = change_at(&trial, at)
+                .filter(|c| c.chi2 > CHANGE_CHI2 && c.misfit_per_dof.is_finite())
+            else {
+                return;
+            };
+            if best
+                .as_ref()
+                .is_none_or(|(b, _)| c.misfit_per_dof < b.misfit_per_dof)
+            {
+                *best = Some((c, pieces));
+            }
+        };
+        match kept {
+            Some(c) => try_at(self, c.at_ns, &mut best),
+            None => {
+                self.stats.turn_searches += 1;
+                let first = grid(lo, hi, CUT_CANDIDATES);
+                let step = first.get(1).map_or(0, |t| t - first[0]);
+                for &at in &first {
+                    try_at(self, at, &mut best);
+                }
+                // Then about the best, a quarter of the first step apart.
+                if let Some(centre) = best.as_ref().map(|(c, _)| c.split_middle_ns) {
+                    for k in [-3, -2, -1, 1, 2, 3] {
+                        let at = centre + k * step / 4;
+                        if (lo..=hi).contains(&at) {
+                            try_at(self, at, &mut best);
+                        }
+                    }
+                }
+            }
+        }
+        // A fit across the split mixes both orientations: the cut stands wherever one
+        // shows the turn (a mixed fit's sigma is wide, and no measure of the passes'
+        // spread tells the mix from a turn's pieces).
+        let found = best;
+        if let (None, Some((c, pieces))) = (kept, found.as_ref()) {
+            tracing::info!(
+                event = events::TRAFFIC_TURN_INSIDE_FITS,
+                at_ns = c.split_middle_ns,
+                fits_cut = pieces.len(),
+                orientation_before_deg = c.orientation_before_deg,
+                orientation_after_deg = c.orientation_after_deg,
+                chi2 = c.chi2,
+                "a turn of the array found inside the ships' fits: cut there"
+            );
+        }
+        self.cut = found.as_ref().map(|(c, _)| Cut {
+            at_ns: c.split_middle_ns,
+            searched_ns: kept.map_or(newest_ns, |k| k.searched_ns),
+        });
+        found
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fit_straddles_a_time_with_half_a_minute_either_side() {
+        let s = 1_000_000_000;
+        assert!(straddles(0, 60 * s, 30 * s));
+        assert!(!straddles(0, 60 * s, 31 * s));
+        assert!(!straddles(0, 60 * s, 29 * s));
+        assert!(!straddles(0, 60 * s, 90 * s));
+    }
+
+    #[test]
+    fn the_grid_spans_the_overlap_at_least_ten_seconds_apart() {
+        let s = 1_000_000_000;
+        assert_eq!(
+            grid(0, 80 * s, 9),
+            (0..9).map(|k| k * 10 * s).collect::<Vec<_>>()
+        );
+        assert_eq!(grid(0, 35 * s, 9), [0, 10 * s, 20 * s, 30 * s]);
+    }
+}
