@@ -27,8 +27,10 @@ pub const MIN_PASSES_PER_SIDE: usize = 2;
 /// A detected turn of the array.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Change {
-    /// Between the last bearing of the last pass before and the first of the first after,
-    /// acquisition-clock ns.
+    /// Between the last bearing of the last pass before and the first of the first after
+    /// (in the split's order), acquisition-clock ns; for a change placed at a time
+    /// ([`change_at`], the fits cut there: `cut`), the last bearing of any pass before
+    /// and the first of any after.
     pub after_ns: i64,
     pub before_ns: i64,
     pub orientation_before_deg: f64,

@@ -12,8 +12,9 @@
 //! largest difference instead chose a cut whose short piece sat 96 deg off. The cut time
 //! is kept (searched again after a minute, the fits cut there between): a fit that ends
 //! across it ends as two passes. Measured on the louder scene (seeds 21-26): both
-//! estimates within 0.3 deg in all six, against 1.9 deg off (3.7 sigma) uncut; a search
-//! is about 3 s there (15 cuts of 4 fits), done only where a change's sides overlap.
+//! estimates within 0.3 deg in all six, against up to 1.9 deg off (up to 3.7 sigma)
+//! uncut; a search is about 3 s there (15 cuts of 4 fits), done only where a change's
+//! sides overlap, at most once a minute.
 
 use super::change::{change_at, Change, TimedSolution, CHANGE_CHI2};
 use super::{solve_fit, TrafficEstimator};
@@ -21,7 +22,8 @@ use crate::base::events;
 
 /// Times tried across the overlap of a change's sides, the first round.
 const CUT_CANDIDATES: usize = 9;
-/// Candidates no closer than this, seconds.
+/// The first round's candidates no closer than this, seconds (the second's a quarter of
+/// the first's step apart).
 const MIN_CUT_STEP_S: f64 = 10.0;
 /// A fit is cut only where it holds bearings this long on either side, seconds.
 const MIN_PIECE_S: f64 = 30.0;
@@ -29,16 +31,17 @@ const MIN_PIECE_S: f64 = 30.0;
 /// between, the fits are cut where the last search put it.
 const RESCAN_S: f64 = 60.0;
 
-/// Where the last search put a turn inside the fits, acquisition-clock ns, and the
-/// newest bearing then.
+/// The last search for a turn inside the fits: where the fits are cut (None: nowhere,
+/// as it found none or its cut no longer shows the turn), acquisition-clock ns, and the
+/// newest bearing when it was made, which paces the next.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Cut {
-    pub at_ns: i64,
+    pub at_ns: Option<i64>,
     pub searched_ns: i64,
 }
 
 /// A fit going on (its index in the estimator's fits), cut at a turn: the solutions of
-/// its pieces, before and after (a piece without one left out).
+/// its two pieces, before and after.
 #[derive(Debug, Clone)]
 pub(super) struct Pieces {
     pub fit: usize,
@@ -71,7 +74,8 @@ fn overlap(change: &Change, timed: &[TimedSolution]) -> Option<(i64, i64)> {
 
 /// `count` times from `lo` to `hi`, at least [`MIN_CUT_STEP_S`] apart.
 fn grid(lo: i64, hi: i64, count: usize) -> Vec<i64> {
-    let step = ((hi - lo) / (count.max(2) as i64 - 1)).max((MIN_CUT_STEP_S * 1e9) as i64);
+    let span = hi.saturating_sub(lo).max(0);
+    let step = (span / (count.max(2) as i64 - 1)).max((MIN_CUT_STEP_S * 1e9) as i64);
     (0..)
         .map(|k| lo.saturating_add(k * step))
         .take_while(|&t| t <= hi)
@@ -80,10 +84,15 @@ fn grid(lo: i64, hi: i64, count: usize) -> Vec<i64> {
 
 impl TrafficEstimator {
     /// Ship `mmsi`'s fit over `lines` built again from its held bearings before `at_ns`,
-    /// and again from those from `at_ns` on, each solved (a piece with no solution, too
-    /// few bearings, left out).
-    pub(super) fn pieces(&mut self, mmsi: u32, lines: &[u32], at_ns: i64) -> Vec<TimedSolution> {
-        [(i64::MIN, at_ns), (at_ns, i64::MAX)]
+    /// and again from those from `at_ns` on, each solved; None unless both are (the fit
+    /// then stays whole: no bearing is left out).
+    pub(super) fn pieces(
+        &mut self,
+        mmsi: u32,
+        lines: &[u32],
+        at_ns: i64,
+    ) -> Option<Vec<TimedSolution>> {
+        let pieces: Vec<TimedSolution> = [(i64::MIN, at_ns), (at_ns, i64::MAX)]
             .into_iter()
             .filter_map(|(from, to)| {
                 let (mut fit, _) = self.ship_fit_between(mmsi, lines.to_vec(), from, to).ok()?;
@@ -94,10 +103,11 @@ impl TrafficEstimator {
                     solution,
                 })
             })
-            .collect()
+            .collect();
+        (pieces.len() == 2).then_some(pieces)
     }
 
-    /// Every fit going on that straddles `at_ns`, cut there.
+    /// Every fit going on that straddles `at_ns` and whose two pieces solve, cut there.
     fn cut_fits(&mut self, at_ns: i64) -> Vec<Pieces> {
         let straddling: Vec<(usize, u32, Vec<u32>)> = self
             .fits
@@ -108,9 +118,9 @@ impl TrafficEstimator {
             .collect();
         straddling
             .into_iter()
-            .map(|(fit, mmsi, lines)| Pieces {
-                fit,
-                solutions: self.pieces(mmsi, &lines, at_ns),
+            .filter_map(|(fit, mmsi, lines)| {
+                let solutions = self.pieces(mmsi, &lines, at_ns)?;
+                Some(Pieces { fit, solutions })
             })
             .collect()
     }
@@ -118,8 +128,9 @@ impl TrafficEstimator {
     /// `change`, found among the ended `passes` and the solutions of the fits going on
     /// (`going`: fit index, solution), placed again where its sides overlap in time: the
     /// cut that shows a turn and leaves each side agreeing best, with the pieces of the
-    /// fits cut there. Kept as the estimator's cut (None where there is
-    /// none). `newest_ns`: the newest bearing, which paces the searches.
+    /// fits cut there. A search is made at most once every [`RESCAN_S`] of `newest_ns`
+    /// (the newest bearing); between, the fits are cut where the last one put the turn,
+    /// if it put it anywhere (the estimator's cut, which `end_fit` reads).
     pub(super) fn turn_inside(
         &mut self,
         change: &Change,
@@ -133,12 +144,12 @@ impl TrafficEstimator {
             .chain(going.iter().map(|g| g.1))
             .collect();
         let Some((lo, hi)) = overlap(change, &all) else {
-            self.cut = None;
+            self.cut = self.cut.map(|c| Cut { at_ns: None, ..c });
             return None;
         };
-        let kept = self.cut.filter(|c| {
-            newest_ns - c.searched_ns < (RESCAN_S * 1e9) as i64 && lo <= c.at_ns && c.at_ns <= hi
-        });
+        let recent = self
+            .cut
+            .filter(|c| newest_ns - c.searched_ns < (RESCAN_S * 1e9) as i64);
         let mut best: Option<(Change, Vec<Pieces>)> = None;
         let try_at = |this: &mut Self, at: i64, best: &mut Option<(Change, Vec<Pieces>)>| {
             let pieces = this.cut_fits(at);
@@ -168,8 +179,12 @@ impl TrafficEstimator {
                 *best = Some((c, pieces));
             }
         };
-        match kept {
-            Some(c) => try_at(self, c.at_ns, &mut best),
+        match recent {
+            Some(c) => {
+                if let Some(at) = c.at_ns.filter(|at| (lo..=hi).contains(at)) {
+                    try_at(self, at, &mut best);
+                }
+            }
             None => {
                 self.stats.turn_searches += 1;
                 let first = grid(lo, hi, CUT_CANDIDATES);
@@ -192,7 +207,7 @@ impl TrafficEstimator {
         // shows the turn (a mixed fit's sigma is wide, and no measure of the passes'
         // spread tells the mix from a turn's pieces).
         let found = best;
-        if let (None, Some((c, pieces))) = (kept, found.as_ref()) {
+        if let (None, Some((c, pieces))) = (recent, found.as_ref()) {
             tracing::info!(
                 event = events::TRAFFIC_TURN_INSIDE_FITS,
                 at_ns = c.split_middle_ns,
@@ -203,9 +218,9 @@ impl TrafficEstimator {
                 "a turn of the array found inside the ships' fits: cut there"
             );
         }
-        self.cut = found.as_ref().map(|(c, _)| Cut {
-            at_ns: c.split_middle_ns,
-            searched_ns: kept.map_or(newest_ns, |k| k.searched_ns),
+        self.cut = Some(Cut {
+            at_ns: found.as_ref().map(|(c, _)| c.split_middle_ns),
+            searched_ns: recent.map_or(newest_ns, |r| r.searched_ns),
         });
         found
     }

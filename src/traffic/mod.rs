@@ -567,11 +567,10 @@ impl TrafficEstimator {
     fn end_fit(&mut self, mut fit: ShipFit) {
         if let Some(at) = self
             .cut
-            .map(|c| c.at_ns)
+            .and_then(|c| c.at_ns)
             .filter(|&at| cut::straddles(fit.first_ns, fit.last_ns, at))
         {
-            let pieces = self.pieces(fit.mmsi, &fit.lines, at);
-            if !pieces.is_empty() {
+            if let Some(pieces) = self.pieces(fit.mmsi, &fit.lines, at) {
                 self.stats.passes_cut += 1;
                 for timed in pieces {
                     self.push_pass(Pass {
@@ -648,7 +647,8 @@ impl TrafficEstimator {
                     cut = pieces;
                 }
             }
-            None => self.cut = None,
+            // No turn: no cut (the time of the last search kept, which paces them).
+            None => self.cut = self.cut.map(|c| cut::Cut { at_ns: None, ..c }),
         }
         going.retain(|(k, _)| cut.iter().all(|p| p.fit != *k));
         // The ended passes and the pieces of fits cut (neither measured again), then the

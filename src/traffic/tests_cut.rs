@@ -25,7 +25,7 @@ fn fits_across_a_known_turn_end_as_two_passes_each() {
     assert!(whole.change.is_none(), "{:?}", whole.change);
     let at_ns = T0_NS + 240_000_000_000;
     estimator.cut = Some(Cut {
-        at_ns,
+        at_ns: Some(at_ns),
         searched_ns: at_ns,
     });
     estimator.end_all_fits();

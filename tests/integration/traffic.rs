@@ -428,8 +428,8 @@ fn the_array_turned_halfway_is_found() {
 /// Measured (knots of 16): the fits cut at 226.6 s (the turn at 250 s); before -35.146 (1
 /// sigma 0.172), after -32.182 (0.163), 4 passes a side; published -32.182, 95% [-32.502,
 /// -31.862]. Not cut, the split of the whole fits gave before -34.704 (+0.496, 1 sigma
-/// 0.415) and after -32.120. Over seeds 21-26: before -0.275 to +0.054, after -0.234 to
-/// +0.101, every published interval holding (+-0.28 to +-0.51).
+/// 0.415) and after -32.120. Over seeds 21-26: before -0.275 to +0.054, published after
+/// -0.235 to +0.101, every published interval holding (+-0.28 to +-0.51).
 #[test]
 fn a_turn_while_the_ships_are_heard_is_found_inside_their_fits() {
     let loud = TURN.replace("snr_db_at_1km = -33.0", "snr_db_at_1km = -23.0");
