@@ -125,8 +125,8 @@ impl TrafficEstimator {
             .collect()
     }
 
-    /// `change`, found among the ended `passes` and the solutions of the fits going on
-    /// (`going`: fit index, solution), placed again where its sides overlap in time: the
+    /// `change`, found among `whole` (the ended `passes`, then the solutions of the fits
+    /// going on, `going`: fit index, solution), placed again where its sides overlap in time: the
     /// cut that shows a turn and leaves each side agreeing best, with the pieces of the
     /// fits cut there. A search is made at most once every [`RESCAN_S`] of `newest_ns`
     /// (the newest bearing); between, the fits are cut where the last one put the turn,
@@ -134,16 +134,12 @@ impl TrafficEstimator {
     pub(super) fn turn_inside(
         &mut self,
         change: &Change,
+        whole: &[TimedSolution],
         passes: &[TimedSolution],
         going: &[(usize, TimedSolution)],
         newest_ns: i64,
     ) -> Option<(Change, Vec<Pieces>)> {
-        let all: Vec<TimedSolution> = passes
-            .iter()
-            .copied()
-            .chain(going.iter().map(|g| g.1))
-            .collect();
-        let Some((lo, hi)) = overlap(change, &all) else {
+        let Some((lo, hi)) = overlap(change, whole) else {
             self.cut = self.cut.map(|c| Cut { at_ns: None, ..c });
             return None;
         };

@@ -565,35 +565,26 @@ impl TrafficEstimator {
     /// Freezes `fit` into its pass (if it has a solution) and drops its lines; a fit
     /// across a turn found inside the fits (`cut`) into two passes, cut there.
     fn end_fit(&mut self, mut fit: ShipFit) {
-        if let Some(at) = self
-            .cut
-            .and_then(|c| c.at_ns)
+        let at = self.cut.and_then(|c| c.at_ns);
+        let pieces = at
             .filter(|&at| cut::straddles(fit.first_ns, fit.last_ns, at))
-        {
-            if let Some(pieces) = self.pieces(fit.mmsi, &fit.lines, at) {
-                self.stats.passes_cut += 1;
-                for timed in pieces {
-                    self.push_pass(Pass {
-                        mmsi: fit.mmsi,
-                        lines: fit.lines.clone(),
-                        timed,
-                    });
-                }
-                self.lines.retain(|l| !fit.lines.contains(&l.id));
-                return;
-            }
-        }
-        let solution = solve_fit(&self.fleet, &mut fit, self.keep_solves);
-        self.stats.passes_unsolved += u64::from(solution.is_none());
-        if let Some(solution) = solution {
+            .and_then(|at| self.pieces(fit.mmsi, &fit.lines, at));
+        self.stats.passes_cut += u64::from(pieces.is_some());
+        let timed = pieces.unwrap_or_else(|| {
+            let solution = solve_fit(&self.fleet, &mut fit, self.keep_solves);
+            self.stats.passes_unsolved += u64::from(solution.is_none());
+            let whole = solution.map(|solution| TimedSolution {
+                first_ns: fit.first_ns,
+                last_ns: fit.last_ns,
+                solution,
+            });
+            whole.into_iter().collect()
+        });
+        for timed in timed {
             self.push_pass(Pass {
                 mmsi: fit.mmsi,
                 lines: fit.lines.clone(),
-                timed: TimedSolution {
-                    first_ns: fit.first_ns,
-                    last_ns: fit.last_ns,
-                    solution,
-                },
+                timed,
             });
         }
         self.lines.retain(|l| !fit.lines.contains(&l.id));
@@ -642,7 +633,8 @@ impl TrafficEstimator {
         match change {
             Some(c) => {
                 let newest_ns = self.fits.iter().map(|f| f.last_ns).max().unwrap_or(0);
-                if let Some((inside, pieces)) = self.turn_inside(&c, &ended, &going, newest_ns) {
+                let found = self.turn_inside(&c, &whole, &ended, &going, newest_ns);
+                if let Some((inside, pieces)) = found {
                     change = Some(inside);
                     cut = pieces;
                 }
@@ -653,17 +645,13 @@ impl TrafficEstimator {
         going.retain(|(k, _)| cut.iter().all(|p| p.fit != *k));
         // The ended passes and the pieces of fits cut (neither measured again), then the
         // fits going on whole.
-        let pieces: Vec<TimedSolution> = cut
-            .iter()
-            .flat_map(|p| p.solutions.iter().copied())
-            .collect();
-        let fixed = ended.len() + pieces.len();
         let timed: Vec<TimedSolution> = ended
             .iter()
             .copied()
-            .chain(pieces.iter().copied())
+            .chain(cut.iter().flat_map(|p| p.solutions.iter().copied()))
             .chain(going.iter().map(|g| g.1))
             .collect();
+        let fixed = timed.len() - going.len();
         let owners: Vec<usize> = going.iter().map(|g| g.0).collect();
         // Since a change, only what came after: the array as it lies now.
         let current: Vec<(usize, &TimedSolution)> = timed
