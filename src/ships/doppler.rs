@@ -4,7 +4,7 @@
 //! That pattern needs no orientation (the range rate is the track's alone), so it ties a
 //! line to a ship before any bearing is fitted; only the clock offset shifts it in time.
 
-use super::track::ShipTrack;
+use super::track::{ShipState, ShipTrack};
 
 /// The Doppler change, in sigmas of the line's frequency, over which a fit can judge a
 /// ship: with 4 a nearly straight ramp of another ship matched a line by chance over 100 s
@@ -112,10 +112,51 @@ pub fn fit_doppler(
     })
 }
 
+/// Points a history must hold inside the track at both ends of the lag window for the lag
+/// to be chosen on those alone (see [`best_doppler_fit`]).
+pub const MIN_LAG_POINTS: usize = 8;
+
 /// The best [`fit_doppler`] over lags `lo_s..=hi_s` by `step_s`, refined to a tenth of a
-/// step around the best: the clock offset is the one unknown the Doppler shares with the
-/// bearings.
+/// step around the best, then fitted over the whole history at that lag: the clock offset
+/// is the one unknown the Doppler shares with the bearings.
+///
+/// The lag is chosen on the points that both ends of the window read inside the track
+/// (read up to [`DEAD_RECKONING_S`] past its ends). Over the whole history a lag that
+/// reads one more point wins (fits take more points first), whatever its residual:
+/// - at the start, a line heard before the ship's first report: a line tied at the lag
+///   3.0 s was judged later at -3.8 s, 0.7 Hz off past the closest point, and detached;
+/// - at the end, the newest report up to a report interval old and the line heard since
+///   (before the track was reckoned past its ends): the largest lags read the newest
+///   points, and a line judged at 6 to 12 s where the clock was 2.1 s off fitted its own
+///   ship at 0.12-0.19 Hz (ruled out at 2 sigma) and another ship passing 5 s earlier at
+///   0.03 Hz, which took it (`traffic::tests_cut`).
+///
+/// With fewer than [`MIN_LAG_POINTS`] such points, the whole history's best.
 pub fn best_doppler_fit(
+    track: &ShipTrack,
+    offset_m: [f64; 2],
+    array_m: [f64; 2],
+    c: f64,
+    (lo_s, hi_s, step_s): (f64, f64, f64),
+    history: &[(i64, f64)],
+) -> Option<DopplerFit> {
+    let read = |lag: f64, t_ns: i64| {
+        source_range_rate(track, offset_m, array_m, c, t_ns as f64 * 1e-9 - lag).is_some()
+    };
+    let common: Vec<(i64, f64)> = history
+        .iter()
+        .copied()
+        .filter(|&(t, _)| read(lo_s, t) && read(hi_s, t))
+        .collect();
+    if common.len() == history.len() || common.len() < MIN_LAG_POINTS {
+        return best_lag(track, offset_m, array_m, c, (lo_s, hi_s, step_s), history);
+    }
+    let lag = best_lag(track, offset_m, array_m, c, (lo_s, hi_s, step_s), &common)?.lag_s;
+    fit_doppler(track, offset_m, array_m, c, lag, history)
+}
+
+/// The best [`fit_doppler`] of `history` over the lag window, refined about the best.
+fn best_lag(
     track: &ShipTrack,
     offset_m: [f64; 2],
     array_m: [f64; 2],
@@ -157,7 +198,7 @@ fn source_range_rate(
     c: f64,
     arrival_s: f64,
 ) -> Option<f64> {
-    let at = |t_s: f64| track.state_at((t_s * 1e9).round() as i64);
+    let at = |t_s: f64| state_or_reckoned(track, (t_s * 1e9).round() as i64);
     let first = at(arrival_s)?;
     let r = distance(first.position_m, array_m);
     let mut s = at(arrival_s - r / c)?;
@@ -170,6 +211,36 @@ fn source_range_rate(
         s.position_m[1] += offset_m[0] * fwd[1] + offset_m[1] * stbd[1];
     }
     Some(s.range_rate_from(array_m))
+}
+
+/// How far past either end of its track a ship is read for its Doppler, by dead reckoning
+/// from the end, seconds: the lag window (+-30 s) and a class B report interval (30 s).
+/// The newest report is up to a report interval old and a line is heard up to now, so
+/// without it the lags that read the track earliest (the largest) read more of the
+/// newest points; a line heard from a ship's first report loses its first points the
+/// same way at the smallest.
+pub const DEAD_RECKONING_S: f64 = 60.0;
+
+/// The ship at `t_ns` from its track, or within [`DEAD_RECKONING_S`] of the track's ends
+/// by dead reckoning from the end's state.
+fn state_or_reckoned(track: &ShipTrack, t_ns: i64) -> Option<ShipState> {
+    if let Some(state) = track.state_at(t_ns) {
+        return Some(state);
+    }
+    let (t0, t1) = track.span_ns()?;
+    let reach = (DEAD_RECKONING_S * 1e9) as i64;
+    let end = if t_ns > t1 && t_ns - t1 <= reach {
+        t1
+    } else if t_ns < t0 && t0 - t_ns <= reach {
+        t0
+    } else {
+        return None;
+    };
+    let mut state = track.state_at(end)?;
+    let dt = (t_ns - end) as f64 * 1e-9;
+    state.position_m[0] += state.velocity_mps[0] * dt;
+    state.position_m[1] += state.velocity_mps[1] * dt;
+    Some(state)
 }
 
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -185,3 +185,55 @@ fn the_doppler_ties_a_line_to_its_ship() {
     let fit = fit_doppler(&circling, [0.0, 0.0], [0.0, 0.0], c, lag, &flat).unwrap();
     assert_eq!(fit.agrees(sigma_hz, c), None, "{fit:?}");
 }
+
+/// A ship passes 300 m North of the array at 12 m/s (its closest point at 200 s),
+/// reporting every 10 s from `first_s` to 250 s; its 540 Hz line is heard every 8 s from
+/// 16 s to 256 s with 0.02 Hz of noise, on a clock 2.1 s ahead: the best lag's fit, and
+/// the points heard.
+fn passing_line_fit(first_s: f64) -> (DopplerFit, usize) {
+    let (c, lag, f0) = (1480.0, 2.1, 540.0);
+    let route = |t: f64| [-2400.0 + 12.0 * t, 300.0];
+    let mut track = ShipTrack::new(1000, 60.0);
+    for k in (first_s / 10.0) as i64..=25 {
+        let t = 10.0 * k as f64;
+        let p = route(t);
+        let fix = LocalFix {
+            timestamp_ns: (t * 1e9) as i64,
+            x_m: p[0],
+            y_m: p[1],
+        };
+        track.push_with_velocity(fix, Some([12.0, 0.0]));
+    }
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let noise = Normal::new(0.0, 0.02).unwrap();
+    let history: Vec<(i64, f64)> = (2..=32)
+        .map(|k| {
+            let t_acq = 8.0 * k as f64;
+            let f = heard_hz(&route, 0.0, t_acq - lag, f0, c) + noise.sample(&mut rng);
+            ((t_acq * 1e9) as i64, f)
+        })
+        .collect();
+    let window = (-30.0, 30.0, 2.0);
+    let fit = best_doppler_fit(&track, [0.0, 0.0], [0.0, 0.0], c, window, &history).unwrap();
+    (fit, history.len())
+}
+
+/// The lag is found whatever part of the line the track covers. Heard past the newest
+/// report, as a live line is, the newest point is read by dead reckoning at every lag,
+/// and fitted (without it, and with the lag chosen over the whole history, the largest
+/// lags read it and won: 6.0 s, 0.20 Hz rms, the line refused its own ship). Heard from
+/// 84 s before the ship's first report, the lag is chosen on the points every lag reads
+/// (over them all, a lag that read more of the first won: -25.4 s, 1.3 Hz rms).
+#[test]
+fn the_lag_is_found_whatever_part_of_the_line_the_track_covers() {
+    let (sigma_hz, c) = (0.02, 1480.0);
+    let (fit, heard) = passing_line_fit(0.0);
+    assert!((fit.lag_s - 2.1).abs() < 0.5, "{fit:?}");
+    assert_eq!(fit.points, heard, "{fit:?}");
+    assert_eq!(fit.agrees(sigma_hz, c), Some(true), "{fit:?}");
+    let (fit, heard) = passing_line_fit(100.0);
+    // Measured: 2.0 s, 0.016 Hz rms, 27 of the 31 points inside the reckoned track.
+    assert_eq!((fit.points, heard), (27, 31), "{fit:?}");
+    assert!((fit.lag_s - 2.1).abs() < 0.5, "{fit:?}");
+    assert_eq!(fit.agrees(sigma_hz, c), Some(true), "{fit:?}");
+}

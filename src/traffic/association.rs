@@ -20,7 +20,7 @@ use serde::Serialize;
 use super::predicted::{BearingBasis, Predictor, MISS_Z};
 use crate::bearing::Bearing;
 use crate::config::Config;
-use crate::ships::{best_doppler_fit, fit_doppler, DopplerFit, Fleet, ShipTrack};
+use crate::ships::{best_doppler_fit, DopplerFit, Fleet, ShipTrack};
 
 /// A line's frequency history must span this long before a try, seconds: a ship at 5 m/s
 /// 500 m away changes its range rate by 2 m/s in 100 s, 0.7 Hz at 500 Hz.
@@ -43,9 +43,6 @@ pub const DOPPLER_SIGMA_HZ: f64 = 0.03;
 /// times, so that at 1 two of the three were detached from their ships some 1.6 km away;
 /// a strong line, 0.021 to 0.030 where the spectrum's own is 0.02).
 pub const LINE_ERROR_FACTOR: f64 = 2.0;
-/// Points of a history after a ship's first report at every lag, below which its lag is
-/// chosen over the whole history (see `AssociationRule::doppler_fit`).
-pub const MIN_LAG_POINTS: usize = 8;
 /// Points of a history below which its own noise is not estimated (4 differences).
 pub const MIN_NOISE_POINTS: usize = 8;
 /// The best ship must fit this many times better (rms) than the next to be taken when
@@ -240,14 +237,9 @@ impl Judgement {
 }
 
 impl AssociationRule {
-    /// The Doppler fit of `history` to `track` (the source at `arm_m` from the antenna):
-    /// the lag chosen on the part of the history that every lag of the window places
-    /// after the track's first fix, the fit then over the whole history at that lag.
-    /// Chosen over the whole history of a line heard from before the ship's first report,
-    /// a lag that reaches one more of its first points wins over the right one (fits take
-    /// more points first): a line tied at the lag 3.0 s was judged later at -3.8 s, 0.7 Hz
-    /// off past the closest point, and detached. With fewer than [`MIN_LAG_POINTS`]
-    /// there, the whole history's best.
+    /// The Doppler fit of `history` to `track` (the source at `arm_m` from the antenna),
+    /// its lag chosen on the points every lag of the window reads inside the track
+    /// ([`best_doppler_fit`]).
     fn doppler_fit(
         &self,
         track: &ShipTrack,
@@ -255,20 +247,7 @@ impl AssociationRule {
         history: &[(i64, f64)],
     ) -> Option<DopplerFit> {
         let c = self.sound_speed_mps;
-        let (t0, _) = track.span_ns()?;
-        let first = track.fixes().next()?;
-        // Heard at t, the source is read at t - lag - r / c.
-        let travel_s = (first.x_m - self.array_m[0]).hypot(first.y_m - self.array_m[1]) / c;
-        let from = t0 + ((self.lag_window_s.1 + travel_s + 1.0) * 1e9) as i64;
-        let inner = &history[history.partition_point(|p| p.0 < from)..];
-        let best = |h: &[(i64, f64)]| {
-            best_doppler_fit(track, arm_m, self.array_m, c, self.lag_window_s, h)
-        };
-        if inner.len() == history.len() || inner.len() < MIN_LAG_POINTS {
-            return best(history);
-        }
-        let lag = best(inner)?.lag_s;
-        fit_doppler(track, arm_m, self.array_m, c, lag, history)
+        best_doppler_fit(track, arm_m, self.array_m, c, self.lag_window_s, history)
     }
 }
 

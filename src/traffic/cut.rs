@@ -25,8 +25,11 @@ const CUT_CANDIDATES: usize = 9;
 /// The first round's candidates no closer than this, seconds (the second's a quarter of
 /// the first's step apart).
 const MIN_CUT_STEP_S: f64 = 10.0;
-/// A fit is cut only where it holds bearings this long on either side, seconds.
-const MIN_PIECE_S: f64 = 30.0;
+/// A fit is cut only where it holds bearings this long on either side, seconds: a pass
+/// fit needs its bearings to sweep. With 30, pieces of 44 s after a cut put the array
+/// 57 deg off the side after, and the estimate published from them held neither
+/// orientation (`tests_cut`).
+const MIN_PIECE_S: f64 = 90.0;
 /// The turn's time is searched again after this much more acquisition time, seconds;
 /// between, the fits are cut where the last search put it.
 const RESCAN_S: f64 = 60.0;
@@ -177,7 +180,10 @@ impl TrafficEstimator {
         };
         match recent {
             Some(c) => {
-                if let Some(at) = c.at_ns.filter(|at| (lo..=hi).contains(at)) {
+                // Wherever the overlap now lies: the whole fits' split moves as they grow
+                // (a ship first heard after the turn starts the side after later than
+                // the turn), and a cut kept only inside it was dropped.
+                if let Some(at) = c.at_ns {
                     try_at(self, at, &mut best);
                 }
             }
@@ -227,12 +233,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_fit_straddles_a_time_with_half_a_minute_either_side() {
+    fn a_fit_straddles_a_time_with_a_minute_and_a_half_either_side() {
         let s = 1_000_000_000;
-        assert!(straddles(0, 60 * s, 30 * s));
-        assert!(!straddles(0, 60 * s, 31 * s));
-        assert!(!straddles(0, 60 * s, 29 * s));
-        assert!(!straddles(0, 60 * s, 90 * s));
+        assert!(straddles(0, 180 * s, 90 * s));
+        assert!(!straddles(0, 180 * s, 91 * s));
+        assert!(!straddles(0, 180 * s, 89 * s));
+        assert!(!straddles(0, 180 * s, 200 * s));
     }
 
     #[test]

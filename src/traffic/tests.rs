@@ -189,7 +189,21 @@ pub(super) fn feed(
     inputs: &[(i64, Input)],
 ) -> TrafficEstimator {
     let mut estimator = TrafficEstimator::from_config(config).unwrap();
-    let mut histories: std::collections::BTreeMap<u32, Vec<(i64, f64)>> = Default::default();
+    feed_more(&mut estimator, &mut Default::default(), ships, inputs);
+    estimator
+}
+
+/// Each line's frequencies heard so far, as [`feed_more`] keeps them.
+pub(super) type Histories = std::collections::BTreeMap<u32, Vec<(i64, f64)>>;
+
+/// Feeds `inputs` to `estimator`, going on from where `histories` left off (a run fed in
+/// steps, estimated between).
+pub(super) fn feed_more(
+    estimator: &mut TrafficEstimator,
+    histories: &mut Histories,
+    ships: &[&TestShip],
+    inputs: &[(i64, Input)],
+) {
     for (at, input) in inputs {
         match input {
             Input::Report(mmsi, fix, v) => {
@@ -210,7 +224,6 @@ pub(super) fn feed(
             }
         }
     }
-    estimator
 }
 
 pub(super) fn config() -> Config {

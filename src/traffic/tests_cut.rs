@@ -1,11 +1,16 @@
-//! A fit across a turn of the array ends as two passes (`cut`): bearing-level runs of the
-//! four close, fast ships of `tests_coverage`, heard for the whole 480 s, the array
-//! turned by 3 degrees at 240 s, so that every ship's one fit straddles the turn. The
-//! search for the turn's time is tested in the time domain (tests/integration/traffic.rs).
+//! A turn of the array while ships are heard (`cut`), on bearing-level runs of the four
+//! close, fast ships of `tests_coverage`, the array turned by 3 degrees at 240 s: a fit
+//! across the turn ends as two passes; estimated as the daemon does, every 10 s, the
+//! turn's time is searched for at most once a minute and kept between. The search on
+//! time-domain runs is in tests/integration/traffic.rs.
 
 use super::cut::Cut;
-use super::tests::{config, feed, inputs_turned, TestShip, TRUE_ALPHA};
+use super::tests::{
+    cargo_ship, config, feed, feed_more, inputs_turned, tanker, Histories, Input, TestShip,
+    TRUE_ALPHA,
+};
 use super::tests_coverage::ships;
+use super::{Association, TrafficEstimator};
 use crate::simulate::bearing_level::T0_NS;
 
 /// Whole, the fits mix both orientations and show no turn (none is searched for inside
@@ -45,4 +50,148 @@ fn fits_across_a_known_turn_end_as_two_passes_each() {
     assert!((c.orientation_after_deg - turned).abs() < 0.3, "{c:?}");
     assert!(e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1], "{e:?}");
     assert!(e.ci95_deg[1] - e.ci95_deg[0] < 1.0, "{e:?}");
+}
+
+/// Two ships heard only before the turn at 240 s (to 230 s), two only after it (from
+/// 250 s), and two heard throughout, whose fits straddle it; estimated every 10 s from
+/// 240 s. Once the passes show the turn with their sides overlapping in time, the
+/// straddling fits are searched for its time, at most once a minute of bearings, and cut
+/// where the last search put it between searches; ended, each straddling fit is two
+/// passes, and the ship list gives each its piece since the turn.
+#[test]
+fn a_turn_inside_fits_is_searched_once_a_minute_and_kept_between() {
+    let config = config();
+    let [a, b, c, d] = ships();
+    let straddling = [
+        TestShip {
+            lines: vec![(5, 180.0)],
+            ..cargo_ship()
+        },
+        TestShip {
+            lines: vec![(6, 255.0)],
+            ..tanker()
+        },
+    ];
+    let fleet = [&a, &b, &c, &d, &straddling[0], &straddling[1]];
+    let passes: Vec<(&TestShip, f64, f64)> = fleet.iter().map(|s| (*s, 0.0, TRUE_ALPHA)).collect();
+    let turned = TRUE_ALPHA + 3.0;
+    let at = |s: f64| T0_NS + (s * 1e9) as i64;
+    let inputs: Vec<(i64, Input)> =
+        inputs_turned(&config, &passes, 480.0, 0, Some((240.0, turned)))
+            .into_iter()
+            .filter(|(t, input)| match input {
+                Input::Bearing(1 | 2, _) => *t < at(230.0),
+                Input::Bearing(3 | 4, _) => *t >= at(250.0),
+                _ => true,
+            })
+            .collect();
+    let mut estimator = TrafficEstimator::from_config(&config).unwrap();
+    let mut histories = Histories::default();
+    let mut fed = 0;
+    // (acquisition s, the last search for the turn, the estimate)
+    let mut seen = Vec::new();
+    for step in 0..=24 {
+        let t_s = 240.0 + 10.0 * step as f64;
+        let upto = inputs.partition_point(|(t, _)| *t < at(t_s));
+        feed_more(&mut estimator, &mut histories, &fleet, &inputs[fed..upto]);
+        fed = upto;
+        let e = estimator.estimate().unwrap();
+        seen.push((t_s, estimator.cut, e));
+    }
+    // Measured: searches at the newest bearings of 269, 329, 389 and 449 s.
+    let mut times: Vec<i64> = seen
+        .iter()
+        .filter_map(|s| s.1.map(|c| c.searched_ns))
+        .collect();
+    times.dedup();
+    assert_eq!(
+        estimator.stats().turn_searches,
+        times.len() as u64,
+        "{times:?}"
+    );
+    assert_eq!(times.len(), 4, "{times:?}");
+    assert!(
+        times.windows(2).all(|w| w[1] - w[0] >= 60_000_000_000),
+        "{times:?}"
+    );
+    for (t_s, cut, e) in &seen {
+        // From 300 s, where a turn is reported, the interval holds the array as it lies
+        // since, and from 320 s it is narrower than 4 deg (measured: 2.5-2.9 deg to
+        // 390 s). With pieces of 30 s allowed: -47.8 [-60.2, -35.4] at 270 s, holding
+        // neither orientation, and 7.4-7.6 deg wide at 330-350 s. Before 300 s the ships
+        // after have 20-40 s of bearings each: at 290 s three such fits agreed at a lag
+        // of 18.7 s on -25.9 [-27.4, -24.4], whatever the pieces.
+        if e.change.is_some() && *t_s >= 300.0 {
+            assert!(
+                e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1],
+                "{t_s}: {e:?}"
+            );
+            if *t_s >= 320.0 {
+                assert!(e.ci95_deg[1] - e.ci95_deg[0] < 4.0, "{t_s}: {e:?}");
+            }
+        }
+        // Once the ships after have passed their closest points (340-345 s): the turn,
+        // cut where the last search put it (kept between searches), both sides near.
+        // Measured from 390 s: before -35.317 to -35.326, after -32.201 to -32.655.
+        if *t_s >= 390.0 {
+            let c = e.change.expect("the turn");
+            assert_eq!(cut.and_then(|c| c.at_ns), Some(c.split_middle_ns), "{t_s}");
+            assert!(
+                (c.orientation_before_deg - TRUE_ALPHA).abs() < 0.3,
+                "{t_s}: {c:?}"
+            );
+            assert!(
+                (c.orientation_after_deg - turned).abs() < 1.0,
+                "{t_s}: {c:?}"
+            );
+        }
+    }
+    // Each line its own ship's throughout: ships 3 and 4 pass 5 s apart, and a lag
+    // chosen for reading one more point tied line 3 to ship 4 at 410 s
+    // (`ships::best_doppler_fit`).
+    let own = |line: u32| {
+        fleet
+            .iter()
+            .find(|s| s.lines.iter().any(|l| l.0 == line))
+            .unwrap()
+            .mmsi
+    };
+    for (line, _, association) in estimator.associations() {
+        assert_eq!(
+            Some(association),
+            own(line).map(Association::Ship),
+            "line {line}"
+        );
+    }
+    assert_eq!(estimator.stats().lines_detached, 0);
+    // The ship list: each straddling ship by its piece since the turn, in the combination
+    // (measured: -32.168 and -32.694; their whole fits had -32.7 and -34.0); the ships
+    // only before, out of it.
+    let last = &seen.last().unwrap().2;
+    for s in &last.ships {
+        let after = ![a.mmsi, b.mmsi].contains(&Some(s.mmsi));
+        assert_eq!(s.in_combination, after, "{s:?}");
+    }
+    for ship in &straddling {
+        let s = last
+            .ships
+            .iter()
+            .find(|s| Some(s.mmsi) == ship.mmsi)
+            .unwrap();
+        assert!(
+            (s.orientation_at_common_lag_deg - turned).abs() < 1.0,
+            "{s:?}"
+        );
+    }
+    // Ended, each straddling fit is two passes; the passes alone show the turn. Measured:
+    // before -35.322 +- 0.241, after -32.202 +- 0.171 (1 sigma), published 95%
+    // [-32.532, -31.861]; the bounds are the 0.3 deg.
+    estimator.end_all_fits();
+    let stats = *estimator.stats();
+    assert_eq!((stats.passes_cut, stats.passes), (2, 8), "{stats:?}");
+    let e = estimator.estimate().unwrap();
+    let c = e.change.expect("the turn, from the passes");
+    assert_eq!((c.passes_before, c.passes_after), (4, 4), "{c:?}");
+    assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.3, "{c:?}");
+    assert!((c.orientation_after_deg - turned).abs() < 0.3, "{c:?}");
 }
