@@ -25,7 +25,8 @@ pub struct DopplerFit {
     pub robust_rms_hz: f64,
     /// RMS of the history about its own mean, Hz: what a line with no Doppler would show.
     pub constant_rms_hz: f64,
-    /// Points of the history inside the ship's track.
+    /// Points of the history inside the ship's track, or within [`DEAD_RECKONING_S`] of
+    /// its ends.
     pub points: usize,
     /// Largest less smallest range rate over those points, m/s: how much Doppler there was
     /// to compare.
@@ -229,9 +230,10 @@ fn state_or_reckoned(track: &ShipTrack, t_ns: i64) -> Option<ShipState> {
     }
     let (t0, t1) = track.span_ns()?;
     let reach = (DEAD_RECKONING_S * 1e9) as i64;
-    let end = if t_ns > t1 && t_ns - t1 <= reach {
+    let within = |a: i64, b: i64| a.checked_sub(b).is_some_and(|d| (1..=reach).contains(&d));
+    let end = if within(t_ns, t1) {
         t1
-    } else if t_ns < t0 && t0 - t_ns <= reach {
+    } else if within(t0, t_ns) {
         t0
     } else {
         return None;

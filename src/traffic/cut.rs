@@ -30,6 +30,10 @@ const MIN_CUT_STEP_S: f64 = 10.0;
 /// 57 deg off the side after, and the estimate published from them held neither
 /// orientation (`tests_cut`).
 const MIN_PIECE_S: f64 = 90.0;
+/// A change's sides must overlap this long for the fits across it to be searched,
+/// seconds: as when pieces needed 30 s either side (the fits need [`MIN_PIECE_S`] either
+/// side of a cut, not the overlap).
+const MIN_OVERLAP_S: f64 = 60.0;
 /// The turn's time is searched again after this much more acquisition time, seconds;
 /// between, the fits are cut where the last search put it.
 const RESCAN_S: f64 = 60.0;
@@ -71,8 +75,8 @@ fn overlap(change: &Change, timed: &[TimedSolution]) -> Option<(i64, i64)> {
         .filter(|t| !change.is_after(t))
         .map(|t| t.last_ns)
         .max()?;
-    let piece = (MIN_PIECE_S * 1e9) as i64;
-    (hi.saturating_sub(lo) >= 2 * piece).then_some((lo, hi))
+    let least = (MIN_OVERLAP_S * 1e9) as i64;
+    (hi.saturating_sub(lo) >= least).then_some((lo, hi))
 }
 
 /// `count` times from `lo` to `hi`, at least [`MIN_CUT_STEP_S`] apart.

@@ -114,13 +114,27 @@ fn a_turn_inside_fits_is_searched_once_a_minute_and_kept_between() {
         times.windows(2).all(|w| w[1] - w[0] >= 60_000_000_000),
         "{times:?}"
     );
+    // Between searches, the cut stays where the last search put it (measured: 227.5 s
+    // from 390 s, 208.25 s from 450 s).
+    for w in seen.windows(2) {
+        if let (Some(a), Some(b)) = (w[0].1, w[1].1) {
+            if a.searched_ns == b.searched_ns && a.at_ns.is_some() && w[1].0 >= 390.0 {
+                assert_eq!(a.at_ns, b.at_ns, "{}", w[1].0);
+            }
+        }
+    }
     for (t_s, cut, e) in &seen {
         // From 300 s, where a turn is reported, the interval holds the array as it lies
         // since, and from 320 s it is narrower than 4 deg (measured: 2.5-2.9 deg to
         // 390 s). With pieces of 30 s allowed: -47.8 [-60.2, -35.4] at 270 s, holding
-        // neither orientation, and 7.4-7.6 deg wide at 330-350 s. Before 300 s the ships
-        // after have 20-40 s of bearings each: at 290 s three such fits agreed at a lag
-        // of 18.7 s on -25.9 [-27.4, -24.4], whatever the pieces.
+        // neither orientation, and 7.4-7.6 deg wide at 330-350 s. Known, open: before
+        // 300 s the ships after have 20-40 s of bearings each, and at 290 s three such
+        // fits agreed at a lag of 18.7 s on -25.9 [-27.4, -24.4], whatever the pieces;
+        // at 360 s the whole fits' split fell below chi-square 16, no turn was reported
+        // and -35.30 [-35.78, -34.83] was published. From 370 s a turn is reported.
+        if *t_s >= 370.0 {
+            assert!(e.change.is_some(), "{t_s}: {e:?}");
+        }
         if e.change.is_some() && *t_s >= 300.0 {
             assert!(
                 e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1],
