@@ -232,7 +232,9 @@ fn the_lag_is_found_whatever_part_of_the_line_the_track_covers() {
     assert_eq!(fit.points, heard, "{fit:?}");
     assert_eq!(fit.agrees(sigma_hz, c), Some(true), "{fit:?}");
     let (fit, heard) = passing_line_fit(100.0);
-    // Measured: 2.0 s, 0.016 Hz rms, 27 of the 31 points inside the reckoned track.
+    // Measured: 2.0 s, 0.016 Hz rms. The reckoned track starts at 40 s (60 s before the
+    // first report), so the points heard at 16 to 40 s (emitted 2.1 s and the 1.3-1.5 s
+    // of travel earlier) are outside it: 27 of the 31.
     assert_eq!((fit.points, heard), (27, 31), "{fit:?}");
     assert!((fit.lag_s - 2.1).abs() < 0.5, "{fit:?}");
     assert_eq!(fit.agrees(sigma_hz, c), Some(true), "{fit:?}");
