@@ -149,24 +149,22 @@ pub fn best_doppler_fit(
         .copied()
         .filter(|&(t, _)| read(lo_s, t) && read(hi_s, t))
         .collect();
+    let window = (lo_s, hi_s, step_s);
+    let on = |h: &[(i64, f64)], lag: f64| fit_doppler(track, offset_m, array_m, c, lag, h);
     if common.len() == history.len() || common.len() < MIN_LAG_POINTS {
-        return best_lag(track, offset_m, array_m, c, (lo_s, hi_s, step_s), history);
+        return best_lag(|lag| on(history, lag), window);
     }
-    let lag = best_lag(track, offset_m, array_m, c, (lo_s, hi_s, step_s), &common)?.lag_s;
-    fit_doppler(track, offset_m, array_m, c, lag, history)
+    let lag = best_lag(|lag| on(&common, lag), window)?.lag_s;
+    on(history, lag)
 }
 
-/// The best [`fit_doppler`] of `history` over the lag window, refined about the best.
+/// The best of `fit` (a history's [`fit_doppler`] at a lag) over the lag window, refined
+/// about the best.
 fn best_lag(
-    track: &ShipTrack,
-    offset_m: [f64; 2],
-    array_m: [f64; 2],
-    c: f64,
+    fit: impl Fn(f64) -> Option<DopplerFit>,
     (lo_s, hi_s, step_s): (f64, f64, f64),
-    history: &[(i64, f64)],
 ) -> Option<DopplerFit> {
     let steps = ((hi_s - lo_s) / step_s).floor().max(0.0) as usize;
-    let fit = |lag: f64| fit_doppler(track, offset_m, array_m, c, lag, history);
     let better = |a: Option<DopplerFit>, b: Option<DopplerFit>| match (a, b) {
         // More points first (a lag that slides the history off the track is no better),
         // then the smaller residual.
