@@ -109,8 +109,10 @@ pub const STREAM_RATE: &str = "stream_rate";
 pub const STREAM_RESTART: &str = "stream_restart";
 /// The recorder saw a frame timestamp jump and started a new chunk (warn).
 pub const TIME_JUMP: &str = "time_jump";
-/// The traffic passes show a turn of the array (warn: the array moved).
+/// The traffic passes show a turn of the array (warn: the array moved), once as it shows.
 pub const TRAFFIC_CHANGE_DETECTED: &str = "traffic_change_detected";
+/// The traffic passes no longer show the turn reported before (info).
+pub const TRAFFIC_CHANGE_CLEARED: &str = "traffic_change_cleared";
 /// A ship's pass of the traffic estimate ended, its solution journaled (info).
 pub const TRAFFIC_PASS_ENDED: &str = "traffic_pass_ended";
 /// A turn of the array found inside the ships' fits going on, which are cut there (info).

@@ -102,6 +102,9 @@ struct DaemonSink<'a> {
     journal_failed: bool,
     /// `orientation.target_ci_deg` (the traffic estimate's progress).
     target_ci_deg: f64,
+    /// Whether the last traffic estimate reported a turn of the array: the turn is logged
+    /// when it shows and when it no longer does, not at every estimate.
+    turn_reported: bool,
 }
 
 impl Sink for DaemonSink<'_> {
@@ -157,15 +160,22 @@ impl TrafficSink for DaemonSink<'_> {
         (self.send)(Output::Detail(traffic_detail(sequence)), self.arrived);
         let t = traffic_message(e, summary, sequence);
         (self.send)(Output::Traffic(Box::new(t)), self.arrived);
-        if let Some(c) = &e.change {
-            tracing::warn!(
+        match (&e.change, self.turn_reported) {
+            (Some(c), false) => tracing::warn!(
                 event = events::TRAFFIC_CHANGE_DETECTED,
                 before_deg = c.orientation_before_deg,
                 after_deg = c.orientation_after_deg,
                 chi2 = c.chi2,
                 "the passes show a turn of the array; the estimate is the array's since"
-            );
+            ),
+            (None, true) => tracing::info!(
+                event = events::TRAFFIC_CHANGE_CLEARED,
+                orientation_deg = e.orientation_deg,
+                "the passes no longer show a turn of the array; the estimate is of them all"
+            ),
+            _ => {}
         }
+        self.turn_reported = e.change.is_some();
         if let Ok(mut t) = self.shared.traffic.lock() {
             *t = Some(e.clone());
         }
@@ -305,6 +315,7 @@ pub fn run(
         journal,
         journal_failed: false,
         target_ci_deg: config.orientation.target_ci_deg,
+        turn_reported: false,
     };
     let (received, counts) = match engine {
         Engine::Tonal(mut pipeline) => {

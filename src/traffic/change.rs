@@ -6,13 +6,16 @@
 //! over its sigma, when beyond [`CHANGE_CHI2`], is a change. Comparing each side's own
 //! joint estimate instead, at its own lag, took two straight passes whose lags were open
 //! for a 2 degree turn (chi-square 33). Both estimates are reported, and the estimate of
-//! the array as it lies now is the later side's.
+//! the array as it lies now is the later side's, at the clock offset the side before
+//! knows too ([`lag_before`]). A turn reported stays while its split shows it beyond
+//! [`KEEP_CHI2`] ([`change_kept`]): fits that go on across it mix both sides more as they
+//! grow.
 
 use serde::Serialize;
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::joint::{ShipSolution, LAG_PRIOR_SIGMA_S};
+use super::joint::{combine_ships, LagPrior, ShipSolution, LAG_PRIOR_SIGMA_S};
 use crate::base::angle::wrap_deg;
 
 /// The chi-square (one degree of freedom) of the before-after difference that counts as a
@@ -140,6 +143,49 @@ pub fn change_at(passes: &[TimedSolution], at_ns: i64) -> Option<Change> {
     })
 }
 
+/// The chi-square (one degree of freedom) that keeps a turn reported before, at its split
+/// or its cut ([`change_kept`], `cut`): a lower bar than [`CHANGE_CHI2`] for a turn
+/// already found, so that it does not come and go with each estimate (hysteresis). Its
+/// place was the best of many splits on mostly the same passes, so this is not a single
+/// trial's 99.9%, which its value is.
+pub const KEEP_CHI2: f64 = 10.8;
+
+/// `previous`, the turn reported last, where `passes` split at its place no longer show a
+/// turn the best of every split shows ([`detect_change`]) but still show it beyond
+/// [`KEEP_CHI2`]. A ship's fit across the turn mixes both orientations, more as it
+/// grows, and the whole fits' best split fell below [`CHANGE_CHI2`] between estimates
+/// (`tests_cut`: at 360 s, where -35.30 deg, 95% [-35.78, -34.83], was published for the
+/// array turned to -32.2 since 240 s).
+pub fn change_kept(passes: &[TimedSolution], previous: &Change) -> Option<Change> {
+    change_at(passes, previous.split_middle_ns)
+        .filter(|c| c.chi2 > KEEP_CHI2 && c.misfit_per_dof.is_finite())
+}
+
+/// What the passes before `change` know of the clock offset, for the estimate of the array
+/// as it lies since: their joint estimate's lag (a turn moves the array, not its clock).
+/// The side after alone took it from ships heard only since the turn, and at 50 s after a
+/// turn three fits of 20-40 s of bearings agreed on a lag 16 s off and an orientation 6
+/// deg off, 95% +-1.5 (`tests_cut`).
+///
+/// Every pass the split puts before counts, fits going on included. Such a fit may mix
+/// both sides where it goes on across the turn, until it can be cut (`cut`), and its lag
+/// with them: at one estimate in `tests_cut` the prior was 0.45 +- 0.45 s for a clock
+/// 2.1 s off (the side after was then 28 deg wide, and held). Taking only the passes
+/// heard before the side after's first bearing left none where the side after was two
+/// such fits (heard from the start), and -37.8 was published for the array at -32.2. A
+/// fit cut at the turn gives a piece each side, and the two share the ship's lever arm
+/// error, as two passes of one ship do: the joint takes them as independent, here as
+/// everywhere. The lag's sigma is as the joint gives it, scaled by its spread where the
+/// passes disagree.
+pub fn lag_before(change: &Change, passes: &[TimedSolution]) -> Option<LagPrior> {
+    let before: Vec<ShipSolution> = passes
+        .iter()
+        .filter(|p| !change.is_after(p))
+        .map(|p| p.solution)
+        .collect();
+    LagPrior::of(&combine_ships(&before)?)
+}
+
 /// One orientation for the ships before, one for those after, one lag for all.
 struct Split {
     before_deg: f64,
@@ -206,6 +252,7 @@ fn solve_split(ships: &[ShipSolution], after: &[bool]) -> Option<Split> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::joint::combine_ships_with;
     use super::*;
 
     fn pass(k: i64, alpha: f64) -> TimedSolution {
@@ -273,5 +320,74 @@ mod tests {
         assert!(middle_ns(&passes[1]) >= c.before_ns);
         let after: Vec<bool> = passes.iter().map(|p| c.is_after(p)).collect();
         assert_eq!(after, [false, false, true, true]);
+    }
+
+    /// Two ships before a turn whose valleys cross at the lag 2 s; two after it on alike
+    /// courses (parallel valleys, which fix no lag together) whose own lags are 3 s off.
+    /// Alone, the side after takes their lag and sits 1.2 deg off; with the lag the side
+    /// before knows (`lag_before`), it is the split's joint fit of both sides, one lag
+    /// shared, and within 0.1 deg of the truth.
+    #[test]
+    fn the_side_after_a_turn_takes_the_lag_the_side_before_knows() {
+        let ship = |k: i64, at_2s: f64, slope: f64, lag: f64, sigma_lag: f64| TimedSolution {
+            solution: ShipSolution {
+                orientation_deg: at_2s + slope * (lag - 2.0),
+                sigma_deg: 1.0,
+                lag_s: lag,
+                sigma_lag_s: sigma_lag,
+                slope_deg_per_s: slope,
+                lag_share: 1.0,
+            },
+            ..pass(k, 0.0)
+        };
+        let passes = [
+            ship(0, -35.2, 0.5, 2.0, 1.0),
+            ship(1, -35.2, -0.5, 2.0, 1.0),
+            ship(2, -32.2, 0.4, 5.0, 3.0),
+            ship(3, -32.2, 0.4, 5.0, 3.0),
+        ];
+        let c = detect_change(&passes).unwrap();
+        assert_eq!((c.passes_before, c.passes_after), (2, 2));
+        let after: Vec<ShipSolution> = passes[2..].iter().map(|p| p.solution).collect();
+        let alone = combine_ships(&after).unwrap();
+        let prior = lag_before(&c, &passes).unwrap();
+        let with = combine_ships_with(&after, Some(prior)).unwrap();
+        // Measured: alone -31.00 at 5.0 s; with the lag before (2.00 +- 0.61 s), -32.108
+        // +- 0.325 at 2.23 s, the split's -32.107 +- 0.325.
+        assert!((alone.orientation_deg + 32.2).abs() > 1.0, "{alone:?}");
+        assert!((with.orientation_deg + 32.2).abs() < 0.15, "{with:?}");
+        assert!((prior.lag_s - 2.0).abs() < 0.01, "{prior:?}");
+        assert!(
+            (with.orientation_deg - c.orientation_after_deg).abs() < 0.01,
+            "{with:?} {c:?}"
+        );
+        assert!(
+            (with.sigma_deg - c.sigma_after_deg).abs() < 0.01,
+            "{with:?} {c:?}"
+        );
+    }
+
+    /// A turn reported before is kept at its split while that split shows it beyond
+    /// `KEEP_CHI2`, though no split reaches `CHANGE_CHI2`; within noise it is dropped.
+    #[test]
+    fn a_turn_reported_is_kept_while_its_split_shows_it() {
+        let passes = |alphas: [f64; 4]| -> Vec<TimedSolution> {
+            alphas
+                .iter()
+                .enumerate()
+                .map(|(k, &a)| pass(k as i64, a))
+                .collect()
+        };
+        let turned = passes([-35.2, -35.2, -32.2, -32.2]);
+        let previous = detect_change(&turned).unwrap();
+        // 0.55 deg apart, each side's mean +-0.106: chi-square 0.55^2 / 0.0225 = 13.4.
+        let fainter = passes([-35.2, -35.2, -34.65, -34.65]);
+        let best = detect_change(&fainter);
+        assert!(best.is_none(), "{best:?}");
+        let kept = change_kept(&fainter, &previous).expect("kept");
+        assert!((kept.chi2 - 13.4).abs() < 0.5, "{kept:?}");
+        assert_eq!((kept.passes_before, kept.passes_after), (2, 2));
+        let steady = passes([-35.2, -35.2, -35.0, -35.0]);
+        assert!(change_kept(&steady, &previous).is_none());
     }
 }

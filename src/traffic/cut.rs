@@ -16,7 +16,7 @@
 //! uncut; a search is about 3 s there (15 cuts of 4 fits), done only where a change's
 //! sides overlap, at most once a minute.
 
-use super::change::{change_at, Change, TimedSolution, CHANGE_CHI2};
+use super::change::{change_at, Change, TimedSolution, CHANGE_CHI2, KEEP_CHI2};
 use super::{solve_fit, TrafficEstimator};
 use crate::base::events;
 
@@ -132,12 +132,44 @@ impl TrafficEstimator {
             .collect()
     }
 
+    /// The fits going on cut at `at_ns` and the turn there (`change_at` over the ended
+    /// `passes`, the fits going on not cut, `going`, and the pieces), where it shows one
+    /// (chi-square beyond `least_chi2`).
+    fn cut_at(
+        &mut self,
+        at_ns: i64,
+        least_chi2: f64,
+        passes: &[TimedSolution],
+        going: &[(usize, TimedSolution)],
+    ) -> Option<(Change, Vec<Pieces>)> {
+        let pieces = self.cut_fits(at_ns);
+        if pieces.is_empty() {
+            return None;
+        }
+        let trial: Vec<TimedSolution> = passes
+            .iter()
+            .copied()
+            .chain(
+                going
+                    .iter()
+                    .filter(|(k, _)| pieces.iter().all(|p| p.fit != *k))
+                    .map(|g| g.1),
+            )
+            .chain(pieces.iter().flat_map(|p| p.solutions.iter().copied()))
+            .collect();
+        let change = change_at(&trial, at_ns)
+            .filter(|c| c.chi2 > least_chi2 && c.misfit_per_dof.is_finite())?;
+        Some((change, pieces))
+    }
+
     /// `change`, found among `whole` (the ended `passes`, then the solutions of the fits
     /// going on, `going`: fit index, solution), placed again where its sides overlap in time: the
     /// cut that shows a turn and leaves each side agreeing best, with the pieces of the
     /// fits cut there. A search is made at most once every [`RESCAN_S`] of `newest_ns`
     /// (the newest bearing); between, the fits are cut where the last one put the turn,
-    /// if it put it anywhere (the estimator's cut, which `end_fit` reads).
+    /// if it put it anywhere, while the cut shows it beyond `KEEP_CHI2` (the estimator's
+    /// cut, which `end_fit` reads). `change` is the whole fits' turn, or where they show
+    /// none the turn reported last.
     pub(super) fn turn_inside(
         &mut self,
         change: &Change,
@@ -146,64 +178,50 @@ impl TrafficEstimator {
         going: &[(usize, TimedSolution)],
         newest_ns: i64,
     ) -> Option<(Change, Vec<Pieces>)> {
-        let Some((lo, hi)) = overlap(change, whole) else {
-            self.cut = self.cut.map(|c| Cut { at_ns: None, ..c });
-            return None;
-        };
         let recent = self
             .cut
             .filter(|c| newest_ns - c.searched_ns < (RESCAN_S * 1e9) as i64);
         let mut best: Option<(Change, Vec<Pieces>)> = None;
-        let try_at = |this: &mut Self, at: i64, best: &mut Option<(Change, Vec<Pieces>)>| {
-            let pieces = this.cut_fits(at);
-            if pieces.is_empty() {
-                return;
-            }
-            let trial: Vec<TimedSolution> = passes
-                .iter()
-                .copied()
-                .chain(
-                    going
-                        .iter()
-                        .filter(|(k, _)| pieces.iter().all(|p| p.fit != *k))
-                        .map(|g| g.1),
-                )
-                .chain(pieces.iter().flat_map(|p| p.solutions.iter().copied()))
-                .collect();
-            let Some(c) = change_at(&trial, at)
-                .filter(|c| c.chi2 > CHANGE_CHI2 && c.misfit_per_dof.is_finite())
-            else {
-                return;
+        let try_at =
+            |this: &mut Self, at: i64, least: f64, best: &mut Option<(Change, Vec<Pieces>)>| {
+                let Some((c, pieces)) = this.cut_at(at, least, passes, going) else {
+                    return;
+                };
+                if best
+                    .as_ref()
+                    .is_none_or(|(b, _)| c.misfit_per_dof < b.misfit_per_dof)
+                {
+                    *best = Some((c, pieces));
+                }
             };
-            if best
-                .as_ref()
-                .is_none_or(|(b, _)| c.misfit_per_dof < b.misfit_per_dof)
-            {
-                *best = Some((c, pieces));
-            }
-        };
         match recent {
             Some(c) => {
-                // Wherever the overlap now lies: the whole fits' split moves as they grow
-                // (a ship first heard after the turn starts the side after later than
-                // the turn), and a cut kept only inside it was dropped.
+                // The cut found stays while it shows the turn beyond `KEEP_CHI2`, wherever
+                // the whole fits' split now lies and whether their sides overlap: it
+                // moves as they grow (a ship first heard after the turn starts the side
+                // after later than the turn), and fits that straddle the turn mix more
+                // as they grow. A cut kept only inside the overlap was dropped.
                 if let Some(at) = c.at_ns {
-                    try_at(self, at, &mut best);
+                    try_at(self, at, KEEP_CHI2, &mut best);
                 }
             }
             None => {
+                let Some((lo, hi)) = overlap(change, whole) else {
+                    self.cut = self.cut.map(|c| Cut { at_ns: None, ..c });
+                    return None;
+                };
                 self.stats.turn_searches += 1;
                 let first = grid(lo, hi, CUT_CANDIDATES);
                 let step = first.get(1).map_or(0, |t| t - first[0]);
                 for &at in &first {
-                    try_at(self, at, &mut best);
+                    try_at(self, at, CHANGE_CHI2, &mut best);
                 }
                 // Then about the best, a quarter of the first step apart.
                 if let Some(centre) = best.as_ref().map(|(c, _)| c.split_middle_ns) {
                     for k in [-3, -2, -1, 1, 2, 3] {
                         let at = centre + k * step / 4;
                         if (lo..=hi).contains(&at) {
-                            try_at(self, at, &mut best);
+                            try_at(self, at, CHANGE_CHI2, &mut best);
                         }
                     }
                 }

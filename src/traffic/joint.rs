@@ -118,6 +118,32 @@ impl ShipSolution {
     }
 }
 
+/// What is known of the clock offset from elsewhere, a Gaussian: after a turn of the array,
+/// the ships before it (a turn moves the array, not its clock). Where none is given, the
+/// lag is taken as somewhere in the lag window, [`LAG_PRIOR_SIGMA_S`] about the ships'
+/// mean lag.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LagPrior {
+    pub lag_s: f64,
+    pub sigma_s: f64,
+}
+
+impl LagPrior {
+    /// The lag `joint` found, as known to its sigma; None where either is not finite or
+    /// the sigma is not positive.
+    pub fn of(joint: &JointEstimate) -> Option<LagPrior> {
+        (joint.lag_s.is_finite() && joint.sigma_lag_s.is_finite() && joint.sigma_lag_s > 0.0)
+            .then_some(LagPrior {
+                lag_s: joint.lag_s,
+                sigma_s: joint.sigma_lag_s,
+            })
+    }
+
+    fn weight(&self) -> f64 {
+        1.0 / (self.sigma_s * self.sigma_s)
+    }
+}
+
 /// The joint estimate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointEstimate {
@@ -127,7 +153,8 @@ pub struct JointEstimate {
     pub sigma_lag_s: f64,
     /// Per input ship: in the estimate.
     pub included: Vec<bool>,
-    /// The chi-square of the ships kept about the estimate, and its degrees of freedom.
+    /// The chi-square of the ships kept (and of a [`LagPrior`] given) about the
+    /// estimate, and its degrees of freedom.
     pub chi2: f64,
     pub dof: usize,
 }
@@ -137,17 +164,26 @@ pub struct JointEstimate {
 /// [`CHI2_2_999`]. The spread of those kept scales the covariance when it exceeds their
 /// sigmas (Birge ratio). None without a usable ship.
 pub fn combine_ships(ships: &[ShipSolution]) -> Option<JointEstimate> {
+    combine_ships_with(ships, None)
+}
+
+/// [`combine_ships`] with the lag known as `prior` (a measurement of it beside the
+/// ships', in their spread too).
+pub fn combine_ships_with(
+    ships: &[ShipSolution],
+    prior: Option<LagPrior>,
+) -> Option<JointEstimate> {
     let mut included: Vec<bool> = ships.iter().map(ShipSolution::usable).collect();
     loop {
-        let solved = solve(ships, &included)?;
+        let solved = solve(ships, &included, prior)?;
         let kept = included.iter().filter(|&&k| k).count();
         if kept >= 3 {
-            if let Some(i) = the_one_at_odds(ships, &included, &solved) {
+            if let Some(i) = the_one_at_odds(ships, &included, &solved, prior) {
                 included[i] = false;
                 continue;
             }
         }
-        let (chi2, dof) = spread(ships, &included, &solved);
+        let (chi2, dof) = spread(ships, &included, &solved, prior);
         let birge = if dof > 0 {
             (chi2 / dof as f64).max(1.0)
         } else {
@@ -190,15 +226,16 @@ pub const RELINEARISE_ROUNDS: usize = 4;
 /// ([`ShipSolution::tangent_through`]), and the ships are solved again while that lag
 /// moves by more than [`RELINEARISE_MOVE_S`], up to [`RELINEARISE_ROUNDS`] times. A ship
 /// the joint's lag comes back near gets its own valley back. `ships` keeps the valleys
-/// used.
+/// used. With `prior`, as [`combine_ships_with`].
 pub fn combine_relinearised(
     ships: &mut [ShipSolution],
+    prior: Option<LagPrior>,
     mut held_at: impl FnMut(usize, f64) -> Option<(f64, f64)>,
 ) -> Option<JointEstimate> {
     let own: Vec<ShipSolution> = ships.to_vec();
     // Per ship: the lag it was last measured at (NaN: not measured).
     let mut tried = vec![f64::NAN; ships.len()];
-    let mut joint = combine_ships(ships)?;
+    let mut joint = combine_ships_with(ships, prior)?;
     for _ in 0..RELINEARISE_ROUNDS {
         let lag = joint.lag_s;
         let mut changed = false;
@@ -238,7 +275,7 @@ pub fn combine_relinearised(
         }
         // The last joint stands where the new valleys leave none (not seen: the lag's
         // prior keeps the equations solvable).
-        match combine_ships(ships) {
+        match combine_ships_with(ships, prior) {
             Some(j) => joint = j,
             None => break,
         }
@@ -246,23 +283,36 @@ pub fn combine_relinearised(
     Some(joint)
 }
 
-/// The chi-square of the kept ships about `solved`, and its degrees of freedom (two
-/// numbers per ship, two unknowns).
-fn spread(ships: &[ShipSolution], included: &[bool], solved: &Solved) -> (f64, usize) {
+/// The chi-square of the kept ships (and of `prior`) about `solved`, and its degrees of
+/// freedom (two numbers per ship, one for the prior, two unknowns).
+fn spread(
+    ships: &[ShipSolution],
+    included: &[bool],
+    solved: &Solved,
+    prior: Option<LagPrior>,
+) -> (f64, usize) {
     let kept = included.iter().filter(|&&k| k).count();
-    let chi2 = (0..ships.len())
+    let ships_chi2: f64 = (0..ships.len())
         .filter(|&i| included[i])
         .map(|i| chi2_of(&ships[i], solved))
         .sum();
-    (chi2, (2 * kept).saturating_sub(2))
+    let prior_chi2 = prior.map_or(0.0, |p| (solved.lag - p.lag_s).powi(2) * p.weight());
+    let numbers = 2 * kept + usize::from(prior.is_some());
+    (ships_chi2 + prior_chi2, numbers.saturating_sub(2))
 }
 
 /// The ship to leave out: beyond [`CHI2_2_999`] of the joint estimate, and the only one
-/// whose leaving makes the others agree (their spread within [`AGREE_BIRGE`]). Where two
+/// whose leaving makes the others agree (their spread within [`AGREE_BIRGE`]; a lag
+/// `prior` is never left out, and its misfit counts in the spread). Where two
 /// ships disagree and a third is too vague to side with either, leaving either out
 /// agrees: neither is left out, and the spread widens the interval instead (a coin-flip
 /// would publish the wrong one's tight interval half of the time).
-fn the_one_at_odds(ships: &[ShipSolution], included: &[bool], solved: &Solved) -> Option<usize> {
+fn the_one_at_odds(
+    ships: &[ShipSolution],
+    included: &[bool],
+    solved: &Solved,
+    prior: Option<LagPrior>,
+) -> Option<usize> {
     let mut found = None;
     for i in (0..ships.len()).filter(|&i| included[i]) {
         if chi2_of(&ships[i], solved) <= CHI2_2_999 {
@@ -270,10 +320,10 @@ fn the_one_at_odds(ships: &[ShipSolution], included: &[bool], solved: &Solved) -
         }
         let mut without = included.to_vec();
         without[i] = false;
-        let Some(rest) = solve(ships, &without) else {
+        let Some(rest) = solve(ships, &without, prior) else {
             continue;
         };
-        let (chi2, dof) = spread(ships, &without, &rest);
+        let (chi2, dof) = spread(ships, &without, &rest, prior);
         if dof > 0 && chi2 / dof as f64 <= AGREE_BIRGE {
             if found.is_some() {
                 return None;
@@ -292,8 +342,9 @@ struct Solved {
     var_lag: f64,
 }
 
-/// The normal equations of the kept ships, angles about the first kept one.
-fn solve(ships: &[ShipSolution], included: &[bool]) -> Option<Solved> {
+/// The normal equations of the kept ships and the lag's `prior`, angles about the first
+/// kept ship.
+fn solve(ships: &[ShipSolution], included: &[bool], prior: Option<LagPrior>) -> Option<Solved> {
     let kept: Vec<&ShipSolution> = ships
         .iter()
         .zip(included)
@@ -301,11 +352,14 @@ fn solve(ships: &[ShipSolution], included: &[bool]) -> Option<Solved> {
         .map(|(s, _)| s)
         .collect();
     let reference = kept.first()?.orientation_deg;
-    let mean_lag = kept.iter().map(|s| s.lag_s).sum::<f64>() / kept.len() as f64;
-    // A weak prior on the lag keeps the system solvable when no ship fixes it.
-    let w0 = 1.0 / (LAG_PRIOR_SIGMA_S * LAG_PRIOR_SIGMA_S);
+    // Without a prior, a weak one keeps the system solvable when no ship fixes the lag.
+    let prior = prior.unwrap_or_else(|| LagPrior {
+        lag_s: kept.iter().map(|s| s.lag_s).sum::<f64>() / kept.len() as f64,
+        sigma_s: LAG_PRIOR_SIGMA_S,
+    });
+    let w0 = prior.weight();
     let (mut a00, mut a01, mut a11) = (0.0, 0.0, w0);
-    let (mut b0, mut b1) = (0.0, w0 * mean_lag);
+    let (mut b0, mut b1) = (0.0, w0 * prior.lag_s);
     for s in &kept {
         let wa = 1.0 / s.conditional_var();
         let wl = s.lag_weight();
@@ -425,7 +479,7 @@ mod tests {
         assert!((linear.lag_s - 2.1).abs() < 1e-9, "{linear:?}");
         let mut measured = ships;
         let mut held = [Vec::new(), Vec::new()];
-        let j = combine_relinearised(&mut measured, |i, lag| {
+        let j = combine_relinearised(&mut measured, None, |i, lag| {
             held[i].push(lag);
             let s = &ships[i];
             Some((s.orientation_deg + valley[i] * (lag - s.lag_s), lag))
@@ -473,7 +527,7 @@ mod tests {
         assert!((linear.orientation_deg + 35.2).abs() > 10.0 * linear.sigma_deg);
         let mut measured = ships;
         let mut calls = [0; 4];
-        let j = combine_relinearised(&mut measured, |i, lag| {
+        let j = combine_relinearised(&mut measured, None, |i, lag| {
             calls[i] += 1;
             [Some((a(lag), lag)), Some((b(lag), lag)), None, None][i]
         })

@@ -41,7 +41,9 @@ pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
 pub use driver::{
     AisCounts, DiscardTraffic, TrafficDriver, TrafficSink, TrafficSummary, ESTIMATE_EVERY_S,
 };
-pub use joint::{combine_relinearised, combine_ships, JointEstimate, ShipSolution};
+pub use joint::{
+    combine_relinearised, combine_ships, combine_ships_with, JointEstimate, LagPrior, ShipSolution,
+};
 pub use predicted::BearingBasis;
 
 use bearing_track::OrientationScan;
@@ -245,6 +247,9 @@ pub struct TrafficEstimator {
     stats: TrafficStats,
     /// Where the last estimate found a turn inside the fits going on (`cut`).
     cut: Option<cut::Cut>,
+    /// The turn the last estimate reported, kept while the fits still show it
+    /// (`change::change_kept`).
+    last_change: Option<Change>,
     /// Ships' solves kept between estimates (`ShipFit::solved`); off only to test that
     /// the kept ones are those a new solve gives.
     keep_solves: bool,
@@ -270,6 +275,7 @@ impl TrafficEstimator {
             scan: None,
             stats: TrafficStats::default(),
             cut: None,
+            last_change: None,
             keep_solves: true,
         })
     }
@@ -628,20 +634,34 @@ impl TrafficEstimator {
             .chain(going.iter().map(|g| g.1))
             .collect();
         let mut change = detect_change(&whole);
-        // A turn while ships were heard: the fits across it cut there (`cut`).
+        // A turn while ships were heard: the fits across it cut there (`cut`). Where the
+        // whole fits show none, the turn reported last is looked for there (its cut kept
+        // while it shows the turn), and else kept at its split while that shows it
+        // (`change::change_kept`): fits going on across it mix both sides more as they
+        // grow.
         let mut cut: Vec<cut::Pieces> = Vec::new();
-        match change {
-            Some(c) => {
-                let newest_ns = self.fits.iter().map(|f| f.last_ns).max().unwrap_or(0);
-                let found = self.turn_inside(&c, &whole, &ended, &going, newest_ns);
-                if let Some((inside, pieces)) = found {
-                    change = Some(inside);
-                    cut = pieces;
-                }
-            }
+        let newest_ns = self.fits.iter().map(|f| f.last_ns).max().unwrap_or(0);
+        let found = match change.or(self.last_change) {
+            Some(c) => self.turn_inside(&c, &whole, &ended, &going, newest_ns),
             // No turn: no cut (the time of the last search kept, which paces them).
-            None => self.cut = self.cut.map(|c| cut::Cut { at_ns: None, ..c }),
+            None => {
+                self.cut = self.cut.map(|c| cut::Cut { at_ns: None, ..c });
+                None
+            }
+        };
+        match found {
+            Some((inside, pieces)) => {
+                change = Some(inside);
+                cut = pieces;
+            }
+            None if change.is_none() => {
+                change = self
+                    .last_change
+                    .and_then(|c| change::change_kept(&whole, &c));
+            }
+            None => {}
         }
+        self.last_change = change;
         going.retain(|(k, _)| cut.iter().all(|p| p.fit != *k));
         // The ended passes and the pieces of fits cut (neither measured again), then the
         // fits going on whole.
@@ -653,7 +673,8 @@ impl TrafficEstimator {
             .collect();
         let fixed = timed.len() - going.len();
         let owners: Vec<usize> = going.iter().map(|g| g.0).collect();
-        // Since a change, only what came after: the array as it lies now.
+        // Since a change, only what came after: the array as it lies now, at the clock
+        // offset the side before knows too.
         let current: Vec<(usize, &TimedSolution)> = timed
             .iter()
             .enumerate()
@@ -668,7 +689,8 @@ impl TrafficEstimator {
             .map(|(i, _)| i.checked_sub(fixed).map(|j| owners[j]))
             .collect();
         let fits = &self.fits;
-        let joint = combine_relinearised(&mut solutions, |i, lag| {
+        let prior = change.and_then(|c| change::lag_before(&c, &timed));
+        let joint = combine_relinearised(&mut solutions, prior, |i, lag| {
             // On a copy: the fit's own state (where its next refit starts) stays as its
             // solve left it, so that a kept solve and a new one give the same estimates.
             let mut probe = fits[fit_of[i]?].estimator.clone();

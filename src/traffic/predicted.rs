@@ -10,8 +10,8 @@
 use std::collections::VecDeque;
 
 use super::{
-    combine_ships, detect_change, ShipSolution, TimedSolution, TrafficEstimator,
-    DIMENSIONS_ARM_SIGMA_M, LINE_CHAIN_TERMS,
+    change::lag_before, detect_change, joint::combine_ships_with, ShipSolution, TimedSolution,
+    TrafficEstimator, DIMENSIONS_ARM_SIGMA_M, LINE_CHAIN_TERMS,
 };
 use crate::bearing::Bearing;
 use crate::config::{Config, ElevationModel, SourceHeight};
@@ -220,8 +220,10 @@ pub(super) fn nearest_peak(bearing: &Bearing, xi: f64) -> f64 {
 
 impl TrafficEstimator {
     /// The orientation estimate the association predicts bearings from: that of the
-    /// passes ended, as [`TrafficEstimator::estimate`] makes it (since a change, if the
-    /// passes show one), made again when a pass ends; None before there is one. The ships
+    /// passes ended (since a change, if the passes show one, at the lag the passes before
+    /// it know; neither measured again at the joint's lag nor keeping a turn reported
+    /// before, as [`TrafficEstimator::estimate`] does), made again when a pass ends; None
+    /// before there is one. The ships
     /// going on are left out: refitting them here, mid-run, moves their lag searches (on
     /// config/scenarios/traffic.toml it moved the final estimate by 0.08 deg).
     pub(super) fn bearing_basis(&mut self) -> Option<BearingBasis> {
@@ -241,7 +243,8 @@ fn basis_of(passes: &[TimedSolution]) -> Option<BearingBasis> {
         .filter(|t| change.is_none_or(|c| c.is_after(t)))
         .map(|t| t.solution)
         .collect();
-    let j = combine_ships(&solutions)?;
+    let prior = change.and_then(|c| lag_before(&c, passes));
+    let j = combine_ships_with(&solutions, prior)?;
     let basis = BearingBasis {
         orientation_deg: j.orientation_deg,
         sigma_deg: j.sigma_deg,

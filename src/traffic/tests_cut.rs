@@ -10,13 +10,14 @@ use super::tests::{
     TRUE_ALPHA,
 };
 use super::tests_coverage::ships;
-use super::{Association, TrafficEstimator};
+use super::{Association, Change, TrafficEstimator};
 use crate::simulate::bearing_level::T0_NS;
 
 /// Whole, the fits mix both orientations and show no turn (none is searched for inside
 /// them then: `cut` looks only where a change's sides overlap). With the turn's time known
-/// (as a search inside the fits leaves it), each fit ends at the clean stop as two
-/// passes, and the passes alone show the turn, both estimates near their truths.
+/// (as a search inside the fits leaves it), the turn is reported from the cut, which is
+/// kept though the whole fits show none; each fit ends at the clean stop as two passes,
+/// and the passes alone show the turn, both estimates near their truths.
 #[test]
 fn fits_across_a_known_turn_end_as_two_passes_each() {
     let config = config();
@@ -29,10 +30,22 @@ fn fits_across_a_known_turn_end_as_two_passes_each() {
     let whole = estimator.estimate().unwrap();
     assert!(whole.change.is_none(), "{:?}", whole.change);
     let at_ns = T0_NS + 240_000_000_000;
+    // As though an estimate a moment ago had found the turn inside the fits at 240 s:
+    // the cut is kept and the turn reported, though the whole fits show none.
     estimator.cut = Some(Cut {
         at_ns: Some(at_ns),
-        searched_ns: at_ns,
+        searched_ns: T0_NS + 480_000_000_000,
     });
+    estimator.last_change = Some(reported_at(at_ns));
+    let kept = estimator.estimate().unwrap();
+    // Measured: before -35.295, after -32.200 (chi-square 138), published -32.200 [-32.532,
+    // -31.869]: as the passes give once the fits have ended as two each (below).
+    let c = kept.change.expect("the turn kept at its cut");
+    assert_eq!((c.passes_before, c.passes_after), (4, 4), "{c:?}");
+    assert!((c.orientation_before_deg - TRUE_ALPHA).abs() < 0.3, "{c:?}");
+    assert!((c.orientation_after_deg - turned).abs() < 0.3, "{c:?}");
+    assert_eq!(estimator.cut.and_then(|c| c.at_ns), Some(at_ns));
+    assert_eq!(estimator.stats().turn_searches, 0);
     estimator.end_all_fits();
     let stats = *estimator.stats();
     assert_eq!((stats.passes_cut, stats.passes), (4, 8), "{stats:?}");
@@ -50,6 +63,23 @@ fn fits_across_a_known_turn_end_as_two_passes_each() {
     assert!((c.orientation_after_deg - turned).abs() < 0.3, "{c:?}");
     assert!(e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1], "{e:?}");
     assert!(e.ci95_deg[1] - e.ci95_deg[0] < 1.0, "{e:?}");
+}
+
+/// A turn reported at `at_ns`, its figures unknown (only its place is read).
+fn reported_at(at_ns: i64) -> Change {
+    Change {
+        after_ns: at_ns,
+        before_ns: at_ns,
+        orientation_before_deg: f64::NAN,
+        sigma_before_deg: f64::NAN,
+        orientation_after_deg: f64::NAN,
+        sigma_after_deg: f64::NAN,
+        chi2: f64::NAN,
+        passes_before: 0,
+        passes_after: 0,
+        split_middle_ns: at_ns,
+        misfit_per_dof: f64::NAN,
+    }
 }
 
 /// Two ships heard only before the turn at 240 s (to 230 s), two only after it (from
@@ -124,18 +154,28 @@ fn a_turn_inside_fits_is_searched_once_a_minute_and_kept_between() {
         }
     }
     for (t_s, cut, e) in &seen {
-        // From 300 s, where a turn is reported, the interval holds the array as it lies
-        // since, and from 320 s it is narrower than 4 deg (measured: 2.5-2.9 deg to
-        // 390 s). With pieces of 30 s allowed: -47.8 [-60.2, -35.4] at 270 s, holding
-        // neither orientation, and 7.4-7.6 deg wide at 330-350 s. Known, open: before
-        // 300 s the ships after have 20-40 s of bearings each, and at 290 s three such
-        // fits agreed at a lag of 18.7 s on -25.9 [-27.4, -24.4], whatever the pieces;
-        // at 360 s the whole fits' split fell below chi-square 16, no turn was reported
-        // and -35.30 [-35.78, -34.83] was published. From 370 s a turn is reported.
-        if *t_s >= 370.0 {
+        // From 270 s every estimate reports the turn: the whole fits' best split fell
+        // below chi-square 16 at 360 s (14.3), and -35.30 [-35.78, -34.83] was published
+        // for the array at -32.2, before a turn reported was kept at its split
+        // (`change::change_kept`).
+        if *t_s >= 270.0 {
             assert!(e.change.is_some(), "{t_s}: {e:?}");
         }
-        if e.change.is_some() && *t_s >= 300.0 {
+        // From 280 s the estimate is within 2 deg of the array as it lies since (measured:
+        // 1.81 at 290 s, 0.53 at 280 s, at most 0.8 from 300 s). The side after took its
+        // lag from ships heard for 20-40 s before it took the lag the side before knows
+        // (`change::lag_before`): -37.8 at 280 s (lag 16.9 s), -25.9 [-27.4, -24.4] at 290
+        // s (lag 18.7 s), where now -32.73 and -30.39 [-31.69, -29.09] at 2.0-2.2 s. Open:
+        // at 290 s the interval misses by 0.5 deg, from a fit mixing both sides and two of
+        // 9 and 14 bearings.
+        if *t_s >= 280.0 {
+            assert!((e.orientation_deg - turned).abs() < 2.0, "{t_s}: {e:?}");
+        }
+        // From 300 s the interval holds the array as it lies since, and from 320 s it is
+        // narrower than 4 deg (measured: 27.9 and 5.0 deg wide at 300 and 310 s,
+        // 1.9-2.9 at 320-390 s). With pieces of 30 s allowed: -47.8 [-60.2, -35.4] at 270 s, holding
+        // neither orientation, and 7.4-7.6 deg wide at 330-350 s.
+        if *t_s >= 300.0 {
             assert!(
                 e.ci95_deg[0] <= turned && turned <= e.ci95_deg[1],
                 "{t_s}: {e:?}"
