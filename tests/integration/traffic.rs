@@ -84,11 +84,42 @@ fn joint(e: &Value) -> (f64, [f64; 2]) {
 /// -34.921], the yacht (class B, every 30 s) -35.97 [-40.74, -30.60], its lag -2.8 +-
 /// 7.1 s, measured again where the joint's lag stands for on its valley: -35.85. Before
 /// the joint took the lever arm's share of each ship's lag as moving its whole valley
-/// (`traffic::joint`): -35.099 [-35.376, -34.822].
+/// (`traffic::joint`): -35.099 [-35.376, -34.822]. The interval is 0.369 wide, against
+/// 0.433 for the tanker alone (0.554 when the joint took the lever arm's forward error, in
+/// each ship's lag, as leaving its valley's slope).
 #[test]
 fn three_ais_ships_and_one_without() {
+    let ships = [
+        (261_000_101, &[180.0, 360.0][..]),
+        (261_000_202, &[255.0, 510.0][..]),
+        (261_000_303, &[610.0][..]),
+    ];
+    ais_ships_and_one_without(TRAFFIC, &ships);
+}
+
+/// The same scene without the yacht: two ships with AIS and the boat without (issue 15
+/// item 6 asks for two and for three). Measured: the four lines tied to their ships, the
+/// boat's left out; alpha -35.156, 95% [-35.341, -34.971] (error +0.044), lag 2.02 +- 1.77
+/// s; alone, the cargo ship and the tanker as in the scene with the yacht.
+#[test]
+fn two_ais_ships_and_one_without() {
+    let yacht = TRAFFIC.find("# A yacht, class B").unwrap();
+    let boat = TRAFFIC.find("# A fishing boat without AIS").unwrap();
+    let scenario = format!("{}{}", &TRAFFIC[..yacht], &TRAFFIC[boat..]);
+    let ships = [
+        (261_000_101, &[180.0, 360.0][..]),
+        (261_000_202, &[255.0, 510.0][..]),
+    ];
+    ais_ships_and_one_without(&scenario, &ships);
+}
+
+/// `scenario` simulated and replayed: each of `ships` (MMSI, its tonals) tied to lines at
+/// its tonals and only those, the boat's 420 Hz line to none, every ship in the estimate,
+/// the orientation within 0.2 deg with an interval narrower than 0.5 deg that holds, and
+/// no turn.
+fn ais_ships_and_one_without(scenario: &str, ships: &[(u64, &[f64])]) {
     let dir = common::scratch();
-    let truth = simulate(dir.path(), TRAFFIC);
+    let truth = simulate(dir.path(), scenario);
     let report = replay(dir.path(), truth["start_utc"].as_str().unwrap());
     let lines = report["lines"].as_array().unwrap();
     let tied_to = |mmsi: u64| {
@@ -107,9 +138,9 @@ fn three_ais_ships_and_one_without() {
                 .iter()
                 .all(|f| tonals.iter().any(|t| (f - t).abs() < 2.5))
     };
-    assert!(near(&tied_to(261_000_101), &[180.0, 360.0]), "{lines:?}");
-    assert!(near(&tied_to(261_000_202), &[255.0, 510.0]), "{lines:?}");
-    assert!(near(&tied_to(261_000_303), &[610.0]), "{lines:?}");
+    for (mmsi, tonals) in ships {
+        assert!(near(&tied_to(*mmsi), tonals), "{mmsi}: {lines:?}");
+    }
     // The boat without AIS: its line found, tied to none.
     let boat: Vec<&Value> = lines
         .iter()
@@ -128,10 +159,8 @@ fn three_ais_ships_and_one_without() {
     let alpha = truth["orientation_deg"].as_f64().unwrap();
     let e = &report["estimate"];
     let (got, ci) = joint(e);
-    assert_eq!(e["ships_used"], 3, "{e}");
+    assert_eq!(e["ships_used"], ships.len(), "{e}");
     assert!((got - alpha).abs() < 0.2, "{got}");
-    // Measured 0.369 wide, against 0.433 for the tanker alone (0.554 when the joint took
-    // the lever arm's forward error, in each ship's lag, as leaving its valley's slope).
     assert!(ci[1] - ci[0] < 0.5, "{ci:?}");
     assert!(ci[0] <= alpha && alpha <= ci[1], "{ci:?}");
     assert!(e["change"].is_null(), "{e}");
