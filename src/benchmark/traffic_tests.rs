@@ -32,6 +32,16 @@ fn every_tonal_of_the_workload_is_a_line_tied_to_its_ship() {
         (t.lines_ambiguous, t.lines_pending, t.stats.lines_refused),
         (0, 0, 0)
     );
+    // No tie undone on the way: in the first two minutes five lines were taken by a ship
+    // fitting their Doppler three times better than their own, both within the noise,
+    // and given back at 223-253 s (`traffic::association::CLEARLY_WORSE_SIGMAS`; without
+    // it, here, 26 ties and 6 undone).
+    assert_eq!(
+        (t.stats.lines_associated, t.stats.lines_detached),
+        (20, 0),
+        "{:?}",
+        t.stats
+    );
     for ship in &t.ships {
         assert_eq!((ship.tonals_found, ship.lines_not_its), (4, 0), "{ship:?}");
         assert_eq!(ship.lines_hz.len(), 4, "{ship:?}");

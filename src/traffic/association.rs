@@ -48,6 +48,12 @@ pub const MIN_NOISE_POINTS: usize = 8;
 /// The best ship must fit this many times better (rms) than the next to be taken when
 /// two ships both follow a line.
 pub const CLEARLY_BETTER: f64 = 2.0;
+/// ... and the next must fit worse than the line's noise by this many of its sigmas: two
+/// fits within the noise are two ships the line follows alike, whatever their ratio. In
+/// `bench --traffic`'s first two minutes (13-16 points, the ships' Doppler varied by
+/// 1.5-3 m/s) five lines were taken by a ship fitting at 0.005-0.009 Hz from their own
+/// at 0.020-0.030 (the noise's sigma 0.03 Hz), and given back at 223-253 s.
+pub const CLEARLY_WORSE_SIGMAS: f64 = 1.5;
 
 /// Where a line stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -125,7 +131,10 @@ impl AssociationRule {
     pub fn judge(&self, fleet: &Fleet, history: &[(i64, f64)]) -> Judgement {
         let c = self.sound_speed_mps;
         let (Some(first), Some(last)) = (history.first(), history.last()) else {
-            return Judgement { ships: Vec::new() };
+            return Judgement {
+                ships: Vec::new(),
+                sigma_hz: DOPPLER_SIGMA_HZ,
+            };
         };
         let reach_ns = ((self.lag_window_s.1.abs().max(self.lag_window_s.0.abs())) * 1e9) as i64;
         // A faint line's frequency scatters more than a strong one's (0.03 to 0.08 Hz
@@ -165,7 +174,7 @@ impl AssociationRule {
                 doppler,
             });
         }
-        Judgement { ships }
+        Judgement { ships, sigma_hz }
     }
 }
 
@@ -173,6 +182,8 @@ impl AssociationRule {
 #[derive(Debug, Clone)]
 pub struct Judgement {
     ships: Vec<Judged>,
+    /// The line's frequency noise it was judged at, Hz (1 sigma).
+    sigma_hz: f64,
 }
 
 impl Judgement {
@@ -185,7 +196,7 @@ impl Judgement {
     /// cannot choose, and some ship's Doppler agrees so far.
     pub fn needs_bearings(&self) -> bool {
         matches!(
-            by_doppler(&self.ships),
+            by_doppler(&self.ships, self.sigma_hz),
             Association::Pending | Association::Ambiguous
         ) && self.ships.iter().any(|j| j.doppler != Doppler::Undecided)
     }
@@ -230,9 +241,9 @@ impl Judgement {
                 }
             }
             let ships: Vec<Judged> = left.into_iter().map(|(j, _)| j).collect();
-            return by_doppler(&ships);
+            return by_doppler(&ships, self.sigma_hz);
         }
-        by_doppler(&self.ships)
+        by_doppler(&self.ships, self.sigma_hz)
     }
 }
 
@@ -271,9 +282,10 @@ struct Judged {
     doppler: Doppler,
 }
 
-/// The Doppler's verdict over `judged`: the one ship that follows, or the one that
-/// follows clearly better than the next.
-fn by_doppler(judged: &[Judged]) -> Association {
+/// The Doppler's verdict over `judged` (the line's noise `sigma_hz`): the one ship that
+/// follows, or the one that follows clearly better than the next ([`CLEARLY_BETTER`],
+/// the next beyond [`CLEARLY_WORSE_SIGMAS`]).
+fn by_doppler(judged: &[Judged], sigma_hz: f64) -> Association {
     // A ship whose Doppler has not yet varied enough may still be the line's: the answer
     // waits for it (over a short stretch two nearly straight Doppler ramps can match by
     // chance, so a ship is not taken for being the only one to match while another
@@ -295,7 +307,11 @@ fn by_doppler(judged: &[Judged]) -> Association {
     match following.as_slice() {
         [] => Association::NoShip,
         [(mmsi, _)] => Association::Ship(*mmsi),
-        [(mmsi, best), (_, next), ..] if *next >= CLEARLY_BETTER * best => Association::Ship(*mmsi),
+        [(mmsi, best), (_, next), ..]
+            if *next >= CLEARLY_BETTER * best && *next > CLEARLY_WORSE_SIGMAS * sigma_hz =>
+        {
+            Association::Ship(*mmsi)
+        }
         _ => Association::Ambiguous,
     }
 }
@@ -373,5 +389,40 @@ mod tests {
             / runs as f64;
         assert!((mean - 0.1).abs() < 0.015, "{mean}");
         assert!(line_frequency_sigma_hz(&passing(0.1, 1)[..MIN_NOISE_POINTS - 1]).is_none());
+    }
+
+    /// Two ships that both follow a line: the one fitting twice as well is taken only
+    /// where the other fits worse than the line's noise by 1.5 of its sigmas. The first
+    /// case is `bench --traffic`'s line 7 at 103 s: taken by a ship fitting at 0.009 Hz
+    /// from its own at 0.030 (noise 0.03 Hz), and given back at 223 s.
+    #[test]
+    fn a_ship_fitting_better_within_the_noise_is_not_taken() {
+        let judged = |rms: &[f64]| -> Vec<Judged> {
+            rms.iter()
+                .enumerate()
+                .map(|(k, &r)| Judged {
+                    mmsi: 101 * (k as u32 + 1),
+                    arm: [0.0, 0.0],
+                    doppler: Doppler::Follows(r),
+                })
+                .collect()
+        };
+        let sigma = 0.03;
+        assert_eq!(
+            by_doppler(&judged(&[0.009, 0.030, 0.038]), sigma),
+            Association::Ambiguous
+        );
+        assert_eq!(
+            by_doppler(&judged(&[0.050, 0.009]), sigma),
+            Association::Ship(202)
+        );
+        assert_eq!(
+            by_doppler(&judged(&[0.030, 0.050]), sigma),
+            Association::Ambiguous
+        );
+        assert_eq!(by_doppler(&judged(&[0.020]), sigma), Association::Ship(101));
+        let mut waiting = judged(&[0.009, 0.050]);
+        waiting[1].doppler = Doppler::SoFar;
+        assert_eq!(by_doppler(&waiting, sigma), Association::Pending);
     }
 }
