@@ -48,7 +48,7 @@ pub const MIN_NOISE_POINTS: usize = 8;
 /// The best ship must fit this many times better (rms) than the next to be taken when
 /// two ships both follow a line.
 pub const CLEARLY_BETTER: f64 = 2.0;
-/// ... and the next must fit worse than the line's noise by this many of its sigmas: two
+/// ... and the next's robust rms must exceed this many of the line's noise sigmas: two
 /// fits within the noise are two ships the line follows alike, whatever their ratio. In
 /// `bench --traffic`'s first two minutes (13-16 points, the ships' Doppler varied by
 /// 1.5-3 m/s) five lines were taken by a ship fitting at 0.005-0.009 Hz from their own
@@ -63,7 +63,8 @@ pub enum Association {
     Pending,
     /// Tied to this MMSI.
     Ship(u32),
-    /// Two ships follow it about equally: retried later.
+    /// Two ships follow it about equally, or both within the line's noise
+    /// ([`CLEARLY_WORSE_SIGMAS`]): retried later.
     Ambiguous,
     /// No ship heard follows it (a ship without AIS): retried later, as ships come.
     NoShip,
@@ -421,8 +422,40 @@ mod tests {
             Association::Ambiguous
         );
         assert_eq!(by_doppler(&judged(&[0.020]), sigma), Association::Ship(101));
+        // The boundary: the next at 1.47 and 1.53 sigma.
+        assert_eq!(
+            by_doppler(&judged(&[0.020, 0.044]), sigma),
+            Association::Ambiguous
+        );
+        assert_eq!(
+            by_doppler(&judged(&[0.020, 0.046]), sigma),
+            Association::Ship(101)
+        );
+        // A faint line's own noise: what is clear at 0.03 Hz is within 0.05 Hz's.
+        assert_eq!(
+            by_doppler(&judged(&[0.020, 0.070]), 0.03),
+            Association::Ship(101)
+        );
+        assert_eq!(
+            by_doppler(&judged(&[0.020, 0.070]), 0.05),
+            Association::Ambiguous
+        );
         let mut waiting = judged(&[0.009, 0.050]);
         waiting[1].doppler = Doppler::SoFar;
         assert_eq!(by_doppler(&waiting, sigma), Association::Pending);
+    }
+
+    /// A judgement is made at the line's own noise, twice its scatter where that is above
+    /// the 0.03 Hz floor, and `by_doppler` reads it. Measured: 0.069 Hz for 0.05 Hz of
+    /// noise (its scatter read as 0.034 on this draw), the floor for a clean line.
+    #[test]
+    fn a_judgement_is_made_at_the_lines_own_noise() {
+        let config = crate::config::Config::default();
+        let rule = AssociationRule::from_config(&config);
+        let fleet = Fleet::from_config(&config);
+        let faint = rule.judge(&fleet, &passing(0.05, 3));
+        assert!((0.05..0.09).contains(&faint.sigma_hz), "{faint:?}");
+        let clean = rule.judge(&fleet, &passing(0.0, 3));
+        assert_eq!(clean.sigma_hz, DOPPLER_SIGMA_HZ, "{clean:?}");
     }
 }
