@@ -41,9 +41,7 @@ pub use change::{detect_change, Change, TimedSolution, CHANGE_CHI2};
 pub use driver::{
     AisCounts, DiscardTraffic, TrafficDriver, TrafficSink, TrafficSummary, ESTIMATE_EVERY_S,
 };
-pub use joint::{
-    combine_relinearised, combine_ships, combine_ships_with, JointEstimate, LagPrior, ShipSolution,
-};
+pub use joint::{combine_relinearised, combine_ships, JointEstimate, ShipSolution};
 pub use predicted::BearingBasis;
 
 use bearing_track::OrientationScan;
